@@ -1,0 +1,1 @@
+//! Fortran BLAS/LAPACK symbols implemented on faer (work in progress).

@@ -1,0 +1,1 @@
+//! `lmi-core` (work in progress).

@@ -1,0 +1,1 @@
+//! `lpv-control` (work in progress).

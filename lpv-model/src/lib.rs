@@ -1,0 +1,1 @@
+//! `lpv-model` (work in progress).

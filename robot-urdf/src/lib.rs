@@ -1,0 +1,1 @@
+//! `robot-urdf` (work in progress).
