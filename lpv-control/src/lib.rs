@@ -1,1 +1,5 @@
-//! `lpv-control` (work in progress).
+//! `lpv-control`: synthesis of the optimal RUIO and the shifting
+//! state-feedback controller, runtime control laws, baselines and the
+//! closed-loop simulator.
+
+pub mod gains;

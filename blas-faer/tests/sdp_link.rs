@@ -1,0 +1,26 @@
+use blas_faer as _;
+use clarabel::algebra::*;
+use clarabel::solver::*;
+#[test]
+fn sdp() {
+    let n = 3;
+    let nvec = (n * (n + 1)) >> 1;
+    let p = CscMatrix::zeros((nvec, nvec));
+    let c = vec![1., 0., 1., 0., 0., 1.];
+    let sqrt2 = 2f64.sqrt();
+    let a = CscMatrix::from(&[
+        [-1., 0., 0., 0., 0., 0.],
+        [0., -sqrt2, 0., 0., 0., 0.],
+        [0., 0., -1., 0., 0., 0.],
+        [0., 0., 0., -sqrt2, 0., 0.],
+        [0., 0., 0., 0., -sqrt2, 0.],
+        [0., 0., 0., 0., 0., -1.],
+        [1., 4., 3., 8., 10., 6.],
+    ]);
+    let mut b = vec![0.0; 6];
+    b.push(1.);
+    let cones = vec![PSDTriangleConeT(n), ZeroConeT(1)];
+    let settings = DefaultSettings::default();
+    let mut solver = DefaultSolver::new(&p, &c, &a, &b, &cones, settings).unwrap();
+    solver.solve();
+}

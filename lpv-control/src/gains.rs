@@ -1,0 +1,182 @@
+//! The gain set that leaves synthesis and enters the runtime: the schema of
+//! `gains.json`.
+//!
+//! Everything a controller needs at run time is here, so a `gains.json` is
+//! self-contained: the discrete vertex systems, the polytopes of the
+//! scheduling (Φ) and shifting (Ψ) parameters, the RUIO gains per vertex, the
+//! shifting controller's gains per (vertex, region), the feedforward scaling,
+//! the static comparison controllers, and the a-posteriori margins.
+//!
+//! Conventions: state `x = [q̇₁..q̇ₙ, q₁..qₙ]` (Eq. 3), input `u = τ` in N·m,
+//! output `y = C x`, sampling time `ts` in s. Matrices are stored row-major as
+//! arrays of rows (`Vec<Vec<f64>>`); [`to_dmatrix`] converts. Vertex indices
+//! are 0-based in Eq. (10) order (the paper's n = index + 1).
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+/// A matrix as an array of rows (row-major), the JSON form.
+pub type Rows = Vec<Vec<f64>>;
+
+/// Convert an array of rows to a nalgebra matrix; `None` if the rows are ragged.
+pub fn to_dmatrix(rows: &Rows) -> Option<DMatrix<f64>> {
+    let nrows = rows.len();
+    let ncols = rows.first().map_or(0, Vec::len);
+    if rows.iter().any(|r| r.len() != ncols) {
+        return None;
+    }
+    Some(DMatrix::from_fn(nrows, ncols, |i, j| rows[i][j]))
+}
+
+/// Convert a nalgebra matrix to an array of rows.
+pub fn from_dmatrix(m: &DMatrix<f64>) -> Rows {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+        .collect()
+}
+
+/// Provenance of a gain set.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Provenance {
+    /// lpvkit version that produced the file.
+    pub lpvkit_version: String,
+    /// SHA-256 of the design file's bytes, hex.
+    pub design_hash: String,
+    /// Path of the design file as given by the user.
+    pub design_file: String,
+}
+
+/// A box polytope over parameters: `min[m] ≤ p_m ≤ max[m]`, vertices in Eq. (10) order.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct PolytopeSpec {
+    /// Parameter names (e.g. `phi1`, `phi2`, or `psi1`, `psi2`).
+    pub names: Vec<String>,
+    /// Lower bounds.
+    pub min: Vec<f64>,
+    /// Upper bounds.
+    pub max: Vec<f64>,
+}
+
+/// The discrete polytopic plant the gains were designed for (Eq. 8, ZOH at `ts`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct PlantSpec {
+    /// Sampling time, s.
+    pub ts: f64,
+    /// Joint names in chain order.
+    pub joints: Vec<String>,
+    /// Scheduling polytope Φ.
+    pub scheduling: PolytopeSpec,
+    /// Discrete state matrices `A_n`, one per vertex.
+    pub a: Vec<Rows>,
+    /// Discrete input matrices `B_n`, one per vertex.
+    pub b: Vec<Rows>,
+    /// Measured output matrix `C` (Eq. 14).
+    pub c: Rows,
+    /// Regulated output matrix `C_r` (Eq. 23).
+    pub c_r: Rows,
+    /// Symmetric torque limits `ū_i`, N·m (Eq. 29).
+    pub torque_limits: Vec<f64>,
+}
+
+/// A circular LMI region: centre `sigma` on the real axis, radius `rho` (Eq. 31, Table 3).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct Disc {
+    /// Centre on the real axis.
+    pub sigma: f64,
+    /// Radius.
+    pub rho: f64,
+}
+
+/// Optimal RUIO gains (Eqs. 16, 20), one set per scheduling vertex.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ObserverGains {
+    /// Formulation used: `"per_vertex"` (E_n per vertex, interpolated by μ) or `"single_e"`.
+    pub formulation: String,
+    /// `E_n` (n_x × n_y), one per vertex (all equal for `single_e`).
+    pub e: Vec<Rows>,
+    /// `N_n` (n_x × n_x).
+    pub n: Vec<Rows>,
+    /// `G_n` (n_x × n_u).
+    pub g: Vec<Rows>,
+    /// `L_n` (n_x × n_y).
+    pub l: Vec<Rows>,
+    /// Optimal bound γ_o.
+    pub gamma: f64,
+    /// The D-region of the error dynamics.
+    pub region: Disc,
+}
+
+/// Shifting state-feedback controller (Eqs. 22–28, Remark 6).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ControllerGains {
+    /// Shifting polytope Ψ (per-joint ψ_i ∈ [0, 1], Eq. 30).
+    pub shifting: PolytopeSpec,
+    /// `K[n][m]` (n_u × n_x) for scheduling vertex n and shifting vertex m; `u_fb = −K x̂`.
+    pub k: Vec<Vec<Rows>>,
+    /// Feedforward scaling `S[n][m]` (n_u × n_r), Eq. (23) with Remark 6.
+    pub s: Vec<Vec<Rows>>,
+    /// Region of each shifting vertex m.
+    pub regions: Vec<Disc>,
+    /// Optimal bound γ_c.
+    pub gamma: f64,
+}
+
+/// A static (non-shifting) state-feedback controller of Sec. 6.2.3.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct StaticControllerGains {
+    /// Name (`fast`, `slow`).
+    pub name: String,
+    /// `K[n]` (n_u × n_x) per scheduling vertex.
+    pub k: Vec<Rows>,
+    /// `S[n]` (n_u × n_r) per scheduling vertex.
+    pub s: Vec<Rows>,
+    /// Its single region.
+    pub region: Disc,
+    /// Optimal bound γ.
+    pub gamma: f64,
+}
+
+/// One verified constraint: label and margin.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Margin {
+    /// Constraint label.
+    pub label: String,
+    /// Largest eigenvalue of an `≺ 0` LMI (negative = satisfied), or residual of an equality.
+    pub value: f64,
+    /// Whether it passed the tolerance.
+    pub ok: bool,
+}
+
+/// The a-posteriori certificate of one synthesis problem.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Certificate {
+    /// Problem name (`ruio`, `shifting`, `static_fast`, ...).
+    pub problem: String,
+    /// Worst LMI margin (largest eigenvalue over all `≺ 0` constraints; negative = certified).
+    pub worst_lmi: f64,
+    /// Worst equality residual (max-abs).
+    pub worst_equality: f64,
+    /// Every constraint's margin.
+    pub margins: Vec<Margin>,
+    /// Free-form pole checks: label and spectral radius / region distance.
+    pub pole_checks: Vec<Margin>,
+    /// Overall verdict.
+    pub certified: bool,
+}
+
+/// The whole gain set: the content of `gains.json`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct GainSet {
+    /// Where it came from.
+    pub provenance: Provenance,
+    /// The plant it was designed for.
+    pub plant: PlantSpec,
+    /// RUIO gains.
+    pub observer: ObserverGains,
+    /// Shifting controller gains.
+    pub controller: ControllerGains,
+    /// Static comparison controllers.
+    pub static_controllers: Vec<StaticControllerGains>,
+    /// Certificates of every problem.
+    pub certificates: Vec<Certificate>,
+}
