@@ -1,1 +1,125 @@
-//! Fortran BLAS/LAPACK symbols implemented on faer (work in progress).
+//! Fortran BLAS/LAPACK symbols implemented on [faer], so that Clarabel's SDP
+//! support builds and links with nothing but Rust.
+//!
+//! Clarabel 0.11 with features `sdp`, `blas-src`, `lapack-src` and no provider
+//! calls BLAS/LAPACK through the `blas`/`lapack` crates, i.e. through the
+//! `extern "C"` declarations of `blas-sys 0.7` and `lapack-sys 0.14`. Its
+//! dense-algebra traits (`clarabel::algebra::dense::blas::traits`) reference
+//! eleven routines, each in `f64` and `f32`. With the default feature
+//! `faer-provider`, this crate defines all of them as
+//! `#[no_mangle] pub unsafe extern "C" fn` with exactly those signatures:
+//!
+//! | symbols | operation | options supported |
+//! |---|---|---|
+//! | `dgemm_`, `sgemm_` | `C ← α·op(A)·op(B) + β·C` | `transa`, `transb` ∈ {N, T, C} |
+//! | `dgemv_`, `sgemv_` | `y ← α·op(A)·x + β·y` | `trans` ∈ {N, T, C}; any non-zero `incx`, `incy` (negative run backwards) |
+//! | `dsymv_`, `ssymv_` | `y ← α·A·x + β·y`, `A` symmetric | `uplo` ∈ {U, L}; any non-zero increments |
+//! | `dsyrk_`, `ssyrk_` | `C ← α·A·Aᵀ + β·C` or `α·Aᵀ·A + β·C` | `uplo` ∈ {U, L}, `trans` ∈ {N, T, C} |
+//! | `dsyr2k_`, `ssyr2k_` | `C ← α·(A·Bᵀ + B·Aᵀ) + β·C` or `α·(Aᵀ·B + Bᵀ·A) + β·C` | `uplo` ∈ {U, L}, `trans` ∈ {N, T, C} |
+//! | `dpotrf_`, `spotrf_` | Cholesky `A = Uᵀ·U` / `L·Lᵀ` in place | `uplo` ∈ {U, L} |
+//! | `dpotrs_`, `spotrs_` | solve `A·X = B` from the Cholesky factor | `uplo` ∈ {U, L} |
+//! | `dsyevr_`, `ssyevr_` | symmetric eigenvalues / eigenvectors | `jobz` ∈ {N, V}, `range` ∈ {A, V, I}, `uplo` ∈ {U, L}; `abstol` ignored |
+//! | `dgesdd_`, `sgesdd_` | SVD `A = U·S·Vᵀ` | `jobz` ∈ {A, S, N}; **`O` unsupported** (`info = -1`) |
+//! | `dgesvd_`, `sgesvd_` | SVD `A = U·S·Vᵀ` | `jobu`, `jobvt` ∈ {A, S, N} independently; **`O` unsupported** (`info = -1` / `-2`) |
+//! | `dgesv_`, `sgesv_` | solve `A·X = B` by LU with partial pivoting | — |
+//!
+//! Clarabel itself passes: `gemm` with N/T on either side, `syrk` with
+//! `uplo = U` and N or T, `syr2k` with `U`, `N`; `potrf`/`potrs` with `L`;
+//! `syevr` with `jobz` N or V, `range = A`, `uplo = U`; `gesdd`/`gesvd` with
+//! `S`; all LAPACK calls first as workspace queries.
+//!
+//! # Conventions
+//! - Column-major storage with leading dimensions (`lda ≥ max(1, rows)`),
+//!   32-bit `c_int` integers (LP64), characters case-insensitive, no hidden
+//!   Fortran string-length arguments (as `blas-sys`/`lapack-sys` declare).
+//! - Argument checks follow the reference BLAS/LAPACK order and numbering.
+//!   A LAPACK routine returns `info = -i` for a bad i-th argument, and also
+//!   for a valid LAPACK option this crate does not implement (never an
+//!   approximate answer). A BLAS routine (no `info`) leaves its output
+//!   untouched on a bad argument. In both cases nothing is printed and the
+//!   process is not stopped (unlike reference `xerbla`); the failure is
+//!   recorded for [`take_last_error`].
+//! - `beta = 0` overwrites the output without reading it (NaN/Inf in it are
+//!   discarded); `alpha = 0` or an empty inner dimension does not read
+//!   `A`/`B`/`x`; `syrk`/`syr2k`/`symv`/`potrf`/`potrs`/`syevr` never read or
+//!   write the other strict triangle.
+//! - `potrf`: `info = k > 0` when the leading minor of order `k` is not
+//!   positive definite (a NaN or infinite pivot counts as such).
+//! - `syevr`: eigenvalues ascending; `range = V` selects the half-open
+//!   interval `(vl, vu]`, `range = I` the 1-based indices `il..=iu`;
+//!   `isuppz` is filled (first/last non-zero row of each eigenvector, 1-based)
+//!   when all eigenvalues are wanted, as in LAPACK. `A` is left unmodified.
+//! - SVD: singular values descending, `A = U·diag(S)·Vᵀ`, `A` unmodified,
+//!   `iwork` of `gesdd` unused. `info = 1` if faer's iteration does not
+//!   converge (`syevr` likewise).
+//! - Workspace queries (`lwork = -1`, or `liwork = -1` for `syevr`) write
+//!   an `lwork` in `work[0]` (and `liwork` in `iwork[0]`) that is at least the
+//!   LAPACK minimum and large enough for faer's scratch, so a caller that
+//!   allocates what the query returns causes no heap allocation here. A
+//!   smaller (but LAPACK-valid) `lwork` still works, faer's scratch then
+//!   comes from the stack or the heap. `lwork` below the LAPACK minimum is an
+//!   argument error, as in LAPACK.
+//! - Everything runs sequentially (`faer::Par::Seq`). Panics never cross the
+//!   C ABI: an internal panic (a bug) is caught, a LAPACK routine then returns
+//!   `info = -1000`, a BLAS routine fills its output with NaN.
+//!
+//! # Linking
+//! Symbols in an rlib are only linked if the crate is part of the final
+//! link: a crate that needs them (here `lmi-core`) must mention this crate,
+//! e.g. `use blas_faer as _;`. With rust-lld (the default linker of the
+//! Linux toolchain this workspace uses) that is sufficient whatever the
+//! order of the archives. Linkers that pull archive members strictly in
+//! command-line order (GNU ld, `-fuse-ld=bfd`) may additionally need a call
+//! to [`link_all`] from the dependent crate, which references every symbol.
+//!
+//! # Features
+//! - `faer-provider` (default): export the symbols above.
+//! - `system-openblas`: export nothing and link the system's `libopenblas`
+//!   (which contains LAPACK) from `build.rs`. Takes precedence if both are
+//!   enabled. A user who has OpenBLAS installed enables it on `lmi-core`
+//!   (whose `faer-blas` feature is the default) with
+//!   `default-features = false, features = ["system-openblas"]` or the
+//!   equivalent `cargo --no-default-features --features system-openblas`.
+
+#[cfg(all(feature = "faer-provider", not(feature = "system-openblas")))]
+mod blas;
+#[cfg(all(feature = "faer-provider", not(feature = "system-openblas")))]
+mod exports;
+#[cfg(all(feature = "faer-provider", not(feature = "system-openblas")))]
+mod lapack;
+#[cfg(all(feature = "faer-provider", not(feature = "system-openblas")))]
+mod util;
+
+#[cfg(all(feature = "faer-provider", not(feature = "system-openblas")))]
+pub use exports::*;
+
+/// A failed call of one of the exported routines, as recorded for
+/// [`take_last_error`].
+#[cfg(all(feature = "faer-provider", not(feature = "system-openblas")))]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum Error {
+    /// The argument at 1-based `position` was invalid, or names an option
+    /// this crate does not implement (LAPACK's `info = -position`).
+    #[error("{routine}: argument {position} is invalid or names an unsupported option")]
+    BadArgument {
+        /// exported symbol name, e.g. `"dgesdd_"`
+        routine: &'static str,
+        /// 1-based argument position
+        position: i32,
+    },
+    /// An internal panic was caught at the C boundary (a bug in this crate or
+    /// in faer); LAPACK routines return `info = -1000`.
+    #[error("{routine}: internal failure (panic contained at the C boundary)")]
+    Internal {
+        /// exported symbol name
+        routine: &'static str,
+    },
+}
+
+/// Takes (and clears) the most recent failure recorded by an exported routine
+/// on the calling thread: a bad or unsupported argument, or a contained
+/// internal panic. Successful calls do not clear it.
+#[cfg(all(feature = "faer-provider", not(feature = "system-openblas")))]
+pub fn take_last_error() -> Option<Error> {
+    util::take()
+}

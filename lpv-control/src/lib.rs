@@ -2,4 +2,11 @@
 //! state-feedback controller, runtime control laws, baselines and the
 //! closed-loop simulator.
 
+pub mod baselines;
+pub mod error;
 pub mod gains;
+pub mod runtime;
+pub mod scenario;
+pub mod sim;
+
+pub use error::{Error, Result};

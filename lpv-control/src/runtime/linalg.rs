@@ -1,0 +1,192 @@
+//! Small dense kernels on row-major flat slices, used by the control step.
+//!
+//! Every function works in caller-provided storage and allocates nothing.
+//! Dimensions are the caller's responsibility (checked once at construction
+//! of the runtime models); the kernels index with `get`-free loops over the
+//! given sizes and never panic for consistent sizes.
+
+/// `out = Σ_j w[j] · mats[j]`, each matrix `len` entries long, stored back to back.
+#[inline]
+pub(crate) fn blend(out: &mut [f64], mats: &[f64], weights: &[f64], len: usize) {
+    out[..len].fill(0.0);
+    for (j, &w) in weights.iter().enumerate() {
+        if w == 0.0 {
+            continue;
+        }
+        let m = &mats[j * len..(j + 1) * len];
+        for (o, v) in out[..len].iter_mut().zip(m) {
+            *o += w * v;
+        }
+    }
+}
+
+/// `y = alpha · A x + beta · y` for `A` (`rows × cols`, row-major).
+#[inline]
+pub(crate) fn gemv(y: &mut [f64], alpha: f64, a: &[f64], rows: usize, cols: usize, x: &[f64], beta: f64) {
+    for i in 0..rows {
+        let row = &a[i * cols..(i + 1) * cols];
+        let mut s = 0.0;
+        for (r, v) in row.iter().zip(&x[..cols]) {
+            s += r * v;
+        }
+        y[i] = alpha * s + if beta == 0.0 { 0.0 } else { beta * y[i] };
+    }
+}
+
+/// `y = alpha · Aᵀ x + beta · y` for `A` (`rows × cols`, row-major); `y` has `cols` entries.
+#[inline]
+pub(crate) fn gemv_t(y: &mut [f64], alpha: f64, a: &[f64], rows: usize, cols: usize, x: &[f64], beta: f64) {
+    for j in 0..cols {
+        y[j] = if beta == 0.0 { 0.0 } else { beta * y[j] };
+    }
+    for i in 0..rows {
+        let xi = alpha * x[i];
+        if xi == 0.0 {
+            continue;
+        }
+        let row = &a[i * cols..(i + 1) * cols];
+        for (yj, r) in y[..cols].iter_mut().zip(row) {
+            *yj += xi * r;
+        }
+    }
+}
+
+/// `C = Aᵀ A` for `A` (`rows × cols`); `C` is `cols × cols`.
+#[inline]
+pub(crate) fn gram(c: &mut [f64], a: &[f64], rows: usize, cols: usize) {
+    for i in 0..cols {
+        for j in 0..=i {
+            let mut s = 0.0;
+            for r in 0..rows {
+                s += a[r * cols + i] * a[r * cols + j];
+            }
+            c[i * cols + j] = s;
+            c[j * cols + i] = s;
+        }
+    }
+}
+
+/// In-place Cholesky `A = L Lᵀ` of an `n × n` symmetric matrix (lower
+/// triangle overwritten by `L`). Returns `false` if a pivot is not positive
+/// and finite (then `A` is left partially factored).
+#[inline]
+pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = s / d;
+        }
+    }
+    true
+}
+
+/// Solves `L Lᵀ x = b` in place (`b ← x`) with the factor from [`cholesky`].
+#[inline]
+pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i * n + k] * b[k];
+        }
+        b[i] = s / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[k * n + i] * b[k];
+        }
+        b[i] = s / l[i * n + i];
+    }
+}
+
+/// `C = A B` with `A` (`m × k`), `B` (`k × n`), row-major; `C` is `m × n`.
+#[inline]
+pub(crate) fn matmul(c: &mut [f64], a: &[f64], b: &[f64], m: usize, k: usize, n: usize) {
+    for i in 0..m {
+        for j in 0..n {
+            let mut s = 0.0;
+            for p in 0..k {
+                s += a[i * k + p] * b[p * n + j];
+            }
+            c[i * n + j] = s;
+        }
+    }
+}
+
+/// `C = A Bᵀ` with `A` (`m × k`), `B` (`n × k`), row-major; `C` is `m × n`.
+#[inline]
+pub(crate) fn matmul_bt(c: &mut [f64], a: &[f64], b: &[f64], m: usize, k: usize, n: usize) {
+    for i in 0..m {
+        for j in 0..n {
+            let mut s = 0.0;
+            for p in 0..k {
+                s += a[i * k + p] * b[j * k + p];
+            }
+            c[i * n + j] = s;
+        }
+    }
+}
+
+/// Whether every entry is finite.
+#[inline]
+pub(crate) fn all_finite(x: &[f64]) -> bool {
+    x.iter().all(|v| v.is_finite())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DMatrix;
+
+    #[test]
+    fn kernels_match_nalgebra() {
+        let a = DMatrix::from_fn(3, 2, |i, j| (i * 2 + j) as f64 * 0.7 - 1.1);
+        let b = DMatrix::from_fn(2, 4, |i, j| (i + 3 * j) as f64 * 0.3 + 0.2);
+        let flat = |m: &DMatrix<f64>| -> Vec<f64> {
+            (0..m.nrows()).flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)])).collect()
+        };
+        let (fa, fb) = (flat(&a), flat(&b));
+        let mut c = vec![0.0; 12];
+        matmul(&mut c, &fa, &fb, 3, 2, 4);
+        assert!(c.iter().zip(flat(&(&a * &b))).all(|(x, y)| (x - y).abs() < 1e-14));
+        let bt = b.transpose();
+        matmul_bt(&mut c, &fa, &flat(&bt), 3, 2, 4);
+        assert!(c.iter().zip(flat(&(&a * &b))).all(|(x, y)| (x - y).abs() < 1e-14));
+        let x = [0.5, -2.0];
+        let mut y = [1.0; 3];
+        gemv(&mut y, 2.0, &fa, 3, 2, &x, 0.5);
+        let want = &a * nalgebra::DVector::from_row_slice(&x) * 2.0 + nalgebra::DVector::from_element(3, 0.5);
+        assert!(y.iter().zip(want.iter()).all(|(p, q)| (p - q).abs() < 1e-14));
+        let mut yt = [3.0; 2];
+        gemv_t(&mut yt, -1.0, &fa, 3, 2, &[1.0, 2.0, 3.0], 1.0);
+        let want = a.transpose() * nalgebra::DVector::from_row_slice(&[1.0, 2.0, 3.0]) * -1.0
+            + nalgebra::DVector::from_element(2, 3.0);
+        assert!(yt.iter().zip(want.iter()).all(|(p, q)| (p - q).abs() < 1e-14));
+        let mut g = [0.0; 4];
+        gram(&mut g, &fa, 3, 2);
+        let want = a.transpose() * &a;
+        assert!(g.iter().zip(flat(&want)).all(|(p, q)| (p - q).abs() < 1e-12));
+        assert!(cholesky(&mut g, 2));
+        let mut rhs = [1.0, -1.0];
+        cholesky_solve(&g, 2, &mut rhs);
+        let sol = want.clone().lu().solve(&nalgebra::DVector::from_row_slice(&[1.0, -1.0])).unwrap();
+        assert!((rhs[0] - sol[0]).abs() < 1e-10 && (rhs[1] - sol[1]).abs() < 1e-10);
+        let mut bad = [1.0, 2.0, 2.0, 1.0];
+        assert!(!cholesky(&mut bad, 2));
+        let mut out = [0.0; 2];
+        blend(&mut out, &[1.0, 2.0, 10.0, 20.0], &[0.25, 0.75], 2);
+        assert_eq!(out, [7.75, 15.5]);
+    }
+}

@@ -1,0 +1,743 @@
+//! The run-time control step: what the robot executes every `Ts`.
+//!
+//! Split as in Pinocchio (and `robot-urdf`): a [`RuntimeModel`] holds the
+//! constant data (the gain set's matrices flattened, the polytopes, the
+//! torque limits, a prototype of the scheduling function), a [`RuntimeData`]
+//! holds the workspace and the observer/controller state, and free functions
+//! do the work. After [`RuntimeData::new`] nothing allocates, and no function
+//! here panics on any input: bad measurements are flagged in [`StepFlags`].
+//!
+//! One complete step, [`step`] (Fig. 3 of the paper):
+//!
+//! 1. **RUIO** (Eq. 16): `x̂(k) = z(k) − E(μ) y(k)` with `E(μ) = Σ μ_n E_n`
+//!    (per-vertex `E_n`, see `paper-notes.md`, "RUIO"). The weights μ come
+//!    from Φ at the *estimated* state: a first estimate with the previous
+//!    weights, `x̂⁰ = z − E(μ(k−1)) y`, gives `Φ(x̂⁰)` and `μ(k)`, and
+//!    `x̂(k) = z − E(μ(k)) y` (one evaluation of Φ per step).
+//! 2. **Gravity**: `G(q̂(k))` from `robot-urdf` (through the scheduler's model
+//!    workspace). We store the paper's `ĝ` of Eq. (27) as the gravity *effect*
+//!    on the joints, `ĝ = −G(q̂)` (the `𝔤` of Eq. 3 expressed as a torque),
+//!    so that `τ̂_F + ĝ` is the total torque the disturbances exert and
+//!    Eq. (27) `τ = u_c − (τ̂_F + ĝ)` compensates both.
+//! 3. **Disturbance observer** (Eq. 13 with the sign of `paper-notes.md`):
+//!    `τ̂_F(k−1) = B(μ(k−1))† [x̂(k) − A(μ(k−1)) x̂(k−1) − B(μ(k−1)) u(k−1)] + G(q̂(k−1))`.
+//!    The LPV model (Eq. 5) omits gravity (Sec. 2.4), so the residual is
+//!    `B (τ_F − G)`; adding `G(q̂(k−1))` back keeps gravity out of `τ̂_F`
+//!    (otherwise Eq. 27 would compensate it twice). `B†` is the
+//!    least-squares pseudo-inverse `(BᵀB)⁻¹Bᵀ`; `u(k−1)` is the torque that
+//!    was actually applied (after saturation). One-step predictor:
+//!    `τ̂_F(k) = τ̂_F(k−1)`.
+//! 4. **Shifting law**: `ψ_i = (ū_i² − [τ̂_F + ĝ]_i²)/ū_i²` (Eq. 30), clamped
+//!    to `[0, 1]` (flagged when clamped), weights ν over the Ψ box (Eq. 10
+//!    order), `u_c = −Σ_n μ_n Σ_m ν_m K_{n,m} x̂ + Σ_n μ_n Σ_m ν_m S_{n,m} q_r`
+//!    (Eqs. 23, 24, 28, Remark 6).
+//! 5. **Active compensation** `τ = u_c − (τ̂_F + ĝ)` (Eq. 27) and saturation
+//!    `|τ_i| ≤ ū_i` (Eq. 29), flagged per joint.
+//! 6. **RUIO update** `z(k+1) = Σ μ_n [N_n z + G_n u + L_n y]` (Eq. 16a) with
+//!    the applied `u(k)`.
+//!
+//! # Bad data
+//! A measurement vector with a NaN or an infinity (or of the wrong length)
+//! raises [`StepFlags::FAULT`]: the last estimate `x̂`, `τ̂_F` and μ are held,
+//! `z` is frozen, the law runs on the held estimate (so the torque is finite
+//! and within its limits), and the disturbance observer is paused. On the
+//! first good measurement the RUIO is re-initialised at the held estimate
+//! with its measured components replaced by the measurement
+//! (`x̂ = x̂_held + C⁺ (y − C x̂_held)`, `z = x̂ + E(μ) y`), flagged
+//! [`StepFlags::RECOVERED`]; the disturbance observer resumes one step later,
+//! when it again has two consecutive estimates. A non-finite reference holds
+//! the last good one (and flags a fault). Φ or Ψ outside its box is clamped
+//! to the box by the weights ([`StepFlags::PHI_CLAMPED`], [`StepFlags::PSI_CLAMPED`]).
+
+pub(crate) mod linalg;
+pub mod reference_gains;
+
+use crate::error::{Error, Result};
+use crate::gains::{GainSet, Rows};
+use linalg::*;
+use lpv_model::{LpvModel, Polytope, Scheduler};
+
+/// Status bits of one control step (a small bitflags-like set).
+///
+/// Bits 0–4 are events, bits `32 + i` say that joint `i`'s torque was
+/// saturated (Eq. 29); at most 32 joints are supported.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub struct StepFlags(u64);
+
+impl StepFlags {
+    /// No flag.
+    pub const EMPTY: StepFlags = StepFlags(0);
+    /// A measurement (or reference) was NaN/∞: the last estimate was held.
+    pub const FAULT: StepFlags = StepFlags(1);
+    /// Φ was outside the scheduling polytope and was clamped to it.
+    pub const PHI_CLAMPED: StepFlags = StepFlags(1 << 1);
+    /// Some ψ_i of Eq. (30) was outside `[0, 1]` (or NaN) and was clamped.
+    pub const PSI_CLAMPED: StepFlags = StepFlags(1 << 2);
+    /// First good step after a fault: the estimator was re-initialised.
+    pub const RECOVERED: StepFlags = StepFlags(1 << 3);
+    /// (Simulator) a joint hit its position limit during the period.
+    pub const HARD_STOP: StepFlags = StepFlags(1 << 4);
+    const SAT_SHIFT: u32 = 32;
+    /// Most joints whose saturation bits fit.
+    pub const MAX_JOINTS: usize = 32;
+
+    /// The raw bits.
+    pub fn bits(self) -> u64 {
+        self.0
+    }
+    /// From raw bits.
+    pub fn from_bits(bits: u64) -> StepFlags {
+        StepFlags(bits)
+    }
+    /// Whether every bit of `other` is set.
+    pub fn contains(self, other: StepFlags) -> bool {
+        self.0 & other.0 == other.0
+    }
+    /// Sets the bits of `other`.
+    pub fn insert(&mut self, other: StepFlags) {
+        self.0 |= other.0;
+    }
+    /// Clears every bit.
+    pub fn clear(&mut self) {
+        self.0 = 0;
+    }
+    /// The saturation bit of joint `i`.
+    pub fn saturated_joint(i: usize) -> StepFlags {
+        if i < Self::MAX_JOINTS {
+            StepFlags(1 << (Self::SAT_SHIFT + i as u32))
+        } else {
+            StepFlags(0)
+        }
+    }
+    /// Whether joint `i` was saturated.
+    pub fn saturated(self, i: usize) -> bool {
+        i < Self::MAX_JOINTS && self.contains(Self::saturated_joint(i))
+    }
+    /// Whether any joint was saturated.
+    pub fn any_saturated(self) -> bool {
+        self.0 >> Self::SAT_SHIFT != 0
+    }
+    /// Whether a fault was flagged.
+    pub fn fault(self) -> bool {
+        self.contains(Self::FAULT)
+    }
+}
+
+/// Which state-feedback law the runtime applies.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ControlLaw {
+    /// The shifting controller `K[n][m]`, `S[n][m]` with weights ν(Ψ) (Eq. 28).
+    Shifting,
+    /// A static controller of the gain set (`fast`, `slow`; Sec. 6.2.3), by name.
+    Static(String),
+}
+
+/// Constant data of the complete scheme: gains, plant vertices, polytopes,
+/// limits. Build once with [`RuntimeModel::new`].
+#[derive(Debug, Clone)]
+pub struct RuntimeModel {
+    /// Number of joints N.
+    pub n_joints: usize,
+    /// State dimension `n_x = 2N`.
+    pub nx: usize,
+    /// Measured outputs `n_y`.
+    pub ny: usize,
+    /// Inputs `n_u = N`.
+    pub nu: usize,
+    /// Regulated outputs `n_r` (length of `q_r`).
+    pub nr: usize,
+    /// Scheduling vertices `2^nΦ`.
+    pub n_vert: usize,
+    /// Shifting vertices of the active law (`2^nΨ`, or 1 for a static law).
+    pub n_shift: usize,
+    /// Sampling time, s.
+    pub ts: f64,
+    /// Symmetric torque limits ū, N·m.
+    pub u_max: Vec<f64>,
+    /// The active law.
+    pub law: ControlLaw,
+    pub(crate) a: Vec<f64>,
+    pub(crate) b: Vec<f64>,
+    pub(crate) c: Vec<f64>,
+    pub(crate) c_pinv: Vec<f64>,
+    pub(crate) e: Vec<f64>,
+    pub(crate) n_obs: Vec<f64>,
+    pub(crate) g_obs: Vec<f64>,
+    pub(crate) l_obs: Vec<f64>,
+    pub(crate) k: Vec<f64>,
+    pub(crate) s: Vec<f64>,
+    pub(crate) phi_poly: Polytope,
+    pub(crate) psi_poly: Polytope,
+    pub(crate) scheduler: Scheduler,
+}
+
+fn flatten(what: &str, m: &Rows, rows: usize, cols: usize, out: &mut Vec<f64>) -> Result<()> {
+    if m.len() != rows || m.iter().any(|r| r.len() != cols) {
+        return Err(Error::GainSet {
+            what: format!(
+                "{what} is {}×{}, expected {rows}×{cols}",
+                m.len(),
+                m.first().map_or(0, Vec::len)
+            ),
+        });
+    }
+    for (i, r) in m.iter().enumerate() {
+        for (j, v) in r.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(Error::GainSet { what: format!("{what}[{i}][{j}] = {v} is not finite") });
+            }
+            out.push(*v);
+        }
+    }
+    Ok(())
+}
+
+impl RuntimeModel {
+    /// Builds the runtime model from a gain set and the scheduling function Φ(q, q̇)
+    /// of the LPV model the gains were designed for. `law` selects the shifting
+    /// controller or a static one by name. Every matrix is checked for shape
+    /// and finiteness; the scheduler must have as many parameters as the gain
+    /// set's scheduling polytope.
+    pub fn new(gains: &GainSet, scheduler: Scheduler, law: ControlLaw) -> Result<RuntimeModel> {
+        let p = &gains.plant;
+        let n = scheduler.n_joints();
+        let nx = 2 * n;
+        let nu = p.b.first().and_then(|b| b.first()).map_or(0, Vec::len);
+        let ny = p.c.len();
+        let nr = p.c_r.len();
+        if n == 0 || n > StepFlags::MAX_JOINTS {
+            return Err(Error::Invalid {
+                what: "number of joints".into(),
+                message: format!("{n} (supported: 1..={})", StepFlags::MAX_JOINTS),
+            });
+        }
+        if nu != n {
+            return Err(Error::Dimension { what: "inputs of the gain set's B (one torque per joint)".into(), expected: n, got: nu });
+        }
+        let n_phi = p.scheduling.names.len();
+        if p.scheduling.min.len() != n_phi || p.scheduling.max.len() != n_phi {
+            return Err(Error::GainSet { what: "scheduling polytope bounds do not match its names".into() });
+        }
+        if scheduler.n_params() != n_phi {
+            return Err(Error::Dimension {
+                what: "scheduling parameters (LPV model vs gain set)".into(),
+                expected: n_phi,
+                got: scheduler.n_params(),
+            });
+        }
+        let phi_poly = Polytope::new(p.scheduling.min.clone(), p.scheduling.max.clone())?;
+        let n_vert = phi_poly.n_vertices();
+        let count = |what: &str, got: usize| -> Result<()> {
+            if got != n_vert {
+                Err(Error::GainSet { what: format!("{what} has {got} vertex matrices, the polytope has {n_vert} vertices") })
+            } else {
+                Ok(())
+            }
+        };
+        count("plant.a", p.a.len())?;
+        count("plant.b", p.b.len())?;
+        let o = &gains.observer;
+        count("observer.e", o.e.len())?;
+        count("observer.n", o.n.len())?;
+        count("observer.g", o.g.len())?;
+        count("observer.l", o.l.len())?;
+        if p.torque_limits.len() != n || p.torque_limits.iter().any(|u| !(u.is_finite() && *u > 0.0)) {
+            return Err(Error::GainSet { what: format!("plant.torque_limits must be {n} positive numbers, got {:?}", p.torque_limits) });
+        }
+        if !(p.ts.is_finite() && p.ts > 0.0) {
+            return Err(Error::GainSet { what: format!("plant.ts = {} is not a positive sampling time", p.ts) });
+        }
+        let (mut a, mut b, mut c, mut e, mut n_obs, mut g_obs, mut l_obs) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for v in 0..n_vert {
+            flatten(&format!("plant.a[{v}]"), &p.a[v], nx, nx, &mut a)?;
+            flatten(&format!("plant.b[{v}]"), &p.b[v], nx, nu, &mut b)?;
+            flatten(&format!("observer.e[{v}]"), &o.e[v], nx, ny, &mut e)?;
+            flatten(&format!("observer.n[{v}]"), &o.n[v], nx, nx, &mut n_obs)?;
+            flatten(&format!("observer.g[{v}]"), &o.g[v], nx, nu, &mut g_obs)?;
+            flatten(&format!("observer.l[{v}]"), &o.l[v], nx, ny, &mut l_obs)?;
+        }
+        flatten("plant.c", &p.c, ny, nx, &mut c)?;
+        let mut c_r = Vec::new();
+        flatten("plant.c_r", &p.c_r, nr, nx, &mut c_r)?;
+        // C⁺ = Cᵀ (C Cᵀ)⁻¹ (C has full row rank for a sensible output map).
+        let cm = nalgebra::DMatrix::from_row_slice(ny, nx, &c);
+        let cct = &cm * cm.transpose();
+        let inv = cct.clone().try_inverse().ok_or_else(|| Error::GainSet {
+            what: "plant.c does not have full row rank (C Cᵀ is singular)".into(),
+        })?;
+        let pinv = cm.transpose() * inv;
+        let c_pinv: Vec<f64> = (0..nx).flat_map(|i| (0..ny).map(move |j| (i, j))).map(|(i, j)| pinv[(i, j)]).collect();
+
+        let (k, s, n_shift, psi_poly) = match &law {
+            ControlLaw::Shifting => {
+                let cg = &gains.controller;
+                let n_psi = cg.shifting.names.len();
+                if n_psi != n {
+                    return Err(Error::GainSet {
+                        what: format!("controller.shifting has {n_psi} parameters, expected one per joint ({n}, Eq. 30)"),
+                    });
+                }
+                let psi_poly = Polytope::new(cg.shifting.min.clone(), cg.shifting.max.clone())?;
+                let n_shift = psi_poly.n_vertices();
+                count("controller.k", cg.k.len())?;
+                count("controller.s", cg.s.len())?;
+                let (mut k, mut s) = (Vec::new(), Vec::new());
+                for v in 0..n_vert {
+                    if cg.k[v].len() != n_shift || cg.s[v].len() != n_shift {
+                        return Err(Error::GainSet {
+                            what: format!("controller.k[{v}] / s[{v}] need {n_shift} shifting vertices"),
+                        });
+                    }
+                    for m in 0..n_shift {
+                        flatten(&format!("controller.k[{v}][{m}]"), &cg.k[v][m], nu, nx, &mut k)?;
+                        flatten(&format!("controller.s[{v}][{m}]"), &cg.s[v][m], nu, nr, &mut s)?;
+                    }
+                }
+                (k, s, n_shift, psi_poly)
+            }
+            ControlLaw::Static(name) => {
+                let sc = gains.static_controllers.iter().find(|c| &c.name == name).ok_or_else(|| Error::GainSet {
+                    what: format!(
+                        "no static controller named `{name}` (available: {})",
+                        gains.static_controllers.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
+                    ),
+                })?;
+                count(&format!("static controller `{name}` k"), sc.k.len())?;
+                count(&format!("static controller `{name}` s"), sc.s.len())?;
+                let (mut k, mut s) = (Vec::new(), Vec::new());
+                for v in 0..n_vert {
+                    flatten(&format!("static `{name}` k[{v}]"), &sc.k[v], nu, nx, &mut k)?;
+                    flatten(&format!("static `{name}` s[{v}]"), &sc.s[v], nu, nr, &mut s)?;
+                }
+                // ψ is still computed (and logged) on the unit box; ν = [1].
+                (k, s, 1, Polytope::unit(n)?)
+            }
+        };
+        Ok(RuntimeModel {
+            n_joints: n,
+            nx,
+            ny,
+            nu,
+            nr,
+            n_vert,
+            n_shift,
+            ts: p.ts,
+            u_max: p.torque_limits.clone(),
+            law,
+            a,
+            b,
+            c,
+            c_pinv,
+            e,
+            n_obs,
+            g_obs,
+            l_obs,
+            k,
+            s,
+            phi_poly,
+            psi_poly,
+            scheduler,
+        })
+    }
+
+    /// [`RuntimeModel::new`] with the scheduler of `lpv`.
+    pub fn from_lpv(gains: &GainSet, lpv: &LpvModel, law: ControlLaw) -> Result<RuntimeModel> {
+        Self::new(gains, lpv.scheduler(), law)
+    }
+
+    /// The measured-output matrix `C` (row-major, `n_y × n_x`).
+    pub fn c(&self) -> &[f64] {
+        &self.c
+    }
+
+    /// Number of shifting parameters (= joints).
+    pub fn n_psi(&self) -> usize {
+        self.psi_poly.n_params()
+    }
+
+    /// Number of ν weights logged (`2^N` for both laws: for a static law all
+    /// weight is reported on the law's single region, entry 0).
+    pub fn n_nu(&self) -> usize {
+        self.n_shift
+    }
+}
+
+/// Workspace and state of the complete scheme (observer state `z`, last
+/// estimate, last input, disturbance estimate, and scratch). Every buffer is
+/// allocated here, once.
+#[derive(Debug, Clone)]
+pub struct RuntimeData {
+    scheduler: Scheduler,
+    /// RUIO state `z(k)` (Eq. 16).
+    pub z: Vec<f64>,
+    /// State estimate `x̂(k) = [q̇̂; q̂]`.
+    pub x_hat: Vec<f64>,
+    /// Previous estimate `x̂(k−1)`.
+    pub x_hat_prev: Vec<f64>,
+    /// Previous applied torque `u(k−1)`, N·m.
+    pub u_prev: Vec<f64>,
+    /// Scheduling parameters Φ at the estimate.
+    pub phi: Vec<f64>,
+    /// Polytopic weights μ(Φ(k)).
+    pub mu: Vec<f64>,
+    /// Weights μ(Φ(k−1)).
+    pub mu_prev: Vec<f64>,
+    /// Disturbance torque estimate `τ̂_F(k)`, N·m (Eq. 13, one-step predictor).
+    pub tau_f_hat: Vec<f64>,
+    /// Gravity effect `ĝ(k) = −G(q̂(k))`, N·m (the 𝔤 of Eqs. 3 and 27).
+    pub g_hat: Vec<f64>,
+    /// Shifting variables ψ (Eq. 30), after clamping.
+    pub psi: Vec<f64>,
+    /// Shifting weights ν(Ψ).
+    pub nu_w: Vec<f64>,
+    /// State-feedback part `u_c` (Eq. 24 / 28), N·m.
+    pub u_c: Vec<f64>,
+    /// Commanded (saturated) torque τ(k), N·m (Eqs. 27, 29).
+    pub tau: Vec<f64>,
+    /// Flags of the last step.
+    pub flags: StepFlags,
+    /// Last good reference.
+    pub q_r_last: Vec<f64>,
+    grav_prev: Vec<f64>,
+    grav: Vec<f64>,
+    valid_prev: bool,
+    faulted: bool,
+    // scratch
+    m_xy: Vec<f64>,
+    m_xx: Vec<f64>,
+    m_xu: Vec<f64>,
+    m_ux: Vec<f64>,
+    m_ur: Vec<f64>,
+    m_uu: Vec<f64>,
+    v_x: Vec<f64>,
+    v_x2: Vec<f64>,
+    v_y: Vec<f64>,
+    v_u: Vec<f64>,
+    w_mn: Vec<f64>,
+}
+
+impl RuntimeData {
+    /// A workspace for `model`, at the zero state (call [`reset`] to start
+    /// from another initial estimate).
+    pub fn new(model: &RuntimeModel) -> RuntimeData {
+        let (nx, ny, nu, nr) = (model.nx, model.ny, model.nu, model.nr);
+        let mut d = RuntimeData {
+            scheduler: model.scheduler.clone(),
+            z: vec![0.0; nx],
+            x_hat: vec![0.0; nx],
+            x_hat_prev: vec![0.0; nx],
+            u_prev: vec![0.0; nu],
+            phi: vec![0.0; model.phi_poly.n_params()],
+            mu: vec![0.0; model.n_vert],
+            mu_prev: vec![0.0; model.n_vert],
+            tau_f_hat: vec![0.0; nu],
+            g_hat: vec![0.0; nu],
+            psi: vec![1.0; model.n_psi()],
+            nu_w: vec![0.0; model.n_shift],
+            u_c: vec![0.0; nu],
+            tau: vec![0.0; nu],
+            flags: StepFlags::EMPTY,
+            q_r_last: vec![0.0; nr],
+            grav_prev: vec![0.0; nu],
+            grav: vec![0.0; nu],
+            valid_prev: false,
+            faulted: false,
+            m_xy: vec![0.0; nx * ny],
+            m_xx: vec![0.0; nx * nx],
+            m_xu: vec![0.0; nx * nu],
+            m_ux: vec![0.0; nu * nx],
+            m_ur: vec![0.0; nu * nr],
+            m_uu: vec![0.0; nu * nu],
+            v_x: vec![0.0; nx],
+            v_x2: vec![0.0; nx],
+            v_y: vec![0.0; ny],
+            v_u: vec![0.0; nu],
+            w_mn: vec![0.0; model.n_vert * model.n_shift],
+        };
+        let x0 = vec![0.0; nx];
+        reset(model, &mut d, &x0);
+        d
+    }
+
+    /// The scheduler workspace (Φ and gravity evaluation).
+    pub fn scheduler_mut(&mut self) -> &mut Scheduler {
+        &mut self.scheduler
+    }
+}
+
+/// Computes μ(Φ(x)) into `mu`; returns whether Φ was clamped. On a scheduler
+/// error (cannot happen for a consistent model) the weights are left as they
+/// were and the step is flagged as clamped.
+fn weights_at(model: &RuntimeModel, sched: &mut Scheduler, phi: &mut [f64], mu: &mut [f64], x: &[f64]) -> bool {
+    if sched.scheduling_state(x, phi).is_err() {
+        return true;
+    }
+    match model.phi_poly.weights(phi, mu) {
+        Ok(f) => !f.is_clean(),
+        Err(_) => true,
+    }
+}
+
+/// Gravity torque `G(q)` at the position part of `x` into `g`; on failure
+/// (cannot happen for a consistent model) `g` is left unchanged.
+fn gravity_at(model: &RuntimeModel, sched: &mut Scheduler, x: &[f64], g: &mut [f64]) {
+    let n = model.n_joints;
+    let _ = sched.model_eval().gravity_torque(&x[n..2 * n], g);
+}
+
+/// Re-initialises the estimator at the estimate `x0` (`n_x` entries; a
+/// wrong-length or non-finite `x0` is replaced by zero): `x̂ = x0`,
+/// `z = x0 + E(μ(x0)) C x0` (consistent with a measurement `y = C x0`),
+/// `τ̂_F = 0`, `u(k−1) = 0`, no previous estimate for the disturbance
+/// observer. Does not allocate.
+pub fn reset(model: &RuntimeModel, data: &mut RuntimeData, x0: &[f64]) {
+    let (nx, ny) = (model.nx, model.ny);
+    if x0.len() == nx && all_finite(x0) {
+        data.x_hat.copy_from_slice(x0);
+    } else {
+        data.x_hat.fill(0.0);
+    }
+    data.x_hat_prev.copy_from_slice(&data.x_hat);
+    let clamped = weights_at(model, &mut data.scheduler, &mut data.phi, &mut data.mu, &data.x_hat);
+    if clamped && data.mu.iter().sum::<f64>() == 0.0 {
+        data.mu.fill(1.0 / model.n_vert as f64);
+    }
+    data.mu_prev.copy_from_slice(&data.mu);
+    gemv(&mut data.v_y, 1.0, &model.c, ny, nx, &data.x_hat, 0.0);
+    blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
+    data.z.copy_from_slice(&data.x_hat);
+    gemv(&mut data.z, 1.0, &data.m_xy, nx, ny, &data.v_y, 1.0);
+    data.u_prev.fill(0.0);
+    data.tau.fill(0.0);
+    data.u_c.fill(0.0);
+    data.tau_f_hat.fill(0.0);
+    gravity_at(model, &mut data.scheduler, &data.x_hat, &mut data.grav);
+    data.grav_prev.copy_from_slice(&data.grav);
+    for (g, v) in data.g_hat.iter_mut().zip(&data.grav) {
+        *g = -v;
+    }
+    data.psi.fill(1.0);
+    data.nu_w.fill(0.0);
+    data.valid_prev = false;
+    data.faulted = false;
+    data.flags = StepFlags::EMPTY;
+}
+
+/// Steps 1–3: RUIO output, weights μ, gravity and the disturbance observer,
+/// for the measurement `y(k)`. Sets `data.x_hat`, `mu`, `phi`, `g_hat`,
+/// `tau_f_hat` and the fault/clamp flags (the flags are cleared first).
+pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
+    let (nx, ny, nu) = (model.nx, model.ny, model.nu);
+    data.flags.clear();
+    if y.len() != ny || !all_finite(y) {
+        data.flags.insert(StepFlags::FAULT);
+        data.faulted = true;
+        data.valid_prev = false;
+        return;
+    }
+    if data.faulted {
+        // Re-initialise at the held estimate with the measured part replaced.
+        gemv(&mut data.v_y, -1.0, &model.c, ny, nx, &data.x_hat, 0.0);
+        for (r, yi) in data.v_y.iter_mut().zip(y) {
+            *r += yi;
+        }
+        gemv(&mut data.x_hat, 1.0, &model.c_pinv, nx, ny, &data.v_y, 1.0);
+        if weights_at(model, &mut data.scheduler, &mut data.phi, &mut data.mu, &data.x_hat) {
+            data.flags.insert(StepFlags::PHI_CLAMPED);
+        }
+        blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
+        data.z.copy_from_slice(&data.x_hat);
+        gemv(&mut data.z, 1.0, &data.m_xy, nx, ny, y, 1.0);
+        data.faulted = false;
+        data.flags.insert(StepFlags::RECOVERED);
+    } else {
+        // x̂⁰ = z − E(μ(k−1)) y  →  μ(Φ(x̂⁰))  →  x̂ = z − E(μ(k)) y.
+        blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
+        data.v_x.copy_from_slice(&data.z);
+        gemv(&mut data.v_x, -1.0, &data.m_xy, nx, ny, y, 1.0);
+        if weights_at(model, &mut data.scheduler, &mut data.phi, &mut data.mu, &data.v_x) {
+            data.flags.insert(StepFlags::PHI_CLAMPED);
+        }
+        blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
+        data.v_x.copy_from_slice(&data.z);
+        gemv(&mut data.v_x, -1.0, &data.m_xy, nx, ny, y, 1.0);
+        if all_finite(&data.v_x) {
+            data.x_hat.copy_from_slice(&data.v_x);
+        } else {
+            // Defensive: an observer blow-up is treated like a bad measurement.
+            data.flags.insert(StepFlags::FAULT);
+            data.faulted = true;
+            data.valid_prev = false;
+            data.mu.copy_from_slice(&data.mu_prev);
+            return;
+        }
+    }
+    // Gravity at the new estimate.
+    gravity_at(model, &mut data.scheduler, &data.x_hat, &mut data.grav);
+    for (g, v) in data.g_hat.iter_mut().zip(&data.grav) {
+        *g = -v;
+    }
+    // Disturbance observer (Eq. 13), needs x̂(k−1), u(k−1) of a good step.
+    if data.valid_prev {
+        // r = x̂(k) − A(μ(k−1)) x̂(k−1) − B(μ(k−1)) u(k−1)
+        blend(&mut data.m_xx, &model.a, &data.mu_prev, nx * nx);
+        blend(&mut data.m_xu, &model.b, &data.mu_prev, nx * nu);
+        data.v_x2.copy_from_slice(&data.x_hat);
+        gemv(&mut data.v_x2, -1.0, &data.m_xx, nx, nx, &data.x_hat_prev, 1.0);
+        gemv(&mut data.v_x2, -1.0, &data.m_xu, nx, nu, &data.u_prev, 1.0);
+        // τ̂ = (BᵀB)⁻¹ Bᵀ r + G(q̂(k−1))
+        gram(&mut data.m_uu, &data.m_xu, nx, nu);
+        gemv_t(&mut data.v_u, 1.0, &data.m_xu, nx, nu, &data.v_x2, 0.0);
+        if cholesky(&mut data.m_uu, nu) {
+            cholesky_solve(&data.m_uu, nu, &mut data.v_u);
+            if all_finite(&data.v_u) {
+                for i in 0..nu {
+                    data.tau_f_hat[i] = data.v_u[i] + data.grav_prev[i];
+                }
+            }
+        }
+    }
+}
+
+/// Steps 4–5 for the shifting (or static) law: ψ, ν, `u_c`, compensation and
+/// saturation. Uses `data.x_hat`, `mu`, `tau_f_hat`, `g_hat` (from
+/// [`estimate`] or another estimator) and the reference `q_r` (rad, `n_r`).
+pub fn shifting_law(model: &RuntimeModel, data: &mut RuntimeData, q_r: &[f64]) {
+    let (nx, nu, nr) = (model.nx, model.nu, model.nr);
+    if q_r.len() == nr && all_finite(q_r) {
+        data.q_r_last.copy_from_slice(q_r);
+    } else {
+        data.flags.insert(StepFlags::FAULT);
+    }
+    shifting_weights(model, data);
+    // w_{n,m} = μ_n ν_m; K̄ = Σ w K_{n,m}, S̄ = Σ w S_{n,m}.
+    for n in 0..model.n_vert {
+        for m in 0..model.n_shift {
+            data.w_mn[n * model.n_shift + m] = data.mu[n] * data.nu_w[m];
+        }
+    }
+    blend(&mut data.m_ux, &model.k, &data.w_mn, nu * nx);
+    blend(&mut data.m_ur, &model.s, &data.w_mn, nu * nr);
+    gemv(&mut data.u_c, -1.0, &data.m_ux, nu, nx, &data.x_hat, 0.0);
+    gemv(&mut data.u_c, 1.0, &data.m_ur, nu, nr, &data.q_r_last, 1.0);
+    compensate_and_saturate(model, data);
+}
+
+/// ψ (Eq. 30) and ν; for a static law ν = [1].
+fn shifting_weights(model: &RuntimeModel, data: &mut RuntimeData) {
+    let mut clamped = false;
+    for i in 0..model.n_psi() {
+        let u2 = model.u_max[i] * model.u_max[i];
+        let comp = data.tau_f_hat[i] + data.g_hat[i];
+        let raw = (u2 - comp * comp) / u2;
+        let v = if raw.is_nan() { 0.0 } else { raw.clamp(0.0, 1.0) };
+        if v != raw {
+            clamped = true;
+        }
+        data.psi[i] = v;
+    }
+    if model.n_shift == 1 {
+        data.nu_w[0] = 1.0;
+    } else {
+        match model.psi_poly.weights(&data.psi, &mut data.nu_w) {
+            Ok(f) => clamped |= !f.is_clean(),
+            Err(_) => {
+                clamped = true;
+                data.nu_w.fill(1.0 / model.n_shift as f64);
+            }
+        }
+    }
+    if clamped {
+        data.flags.insert(StepFlags::PSI_CLAMPED);
+    }
+}
+
+/// Eq. (27) and (29): `τ = sat(u_c − (τ̂_F + ĝ))` from `data.u_c`, with the
+/// per-joint saturation flags. A non-finite entry (cannot happen with finite
+/// gains) is replaced by 0 and flagged as a fault. Also computes ψ/ν when the
+/// caller did not (PD with active compensation logs them too).
+pub fn compensate_and_saturate(model: &RuntimeModel, data: &mut RuntimeData) {
+    for i in 0..model.nu {
+        let mut t = data.u_c[i] - (data.tau_f_hat[i] + data.g_hat[i]);
+        if !t.is_finite() {
+            t = 0.0;
+            data.flags.insert(StepFlags::FAULT);
+        }
+        let lim = model.u_max[i];
+        if t > lim {
+            t = lim;
+            data.flags.insert(StepFlags::saturated_joint(i));
+        } else if t < -lim {
+            t = -lim;
+            data.flags.insert(StepFlags::saturated_joint(i));
+        }
+        data.tau[i] = t;
+    }
+}
+
+/// Step 6: `z(k+1) = Σ μ_n [N_n z + G_n u + L_n y]` with the applied torque
+/// `data.tau`, and the bookkeeping for the next step's disturbance observer.
+/// During a fault `z` is frozen.
+pub fn propagate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
+    let (nx, ny, nu) = (model.nx, model.ny, model.nu);
+    if !data.faulted && y.len() == ny {
+        blend(&mut data.m_xx, &model.n_obs, &data.mu, nx * nx);
+        gemv(&mut data.v_x, 1.0, &data.m_xx, nx, nx, &data.z, 0.0);
+        blend(&mut data.m_xu, &model.g_obs, &data.mu, nx * nu);
+        gemv(&mut data.v_x, 1.0, &data.m_xu, nx, nu, &data.tau, 1.0);
+        blend(&mut data.m_xy, &model.l_obs, &data.mu, nx * ny);
+        gemv(&mut data.v_x, 1.0, &data.m_xy, nx, ny, y, 1.0);
+        if all_finite(&data.v_x) {
+            data.z.copy_from_slice(&data.v_x);
+            data.valid_prev = true;
+        } else {
+            data.faulted = true;
+            data.valid_prev = false;
+        }
+    }
+    data.x_hat_prev.copy_from_slice(&data.x_hat);
+    data.u_prev.copy_from_slice(&data.tau);
+    data.mu_prev.copy_from_slice(&data.mu);
+    data.grav_prev.copy_from_slice(&data.grav);
+}
+
+/// One complete control step (RUIO + DO + shifting law + compensation +
+/// saturation + RUIO update) for measurement `y(k)` (`n_y`) and reference
+/// `q_r(k)` (`n_r`, rad). Returns the torque to apply, N·m. Allocates nothing,
+/// never panics; see the module docs for bad data.
+pub fn step<'d>(model: &RuntimeModel, data: &'d mut RuntimeData, y: &[f64], q_r: &[f64]) -> &'d [f64] {
+    estimate(model, data, y);
+    shifting_law(model, data, q_r);
+    propagate(model, data, y);
+    &data.tau
+}
+
+/// Sets the estimate from an external estimator (the EKF variation): copies
+/// `x_hat` and `tau_f_hat`, recomputes μ(Φ(x̂)) and `ĝ = −G(q̂)`, and clears
+/// the flags (keeping a fault if `fault`). Does not allocate.
+pub fn set_estimate(model: &RuntimeModel, data: &mut RuntimeData, x_hat: &[f64], tau_f_hat: &[f64], fault: bool) {
+    data.flags.clear();
+    if fault {
+        data.flags.insert(StepFlags::FAULT);
+    }
+    if x_hat.len() == model.nx && all_finite(x_hat) {
+        data.x_hat.copy_from_slice(x_hat);
+    }
+    if tau_f_hat.len() == model.nu && all_finite(tau_f_hat) {
+        data.tau_f_hat.copy_from_slice(tau_f_hat);
+    }
+    if weights_at(model, &mut data.scheduler, &mut data.phi, &mut data.mu, &data.x_hat) {
+        data.flags.insert(StepFlags::PHI_CLAMPED);
+    }
+    gravity_at(model, &mut data.scheduler, &data.x_hat, &mut data.grav);
+    for (g, v) in data.g_hat.iter_mut().zip(&data.grav) {
+        *g = -v;
+    }
+}
+
+/// ψ and ν for logging when a law other than the shifting one runs (PD with
+/// active compensation): computed from the current `τ̂_F + ĝ`.
+pub fn update_shifting_weights(model: &RuntimeModel, data: &mut RuntimeData) {
+    shifting_weights(model, data);
+}

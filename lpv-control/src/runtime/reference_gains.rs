@@ -1,0 +1,255 @@
+//! A *reference* gain set computed in closed form by Riccati iterations —
+//! not the paper's LMI synthesis and not certified.
+//!
+//! It exists so that the runtime and the simulator can be exercised and
+//! tested independently of the LMI synthesis (`lpv_control::synth`), and as a
+//! transparent comparison point. Everything follows the gain-set schema of
+//! [`crate::gains`]:
+//!
+//! - **Controller**: for every scheduling vertex `n` and shifting vertex `m`,
+//!   the discrete LQR gain of `(A_n, B_n)` with `Q_c` and
+//!   `R_c · slow_factor^{s_m}`, where `s_m ∈ [0, 1]` is the fraction of
+//!   shifting parameters at their *lower* bound in vertex `m` (ψ_i = 0: the
+//!   compensated torque of joint `i` is at its limit). So the vertex with all
+//!   ψ = 1 (nothing to compensate) gets the fastest gain and the vertex with
+//!   all ψ = 0 the most compliant one, as Sec. 5.2 asks ("as the
+//!   compensated torque increases, the compliance is increased"). `S_{n,m}`
+//!   by Eq. (23) with `K_{n,m}` (Remark 6).
+//! - **Static controllers**: one per entry of the design's
+//!   `[controller.static.*]` (or `fast` and `slow` if none): the LQR gain with
+//!   `R_c` (`fast`) or `R_c · slow_factor` (any other name), per vertex.
+//! - **Observer**: an unknown-input observer in the RUIO structure (Eq. 16)
+//!   per vertex: `E_n = −B_n (C B_n)⁺`, which decouples exactly,
+//!   `(I + E_n C) B_n = 0`; `N_n = (I + E_n C) A_n − K_n C` with `K_n` the
+//!   steady-state Kalman gain of the pair `((I + E_n C) A_n, C)` for the
+//!   design's `Q_o`, `R_o`; `G_n = (I + E_n C) B_n` (= 0) and
+//!   `L_n = K_n − N_n E_n` (Eq. 20d). If that pair is not detectable at some
+//!   vertex (the invariant zero of the pan channel, see `paper-notes.md`),
+//!   the Kalman iteration does not converge and the function fails with a
+//!   [`Error::Numerical`] naming the vertex.
+//!
+//! Regions (`Disc`) are reported as the smallest disc centred on the real
+//! axis at the mean of the closed-loop eigenvalue moduli... (kept simple: the
+//! spectral radius as `sigma`, `rho = 0`), since no region constraint is
+//! imposed here. Certificates are empty and say so.
+
+use crate::error::{Error, Result};
+use crate::gains::{
+    from_dmatrix, Certificate, ControllerGains, Disc, GainSet, ObserverGains, PlantSpec, PolytopeSpec, Provenance,
+    StaticControllerGains,
+};
+use lpv_model::{Design, LpvModel, Polytope};
+use nalgebra::DMatrix;
+
+/// Options of the reference gain set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReferenceOptions {
+    /// Multiplier of `R_c` for the most compliant shifting vertex and the
+    /// `slow` static controller.
+    pub slow_factor: f64,
+    /// Convergence tolerance of the Riccati iterations (relative, max-abs).
+    pub tol: f64,
+    /// Iteration cap of the Riccati iterations.
+    pub max_iter: usize,
+}
+
+impl Default for ReferenceOptions {
+    fn default() -> Self {
+        ReferenceOptions { slow_factor: 100.0, tol: 1e-13, max_iter: 200_000 }
+    }
+}
+
+fn max_abs(m: &DMatrix<f64>) -> f64 {
+    m.iter().fold(0.0f64, |a, v| a.max(v.abs()))
+}
+
+/// Discrete LQR gain `K` (`u = −K x`) of `(A, B)` with weights `Q`, `R`, by
+/// iterating the Riccati difference equation from `P = Q` to convergence.
+pub fn dlqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, opt: &ReferenceOptions) -> Result<DMatrix<f64>> {
+    let mut p = q.clone();
+    for _ in 0..opt.max_iter {
+        let btp = b.transpose() * &p;
+        let s = r + &btp * b;
+        let k = s
+            .clone()
+            .cholesky()
+            .ok_or_else(|| Error::Numerical { what: "LQR Riccati iteration".into(), message: "R + BᵀPB is not positive definite".into() })?
+            .solve(&(&btp * a));
+        let p_new = q + a.transpose() * &p * a - a.transpose() * &p * b * &k;
+        let p_new = (&p_new + p_new.transpose()) * 0.5;
+        let diff = max_abs(&(&p_new - &p));
+        p = p_new;
+        if !p.iter().all(|v| v.is_finite()) {
+            break;
+        }
+        if diff <= opt.tol * max_abs(&p).max(1e-300) {
+            let btp = b.transpose() * &p;
+            let k = (r + &btp * b).cholesky().map(|c| c.solve(&(&btp * a)));
+            return k.ok_or_else(|| Error::Numerical { what: "LQR gain".into(), message: "singular R + BᵀPB".into() });
+        }
+    }
+    Err(Error::Numerical { what: "LQR Riccati iteration".into(), message: format!("no convergence in {} iterations", opt.max_iter) })
+}
+
+/// Steady-state Kalman (predictor) gain `K = A P Cᵀ (C P Cᵀ + R)⁻¹` of the
+/// pair `(A, C)` with process noise `Q` and measurement noise `R`.
+pub fn kalman_gain(a: &DMatrix<f64>, c: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, opt: &ReferenceOptions) -> Result<DMatrix<f64>> {
+    // Dual LQR: K = L(Aᵀ, Cᵀ)ᵀ.
+    let l = dlqr(&a.transpose(), &c.transpose(), q, r, opt)?;
+    Ok(l.transpose())
+}
+
+/// Feedforward scaling of Eq. (23): `S = [C_r (I + B K − A)⁻¹ B]⁻¹`.
+pub fn feedforward(a: &DMatrix<f64>, b: &DMatrix<f64>, k: &DMatrix<f64>, c_r: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    let n = a.nrows();
+    let m = DMatrix::<f64>::identity(n, n) + b * k - a;
+    let inv = m.try_inverse().ok_or_else(|| Error::Numerical {
+        what: "feedforward scaling (Eq. 23)".into(),
+        message: "I + BK − A is singular".into(),
+    })?;
+    (c_r * inv * b).try_inverse().ok_or_else(|| Error::Numerical {
+        what: "feedforward scaling (Eq. 23)".into(),
+        message: "C_r (I + BK − A)⁻¹ B is singular".into(),
+    })
+}
+
+fn spectral_radius(m: &DMatrix<f64>) -> f64 {
+    m.complex_eigenvalues().iter().fold(0.0f64, |a, z| a.max(z.norm()))
+}
+
+/// The reference gain set for `lpv` with the weights of `design`
+/// (`Q_c`, `R_c`, `Q_o`, `R_o`) — see the module docs.
+pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) -> Result<GainSet> {
+    let n = lpv.n_joints;
+    let nx = 2 * n;
+    let diag = |v: &[f64], what: &str, len: usize| -> Result<DMatrix<f64>> {
+        if v.len() != len {
+            return Err(Error::Dimension { what: what.into(), expected: len, got: v.len() });
+        }
+        Ok(DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(v)))
+    };
+    let qc = diag(&design.controller.q_c(), "Q_c diagonal", nx)?;
+    let rc = diag(&design.controller.r_c(), "R_c diagonal", n)?;
+    let qo = diag(&design.observer.q_o, "Q_o diagonal", nx)?;
+    let ny = lpv.c.nrows();
+    let ro = diag(&design.observer.r_o, "R_o diagonal", ny)?;
+    let nv = lpv.a.len();
+    let c = &lpv.c;
+    let psi = Polytope::unit(n)?;
+    let n_shift = psi.n_vertices();
+    let mut k_all = Vec::with_capacity(nv);
+    let mut s_all = Vec::with_capacity(nv);
+    let mut region_rad = vec![0.0f64; n_shift];
+    for v in 0..nv {
+        let (a, b) = (&lpv.a[v], &lpv.b[v]);
+        let (mut kv, mut sv) = (Vec::new(), Vec::new());
+        for (m, rad) in region_rad.iter_mut().enumerate() {
+            let lower = (0..n).filter(|&i| !Polytope::is_upper(m, i)).count();
+            let s_m = lower as f64 / n as f64;
+            let r = &rc * opt.slow_factor.powf(s_m);
+            let k = dlqr(a, b, &qc, &r, opt)?;
+            let s = feedforward(a, b, &k, &lpv.c_r)?;
+            *rad = rad.max(spectral_radius(&(a - b * &k)));
+            kv.push(from_dmatrix(&k));
+            sv.push(from_dmatrix(&s));
+        }
+        k_all.push(kv);
+        s_all.push(sv);
+    }
+    let mut statics = Vec::new();
+    let names: Vec<String> = if design.controller.statics.is_empty() {
+        vec!["fast".into(), "slow".into()]
+    } else {
+        design.controller.statics.keys().cloned().collect()
+    };
+    for name in names {
+        let r = if name == "fast" { rc.clone() } else { &rc * opt.slow_factor };
+        let (mut ks, mut ss) = (Vec::new(), Vec::new());
+        let mut rad = 0.0f64;
+        for v in 0..nv {
+            let k = dlqr(&lpv.a[v], &lpv.b[v], &qc, &r, opt)?;
+            ss.push(from_dmatrix(&feedforward(&lpv.a[v], &lpv.b[v], &k, &lpv.c_r)?));
+            rad = rad.max(spectral_radius(&(&lpv.a[v] - &lpv.b[v] * &k)));
+            ks.push(from_dmatrix(&k));
+        }
+        statics.push(StaticControllerGains { name, k: ks, s: ss, region: Disc { sigma: rad, rho: 0.0 }, gamma: 0.0 });
+    }
+    // Observer.
+    let (mut e_all, mut n_all, mut g_all, mut l_all) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let eye = DMatrix::<f64>::identity(nx, nx);
+    let mut obs_rad = 0.0f64;
+    for v in 0..nv {
+        let (a, b) = (&lpv.a[v], &lpv.b[v]);
+        let cb = c * b;
+        let cb_pinv = cb.clone().pseudo_inverse(1e-14).map_err(|e| Error::Numerical {
+            what: format!("observer E at vertex {v}"),
+            message: e.to_string(),
+        })?;
+        let e = -(b * cb_pinv);
+        let proj = &eye + &e * c;
+        let abar = &proj * a;
+        let k = kalman_gain(&abar, c, &qo, &ro, opt).map_err(|err| Error::Numerical {
+            what: format!("reference RUIO at vertex {v}"),
+            message: format!("{err} (the pair ((I + E C) A, C) may not be detectable)"),
+        })?;
+        let nn = &abar - &k * c;
+        obs_rad = obs_rad.max(spectral_radius(&nn));
+        let g = &proj * b;
+        let l = &k - &nn * &e;
+        e_all.push(from_dmatrix(&e));
+        n_all.push(from_dmatrix(&nn));
+        g_all.push(from_dmatrix(&g));
+        l_all.push(from_dmatrix(&l));
+    }
+    let names_phi: Vec<String> = lpv.params.iter().map(|p| p.name.clone()).collect();
+    Ok(GainSet {
+        provenance: Provenance {
+            lpvkit_version: env!("CARGO_PKG_VERSION").to_string(),
+            design_hash: String::new(),
+            design_file: design.path.display().to_string(),
+        },
+        plant: PlantSpec {
+            ts: lpv.ts,
+            joints: lpv.joint_names.clone(),
+            scheduling: PolytopeSpec {
+                names: names_phi,
+                min: lpv.polytope.lower().to_vec(),
+                max: lpv.polytope.upper().to_vec(),
+            },
+            a: lpv.a.iter().map(from_dmatrix).collect(),
+            b: lpv.b.iter().map(from_dmatrix).collect(),
+            c: from_dmatrix(c),
+            c_r: from_dmatrix(&lpv.c_r),
+            torque_limits: lpv.tau_max.clone(),
+        },
+        observer: ObserverGains {
+            formulation: "reference_kalman_uio".into(),
+            e: e_all,
+            n: n_all,
+            g: g_all,
+            l: l_all,
+            gamma: 0.0,
+            region: Disc { sigma: obs_rad, rho: 0.0 },
+        },
+        controller: ControllerGains {
+            shifting: PolytopeSpec {
+                names: (1..=n).map(|i| format!("psi{i}")).collect(),
+                min: vec![0.0; n],
+                max: vec![1.0; n],
+            },
+            k: k_all,
+            s: s_all,
+            regions: region_rad.iter().map(|&r| Disc { sigma: r, rho: 0.0 }).collect(),
+            gamma: 0.0,
+        },
+        static_controllers: statics,
+        certificates: vec![Certificate {
+            problem: "reference (Riccati, not LMI)".into(),
+            worst_lmi: f64::NAN.max(0.0),
+            worst_equality: 0.0,
+            margins: Vec::new(),
+            pole_checks: Vec::new(),
+            certified: false,
+        }],
+    })
+}

@@ -1,0 +1,431 @@
+//! Simulation scenarios: joint references and an exogenous force as
+//! expressions of time, read from TOML (the paper's Appendix D ships in
+//! `scenarios/`).
+//!
+//! # File format
+//!
+//! ```toml
+//! name = "T.2 curves x F.1 mass"
+//! description = "free text"
+//! duration = 60.0                 # s
+//!
+//! [params]                        # optional named constants for the expressions
+//! t_on = 25.0
+//!
+//! [reference]                     # one expression per joint, rad
+//! q = ["0.7*q1_max*sin(0.04*t)", "0.7*q2_max*sin(0.08*t - 26e-4*t^2)"]
+//!
+//! [force]                         # optional: an exogenous force on one link
+//! link = "head_2_link"            # optional, default: the tip link of the chain
+//! point = "com"                   # "com" (CoM of the link's body) or [x, y, z] m in the link frame
+//! magnitude = "9.81*clamp(t - t_on, 0, 1)"   # |F|, N
+//! angle_deg = "0"                 # orientation, degrees from the downward vertical
+//! plane_axis = [1.0, 0.0, 0.0]    # optional, base-frame axis the angle turns towards
+//!
+//! [initial]                       # optional, default: at rest at q = 0
+//! q = [0.0, 0.0]                  # rad
+//! qd = [0.0, 0.0]                 # rad/s
+//!
+//! [noise]                         # optional, default: the paper's sensor noise
+//! sigma_position = 1e-4           # rad
+//! sigma_velocity = 3e-4           # rad/s
+//! ```
+//!
+//! Expressions are evalexpr syntax over the time `t` (s), compiled once (see
+//! [`TimeExpr`]); names available: `t`, `pi`, `deg` (= π/180), the joint
+//! limits `q1_min`, `q1_max`, `q2_min`, … (rad, from the design's state box),
+//! and every key of `[params]`.
+//!
+//! # Force orientation
+//!
+//! The force direction is `d(φ) = cos φ · ĝ + sin φ · ĥ`, where `ĝ` is the unit
+//! vector of gravity in the base frame (straight down) and `ĥ` is `plane_axis`
+//! made orthogonal to `ĝ` and normalised. So `φ = 0` is a hanging mass (the
+//! paper's F.1), and `φ` is measured from the base's vertical axis in the
+//! vertical plane that contains `plane_axis` (for the TIAGo head: the plane
+//! spanned by the base's Z and X axes; positive angles lean the force towards
+//! +X, i.e. forward). This is our reading of the paper's "orientation w.r.t.
+//! the vertical axis of the manipulator base"; the paper does not name the
+//! plane.
+
+mod expr;
+
+pub use expr::TimeExpr;
+
+use crate::error::{Error, Result};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+/// The paper's position-sensor noise σ_p, rad (Sec. 6.1).
+pub const SIGMA_POSITION: f64 = 1e-4;
+/// The paper's velocity-sensor noise σ_v, rad/s (Sec. 6.1).
+pub const SIGMA_VELOCITY: f64 = 3e-4;
+
+/// Where on the link the force acts.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ForcePoint {
+    /// The centre of mass of the link's (merged) body — the paper's "CoG of the second link".
+    Com,
+    /// A point fixed in the link's URDF frame, m.
+    Point([f64; 3]),
+}
+
+/// The exogenous force of a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ForceSpec {
+    /// The link it acts on; `None` = the tip link of the chain.
+    pub link: Option<String>,
+    /// Point of application.
+    pub point: ForcePoint,
+    /// `|F|(t)`, N.
+    pub magnitude: TimeExpr,
+    /// Orientation `φ(t)`, degrees from the downward vertical.
+    pub angle_deg: TimeExpr,
+    /// Base-frame axis towards which positive angles turn the force.
+    pub plane_axis: [f64; 3],
+}
+
+/// A compiled scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Short name.
+    pub name: String,
+    /// Free-text description.
+    pub description: String,
+    /// Where it was read from (`<string>` if from text).
+    pub source: String,
+    /// Duration, s.
+    pub duration: f64,
+    /// One reference expression per joint, rad.
+    pub reference: Vec<TimeExpr>,
+    /// The exogenous force, if any.
+    pub force: Option<ForceSpec>,
+    /// Initial joint positions, rad.
+    pub initial_q: Vec<f64>,
+    /// Initial joint velocities, rad/s.
+    pub initial_qd: Vec<f64>,
+    /// Position-sensor noise standard deviation, rad.
+    pub sigma_position: f64,
+    /// Velocity-sensor noise standard deviation, rad/s.
+    pub sigma_velocity: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    name: Option<String>,
+    description: Option<String>,
+    duration: f64,
+    #[serde(default)]
+    params: BTreeMap<String, f64>,
+    reference: RawReference,
+    force: Option<RawForce>,
+    initial: Option<RawInitial>,
+    noise: Option<RawNoise>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawReference {
+    q: Vec<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawForce {
+    link: Option<String>,
+    point: Option<toml::Value>,
+    magnitude: String,
+    angle_deg: Option<String>,
+    plane_axis: Option<[f64; 3]>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawInitial {
+    q: Option<Vec<f64>>,
+    qd: Option<Vec<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawNoise {
+    sigma_position: Option<f64>,
+    sigma_velocity: Option<f64>,
+}
+
+/// Joint limits the expressions may name (`q1_min`, `q1_max`, ...), rad.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointBox {
+    /// Lower position limits, rad.
+    pub lower: Vec<f64>,
+    /// Upper position limits, rad.
+    pub upper: Vec<f64>,
+}
+
+impl Scenario {
+    /// Reads and compiles a scenario file for a robot whose joint limits are `limits`.
+    pub fn from_file(path: impl AsRef<std::path::Path>, limits: &JointBox) -> Result<Scenario> {
+        let path = path.as_ref();
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: name.clone(), source })?;
+        Self::from_toml_str(&text, &name, limits)
+    }
+
+    /// Parses and compiles a scenario from TOML text; `source` names it in errors.
+    pub fn from_toml_str(text: &str, source: &str, limits: &JointBox) -> Result<Scenario> {
+        let err = |key: &str, message: String| Error::Scenario { file: source.to_string(), key: key.to_string(), message };
+        let raw: RawScenario = toml::from_str(text).map_err(|e| {
+            let msg = e.message().to_string();
+            let span = e.span().map(|s| {
+                let line = text[..s.start.min(text.len())].lines().count().max(1);
+                format!(" (line {line})")
+            });
+            err("(file)", format!("{msg}{}", span.unwrap_or_default()))
+        })?;
+        let n = limits.lower.len();
+        if limits.upper.len() != n {
+            return Err(Error::Dimension { what: "joint limit box".into(), expected: n, got: limits.upper.len() });
+        }
+        if !(raw.duration.is_finite() && raw.duration > 0.0) {
+            return Err(err("duration", format!("must be a positive number of seconds, got {}", raw.duration)));
+        }
+        let reserved = |k: &str| -> bool {
+            k == "t" || k == "pi" || k == "deg" || (k.starts_with('q') && (k.ends_with("_min") || k.ends_with("_max")))
+        };
+        for (k, v) in &raw.params {
+            if reserved(k) {
+                return Err(err(&format!("params.{k}"), "this name is reserved (t, pi, deg, qN_min, qN_max)".into()));
+            }
+            if !v.is_finite() {
+                return Err(err(&format!("params.{k}"), format!("must be a finite number, got {v}")));
+            }
+        }
+        let params = raw.params.clone();
+        let lower = limits.lower.clone();
+        let upper = limits.upper.clone();
+        let constant = move |name: &str| -> Option<f64> {
+            match name {
+                "pi" => return Some(std::f64::consts::PI),
+                "deg" => return Some(std::f64::consts::PI / 180.0),
+                _ => {}
+            }
+            if let Some(v) = params.get(name) {
+                return Some(*v);
+            }
+            let rest = name.strip_prefix('q')?;
+            let (idx, is_max) = if let Some(i) = rest.strip_suffix("_min") {
+                (i, false)
+            } else {
+                (rest.strip_suffix("_max")?, true)
+            };
+            let i: usize = idx.parse().ok()?;
+            if i == 0 || i > lower.len() {
+                return None;
+            }
+            Some(if is_max { upper[i - 1] } else { lower[i - 1] })
+        };
+        if raw.reference.q.len() != n {
+            return Err(err(
+                "reference.q",
+                format!("needs one expression per joint ({n}), got {}", raw.reference.q.len()),
+            ));
+        }
+        let mut reference = Vec::with_capacity(n);
+        for (i, s) in raw.reference.q.iter().enumerate() {
+            reference.push(TimeExpr::compile(s, &constant).map_err(|m| err(&format!("reference.q[{i}]"), m))?);
+        }
+        let force = match raw.force {
+            None => None,
+            Some(f) => {
+                let point = match &f.point {
+                    None => ForcePoint::Com,
+                    Some(toml::Value::String(s)) if s == "com" => ForcePoint::Com,
+                    Some(toml::Value::Array(a)) if a.len() == 3 => {
+                        let mut p = [0.0; 3];
+                        for (k, v) in a.iter().enumerate() {
+                            p[k] = match v {
+                                toml::Value::Float(x) => *x,
+                                toml::Value::Integer(i) => *i as f64,
+                                _ => return Err(err("force.point", "entries must be numbers (m)".into())),
+                            };
+                        }
+                        ForcePoint::Point(p)
+                    }
+                    Some(other) => {
+                        return Err(err("force.point", format!("must be \"com\" or [x, y, z] in m, got {other}")))
+                    }
+                };
+                let magnitude =
+                    TimeExpr::compile(&f.magnitude, &constant).map_err(|m| err("force.magnitude", m))?;
+                let angle_deg = match &f.angle_deg {
+                    None => TimeExpr::constant(0.0),
+                    Some(s) => TimeExpr::compile(s, &constant).map_err(|m| err("force.angle_deg", m))?,
+                };
+                let plane_axis = f.plane_axis.unwrap_or([1.0, 0.0, 0.0]);
+                if plane_axis.iter().any(|x| !x.is_finite()) || plane_axis.iter().all(|x| *x == 0.0) {
+                    return Err(err("force.plane_axis", format!("must be a finite non-zero vector, got {plane_axis:?}")));
+                }
+                Some(ForceSpec { link: f.link, point, magnitude, angle_deg, plane_axis })
+            }
+        };
+        let (mut initial_q, mut initial_qd) = (vec![0.0; n], vec![0.0; n]);
+        if let Some(init) = raw.initial {
+            if let Some(q) = init.q {
+                if q.len() != n || q.iter().any(|x| !x.is_finite()) {
+                    return Err(err("initial.q", format!("needs {n} finite numbers (rad), got {q:?}")));
+                }
+                initial_q = q;
+            }
+            if let Some(qd) = init.qd {
+                if qd.len() != n || qd.iter().any(|x| !x.is_finite()) {
+                    return Err(err("initial.qd", format!("needs {n} finite numbers (rad/s), got {qd:?}")));
+                }
+                initial_qd = qd;
+            }
+        }
+        let (mut sigma_position, mut sigma_velocity) = (SIGMA_POSITION, SIGMA_VELOCITY);
+        if let Some(nz) = raw.noise {
+            if let Some(s) = nz.sigma_position {
+                if !(s.is_finite() && s >= 0.0) {
+                    return Err(err("noise.sigma_position", format!("must be ≥ 0 (rad), got {s}")));
+                }
+                sigma_position = s;
+            }
+            if let Some(s) = nz.sigma_velocity {
+                if !(s.is_finite() && s >= 0.0) {
+                    return Err(err("noise.sigma_velocity", format!("must be ≥ 0 (rad/s), got {s}")));
+                }
+                sigma_velocity = s;
+            }
+        }
+        Ok(Scenario {
+            name: raw.name.unwrap_or_else(|| source.to_string()),
+            description: raw.description.unwrap_or_default(),
+            source: source.to_string(),
+            duration: raw.duration,
+            reference,
+            force,
+            initial_q,
+            initial_qd,
+            sigma_position,
+            sigma_velocity,
+        })
+    }
+
+    /// Number of joints the scenario is written for.
+    pub fn n_joints(&self) -> usize {
+        self.reference.len()
+    }
+
+    /// Writes the joint references `q_r(t)` (rad) into `out`. No allocation.
+    pub fn reference_into(&self, t: f64, out: &mut [f64]) {
+        for (o, e) in out.iter_mut().zip(&self.reference) {
+            *o = e.eval(t);
+        }
+    }
+
+    /// The force vector in the base frame at time `t` (N), for gravity
+    /// direction `down` (unit, base frame). Zero if the scenario has no force.
+    pub fn force_vector(&self, t: f64, down: [f64; 3]) -> [f64; 3] {
+        let Some(f) = &self.force else { return [0.0; 3] };
+        let mag = f.magnitude.eval(t);
+        let phi = f.angle_deg.eval(t).to_radians();
+        let h = horizontal(f.plane_axis, down);
+        let (s, c) = phi.sin_cos();
+        [mag * (c * down[0] + s * h[0]), mag * (c * down[1] + s * h[1]), mag * (c * down[2] + s * h[2])]
+    }
+}
+
+/// `axis` made orthogonal to `down` and normalised (falls back to a base axis
+/// if `axis` is parallel to `down`).
+fn horizontal(axis: [f64; 3], down: [f64; 3]) -> [f64; 3] {
+    let proj = |a: [f64; 3]| {
+        let d = a[0] * down[0] + a[1] * down[1] + a[2] * down[2];
+        let v = [a[0] - d * down[0], a[1] - d * down[1], a[2] - d * down[2]];
+        let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        (v, n)
+    };
+    for cand in [axis, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
+        let (v, n) = proj(cand);
+        if n > 1e-9 {
+            return [v[0] / n, v[1] / n, v[2] / n];
+        }
+    }
+    [1.0, 0.0, 0.0]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tiago_box() -> JointBox {
+        JointBox { lower: vec![-75f64.to_radians(), -60f64.to_radians()], upper: vec![75f64.to_radians(), 45f64.to_radians()] }
+    }
+
+    #[test]
+    fn parses_and_evaluates() {
+        let s = Scenario::from_toml_str(
+            r#"
+            duration = 60
+            [params]
+            a = 2.0
+            [reference]
+            q = ["0.7*q1_max*sin(0.04*t)", "a*t"]
+            [force]
+            magnitude = "9.81"
+            angle_deg = "45*sin(0.17*t)"
+            "#,
+            "<test>",
+            &tiago_box(),
+        )
+        .unwrap();
+        let mut r = [0.0; 2];
+        s.reference_into(10.0, &mut r);
+        assert!((r[0] - 0.7 * 75f64.to_radians() * 0.4f64.sin()).abs() < 1e-14);
+        assert_eq!(r[1], 20.0);
+        let f = s.force_vector(0.0, [0.0, 0.0, -1.0]);
+        assert!((f[2] + 9.81).abs() < 1e-12 && f[0].abs() < 1e-12);
+        // 45 sin(0.17 t) degrees at t with sin = 1.
+        let t = std::f64::consts::FRAC_PI_2 / 0.17;
+        let f = s.force_vector(t, [0.0, 0.0, -1.0]);
+        let h = 9.81 * 45f64.to_radians().sin();
+        assert!((f[0] - h).abs() < 1e-9 && (f[2] + 9.81 * 45f64.to_radians().cos()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let bad = |text: &str, key: &str| {
+            let e = Scenario::from_toml_str(text, "<t>", &tiago_box()).unwrap_err().to_string();
+            assert!(e.contains(key), "{e} does not name {key}");
+        };
+        bad("duration = 1\n[reference]\nq = [\"t\"]", "reference.q");
+        bad("duration = 1\n[reference]\nq = [\"t\", \"zz\"]", "reference.q[1]");
+        bad("duration = -1\n[reference]\nq = [\"t\", \"t\"]", "duration");
+        bad("duration = 1\nfoo = 2\n[reference]\nq = [\"t\", \"t\"]", "foo");
+        bad("duration = 1\n[reference]\nq = [\"t\", \"t\"]\n[force]\nmagnitude = \"1\"\npoint = 3", "force.point");
+        bad("duration = 1\n[params]\nt = 1\n[reference]\nq = [\"t\", \"t\"]", "params.t");
+    }
+
+    /// Every shipped scenario file parses against the TIAGo box.
+    #[test]
+    fn shipped_scenarios_parse() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios");
+        let mut count = 0;
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let p = entry.unwrap().path();
+            if p.extension().is_some_and(|e| e == "toml") {
+                let s = Scenario::from_file(&p, &tiago_box()).unwrap_or_else(|e| panic!("{e}"));
+                let mut r = [0.0; 2];
+                for k in 0..=(s.duration as usize) {
+                    s.reference_into(k as f64, &mut r);
+                    assert!(r.iter().all(|x| x.is_finite()), "{}", p.display());
+                    let f = s.force_vector(k as f64, [0.0, 0.0, -1.0]);
+                    assert!(f.iter().all(|x| x.is_finite()), "{}", p.display());
+                }
+                count += 1;
+            }
+        }
+        assert!(count >= 5);
+    }
+}

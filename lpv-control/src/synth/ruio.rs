@@ -1,0 +1,566 @@
+//! The optimal Robust Unknown Input Observer (Sec. 4, Proposition 1,
+//! Eqs. 15–21, 35).
+//!
+//! # Observer and error dynamics
+//!
+//! `z(k+1) = Σ μ_n [N_n z + G_n u + L_n y]`, `x̂ = z − E y` (Eq. 16, with
+//! `z = x̂ + E y`). With `P_n = I + E_n C`, `K_n = X_n⁻¹ W_n` and the gains of
+//! Eq. (20) — `G_n = P_n B_n`, `N_n = P_n A_n − K_n C`, `L_n = K_n − N_n E_n`
+//! — the error `ẽ = P x − z` obeys `ẽ(k+1) = N ẽ(k) − L v(k) + P w(k)` at a
+//! frozen vertex, independently of the unknown input `f` (`R_n = B_n`), once
+//! `P_n B_n = 0` (Eq. 19b); `e = x − x̂ = ẽ + E v` (`v` the sensor noise).
+//!
+//! # The LMIs, as we read them (`paper-notes.md`)
+//!
+//! Variables per vertex `X_n ≻ 0`, `W_n`, `S_n = X_n E_n`, and γ_o:
+//!
+//! * main LMI (19a) for every ordered pair `(j₁, j₂)`, or its Polya sums (21)
+//!   over `I⁺(r, 2^nΦ)` (`A_i` of Eq. (21) read as `A_{j₁}`):
+//!   `[[−X_{j₁}, X_{j₁}A_{j₁} + S_{j₁}CA_{j₁} − W_{j₁}C, X_{j₁}H_oᵀ, W_{j₁}],
+//!     [*, −X_{j₂}, 0, 0], [*, 0, −I, 0], [*, 0, 0, −R_o⁻¹]] ≺ 0`;
+//!   by the Schur complement this is the Kalman-filter Riccati inequality
+//!   `N P_{j₂} Nᵀ − P_{j₁} + Q_o + K R_o Kᵀ ≺ 0` with `P = X⁻¹`;
+//! * decoupling (19b) per vertex `(X_n + S_n C) B_n = 0`;
+//! * bound (19c) per vertex `[[γ_o I, I], [I, X_n]] ≻ 0` (i.e. `P_n ≺ γ_o I`);
+//! * D-region (35) per vertex in the Lyapunov form
+//!   `L_o ⊗ X_n + M_o ⊗ (X_n N_n) + M_oᵀ ⊗ (X_n N_n)ᵀ ≺ 0` with
+//!   `X_n N_n = X_n A_n + S_n C A_n − W_n C` (linear), disc centred at `+σ_o`;
+//! * minimise γ_o.
+//!
+//! ## One E or one per vertex
+//!
+//! Eq. (16b) prints a single E, Eq. (20a) `E = X_n⁻¹ S_n` and Table 6 counts
+//! one equality per vertex. [`ObserverFormulation::PerVertex`] (the default)
+//! designs `E_n` per vertex, interpolated at run time as `E(μ) = Σ μ_n E_n`.
+//! Then `(I + E(μ) C) B(Φ) = Σ_{n,m} μ_n μ_m (I + E_n C) B_m` is zero at the
+//! vertices only; [`RuioDesign::diagnostics`] measures it inside the polytope.
+//! [`ObserverFormulation::SingleE`] uses a common `X` and `S` (so `E = X⁻¹S`
+//! is one matrix, linearly) and first checks the existence condition
+//! `rank(C R) = rank(R)` for `R = [B₁ … B_h]`; when it fails (the TIAGo head:
+//! 3 < 4) the design is reported infeasible without solving.
+//!
+//! # Scaled coordinates
+//!
+//! `Q_o`, `R_o` are ~1e-8 for the head, so `R_o⁻¹` ~ 1e8 and the SDP is badly
+//! conditioned. The problem is solved in exactly transformed coordinates:
+//! cost scaling `c` (`Q_o, R_o → cQ_o, cR_o` maps `P → cP`, the gains are
+//! unchanged), diagonal state scaling `x = T x̃` and output scaling
+//! `y = D ỹ`: `Ã = T⁻¹AT`, `B̃ = T⁻¹B` (columns normalised, which leaves
+//! (19b) unchanged), `C̃ = D⁻¹CT`, `Q̃ = cT⁻¹Q_oT⁻¹`, `R̃ = cD⁻¹R_oD⁻¹`.
+//! Then `X̃ = T X T / c`, `Ẽ = T⁻¹ E D`, `K̃ = T⁻¹ K D`, and (19c) becomes
+//! `[[γ̃ I, T], [T, X̃_n]] ≻ 0` with `γ̃ = c γ_o` — the same bound on `P` in
+//! original coordinates. The gains are mapped back exactly:
+//! `E = T Ẽ D⁻¹`, `K = T K̃ D⁻¹`. [`RuioScaling::Auto`] normalises the noise:
+//! `T = Q_o^½` (diagonal), `D = R_o^½` (diagonal), `c = 1`, so `Q̃ = R̃ = I`.
+
+use super::common::{
+    cert_from_report, lmi_err, solve_problem, Measurement, Performance, PlantData, Relaxation, SolveInfo,
+};
+use super::error::SynthError;
+use super::linalg;
+use crate::gains::{Certificate, Disc, Margin};
+use lmi_core::{eye, sym_block, Category, Expr, Problem, Region, SolverSettings, VerifyTolerances, STAR};
+use lpv_model::design::ObserverFormulation;
+use nalgebra::DMatrix;
+
+/// How the RUIO problem is scaled before solving (see the module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub enum RuioScaling {
+    /// Noise-normalised: `T = diag(√Q_o,ii)`, `D = diag(√R_o,jj)`, `c = 1`.
+    Auto,
+    /// No scaling (`T = I`, `D = I`, `c = 1`): the problem as printed.
+    None,
+    /// Explicit factors.
+    Manual {
+        /// Cost scaling `c > 0`.
+        cost: f64,
+        /// State scaling `T` (diagonal, positive), one per state.
+        state: Vec<f64>,
+        /// Output scaling `D` (diagonal, positive), one per output.
+        output: Vec<f64>,
+    },
+}
+
+/// Everything the RUIO synthesis needs besides the plant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RuioSpec {
+    /// Process-noise weight `Q_o` (n_x × n_x, symmetric ⪰ 0).
+    pub q_o: DMatrix<f64>,
+    /// Sensor-noise weight `R_o` (n_y × n_y, symmetric ≻ 0; Table 4).
+    pub r_o: DMatrix<f64>,
+    /// The observer's D-region (35); `None` drops the pole constraint.
+    pub region: Option<Disc>,
+    /// Pairwise (19a) or Polya sums (21).
+    pub relaxation: Relaxation,
+    /// Kalman-optimal (19a) or plain stability (no `H_o`, `R_o` blocks; Table 6's "Stability" row).
+    pub performance: Performance,
+    /// `E_n` per vertex or a single `E`.
+    pub formulation: ObserverFormulation,
+    /// Coordinates the SDP is solved in.
+    pub scaling: RuioScaling,
+}
+
+/// The observer LMI problem, built but not solved.
+pub struct RuioProblem {
+    /// The lmi-core problem (in scaled coordinates).
+    pub problem: Problem,
+    /// A label such as `per_vertex, Polya r = 5, Kalman-optimal`.
+    pub formulation: String,
+    x: Vec<Expr>,
+    s: Vec<Expr>,
+    w: Vec<Expr>,
+    gamma: Expr,
+    t: Vec<f64>,
+    d: Vec<f64>,
+    cost: f64,
+}
+
+/// A solved, certified RUIO.
+#[derive(Debug, Clone)]
+pub struct RuioDesign {
+    /// `E_n` (n_x × n_y) per vertex (all equal for a single E).
+    pub e: Vec<DMatrix<f64>>,
+    /// `N_n` (n_x × n_x).
+    pub n: Vec<DMatrix<f64>>,
+    /// `G_n = (I + E_n C) B_n` (n_x × n_u).
+    pub g: Vec<DMatrix<f64>>,
+    /// `L_n = K_n − N_n E_n` (n_x × n_y).
+    pub l: Vec<DMatrix<f64>>,
+    /// `K_n = X_n⁻¹ W_n` (n_x × n_y), original coordinates.
+    pub k: Vec<DMatrix<f64>>,
+    /// `X_n` in original coordinates (Lyapunov matrices; `P_n = X_n⁻¹`).
+    pub x: Vec<DMatrix<f64>>,
+    /// γ_o in original coordinates.
+    pub gamma: f64,
+    /// The region imposed (if any).
+    pub region: Option<Disc>,
+    /// The formulation label.
+    pub formulation: String,
+    /// The a-posteriori certificate (problem `ruio`).
+    pub certificate: Certificate,
+    /// Measurements inside the polytope: decoupling residuals, noise gains,
+    /// interior poles (also in the certificate).
+    pub diagnostics: Vec<Measurement>,
+    /// Solver status and timings.
+    pub solve: SolveInfo,
+}
+
+fn scaling_factors(spec: &RuioSpec, nx: usize, ny: usize) -> Result<(f64, Vec<f64>, Vec<f64>), SynthError> {
+    let pos = |v: f64| v.is_finite() && v > 0.0;
+    match &spec.scaling {
+        RuioScaling::None => Ok((1.0, vec![1.0; nx], vec![1.0; ny])),
+        RuioScaling::Auto => {
+            let qd: Vec<f64> = (0..nx).map(|i| spec.q_o[(i, i)]).collect();
+            let pos_q: Vec<f64> = qd.iter().copied().filter(|&q| pos(q)).collect();
+            let fallback = if pos_q.is_empty() {
+                1.0
+            } else {
+                (pos_q.iter().map(|q| q.ln()).sum::<f64>() / pos_q.len() as f64).exp().sqrt()
+            };
+            let t = qd.iter().map(|&q| if pos(q) { q.sqrt() } else { fallback }).collect();
+            let d = (0..ny).map(|j| spec.r_o[(j, j)]).map(|r| if pos(r) { r.sqrt() } else { 1.0 }).collect();
+            Ok((1.0, t, d))
+        }
+        RuioScaling::Manual { cost, state, output } => {
+            if !pos(*cost) || state.len() != nx || output.len() != ny || !state.iter().chain(output).all(|&v| pos(v)) {
+                return Err(SynthError::Input(format!(
+                    "RUIO scaling: cost {cost} must be positive, state scaling needs {nx} and output scaling {ny} positive entries \
+                     (got {} and {})",
+                    state.len(),
+                    output.len()
+                )));
+            }
+            Ok((*cost, state.clone(), output.clone()))
+        }
+    }
+}
+
+/// Symmetric square root of a symmetric PSD matrix (eigen-decomposition;
+/// negative eigenvalues from rounding are clipped to zero).
+fn sym_sqrt(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let s = (m + m.transpose()) * 0.5;
+    let e = s.symmetric_eigen();
+    let d = DMatrix::from_diagonal(&e.eigenvalues.map(|v| v.max(0.0).sqrt()));
+    &e.eigenvectors * d * e.eigenvectors.transpose()
+}
+
+fn check_spec(plant: &PlantData, spec: &RuioSpec) -> Result<(), SynthError> {
+    let (nx, ny) = (plant.nx(), plant.c.nrows());
+    if spec.q_o.shape() != (nx, nx) {
+        return Err(SynthError::Input(format!("observer Q_o is {}×{}, expected {nx}×{nx}", spec.q_o.nrows(), spec.q_o.ncols())));
+    }
+    if spec.r_o.shape() != (ny, ny) {
+        return Err(SynthError::Input(format!("observer R_o is {}×{}, expected {ny}×{ny}", spec.r_o.nrows(), spec.r_o.ncols())));
+    }
+    if linalg::sym_min_eig(&spec.r_o) <= 0.0 || !spec.r_o.iter().all(|v| v.is_finite()) {
+        return Err(SynthError::Input("observer R_o must be symmetric positive definite".into()));
+    }
+    if linalg::sym_min_eig(&spec.q_o) < -1e-12 * linalg::max_abs(&spec.q_o) || !spec.q_o.iter().all(|v| v.is_finite()) {
+        return Err(SynthError::Input("observer Q_o must be symmetric positive semidefinite".into()));
+    }
+    if let Some(d) = spec.region {
+        if !(d.rho > 0.0 && d.sigma.is_finite()) {
+            return Err(SynthError::Input(format!("observer region σ = {}, ρ = {} is not a disc", d.sigma, d.rho)));
+        }
+    }
+    Ok(())
+}
+
+/// The formulation label of a spec.
+pub fn formulation_label(spec: &RuioSpec) -> String {
+    let f = match spec.formulation {
+        ObserverFormulation::PerVertex => "per_vertex",
+        ObserverFormulation::SingleE => "single_e",
+    };
+    let p = match spec.performance {
+        Performance::Optimal => "Kalman-optimal",
+        Performance::Stability => "stability only",
+    };
+    format!("{f}, {}, {p}", spec.relaxation.label())
+}
+
+/// Ranks of the single-E existence condition: `(rank(C R), rank(R))` with
+/// `R = [B₁ … B_h]`. A single E with `(I + E C) B_n = 0` for all n exists iff they are equal.
+pub fn single_e_ranks(plant: &PlantData) -> (usize, usize) {
+    let nu = plant.b[0].ncols();
+    let h = plant.b.len();
+    let mut r = DMatrix::zeros(plant.nx(), nu * h);
+    for (n, b) in plant.b.iter().enumerate() {
+        r.view_mut((0, n * nu), (plant.nx(), nu)).copy_from(b);
+    }
+    (linalg::rank(&(&plant.c * &r), 1e-9), linalg::rank(&r, 1e-9))
+}
+
+/// Builds the RUIO problem (without solving): variables, Eqs. (19a)/(21),
+/// (19b), (19c), (35), objective γ_o. For the single-E formulation the rank
+/// condition is not checked here (see [`synthesize_ruio`]).
+pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, SynthError> {
+    plant.check()?;
+    check_spec(plant, spec)?;
+    let (nx, ny, h) = (plant.nx(), plant.c.nrows(), plant.a.len());
+    let (cost, t, d) = scaling_factors(spec, nx, ny)?;
+    let tm = linalg::diag(&t);
+    let tinv = linalg::diag(&t.iter().map(|v| 1.0 / v).collect::<Vec<_>>());
+    let dinv = linalg::diag(&d.iter().map(|v| 1.0 / v).collect::<Vec<_>>());
+    let a_s: Vec<DMatrix<f64>> = plant.a.iter().map(|a| &tinv * a * &tm).collect();
+    let b_s: Vec<DMatrix<f64>> = plant
+        .b
+        .iter()
+        .map(|b| {
+            let mut bs = &tinv * b;
+            for mut col in bs.column_iter_mut() {
+                let nrm = col.norm();
+                if nrm > 0.0 {
+                    col /= nrm;
+                }
+            }
+            bs
+        })
+        .collect();
+    let c_s = &dinv * &plant.c * &tm;
+    let q_s = (&tinv * &spec.q_o * &tinv) * cost;
+    let r_s = (&dinv * &spec.r_o * &dinv) * cost;
+    let h_s = sym_sqrt(&q_s); // H̃ᵀH̃ = Q̃ (symmetric root)
+    let r_inv = linalg::inverse(&r_s).ok_or_else(|| SynthError::Input("observer R_o is singular".into()))?;
+    let r_inv = (&r_inv + r_inv.transpose()) * 0.5;
+
+    let formulation = formulation_label(spec);
+    let mut p = Problem::new();
+    let single = spec.formulation == ObserverFormulation::SingleE;
+    let (x, s): (Vec<Expr>, Vec<Expr>) = if single {
+        let x = p.sym("X", nx);
+        let s = p.full("S", nx, ny);
+        (vec![x; h], vec![s; h])
+    } else {
+        (0..h).map(|n| (p.sym(&format!("X_{}", n + 1), nx), p.full(&format!("S_{}", n + 1), nx, ny))).unzip()
+    };
+    let w: Vec<Expr> = (0..h).map(|n| p.full(&format!("W_{}", n + 1), nx, ny)).collect();
+    let gamma = p.scalar("gamma_o");
+    let e = |e: lmi_core::Error| lmi_err("ruio", e);
+
+    // X_n N_n = X_n A_n + S_n C A_n − W_n C (scaled coordinates)
+    let xn: Vec<Expr> =
+        (0..h).map(|n| &x[n] * &a_s[n] + &s[n] * (&c_s * &a_s[n]) - &w[n] * &c_s).collect();
+
+    let q_block = |j1: usize, j2: usize| -> Result<Expr, lmi_core::Error> {
+        match spec.performance {
+            Performance::Optimal => sym_block![
+                [-&x[j1], &xn[j1], &x[j1] * h_s.transpose(), &w[j1]],
+                [STAR, -&x[j2], 0, 0],
+                [STAR, 0, eye(-1.0), 0],
+                [STAR, 0, 0, -&r_inv],
+            ],
+            Performance::Stability => sym_block![[-&x[j1], &xn[j1]], [STAR, -&x[j2]]],
+        }
+    };
+    match spec.relaxation {
+        Relaxation::Pairwise => {
+            for j1 in 0..h {
+                for j2 in 0..h {
+                    let m = q_block(j1, j2).map_err(e)?;
+                    p.add(m.negdef(), format!("(19a) pair ({},{})", j1 + 1, j2 + 1), Category::MainLmi).map_err(e)?;
+                }
+            }
+        }
+        Relaxation::Polya(r) => {
+            for ps in lmi_core::polya_pair_sums(r, h, q_block).map_err(e)? {
+                let label = format!("(21) Polya r={r} {}", ps.label());
+                p.add(ps.expr.negdef(), label, Category::MainLmi).map_err(e)?;
+            }
+        }
+    }
+    let n_x_vars = if single { 1 } else { h };
+    // (19b) decoupling, per vertex (B_n differ even for a common X, S).
+    for n in 0..h {
+        let eq = (&x[n] + &s[n] * &c_s) * &b_s[n];
+        p.add(eq.eq0(), format!("(19b) decoupling vertex {}", n + 1), Category::Equality).map_err(e)?;
+    }
+    // (19c) bound, per Lyapunov matrix: [[γ̃ I, T], [T, X̃]] ≻ 0.
+    for n in 0..n_x_vars {
+        let m = sym_block![[gamma.times_identity(nx), &tm], [STAR, &x[n]]].map_err(e)?;
+        let label = if single { "(19c) bound".to_string() } else { format!("(19c) bound vertex {}", n + 1) };
+        p.add(m.posdef(), label, Category::Definition).map_err(e)?;
+    }
+    // (35) D-region per vertex.
+    if let Some(disc) = spec.region {
+        let region = Region::Disc { center: disc.sigma, radius: disc.rho };
+        for n in 0..h {
+            p.add_region(&region, &x[n], &xn[n], format!("(35) region vertex {}", n + 1), Category::PolePlacement)
+                .map_err(e)?;
+        }
+    }
+    p.minimize(&gamma).map_err(e)?;
+    Ok(RuioProblem { problem: p, formulation, x, s, w, gamma, t, d, cost })
+}
+
+/// What to relax when the observer is infeasible.
+const RUIO_RELAX: &str = "raise observer.polya_r, widen the observer disc (observer.region or a smaller \
+                          observer.speed_factor), or use formulation = \"per_vertex\"";
+
+/// Builds, solves, maps back, and certifies the RUIO.
+pub fn synthesize_ruio(
+    plant: &PlantData,
+    spec: &RuioSpec,
+    settings: &SolverSettings,
+    tol: &VerifyTolerances,
+) -> Result<RuioDesign, SynthError> {
+    let formulation = formulation_label(spec);
+    if spec.formulation == ObserverFormulation::SingleE {
+        plant.check()?;
+        let (rcr, rr) = single_e_ranks(plant);
+        if rcr < rr {
+            return Err(SynthError::Infeasible {
+                problem: "ruio".into(),
+                formulation,
+                status: format!(
+                    "not solved: no single E decouples every B_n, the existence condition rank(C [B_1 … B_h]) = \
+                     rank([B_1 … B_h]) fails ({rcr} < {rr})"
+                ),
+                relax: "use formulation = \"per_vertex\" (one E_n per vertex)".into(),
+            });
+        }
+    }
+    let rp = build_ruio(plant, spec)?;
+    let (sol, report, info) = solve_problem(&rp.problem, "ruio", &formulation, settings, tol, RUIO_RELAX)?;
+    let ev = |ex: &Expr| sol.value(ex).map_err(|e| lmi_err("ruio", e));
+    let (nx, h) = (plant.nx(), plant.a.len());
+    let tm = linalg::diag(&rp.t);
+    let tinv = linalg::diag(&rp.t.iter().map(|v| 1.0 / v).collect::<Vec<_>>());
+    let dm = linalg::diag(&rp.d);
+    let dinv = linalg::diag(&rp.d.iter().map(|v| 1.0 / v).collect::<Vec<_>>());
+    let gamma = sol.scalar(&rp.gamma).map_err(|e| lmi_err("ruio", e))? / rp.cost;
+    let eye = DMatrix::<f64>::identity(nx, nx);
+    let mut out = RuioDesign {
+        e: vec![],
+        n: vec![],
+        g: vec![],
+        l: vec![],
+        k: vec![],
+        x: vec![],
+        gamma,
+        region: spec.region,
+        formulation: formulation.clone(),
+        certificate: cert_from_report("ruio", &formulation, &report, Some(&info)),
+        diagnostics: vec![],
+        solve: info,
+    };
+    for n in 0..h {
+        let xs = ev(&rp.x[n])?;
+        let xs = (&xs + xs.transpose()) * 0.5;
+        let ss = ev(&rp.s[n])?;
+        let ws = ev(&rp.w[n])?;
+        let fail = || SynthError::NotCertified {
+            problem: "ruio".into(),
+            formulation: formulation.clone(),
+            detail: format!("X_{} is singular at the solution", n + 1),
+        };
+        let e_s = linalg::solve(&xs, &ss).ok_or_else(fail)?;
+        let k_s = linalg::solve(&xs, &ws).ok_or_else(fail)?;
+        let e_n = &tm * e_s * &dinv;
+        let k_n = &tm * k_s * &dinv;
+        let p_n = &eye + &e_n * &plant.c;
+        let n_n = &p_n * &plant.a[n] - &k_n * &plant.c;
+        let l_n = &k_n - &n_n * &e_n;
+        out.g.push(&p_n * &plant.b[n]);
+        out.x.push(&tinv * xs * &tinv * rp.cost);
+        out.e.push(e_n);
+        out.n.push(n_n);
+        out.l.push(l_n);
+        out.k.push(k_n);
+    }
+    let _ = dm;
+    check_ruio(plant, spec, &mut out);
+    if !out.certificate.certified {
+        let detail = first_failure(&out.certificate);
+        return Err(SynthError::NotCertified { problem: "ruio".into(), formulation, detail });
+    }
+    Ok(out)
+}
+
+fn first_failure(c: &Certificate) -> String {
+    c.margins
+        .iter()
+        .chain(&c.pole_checks)
+        .find(|m| !m.ok)
+        .map(|m| format!("{} has margin value {:.3e}", m.label, m.value))
+        .unwrap_or_else(|| "a check failed".into())
+}
+
+/// Normalised interior sample points of a box of `np` parameters: the
+/// centre, the mid-edges and a 5-point grid per axis (0.1 … 0.9).
+pub(crate) fn interior_points(np: usize) -> Vec<Vec<f64>> {
+    let levels = [0.1, 0.3, 0.5, 0.7, 0.9];
+    let mut pts = vec![];
+    let total = levels.len().pow(np as u32);
+    for mut k in 0..total {
+        let mut p = Vec::with_capacity(np);
+        for _ in 0..np {
+            p.push(levels[k % levels.len()]);
+            k /= levels.len();
+        }
+        pts.push(p);
+    }
+    pts
+}
+
+/// Steady-state covariance `Σ = N Σ Nᵀ + W` of a Schur-stable N (Kronecker solve).
+pub(crate) fn dlyap(n: &DMatrix<f64>, w: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let k = n.nrows();
+    let nn = n.kronecker(n);
+    let lhs = DMatrix::<f64>::identity(k * k, k * k) - nn;
+    let rhs = DMatrix::from_column_slice(k * k, 1, w.as_slice());
+    let sol = lhs.lu().solve(&rhs)?;
+    let s = DMatrix::from_column_slice(k, k, sol.as_slice());
+    Some((&s + s.transpose()) * 0.5)
+}
+
+/// Pole checks and measurements of a solved RUIO (fills the certificate).
+fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign) {
+    let h = plant.a.len();
+    let nx = plant.nx();
+    let eye = DMatrix::<f64>::identity(nx, nx);
+    let cert = &mut d.certificate;
+    // Decoupling at every vertex (Eq. 19b in original coordinates), relative to ‖B_n‖.
+    for n in 0..h {
+        let res = linalg::norm2(&(&d.g[n])) / linalg::norm2(&plant.b[n]).max(f64::MIN_POSITIVE);
+        cert.pole_checks.push(Margin {
+            label: format!("decoupling ‖(I + E_{0} C) B_{0}‖/‖B_{0}‖ at vertex {0}", n + 1),
+            value: res,
+            ok: res < 1e-6,
+        });
+    }
+    // Eigenvalues of every N_n inside the observer disc.
+    for n in 0..h {
+        let ev = linalg::eigenvalues(&d.n[n]);
+        let rho = ev.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        if let Some(disc) = spec.region {
+            let exc = ev.iter().map(|&z| linalg::disc_excess(z, disc.sigma, disc.rho)).fold(f64::NEG_INFINITY, f64::max);
+            cert.pole_checks.push(Margin {
+                label: format!("eig(N_{}) in observer disc (max |z − σ_o| − ρ_o)", n + 1),
+                value: exc,
+                ok: exc < 0.0,
+            });
+        }
+        cert.pole_checks.push(Margin {
+            label: format!("spectral radius of N_{}", n + 1),
+            value: rho,
+            ok: rho < 1.0,
+        });
+    }
+    // Interior of the polytope: decoupling residual and N(μ) poles (measured, not certified).
+    let np = plant.n_params();
+    let mut worst_dec = 0.0f64;
+    let mut worst_dec_at = vec![];
+    let mut worst_rho = 0.0f64;
+    let mut worst_exc = f64::NEG_INFINITY;
+    for t in interior_points(np) {
+        let mu = linalg::box_weights(&t);
+        let e_mu = linalg::combine(&mu, &d.e);
+        let b_mu = linalg::combine(&mu, &plant.b);
+        let n_mu = linalg::combine(&mu, &d.n);
+        let res = linalg::norm2(&((&eye + e_mu * &plant.c) * &b_mu)) / linalg::norm2(&b_mu);
+        if res > worst_dec {
+            worst_dec = res;
+            worst_dec_at = t.clone();
+        }
+        let ev = linalg::eigenvalues(&n_mu);
+        worst_rho = worst_rho.max(ev.iter().map(|z| z.norm()).fold(0.0, f64::max));
+        if let Some(disc) = spec.region {
+            worst_exc = worst_exc.max(ev.iter().map(|&z| linalg::disc_excess(z, disc.sigma, disc.rho)).fold(f64::NEG_INFINITY, f64::max));
+        }
+    }
+    let centre = vec![0.5; np];
+    let mu_c = linalg::box_weights(&centre);
+    let res_c = linalg::norm2(&((&eye + linalg::combine(&mu_c, &d.e) * &plant.c) * linalg::combine(&mu_c, &plant.b)))
+        / linalg::norm2(&linalg::combine(&mu_c, &plant.b));
+    let mut diag = vec![
+        Measurement::new(
+            "decoupling residual ‖(I + E(μ)C)B(μ)‖/‖B(μ)‖ at the polytope centre",
+            res_c,
+            "relative; 0 at the vertices",
+        ),
+        Measurement::new(
+            "decoupling residual ‖(I + E(μ)C)B(μ)‖/‖B(μ)‖, worst on the interior grid",
+            worst_dec,
+            &format!("relative; at normalised Φ = {worst_dec_at:?}"),
+        ),
+        Measurement::new("spectral radius of N(μ) = Σ μ_n N_n, worst on the interior grid", worst_rho, ""),
+    ];
+    if spec.region.is_some() {
+        diag.push(Measurement::new(
+            "eig(N(μ)) outside the observer disc by, worst on the interior grid (negative: inside)",
+            worst_exc,
+            "max |z − σ_o| − ρ_o",
+        ));
+    }
+    // Noise gains at each vertex: steady-state estimation error std.
+    for n in 0..h {
+        let lrl = &d.l[n] * &spec.r_o * d.l[n].transpose();
+        let ere = &d.e[n] * &spec.r_o * d.e[n].transpose();
+        let p_n = &eye + &d.e[n] * &plant.c;
+        let pqp = &p_n * &spec.q_o * p_n.transpose();
+        if let Some(sig) = dlyap(&d.n[n], &lrl) {
+            let cov = sig + &ere;
+            let std: Vec<f64> = (0..nx).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
+            diag.push(Measurement::vector(
+                &format!("estimation error std from sensor noise R_o, vertex {}", n + 1),
+                &std,
+                "per state [q̇ (rad/s)…, q (rad)…]",
+            ));
+        }
+        if let Some(sig) = dlyap(&d.n[n], &(&lrl + &pqp)) {
+            let cov = sig + &ere;
+            let std: Vec<f64> = (0..nx).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
+            diag.push(Measurement::vector(
+                &format!("estimation error std from sensor and process noise (R_o, Q_o), vertex {}", n + 1),
+                &std,
+                "per state",
+            ));
+        }
+        let gmax = linalg::max_abs(&d.e[n]).max(linalg::max_abs(&d.l[n]));
+        diag.push(Measurement::new(&format!("largest |entry| of E_{0}, L_{0}", n + 1), gmax, ""));
+    }
+    cert.measurements.extend(diag.iter().cloned());
+    d.diagnostics = diag;
+    cert.certified = cert.certified && cert.pole_checks.iter().all(|m| m.ok);
+}

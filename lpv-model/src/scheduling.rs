@@ -1,0 +1,297 @@
+//! Run-time evaluation of the scheduling parameters Φ(q, q̇) and of the model
+//! quantities they read, without allocation.
+
+use crate::error::{Error, Result};
+use crate::expr::Expr;
+use crate::vars::{Block, VarLayout};
+use nalgebra::DMatrix;
+use robot_urdf::{Data, Model};
+
+/// Which model blocks the compiled expressions read.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Needs {
+    /// `M` or `Minv` is read (CRBA).
+    pub mass: bool,
+    /// `Minv` is read (Cholesky inverse).
+    pub inverse: bool,
+    /// `B` or `C` (the paper's Coriolis/centrifugal terms) is read.
+    pub paper_bc: bool,
+    /// `G` is read.
+    pub gravity: bool,
+    /// `Cor` (Christoffel Coriolis matrix) is read.
+    pub coriolis: bool,
+}
+
+impl Needs {
+    /// The blocks read by the slots of `exprs` (slot indices of `layout`,
+    /// shifted by `offset`).
+    pub fn of<'a>(layout: &VarLayout, exprs: impl IntoIterator<Item = &'a Expr>, offset: usize) -> Needs {
+        let mut n = Needs::default();
+        for e in exprs {
+            for s in e.slots() {
+                let Some(s) = s.checked_sub(offset) else { continue };
+                match layout.block_of(s) {
+                    Some(Block::M) => n.mass = true,
+                    Some(Block::Minv) => {
+                        n.mass = true;
+                        n.inverse = true;
+                    }
+                    Some(Block::B | Block::C) => n.paper_bc = true,
+                    Some(Block::G) => n.gravity = true,
+                    Some(Block::Cor) => n.coriolis = true,
+                    _ => {}
+                }
+            }
+        }
+        n
+    }
+
+    /// Everything.
+    pub fn all() -> Needs {
+        Needs { mass: true, inverse: true, paper_bc: true, gravity: true, coriolis: true }
+    }
+}
+
+/// Evaluates model quantities into the slot table of a [`VarLayout`].
+///
+/// Owns a copy of the robot model and its `robot_urdf::Data` workspace; after
+/// construction nothing allocates.
+#[derive(Debug, Clone)]
+pub struct ModelEval {
+    model: Model,
+    data: Data,
+    layout: VarLayout,
+    /// The slot table (`layout.len()` entries).
+    slots: Vec<f64>,
+    chol: DMatrix<f64>,
+    inv_col: Vec<f64>,
+}
+
+impl ModelEval {
+    /// A workspace for `model`.
+    pub fn new(model: &Model) -> Self {
+        let n = model.nv();
+        let layout = VarLayout::new(n);
+        ModelEval {
+            model: model.clone(),
+            data: Data::new(model),
+            layout,
+            slots: vec![0.0; layout.len()],
+            chol: DMatrix::zeros(n, n),
+            inv_col: vec![0.0; n],
+        }
+    }
+
+    /// The robot model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The slot layout.
+    pub fn layout(&self) -> &VarLayout {
+        &self.layout
+    }
+
+    /// The slot table of the last [`ModelEval::fill`].
+    pub fn slots(&self) -> &[f64] {
+        &self.slots
+    }
+
+    /// Fills the slots of `needs` at `(q, q̇)` (q, q̇ slots always). No allocation.
+    pub fn fill(&mut self, q: &[f64], qd: &[f64], needs: Needs) -> Result<()> {
+        let n = self.layout.n();
+        if q.len() != n {
+            return Err(Error::Dimension { what: "joint positions q", expected: n, got: q.len() });
+        }
+        if qd.len() != n {
+            return Err(Error::Dimension { what: "joint velocities qd", expected: n, got: qd.len() });
+        }
+        let l = self.layout;
+        let off = |b| l.offset(b);
+        self.slots[off(Block::Q)..off(Block::Q) + n].copy_from_slice(q);
+        self.slots[off(Block::Qd)..off(Block::Qd) + n].copy_from_slice(qd);
+        if needs.mass {
+            let m = robot_urdf::crba(&self.model, &mut self.data, q)?;
+            let o = off(Block::M);
+            for i in 0..n {
+                for j in 0..n {
+                    self.slots[o + i * n + j] = m[(i, j)];
+                }
+            }
+            if needs.inverse {
+                self.chol.copy_from(m);
+                cholesky_in_place(&mut self.chol)?;
+                let o = off(Block::Minv);
+                for j in 0..n {
+                    self.inv_col.fill(0.0);
+                    self.inv_col[j] = 1.0;
+                    cholesky_solve(&self.chol, &mut self.inv_col);
+                    for i in 0..n {
+                        self.slots[o + i * n + j] = self.inv_col[i];
+                    }
+                }
+            }
+        }
+        if needs.paper_bc {
+            let (b, c) = robot_urdf::coriolis_centrifugal(&self.model, &mut self.data, q)?;
+            let p = l.n_pairs();
+            let ob = off(Block::B);
+            for i in 0..n {
+                for k in 0..p {
+                    self.slots[ob + i * p + k] = b[(i, k)];
+                }
+            }
+            let oc = off(Block::C);
+            for i in 0..n {
+                for j in 0..n {
+                    self.slots[oc + i * n + j] = c[(i, j)];
+                }
+            }
+        }
+        if needs.gravity {
+            let g = robot_urdf::gravity(&self.model, &mut self.data, q)?;
+            let o = off(Block::G);
+            for i in 0..n {
+                self.slots[o + i] = g[i];
+            }
+        }
+        if needs.coriolis {
+            let c = robot_urdf::coriolis_matrix(&self.model, &mut self.data, q, qd)?;
+            let o = off(Block::Cor);
+            for i in 0..n {
+                for j in 0..n {
+                    self.slots[o + i * n + j] = c[(i, j)];
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The true joint accelerations `q̈ = M⁻¹(τ − n(q, q̇))` into `qdd`. No allocation.
+    pub fn forward_dynamics(&mut self, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) -> Result<()> {
+        let n = self.layout.n();
+        if qdd.len() != n {
+            return Err(Error::Dimension { what: "joint accelerations qdd", expected: n, got: qdd.len() });
+        }
+        let a = robot_urdf::forward_dynamics(&self.model, &mut self.data, q, qd, tau, None)?;
+        qdd.copy_from_slice(a.as_slice());
+        Ok(())
+    }
+
+    /// The gravity torque `G(q)` into `g`, N·m. No allocation.
+    pub fn gravity_torque(&mut self, q: &[f64], g: &mut [f64]) -> Result<()> {
+        let n = self.layout.n();
+        if g.len() != n {
+            return Err(Error::Dimension { what: "gravity torque G", expected: n, got: g.len() });
+        }
+        let v = robot_urdf::gravity(&self.model, &mut self.data, q)?;
+        g.copy_from_slice(v.as_slice());
+        Ok(())
+    }
+}
+
+/// Lower Cholesky factor in place. Errors if not positive definite.
+fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<()> {
+    let n = a.nrows();
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return Err(Error::Invalid(format!("mass matrix not positive definite (pivot {j} = {d:e})")));
+        }
+        let d = d.sqrt();
+        a[(j, j)] = d;
+        for i in j + 1..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / d;
+        }
+    }
+    Ok(())
+}
+
+/// Solves `L Lᵀ x = b` in place.
+fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
+
+/// The run-time scheduling function Φ(q, q̇): compiled parameter expressions
+/// plus the model workspace they read. Build it with
+/// [`crate::LpvModel::scheduler`]; [`Scheduler::scheduling`] does not allocate.
+#[derive(Debug, Clone)]
+pub struct Scheduler {
+    eval: ModelEval,
+    params: Vec<Expr>,
+    needs: Needs,
+}
+
+impl Scheduler {
+    /// A scheduler for parameter expressions compiled over `VarLayout::new(model.nv())`.
+    pub fn new(model: &Model, params: Vec<Expr>) -> Self {
+        let eval = ModelEval::new(model);
+        let needs = Needs::of(eval.layout(), &params, 0);
+        Scheduler { eval, params, needs }
+    }
+
+    /// Number of parameters nΦ.
+    pub fn n_params(&self) -> usize {
+        self.params.len()
+    }
+
+    /// Number of joints N.
+    pub fn n_joints(&self) -> usize {
+        self.eval.layout().n()
+    }
+
+    /// The model blocks the parameters read.
+    pub fn needs(&self) -> Needs {
+        self.needs
+    }
+
+    /// Φ(q, q̇) into `phi` (length nΦ). No allocation. Errors on length
+    /// mismatches or a dynamics failure (non-positive-definite M).
+    pub fn scheduling(&mut self, q: &[f64], qd: &[f64], phi: &mut [f64]) -> Result<()> {
+        if phi.len() != self.params.len() {
+            return Err(Error::Dimension { what: "scheduling vector Φ", expected: self.params.len(), got: phi.len() });
+        }
+        self.eval.fill(q, qd, self.needs)?;
+        let slots = self.eval.slots();
+        for (p, e) in phi.iter_mut().zip(&self.params) {
+            *p = e.eval(slots);
+        }
+        Ok(())
+    }
+
+    /// Φ at a state `x = [q̇; q]` (Eq. 3 order). No allocation.
+    pub fn scheduling_state(&mut self, x: &[f64], phi: &mut [f64]) -> Result<()> {
+        let n = self.n_joints();
+        if x.len() != 2 * n {
+            return Err(Error::Dimension { what: "state x", expected: 2 * n, got: x.len() });
+        }
+        let (qd, q) = x.split_at(n);
+        self.scheduling(q, qd, phi)
+    }
+
+    /// The model workspace (true dynamics, gravity).
+    pub fn model_eval(&mut self) -> &mut ModelEval {
+        &mut self.eval
+    }
+}

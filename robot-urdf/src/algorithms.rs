@@ -1,0 +1,655 @@
+//! The dynamics and kinematics algorithms (free functions over [`Model`] and [`Data`]).
+//!
+//! Conventions: spatial vectors are written (angular, linear). The RNEA runs in
+//! body frames (Featherstone's recursive Newton–Euler); the CRBA, the gravity
+//! torques, the Coriolis matrix and the Jacobians run in base-frame coordinates
+//! with spatial quantities taken at the base origin, so composite inertias are
+//! plain sums. None of these functions allocates.
+
+use crate::data::{Data, WorldScratch};
+use crate::error::{Error, Result};
+use crate::model::{JointModel, Model};
+use nalgebra::{DMatrix, DVector, IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
+
+#[inline(always)]
+fn check_len(what: &'static str, x: &[f64], n: usize) -> Result<()> {
+    if x.len() != n {
+        return Err(Error::Dimension {
+            what,
+            expected: n,
+            got: x.len(),
+        });
+    }
+    Ok(())
+}
+
+#[inline(always)]
+fn check_data(model: &Model, data: &Data) -> Result<()> {
+    if data.nv != model.nv {
+        return Err(Error::Dimension {
+            what: "data (built for another model)",
+            expected: model.nv,
+            got: data.nv,
+        });
+    }
+    Ok(())
+}
+
+/// `rot · Rz(q)` with `(s, c) = (sin q, cos q)`.
+#[inline(always)]
+fn rot_z(rot: &Matrix3<f64>, s: f64, c: f64) -> Matrix3<f64> {
+    let c0 = rot.column(0);
+    let c1 = rot.column(1);
+    let c2 = rot.column(2);
+    Matrix3::new(
+        c0[0] * c + c1[0] * s,
+        c1[0] * c - c0[0] * s,
+        c2[0],
+        c0[1] * c + c1[1] * s,
+        c1[1] * c - c0[1] * s,
+        c2[1],
+        c0[2] * c + c1[2] * s,
+        c1[2] * c - c0[2] * s,
+        c2[2],
+    )
+}
+
+/// `Rᵀ x`.
+#[inline(always)]
+fn tmul(r: &Matrix3<f64>, x: &Vector3<f64>) -> Vector3<f64> {
+    r.tr_mul(x).into()
+}
+
+/// `R S Rᵀ` for a symmetric `S` (result symmetrised exactly).
+#[inline(always)]
+fn rotate_sym(r: &Matrix3<f64>, s: &Matrix3<f64>) -> Matrix3<f64> {
+    let t = r * s;
+    let m00 = t.row(0).dot(&r.row(0));
+    let m01 = t.row(0).dot(&r.row(1));
+    let m02 = t.row(0).dot(&r.row(2));
+    let m11 = t.row(1).dot(&r.row(1));
+    let m12 = t.row(1).dot(&r.row(2));
+    let m22 = t.row(2).dot(&r.row(2));
+    Matrix3::new(m00, m01, m02, m01, m11, m12, m02, m12, m22)
+}
+
+/// Recursive Newton–Euler algorithm in body frames.
+///
+/// Writes `out[i] = τ_i` for the motion `(q, q̇, q̈)`; with `gravity_on`, the
+/// base is given the acceleration `−g` (gravity included).
+fn rnea_impl(
+    model: &Model,
+    local: &mut [crate::data::LocalScratch],
+    q: &[f64],
+    qd: &[f64],
+    qdd: Option<&[f64]>,
+    out: &mut [f64],
+) {
+    let n = model.nv;
+    let g = model.gravity;
+    let mut wp = Vector3::zeros();
+    let mut vp = Vector3::zeros();
+    let mut dwp = Vector3::zeros();
+    let mut dvp = -g;
+    let joints = &model.joints[..n];
+    let bodies = &model.bodies[1..=n];
+    let local = &mut local[..n];
+    for i in 0..n {
+        let jm: &JointModel = &joints[i];
+        let b = &bodies[i];
+        let (s, c) = q[i].sin_cos();
+        let r = rot_z(&jm.rot, s, c);
+        let p = &jm.trans;
+        let qdi = qd[i];
+        let qddi = match qdd {
+            Some(a) => a[i],
+            None => 0.0,
+        };
+        let mut w = tmul(&r, &wp);
+        let v = tmul(&r, &(vp - p.cross(&wp)));
+        w.z += qdi;
+        let mut dw = tmul(&r, &dwp);
+        let mut dv = tmul(&r, &(dvp - p.cross(&dwp)));
+        dw.x += w.y * qdi;
+        dw.y -= w.x * qdi;
+        dw.z += qddi;
+        dv.x += v.y * qdi;
+        dv.y -= v.x * qdi;
+        // Momentum and rate: I v, I a.
+        let hl = (v - b.com.cross(&w)) * b.mass;
+        let ha = b.inertia * w + b.com.cross(&hl);
+        let al = (dv - b.com.cross(&dw)) * b.mass;
+        let aa = b.inertia * dw + b.com.cross(&al);
+        let ls = &mut local[i];
+        ls.rot = r;
+        ls.fa = aa + w.cross(&ha) + v.cross(&hl);
+        ls.fl = al + w.cross(&hl);
+        wp = w;
+        vp = v;
+        dwp = dw;
+        dvp = dv;
+    }
+    let out = &mut out[..n];
+    for i in (0..n).rev() {
+        let (fa, fl) = (local[i].fa, local[i].fl);
+        out[i] = fa.z;
+        if i > 0 {
+            let r = &local[i].rot;
+            let p = &joints[i].trans;
+            let flp = r * fl;
+            let fap = r * fa + p.cross(&flp);
+            let prev = &mut local[i - 1];
+            prev.fa += fap;
+            prev.fl += flp;
+        }
+    }
+}
+
+/// Inverse dynamics by the recursive Newton–Euler algorithm:
+/// `τ = M(q) q̈ + C(q, q̇) q̇ + G(q)` (Eq. 1), gravity from [`Model::gravity`].
+///
+/// `q` in rad, `qd` in rad/s, `qdd` in rad/s², each of length `N`; the result
+/// (N·m) is written to `data.tau()`.
+pub fn rnea<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+) -> Result<&'d DVector<f64>> {
+    check_data(model, data)?;
+    check_len("q", q, model.nv)?;
+    check_len("qd", qd, model.nv)?;
+    check_len("qdd", qdd, model.nv)?;
+    rnea_impl(
+        model,
+        &mut data.local,
+        q,
+        qd,
+        Some(qdd),
+        data.tau.as_mut_slice(),
+    );
+    Ok(&data.tau)
+}
+
+/// Nonlinear effects `n(q, q̇) = C(q, q̇) q̇ + G(q)` (Coriolis, centrifugal and
+/// gravity torques, N·m): the RNEA with `q̈ = 0`. Written to `data.nle()`.
+pub fn nonlinear_effects<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    qd: &[f64],
+) -> Result<&'d DVector<f64>> {
+    check_data(model, data)?;
+    check_len("q", q, model.nv)?;
+    check_len("qd", qd, model.nv)?;
+    rnea_impl(model, &mut data.local, q, qd, None, data.nle.as_mut_slice());
+    Ok(&data.nle)
+}
+
+/// Forward kinematics of the internal frames into `world` (rotation, position,
+/// motion subspace `S = (z, pos × z)`).
+#[inline(always)]
+fn world_kinematics(model: &Model, world: &mut [WorldScratch], q: &[f64]) {
+    let n = model.nv;
+    let joints = &model.joints[..n];
+    let world = &mut world[..n];
+    let mut rp = Matrix3::identity();
+    let mut pp = Vector3::zeros();
+    for i in 0..n {
+        let jm = &joints[i];
+        let (s, c) = q[i].sin_cos();
+        let r = rp * rot_z(&jm.rot, s, c);
+        let p = rp * jm.trans + pp;
+        let ws = &mut world[i];
+        ws.z = r.column(2).into();
+        ws.l = p.cross(&ws.z);
+        ws.rot = r;
+        ws.pos = p;
+        rp = r;
+        pp = p;
+    }
+}
+
+/// Body inertias about the base origin (mass, first moment, rotational inertia).
+#[inline(always)]
+fn world_inertias(model: &Model, world: &mut [WorldScratch]) {
+    let n = model.nv;
+    for (ws, b) in world[..n].iter_mut().zip(&model.bodies[1..=n]) {
+        let c = ws.rot * b.com + ws.pos;
+        let ic = rotate_sym(&ws.rot, &b.inertia);
+        let m = b.mass;
+        let cc = c.norm_squared();
+        let mut io = ic;
+        io[(0, 0)] += m * (cc - c.x * c.x);
+        io[(1, 1)] += m * (cc - c.y * c.y);
+        io[(2, 2)] += m * (cc - c.z * c.z);
+        let xy = m * c.x * c.y;
+        let xz = m * c.x * c.z;
+        let yz = m * c.y * c.z;
+        io[(0, 1)] -= xy;
+        io[(1, 0)] -= xy;
+        io[(0, 2)] -= xz;
+        io[(2, 0)] -= xz;
+        io[(1, 2)] -= yz;
+        io[(2, 1)] -= yz;
+        ws.m = m;
+        ws.h = c * m;
+        ws.io = io;
+    }
+}
+
+/// Composite inertias (sums from the tip down).
+#[inline(always)]
+fn composite_inertias(world: &mut [WorldScratch]) {
+    let n = world.len();
+    if n == 0 {
+        return;
+    }
+    world[n - 1].cm = world[n - 1].m;
+    world[n - 1].ch = world[n - 1].h;
+    world[n - 1].cio = world[n - 1].io;
+    for i in (0..n - 1).rev() {
+        let (a, b) = world.split_at_mut(i + 1);
+        let next = &b[0];
+        let ws = &mut a[i];
+        ws.cm = ws.m + next.cm;
+        ws.ch = ws.h + next.ch;
+        ws.cio = ws.io + next.cio;
+    }
+}
+
+/// `I x` for the inertia `(m, h, I_O)` and the motion `x = (xa, xl)`:
+/// `(I_O xa + h × xl, m xl − h × xa)`.
+#[inline(always)]
+fn inertia_apply(
+    m: f64,
+    h: &Vector3<f64>,
+    io: &Matrix3<f64>,
+    xa: &Vector3<f64>,
+    xl: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    (io * xa + h.cross(xl), xl * m - h.cross(xa))
+}
+
+/// Joint-space mass matrix `M(q)` (Eq. 1) by the composite-rigid-body
+/// algorithm, in kg·m², written to `data.mass_matrix()` (full, symmetric).
+pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMatrix<f64>> {
+    check_data(model, data)?;
+    check_len("q", q, model.nv)?;
+    let n = model.nv;
+    world_kinematics(model, &mut data.world, q);
+    world_inertias(model, &mut data.world);
+    composite_inertias(&mut data.world[..n]);
+    let world = &data.world[..n];
+    let mm = &mut data.mass_matrix;
+    for i in 0..n {
+        let wi = &world[i];
+        let (fa, fl) = inertia_apply(wi.cm, &wi.ch, &wi.cio, &wi.z, &wi.l);
+        for (j, wj) in world[..=i].iter().enumerate() {
+            let v = wj.z.dot(&fa) + wj.l.dot(&fl);
+            mm[(i, j)] = v;
+            mm[(j, i)] = v;
+        }
+    }
+    Ok(&data.mass_matrix)
+}
+
+/// Gravity torques `G(q)` (Eq. 1), N·m, for the model's gravity: written to
+/// `data.gravity_torque()`. Equal to the RNEA at `q̇ = q̈ = 0`.
+pub fn gravity<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DVector<f64>> {
+    check_data(model, data)?;
+    check_len("q", q, model.nv)?;
+    let n = model.nv;
+    world_kinematics(model, &mut data.world, q);
+    let g = model.gravity;
+    let mut cm = 0.0;
+    let mut ch = Vector3::zeros();
+    let out = &mut data.gravity_torque.as_mut_slice()[..n];
+    let world = &data.world[..n];
+    let bodies = &model.bodies[1..=n];
+    for i in (0..n).rev() {
+        let ws = &world[i];
+        let b = &bodies[i];
+        let c = ws.rot * b.com + ws.pos;
+        cm += b.mass;
+        ch += c * b.mass;
+        // τ_i = z_i · ((H − M o_i) × (−g))
+        out[i] = ws.z.dot(&(ch - ws.pos * cm).cross(&g)) * -1.0;
+    }
+    Ok(&data.gravity_torque)
+}
+
+/// Velocities, `Ṡ`, and the per-body Coriolis blocks for velocity `qd`, then the
+/// composites. Needs `world_kinematics` and `world_inertias` done.
+#[inline(always)]
+fn coriolis_prepare(world: &mut [WorldScratch], qd: &[f64]) {
+    let n = world.len();
+    let mut va = Vector3::zeros();
+    let mut vl = Vector3::zeros();
+    for i in 0..n {
+        let ws = &mut world[i];
+        let qdi = qd[i];
+        va += ws.z * qdi;
+        vl += ws.l * qdi;
+        ws.wa = va;
+        ws.wl = vl;
+        ws.sda = va.cross(&ws.z);
+        ws.sdl = va.cross(&ws.l) + vl.cross(&ws.z);
+        // Per-body B(v) = ½(v×* I − I v× + [· ×* (I v)]) acts on the angular part
+        // only: top-left ½([ω]× I_O − I_O [ω]× − [I_O ω]×) + (h·ν) 1 − ν hᵀ,
+        // bottom-left −[f]× with f = m ν − h × ω.
+        let io = &ws.io;
+        let h = &ws.h;
+        let a = Matrix3::from_columns(&[
+            va.cross(&io.column(0)),
+            va.cross(&io.column(1)),
+            va.cross(&io.column(2)),
+        ]);
+        let k = io * va;
+        let hv = h.dot(&vl);
+        let mut tl = Matrix3::zeros();
+        for r in 0..3 {
+            for c in 0..3 {
+                tl[(r, c)] = 0.5 * (a[(r, c)] + a[(c, r)]) - vl[r] * h[c];
+            }
+            tl[(r, r)] += hv;
+        }
+        // −½[k]×
+        tl[(0, 1)] += 0.5 * k.z;
+        tl[(0, 2)] -= 0.5 * k.y;
+        tl[(1, 0)] -= 0.5 * k.z;
+        tl[(1, 2)] += 0.5 * k.x;
+        tl[(2, 0)] += 0.5 * k.y;
+        tl[(2, 1)] -= 0.5 * k.x;
+        ws.tl = tl;
+        ws.fm = vl * ws.m - h.cross(&va);
+    }
+    // Composites (tip to base): inertias and B blocks.
+    for i in (0..n).rev() {
+        if i + 1 < n {
+            let (a, b) = world.split_at_mut(i + 1);
+            let next = &b[0];
+            let ws = &mut a[i];
+            ws.cm = ws.m + next.cm;
+            ws.ch = ws.h + next.ch;
+            ws.cio = ws.io + next.cio;
+            ws.tl += next.tl;
+            ws.fm += next.fm;
+        } else {
+            let ws = &mut world[i];
+            ws.cm = ws.m;
+            ws.ch = ws.h;
+            ws.cio = ws.io;
+        }
+    }
+    for ws in world.iter_mut() {
+        let (pa, pl) = inertia_apply(ws.cm, &ws.ch, &ws.cio, &ws.z, &ws.l);
+        ws.pa = pa;
+        ws.pl = pl;
+        ws.u = ws.tl.tr_mul(&ws.z) + ws.fm.cross(&ws.l);
+        let (qa, ql) = inertia_apply(ws.cm, &ws.ch, &ws.cio, &ws.sda, &ws.sdl);
+        ws.wwa = qa + ws.tl * ws.z;
+        ws.wwl = ql - ws.fm.cross(&ws.z);
+    }
+}
+
+/// Assembles `C(q, q̇)` from the prepared scratch into `out` (N×N).
+#[inline(always)]
+fn coriolis_assemble(world: &[WorldScratch], out: &mut DMatrix<f64>) {
+    let n = world.len();
+    for i in 0..n {
+        let wi = &world[i];
+        for (j, wj) in world.iter().enumerate() {
+            let v = if j <= i {
+                wi.pa.dot(&wj.sda) + wi.pl.dot(&wj.sdl) + wi.u.dot(&wj.z)
+            } else {
+                wi.z.dot(&wj.wwa) + wi.l.dot(&wj.wwl)
+            };
+            out[(i, j)] = v;
+        }
+    }
+}
+
+/// The Christoffel-consistent Coriolis matrix `C(q, q̇)` (N·m·s), written to
+/// `data.coriolis_matrix()`: `C q̇ = n(q, q̇) − G(q)`, `C_ij = Σ_k Γ_ijk q̇_k` with
+/// `Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)`, so `Ṁ − 2C` is skew.
+///
+/// Computed as `C = Σ_k J_kᵀ (I_k J̇_k + B_k J_k)` with the body terms
+/// `B_k = ½(v_k×* I_k − I_k v_k× + [· ×* (I_k v_k)])`, using composite sums in
+/// base coordinates (O(N²) assembly, no per-column RNEA).
+pub fn coriolis_matrix<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    qd: &[f64],
+) -> Result<&'d DMatrix<f64>> {
+    check_data(model, data)?;
+    check_len("q", q, model.nv)?;
+    check_len("qd", qd, model.nv)?;
+    let n = model.nv;
+    world_kinematics(model, &mut data.world, q);
+    world_inertias(model, &mut data.world);
+    coriolis_prepare(&mut data.world[..n], qd);
+    coriolis_assemble(&data.world[..n], &mut data.coriolis_matrix);
+    Ok(&data.coriolis_matrix)
+}
+
+/// Index of the pair `(j, k)`, `j < k`, in the lexicographic order of the
+/// columns of the paper's `B(q)`: `(0,1), (0,2), …, (0,N−1), (1,2), …`.
+pub fn pair_index(n: usize, j: usize, k: usize) -> usize {
+    j * n - j * (j + 1) / 2 + (k - j - 1)
+}
+
+/// The paper's Eq. (1) factors: Coriolis terms `B(q)` ∈ R^{N×N(N−1)/2} and
+/// centrifugal terms `C(q)` ∈ R^{N×N} (kg·m²), written to `data.coriolis_b()`
+/// and `data.centrifugal_c()`, with
+/// `B(q)[q̇q̇] + C(q)[q̇²] = C(q, q̇) q̇ = n(q, q̇) − G(q)`, where
+/// `[q̇q̇] = (q̇_j q̇_k)_{j<k}` in [`pair_index`] order and `[q̇²] = (q̇_j²)_j`.
+///
+/// In Christoffel symbols: `C_ij = Γ_ijj`, `B_i,(j,k) = 2 Γ_ijk`, each obtained
+/// from the Coriolis matrix at a unit velocity (`Γ_ijk = C(q, e_k)_ij`).
+pub fn coriolis_centrifugal<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+) -> Result<(&'d DMatrix<f64>, &'d DMatrix<f64>)> {
+    check_data(model, data)?;
+    check_len("q", q, model.nv)?;
+    let n = model.nv;
+    world_kinematics(model, &mut data.world, q);
+    world_inertias(model, &mut data.world);
+    for l in 0..n {
+        data.tmp_n.fill(0.0);
+        data.tmp_n[l] = 1.0;
+        coriolis_prepare(&mut data.world[..n], data.tmp_n.as_slice());
+        coriolis_assemble(&data.world[..n], &mut data.tmp_nn);
+        // tmp_nn[(i, k)] = Γ_ikl
+        for i in 0..n {
+            data.centrifugal_c[(i, l)] = data.tmp_nn[(i, l)];
+            for k in 0..l {
+                data.coriolis_b[(i, pair_index(n, k, l))] = 2.0 * data.tmp_nn[(i, k)];
+            }
+        }
+    }
+    Ok((&data.coriolis_b, &data.centrifugal_c))
+}
+
+/// Forward dynamics `q̈ = M(q)⁻¹ (τ + τ_ext − n(q, q̇))` (rad/s²), written to
+/// `data.qdd()`; also leaves `M` in `data.mass_matrix()` and `n` in `data.nle()`.
+///
+/// `tau` and the optional `tau_ext` (e.g. from [`external_force_torques`]) in N·m.
+/// Solved by a Cholesky factorisation of `M` in preallocated storage.
+pub fn forward_dynamics<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    tau_ext: Option<&[f64]>,
+) -> Result<&'d DVector<f64>> {
+    check_data(model, data)?;
+    let n = model.nv;
+    check_len("q", q, n)?;
+    check_len("qd", qd, n)?;
+    check_len("tau", tau, n)?;
+    if let Some(te) = tau_ext {
+        check_len("tau_ext", te, n)?;
+    }
+    crba(model, data, q)?;
+    rnea_impl(model, &mut data.local, q, qd, None, data.nle.as_mut_slice());
+    for i in 0..n {
+        let e = tau_ext.map_or(0.0, |t| t[i]);
+        data.qdd[i] = tau[i] + e - data.nle[i];
+    }
+    data.chol.copy_from(&data.mass_matrix);
+    cholesky_in_place(&mut data.chol)?;
+    cholesky_solve(&data.chol, &mut data.qdd);
+    Ok(&data.qdd)
+}
+
+/// Lower Cholesky factor of a symmetric positive-definite matrix, in place (lower triangle).
+fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<()> {
+    let n = a.nrows();
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        if !(d > 0.0) || !d.is_finite() {
+            return Err(Error::SingularMassMatrix { pivot: j, value: d });
+        }
+        let d = d.sqrt();
+        a[(j, j)] = d;
+        for i in j + 1..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / d;
+        }
+    }
+    Ok(())
+}
+
+/// Solves `L Lᵀ x = b` in place (`b` ← `x`), `L` the lower triangle of `l`.
+fn cholesky_solve(l: &DMatrix<f64>, b: &mut DVector<f64>) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
+
+/// Position of a point fixed in `body` (given in the body's frame) in the base
+/// frame; needs `world_kinematics` done.
+fn point_world(model: &Model, world: &[WorldScratch], body: usize, point: &Vector3<f64>) -> Vector3<f64> {
+    if body == 0 {
+        return *point;
+    }
+    let ws = &world[body - 1];
+    let ra = &model.bodies[body].frame_rot;
+    ws.rot * ra.tr_mul(point) + ws.pos
+}
+
+fn check_body(model: &Model, body: usize) -> Result<()> {
+    if body > model.nv {
+        return Err(Error::BodyIndex {
+            body,
+            last: model.nv,
+        });
+    }
+    Ok(())
+}
+
+/// Joint torques `τ_F = Jᵀ F` (N·m) exerted by the force `force_world` (N, base
+/// frame) applied at a point fixed in `body`, given in the body's frame
+/// (`point_in_body`, m) — the paper's exogenous force on a link (Eq. 11).
+/// Written to `data.tau_ext()`; joints after `body` get 0.
+pub fn external_force_torques<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    body: usize,
+    point_in_body: &Vector3<f64>,
+    force_world: &Vector3<f64>,
+) -> Result<&'d DVector<f64>> {
+    check_data(model, data)?;
+    check_len("q", q, model.nv)?;
+    check_body(model, body)?;
+    let n = model.nv;
+    world_kinematics(model, &mut data.world, q);
+    let p = point_world(model, &data.world[..n], body, point_in_body);
+    for j in 0..n {
+        data.tau_ext[j] = if j < body {
+            let ws = &data.world[j];
+            ws.z.dot(&(p - ws.pos).cross(force_world))
+        } else {
+            0.0
+        };
+    }
+    Ok(&data.tau_ext)
+}
+
+/// Linear-velocity Jacobian (3 × N, base frame, m/rad) of a point fixed in
+/// `body` (given in the body's frame, m): `ṗ = J q̇`. Written to
+/// `data.point_jacobian()`; columns of joints after `body` are 0.
+pub fn point_jacobian<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    body: usize,
+    point_in_body: &Vector3<f64>,
+) -> Result<&'d DMatrix<f64>> {
+    check_data(model, data)?;
+    check_len("q", q, model.nv)?;
+    check_body(model, body)?;
+    let n = model.nv;
+    world_kinematics(model, &mut data.world, q);
+    let p = point_world(model, &data.world[..n], body, point_in_body);
+    for j in 0..n {
+        let col = if j < body {
+            let ws = &data.world[j];
+            ws.z.cross(&(p - ws.pos))
+        } else {
+            Vector3::zeros()
+        };
+        for r in 0..3 {
+            data.point_jacobian[(r, j)] = col[r];
+        }
+    }
+    Ok(&data.point_jacobian)
+}
+
+/// Poses of the body frames `0..=N` (URDF frames of the bodies' primary links)
+/// in the base frame at `q`, written to `data.body_poses()`.
+pub fn forward_kinematics<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+) -> Result<&'d [IsometryMatrix3<f64>]> {
+    check_data(model, data)?;
+    check_len("q", q, model.nv)?;
+    let n = model.nv;
+    world_kinematics(model, &mut data.world, q);
+    data.body_poses[0] = IsometryMatrix3::identity();
+    for i in 0..n {
+        let ws = &data.world[i];
+        let rot = ws.rot * model.bodies[i + 1].frame_rot.transpose();
+        data.body_poses[i + 1] = IsometryMatrix3::from_parts(
+            Translation3::from(ws.pos),
+            Rotation3::from_matrix_unchecked(rot),
+        );
+    }
+    Ok(&data.body_poses)
+}

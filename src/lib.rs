@@ -1,0 +1,5 @@
+//! `lpvkit` library: the parts of the command-line tool that are worth
+//! testing on their own (the report of `lpvkit reproduce`: figures, tables,
+//! the case study).
+
+pub mod report;
