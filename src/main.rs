@@ -21,7 +21,12 @@ struct Cli {
 
 /// The subcommands.
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// The polytopic LPV model of a design: parameters, bounds, vertices, matrices, exactness.
+    Model(cmd::model::Args),
+    /// The terms of Eq. (1) (τ, M, G, n, C(q, q̇), B, C) of a URDF chain at given states, as JSON.
+    Dynamics(cmd::dynamics::Args),
+}
 
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
@@ -32,7 +37,10 @@ fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
-    let result: Result<(), error::CliError> = match cli.command {};
+    let result: Result<(), error::CliError> = match cli.command {
+        Command::Model(args) => cmd::model::run(args),
+        Command::Dynamics(args) => cmd::dynamics::run(args),
+    };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -10,7 +10,7 @@
 use core::ffi::{c_char, c_int};
 
 macro_rules! export_real {
-    ($t:ty, $gemm:ident, $gemv:ident, $symv:ident, $syrk:ident, $syr2k:ident,
+    ($t:ty, $base:expr, $gemm:ident, $gemv:ident, $symv:ident, $syrk:ident, $syr2k:ident,
      $potrf:ident, $potrs:ident, $syevr:ident, $gesdd:ident, $gesvd:ident, $gesv:ident) => {
         #[doc = concat!("`", stringify!($gemm), "`: `C ← alpha·op(A)·op(B) + beta·C`, `op` = `N` or `T`/`C` (transpose).")]
         ///
@@ -32,6 +32,7 @@ macro_rules! export_real {
             c: *mut $t,
             ldc: *const c_int,
         ) {
+            crate::util::count($base);
             // SAFETY: forwarded contract
             unsafe {
                 crate::blas::gemm::<$t>(
@@ -59,6 +60,7 @@ macro_rules! export_real {
             y: *mut $t,
             incy: *const c_int,
         ) {
+            crate::util::count($base + 1);
             // SAFETY: forwarded contract
             unsafe {
                 crate::blas::gemv::<$t>(
@@ -84,6 +86,7 @@ macro_rules! export_real {
             y: *mut $t,
             incy: *const c_int,
         ) {
+            crate::util::count($base + 2);
             // SAFETY: forwarded contract
             unsafe {
                 crate::blas::symv::<$t>(
@@ -109,6 +112,7 @@ macro_rules! export_real {
             c: *mut $t,
             ldc: *const c_int,
         ) {
+            crate::util::count($base + 3);
             // SAFETY: forwarded contract
             unsafe {
                 crate::blas::syrk::<$t>(
@@ -136,6 +140,7 @@ macro_rules! export_real {
             c: *mut $t,
             ldc: *const c_int,
         ) {
+            crate::util::count($base + 4);
             // SAFETY: forwarded contract
             unsafe {
                 crate::blas::syr2k::<$t>(
@@ -156,6 +161,7 @@ macro_rules! export_real {
             lda: *const c_int,
             info: *mut c_int,
         ) {
+            crate::util::count($base + 5);
             // SAFETY: forwarded contract
             unsafe { crate::lapack::potrf::<$t>(stringify!($potrf), uplo, n, a, lda, info) }
         }
@@ -175,6 +181,7 @@ macro_rules! export_real {
             ldb: *const c_int,
             info: *mut c_int,
         ) {
+            crate::util::count($base + 6);
             // SAFETY: forwarded contract
             unsafe {
                 crate::lapack::potrs::<$t>(stringify!($potrs), uplo, n, nrhs, a, lda, b, ldb, info)
@@ -209,6 +216,7 @@ macro_rules! export_real {
             liwork: *const c_int,
             info: *mut c_int,
         ) {
+            crate::util::count($base + 7);
             // SAFETY: forwarded contract
             unsafe {
                 crate::lapack::syevr::<$t>(
@@ -239,6 +247,7 @@ macro_rules! export_real {
             iwork: *mut c_int,
             info: *mut c_int,
         ) {
+            crate::util::count($base + 8);
             // SAFETY: forwarded contract
             unsafe {
                 crate::lapack::gesdd::<$t>(
@@ -269,6 +278,7 @@ macro_rules! export_real {
             lwork: *const c_int,
             info: *mut c_int,
         ) {
+            crate::util::count($base + 9);
             // SAFETY: forwarded contract
             unsafe {
                 crate::lapack::gesvd::<$t>(
@@ -293,6 +303,7 @@ macro_rules! export_real {
             ldb: *const c_int,
             info: *mut c_int,
         ) {
+            crate::util::count($base + 10);
             // SAFETY: forwarded contract
             unsafe {
                 crate::lapack::gesv::<$t>(stringify!($gesv), n, nrhs, a, lda, ipiv, b, ldb, info)
@@ -302,11 +313,11 @@ macro_rules! export_real {
 }
 
 export_real!(
-    f64, dgemm_, dgemv_, dsymv_, dsyrk_, dsyr2k_, dpotrf_, dpotrs_, dsyevr_, dgesdd_, dgesvd_,
+    f64, 0, dgemm_, dgemv_, dsymv_, dsyrk_, dsyr2k_, dpotrf_, dpotrs_, dsyevr_, dgesdd_, dgesvd_,
     dgesv_
 );
 export_real!(
-    f32, sgemm_, sgemv_, ssymv_, ssyrk_, ssyr2k_, spotrf_, spotrs_, ssyevr_, sgesdd_, sgesvd_,
+    f32, 11, sgemm_, sgemv_, ssymv_, ssyrk_, ssyr2k_, spotrf_, spotrs_, ssyevr_, sgesdd_, sgesvd_,
     sgesv_
 );
 

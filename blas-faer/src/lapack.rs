@@ -16,7 +16,7 @@ use faer::linalg::triangular_solve::{
     solve_lower_triangular_in_place, solve_unit_lower_triangular_in_place,
     solve_upper_triangular_in_place,
 };
-use faer::reborrow::ReborrowMut;
+use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{MatMut, MatRef, Par};
 
 use crate::util::{
@@ -103,10 +103,38 @@ pub(crate) unsafe fn potrf<T: Real>(
             let av = view_mut(a, n, n, lda);
             // the upper triangle of A is the lower triangle of Aᵀ, and
             // Aᵀ = L·Lᵀ with L = Uᵀ
-            let low = if upper { av.transpose_mut() } else { av };
-            let req = cholesky_in_place_scratch::<T>(n, Par::Seq, Default::default());
+            let mut low = if upper { av.transpose_mut() } else { av };
+            // faer uses the strict upper triangle of its input as scratch;
+            // LAPACK promises not to touch it, and callers (Clarabel) rely on
+            // it, so it is saved and restored around the factorisation
+            let strict = n * (n - 1) / 2;
+            let req = cholesky_in_place_scratch::<T>(n, Par::Seq, Default::default())
+                .and(StackReq::new::<T>(strict));
             let res = with_stack(req, &mut [], |stack| {
-                cholesky_in_place(low, Default::default(), Par::Seq, stack, Default::default())
+                let (save, stack) = stack.make_uninit::<T>(strict);
+                let mut idx = 0;
+                for j in 1..n {
+                    for i in 0..j {
+                        save[idx].write(*low.rb().get(i, j));
+                        idx += 1;
+                    }
+                }
+                let res = cholesky_in_place(
+                    low.rb_mut(),
+                    Default::default(),
+                    Par::Seq,
+                    stack,
+                    Default::default(),
+                );
+                let mut idx = 0;
+                for j in 1..n {
+                    for i in 0..j {
+                        // SAFETY: written in the loop above
+                        *low.rb_mut().get_mut(i, j) = save[idx].assume_init();
+                        idx += 1;
+                    }
+                }
+                res
             });
             Ok(match res {
                 Ok(_) => 0,
@@ -461,17 +489,28 @@ unsafe fn svd_body<T: Real>(
     unsafe {
         let av = view(a, m, n, lda);
         let sv = DiagMut::from_raw_parts_mut(s, k, 1);
+        // faer 0.24 leaves part of a full U (or V) unwritten in its QR
+        // pre-reduction path (the block right of the first min(m, n)
+        // columns is assumed zero), so outputs are zero-filled first
         let uv = match wu {
             Want::None => None,
             Want::Thin => Some(view_mut(u, m, k, ldu)),
             Want::Full => Some(view_mut(u, m, m, ldu)),
-        };
+        }
+        .map(|mut x| {
+            x.fill(T::ZERO);
+            x
+        });
         // V = (Vᵀ)ᵀ: write V through the transposed view of VT
         let vv = match wv {
             Want::None => None,
             Want::Thin => Some(view_mut(vt, k, n, ldvt).transpose_mut()),
             Want::Full => Some(view_mut(vt, n, n, ldvt).transpose_mut()),
-        };
+        }
+        .map(|mut x| {
+            x.fill(T::ZERO);
+            x
+        });
         let spare = as_bytes(work, lwork);
         let res = with_stack(req, spare, |stack| {
             svd(av, sv, uv, vv, Par::Seq, stack, Default::default())
@@ -544,15 +583,17 @@ pub(crate) unsafe fn gesdd<T: Real>(
             }
             let lwork = int(lwork, 12)?;
             let lquery = lwork == -1;
-            let (mn, mx) = (minmn as usize, m.max(n) as usize);
+            let mn = minmn as usize;
+            // the smallest LWORK that reference LAPACK's dgesdd accepts on any
+            // of its paths (its documented bounds are larger): never reject
+            // what LAPACK would accept
             let lwmin = if mn == 0 {
                 1
             } else {
                 match job {
-                    b'N' => 3 * mn + mx.max(7 * mn),
-                    b'O' => 3 * mn + mx.max(5 * mn * mn + 4 * mn),
-                    b'S' => 4 * mn * mn + 7 * mn,
-                    _ => 4 * mn * mn + 6 * mn + mx,
+                    b'N' => 8 * mn,
+                    b'O' => 4 * mn * mn + 7 * mn,
+                    _ => 3 * mn * mn + 7 * mn,
                 }
             };
             let want = match job {
@@ -663,12 +704,10 @@ pub(crate) unsafe fn gesvd<T: Real>(
             }
             let lwork = int(lwork, 13)?;
             let lquery = lwork == -1;
-            let (mn, mx) = (minmn as usize, m.max(n) as usize);
-            let lwmin = if mn == 0 {
-                1
-            } else {
-                (3 * mn + mx).max(5 * mn)
-            };
+            let mn = minmn as usize;
+            // the smallest LWORK reference LAPACK's dgesvd accepts on any path
+            // (documented: max(3·mn + mx, 5·mn))
+            let lwmin = if mn == 0 { 1 } else { 5 * mn };
             let want = |c: u8| match c {
                 b'A' => Want::Full,
                 b'S' => Want::Thin,

@@ -123,3 +123,15 @@ pub enum Error {
 pub fn take_last_error() -> Option<Error> {
     util::take()
 }
+
+/// Number of calls (on all threads, since process start) of the exported
+/// symbol `symbol` (e.g. `"dsyevr_"`), or `None` if this crate does not
+/// export that name. Lets a caller check which routines a solver actually
+/// used; counting costs one relaxed atomic increment per call.
+#[cfg(all(feature = "faer-provider", not(feature = "system-openblas")))]
+pub fn call_count(symbol: &str) -> Option<u64> {
+    EXPORTED_SYMBOLS
+        .iter()
+        .position(|&s| s == symbol)
+        .map(util::calls)
+}

@@ -4,6 +4,7 @@
 use core::ffi::{c_char, c_int};
 use core::mem::MaybeUninit;
 use std::cell::Cell;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
@@ -67,6 +68,21 @@ impl Real for f32 {
         }
         x
     }
+}
+
+/// Calls per exported symbol, in the order of
+/// [`crate::EXPORTED_SYMBOLS`].
+static CALLS: [AtomicU64; 22] = [const { AtomicU64::new(0) }; 22];
+
+/// Counts one call of the exported symbol with index `i`.
+#[inline]
+pub(crate) fn count(i: usize) {
+    CALLS[i].fetch_add(1, Ordering::Relaxed);
+}
+
+/// Calls so far of the exported symbol with index `i` (all threads).
+pub(crate) fn calls(i: usize) -> u64 {
+    CALLS[i].load(Ordering::Relaxed)
 }
 
 thread_local! {

@@ -25,8 +25,6 @@ pub(crate) struct ConeRows {
     pub(crate) kind: ConeKind,
     /// First row.
     pub(crate) row0: usize,
-    /// For zero cones: the (i, j) entry of the constraint's matrix for each row.
-    pub(crate) entries: Vec<(usize, usize)>,
 }
 
 /// The conic form: minimise `cᵀx + c₀` subject to `S(x) = g₀ + G x ∈ K`.
@@ -77,7 +75,7 @@ pub(crate) fn lower(p: &Problem) -> Conic {
                         }
                     }
                 }
-                cones.push(ConeRows { constraint: ci, kind: ConeKind::Psd(d), row0, entries: Vec::new() });
+                cones.push(ConeRows { constraint: ci, kind: ConeKind::Psd(d), row0 });
             }
             Sense::Zero => {
                 let mut entries = Vec::new();
@@ -107,7 +105,7 @@ pub(crate) fn lower(p: &Problem) -> Conic {
                         }
                     }
                 }
-                cones.push(ConeRows { constraint: ci, kind: ConeKind::Zero(entries.len()), row0, entries });
+                cones.push(ConeRows { constraint: ci, kind: ConeKind::Zero(entries.len()), row0 });
             }
         }
     }

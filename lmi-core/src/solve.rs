@@ -274,6 +274,15 @@ pub(crate) fn clarabel_data(conic: &Conic) -> ClarabelData {
 }
 
 impl Problem {
+    /// Lowers the problem and builds Clarabel's matrices without solving;
+    /// returns (rows, non-zeros). For timing the modelling layer (benches).
+    #[doc(hidden)]
+    pub fn assemble(&self) -> (usize, usize) {
+        let conic = lower(self);
+        let data = clarabel_data(&conic);
+        (conic.m, data.a.nnz())
+    }
+
     /// Solves the problem with Clarabel. `Err` only if Clarabel rejects the
     /// data or the settings; infeasibility and solver failures are
     /// [`SolveResult`] variants.

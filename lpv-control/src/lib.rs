@@ -8,5 +8,6 @@ pub mod gains;
 pub mod runtime;
 pub mod scenario;
 pub mod sim;
+pub mod synth;
 
 pub use error::{Error, Result};

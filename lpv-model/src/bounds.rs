@@ -1,18 +1,19 @@
 //! Bounds of functions over a box, with the point where each extreme is attained.
 //!
-//! Method: **dense sampling plus local refinement**. The box is sampled on a
-//! full regular grid (endpoints included) when `k ≥ 3` points per varying
-//! coordinate fit in the sample budget; otherwise on all box corners (when they
-//! fit in half the budget) plus a Halton sequence filling the rest. From the
-//! best `starts` samples of each function and direction (kept at least one
-//! grid spacing apart) a **compass search** (coordinate pattern search: try
-//! ±h along each coordinate, clamped to the box, halve h when no move
-//! improves, stop below 1e-10 of the box width) refines the extreme. A smooth
-//! interior extremum is thus found to rounding level once a sample lands in
-//! its basin, which the dense grid makes likely; extremes on faces and corners
-//! are hit exactly because moves are clamped to the box. This is not a
-//! certificate (interval arithmetic would be): a narrow spike between grid
-//! points can be missed.
+//! Method: **probing + dense sampling + local refinement** (see
+//! [`bound_functions`]). Probing finds the coordinates in which a function is
+//! constant or affine (Coriolis-type parameters are linear in q̇); those are
+//! enumerated at their bounds, which is exact for multi-affine dependence. The
+//! remaining coordinates are sampled on a full regular grid (endpoints
+//! included) when `k ≥ 3` points per coordinate fit in the budget, otherwise on
+//! the box corners plus a Halton sequence. From the best samples a **compass
+//! search** (coordinate pattern search: ±h along each coordinate, clamped to
+//! the box, h halved when no move improves, stop below 1e-10 of the width)
+//! refines each extreme. A smooth interior extremum is found to rounding level
+//! once a sample lands in its basin; extremes on faces and corners are hit
+//! exactly since moves are clamped to the box. This is not a certificate
+//! (interval arithmetic would be): a narrow spike between grid points can be
+//! missed, which the exactness report's `clamped_samples` would reveal.
 
 use crate::error::Result;
 
@@ -39,7 +40,8 @@ pub struct FunctionRange {
 pub struct BoundStats {
     /// Dense samples evaluated.
     pub samples: usize,
-    /// Points per varying coordinate, if a full grid was used.
+    /// Points per general coordinate of the finest full grid used (None: no
+    /// group used a full grid).
     pub grid_points: Option<usize>,
     /// Evaluations spent in the local refinement.
     pub refine_evals: usize,
@@ -118,11 +120,94 @@ fn radical_inverse(mut i: usize, base: usize) -> f64 {
     r
 }
 
+/// How a function depends on one coordinate, from probing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Dependence {
+    /// Not at all (within tolerance).
+    Constant,
+    /// Affinely: extremes at the coordinate's bounds.
+    Affine,
+    /// Otherwise.
+    General,
+}
+
+/// Probes each function's dependence on each coordinate at Halton points.
+fn probe(
+    lo: &[f64],
+    hi: &[f64],
+    n_out: usize,
+    f: &mut dyn FnMut(&[f64], &mut [f64]) -> Result<()>,
+) -> Result<(Vec<Vec<Dependence>>, usize)> {
+    let d = lo.len();
+    let n_probe = 24;
+    let primes = first_primes(d.max(1));
+    let mut dep = vec![vec![Dependence::Constant; d]; n_out];
+    let mut evals = 0;
+    let fracs = [0.0, 1.0, 0.5, 0.25, 0.8];
+    let mut vals = vec![vec![0.0; n_out]; fracs.len()];
+    for p in 0..n_probe {
+        let base: Vec<f64> =
+            (0..d).map(|i| lo[i] + radical_inverse(p + 7, primes[i]) * (hi[i] - lo[i])).collect();
+        for k in 0..d {
+            if hi[k] <= lo[k] {
+                continue;
+            }
+            let mut x = base.clone();
+            for (t, v) in fracs.iter().zip(vals.iter_mut()) {
+                x[k] = lo[k] + t * (hi[k] - lo[k]);
+                f(&x, v)?;
+                evals += 1;
+            }
+            for m in 0..n_out {
+                let y: Vec<f64> = vals.iter().map(|v| v[m]).collect();
+                let scale = y.iter().fold(f64::MIN_POSITIVE, |a, b| a.max(b.abs()));
+                let tol = 1e-9 * scale;
+                let constant = y.iter().all(|v| (v - y[0]).abs() <= tol);
+                let affine = fracs
+                    .iter()
+                    .zip(&y)
+                    .all(|(t, v)| (v - ((1.0 - t) * y[0] + t * y[1])).abs() <= tol);
+                let now = if !y.iter().all(|v| v.is_finite()) {
+                    Dependence::General
+                } else if constant {
+                    Dependence::Constant
+                } else if affine {
+                    Dependence::Affine
+                } else {
+                    Dependence::General
+                };
+                let cur = &mut dep[m][k];
+                *cur = match (*cur, now) {
+                    (Dependence::General, _) | (_, Dependence::General) => Dependence::General,
+                    (Dependence::Affine, _) | (_, Dependence::Affine) => Dependence::Affine,
+                    _ => Dependence::Constant,
+                };
+            }
+        }
+    }
+    Ok((dep, evals))
+}
+
 /// Bounds of the `n_out` functions computed by `f(point, out)` over `[lo, hi]`.
 ///
-/// `budget` dense samples, then `starts` compass searches per function and
-/// direction. A NaN value counts as no improvement during refinement, and a
-/// function that is NaN at every sample gets NaN bounds.
+/// 1. **Probing**: at 24 Halton points each coordinate is varied alone; a
+///    function is classed, per coordinate, as constant, affine, or general
+///    (tolerance 1e-9 of its magnitude). A function affine in each of a set
+///    of coordinates (e.g. `C21·q̇₁` in `q̇₁`, any Coriolis entry in `q̇`) is
+///    multi-affine in them, so for any value of the other coordinates its
+///    extremes over those coordinates lie at their bounds.
+/// 2. **Dense sampling**, per group of functions with the same classes: the
+///    affine coordinates take all combinations of their two bounds (when
+///    `2^|S|` ≤ budget/4; else they are sampled like general ones), the
+///    general ones a full grid (or corners + Halton, see [`dense_samples`])
+///    with the rest of the budget, constant ones their midpoint.
+/// 3. **Refinement**: from the best `starts` samples per function and
+///    direction (kept a grid spacing apart), a compass search over the
+///    general coordinates, which also tries flipping each affine coordinate
+///    to its other bound.
+///
+/// A NaN value counts as no improvement; a function NaN everywhere gets NaN
+/// bounds.
 pub fn bound_functions(
     lo: &[f64],
     hi: &[f64],
@@ -132,94 +217,145 @@ pub fn bound_functions(
     f: &mut dyn FnMut(&[f64], &mut [f64]) -> Result<()>,
 ) -> Result<(Vec<FunctionRange>, BoundStats)> {
     let d = lo.len();
-    let (samples, grid) = dense_samples(lo, hi, budget);
-    let mut values = vec![vec![0.0; n_out]; samples.len()];
-    for (x, v) in samples.iter().zip(values.iter_mut()) {
-        f(x, v)?;
+    let (dep, probe_evals) = probe(lo, hi, n_out, f)?;
+    // Group functions by their dependence signature.
+    let mut groups: Vec<(Vec<Dependence>, Vec<usize>)> = Vec::new();
+    for (m, sig) in dep.iter().enumerate() {
+        match groups.iter_mut().find(|(s, _)| s == sig) {
+            Some((_, members)) => members.push(m),
+            None => groups.push((sig.clone(), vec![m])),
+        }
     }
-    let width: Vec<f64> = (0..d).map(|i| hi[i] - lo[i]).collect();
-    let spacing = grid.map_or_else(|| 1.0 / (samples.len() as f64).powf(1.0 / d.max(1) as f64), |k| 1.0 / (k - 1) as f64);
-    let mut out = Vec::with_capacity(n_out);
-    let mut refine_evals = 0usize;
+    let nan = || Extreme { value: f64::NAN, point: vec![f64::NAN; d] };
+    let mut out: Vec<FunctionRange> = (0..n_out).map(|_| FunctionRange { min: nan(), max: nan() }).collect();
+    let mut total_samples = 0usize;
+    let mut grid_points = None;
+    let mut refine_evals = probe_evals;
     let mut buf = vec![0.0; n_out];
-    for m in 0..n_out {
-        let mut ext = [None::<Extreme>, None::<Extreme>];
-        for (dir, sign) in [(0usize, 1.0f64), (1, -1.0)] {
-            // Objective to minimise: sign * f_m.
-            let obj_of = |v: &[f64]| if v[m].is_nan() { f64::INFINITY } else { sign * v[m] };
-            let mut order: Vec<usize> = (0..samples.len()).collect();
-            order.sort_by(|&a, &b| obj_of(&values[a]).total_cmp(&obj_of(&values[b])));
-            let mut chosen: Vec<usize> = Vec::new();
-            for &i in &order {
-                if chosen.len() >= starts.max(1) {
-                    break;
+    for (sig, members) in &groups {
+        let affine: Vec<usize> = (0..d).filter(|&k| sig[k] == Dependence::Affine).collect();
+        let enumerate_affine = affine.len() < 30 && (1usize << affine.len()) <= (budget / 4).max(1);
+        let general: Vec<usize> = (0..d)
+            .filter(|&k| sig[k] == Dependence::General || (sig[k] == Dependence::Affine && !enumerate_affine))
+            .collect();
+        let discrete: Vec<usize> = if enumerate_affine { affine.clone() } else { vec![] };
+        let n_corner = 1usize << discrete.len();
+        // Dense samples over the general coordinates (others at their midpoint).
+        let mid: Vec<f64> = (0..d).map(|i| 0.5 * (lo[i] + hi[i])).collect();
+        let glo: Vec<f64> = (0..d).map(|i| if general.contains(&i) { lo[i] } else { mid[i] }).collect();
+        let ghi: Vec<f64> = (0..d).map(|i| if general.contains(&i) { hi[i] } else { mid[i] }).collect();
+        let (base, grid) = dense_samples(&glo, &ghi, (budget / n_corner).max(1));
+        grid_points = grid_points.max(grid);
+        let mut samples = Vec::with_capacity(base.len() * n_corner);
+        for b in &base {
+            for c in 0..n_corner {
+                let mut x = b.clone();
+                for (bit, &k) in discrete.iter().enumerate() {
+                    x[k] = if (c >> bit) & 1 == 1 { hi[k] } else { lo[k] };
                 }
-                let far = chosen.iter().all(|&c| {
-                    (0..d).any(|k| width[k] > 0.0 && (samples[i][k] - samples[c][k]).abs() / width[k] > 0.5 * spacing)
-                });
-                if far {
-                    chosen.push(i);
-                }
+                samples.push(x);
             }
-            let mut best: Option<(f64, Vec<f64>)> = None;
-            for &c in &chosen {
-                let f0 = obj_of(&values[c]);
-                if !f0.is_finite() {
-                    continue;
+        }
+        let mut values = vec![vec![0.0; n_out]; samples.len()];
+        for (x, v) in samples.iter().zip(values.iter_mut()) {
+            f(x, v)?;
+        }
+        total_samples += samples.len();
+        let width: Vec<f64> = (0..d).map(|i| hi[i] - lo[i]).collect();
+        let spacing = grid.map_or_else(
+            || 1.0 / (base.len() as f64).powf(1.0 / general.len().max(1) as f64),
+            |k| 1.0 / (k - 1) as f64,
+        );
+        for &m in members {
+            let mut ext = [None::<Extreme>, None::<Extreme>];
+            for (dir, sign) in [(0usize, 1.0f64), (1, -1.0)] {
+                let obj_of = |v: &[f64]| if v[m].is_nan() { f64::INFINITY } else { sign * v[m] };
+                let mut order: Vec<usize> = (0..samples.len()).collect();
+                order.sort_by(|&a, &b| obj_of(&values[a]).total_cmp(&obj_of(&values[b])));
+                let mut chosen: Vec<usize> = Vec::new();
+                for &i in &order {
+                    if chosen.len() >= starts.max(1) {
+                        break;
+                    }
+                    let far = chosen.iter().all(|&c| {
+                        discrete.iter().any(|&k| samples[i][k] != samples[c][k])
+                            || general
+                                .iter()
+                                .any(|&k| (samples[i][k] - samples[c][k]).abs() / width[k] > 0.5 * spacing)
+                    });
+                    if far {
+                        chosen.push(i);
+                    }
                 }
-                let mut x = samples[c].clone();
-                let mut fx = f0;
-                let mut h: Vec<f64> = width.iter().map(|w| w * spacing * 0.5).collect();
-                let mut evals = 0usize;
-                'outer: while evals < 20_000 {
-                    let mut improved = false;
-                    for k in 0..d {
-                        if width[k] <= 0.0 {
-                            continue;
-                        }
-                        for s in [1.0, -1.0] {
+                let mut best: Option<(f64, Vec<f64>)> = None;
+                for &c in &chosen {
+                    let f0 = obj_of(&values[c]);
+                    if !f0.is_finite() {
+                        continue;
+                    }
+                    let mut x = samples[c].clone();
+                    let mut fx = f0;
+                    let mut h: Vec<f64> = width.iter().map(|w| w * spacing * 0.5).collect();
+                    let mut evals = 0usize;
+                    while evals < 20_000 {
+                        let mut improved = false;
+                        for &k in &discrete {
                             let old = x[k];
-                            let xt = (old + s * h[k]).clamp(lo[k], hi[k]);
-                            if xt == old {
-                                continue;
-                            }
-                            x[k] = xt;
+                            x[k] = if old == lo[k] { hi[k] } else { lo[k] };
                             f(&x, &mut buf)?;
                             evals += 1;
                             let ft = obj_of(&buf);
                             if ft < fx {
                                 fx = ft;
                                 improved = true;
+                            } else {
+                                x[k] = old;
+                            }
+                        }
+                        for &k in &general {
+                            for s in [1.0, -1.0] {
+                                let old = x[k];
+                                let xt = (old + s * h[k]).clamp(lo[k], hi[k]);
+                                if xt == old {
+                                    continue;
+                                }
+                                x[k] = xt;
+                                f(&x, &mut buf)?;
+                                evals += 1;
+                                let ft = obj_of(&buf);
+                                if ft < fx {
+                                    fx = ft;
+                                    improved = true;
+                                    break;
+                                }
+                                x[k] = old;
+                            }
+                        }
+                        if !improved {
+                            let mut all_small = true;
+                            for &k in &general {
+                                h[k] *= 0.5;
+                                if h[k] > 1e-10 * width[k] {
+                                    all_small = false;
+                                }
+                            }
+                            if all_small {
                                 break;
                             }
-                            x[k] = old;
                         }
                     }
-                    if !improved {
-                        let mut all_small = true;
-                        for k in 0..d {
-                            h[k] *= 0.5;
-                            if width[k] > 0.0 && h[k] > 1e-10 * width[k] {
-                                all_small = false;
-                            }
-                        }
-                        if all_small {
-                            break 'outer;
-                        }
+                    refine_evals += evals;
+                    if best.as_ref().is_none_or(|(bf, _)| fx < *bf) {
+                        best = Some((fx, x));
                     }
                 }
-                refine_evals += evals;
-                if best.as_ref().is_none_or(|(bf, _)| fx < *bf) {
-                    best = Some((fx, x));
-                }
+                ext[dir] = best.map(|(v, p)| Extreme { value: sign * v, point: p });
             }
-            ext[dir] = best.map(|(v, p)| Extreme { value: sign * v, point: p });
+            let [mn, mx] = ext;
+            out[m] = FunctionRange { min: mn.unwrap_or_else(nan), max: mx.unwrap_or_else(nan) };
         }
-        let nan = || Extreme { value: f64::NAN, point: vec![f64::NAN; d] };
-        let [mn, mx] = ext;
-        out.push(FunctionRange { min: mn.unwrap_or_else(nan), max: mx.unwrap_or_else(nan) });
     }
-    Ok((out, BoundStats { samples: samples.len(), grid_points: grid, refine_evals }))
+    Ok((out, BoundStats { samples: total_samples, grid_points, refine_evals }))
 }
 
 #[cfg(test)]

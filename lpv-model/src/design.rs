@@ -27,10 +27,11 @@
 //!
 //! [scheduling]
 //! mode = "user"                       # or "auto"
-//! [[scheduling.param]]                # user mode: Eq. (4)
-//! name = "phi1"
-//! expr = "M11"
-//! # ... A (2N×2N) and B (2N×N) of the continuous model, entries numbers or
+//! param = [                           # user mode: Eq. (4)
+//!   { name = "phi1", expr = "M11" },
+//!   { name = "phi2", expr = "C21 * qd1", bounds = [-0.011, 0.011] },  # optional bounds override
+//! ]
+//! # A (2N×2N) and B (2N×N) of the continuous model, entries numbers or
 //! # expressions over the parameters and constant model entries:
 //! a = [[0, "2*phi2/phi1", 0, 0], ["-phi2/M22", 0, 0, 0], [1, 0, 0, 0], [0, 1, 0, 0]]
 //! b = [["1/phi1", 0], [0, "1/M22"], [0, 0], [0, 0]]
@@ -195,6 +196,7 @@ struct RawScheduling {
 struct RawParam {
     name: String,
     expr: String,
+    bounds: Option<Vec<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -410,6 +412,9 @@ pub struct ParamDef {
     pub expr: String,
     /// The compiled expression over the slots of [`VarLayout`].
     pub compiled: Expr,
+    /// `bounds = [min, max]`: optional polytope bounds that replace the computed
+    /// ones (e.g. the paper's Table 2); they must contain the computed range.
+    pub bounds: Option<[f64; 2]>,
 }
 
 /// User-mode scheduling: Φ(q, q̇) and the continuous A(Φ), B(Φ).
@@ -1157,7 +1162,18 @@ impl Design {
                     let ekey = format!("scheduling.param[{i}].expr");
                     let compiled = Expr::compile(&p.expr, &mut |name| layout.resolve(name))
                         .map_err(|e| ctx.expr_err(&format!("{ekey} ({})", p.name), &p.expr, e))?;
-                    params.push(ParamDef { name: p.name.clone(), expr: p.expr.clone(), compiled });
+                    let bounds = match &p.bounds {
+                        None => None,
+                        Some(v) => {
+                            let bkey = format!("scheduling.param[{i}].bounds");
+                            let v = ctx.numbers(v, &bkey, 2, "[min, max]")?;
+                            if v[0] > v[1] {
+                                return Err(ctx.err(bkey, format!("min {} is above max {}", v[0], v[1])));
+                            }
+                            Some([v[0], v[1]])
+                        }
+                    };
+                    params.push(ParamDef { name: p.name.clone(), expr: p.expr.clone(), compiled, bounds });
                 }
                 let np = params.len();
                 let names: Vec<String> = params.iter().map(|p| p.name.clone()).collect();

@@ -59,3 +59,5 @@ pub use model::{EmbeddingKind, ExactnessReport, LpvModel, ModelReport, Schedulin
 pub use polytope::{ClampFlags, Polytope};
 pub use scheduling::Scheduler;
 pub use zoh::zoh;
+/// nalgebra's dynamic matrix, the type of the vertex matrices (re-exported for users).
+pub use nalgebra::DMatrix;

@@ -28,10 +28,15 @@ pub struct SchedulingParam {
     pub name: String,
     /// Expression as written (user mode) or generated (auto mode).
     pub expr: String,
-    /// Lower bound φ̲ over the state box.
+    /// Lower bound φ̲ of the polytope: the computed minimum, or the design's
+    /// `bounds` override.
     pub min: f64,
-    /// Upper bound φ̄ over the state box.
+    /// Upper bound φ̄ of the polytope (computed, or the override).
     pub max: f64,
+    /// The minimum over the state box as computed (dense sampling + refinement).
+    pub computed_min: f64,
+    /// The maximum over the state box as computed.
+    pub computed_max: f64,
     /// State `[q̇; q]` where the minimum is attained.
     pub argmin: Vec<f64>,
     /// State `[q̇; q]` where the maximum is attained.
@@ -101,6 +106,13 @@ pub struct ExactnessReport {
     pub discrete_equivalent_torque: f64,
     /// The state `[q̇; q]` of the largest continuous relative error.
     pub worst_state: Vec<f64>,
+    /// Samples at which Φ(x) fell outside the polytope and was clamped: the
+    /// bounds missed an extreme (0 expected; otherwise raise
+    /// `scheduling.bounds.samples` / `starts`).
+    pub clamped_samples: usize,
+    /// Largest excursion of Φ(x) beyond its bounds, relative to the
+    /// parameter's range (0 when nothing was clamped).
+    pub max_clamp_excursion: f64,
 }
 
 /// The polytopic discrete-time LPV model of a design: `x(k+1) = Σ μ_n(Φ)
@@ -295,26 +307,40 @@ impl LpvModel {
             }
         }
 
-        let params: Vec<SchedulingParam> = user
-            .params
-            .iter()
-            .zip(&ranges)
-            .map(|(p, r)| SchedulingParam {
-                name: p.name.clone(),
-                expr: p.expr.clone(),
-                min: r.min.value,
-                max: r.max.value,
-                argmin: r.min.point.clone(),
-                argmax: r.max.point.clone(),
-            })
-            .collect();
-        for p in &params {
-            if !(p.min.is_finite() && p.max.is_finite()) {
+        let mut params: Vec<SchedulingParam> = Vec::with_capacity(np);
+        for (i, (p, r)) in user.params.iter().zip(&ranges).enumerate() {
+            if !(r.min.value.is_finite() && r.max.value.is_finite()) {
                 return Err(design.key_error(
-                    "scheduling.param",
-                    format!("parameter `{}` = `{}` is not finite over the state box", p.name, p.expr),
+                    format!("scheduling.param[{i}].expr"),
+                    format!("parameter `{}` = `{}` is not finite everywhere on the state box", p.name, p.expr),
                 ));
             }
+            let (min, max) = match p.bounds {
+                None => (r.min.value, r.max.value),
+                Some([lo_b, hi_b]) => {
+                    let slack = 1e-9 * r.min.value.abs().max(r.max.value.abs());
+                    if lo_b > r.min.value + slack || hi_b < r.max.value - slack {
+                        return Err(design.key_error(
+                            format!("scheduling.param[{i}].bounds"),
+                            format!(
+                                "[{lo_b}, {hi_b}] does not contain the range of `{}` over the state box, [{:.6e}, {:.6e}]: the polytope must contain every reachable Φ",
+                                p.expr, r.min.value, r.max.value
+                            ),
+                        ));
+                    }
+                    (lo_b, hi_b)
+                }
+            };
+            params.push(SchedulingParam {
+                name: p.name.clone(),
+                expr: p.expr.clone(),
+                min,
+                max,
+                computed_min: r.min.value,
+                computed_max: r.max.value,
+                argmin: r.min.point.clone(),
+                argmax: r.max.point.clone(),
+            });
         }
         let polytope = Polytope::new(params.iter().map(|p| p.min).collect(), params.iter().map(|p| p.max).collect())?;
         let vertices = polytope.vertices();
@@ -396,6 +422,8 @@ impl LpvModel {
                 discrete_max_rel: 0.0,
                 discrete_equivalent_torque: 0.0,
                 worst_state: vec![],
+                clamped_samples: 0,
+                max_clamp_excursion: 0.0,
             },
             entries,
             scheduler,
@@ -498,6 +526,7 @@ impl LpvModel {
                             name: pname.clone(),
                             expr: src.clone(),
                             compiled: compiled[c].clone(),
+                            bounds: None,
                         });
                         param_vals.push(c);
                         Expr::slot(k, &pname)
@@ -572,6 +601,8 @@ impl LpvModel {
             discrete_max_rel: 0.0,
             discrete_equivalent_torque: 0.0,
             worst_state: vec![0.0; nx],
+            clamped_samples: 0,
+            max_clamp_excursion: 0.0,
         };
         let mut qdd = vec![0.0; n];
         let mut g = vec![0.0; n];
@@ -598,7 +629,15 @@ impl LpvModel {
                 gx[i] = -(0..n).map(|k| s[layout.offset(Block::Minv) + i * n + k] * g[k]).sum::<f64>();
             }
             sched.scheduling(q, qd, &mut phi)?;
-            self.polytope.weights(&phi, &mut mu)?;
+            let flags = self.polytope.weights(&phi, &mut mu)?;
+            if !flags.is_clean() {
+                rep.clamped_samples += 1;
+                for (m, p) in phi.iter().enumerate() {
+                    let (l, h) = (self.polytope.lower()[m], self.polytope.upper()[m]);
+                    let exc = (l - p).max(p - h).max(0.0) / (h - l).max(f64::MIN_POSITIVE);
+                    rep.max_clamp_excursion = rep.max_clamp_excursion.max(exc);
+                }
+            }
             let xv = DVector::from_column_slice(&x);
             let uv = DVector::from_column_slice(&u);
             // Quasi-LPV (direct) embedding.

@@ -57,19 +57,46 @@ fn rot_z(rot: &Matrix3<f64>, s: f64, c: f64) -> Matrix3<f64> {
 /// `Rᵀ x`.
 #[inline(always)]
 fn tmul(r: &Matrix3<f64>, x: &Vector3<f64>) -> Vector3<f64> {
-    r.tr_mul(x).into()
+    r.tr_mul(x)
 }
 
-/// `R S Rᵀ` for a symmetric `S` (result symmetrised exactly).
+/// `rp · R_pl · Rz(q)` (forward kinematics step).
+#[inline(always)]
+fn compose_rot(rp: &Matrix3<f64>, jm: &JointModel, s: f64, c: f64) -> Matrix3<f64> {
+    let a = match &jm.perm {
+        Some(p) => Matrix3::from_columns(&[
+            rp.column(p.idx[0]) * p.sign[0],
+            rp.column(p.idx[1]) * p.sign[1],
+            rp.column(p.idx[2]) * p.sign[2],
+        ]),
+        None => rp * jm.rot,
+    };
+    rot_z(&a, s, c)
+}
+
+/// `R S Rᵀ` for a symmetric `S` (result exactly symmetric).
 #[inline(always)]
 fn rotate_sym(r: &Matrix3<f64>, s: &Matrix3<f64>) -> Matrix3<f64> {
-    let t = r * s;
-    let m00 = t.row(0).dot(&r.row(0));
-    let m01 = t.row(0).dot(&r.row(1));
-    let m02 = t.row(0).dot(&r.row(2));
-    let m11 = t.row(1).dot(&r.row(1));
-    let m12 = t.row(1).dot(&r.row(2));
-    let m22 = t.row(2).dot(&r.row(2));
+    // t = R S (rows of R times S), then (t Rᵀ)_ij = t_i · R_j for j ≥ i.
+    let (r00, r01, r02) = (r[(0, 0)], r[(0, 1)], r[(0, 2)]);
+    let (r10, r11, r12) = (r[(1, 0)], r[(1, 1)], r[(1, 2)]);
+    let (r20, r21, r22) = (r[(2, 0)], r[(2, 1)], r[(2, 2)]);
+    let (s00, s01, s02, s11, s12, s22) = (s[(0, 0)], s[(0, 1)], s[(0, 2)], s[(1, 1)], s[(1, 2)], s[(2, 2)]);
+    let t00 = r00 * s00 + r01 * s01 + r02 * s02;
+    let t01 = r00 * s01 + r01 * s11 + r02 * s12;
+    let t02 = r00 * s02 + r01 * s12 + r02 * s22;
+    let t10 = r10 * s00 + r11 * s01 + r12 * s02;
+    let t11 = r10 * s01 + r11 * s11 + r12 * s12;
+    let t12 = r10 * s02 + r11 * s12 + r12 * s22;
+    let t20 = r20 * s00 + r21 * s01 + r22 * s02;
+    let t21 = r20 * s01 + r21 * s11 + r22 * s12;
+    let t22 = r20 * s02 + r21 * s12 + r22 * s22;
+    let m00 = t00 * r00 + t01 * r01 + t02 * r02;
+    let m01 = t00 * r10 + t01 * r11 + t02 * r12;
+    let m02 = t00 * r20 + t01 * r21 + t02 * r22;
+    let m11 = t10 * r10 + t11 * r11 + t12 * r12;
+    let m12 = t10 * r20 + t11 * r21 + t12 * r22;
+    let m22 = t20 * r20 + t21 * r21 + t22 * r22;
     Matrix3::new(m00, m01, m02, m01, m11, m12, m02, m12, m22)
 }
 
@@ -199,7 +226,7 @@ fn world_kinematics(model: &Model, world: &mut [WorldScratch], q: &[f64]) {
     for i in 0..n {
         let jm = &joints[i];
         let (s, c) = q[i].sin_cos();
-        let r = rp * rot_z(&jm.rot, s, c);
+        let r = compose_rot(&rp, jm, s, c);
         let p = rp * jm.trans + pp;
         let ws = &mut world[i];
         ws.z = r.column(2).into();
@@ -297,25 +324,40 @@ pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMat
 
 /// Gravity torques `G(q)` (Eq. 1), N·m, for the model's gravity: written to
 /// `data.gravity_torque()`. Equal to the RNEA at `q̇ = q̈ = 0`.
+///
+/// Body-frame recursion: gravity is carried down the chain (`g_i = R_iᵀ g_{i−1}`),
+/// composite masses and first moments back up; `G_i = e_z · (h_i × (−g_i))` with
+/// `h_i` the first moment of bodies `i…N` about joint `i`.
 pub fn gravity<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DVector<f64>> {
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
-    let g = model.gravity;
-    let mut cm = 0.0;
-    let mut ch = Vector3::zeros();
-    let out = &mut data.gravity_torque.as_mut_slice()[..n];
-    let world = &data.world[..n];
+    let joints = &model.joints[..n];
     let bodies = &model.bodies[1..=n];
+    let local = &mut data.local[..n];
+    let mut g = model.gravity;
+    for i in 0..n {
+        let (s, c) = q[i].sin_cos();
+        let jm = &joints[i];
+        let r = rot_z(&jm.rot, s, c);
+        g = tmul(&r, &g);
+        let ls = &mut local[i];
+        ls.rot = r;
+        ls.fa = g;
+    }
+    let out = &mut data.gravity_torque.as_mut_slice()[..n];
+    let mut cm = 0.0;
+    let mut h = Vector3::zeros();
     for i in (0..n).rev() {
-        let ws = &world[i];
         let b = &bodies[i];
-        let c = ws.rot * b.com + ws.pos;
+        if i + 1 < n {
+            // Move the composite of bodies i+1… into frame i.
+            h = local[i + 1].rot * h + joints[i + 1].trans * cm;
+        }
         cm += b.mass;
-        ch += c * b.mass;
-        // τ_i = z_i · ((H − M o_i) × (−g))
-        out[i] = ws.z.dot(&(ch - ws.pos * cm).cross(&g)) * -1.0;
+        h += b.com * b.mass;
+        let gi = &local[i].fa;
+        out[i] = h.y * gi.x - h.x * gi.y;
     }
     Ok(&data.gravity_torque)
 }

@@ -50,5 +50,7 @@ pub use algorithms::{
     forward_kinematics, gravity, nonlinear_effects, pair_index, point_jacobian, rnea,
 };
 pub use data::Data;
+/// The linear-algebra crate of the API types (`DVector`, `DMatrix`, `Vector3`, …).
+pub use nalgebra;
 pub use error::{Error, ParseErrorKind, Result};
 pub use model::{JointLimits, Model, STANDARD_GRAVITY};

@@ -24,11 +24,21 @@ pub struct JointLimits {
     pub effort: f64,
 }
 
+/// A signed permutation matrix: column `j` is `sign[j] · e_{idx[j]}`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SignedPerm {
+    pub idx: [usize; 3],
+    pub sign: [f64; 3],
+}
+
 /// The fixed placement of joint `i` (internal frames, see [`Model`]).
 #[derive(Debug, Clone)]
 pub(crate) struct JointModel {
     /// Rotation parent (internal) frame ← joint frame at `q = 0`.
     pub rot: Matrix3<f64>,
+    /// `Some` when `rot` is a signed permutation (e.g. URDF `rpy` in multiples
+    /// of π/2): the algorithms then skip its multiplications.
+    pub perm: Option<SignedPerm>,
     /// Origin of the joint frame in the parent (internal) frame, m.
     pub trans: Vector3<f64>,
 }

@@ -1,7 +1,7 @@
 //! URDF text → [`Model`]: chain selection, fixed-joint merging, validation.
 
 use crate::error::{Error, ParseErrorKind, Result};
-use crate::model::{BodyModel, JointLimits, JointModel, Model, STANDARD_GRAVITY};
+use crate::model::{BodyModel, JointLimits, JointModel, Model, SignedPerm, STANDARD_GRAVITY};
 use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, SymmetricEigen, Translation3, Vector3};
 use std::collections::HashMap;
 use urdf_rs::JointType;
@@ -211,6 +211,44 @@ fn frame_for_axis(a: &Vector3<f64>) -> Matrix3<f64> {
     let x = (t - a * a.dot(&t)).normalize();
     let y = a.cross(&x);
     Matrix3::from_columns(&[x, y, *a])
+}
+
+/// If `r` is a signed permutation up to 1e-14 per entry (as `rpy` in multiples
+/// of π/2 give, with cos(π/2) ≈ 6e-17), the exact matrix and its description.
+fn signed_perm(r: &Matrix3<f64>) -> Option<(Matrix3<f64>, SignedPerm)> {
+    let tol = 1e-14;
+    let mut idx = [0usize; 3];
+    let mut sign = [0.0f64; 3];
+    let mut used = [false; 3];
+    for j in 0..3 {
+        let mut found = None;
+        for i in 0..3 {
+            let v = r[(i, j)];
+            if (v.abs() - 1.0).abs() <= tol {
+                if found.is_some() {
+                    return None;
+                }
+                found = Some((i, v.signum()));
+            } else if v.abs() > tol {
+                return None;
+            }
+        }
+        let (i, sg) = found?;
+        if used[i] {
+            return None;
+        }
+        used[i] = true;
+        idx[j] = i;
+        sign[j] = sg;
+    }
+    let mut exact = Matrix3::zeros();
+    for j in 0..3 {
+        exact[(idx[j], j)] = sign[j];
+    }
+    if (exact.determinant() - 1.0).abs() > 0.5 {
+        return None;
+    }
+    Some((exact, SignedPerm { idx, sign }))
 }
 
 /// Principal moments of a symmetric 3×3 matrix, or `None` if they cannot be
@@ -670,8 +708,14 @@ fn build_inner(
             let rap = frame_rots[k];
             let rac = frame_rots[k + 1];
             let cp = &chain_poses[k];
+            let rot = rap.transpose() * cp.rot * rac;
+            let (rot, perm) = match signed_perm(&rot) {
+                Some((exact, p)) => (exact, Some(p)),
+                None => (rot, None),
+            };
             JointModel {
-                rot: rap.transpose() * cp.rot * rac,
+                rot,
+                perm,
                 trans: rap.transpose() * cp.trans,
             }
         })

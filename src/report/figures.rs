@@ -120,9 +120,13 @@ pub fn fig6(
     tau1_optimal: &[f64],
     standard_label: &str,
 ) -> Figure {
+    let rq = joint_range(&[qd1_true, qd1_standard, qd1_optimal]);
+    let rt = joint_range(&[tau1_true, tau1_standard, tau1_optimal]);
     let p = |title: &str, ylab: &str, truth: &[f64], est: &[f64], c: Color, hat: &str| {
+        let r = if ylab.starts_with('q') { rq } else { rt };
         Panel::new("t [s]", ylab)
             .title(title)
+            .y_range(r.0, r.1)
             .legend(LegendPos::TopLeft)
             .line(Line::new(hat, t.to_vec(), est.to_vec(), c).width(1.0))
             .line(Line::new("true", t.to_vec(), truth.to_vec(), Color::BLACK).width(1.2))
@@ -135,6 +139,21 @@ pub fn fig6(
         .panel(p("(b) optimal RUIO", "q̇_{1} [deg/s]", qd1_true, qd1_optimal, Color::BLUE, "estimate"))
         .panel(p(&std_c, "τ_{F,1} [N·m]", tau1_true, tau1_standard, Color::ORANGE, "estimate"))
         .panel(p("(d) optimal RUIO", "τ_{F,1} [N·m]", tau1_true, tau1_optimal, Color::BLUE, "estimate"))
+}
+
+/// The range of all finite samples of `ys`, padded by 5 % (both panels of a
+/// row then share one scale, so the two estimators compare at a glance).
+fn joint_range(ys: &[&[f64]]) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in ys.iter().flat_map(|y| y.iter()).filter(|v| v.is_finite()) {
+        lo = lo.min(*v);
+        hi = hi.max(*v);
+    }
+    if !(lo.is_finite() && hi.is_finite()) {
+        return (-1.0, 1.0);
+    }
+    let d = if hi > lo { 0.05 * (hi - lo) } else { 1.0 };
+    (lo - d, hi + d)
 }
 
 /// Figs. 7 and 8: joint trajectories (a, b) for the compared controllers with
@@ -155,7 +174,7 @@ pub fn fig_tracking(
         let letter = ["(a)", "(b)"][j];
         let mut p = Panel::new("t [s]", format!("q_{{{}}} [deg]", j + 1))
             .title(format!("{letter} q_{{{}}}", j + 1))
-            .legend(LegendPos::BottomLeft)
+            .legend(if j == 0 { LegendPos::BottomLeft } else { LegendPos::None })
             .limits(if j == 0 { "joint limits" } else { "" }, limits[j].0, limits[j].1);
         for (i, (lab, q1, q2)) in runs.iter().enumerate() {
             let y = if j == 0 { q1 } else { q2 };

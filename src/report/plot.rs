@@ -901,463 +901,6 @@ fn draw_item(s: &mut String, it: &Item, m: &Map) {
             }
         }
         Item::HBand(b) => {
-                    e.add_y(b.y0);
-                    e.add_y(b.y1);
-                }
-                Item::VSpans(_) | Item::RefLine(_) => {}
-                Item::Circle(c) => {
-                    e.add(c.cx - c.r, c.cy - c.r);
-                    e.add(c.cx + c.r, c.cy + c.r);
-                }
-                Item::Rect(r) => {
-                    e.add(r.x0, r.y0);
-                    e.add(r.x1, r.y1);
-                }
-            }
-        }
-        e.get()
-    }
-}
-
-#[derive(Default)]
-struct Extents {
-    x: Option<(f64, f64)>,
-    y: Option<(f64, f64)>,
-}
-
-impl Extents {
-    fn add(&mut self, x: f64, y: f64) {
-        if x.is_finite() && y.is_finite() {
-            self.add_x(x);
-            self.add_y(y);
-        }
-    }
-    fn add_x(&mut self, x: f64) {
-        if x.is_finite() {
-            self.x = Some(self.x.map_or((x, x), |(a, b)| (a.min(x), b.max(x))));
-        }
-    }
-    fn add_y(&mut self, y: f64) {
-        if y.is_finite() {
-            self.y = Some(self.y.map_or((y, y), |(a, b)| (a.min(y), b.max(y))));
-        }
-    }
-    fn get(&self) -> Option<(f64, f64, f64, f64)> {
-        match (self.x, self.y) {
-            (Some((x0, x1)), Some((y0, y1))) => Some((x0, x1, y0, y1)),
-            (Some((x0, x1)), None) => Some((x0, x1, -1.0, 1.0)),
-            _ => None,
-        }
-    }
-}
-
-/// A grid of panels.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Figure {
-    /// Width, px.
-    pub width: f64,
-    /// Height, px.
-    pub height: f64,
-    /// Figure title (top, centred).
-    pub title: Option<String>,
-    /// Grid rows.
-    pub rows: usize,
-    /// Grid columns.
-    pub cols: usize,
-    /// Relative heights of the rows (`None`: equal).
-    pub row_heights: Option<Vec<f64>>,
-    /// Panels in row-major order (`rows × cols`; missing cells stay empty).
-    pub panels: Vec<Panel>,
-    /// Panels of a column share the x range; only the bottom row shows x tick
-    /// labels and the x label.
-    pub share_x: bool,
-}
-
-impl Figure {
-    /// A `rows × cols` figure of `width × height` px.
-    pub fn new(width: f64, height: f64, rows: usize, cols: usize) -> Self {
-        Self {
-            width,
-            height,
-            title: None,
-            rows: rows.max(1),
-            cols: cols.max(1),
-            row_heights: None,
-            panels: Vec::new(),
-            share_x: false,
-        }
-    }
-    /// A column of panels stacked over a shared x axis (time).
-    pub fn stacked(width: f64, height: f64, panels: Vec<Panel>) -> Self {
-        let mut f = Self::new(width, height, panels.len(), 1);
-        f.panels = panels;
-        f.share_x = true;
-        f
-    }
-    /// Set the title.
-    pub fn title(mut self, t: impl Into<String>) -> Self {
-        self.title = Some(t.into());
-        self
-    }
-    /// Set relative row heights.
-    pub fn row_heights(mut self, h: Vec<f64>) -> Self {
-        self.row_heights = Some(h);
-        self
-    }
-    /// Add a panel (next cell in row-major order).
-    pub fn panel(mut self, p: Panel) -> Self {
-        self.panels.push(p);
-        self
-    }
-
-    /// Render to an SVG document.
-    pub fn to_svg(&self) -> String {
-        let mut s = String::with_capacity(64 * 1024);
-        let (w, h) = (self.width, self.height);
-        let _ = writeln!(
-            s,
-            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\">",
-            fmt(w),
-            fmt(h),
-            fmt(w),
-            fmt(h)
-        );
-        let _ = writeln!(
-            s,
-            "<rect x=\"0\" y=\"0\" width=\"{}\" height=\"{}\" fill=\"#ffffff\"/>",
-            fmt(w),
-            fmt(h)
-        );
-        let _ = writeln!(
-            s,
-            "<g font-family=\"{FONT_FAMILY}, sans-serif\" font-size=\"{}\" fill=\"#000000\">",
-            fmt(FONT)
-        );
-        let top = if let Some(t) = &self.title {
-            text(&mut s, w / 2.0, 20.0, TITLE_FONT, Anchor::Middle, None, t);
-            30.0
-        } else {
-            4.0
-        };
-
-        // Shared x ranges per column.
-        let mut col_x: Vec<Option<(f64, f64)>> = vec![None; self.cols];
-        if self.share_x {
-            for (i, p) in self.panels.iter().enumerate() {
-                let c = i % self.cols;
-                let r = p.x_range.or_else(|| p.extents().map(|e| (e.0, e.1)));
-                if let Some((a, b)) = r {
-                    col_x[c] = Some(col_x[c].map_or((a, b), |(x0, x1)| (x0.min(a), x1.max(b))));
-                }
-            }
-        }
-
-        let weights: Vec<f64> = match &self.row_heights {
-            Some(v) if v.len() == self.rows && v.iter().all(|x| *x > 0.0) => v.clone(),
-            _ => vec![1.0; self.rows],
-        };
-        let wsum: f64 = weights.iter().sum();
-        let avail_h = h - top;
-        let cell_w = w / self.cols as f64;
-        let mut row_top = vec![top; self.rows + 1];
-        for r in 0..self.rows {
-            row_top[r + 1] = row_top[r] + avail_h * weights[r] / wsum;
-        }
-
-        for (i, p) in self.panels.iter().enumerate().take(self.rows * self.cols) {
-            let (r, c) = (i / self.cols, i % self.cols);
-            let bottom_row = r + 1 == self.rows || i + self.cols >= self.panels.len();
-            let show_x = !self.share_x || bottom_row;
-            let cell = Cell {
-                x: c as f64 * cell_w,
-                y: row_top[r],
-                w: cell_w,
-                h: row_top[r + 1] - row_top[r],
-            };
-            let xr = if self.share_x { p.x_range.or(col_x[c]) } else { p.x_range };
-            draw_panel(&mut s, p, i, cell, xr, show_x);
-        }
-        s.push_str("</g>\n</svg>\n");
-        s
-    }
-}
-
-const FONT: f64 = 12.0;
-const TICK_FONT: f64 = 11.0;
-const TITLE_FONT: f64 = 14.0;
-
-#[derive(Clone, Copy)]
-struct Cell {
-    x: f64,
-    y: f64,
-    w: f64,
-    h: f64,
-}
-
-/// Maps data to pixels for one panel.
-#[derive(Clone, Copy)]
-struct Map {
-    px0: f64,
-    px1: f64,
-    py0: f64, // top
-    py1: f64, // bottom
-    x0: f64,
-    x1: f64,
-    y0: f64,
-    y1: f64,
-}
-
-impl Map {
-    fn x(&self, x: f64) -> f64 {
-        self.px0 + (x - self.x0) / (self.x1 - self.x0) * (self.px1 - self.px0)
-    }
-    fn y(&self, y: f64) -> f64 {
-        self.py1 - (y - self.y0) / (self.y1 - self.y0) * (self.py1 - self.py0)
-    }
-    fn sx(&self) -> f64 {
-        (self.px1 - self.px0) / (self.x1 - self.x0)
-    }
-    fn sy(&self) -> f64 {
-        (self.py1 - self.py0) / (self.y1 - self.y0)
-    }
-    /// Clamp a pixel coordinate to a band slightly larger than the plot area
-    /// (keeps infinite bands and far-away points finite in the SVG).
-    fn cx(&self, px: f64) -> f64 {
-        let m = (self.px1 - self.px0).abs();
-        px.clamp(self.px0 - m, self.px1 + m)
-    }
-    fn cy(&self, py: f64) -> f64 {
-        let m = (self.py1 - self.py0).abs();
-        py.clamp(self.py0 - m, self.py1 + m)
-    }
-}
-
-fn pad_range((a, b): (f64, f64), frac: f64) -> (f64, f64) {
-    if !(a.is_finite() && b.is_finite()) {
-        return (0.0, 1.0);
-    }
-    if (b - a).abs() < 1e-300 || (b - a).abs() < 1e-12 * a.abs().max(b.abs()) {
-        let d = if a == 0.0 { 1.0 } else { 0.1 * a.abs() };
-        return (a - d, b + d);
-    }
-    let d = (b - a) * frac;
-    (a - d, b + d)
-}
-
-fn draw_panel(
-    s: &mut String,
-    p: &Panel,
-    idx: usize,
-    cell: Cell,
-    shared_x: Option<(f64, f64)>,
-    show_x: bool,
-) {
-    let left = 62.0;
-    let right = 14.0;
-    let top = if p.title.is_some() { 24.0 } else { 10.0 };
-    let bottom = if show_x { 44.0 } else { 10.0 };
-    let mut m = Map {
-        px0: cell.x + left,
-        px1: cell.x + cell.w - right,
-        py0: cell.y + top,
-        py1: cell.y + cell.h - bottom,
-        x0: 0.0,
-        x1: 1.0,
-        y0: 0.0,
-        y1: 1.0,
-    };
-    if m.px1 - m.px0 < 10.0 || m.py1 - m.py0 < 10.0 {
-        return;
-    }
-    let ext = p.extents();
-    let (mut x0, mut x1) = match (p.x_range, shared_x, ext) {
-        (Some(r), _, _) => r,
-        (None, Some(r), _) => r,
-        (None, None, Some(e)) => pad_range((e.0, e.1), 0.0),
-        _ => (0.0, 1.0),
-    };
-    if x1 <= x0 {
-        (x0, x1) = pad_range((x0, x0), 0.0);
-    }
-    let (mut y0, mut y1) = match (p.y_range, ext) {
-        (Some(r), _) => r,
-        (None, Some(e)) => pad_range((e.2, e.3), 0.05),
-        _ => (0.0, 1.0),
-    };
-    if y1 <= y0 {
-        (y0, y1) = pad_range((y0, y0), 0.05);
-    }
-    if p.equal_aspect {
-        let (pw, ph) = (m.px1 - m.px0, m.py1 - m.py0);
-        let scale = (pw / (x1 - x0)).min(ph / (y1 - y0));
-        let (cxm, cym) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-        let (hw, hh) = (pw / scale / 2.0, ph / scale / 2.0);
-        (x0, x1, y0, y1) = (cxm - hw, cxm + hw, cym - hh, cym + hh);
-    }
-    (m.x0, m.x1, m.y0, m.y1) = (x0, x1, y0, y1);
-
-    // Title.
-    if let Some(t) = &p.title {
-        text(s, (m.px0 + m.px1) / 2.0, cell.y + 16.0, FONT, Anchor::Middle, None, t);
-    }
-
-    // Grid and ticks.
-    let xt = ticks(x0, x1, ((m.px1 - m.px0) / 80.0).clamp(2.0, 10.0) as usize);
-    let yt = ticks(y0, y1, ((m.py1 - m.py0) / 40.0).clamp(2.0, 8.0) as usize);
-    let grid = Color::LIGHT_GREY.hex();
-    for &(v, _) in &xt.0 {
-        let px = m.x(v);
-        let _ = writeln!(
-            s,
-            "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{grid}\" stroke-width=\"0.8\"/>",
-            fmt(px),
-            fmt(m.py0),
-            fmt(px),
-            fmt(m.py1)
-        );
-    }
-    for &(v, _) in &yt.0 {
-        let py = m.y(v);
-        let _ = writeln!(
-            s,
-            "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{grid}\" stroke-width=\"0.8\"/>",
-            fmt(m.px0),
-            fmt(py),
-            fmt(m.px1),
-            fmt(py)
-        );
-    }
-
-    // Items, clipped to the plot area.
-    let clip = format!("clip{idx}");
-    let _ = writeln!(
-        s,
-        "<clipPath id=\"{clip}\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/></clipPath>",
-        fmt(m.px0),
-        fmt(m.py0),
-        fmt(m.px1 - m.px0),
-        fmt(m.py1 - m.py0)
-    );
-    let _ = writeln!(s, "<g clip-path=\"url(#{clip})\">");
-    for it in &p.items {
-        draw_item(s, it, &m);
-    }
-    s.push_str("</g>\n");
-
-    // Frame, tick marks and labels.
-    let _ = writeln!(
-        s,
-        "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#000000\" stroke-width=\"1\"/>",
-        fmt(m.px0),
-        fmt(m.py0),
-        fmt(m.px1 - m.px0),
-        fmt(m.py1 - m.py0)
-    );
-    for (v, lab) in &xt.0 {
-        let px = m.x(*v);
-        let _ = writeln!(
-            s,
-            "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#000000\" stroke-width=\"1\"/>",
-            fmt(px),
-            fmt(m.py1),
-            fmt(px),
-            fmt(m.py1 - 4.0)
-        );
-        if show_x {
-            text(s, px, m.py1 + 14.0, TICK_FONT, Anchor::Middle, None, lab);
-        }
-    }
-    for (v, lab) in &yt.0 {
-        let py = m.y(*v);
-        let _ = writeln!(
-            s,
-            "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#000000\" stroke-width=\"1\"/>",
-            fmt(m.px0),
-            fmt(py),
-            fmt(m.px0 + 4.0),
-            fmt(py)
-        );
-        text(s, m.px0 - 4.0, py + 4.0, TICK_FONT, Anchor::End, None, lab);
-    }
-    if show_x && !p.x_label.is_empty() {
-        text(s, (m.px0 + m.px1) / 2.0, m.py1 + 34.0, FONT, Anchor::Middle, None, &p.x_label);
-    }
-    if !p.y_label.is_empty() {
-        let (x, y) = (cell.x + 14.0, (m.py0 + m.py1) / 2.0);
-        text(s, x, y, FONT, Anchor::Middle, Some(-90.0), &p.y_label);
-    }
-    draw_legend(s, p, &m);
-}
-
-fn draw_item(s: &mut String, it: &Item, m: &Map) {
-    match it {
-        Item::Line(l) => {
-            let d = line_path(l, m);
-            if !d.is_empty() {
-                let _ = writeln!(
-                    s,
-                    "<path d=\"{d}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" stroke-linejoin=\"round\"{}/>",
-                    l.color.hex(),
-                    fmt(l.width),
-                    l.dash.attr(l.width)
-                );
-            }
-        }
-        Item::Markers(mk) => {
-            let c = mk.color.hex();
-            let a = mk.size;
-            let mut d = String::new();
-            for &(x, y) in &mk.points {
-                if !(x.is_finite() && y.is_finite()) {
-                    continue;
-                }
-                let (px, py) = (m.cx(m.x(x)), m.cy(m.y(y)));
-                match mk.marker {
-                    Marker::Cross => {
-                        let _ = write!(
-                            d,
-                            "M{} {}L{} {}M{} {}L{} {}",
-                            fmt(px - a),
-                            fmt(py - a),
-                            fmt(px + a),
-                            fmt(py + a),
-                            fmt(px - a),
-                            fmt(py + a),
-                            fmt(px + a),
-                            fmt(py - a)
-                        );
-                    }
-                    Marker::Plus => {
-                        let _ = write!(
-                            d,
-                            "M{} {}L{} {}M{} {}L{} {}",
-                            fmt(px - a),
-                            fmt(py),
-                            fmt(px + a),
-                            fmt(py),
-                            fmt(px),
-                            fmt(py - a),
-                            fmt(px),
-                            fmt(py + a)
-                        );
-                    }
-                    Marker::Circle | Marker::Dot => {
-                        let fill = if mk.marker == Marker::Dot { c.as_str() } else { "none" };
-                        let _ = writeln!(
-                            s,
-                            "<circle cx=\"{}\" cy=\"{}\" r=\"{}\" fill=\"{fill}\" stroke=\"{c}\" stroke-width=\"1.2\"/>",
-                            fmt(px),
-                            fmt(py),
-                            fmt(a)
-                        );
-                    }
-                }
-            }
-            if !d.is_empty() {
-                let _ = writeln!(s, "<path d=\"{d}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.4\"/>");
-            }
-        }
-        Item::HBand(b) => {
             let (ya, yb) = (m.cy(m.y(b.y1)), m.cy(m.y(b.y0)));
             if yb > ya {
                 let _ = writeln!(
@@ -1556,7 +1099,7 @@ fn draw_legend(s: &mut String, p: &Panel, m: &Map) {
     };
     let _ = writeln!(
         s,
-        "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"#ffffff\" fill-opacity=\"0.85\" stroke=\"#a0a0a0\" stroke-width=\"0.8\"/>",
+        "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"#ffffff\" fill-opacity=\"0.92\" stroke=\"#a0a0a0\" stroke-width=\"0.8\"/>",
         fmt(bx),
         fmt(by),
         fmt(bw),
@@ -1786,6 +1329,18 @@ fn fmt(v: f64) -> String {
 /// Ticks on `[lo, hi]` at a "nice" step (1, 2, 2.5 or 5 × 10^k) giving about
 /// `target` intervals; returns `(value, label)` pairs.
 fn ticks(lo: f64, hi: f64, target: usize) -> (Vec<(f64, String)>, f64) {
+    // Short axes: ask for more intervals until at least three ticks show.
+    let mut t = target.max(1);
+    loop {
+        let r = ticks_once(lo, hi, t);
+        if r.0.len() >= 3 || t >= 4 * target.max(1) + 4 {
+            return r;
+        }
+        t += 1;
+    }
+}
+
+fn ticks_once(lo: f64, hi: f64, target: usize) -> (Vec<(f64, String)>, f64) {
     let span = hi - lo;
     if !(span.is_finite() && span > 0.0) {
         return (vec![], 0.0);
@@ -1834,6 +1389,8 @@ mod tests {
         assert!((step - 0.01).abs() < 1e-15);
         assert!(t.iter().any(|x| x.1 == "0.00"));
         assert!(t.iter().any(|x| x.1 == "−0.01"));
+        // A short axis still gets at least three ticks.
+        assert!(ticks(-47.0, 47.0, 2).0.len() >= 3);
         for (v, _) in &t {
             assert!(*v >= -0.013 - 1e-12 && *v <= 0.027 + 1e-12);
         }
@@ -1877,7 +1434,7 @@ mod tests {
         let m = Map {
             px0: 62.0,
             px1: 586.0,
-            py0: 10.0,
+            py0: 14.0, // figure top 4 + panel top 10
             py1: 256.0,
             x0: 0.0,
             x1: 1.0,

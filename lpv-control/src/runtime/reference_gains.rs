@@ -28,10 +28,9 @@
 //!   the Kalman iteration does not converge and the function fails with a
 //!   [`Error::Numerical`] naming the vertex.
 //!
-//! Regions (`Disc`) are reported as the smallest disc centred on the real
-//! axis at the mean of the closed-loop eigenvalue moduli... (kept simple: the
-//! spectral radius as `sigma`, `rho = 0`), since no region constraint is
-//! imposed here. Certificates are empty and say so.
+//! No pole region is imposed here: each `Disc` records as `sigma` the largest
+//! closed-loop (or observer) spectral radius over the vertices, with
+//! `rho = 0`. The single certificate says `certified: false`.
 
 use crate::error::{Error, Result};
 use crate::gains::{

@@ -26,7 +26,7 @@
 //! q = [0.0, 0.0]                  # rad
 //! qd = [0.0, 0.0]                 # rad/s
 //!
-//! [noise]                         # optional, default: the paper's sensor noise
+//! [noise]                         # optional, default: the design's sensor noise
 //! sigma_position = 1e-4           # rad
 //! sigma_velocity = 3e-4           # rad/s
 //! ```
@@ -55,11 +55,6 @@ pub use expr::TimeExpr;
 use crate::error::{Error, Result};
 use serde::Deserialize;
 use std::collections::BTreeMap;
-
-/// The paper's position-sensor noise σ_p, rad (Sec. 6.1).
-pub const SIGMA_POSITION: f64 = 1e-4;
-/// The paper's velocity-sensor noise σ_v, rad/s (Sec. 6.1).
-pub const SIGMA_VELOCITY: f64 = 3e-4;
 
 /// Where on the link the force acts.
 #[derive(Debug, Clone, PartialEq)]
@@ -104,10 +99,10 @@ pub struct Scenario {
     pub initial_q: Vec<f64>,
     /// Initial joint velocities, rad/s.
     pub initial_qd: Vec<f64>,
-    /// Position-sensor noise standard deviation, rad.
-    pub sigma_position: f64,
-    /// Velocity-sensor noise standard deviation, rad/s.
-    pub sigma_velocity: f64,
+    /// Position-sensor noise standard deviation override, rad (`None`: the design's σ_p).
+    pub sigma_position: Option<f64>,
+    /// Velocity-sensor noise standard deviation override, rad/s (`None`: the design's σ_v).
+    pub sigma_velocity: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -284,19 +279,19 @@ impl Scenario {
                 initial_qd = qd;
             }
         }
-        let (mut sigma_position, mut sigma_velocity) = (SIGMA_POSITION, SIGMA_VELOCITY);
+        let (mut sigma_position, mut sigma_velocity) = (None, None);
         if let Some(nz) = raw.noise {
             if let Some(s) = nz.sigma_position {
                 if !(s.is_finite() && s >= 0.0) {
                     return Err(err("noise.sigma_position", format!("must be ≥ 0 (rad), got {s}")));
                 }
-                sigma_position = s;
+                sigma_position = Some(s);
             }
             if let Some(s) = nz.sigma_velocity {
                 if !(s.is_finite() && s >= 0.0) {
                     return Err(err("noise.sigma_velocity", format!("must be ≥ 0 (rad/s), got {s}")));
                 }
-                sigma_velocity = s;
+                sigma_velocity = Some(s);
             }
         }
         Ok(Scenario {

@@ -366,7 +366,6 @@ pub fn synthesize_ruio(
     let (nx, h) = (plant.nx(), plant.a.len());
     let tm = linalg::diag(&rp.t);
     let tinv = linalg::diag(&rp.t.iter().map(|v| 1.0 / v).collect::<Vec<_>>());
-    let dm = linalg::diag(&rp.d);
     let dinv = linalg::diag(&rp.d.iter().map(|v| 1.0 / v).collect::<Vec<_>>());
     let gamma = sol.scalar(&rp.gamma).map_err(|e| lmi_err("ruio", e))? / rp.cost;
     let eye = DMatrix::<f64>::identity(nx, nx);
@@ -408,7 +407,6 @@ pub fn synthesize_ruio(
         out.l.push(l_n);
         out.k.push(k_n);
     }
-    let _ = dm;
     check_ruio(plant, spec, &mut out);
     if !out.certificate.certified {
         let detail = first_failure(&out.certificate);
@@ -560,7 +558,7 @@ fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign) {
         let gmax = linalg::max_abs(&d.e[n]).max(linalg::max_abs(&d.l[n]));
         diag.push(Measurement::new(&format!("largest |entry| of E_{0}, L_{0}", n + 1), gmax, ""));
     }
-    cert.measurements.extend(diag.iter().cloned());
+    cert.pole_checks.extend(diag.iter().flat_map(Measurement::to_margins));
     d.diagnostics = diag;
     cert.certified = cert.certified && cert.pole_checks.iter().all(|m| m.ok);
 }

@@ -1,0 +1,326 @@
+//! LMI synthesis of the optimal RUIO and the shifting state-feedback
+//! controller (Secs. 4, 5, 6.1; Appendices B, C), verified a posteriori.
+//!
+//! | module | what |
+//! | --- | --- |
+//! | [`regions`] | Eq. (31): discs from settling-time ranges (Table 3), the observer disc, which shifting vertex gets which region |
+//! | [`ruio`] | Proposition 1 with Eqs. (19)–(21), (35): the optimal RUIO, per-vertex `E_n` or a single `E`, solved in scaled coordinates |
+//! | [`controller`] | Eqs. (32)–(34), Remark 6: the shifting LQR controller, static controllers, feedforward (23) |
+//! | [`counts`] | constraint counts per category beside the paper's Tables 5 and 6 (`lpvkit inspect`) |
+//! | [`ros2`] | the gain set as a ROS 2 parameter file |
+//!
+//! [`synthesize`] runs everything a design file asks for and returns a
+//! [`GainSet`] (the schema of [`crate::gains`]) with one [`Certificate`] per
+//! problem: every LMI's largest eigenvalue and every equality's residual
+//! from `lmi-core`'s own eigen-decompositions, then the pole checks (closed
+//! loops in their discs, `N_n` in the observer disc, decoupling). Entries of
+//! `Certificate::pole_checks` whose label begins with `measured:` are
+//! reported quantities (interior decoupling residuals, noise gains, the
+//! solver's status and time), always `ok`, never part of the verdict.
+//!
+//! Index conventions: vertices 0-based in Eq. (10) order; the controller's
+//! second index is the shifting vertex `m` of the Ψ polytope (Eq. 28), and
+//! `controller.regions[m]` is the region of shifting vertex `m` (see
+//! [`regions`] for why vertex 0, every ψ at 0, gets the slowest region).
+
+pub mod common;
+pub mod controller;
+pub mod counts;
+mod error;
+pub mod linalg;
+pub mod regions;
+pub mod ros2;
+pub mod ruio;
+
+pub use common::{Measurement, Performance, PlantData, Relaxation, SolveInfo};
+pub use controller::{build_controller, synthesize_controller, ControllerDesign, ControllerSpec, CostBound};
+pub use error::SynthError;
+pub use regions::{DecayRegion, SettlingRange, ShiftingRegionSpec};
+pub use ruio::{build_ruio, synthesize_ruio, RuioDesign, RuioScaling, RuioSpec};
+
+use crate::gains::{
+    from_dmatrix, Certificate, ControllerGains, Disc, GainSet, Margin, ObserverGains, PlantSpec, PolytopeSpec,
+    Provenance, StaticControllerGains,
+};
+use lmi_core::{SolverSettings, VerifyTolerances};
+use lpv_model::design::ObserverFormulation;
+use lpv_model::{Design, LpvModel};
+use nalgebra::DMatrix;
+
+/// Choices of the synthesis that are not in the design file.
+#[derive(Debug, Clone)]
+pub struct SynthOptions {
+    /// Clarabel settings.
+    pub settings: SolverSettings,
+    /// Verification tolerances.
+    pub tol: VerifyTolerances,
+    /// Left (fast) edge of the observer disc on the real axis when the
+    /// design gives no explicit `observer.region` (Table 3 implies 0.01:
+    /// σ_o − ρ_o = 0.2990 − 0.2890). It keeps the observer poles in the
+    /// right half plane.
+    pub observer_left_edge: f64,
+    /// Coordinates the RUIO is solved in.
+    pub ruio_scaling: RuioScaling,
+    /// Override of the design's observer formulation.
+    pub observer_formulation: Option<ObserverFormulation>,
+    /// Override of the RUIO relaxation (default: Polya with `observer.polya_r`).
+    pub ruio_relaxation: Option<Relaxation>,
+    /// Override of the controller relaxation (default: Polya with `controller.polya_r`).
+    pub controller_relaxation: Option<Relaxation>,
+}
+
+impl Default for SynthOptions {
+    fn default() -> Self {
+        SynthOptions {
+            settings: SolverSettings::default(),
+            tol: VerifyTolerances::default(),
+            observer_left_edge: 0.01,
+            ruio_scaling: RuioScaling::Auto,
+            observer_formulation: None,
+            ruio_relaxation: None,
+            controller_relaxation: None,
+        }
+    }
+}
+
+/// The problems of a design, ready to build or solve.
+#[derive(Debug, Clone)]
+pub struct DesignProblems {
+    /// The plant.
+    pub plant: PlantData,
+    /// Sampling time, s.
+    pub ts: f64,
+    /// The shifting controller (or the single-region controller if `shifting = false`).
+    pub controller: ControllerSpec,
+    /// The regions of the shifting vertices with their decay rates (shifting-vertex order).
+    pub controller_regions: Vec<DecayRegion>,
+    /// The static controllers, by name.
+    pub statics: Vec<ControllerSpec>,
+    /// The RUIO.
+    pub ruio: RuioSpec,
+    /// The Eq. (31) inputs.
+    pub region_spec: ShiftingRegionSpec,
+}
+
+impl DesignProblems {
+    /// The one region over the whole settling range (a non-shifting
+    /// controller; Table 5's rows without shifting).
+    pub fn controller_regions_full(&self) -> Option<Disc> {
+        regions::static_region(self.region_spec.settling, self.region_spec.kappa, self.ts).ok().map(|r| r.disc)
+    }
+}
+
+/// Everything [`synthesize`] produced: the gain set and the detailed designs.
+#[derive(Debug, Clone)]
+pub struct SynthOutput {
+    /// The gain set (`gains.json`).
+    pub gains: GainSet,
+    /// The RUIO.
+    pub ruio: RuioDesign,
+    /// The shifting controller.
+    pub controller: ControllerDesign,
+    /// The static controllers.
+    pub statics: Vec<ControllerDesign>,
+    /// Observer-vs-controller speed: slowest observer pole decay rate over
+    /// the fastest controller pole decay rate (Sec. 6.1 asks for ≥ 10).
+    pub speed_ratio: f64,
+}
+
+/// The plant data of an LPV model.
+pub fn plant_of(model: &LpvModel) -> PlantData {
+    PlantData { a: model.a.clone(), b: model.b.clone(), c: model.c.clone(), c_r: model.c_r.clone() }
+}
+
+fn diag(v: &[f64]) -> DMatrix<f64> {
+    linalg::diag(v)
+}
+
+/// Translates a design into problem specifications (no solving).
+pub fn design_problems(design: &Design, model: &LpvModel, opts: &SynthOptions) -> Result<DesignProblems, SynthError> {
+    let plant = plant_of(model);
+    plant.check()?;
+    let ctl = &design.controller;
+    let n_psi = if ctl.shifting { model.shifting_polytope().n_params() } else { 0 };
+    let region_spec = ShiftingRegionSpec {
+        settling: SettlingRange { t_min: ctl.settling_time[0], t_max: ctl.settling_time[1] },
+        kappa: ctl.kappa,
+        p: ctl.overlap_p,
+        ts: model.ts,
+        n_psi,
+    };
+    let controller_regions = if ctl.shifting {
+        regions::shifting_regions_by_vertex(&region_spec)?
+    } else {
+        vec![regions::static_region(region_spec.settling, ctl.kappa, model.ts)?]
+    };
+    let q_c = diag(&ctl.q_c());
+    let r_c = diag(&ctl.r_c());
+    let relax_c = opts.controller_relaxation.unwrap_or(Relaxation::Polya(ctl.polya_r));
+    let controller = ControllerSpec {
+        name: "shifting".into(),
+        q_c: q_c.clone(),
+        r_c: r_c.clone(),
+        regions: controller_regions.iter().map(|r| Some(r.disc)).collect(),
+        relaxation: relax_c,
+        performance: Performance::Optimal,
+        bound: CostBound::LambdaMax,
+    };
+    let mut statics = vec![];
+    for (name, sc) in &ctl.statics {
+        let reg = regions::static_region(
+            SettlingRange { t_min: sc.settling_time[0], t_max: sc.settling_time[1] },
+            ctl.kappa,
+            model.ts,
+        )?;
+        statics.push(ControllerSpec {
+            name: format!("static_{name}"),
+            q_c: q_c.clone(),
+            r_c: r_c.clone(),
+            regions: vec![Some(reg.disc)],
+            relaxation: opts.controller_relaxation.unwrap_or(Relaxation::Polya(sc.polya_r)),
+            performance: Performance::Optimal,
+            bound: CostBound::LambdaMax,
+        });
+    }
+    let obs = &design.observer;
+    let region = match obs.region {
+        Some(r) => Disc { sigma: r.center, rho: r.radius },
+        None => {
+            // The slowest controller region's fast edge, sped up by speed_factor.
+            let slow_fast_edge = controller_regions.iter().map(|r| r.beta).fold(f64::INFINITY, f64::min);
+            let right = (-obs.speed_factor * slow_fast_edge * model.ts).exp();
+            if !(opts.observer_left_edge >= 0.0 && opts.observer_left_edge < right) {
+                return Err(SynthError::Input(format!(
+                    "observer disc: the left edge {} must lie in [0, {right}) (right edge from observer.speed_factor = {})",
+                    opts.observer_left_edge, obs.speed_factor
+                )));
+            }
+            regions::disc_from_span(opts.observer_left_edge, right)
+        }
+    };
+    let ruio = RuioSpec {
+        q_o: diag(&obs.q_o),
+        r_o: diag(&obs.r_o),
+        region: Some(region),
+        relaxation: opts.ruio_relaxation.unwrap_or(Relaxation::Polya(obs.polya_r)),
+        performance: Performance::Optimal,
+        formulation: opts.observer_formulation.unwrap_or(obs.formulation),
+        scaling: opts.ruio_scaling.clone(),
+    };
+    Ok(DesignProblems { plant, ts: model.ts, controller, controller_regions, statics, ruio, region_spec })
+}
+
+fn rows(ms: &[DMatrix<f64>]) -> Vec<crate::gains::Rows> {
+    ms.iter().map(from_dmatrix).collect()
+}
+
+/// Runs every synthesis of a design (shifting controller, static
+/// controllers, RUIO), certifies each, and assembles the [`GainSet`].
+/// `provenance` is copied into the gain set (the CLI fills in the version
+/// and the design file's SHA-256).
+pub fn synthesize(
+    design: &Design,
+    model: &LpvModel,
+    provenance: Provenance,
+    opts: &SynthOptions,
+) -> Result<SynthOutput, SynthError> {
+    let dp = design_problems(design, model, opts)?;
+    let controller = synthesize_controller(&dp.plant, &dp.controller, dp.ts, &opts.settings, &opts.tol)?;
+    let mut statics = vec![];
+    for s in &dp.statics {
+        statics.push(synthesize_controller(&dp.plant, s, dp.ts, &opts.settings, &opts.tol)?);
+    }
+    let mut ruio = synthesize_ruio(&dp.plant, &dp.ruio, &opts.settings, &opts.tol)?;
+
+    // Observer against controller speed (Sec. 6.1): slowest observer pole
+    // (largest |z| over the N_n) against the fastest controller pole.
+    let obs_slowest = ruio.n.iter().map(linalg::spectral_radius).fold(0.0, f64::max);
+    let rate = |z: f64| if z > 0.0 { -z.ln() / dp.ts } else { f64::INFINITY };
+    let speed_ratio = rate(obs_slowest) / rate(controller.fastest_pole_modulus);
+    let m = Measurement::new(
+        "observer speed: slowest N_n pole decay rate / fastest shifting-controller pole decay rate",
+        speed_ratio,
+        &format!(
+            "Sec. 6.1 asks for ≥ {}; observer {:.2} 1/s (|z| = {obs_slowest:.4}), controller {:.2} 1/s (|z| = {:.4})",
+            design.observer.speed_factor,
+            rate(obs_slowest),
+            rate(controller.fastest_pole_modulus),
+            controller.fastest_pole_modulus
+        ),
+    );
+    ruio.certificate.pole_checks.extend(m.to_margins());
+    ruio.diagnostics.push(m);
+
+    let shifting_poly = if design.controller.shifting {
+        let sp = model.shifting_polytope();
+        PolytopeSpec {
+            names: (1..=sp.n_params()).map(|i| format!("psi{i}")).collect(),
+            min: sp.lower().to_vec(),
+            max: sp.upper().to_vec(),
+        }
+    } else {
+        PolytopeSpec { names: vec![], min: vec![], max: vec![] }
+    };
+    let gains = GainSet {
+        provenance,
+        plant: PlantSpec {
+            ts: model.ts,
+            joints: model.joint_names.clone(),
+            scheduling: PolytopeSpec {
+                names: model.params.iter().map(|p| p.name.clone()).collect(),
+                min: model.polytope.lower().to_vec(),
+                max: model.polytope.upper().to_vec(),
+            },
+            a: rows(&model.a),
+            b: rows(&model.b),
+            c: from_dmatrix(&model.c),
+            c_r: from_dmatrix(&model.c_r),
+            torque_limits: model.tau_max.clone(),
+        },
+        observer: ObserverGains {
+            formulation: match dp.ruio.formulation {
+                ObserverFormulation::PerVertex => "per_vertex".into(),
+                ObserverFormulation::SingleE => "single_e".into(),
+            },
+            e: rows(&ruio.e),
+            n: rows(&ruio.n),
+            g: rows(&ruio.g),
+            l: rows(&ruio.l),
+            gamma: ruio.gamma,
+            region: ruio.region.unwrap_or(Disc { sigma: 0.0, rho: 1.0 }),
+        },
+        controller: ControllerGains {
+            shifting: shifting_poly,
+            k: controller.k.iter().map(|r| rows(r)).collect(),
+            s: controller.s.iter().map(|r| rows(r)).collect(),
+            regions: dp.controller_regions.iter().map(|r| r.disc).collect(),
+            gamma: controller.gamma,
+        },
+        static_controllers: statics
+            .iter()
+            .map(|s| StaticControllerGains {
+                name: s.name.trim_start_matches("static_").to_string(),
+                k: s.k.iter().map(|r| from_dmatrix(&r[0])).collect(),
+                s: s.s.iter().map(|r| from_dmatrix(&r[0])).collect(),
+                region: s.regions[0].unwrap_or(Disc { sigma: 0.0, rho: 1.0 }),
+                gamma: s.gamma,
+            })
+            .collect(),
+        certificates: std::iter::once(&ruio.certificate)
+            .chain(std::iter::once(&controller.certificate))
+            .chain(statics.iter().map(|s| &s.certificate))
+            .cloned()
+            .collect(),
+    };
+    Ok(SynthOutput { gains, ruio, controller, statics, speed_ratio })
+}
+
+/// True if every certificate of a gain set passed.
+pub fn all_certified(certs: &[Certificate]) -> bool {
+    certs.iter().all(|c| c.certified)
+}
+
+/// The non-`measured:` failing checks of a certificate.
+pub fn failures(c: &Certificate) -> Vec<&Margin> {
+    c.margins.iter().chain(&c.pole_checks).filter(|m| !m.ok).collect()
+}

@@ -1,0 +1,59 @@
+//! The run-time paths allocate nothing: Φ(q, q̇), μ(Φ), ν(Ψ).
+
+mod common;
+
+use common::*;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: forwarding the caller's layout to the system allocator.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: `p` was allocated by `System` with layout `l`.
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, s: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: as above.
+        unsafe { System.realloc(p, l, s) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn scheduling_and_weights_do_not_allocate() {
+    for text in [head_text(), head_auto_text()] {
+        let lpv = build(&head_variant(&text).unwrap());
+        let mut s = lpv.scheduler();
+        let shift = lpv.shifting_polytope();
+        let mut phi = vec![0.0; lpv.params.len()];
+        let mut mu = vec![0.0; lpv.polytope.n_vertices()];
+        let mut nu = vec![0.0; shift.n_vertices()];
+        let mut g = vec![0.0; 2];
+        let mut qdd = vec![0.0; 2];
+        let (q, qd, x) = ([0.2, -0.3], [1.0, -0.5], [1.0, -0.5, 0.2, -0.3]);
+        s.scheduling(&q, &qd, &mut phi).unwrap();
+        let before = ALLOCS.load(Ordering::SeqCst);
+        for k in 0..1000 {
+            let t = k as f64 * 1e-3;
+            s.scheduling(&[q[0] + t, q[1] - t], &qd, &mut phi).unwrap();
+            s.scheduling_state(&x, &mut phi).unwrap();
+            let flags = lpv.polytope.weights(&phi, &mut mu).unwrap();
+            assert!(flags.is_clean());
+            shift.weights(&[0.3, 1.2], &mut nu).unwrap();
+            s.model_eval().gravity_torque(&q, &mut g).unwrap();
+            s.model_eval().forward_dynamics(&q, &qd, &[0.1, 0.2], &mut qdd).unwrap();
+        }
+        let after = ALLOCS.load(Ordering::SeqCst);
+        assert_eq!(after - before, 0, "allocations in the run-time path");
+    }
+}

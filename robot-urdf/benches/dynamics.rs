@@ -1,0 +1,67 @@
+//! Speed of the dynamics on the 7-DoF Panda-like arm (tests/data/panda_like.urdf):
+//! RNEA, M(q) (CRBA), G(q), the Coriolis matrix C(q, q̇), and, for reference,
+//! the paper's B(q)/C(q) factors and the forward dynamics.
+//!
+//! Run: `cargo bench -p robot-urdf`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use robot_urdf::{
+    coriolis_centrifugal, coriolis_matrix, crba, forward_dynamics, gravity, nonlinear_effects,
+    rnea, Data, Model,
+};
+use std::hint::black_box;
+
+fn bench(c: &mut Criterion) {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/panda_like.urdf");
+    let model = Model::from_urdf_file(path, None, None).expect("panda_like.urdf");
+    let mut data = Data::new(&model);
+    let q = [0.1, -0.4, 0.3, -1.8, 0.2, 1.5, -0.6];
+    let qd = [0.5, -0.3, 0.8, 0.2, -0.9, 0.4, 1.1];
+    let qdd = [1.0, -2.0, 0.5, 0.3, 2.0, -1.0, 0.7];
+    let mut g = c.benchmark_group("panda7");
+    g.bench_function("rnea", |b| {
+        b.iter(|| {
+            rnea(&model, &mut data, black_box(&q), black_box(&qd), black_box(&qdd))
+                .map(|t| t[0])
+                .unwrap_or(0.0)
+        })
+    });
+    g.bench_function("crba", |b| {
+        b.iter(|| crba(&model, &mut data, black_box(&q)).map(|m| m[(0, 0)]).unwrap_or(0.0))
+    });
+    g.bench_function("gravity", |b| {
+        b.iter(|| gravity(&model, &mut data, black_box(&q)).map(|t| t[0]).unwrap_or(0.0))
+    });
+    g.bench_function("coriolis_matrix", |b| {
+        b.iter(|| {
+            coriolis_matrix(&model, &mut data, black_box(&q), black_box(&qd))
+                .map(|m| m[(0, 0)])
+                .unwrap_or(0.0)
+        })
+    });
+    g.bench_function("nonlinear_effects", |b| {
+        b.iter(|| {
+            nonlinear_effects(&model, &mut data, black_box(&q), black_box(&qd))
+                .map(|t| t[0])
+                .unwrap_or(0.0)
+        })
+    });
+    g.bench_function("coriolis_centrifugal_paper_b_c", |b| {
+        b.iter(|| {
+            coriolis_centrifugal(&model, &mut data, black_box(&q))
+                .map(|(bm, _)| bm[(0, 0)])
+                .unwrap_or(0.0)
+        })
+    });
+    g.bench_function("forward_dynamics", |b| {
+        b.iter(|| {
+            forward_dynamics(&model, &mut data, black_box(&q), black_box(&qd), black_box(&qdd), None)
+                .map(|a| a[0])
+                .unwrap_or(0.0)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

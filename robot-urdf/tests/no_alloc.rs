@@ -1,0 +1,76 @@
+//! No algorithm allocates after `Data::new`: a counting global allocator
+//! observes the calls (this file holds a single test, so no other test thread
+//! allocates meanwhile).
+
+mod common;
+
+use common::*;
+use nalgebra::Vector3;
+use robot_urdf::{
+    coriolis_centrifugal, coriolis_matrix, crba, external_force_torques, forward_dynamics,
+    forward_kinematics, gravity, nonlinear_effects, point_jacobian, rnea, Data,
+};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn algorithms_do_not_allocate() {
+    for path in shipped_files() {
+        let model = load(&path);
+        let n = model.nv();
+        let mut data = Data::new(&model);
+        let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64 - 0.3).collect();
+        let qd: Vec<f64> = (0..n).map(|i| 0.5 - 0.2 * i as f64).collect();
+        let qdd: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
+        let tau_ext = vec![0.1; n];
+        let p = Vector3::new(0.01, 0.02, 0.03);
+        let f = Vector3::new(1.0, -2.0, 3.0);
+        let short = vec![0.0; n - 1];
+        let before = ALLOCS.load(Ordering::SeqCst);
+        for _ in 0..10 {
+            rnea(&model, &mut data, &q, &qd, &qdd).unwrap();
+            crba(&model, &mut data, &q).unwrap();
+            gravity(&model, &mut data, &q).unwrap();
+            nonlinear_effects(&model, &mut data, &q, &qd).unwrap();
+            coriolis_matrix(&model, &mut data, &q, &qd).unwrap();
+            coriolis_centrifugal(&model, &mut data, &q).unwrap();
+            forward_dynamics(&model, &mut data, &q, &qd, &qdd, Some(&tau_ext)).unwrap();
+            forward_kinematics(&model, &mut data, &q).unwrap();
+            external_force_torques(&model, &mut data, &q, n, &p, &f).unwrap();
+            point_jacobian(&model, &mut data, &q, n, &p).unwrap();
+            // The error path allocates nothing either.
+            assert!(rnea(&model, &mut data, &short, &qd, &qdd).is_err());
+        }
+        let after = ALLOCS.load(Ordering::SeqCst);
+        assert_eq!(after - before, 0, "{path}: {} allocations", after - before);
+    }
+    // The counter works.
+    let before = ALLOCS.load(Ordering::SeqCst);
+    let v = std::hint::black_box(vec![1u8; 100]);
+    drop(v);
+    assert!(ALLOCS.load(Ordering::SeqCst) > before);
+}

@@ -1,0 +1,187 @@
+//! `lpvkit model`: the polytopic LPV model of a design file.
+
+use crate::error::CliError;
+use clap::Args as ClapArgs;
+use lpv_model::{DMatrix, Design, LpvModel};
+use serde_json::{json, Value};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Arguments of `lpvkit model`.
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    /// The design file (TOML), e.g. designs/tiago_head.toml.
+    #[arg(long)]
+    pub design: PathBuf,
+    /// Print one JSON document instead of the human summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn rows(m: &DMatrix<f64>) -> Value {
+    Value::Array((0..m.nrows()).map(|i| Value::from((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<f64>>())).collect())
+}
+
+/// The JSON document of a model.
+pub fn to_json(model: &LpvModel) -> Value {
+    let sched: Vec<Value> = model
+        .params
+        .iter()
+        .map(|p| {
+            json!({
+                "name": p.name, "expr": p.expr, "min": p.min, "max": p.max,
+                "computed_min": p.computed_min, "computed_max": p.computed_max,
+                "argmin": p.argmin, "argmax": p.argmax,
+            })
+        })
+        .collect();
+    json!({
+        "joints": model.joint_names,
+        "scheduling": sched,
+        "vertices": model.vertices,
+        "ts": model.ts,
+        "A": model.a.iter().map(rows).collect::<Vec<_>>(),
+        "B": model.b.iter().map(rows).collect::<Vec<_>>(),
+        "Ac": model.ac.iter().map(rows).collect::<Vec<_>>(),
+        "Bc": model.bc.iter().map(rows).collect::<Vec<_>>(),
+        "C": rows(&model.c),
+        "C_r": rows(&model.c_r),
+        "state_min": model.state_min,
+        "state_max": model.state_max,
+        "tau_max": model.tau_max,
+        "report": model.report,
+        "exactness": model.exactness,
+    })
+}
+
+fn fmt_matrix(out: &mut String, indent: &str, m: &DMatrix<f64>) {
+    for i in 0..m.nrows() {
+        let row: Vec<String> = (0..m.ncols()).map(|j| format!("{:>13.6e}", m[(i, j)])).collect();
+        let _ = writeln!(out, "{indent}[{}]", row.join(" "));
+    }
+}
+
+fn state_names(n: usize) -> Vec<String> {
+    (1..=n).map(|i| format!("qd{i}")).chain((1..=n).map(|i| format!("q{i}"))).collect()
+}
+
+fn fmt_state(x: &[f64], n: usize) -> String {
+    let names = state_names(n);
+    x.iter()
+        .zip(&names)
+        .enumerate()
+        .map(|(i, (v, s))| if i < n { format!("{s}={v:.4}") } else { format!("{s}={:.2}°", v.to_degrees()) })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The human summary of a model.
+pub fn summary(design: &Design, model: &LpvModel) -> String {
+    let n = model.n_joints;
+    let mut s = String::new();
+    let _ = writeln!(s, "design   {}", design.path.display());
+    let _ = writeln!(s, "robot    {} ({} joints: {})", design.robot.urdf.display(), n, model.joint_names.join(", "));
+    let _ = writeln!(s, "ts       {} ms", model.ts * 1e3);
+    let _ = writeln!(s, "state box");
+    for i in 0..n {
+        let _ = writeln!(
+            s,
+            "  qd{} ∈ [{}, {}] rad/s   q{} ∈ [{:.2}°, {:.2}°]   |tau{}| ≤ {} N·m",
+            i + 1,
+            model.state_min[i],
+            model.state_max[i],
+            i + 1,
+            model.state_min[n + i].to_degrees(),
+            model.state_max[n + i].to_degrees(),
+            i + 1,
+            model.tau_max[i]
+        );
+    }
+    let r = &model.report;
+    let _ = writeln!(
+        s,
+        "scheduling ({:?}): {} parameters, {} vertices; bounds from {} samples{} + compass refinement ({} evaluations)",
+        r.kind,
+        r.n_params,
+        r.n_vertices,
+        r.bound_samples,
+        r.bound_grid_points.map(|k| format!(" ({k} per coordinate)")).unwrap_or_default(),
+        r.bound_refine_evals
+    );
+    for p in &model.params {
+        let _ = writeln!(s, "  {} = {}", p.name, p.expr);
+        let _ = writeln!(s, "      ∈ [{:.6e}, {:.6e}]", p.min, p.max);
+        if p.min != p.computed_min || p.max != p.computed_max {
+            let _ = writeln!(s, "      (computed [{:.6e}, {:.6e}], overridden by the design)", p.computed_min, p.computed_max);
+        }
+        let _ = writeln!(s, "      min at {}", fmt_state(&p.argmin, n));
+        let _ = writeln!(s, "      max at {}", fmt_state(&p.argmax, n));
+    }
+    if !r.non_affine_entries.is_empty() {
+        let _ = writeln!(s, "  not affine in Φ (interpolated between vertices): {}", r.non_affine_entries.join("; "));
+    }
+    for w in &r.warnings {
+        let _ = writeln!(s, "warning: {w}");
+    }
+    let names: Vec<String> = model.params.iter().map(|p| p.name.clone()).collect();
+    let _ = writeln!(s, "vertices (Eq. 10 order) and vertex systems (state [{}])", state_names(n).join(", "));
+    let shown = model.vertices.len().min(16);
+    for (j, w) in model.vertices.iter().enumerate().take(shown) {
+        let coords: Vec<String> = names.iter().zip(w).map(|(nm, v)| format!("{nm}={v:.6e}")).collect();
+        let _ = writeln!(s, "  vertex {}: {}", j + 1, coords.join(" "));
+        let _ = writeln!(s, "    Ac =");
+        fmt_matrix(&mut s, "      ", &model.ac[j]);
+        let _ = writeln!(s, "    Bc =");
+        fmt_matrix(&mut s, "      ", &model.bc[j]);
+        let _ = writeln!(s, "    A (ZOH) =");
+        fmt_matrix(&mut s, "      ", &model.a[j]);
+        let _ = writeln!(s, "    B (ZOH) =");
+        fmt_matrix(&mut s, "      ", &model.b[j]);
+    }
+    if shown < model.vertices.len() {
+        let _ = writeln!(s, "  … {} more vertices (use --json for all)", model.vertices.len() - shown);
+    }
+    let _ = writeln!(s, "C (y = C x) =");
+    fmt_matrix(&mut s, "  ", &model.c);
+    let _ = writeln!(s, "C_r =");
+    fmt_matrix(&mut s, "  ", &model.c_r);
+    let e = &model.exactness;
+    let _ = writeln!(s, "exactness ({} random states and torques, seed {})", e.samples, e.seed);
+    let _ = writeln!(s, "  quasi-LPV embedding A(Φ(x))x + B(Φ(x))u + g(x): max |error| {:.3e} rad/s²", e.embedding_max_abs);
+    let _ = writeln!(
+        s,
+        "  polytopic, continuous: max |error| {:.3e} rad/s², max relative {:.3e}, mean relative {:.3e}",
+        e.continuous_max_abs, e.continuous_max_rel, e.continuous_mean_rel
+    );
+    let _ = writeln!(
+        s,
+        "    per state row: [{}]",
+        e.continuous_row_max_abs.iter().map(|v| format!("{v:.2e}")).collect::<Vec<_>>().join(", ")
+    );
+    let _ = writeln!(
+        s,
+        "  polytopic, discrete (one ZOH step vs RK4 of the true dynamics): max |error| {:.3e}, relative to the step {:.3e}, as input torque {:.3e} N·m",
+        e.discrete_max_abs, e.discrete_max_rel, e.discrete_equivalent_torque
+    );
+    let _ = writeln!(s, "    (frozen-parameter ZOH error, O(Ts²) per step; rows [{}])", e.discrete_row_max_abs.iter().map(|v| format!("{v:.2e}")).collect::<Vec<_>>().join(", "));
+    s
+}
+
+/// Runs `lpvkit model`.
+pub fn run(args: Args) -> Result<(), CliError> {
+    let design = Design::from_file(&args.design).map_err(|e| CliError::input(e.to_string()))?;
+    let model = LpvModel::from_design(&design).map_err(|e| match e {
+        lpv_model::Error::Key { .. } | lpv_model::Error::Expr { .. } => CliError::input(e.to_string()),
+        other => CliError::other(format!("{}: {other}", args.design.display())),
+    })?;
+    let text = if args.json {
+        serde_json::to_string_pretty(&to_json(&model)).map_err(|e| CliError::other(e.to_string()))?
+    } else {
+        summary(&design, &model)
+    };
+    #[allow(clippy::print_stdout)]
+    {
+        println!("{text}");
+    }
+    Ok(())
+}

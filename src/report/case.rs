@@ -1,0 +1,359 @@
+//! The paper's case study (Sec. 6) in one call: every synthesis and every
+//! scenario × controller run that Tables 3–10 and Figs. 4, 6–10 need.
+//!
+//! [`run_case_study`] loads the design, builds its LPV model, runs the
+//! syntheses (the shifting controller, the static fast and slow controllers
+//! and the optimal RUIO through [`lpv_control::synth::synthesize`]; the
+//! *standard* RUIO of Fig. 6 — the same problem without the optimality
+//! criterion, [`Performance::Stability`] — beside it; the constraint counts of
+//! Tables 5 and 6), then simulates every run of [`jobs`] in parallel (rayon).
+//!
+//! Determinism: every run is self-contained (its own controller state and a
+//! noise generator seeded with [`Options::seed`], the same seed for every
+//! controller of a scenario, so they face the same noise), and results are
+//! collected in job order, so the numbers do not depend on the thread count.
+
+use super::ReportError;
+use lpv_control::gains::GainSet;
+use lpv_control::scenario::Scenario;
+use lpv_control::sim::{self, ControllerKind, SimOptions, SimResult, Setup};
+use lpv_control::synth::counts::{self, CountRow};
+use lpv_control::synth::{self, DesignProblems, Performance, RuioDesign, RuioSpec, SynthOptions, SynthOutput};
+use lpv_model::{Design, LpvModel};
+use rayon::prelude::*;
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The scenarios of Sec. 6.2 (Appendix D).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ScenarioId {
+    /// T.2 curve references, no force (Table 8, "No Force").
+    T2None,
+    /// T.2 × F.1 mass force (Fig. 7, Table 8 "Mass Applied").
+    T2Mass,
+    /// T.2 × F.2 variant force (Figs. 6, 8; Tables 8, 9).
+    T2Variant,
+    /// T.1 step references, no force (Table 10, "No Force").
+    T1None,
+    /// T.1 × F.3 half-sinus force (Figs. 9, 10; Table 10).
+    T1HalfSinus,
+}
+
+impl ScenarioId {
+    /// Every scenario, in report order.
+    pub const ALL: [ScenarioId; 5] =
+        [ScenarioId::T2None, ScenarioId::T2Mass, ScenarioId::T2Variant, ScenarioId::T1None, ScenarioId::T1HalfSinus];
+
+    /// The file name under `scenarios/`.
+    pub fn file(self) -> &'static str {
+        match self {
+            ScenarioId::T2None => "t2_curves.toml",
+            ScenarioId::T2Mass => "t2_mass.toml",
+            ScenarioId::T2Variant => "t2_variant.toml",
+            ScenarioId::T1None => "t1_steps.toml",
+            ScenarioId::T1HalfSinus => "t1_half_sinus.toml",
+        }
+    }
+
+    /// The shipped scenario file's text (compiled in, so the command runs
+    /// from any directory; `--scenarios DIR` reads edited copies instead).
+    pub fn embedded(self) -> &'static str {
+        match self {
+            ScenarioId::T2None => include_str!("../../scenarios/t2_curves.toml"),
+            ScenarioId::T2Mass => include_str!("../../scenarios/t2_mass.toml"),
+            ScenarioId::T2Variant => include_str!("../../scenarios/t2_variant.toml"),
+            ScenarioId::T1None => include_str!("../../scenarios/t1_steps.toml"),
+            ScenarioId::T1HalfSinus => include_str!("../../scenarios/t1_half_sinus.toml"),
+        }
+    }
+
+    /// A short label (`T.2 × F.2`).
+    pub fn label(self) -> &'static str {
+        match self {
+            ScenarioId::T2None => "T.2, no force",
+            ScenarioId::T2Mass => "T.2 × F.1 (mass)",
+            ScenarioId::T2Variant => "T.2 × F.2 (variant)",
+            ScenarioId::T1None => "T.1, no force",
+            ScenarioId::T1HalfSinus => "T.1 × F.3 (half-sinus)",
+        }
+    }
+}
+
+/// A controller variant of the case study.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Variant {
+    /// One of the simulator's controllers with the design's gains.
+    Kind(ControllerKind),
+    /// The complete scheme with the *standard* RUIO (no optimality
+    /// criterion) in place of the optimal one (Fig. 6 (a, c)).
+    StandardRuio,
+}
+
+impl Variant {
+    /// A short label (`complete`, `ekf`, `pd-ac`, …, `complete, standard RUIO`).
+    pub fn label(self) -> &'static str {
+        match self {
+            Variant::Kind(k) => k.name(),
+            Variant::StandardRuio => "complete, standard RUIO",
+        }
+    }
+}
+
+/// The runs of the case study: Table 8 (T.2 × {none, F.1, F.2} × {complete,
+/// EKF, PD + AC}, plus PD alone for the mass-force claim), Table 9 and Fig. 6
+/// (T.2 × F.2 with the standard RUIO), Table 10 (T.1 × {none, F.3} ×
+/// {complete, fast, slow}).
+pub fn jobs() -> Vec<(ScenarioId, Variant)> {
+    use ControllerKind as K;
+    let mut v = Vec::new();
+    for s in [ScenarioId::T2None, ScenarioId::T2Mass, ScenarioId::T2Variant] {
+        for k in [K::Complete, K::Ekf, K::PdAc, K::Pd] {
+            v.push((s, Variant::Kind(k)));
+        }
+    }
+    v.push((ScenarioId::T2Variant, Variant::StandardRuio));
+    for s in [ScenarioId::T1None, ScenarioId::T1HalfSinus] {
+        for k in [K::Complete, K::Fast, K::Slow] {
+            v.push((s, Variant::Kind(k)));
+        }
+    }
+    v
+}
+
+/// What to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Options {
+    /// The design file.
+    pub design: PathBuf,
+    /// A directory with the scenario files ([`ScenarioId::file`]); `None`:
+    /// the shipped ones, compiled in.
+    pub scenarios_dir: Option<PathBuf>,
+    /// Simulated horizon, s (`None`: each scenario's duration, 60 s).
+    pub horizon: Option<f64>,
+    /// Sensor-noise seed, the same for every run.
+    pub seed: u64,
+}
+
+impl Options {
+    /// The shipped design at `design`, shipped scenarios, full horizon, seed 1.
+    pub fn new(design: impl Into<PathBuf>) -> Self {
+        Self { design: design.into(), scenarios_dir: None, horizon: None, seed: 1 }
+    }
+}
+
+/// Progress reporting (the CLI draws a bar; tests stay silent).
+pub trait Progress: Sync {
+    /// The number of steps that will be reported.
+    fn begin(&self, total: u64);
+    /// One step finished.
+    fn step(&self, what: &str);
+}
+
+/// A [`Progress`] that reports nothing.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Silent;
+
+impl Progress for Silent {
+    fn begin(&self, _total: u64) {}
+    fn step(&self, _what: &str) {}
+}
+
+/// One simulated run.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// The scenario.
+    pub scenario: ScenarioId,
+    /// The controller.
+    pub variant: Variant,
+    /// Trace and metrics.
+    pub result: SimResult,
+    /// Wall time of the run, s.
+    pub wall_s: f64,
+}
+
+/// Wall-clock times of the phases, s.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Timings {
+    /// Loading the design and building the LPV model.
+    pub model_s: f64,
+    /// All syntheses (in parallel with each other).
+    pub synthesis_s: f64,
+    /// All simulations (in parallel).
+    pub simulation_s: f64,
+    /// Sum of the individual runs' wall times (the serial cost).
+    pub simulation_serial_s: f64,
+    /// The whole case study.
+    pub total_s: f64,
+}
+
+/// Everything the case study produced.
+#[derive(Debug)]
+pub struct CaseStudy {
+    /// The options it ran with.
+    pub options: Options,
+    /// The design.
+    pub design: Design,
+    /// Its LPV model.
+    pub lpv: LpvModel,
+    /// SHA-256 of the design file, hex.
+    pub design_hash: String,
+    /// The synthesis problems (regions, specs).
+    pub problems: DesignProblems,
+    /// The design's gains and detailed designs.
+    pub synth: SynthOutput,
+    /// The standard RUIO (Fig. 6), or why it failed.
+    pub standard_ruio: Result<RuioDesign, String>,
+    /// Constraint counts beside Tables 5 and 6, or why counting failed.
+    pub counts: Result<Vec<CountRow>, String>,
+    /// The compiled scenarios.
+    pub scenarios: Vec<(ScenarioId, Scenario)>,
+    /// The runs, in [`jobs`] order.
+    pub runs: Vec<Run>,
+    /// Phase timings.
+    pub timings: Timings,
+}
+
+impl CaseStudy {
+    /// The run of `variant` on `scenario`, if it was part of the study.
+    pub fn run(&self, scenario: ScenarioId, variant: Variant) -> Option<&Run> {
+        self.runs.iter().find(|r| r.scenario == scenario && r.variant == variant)
+    }
+    /// Shorthand for [`CaseStudy::run`] with a simulator controller.
+    pub fn run_kind(&self, scenario: ScenarioId, kind: ControllerKind) -> Option<&Run> {
+        self.run(scenario, Variant::Kind(kind))
+    }
+    /// The compiled scenario.
+    pub fn scenario(&self, id: ScenarioId) -> Option<&Scenario> {
+        self.scenarios.iter().find(|(i, _)| *i == id).map(|(_, s)| s)
+    }
+}
+
+/// The gain set of the design with the observer replaced by `ruio`.
+pub fn with_observer(gains: &GainSet, ruio: &RuioDesign) -> GainSet {
+    let rows = |ms: &[nalgebra::DMatrix<f64>]| ms.iter().map(lpv_control::gains::from_dmatrix).collect::<Vec<_>>();
+    let mut g = gains.clone();
+    g.observer.e = rows(&ruio.e);
+    g.observer.n = rows(&ruio.n);
+    g.observer.g = rows(&ruio.g);
+    g.observer.l = rows(&ruio.l);
+    g.observer.gamma = ruio.gamma;
+    g
+}
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    let d = Sha256::digest(bytes);
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn load_scenario(id: ScenarioId, dir: Option<&Path>, design: &Design) -> Result<Scenario, ReportError> {
+    let limits = sim::joint_box(design);
+    let res = match dir {
+        Some(d) => Scenario::from_file(d.join(id.file()), &limits),
+        None => Scenario::from_toml_str(id.embedded(), &format!("scenarios/{}", id.file()), &limits),
+    };
+    res.map_err(|e| ReportError::Case(format!("scenario {}: {e}", id.file())))
+}
+
+/// Runs the whole case study. `progress` is told the number of steps (the
+/// syntheses and the runs) and each step as it finishes.
+pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStudy, ReportError> {
+    let t0 = Instant::now();
+    let jobs = jobs();
+    progress.begin(2 + jobs.len() as u64);
+    if let Some(h) = opts.horizon {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(ReportError::Case(format!("--horizon {h}: the horizon must be a positive number of seconds")));
+        }
+    }
+
+    let design = Design::from_file(&opts.design)
+        .map_err(|e| ReportError::Case(format!("design {}: {e}", opts.design.display())))?;
+    let lpv = LpvModel::from_design(&design)
+        .map_err(|e| ReportError::Case(format!("LPV model of {}: {e}", opts.design.display())))?;
+    let design_hash = sha256_hex(design.source_text.as_bytes());
+    let model_s = t0.elapsed().as_secs_f64();
+    progress.step("LPV model");
+
+    let t1 = Instant::now();
+    let sopts = SynthOptions::default();
+    let problems = synth::design_problems(&design, &lpv, &sopts)
+        .map_err(|e| ReportError::Case(format!("synthesis problems of {}: {e}", opts.design.display())))?;
+    let provenance = lpv_control::gains::Provenance {
+        lpvkit_version: env!("CARGO_PKG_VERSION").to_string(),
+        design_hash: design_hash.clone(),
+        design_file: opts.design.display().to_string(),
+    };
+    let std_spec = RuioSpec { performance: Performance::Stability, ..problems.ruio.clone() };
+    let (synth_out, (standard_ruio, counts)) = rayon::join(
+        || synth::synthesize(&design, &lpv, provenance, &sopts),
+        || {
+            rayon::join(
+                || {
+                    synth::synthesize_ruio(&problems.plant, &std_spec, &sopts.settings, &sopts.tol)
+                        .map_err(|e| e.to_string())
+                },
+                || counts::table_rows(&problems, None).map_err(|e| e.to_string()),
+            )
+        },
+    );
+    let synth_out = synth_out.map_err(|e| ReportError::Case(format!("synthesis of {}: {e}", opts.design.display())))?;
+    let synthesis_s = t1.elapsed().as_secs_f64();
+    progress.step("syntheses");
+
+    let mut scenarios = Vec::new();
+    for id in ScenarioId::ALL {
+        scenarios.push((id, load_scenario(id, opts.scenarios_dir.as_deref(), &design)?));
+    }
+    let std_gains = standard_ruio.as_ref().ok().map(|r| with_observer(&synth_out.gains, r));
+
+    let t2 = Instant::now();
+    let sim_opts = SimOptions { seed: opts.seed, duration: opts.horizon, ..SimOptions::default() };
+    let results: Vec<Result<Option<Run>, ReportError>> = jobs
+        .par_iter()
+        .map(|&(sid, variant)| {
+            let start = Instant::now();
+            let scenario = &scenarios.iter().find(|(i, _)| *i == sid).map(|(_, s)| s).ok_or_else(|| {
+                ReportError::Case(format!("scenario {} was not loaded", sid.file()))
+            })?;
+            let (gains, kind) = match variant {
+                Variant::Kind(k) => (&synth_out.gains, k),
+                Variant::StandardRuio => match &std_gains {
+                    Some(g) => (g, ControllerKind::Complete),
+                    None => {
+                        progress.step(variant.label());
+                        return Ok(None);
+                    }
+                },
+            };
+            let setup = Setup { design: &design, lpv: &lpv, gains };
+            let result = sim::simulate(setup, scenario, kind, &sim_opts).map_err(|e| {
+                ReportError::Case(format!("simulation of {} with {}: {e}", sid.file(), variant.label()))
+            })?;
+            progress.step(&format!("{} · {}", sid.label(), variant.label()));
+            Ok(Some(Run { scenario: sid, variant, result, wall_s: start.elapsed().as_secs_f64() }))
+        })
+        .collect();
+    let mut runs = Vec::with_capacity(results.len());
+    for r in results {
+        if let Some(run) = r? {
+            runs.push(run);
+        }
+    }
+    let simulation_s = t2.elapsed().as_secs_f64();
+    let simulation_serial_s = runs.iter().map(|r| r.wall_s).sum();
+
+    Ok(CaseStudy {
+        options: opts.clone(),
+        design,
+        lpv,
+        design_hash,
+        problems,
+        synth: synth_out,
+        standard_ruio,
+        counts,
+        scenarios,
+        runs,
+        timings: Timings { model_s, synthesis_s, simulation_s, simulation_serial_s, total_s: t0.elapsed().as_secs_f64() },
+    })
+}
