@@ -26,6 +26,10 @@ enum Command {
     Model(cmd::model::Args),
     /// The terms of Eq. (1) (τ, M, G, n, C(q, q̇), B, C) of a URDF chain at given states, as JSON.
     Dynamics(cmd::dynamics::Args),
+    /// A textbook LMI problem (LQR by LMI with a disc region) solved with Clarabel and verified.
+    LmiDemo(cmd::lmi_demo::Args),
+    /// The paper's case study (Sec. 6) in one command: every synthesis and run, tables beside the paper's, figures.
+    Reproduce(cmd::reproduce::Args),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +44,8 @@ fn main() -> ExitCode {
     let result: Result<(), error::CliError> = match cli.command {
         Command::Model(args) => cmd::model::run(args),
         Command::Dynamics(args) => cmd::dynamics::run(args),
+        Command::LmiDemo(args) => cmd::lmi_demo::run(&args),
+        Command::Reproduce(args) => cmd::reproduce::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -271,7 +271,8 @@ pub(crate) unsafe fn syevr<T: Real>(
             let rng = match range_c {
                 b'V' => {
                     let (vl, vu) = (val(vl, 7)?, val(vu, 8)?);
-                    if n > 0 && !(vu > vl) {
+                    // also rejects NaN bounds
+                    if n > 0 && vu.partial_cmp(&vl) != Some(core::cmp::Ordering::Greater) {
                         return Err(8);
                     }
                     Range::Values(vl, vu)
@@ -384,7 +385,10 @@ pub(crate) unsafe fn syevr<T: Real>(
                 Range::Indices(il, iu) => (il - 1, iu + 1 - il),
                 Range::Values(vl, vu) => {
                     let ev = core::slice::from_raw_parts(wsrc, nu);
-                    let first = ev.iter().take_while(|&&x| !(x > vl)).count();
+                    let first = ev
+                        .iter()
+                        .take_while(|&&x| x.partial_cmp(&vl) != Some(core::cmp::Ordering::Greater))
+                        .count();
                     let count = ev[first..].iter().take_while(|&&x| x <= vu).count();
                     (first, count)
                 }
@@ -834,11 +838,11 @@ pub(crate) unsafe fn gesv<T: Real>(
                     if piv.abs() >= T::MIN_POSITIVE {
                         let r = T::ONE / piv;
                         for x in &mut cj[j + 1..] {
-                            *x = *x * r;
+                            *x *= r;
                         }
                     } else {
                         for x in &mut cj[j + 1..] {
-                            *x = *x / piv;
+                            *x /= piv;
                         }
                     }
                 } else if first_zero == 0 {
@@ -852,7 +856,7 @@ pub(crate) unsafe fn gesv<T: Real>(
                         let f = cc[j];
                         if f != T::ZERO {
                             for (x, &l) in cc[j + 1..].iter_mut().zip(lcol) {
-                                *x = *x - l * f;
+                                *x -= l * f;
                             }
                         }
                     }

@@ -4,8 +4,8 @@
 use core::ffi::{c_char, c_int};
 use core::mem::MaybeUninit;
 use std::cell::Cell;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 

@@ -53,7 +53,14 @@ fn run_dgemm(
 #[test]
 fn dgemm_matches_nalgebra() {
     let mut r = rng(1);
-    let shapes = [(1, 1, 1), (3, 5, 2), (7, 4, 6), (2, 9, 1), (30, 30, 30), (17, 23, 45)];
+    let shapes = [
+        (1, 1, 1),
+        (3, 5, 2),
+        (7, 4, 6),
+        (2, 9, 1),
+        (30, 30, 30),
+        (17, 23, 45),
+    ];
     for &(m, n, k) in &shapes {
         for &ta in b"NTC" {
             for &tb in b"NTtc" {
@@ -77,7 +84,12 @@ fn dgemm_matches_nalgebra() {
                         * op(&b.to_na(), tb.to_ascii_uppercase())
                         * alpha
                         + c0.to_na() * beta;
-                    assert_close(&c.to_na(), &want, 1e-13, &format!("dgemm {m}x{n}x{k} {ta}{tb}"));
+                    assert_close(
+                        &c.to_na(),
+                        &want,
+                        1e-13,
+                        &format!("dgemm {m}x{n}x{k} {ta}{tb}"),
+                    );
                     assert!(c.padding_intact());
                 }
             }
@@ -97,7 +109,10 @@ fn dgemm_alpha_zero_does_not_read_inputs_and_k_zero_scales() {
     assert_close(&c.to_na(), &(c0.to_na() * 0.5), 0.0, "alpha=0");
     // reference BLAS: alpha = 0, beta = 0 stores zeros without reading A, B
     // (OpenBLAS 0.3.21 computes 0·(A·B) here and propagates the NaN)
-    if cfg!(all(feature = "faer-provider", not(feature = "system-openblas"))) {
+    if cfg!(all(
+        feature = "faer-provider",
+        not(feature = "system-openblas")
+    )) {
         let mut c = c0.clone();
         run_dgemm(b'N', b'N', &a, &b, &mut c, m, n, k, 0.0, 0.0);
         assert_eq!(c.to_na(), DMatrix::zeros(m, n));
@@ -144,13 +159,29 @@ fn sgemm_matches_dgemm() {
 #[track_caller]
 fn check_tri(c: &Cm, c0: &Cm, want: &DMatrix<f64>, upper: bool, tol: f64, what: &str) {
     let n = c.rows;
-    let got = DMatrix::from_fn(n, n, |i, j| if in_tri(i, j, upper) { c.get(i, j) } else { 0.0 });
-    let exp = DMatrix::from_fn(n, n, |i, j| if in_tri(i, j, upper) { want[(i, j)] } else { 0.0 });
+    let got = DMatrix::from_fn(n, n, |i, j| {
+        if in_tri(i, j, upper) {
+            c.get(i, j)
+        } else {
+            0.0
+        }
+    });
+    let exp = DMatrix::from_fn(n, n, |i, j| {
+        if in_tri(i, j, upper) {
+            want[(i, j)]
+        } else {
+            0.0
+        }
+    });
     assert_close(&got, &exp, tol, what);
     for j in 0..n {
         for i in 0..n {
             if !in_tri(i, j, upper) {
-                assert_eq!(c.get(i, j).to_bits(), c0.get(i, j).to_bits(), "{what}: ({i},{j}) touched");
+                assert_eq!(
+                    c.get(i, j).to_bits(),
+                    c0.get(i, j).to_bits(),
+                    "{what}: ({i},{j}) touched"
+                );
             }
         }
     }
@@ -216,7 +247,14 @@ fn dsyrk_matches_nalgebra() {
                         }
                     });
                     let want = prod * alpha + c0n * beta;
-                    check_tri(&c, &c0, &want, upper, 1e-13, &format!("dsyrk n={n} k={k} {uplo}{t}"));
+                    check_tri(
+                        &c,
+                        &c0,
+                        &want,
+                        upper,
+                        1e-13,
+                        &format!("dsyrk n={n} k={k} {uplo}{t}"),
+                    );
                 }
             }
         }
@@ -269,7 +307,14 @@ fn dsyr2k_matches_nalgebra() {
                         an.transpose() * &bn + bn.transpose() * &an
                     };
                     let want = prod * alpha + c0.to_na() * beta;
-                    check_tri(&c, &c0, &want, upper, 1e-13, &format!("dsyr2k n={n} k={k} {uplo}{t}"));
+                    check_tri(
+                        &c,
+                        &c0,
+                        &want,
+                        upper,
+                        1e-13,
+                        &format!("dsyr2k n={n} k={k} {uplo}{t}"),
+                    );
                 }
             }
         }
@@ -287,7 +332,18 @@ fn ssyrk_and_ssyr2k_match_f64() {
     let mut c2 = vec![0f32; n * n];
     let (ni, ki) = (n as i32, k as i32);
     unsafe {
-        ssyrk_(&ch(b'L'), &ch(b'N'), &ni, &ki, &1.0, af.as_ptr(), &ni, &0.0, c1.as_mut_ptr(), &ni);
+        ssyrk_(
+            &ch(b'L'),
+            &ch(b'N'),
+            &ni,
+            &ki,
+            &1.0,
+            af.as_ptr(),
+            &ni,
+            &0.0,
+            c1.as_mut_ptr(),
+            &ni,
+        );
         ssyr2k_(
             &ch(b'U'),
             &ch(b'N'),
@@ -337,7 +393,11 @@ fn strided_storage(x: &[f64], inc: i32) -> Vec<f64> {
     let step = inc.unsigned_abs() as usize;
     let mut v = vec![PAD; 1 + (len.max(1) - 1) * step];
     for (i, &xi) in x.iter().enumerate() {
-        let off = if inc > 0 { i * step } else { (len - 1 - i) * step };
+        let off = if inc > 0 {
+            i * step
+        } else {
+            (len - 1 - i) * step
+        };
         v[off] = xi;
     }
     v
@@ -378,7 +438,12 @@ fn dgemv_matches_nalgebra() {
                     let got = DMatrix::from_vec(ly, 1, strided(&ys, ly, incy));
                     let want = op(&a.to_na(), t) * DMatrix::from_vec(lx, 1, x.clone()) * alpha
                         + DMatrix::from_vec(ly, 1, y0.clone()) * beta;
-                    assert_close(&got, &want, 1e-13, &format!("dgemv {m}x{n} {t} inc {incx},{incy}"));
+                    assert_close(
+                        &got,
+                        &want,
+                        1e-13,
+                        &format!("dgemv {m}x{n} {t} inc {incx},{incy}"),
+                    );
                     // gaps between strided elements untouched
                     let step = incy.unsigned_abs() as usize;
                     for (i, v) in ys.iter().enumerate() {
@@ -431,7 +496,12 @@ fn dsymv_matches_nalgebra() {
                     let got = DMatrix::from_vec(n, 1, strided(&ys, n, incy));
                     let want = &s * DMatrix::from_vec(n, 1, x.clone()) * alpha
                         + DMatrix::from_vec(n, 1, y0.clone()) * beta;
-                    assert_close(&got, &want, 1e-13, &format!("dsymv n={n} {uplo} inc {incx},{incy}"));
+                    assert_close(
+                        &got,
+                        &want,
+                        1e-13,
+                        &format!("dsymv n={n} {uplo} inc {incx},{incy}"),
+                    );
                 }
             }
         }
@@ -451,8 +521,31 @@ fn sgemv_and_ssymv_match_f64() {
     let mut y2 = vec![0f32; n];
     let ni = n as i32;
     unsafe {
-        sgemv_(&ch(b'T'), &ni, &ni, &1.0, af.as_ptr(), &ni, x.as_ptr(), &1, &0.0, y1.as_mut_ptr(), &1);
-        ssymv_(&ch(b'L'), &ni, &1.0, af.as_ptr(), &ni, x.as_ptr(), &1, &0.0, y2.as_mut_ptr(), &1);
+        sgemv_(
+            &ch(b'T'),
+            &ni,
+            &ni,
+            &1.0,
+            af.as_ptr(),
+            &ni,
+            x.as_ptr(),
+            &1,
+            &0.0,
+            y1.as_mut_ptr(),
+            &1,
+        );
+        ssymv_(
+            &ch(b'L'),
+            &ni,
+            &1.0,
+            af.as_ptr(),
+            &ni,
+            x.as_ptr(),
+            &1,
+            &0.0,
+            y2.as_mut_ptr(),
+            &1,
+        );
     }
     let want = &s * xd;
     for i in 0..n {
@@ -466,9 +559,46 @@ fn zero_dimensions_are_no_ops() {
     let a = [1.0f64; 4];
     let mut c = [5.0f64; 4];
     unsafe {
-        dgemm_(&ch(b'N'), &ch(b'N'), &0, &2, &2, &1.0, a.as_ptr(), &1, a.as_ptr(), &2, &0.0, c.as_mut_ptr(), &1);
-        dsyrk_(&ch(b'U'), &ch(b'N'), &0, &2, &1.0, a.as_ptr(), &1, &0.0, c.as_mut_ptr(), &1);
-        dgemv_(&ch(b'N'), &0, &2, &1.0, a.as_ptr(), &1, a.as_ptr(), &1, &0.0, c.as_mut_ptr(), &1);
+        dgemm_(
+            &ch(b'N'),
+            &ch(b'N'),
+            &0,
+            &2,
+            &2,
+            &1.0,
+            a.as_ptr(),
+            &1,
+            a.as_ptr(),
+            &2,
+            &0.0,
+            c.as_mut_ptr(),
+            &1,
+        );
+        dsyrk_(
+            &ch(b'U'),
+            &ch(b'N'),
+            &0,
+            &2,
+            &1.0,
+            a.as_ptr(),
+            &1,
+            &0.0,
+            c.as_mut_ptr(),
+            &1,
+        );
+        dgemv_(
+            &ch(b'N'),
+            &0,
+            &2,
+            &1.0,
+            a.as_ptr(),
+            &1,
+            a.as_ptr(),
+            &1,
+            &0.0,
+            c.as_mut_ptr(),
+            &1,
+        );
     }
     assert_eq!(c, [5.0; 4]);
 }
@@ -483,30 +613,141 @@ fn bad_blas_arguments_are_reported_and_output_untouched() {
     let mut c = [5.0f64; 16];
     let _ = take_last_error();
     unsafe {
-        dgemm_(&ch(b'X'), &ch(b'N'), &2, &2, &2, &1.0, a.as_ptr(), &2, a.as_ptr(), &2, &0.0, c.as_mut_ptr(), &2);
+        dgemm_(
+            &ch(b'X'),
+            &ch(b'N'),
+            &2,
+            &2,
+            &2,
+            &1.0,
+            a.as_ptr(),
+            &2,
+            a.as_ptr(),
+            &2,
+            &0.0,
+            c.as_mut_ptr(),
+            &2,
+        );
     }
-    assert_eq!(take_last_error(), Some(Error::BadArgument { routine: "dgemm_", position: 1 }));
+    assert_eq!(
+        take_last_error(),
+        Some(Error::BadArgument {
+            routine: "dgemm_",
+            position: 1
+        })
+    );
     unsafe {
         // lda < m
-        dgemm_(&ch(b'N'), &ch(b'N'), &3, &2, &2, &1.0, a.as_ptr(), &2, a.as_ptr(), &2, &0.0, c.as_mut_ptr(), &3);
+        dgemm_(
+            &ch(b'N'),
+            &ch(b'N'),
+            &3,
+            &2,
+            &2,
+            &1.0,
+            a.as_ptr(),
+            &2,
+            a.as_ptr(),
+            &2,
+            &0.0,
+            c.as_mut_ptr(),
+            &3,
+        );
     }
-    assert_eq!(take_last_error(), Some(Error::BadArgument { routine: "dgemm_", position: 8 }));
+    assert_eq!(
+        take_last_error(),
+        Some(Error::BadArgument {
+            routine: "dgemm_",
+            position: 8
+        })
+    );
     unsafe {
         // ldc < n for syrk
-        dsyrk_(&ch(b'L'), &ch(b'T'), &3, &2, &1.0, a.as_ptr(), &2, &0.0, c.as_mut_ptr(), &2);
+        dsyrk_(
+            &ch(b'L'),
+            &ch(b'T'),
+            &3,
+            &2,
+            &1.0,
+            a.as_ptr(),
+            &2,
+            &0.0,
+            c.as_mut_ptr(),
+            &2,
+        );
     }
-    assert_eq!(take_last_error(), Some(Error::BadArgument { routine: "dsyrk_", position: 10 }));
+    assert_eq!(
+        take_last_error(),
+        Some(Error::BadArgument {
+            routine: "dsyrk_",
+            position: 10
+        })
+    );
     unsafe {
-        dsyr2k_(&ch(b'Q'), &ch(b'N'), &2, &2, &1.0, a.as_ptr(), &2, a.as_ptr(), &2, &0.0, c.as_mut_ptr(), &2);
+        dsyr2k_(
+            &ch(b'Q'),
+            &ch(b'N'),
+            &2,
+            &2,
+            &1.0,
+            a.as_ptr(),
+            &2,
+            a.as_ptr(),
+            &2,
+            &0.0,
+            c.as_mut_ptr(),
+            &2,
+        );
     }
-    assert_eq!(take_last_error(), Some(Error::BadArgument { routine: "dsyr2k_", position: 1 }));
+    assert_eq!(
+        take_last_error(),
+        Some(Error::BadArgument {
+            routine: "dsyr2k_",
+            position: 1
+        })
+    );
     unsafe {
-        dgemv_(&ch(b'N'), &2, &2, &1.0, a.as_ptr(), &2, a.as_ptr(), &0, &0.0, c.as_mut_ptr(), &1);
+        dgemv_(
+            &ch(b'N'),
+            &2,
+            &2,
+            &1.0,
+            a.as_ptr(),
+            &2,
+            a.as_ptr(),
+            &0,
+            &0.0,
+            c.as_mut_ptr(),
+            &1,
+        );
     }
-    assert_eq!(take_last_error(), Some(Error::BadArgument { routine: "dgemv_", position: 8 }));
+    assert_eq!(
+        take_last_error(),
+        Some(Error::BadArgument {
+            routine: "dgemv_",
+            position: 8
+        })
+    );
     unsafe {
-        dsymv_(&ch(b'U'), &-1, &1.0, a.as_ptr(), &2, a.as_ptr(), &1, &0.0, c.as_mut_ptr(), &1);
+        dsymv_(
+            &ch(b'U'),
+            &-1,
+            &1.0,
+            a.as_ptr(),
+            &2,
+            a.as_ptr(),
+            &1,
+            &0.0,
+            c.as_mut_ptr(),
+            &1,
+        );
     }
-    assert_eq!(take_last_error(), Some(Error::BadArgument { routine: "dsymv_", position: 2 }));
+    assert_eq!(
+        take_last_error(),
+        Some(Error::BadArgument {
+            routine: "dsymv_",
+            position: 2
+        })
+    );
     assert_eq!(c, [5.0; 16]);
 }

@@ -34,13 +34,22 @@ fn dpotrf_factor_matches_nalgebra_cholesky() {
             }
             assert_eq!(potrf(uplo, &mut a), 0);
             let l_ref = s.clone().cholesky().expect("spd").l();
-            let f = DMatrix::from_fn(n, n, |i, j| if in_tri(i, j, upper) { a.get(i, j) } else { 0.0 });
+            let f = DMatrix::from_fn(n, n, |i, j| {
+                if in_tri(i, j, upper) {
+                    a.get(i, j)
+                } else {
+                    0.0
+                }
+            });
             let l = if upper { f.transpose() } else { f };
             assert_close(&l, &l_ref, 1e-12, &format!("dpotrf n={n} {}", uplo as char));
             for j in 0..n {
                 for i in 0..n {
                     if !in_tri(i, j, upper) {
-                        assert!(a.get(i, j).is_nan(), "n={n}: other triangle touched at ({i},{j})");
+                        assert!(
+                            a.get(i, j).is_nan(),
+                            "n={n}: other triangle touched at ({i},{j})"
+                        );
                     }
                 }
             }
@@ -67,13 +76,21 @@ fn dpotrf_reports_first_non_positive_leading_minor() {
                 };
                 s[(k - 1, k - 1)] = schur - 0.5;
                 let mut a = Cm::from_na(&s, n);
-                assert_eq!(potrf(uplo, &mut a), k as i32, "n={n} k={k} {}", uplo as char);
+                assert_eq!(
+                    potrf(uplo, &mut a),
+                    k as i32,
+                    "n={n} k={k} {}",
+                    uplo as char
+                );
             }
         }
     }
     // NaN on the diagonal counts as not positive definite (reference LAPACK
     // checks DISNAN; OpenBLAS 0.3.21 does not)
-    if cfg!(all(feature = "faer-provider", not(feature = "system-openblas"))) {
+    if cfg!(all(
+        feature = "faer-provider",
+        not(feature = "system-openblas")
+    )) {
         let mut a = Cm::from_na(&DMatrix::from_diagonal_element(3, 3, 1.0), 3);
         a.set(1, 1, f64::NAN);
         assert_eq!(potrf(b'L', &mut a), 2);
@@ -94,10 +111,24 @@ fn dpotrs_solves_with_both_triangles() {
                 let (ni, ri) = (n as i32, nrhs as i32);
                 let mut info = 0;
                 unsafe {
-                    dpotrs_(&ch(uplo), &ni, &ri, a.ptr(), &a.ld_i(), b.mptr(), &b.ld_i(), &mut info)
+                    dpotrs_(
+                        &ch(uplo),
+                        &ni,
+                        &ri,
+                        a.ptr(),
+                        &a.ld_i(),
+                        b.mptr(),
+                        &b.ld_i(),
+                        &mut info,
+                    )
                 };
                 assert_eq!(info, 0);
-                assert_close(&b.to_na(), &x_true, 1e-10, &format!("dpotrs n={n} {}", uplo as char));
+                assert_close(
+                    &b.to_na(),
+                    &x_true,
+                    1e-10,
+                    &format!("dpotrs n={n} {}", uplo as char),
+                );
                 assert!(b.padding_intact());
             }
         }
@@ -163,8 +194,14 @@ fn syevr(
         if pass == 0 {
             let lw = work[0] as usize;
             let liw = iwork[0] as usize;
-            assert!(lw >= (26 * n).max(1), "lwork query {lw} below the LAPACK minimum");
-            assert!(liw >= (10 * n).max(1), "liwork query {liw} below the LAPACK minimum");
+            assert!(
+                lw >= (26 * n).max(1),
+                "lwork query {lw} below the LAPACK minimum"
+            );
+            assert!(
+                liw >= (10 * n).max(1),
+                "liwork query {liw} below the LAPACK minimum"
+            );
             work = vec![0.0; lw];
             iwork = vec![0; liw];
         }
@@ -172,7 +209,10 @@ fn syevr(
     // isuppz brackets the non-zero part of each eigenvector. (Reference
     // LAPACK computes it in the tridiagonal basis, before the back
     // transformation, so there it does not describe Z: faer provider only.)
-    let faer = cfg!(all(feature = "faer-provider", not(feature = "system-openblas")));
+    let faer = cfg!(all(
+        feature = "faer-provider",
+        not(feature = "system-openblas")
+    ));
     if faer && jobz == b'V' && (range == b'A' || (range == b'I' && il == 1 && iu == n as i32)) {
         for j in 0..m as usize {
             let (lo, hi) = (isuppz[2 * j] as usize, isuppz[2 * j + 1] as usize);
@@ -211,18 +251,34 @@ fn dsyevr_all_eigenpairs_match_nalgebra() {
                 let (info, m, w, z) = syevr(jobz, b'A', uplo, &mut a, 0.0, 0.0, 0, 0);
                 assert_eq!(info, 0);
                 assert_eq!(m, n);
-                let mut ref_ev: Vec<f64> = s.clone().symmetric_eigen().eigenvalues.iter().copied().collect();
+                let mut ref_ev: Vec<f64> = s
+                    .clone()
+                    .symmetric_eigen()
+                    .eigenvalues
+                    .iter()
+                    .copied()
+                    .collect();
                 ref_ev.sort_by(|a, b| a.partial_cmp(b).unwrap());
                 for i in 1..n {
                     assert!(w[i - 1] <= w[i], "not ascending");
                 }
                 let got = DMatrix::from_vec(n, 1, w[..n].to_vec());
                 let want = DMatrix::from_vec(n, 1, ref_ev);
-                assert_close(&got, &want, 1e-12, &format!("dsyevr eigenvalues n={n} {}", uplo as char));
+                assert_close(
+                    &got,
+                    &want,
+                    1e-12,
+                    &format!("dsyevr eigenvalues n={n} {}", uplo as char),
+                );
                 if jobz == b'V' {
                     let v = DMatrix::from_fn(n, n, |i, j| z.get(i, j));
                     // orthonormal and A·V = V·Λ
-                    assert_close(&(v.transpose() * &v), &DMatrix::identity(n, n), 1e-12, "VᵀV");
+                    assert_close(
+                        &(v.transpose() * &v),
+                        &DMatrix::identity(n, n),
+                        1e-12,
+                        "VᵀV",
+                    );
                     let lam = DMatrix::from_diagonal(&got.column(0));
                     assert_close(&(&s * &v), &(&v * lam), 1e-12, "AV = VΛ");
                     assert!(z.padding_intact());
@@ -237,7 +293,13 @@ fn dsyevr_index_and_value_ranges() {
     let mut r = rng(15);
     let n = 12;
     let s = random_sym(n, &mut r);
-    let mut ev: Vec<f64> = s.clone().symmetric_eigen().eigenvalues.iter().copied().collect();
+    let mut ev: Vec<f64> = s
+        .clone()
+        .symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .copied()
+        .collect();
     ev.sort_by(|a, b| a.partial_cmp(b).unwrap());
     for &uplo in b"UL" {
         for &jobz in b"NV" {
@@ -272,7 +334,13 @@ fn dsyevr_index_and_value_ranges() {
 #[test]
 fn dsyevr_repeated_eigenvalues_and_diagonal() {
     // Clarabel's own 4×4 test: eigenvalues -1, -1, 8, 9
-    let s = DMatrix::from_row_slice(4, 4, &[3., 2., 4., 0., 2., 0., 2., 0., 4., 2., 3., 0., 0., 0., 0., 9.]);
+    let s = DMatrix::from_row_slice(
+        4,
+        4,
+        &[
+            3., 2., 4., 0., 2., 0., 2., 0., 4., 2., 3., 0., 0., 0., 0., 9.,
+        ],
+    );
     let mut a = Cm::from_na(&s, 4);
     let (info, m, w, z) = syevr(b'V', b'A', b'U', &mut a, 0.0, 0.0, 0, 0);
     assert_eq!((info, m), (0, 4));
@@ -359,17 +427,38 @@ fn run_svd(dd: bool, jobu: u8, jobvt: u8, a: &Cm) -> (i32, Vec<f64>, Cm, Cm) {
 #[test]
 fn dgesdd_and_dgesvd_match_nalgebra_svd() {
     let mut r = rng(16);
-    for &(m, n) in &[(1, 1), (1, 5), (6, 1), (4, 4), (7, 3), (3, 8), (30, 30), (40, 25)] {
+    for &(m, n) in &[
+        (1, 1),
+        (1, 5),
+        (6, 1),
+        (4, 4),
+        (7, 3),
+        (3, 8),
+        (30, 30),
+        (40, 25),
+    ] {
         for dd in [true, false] {
             let jobs: &[(u8, u8)] = if dd {
                 &[(b'S', b'S'), (b'A', b'A'), (b'N', b'N')]
             } else {
-                &[(b'S', b'S'), (b'A', b'A'), (b'N', b'N'), (b'S', b'N'), (b'N', b'A'), (b'A', b'S')]
+                &[
+                    (b'S', b'S'),
+                    (b'A', b'A'),
+                    (b'N', b'N'),
+                    (b'S', b'N'),
+                    (b'N', b'A'),
+                    (b'A', b'S'),
+                ]
             };
             for &(ju, jv) in jobs {
                 let a = Cm::random(m, n, m + 2, &mut r);
                 let (info, s, u, vt) = run_svd(dd, ju, jv, &a);
-                let what = format!("{} {m}x{n} {}{}", if dd { "dgesdd" } else { "dgesvd" }, ju as char, jv as char);
+                let what = format!(
+                    "{} {m}x{n} {}{}",
+                    if dd { "dgesdd" } else { "dgesvd" },
+                    ju as char,
+                    jv as char
+                );
                 assert_eq!(info, 0, "{what}");
                 let k = m.min(n);
                 let an = a.to_na();
@@ -397,12 +486,22 @@ fn dgesdd_and_dgesvd_match_nalgebra_svd() {
                 };
                 if uc > 0 {
                     let un = DMatrix::from_fn(m, uc, |i, j| u.get(i, j));
-                    assert_close(&(un.transpose() * &un), &DMatrix::identity(uc, uc), 1e-12, "UᵀU");
+                    assert_close(
+                        &(un.transpose() * &un),
+                        &DMatrix::identity(uc, uc),
+                        1e-12,
+                        "UᵀU",
+                    );
                     assert!(u.padding_intact());
                 }
                 if vr > 0 {
                     let vn = DMatrix::from_fn(vr, n, |i, j| vt.get(i, j));
-                    assert_close(&(&vn * vn.transpose()), &DMatrix::identity(vr, vr), 1e-12, "VᵀV");
+                    assert_close(
+                        &(&vn * vn.transpose()),
+                        &DMatrix::identity(vr, vr),
+                        1e-12,
+                        "VᵀV",
+                    );
                     assert!(vt.padding_intact());
                 }
                 if uc > 0 && vr > 0 {
@@ -429,7 +528,18 @@ fn dgesv_matches_nalgebra_lu() {
             let mut ipiv = vec![0 as c_int; n];
             let mut info = 0;
             let (ni, ri) = (n as i32, nrhs as i32);
-            unsafe { dgesv_(&ni, &ri, a.mptr(), &a.ld_i(), ipiv.as_mut_ptr(), b.mptr(), &b.ld_i(), &mut info) };
+            unsafe {
+                dgesv_(
+                    &ni,
+                    &ri,
+                    a.mptr(),
+                    &a.ld_i(),
+                    ipiv.as_mut_ptr(),
+                    b.mptr(),
+                    &b.ld_i(),
+                    &mut info,
+                )
+            };
             assert_eq!(info, 0);
             let x_ref = a0.to_na().lu().solve(&(a0.to_na() * &x_true)).unwrap();
             assert_close(&b.to_na(), &x_ref, 1e-10, &format!("dgesv n={n}"));
@@ -455,7 +565,18 @@ fn dgesv_matches_nalgebra_lu() {
     let mut b = Cm::from_na(&DMatrix::from_element(3, 1, 1.0), 3);
     let mut ipiv = [0 as c_int; 3];
     let mut info = 0;
-    unsafe { dgesv_(&3, &1, a.mptr(), &3, ipiv.as_mut_ptr(), b.mptr(), &3, &mut info) };
+    unsafe {
+        dgesv_(
+            &3,
+            &1,
+            a.mptr(),
+            &3,
+            ipiv.as_mut_ptr(),
+            b.mptr(),
+            &3,
+            &mut info,
+        )
+    };
     assert_eq!(info, 3);
     assert_eq!(b.to_na(), DMatrix::from_element(3, 1, 1.0));
 }
@@ -474,10 +595,23 @@ fn single_precision_lapack_matches_double() {
     unsafe {
         spotrf_(&ch(b'L'), &ni, l.as_mut_ptr(), &ni, &mut info);
         assert_eq!(info, 0);
-        spotrs_(&ch(b'L'), &ni, &1, l.as_ptr(), &ni, b.as_mut_ptr(), &ni, &mut info);
+        spotrs_(
+            &ch(b'L'),
+            &ni,
+            &1,
+            l.as_ptr(),
+            &ni,
+            b.as_mut_ptr(),
+            &ni,
+            &mut info,
+        );
         assert_eq!(info, 0);
     }
-    let x_ref = s.clone().cholesky().unwrap().solve(&DMatrix::from_fn(n, 1, |i, _| i as f64));
+    let x_ref = s
+        .clone()
+        .cholesky()
+        .unwrap()
+        .solve(&DMatrix::from_fn(n, 1, |i, _| i as f64));
     for i in 0..n {
         assert!((b[i] as f64 - x_ref[i]).abs() < 1e-4);
     }
@@ -485,24 +619,63 @@ fn single_precision_lapack_matches_double() {
     let mut a = sf.clone();
     let mut b: Vec<f32> = (0..n).map(|i| i as f32).collect();
     let mut ipiv = vec![0; n];
-    unsafe { sgesv_(&ni, &1, a.as_mut_ptr(), &ni, ipiv.as_mut_ptr(), b.as_mut_ptr(), &ni, &mut info) };
+    unsafe {
+        sgesv_(
+            &ni,
+            &1,
+            a.as_mut_ptr(),
+            &ni,
+            ipiv.as_mut_ptr(),
+            b.as_mut_ptr(),
+            &ni,
+            &mut info,
+        )
+    };
     assert_eq!(info, 0);
     for i in 0..n {
         assert!((b[i] as f64 - x_ref[i]).abs() < 1e-4);
     }
     // syevr (query then call)
-    let mut ev_ref: Vec<f64> = s.clone().symmetric_eigen().eigenvalues.iter().copied().collect();
+    let mut ev_ref: Vec<f64> = s
+        .clone()
+        .symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .copied()
+        .collect();
     ev_ref.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let mut a = sf.clone();
     let (mut m, mut w, mut z, mut isuppz) = (0, vec![0f32; n], vec![0f32; n * n], vec![0; 2 * n]);
     let (mut work, mut iwork) = (vec![0f32; 1], vec![0; 1]);
     for pass in 0..2 {
-        let (lw, liw) = if pass == 0 { (-1, -1) } else { (work.len() as i32, iwork.len() as i32) };
+        let (lw, liw) = if pass == 0 {
+            (-1, -1)
+        } else {
+            (work.len() as i32, iwork.len() as i32)
+        };
         unsafe {
             ssyevr_(
-                &ch(b'V'), &ch(b'A'), &ch(b'U'), &ni, a.as_mut_ptr(), &ni, &0.0, &0.0, &0, &0, &-1.0, &mut m,
-                w.as_mut_ptr(), z.as_mut_ptr(), &ni, isuppz.as_mut_ptr(), work.as_mut_ptr(), &lw,
-                iwork.as_mut_ptr(), &liw, &mut info,
+                &ch(b'V'),
+                &ch(b'A'),
+                &ch(b'U'),
+                &ni,
+                a.as_mut_ptr(),
+                &ni,
+                &0.0,
+                &0.0,
+                &0,
+                &0,
+                &-1.0,
+                &mut m,
+                w.as_mut_ptr(),
+                z.as_mut_ptr(),
+                &ni,
+                isuppz.as_mut_ptr(),
+                work.as_mut_ptr(),
+                &lw,
+                iwork.as_mut_ptr(),
+                &liw,
+                &mut info,
             );
         }
         assert_eq!(info, 0);
@@ -529,13 +702,37 @@ fn single_precision_lapack_matches_double() {
             unsafe {
                 if dd {
                     sgesdd_(
-                        &ch(b'S'), &ni, &ni, a.as_mut_ptr(), &ni, sv.as_mut_ptr(), u.as_mut_ptr(), &ni,
-                        vt.as_mut_ptr(), &ni, work.as_mut_ptr(), &lw, iwork.as_mut_ptr(), &mut info,
+                        &ch(b'S'),
+                        &ni,
+                        &ni,
+                        a.as_mut_ptr(),
+                        &ni,
+                        sv.as_mut_ptr(),
+                        u.as_mut_ptr(),
+                        &ni,
+                        vt.as_mut_ptr(),
+                        &ni,
+                        work.as_mut_ptr(),
+                        &lw,
+                        iwork.as_mut_ptr(),
+                        &mut info,
                     );
                 } else {
                     sgesvd_(
-                        &ch(b'S'), &ch(b'S'), &ni, &ni, a.as_mut_ptr(), &ni, sv.as_mut_ptr(), u.as_mut_ptr(),
-                        &ni, vt.as_mut_ptr(), &ni, work.as_mut_ptr(), &lw, &mut info,
+                        &ch(b'S'),
+                        &ch(b'S'),
+                        &ni,
+                        &ni,
+                        a.as_mut_ptr(),
+                        &ni,
+                        sv.as_mut_ptr(),
+                        u.as_mut_ptr(),
+                        &ni,
+                        vt.as_mut_ptr(),
+                        &ni,
+                        work.as_mut_ptr(),
+                        &lw,
+                        &mut info,
                     );
                 }
             }
@@ -564,60 +761,204 @@ fn lapack_bad_arguments_give_negative_info() {
         assert_eq!(info, -1);
         dpotrf_(&ch(b'L'), &3, a.as_mut_ptr(), &2, &mut info);
         assert_eq!(info, -4);
-        dpotrs_(&ch(b'L'), &2, &-1, a.as_ptr(), &2, b.as_mut_ptr(), &2, &mut info);
+        dpotrs_(
+            &ch(b'L'),
+            &2,
+            &-1,
+            a.as_ptr(),
+            &2,
+            b.as_mut_ptr(),
+            &2,
+            &mut info,
+        );
         assert_eq!(info, -3);
-        dpotrs_(&ch(b'U'), &3, &1, a.as_ptr(), &3, b.as_mut_ptr(), &2, &mut info);
+        dpotrs_(
+            &ch(b'U'),
+            &3,
+            &1,
+            a.as_ptr(),
+            &3,
+            b.as_mut_ptr(),
+            &2,
+            &mut info,
+        );
         assert_eq!(info, -7);
         // syevr: bad jobz, bad range, vu ≤ vl, il out of range, small lwork
-        let call = |jobz: u8, range: u8, n: i32, vl: f64, vu: f64, il: i32, iu: i32, lwork: i32,
-                    a: &mut [f64], w: &mut [f64], work: &mut [f64], iwork: &mut [c_int], m: &mut i32| {
+        let call = |jobz: u8,
+                    range: u8,
+                    n: i32,
+                    vl: f64,
+                    vu: f64,
+                    il: i32,
+                    iu: i32,
+                    lwork: i32,
+                    a: &mut [f64],
+                    w: &mut [f64],
+                    work: &mut [f64],
+                    iwork: &mut [c_int],
+                    m: &mut i32| {
             let mut info = 0;
             let mut isuppz = [0 as c_int; 64];
             let mut z = [0.0f64; 64];
             dsyevr_(
-                &ch(jobz), &ch(range), &ch(b'U'), &n, a.as_mut_ptr(), &4, &vl, &vu, &il, &iu, &0.0, m,
-                w.as_mut_ptr(), z.as_mut_ptr(), &4, isuppz.as_mut_ptr(), work.as_mut_ptr(), &lwork,
-                iwork.as_mut_ptr(), &512, &mut info,
+                &ch(jobz),
+                &ch(range),
+                &ch(b'U'),
+                &n,
+                a.as_mut_ptr(),
+                &4,
+                &vl,
+                &vu,
+                &il,
+                &iu,
+                &0.0,
+                m,
+                w.as_mut_ptr(),
+                z.as_mut_ptr(),
+                &4,
+                isuppz.as_mut_ptr(),
+                work.as_mut_ptr(),
+                &lwork,
+                iwork.as_mut_ptr(),
+                &512,
+                &mut info,
             );
             info
         };
-        assert_eq!(call(b'Q', b'A', 4, 0.0, 0.0, 0, 0, 4096, &mut a, &mut w, &mut work, &mut iwork, &mut m), -1);
-        assert_eq!(call(b'N', b'Q', 4, 0.0, 0.0, 0, 0, 4096, &mut a, &mut w, &mut work, &mut iwork, &mut m), -2);
-        assert_eq!(call(b'N', b'V', 4, 1.0, 1.0, 0, 0, 4096, &mut a, &mut w, &mut work, &mut iwork, &mut m), -8);
-        assert_eq!(call(b'N', b'I', 4, 0.0, 0.0, 0, 2, 4096, &mut a, &mut w, &mut work, &mut iwork, &mut m), -9);
-        assert_eq!(call(b'N', b'I', 4, 0.0, 0.0, 3, 2, 4096, &mut a, &mut w, &mut work, &mut iwork, &mut m), -10);
-        assert_eq!(call(b'N', b'A', 4, 0.0, 0.0, 0, 0, 10, &mut a, &mut w, &mut work, &mut iwork, &mut m), -18);
+        assert_eq!(
+            call(
+                b'Q', b'A', 4, 0.0, 0.0, 0, 0, 4096, &mut a, &mut w, &mut work, &mut iwork, &mut m
+            ),
+            -1
+        );
+        assert_eq!(
+            call(
+                b'N', b'Q', 4, 0.0, 0.0, 0, 0, 4096, &mut a, &mut w, &mut work, &mut iwork, &mut m
+            ),
+            -2
+        );
+        assert_eq!(
+            call(
+                b'N', b'V', 4, 1.0, 1.0, 0, 0, 4096, &mut a, &mut w, &mut work, &mut iwork, &mut m
+            ),
+            -8
+        );
+        assert_eq!(
+            call(
+                b'N', b'I', 4, 0.0, 0.0, 0, 2, 4096, &mut a, &mut w, &mut work, &mut iwork, &mut m
+            ),
+            -9
+        );
+        assert_eq!(
+            call(
+                b'N', b'I', 4, 0.0, 0.0, 3, 2, 4096, &mut a, &mut w, &mut work, &mut iwork, &mut m
+            ),
+            -10
+        );
+        assert_eq!(
+            call(b'N', b'A', 4, 0.0, 0.0, 0, 0, 10, &mut a, &mut w, &mut work, &mut iwork, &mut m),
+            -18
+        );
         // gesdd: bad jobz, ldu too small for 'S', lwork too small
         let (mut s, mut u, mut vt) = (vec![0.0; 64], vec![0.0; 64], vec![0.0; 64]);
         dgesdd_(
-            &ch(b'Z'), &3, &3, a.as_mut_ptr(), &3, s.as_mut_ptr(), u.as_mut_ptr(), &3, vt.as_mut_ptr(), &3,
-            work.as_mut_ptr(), &4096, iwork.as_mut_ptr(), &mut info,
+            &ch(b'Z'),
+            &3,
+            &3,
+            a.as_mut_ptr(),
+            &3,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &3,
+            vt.as_mut_ptr(),
+            &3,
+            work.as_mut_ptr(),
+            &4096,
+            iwork.as_mut_ptr(),
+            &mut info,
         );
         assert_eq!(info, -1);
         dgesdd_(
-            &ch(b'S'), &3, &3, a.as_mut_ptr(), &3, s.as_mut_ptr(), u.as_mut_ptr(), &2, vt.as_mut_ptr(), &3,
-            work.as_mut_ptr(), &4096, iwork.as_mut_ptr(), &mut info,
+            &ch(b'S'),
+            &3,
+            &3,
+            a.as_mut_ptr(),
+            &3,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &2,
+            vt.as_mut_ptr(),
+            &3,
+            work.as_mut_ptr(),
+            &4096,
+            iwork.as_mut_ptr(),
+            &mut info,
         );
         assert_eq!(info, -8);
         dgesdd_(
-            &ch(b'S'), &3, &3, a.as_mut_ptr(), &3, s.as_mut_ptr(), u.as_mut_ptr(), &3, vt.as_mut_ptr(), &3,
-            work.as_mut_ptr(), &2, iwork.as_mut_ptr(), &mut info,
+            &ch(b'S'),
+            &3,
+            &3,
+            a.as_mut_ptr(),
+            &3,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &3,
+            vt.as_mut_ptr(),
+            &3,
+            work.as_mut_ptr(),
+            &2,
+            iwork.as_mut_ptr(),
+            &mut info,
         );
         assert_eq!(info, -12);
         // gesvd: both O, ldvt too small
         dgesvd_(
-            &ch(b'O'), &ch(b'O'), &3, &3, a.as_mut_ptr(), &3, s.as_mut_ptr(), u.as_mut_ptr(), &3,
-            vt.as_mut_ptr(), &3, work.as_mut_ptr(), &4096, &mut info,
+            &ch(b'O'),
+            &ch(b'O'),
+            &3,
+            &3,
+            a.as_mut_ptr(),
+            &3,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &3,
+            vt.as_mut_ptr(),
+            &3,
+            work.as_mut_ptr(),
+            &4096,
+            &mut info,
         );
         assert_eq!(info, -2);
         dgesvd_(
-            &ch(b'S'), &ch(b'A'), &3, &4, a.as_mut_ptr(), &3, s.as_mut_ptr(), u.as_mut_ptr(), &3,
-            vt.as_mut_ptr(), &3, work.as_mut_ptr(), &4096, &mut info,
+            &ch(b'S'),
+            &ch(b'A'),
+            &3,
+            &4,
+            a.as_mut_ptr(),
+            &3,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &3,
+            vt.as_mut_ptr(),
+            &3,
+            work.as_mut_ptr(),
+            &4096,
+            &mut info,
         );
         assert_eq!(info, -11);
         // gesv: lda < n
         let mut ipiv = [0 as c_int; 8];
-        dgesv_(&3, &1, a.as_mut_ptr(), &2, ipiv.as_mut_ptr(), b.as_mut_ptr(), &3, &mut info);
+        dgesv_(
+            &3,
+            &1,
+            a.as_mut_ptr(),
+            &2,
+            ipiv.as_mut_ptr(),
+            b.as_mut_ptr(),
+            &3,
+            &mut info,
+        );
         assert_eq!(info, -4);
     }
 }
@@ -635,24 +976,75 @@ fn unsupported_overwrite_options_give_negative_info() {
     let mut info = 0;
     unsafe {
         dgesdd_(
-            &ch(b'O'), &3, &3, a.as_mut_ptr(), &3, s.as_mut_ptr(), u.as_mut_ptr(), &3, vt.as_mut_ptr(), &3,
-            work.as_mut_ptr(), &4096, iwork.as_mut_ptr(), &mut info,
+            &ch(b'O'),
+            &3,
+            &3,
+            a.as_mut_ptr(),
+            &3,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &3,
+            vt.as_mut_ptr(),
+            &3,
+            work.as_mut_ptr(),
+            &4096,
+            iwork.as_mut_ptr(),
+            &mut info,
         );
         assert_eq!(info, -1);
-        assert_eq!(take_last_error(), Some(Error::BadArgument { routine: "dgesdd_", position: 1 }));
+        assert_eq!(
+            take_last_error(),
+            Some(Error::BadArgument {
+                routine: "dgesdd_",
+                position: 1
+            })
+        );
         dgesvd_(
-            &ch(b'O'), &ch(b'N'), &3, &3, a.as_mut_ptr(), &3, s.as_mut_ptr(), u.as_mut_ptr(), &3,
-            vt.as_mut_ptr(), &3, work.as_mut_ptr(), &4096, &mut info,
+            &ch(b'O'),
+            &ch(b'N'),
+            &3,
+            &3,
+            a.as_mut_ptr(),
+            &3,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &3,
+            vt.as_mut_ptr(),
+            &3,
+            work.as_mut_ptr(),
+            &4096,
+            &mut info,
         );
         assert_eq!(info, -1);
         dgesvd_(
-            &ch(b'S'), &ch(b'O'), &3, &3, a.as_mut_ptr(), &3, s.as_mut_ptr(), u.as_mut_ptr(), &3,
-            vt.as_mut_ptr(), &3, work.as_mut_ptr(), &4096, &mut info,
+            &ch(b'S'),
+            &ch(b'O'),
+            &3,
+            &3,
+            a.as_mut_ptr(),
+            &3,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &3,
+            vt.as_mut_ptr(),
+            &3,
+            work.as_mut_ptr(),
+            &4096,
+            &mut info,
         );
         assert_eq!(info, -2);
-        assert_eq!(take_last_error(), Some(Error::BadArgument { routine: "dgesvd_", position: 2 }));
+        assert_eq!(
+            take_last_error(),
+            Some(Error::BadArgument {
+                routine: "dgesvd_",
+                position: 2
+            })
+        );
     }
-    assert!(s.iter().all(|&x| x == 0.0), "no values written for an unsupported option");
+    assert!(
+        s.iter().all(|&x| x == 0.0),
+        "no values written for an unsupported option"
+    );
 }
 
 #[test]
@@ -667,8 +1059,20 @@ fn workspace_queries_report_usable_sizes() {
         let mut info = 0;
         unsafe {
             dgesdd_(
-                &ch(b'S'), &ni, &ni, a.as_mut_ptr(), &ni, s.as_mut_ptr(), u.as_mut_ptr(), &ni,
-                vt.as_mut_ptr(), &ni, work.as_mut_ptr(), &-1, iwork.as_mut_ptr(), &mut info,
+                &ch(b'S'),
+                &ni,
+                &ni,
+                a.as_mut_ptr(),
+                &ni,
+                s.as_mut_ptr(),
+                u.as_mut_ptr(),
+                &ni,
+                vt.as_mut_ptr(),
+                &ni,
+                work.as_mut_ptr(),
+                &-1,
+                iwork.as_mut_ptr(),
+                &mut info,
             );
         }
         assert_eq!(info, 0);
@@ -676,8 +1080,20 @@ fn workspace_queries_report_usable_sizes() {
         assert!(work[0] >= (3 * n * n + 7 * n) as f64 && work[0] == work[0].trunc());
         unsafe {
             dgesvd_(
-                &ch(b'S'), &ch(b'S'), &ni, &ni, a.as_mut_ptr(), &ni, s.as_mut_ptr(), u.as_mut_ptr(), &ni,
-                vt.as_mut_ptr(), &ni, work.as_mut_ptr(), &-1, &mut info,
+                &ch(b'S'),
+                &ch(b'S'),
+                &ni,
+                &ni,
+                a.as_mut_ptr(),
+                &ni,
+                s.as_mut_ptr(),
+                u.as_mut_ptr(),
+                &ni,
+                vt.as_mut_ptr(),
+                &ni,
+                work.as_mut_ptr(),
+                &-1,
+                &mut info,
             );
         }
         assert_eq!(info, 0);

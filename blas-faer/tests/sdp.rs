@@ -26,7 +26,11 @@ fn svec(a: &DMatrix<f64>) -> Vec<f64> {
     let mut v = vec![0.0; n * (n + 1) / 2];
     for j in 0..n {
         for i in 0..=j {
-            v[tri_index(i, j)] = if i == j { a[(i, j)] } else { a[(i, j)] * 2f64.sqrt() };
+            v[tri_index(i, j)] = if i == j {
+                a[(i, j)]
+            } else {
+                a[(i, j)] * 2f64.sqrt()
+            };
         }
     }
     v
@@ -76,7 +80,10 @@ fn solve_primal(c: &DMatrix<f64>) -> (SolverStatus, f64, DMatrix<f64>) {
     let a = CscMatrix::from(&dense);
     let mut b = vec![0.0; nv];
     b.push(1.0);
-    let cones = [SupportedConeT::PSDTriangleConeT(n), SupportedConeT::ZeroConeT(1)];
+    let cones = [
+        SupportedConeT::PSDTriangleConeT(n),
+        SupportedConeT::ZeroConeT(1),
+    ];
     let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings()).unwrap();
     solver.solve();
     let x = smat(&solver.solution.x, n);
@@ -109,7 +116,10 @@ fn primal_sdp_optimum_is_smallest_eigenvalue() {
         let (status, obj, x) = solve_primal(&c);
         assert_eq!(status, SolverStatus::Solved, "n={n}");
         let lmin = lambda_min(&c);
-        assert!((obj - lmin).abs() < 1e-7, "n={n}: obj {obj} vs λ_min {lmin}");
+        assert!(
+            (obj - lmin).abs() < 1e-7,
+            "n={n}: obj {obj} vs λ_min {lmin}"
+        );
         // the solution is feasible: trace 1, PSD, and attains the objective
         assert!((x.trace() - 1.0).abs() < 1e-7);
         assert!(lambda_min(&x) > -1e-7);
@@ -123,7 +133,13 @@ fn chordal_dual_sdp_optimum_is_smallest_eigenvalue() {
     let n = 14;
     let full = random_sym(n, &mut r);
     // bandwidth 3: chordal pattern with cliques of size 4
-    let c = DMatrix::from_fn(n, n, |i, j| if i.abs_diff(j) <= 3 { full[(i, j)] } else { 0.0 });
+    let c = DMatrix::from_fn(n, n, |i, j| {
+        if i.abs_diff(j) <= 3 {
+            full[(i, j)]
+        } else {
+            0.0
+        }
+    });
     let (status, y) = solve_dual(&c);
     assert_eq!(status, SolverStatus::Solved);
     let lmin = lambda_min(&c);
@@ -150,7 +166,11 @@ fn clarabel_calls_the_faer_symbols() {
     assert_eq!(status, SolverStatus::Solved);
     for (k, s) in blas_faer::EXPORTED_SYMBOLS.iter().enumerate() {
         let d = blas_faer::call_count(s).unwrap() - before[k];
-        if ["dgemm_", "dsyrk_", "dsyr2k_", "dpotrf_", "dsyevr_", "dgesdd_"].contains(s) {
+        if [
+            "dgemm_", "dsyrk_", "dsyr2k_", "dpotrf_", "dsyevr_", "dgesdd_",
+        ]
+        .contains(s)
+        {
             assert!(d > 0, "{s} was not called");
         }
     }

@@ -113,34 +113,38 @@ impl Affine {
         }
         self.owner = merge_owner(self.owner, other.owner, op)?;
         self.var = None;
-        self.constant += &other.constant * s;
+        self.constant.axpy(s, &other.constant, 1.0);
         if other.terms.is_empty() {
             return Ok(());
         }
+        let scaled = |m: &DMatrix<f64>| {
+            let mut r = m.clone();
+            r *= s;
+            r
+        };
         let mine = std::mem::take(&mut self.terms);
         let mut out = Vec::with_capacity(mine.len() + other.terms.len());
-        let mut a = mine.into_iter().peekable();
-        let mut b = other.terms.iter().peekable();
-        loop {
-            match (a.peek(), b.peek()) {
-                (Some((ka, _)), Some((kb, _))) if ka == kb => {
-                    let (k, mut m) = a.next().unwrap_or_else(|| unreachable!());
-                    let (_, mb) = b.next().unwrap_or_else(|| unreachable!());
-                    m += mb * s;
-                    if !is_zero(&m) {
-                        out.push((k, m));
-                    }
+        let mut theirs = other.terms.iter().peekable();
+        for (ka, mut ma) in mine {
+            while let Some((kb, mb)) = theirs.next_if(|(kb, _)| *kb < ka) {
+                let m = scaled(mb);
+                if !is_zero(&m) {
+                    out.push((*kb, m));
                 }
-                (Some((ka, _)), Some((kb, _))) if ka < kb => out.extend(a.next()),
-                (Some(_), Some(_)) | (None, Some(_)) => {
-                    let (k, mb) = b.next().unwrap_or_else(|| unreachable!());
-                    let m = mb * s;
-                    if !is_zero(&m) {
-                        out.push((*k, m));
-                    }
+            }
+            if let Some((_, mb)) = theirs.next_if(|(kb, _)| *kb == ka) {
+                ma.axpy(s, mb, 1.0);
+                if !is_zero(&ma) {
+                    out.push((ka, ma));
                 }
-                (Some(_), None) => out.extend(a.next()),
-                (None, None) => break,
+            } else {
+                out.push((ka, ma));
+            }
+        }
+        for (kb, mb) in theirs {
+            let m = scaled(mb);
+            if !is_zero(&m) {
+                out.push((*kb, m));
             }
         }
         self.terms = out;
@@ -437,11 +441,7 @@ fn mul_ref(a: &Expr, b: &Expr) -> Expr {
         (Err(e), _) | (_, Err(e)) => Expr::err(e.clone()),
         (Ok(x), Ok(y)) => {
             let r = if y.is_constant() {
-                let mut r = x.rmul(&y.constant);
-                if let Ok(r) = &mut r {
-                    r.owner = x.owner;
-                }
-                r
+                x.rmul(&y.constant)
             } else if x.is_constant() {
                 y.lmul(&x.constant)
             } else {

@@ -1,1 +1,67 @@
-fn main() {}
+//! Speed of the run-time control step and of a whole simulated scenario.
+//!
+//! `cargo bench -p lpv-control --bench runtime`
+//!
+//! - `complete_step`: one complete control step (RUIO + disturbance observer
+//!   + shifting law + compensation + saturation + RUIO update) on the TIAGo
+//!   head, cycling over a set of recorded measurements (target ≤ 2 µs).
+//! - `scenario_60s`: a 60 s T.2 × F.2 scenario at a 1 kHz plant rate with the
+//!   complete scheme (target ≤ 50 ms).
+//!
+//! The gains are the closed-form reference set (the cost of a step does not
+//! depend on the values of the gains, only on their sizes).
+#![allow(missing_docs)]
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use lpv_control::runtime::reference_gains::{reference_gains, ReferenceOptions};
+use lpv_control::runtime::{self, ControlLaw, RuntimeData, RuntimeModel};
+use lpv_control::scenario::Scenario;
+use lpv_control::sim::{joint_box, simulate, ControllerKind, Setup, SimOptions};
+use lpv_model::{Design, LpvModel};
+use std::hint::black_box;
+
+fn setup() -> (Design, LpvModel, lpv_control::gains::GainSet) {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let design = Design::from_file(format!("{root}/designs/tiago_head.toml")).expect("design");
+    let lpv = LpvModel::from_design(&design).expect("lpv model");
+    let gains = reference_gains(&design, &lpv, &ReferenceOptions::default()).expect("gains");
+    (design, lpv, gains)
+}
+
+fn bench(c: &mut Criterion) {
+    let (design, lpv, gains) = setup();
+    let model = RuntimeModel::from_lpv(&gains, &lpv, ControlLaw::Shifting).expect("runtime model");
+    let mut data = RuntimeData::new(&model);
+    // A small cycle of plausible measurements y = [qd2, q1, q2] and references.
+    let ys: Vec<[f64; 3]> = (0..64)
+        .map(|k| {
+            let t = k as f64 * 0.01;
+            [0.3 * (2.0 * t).cos(), 0.5 * (0.7 * t).sin(), 0.2 * (1.3 * t).sin()]
+        })
+        .collect();
+    let qr = [0.6, 0.3];
+    let mut k = 0usize;
+    c.bench_function("complete_step", |b| {
+        b.iter(|| {
+            let y = &ys[k & 63];
+            k += 1;
+            let tau = runtime::step(&model, &mut data, black_box(y), black_box(&qr));
+            black_box(tau[0]);
+        })
+    });
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let scen = Scenario::from_file(format!("{root}/scenarios/t2_variant.toml"), &joint_box(&design)).expect("scenario");
+    let setup = Setup { design: &design, lpv: &lpv, gains: &gains };
+    let mut g = c.benchmark_group("scenario");
+    g.sample_size(10);
+    g.bench_function("scenario_60s_complete_1khz", |b| {
+        b.iter(|| {
+            let r = simulate(setup, &scen, ControllerKind::Complete, &SimOptions::default()).expect("simulate");
+            black_box(r.metrics.rmse_deg[0]);
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -651,7 +651,7 @@ pub fn simulate(setup: Setup<'_>, scenario: &Scenario, kind: ControllerKind, opt
         row.fill(f64::NAN);
         row[0] = t;
         let mut j = 1;
-        let mut put = |row: &mut [f64], vals: &[f64], j: &mut usize| {
+        let put = |row: &mut [f64], vals: &[f64], j: &mut usize| {
             row[*j..*j + vals.len()].copy_from_slice(vals);
             *j += vals.len();
         };

@@ -252,7 +252,7 @@ fn load_scenario(id: ScenarioId, dir: Option<&Path>, design: &Design) -> Result<
         Some(d) => Scenario::from_file(d.join(id.file()), &limits),
         None => Scenario::from_toml_str(id.embedded(), &format!("scenarios/{}", id.file()), &limits),
     };
-    res.map_err(|e| ReportError::Case(format!("scenario {}: {e}", id.file())))
+    res.map_err(|e| ReportError::Input(format!("scenario {}: {e}", id.file())))
 }
 
 /// Runs the whole case study. `progress` is told the number of steps (the
@@ -263,14 +263,14 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
     progress.begin(2 + jobs.len() as u64);
     if let Some(h) = opts.horizon {
         if !(h.is_finite() && h > 0.0) {
-            return Err(ReportError::Case(format!("--horizon {h}: the horizon must be a positive number of seconds")));
+            return Err(ReportError::Input(format!("--horizon {h}: the horizon must be a positive number of seconds")));
         }
     }
 
     let design = Design::from_file(&opts.design)
-        .map_err(|e| ReportError::Case(format!("design {}: {e}", opts.design.display())))?;
+        .map_err(|e| ReportError::Input(format!("design {}: {e}", opts.design.display())))?;
     let lpv = LpvModel::from_design(&design)
-        .map_err(|e| ReportError::Case(format!("LPV model of {}: {e}", opts.design.display())))?;
+        .map_err(|e| ReportError::Input(format!("LPV model of {}: {e}", opts.design.display())))?;
     let design_hash = sha256_hex(design.source_text.as_bytes());
     let model_s = t0.elapsed().as_secs_f64();
     progress.step("LPV model");
@@ -278,7 +278,7 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
     let t1 = Instant::now();
     let sopts = SynthOptions::default();
     let problems = synth::design_problems(&design, &lpv, &sopts)
-        .map_err(|e| ReportError::Case(format!("synthesis problems of {}: {e}", opts.design.display())))?;
+        .map_err(|source| ReportError::Synthesis { design: opts.design.display().to_string(), source })?;
     let provenance = lpv_control::gains::Provenance {
         lpvkit_version: env!("CARGO_PKG_VERSION").to_string(),
         design_hash: design_hash.clone(),
@@ -297,7 +297,8 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
             )
         },
     );
-    let synth_out = synth_out.map_err(|e| ReportError::Case(format!("synthesis of {}: {e}", opts.design.display())))?;
+    let synth_out =
+        synth_out.map_err(|source| ReportError::Synthesis { design: opts.design.display().to_string(), source })?;
     let synthesis_s = t1.elapsed().as_secs_f64();
     progress.step("syntheses");
 
@@ -314,7 +315,7 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
         .map(|&(sid, variant)| {
             let start = Instant::now();
             let scenario = &scenarios.iter().find(|(i, _)| *i == sid).map(|(_, s)| s).ok_or_else(|| {
-                ReportError::Case(format!("scenario {} was not loaded", sid.file()))
+                ReportError::Simulation(format!("scenario {} was not loaded", sid.file()))
             })?;
             let (gains, kind) = match variant {
                 Variant::Kind(k) => (&synth_out.gains, k),
@@ -328,7 +329,7 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
             };
             let setup = Setup { design: &design, lpv: &lpv, gains };
             let result = sim::simulate(setup, scenario, kind, &sim_opts).map_err(|e| {
-                ReportError::Case(format!("simulation of {} with {}: {e}", sid.file(), variant.label()))
+                ReportError::Simulation(format!("simulation of {} with {}: {e}", sid.file(), variant.label()))
             })?;
             progress.step(&format!("{} · {}", sid.label(), variant.label()));
             Ok(Some(Run { scenario: sid, variant, result, wall_s: start.elapsed().as_secs_f64() }))

@@ -8,8 +8,12 @@
 //! - [`table`]: long-form tables → markdown and JSON.
 //! - [`figures`]: the paper's Figs. 4, 6–10 built from plain data.
 //! - [`paper`]: the numbers the paper prints.
+//! - [`case`]: the case study of Sec. 6 (every synthesis, every run).
+//! - [`output`]: the case study's tables, claims, figures and `report.md`.
 
+pub mod case;
 pub mod figures;
+pub mod output;
 pub mod paper;
 pub mod plot;
 pub mod raster;
@@ -31,6 +35,21 @@ pub enum ReportError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// A bad input to the case study (design file, scenario file, option),
+    /// naming the file or value at fault.
+    #[error("{0}")]
+    Input(String),
+    /// A synthesis of the design failed (infeasible, not certified, bad spec).
+    #[error("synthesis of {design}: {source}")]
+    Synthesis {
+        /// The design file.
+        design: String,
+        /// The synthesis error.
+        source: lpv_control::synth::SynthError,
+    },
+    /// A simulation failed, naming the scenario and controller.
+    #[error("{0}")]
+    Simulation(String),
     /// JSON serialisation failed.
     #[error("cannot serialise {what} to JSON: {source}")]
     Json {

@@ -152,23 +152,30 @@ impl Table {
                 lines.push(rest);
             }
         }
+        let unit = self.rows.first().map(|r| r.unit.as_str()).unwrap_or("");
+        let mixed_units = self.rows.iter().any(|r| r.unit != unit);
         let mut head: Vec<String> =
             self.keys.iter().enumerate().filter(|(i, _)| *i != p).map(|(_, k)| k.clone()).collect();
+        if mixed_units {
+            head.push("unit".to_string());
+        }
         for g in &groups {
             head.push(format!("{g} (ours)"));
             head.push(format!("{g} (paper)"));
             head.push("Δ".to_string());
         }
-        let unit = self.rows.first().map(|r| r.unit.as_str()).unwrap_or("");
         let _ = writeln!(s, "| {} |", head.join(" | "));
         let _ = writeln!(s, "|{}", head.iter().map(|_| " --- |").collect::<String>());
+        let matches = |r: &Row, rest: &[String]| {
+            r.key.iter().enumerate().filter(|(i, _)| *i != p).map(|(_, k)| k).eq(rest.iter())
+        };
         for rest in &lines {
             let mut cells = rest.clone();
+            if mixed_units {
+                cells.push(self.rows.iter().find(|r| matches(r, rest)).map_or(String::new(), |r| r.unit.clone()));
+            }
             for g in &groups {
-                let row = self.rows.iter().find(|r| {
-                    &r.key[p] == g
-                        && r.key.iter().enumerate().filter(|(i, _)| *i != p).map(|(_, k)| k).eq(rest.iter())
-                });
+                let row = self.rows.iter().find(|r| &r.key[p] == g && matches(r, rest));
                 match row {
                     Some(r) => {
                         cells.push(format!("**{}**", self.num(r.ours)));
@@ -180,8 +187,10 @@ impl Table {
             }
             let _ = writeln!(s, "| {} |", cells.join(" | "));
         }
-        if !unit.is_empty() {
+        if !unit.is_empty() && !mixed_units {
             let _ = writeln!(s, "\nValues in {unit}; Δ = ours − paper.");
+        } else {
+            let _ = writeln!(s, "\nΔ = ours − paper.");
         }
     }
 }

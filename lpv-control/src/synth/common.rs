@@ -256,3 +256,19 @@ pub(crate) fn cert_from_report(problem: &str, formulation: &str, report: &Verify
         pole_checks,
     }
 }
+
+/// `Ok` if the certificate passed, else [`SynthError::NotCertified`] naming
+/// the first failed check.
+pub(crate) fn require_certified(c: &Certificate, formulation: &str) -> Result<(), SynthError> {
+    if c.certified {
+        return Ok(());
+    }
+    let detail = c
+        .margins
+        .iter()
+        .chain(&c.pole_checks)
+        .find(|m| !m.ok)
+        .map(|m| format!("`{}` has value {:.3e}", m.label, m.value))
+        .unwrap_or_else(|| "a check failed".into());
+    Err(SynthError::NotCertified { problem: c.problem.clone(), formulation: formulation.into(), detail })
+}

@@ -263,7 +263,9 @@ pub fn feedforward(a: &DMatrix<f64>, b: &DMatrix<f64>, k: &DMatrix<f64>, c_r: &D
 }
 
 /// Builds, solves, extracts and certifies a controller. `ts` (s) converts
-/// pole moduli to decay rates in the diagnostics.
+/// pole moduli to decay rates in the diagnostics. An infeasible problem is an
+/// error; a solved one is returned with its certificate, which may have
+/// failed ([`ControllerDesign::require_certified`]).
 pub fn synthesize_controller(
     plant: &PlantData,
     spec: &ControllerSpec,
@@ -271,9 +273,12 @@ pub fn synthesize_controller(
     settings: &SolverSettings,
     tol: &VerifyTolerances,
 ) -> Result<ControllerDesign, SynthError> {
+    let t0 = std::time::Instant::now();
     let cp = build_controller(plant, spec)?;
+    let build_time = t0.elapsed().as_secs_f64();
     let name = spec.name.clone();
-    let (sol, report, info) = solve_problem(&cp.problem, &name, &cp.formulation, settings, tol, CTRL_RELAX)?;
+    let (sol, report, mut info) = solve_problem(&cp.problem, &name, &cp.formulation, settings, tol, CTRL_RELAX)?;
+    info.build_time = build_time;
     let ev = |ex: &Expr| sol.value(ex).map_err(|e| lmi_err(&name, e));
     let y = ev(&cp.y)?;
     let y = (&y + y.transpose()) * 0.5;
@@ -318,18 +323,15 @@ pub fn synthesize_controller(
         solve: info,
     };
     check_controller(plant, spec, ts, &mut d);
-    if !d.certificate.certified {
-        let detail = d
-            .certificate
-            .margins
-            .iter()
-            .chain(&d.certificate.pole_checks)
-            .find(|m| !m.ok)
-            .map(|m| format!("{} has margin value {:.3e}", m.label, m.value))
-            .unwrap_or_else(|| "a check failed".into());
-        return Err(SynthError::NotCertified { problem: name, formulation: cp.formulation, detail });
-    }
     Ok(d)
+}
+
+impl ControllerDesign {
+    /// `Ok` if the certificate passed, else [`SynthError::NotCertified`]
+    /// naming the first failed check.
+    pub fn require_certified(&self) -> Result<(), SynthError> {
+        super::common::require_certified(&self.certificate, &self.formulation)
+    }
 }
 
 /// Worst disc excess `max |z − σ| − ρ` and spectral radius of a matrix.

@@ -215,7 +215,9 @@ fn rows(ms: &[DMatrix<f64>]) -> Vec<crate::gains::Rows> {
 }
 
 /// Runs every synthesis of a design (shifting controller, static
-/// controllers, RUIO), certifies each, and assembles the [`GainSet`].
+/// controllers, RUIO), certifies each, and assembles the [`GainSet`]. An
+/// infeasible problem is an error; check [`SynthOutput::require_certified`]
+/// before using the gains.
 /// `provenance` is copied into the gain set (the CLI fills in the version
 /// and the design file's SHA-256).
 pub fn synthesize(
@@ -313,6 +315,18 @@ pub fn synthesize(
             .collect(),
     };
     Ok(SynthOutput { gains, ruio, controller, statics, speed_ratio })
+}
+
+impl SynthOutput {
+    /// `Ok` if every problem is certified, else the first failure as
+    /// [`SynthError::NotCertified`].
+    pub fn require_certified(&self) -> Result<(), SynthError> {
+        self.controller.require_certified()?;
+        for s in &self.statics {
+            s.require_certified()?;
+        }
+        self.ruio.require_certified()
+    }
 }
 
 /// True if every certificate of a gain set passed.

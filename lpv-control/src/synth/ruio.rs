@@ -337,7 +337,9 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
 const RUIO_RELAX: &str = "raise observer.polya_r, widen the observer disc (observer.region or a smaller \
                           observer.speed_factor), or use formulation = \"per_vertex\"";
 
-/// Builds, solves, maps back, and certifies the RUIO.
+/// Builds, solves, maps back, and certifies the RUIO. An infeasible problem
+/// is an error; a solved one is returned with its certificate, which may
+/// have failed ([`RuioDesign::require_certified`]).
 pub fn synthesize_ruio(
     plant: &PlantData,
     spec: &RuioSpec,
@@ -360,8 +362,11 @@ pub fn synthesize_ruio(
             });
         }
     }
+    let t0 = std::time::Instant::now();
     let rp = build_ruio(plant, spec)?;
-    let (sol, report, info) = solve_problem(&rp.problem, "ruio", &formulation, settings, tol, RUIO_RELAX)?;
+    let build_time = t0.elapsed().as_secs_f64();
+    let (sol, report, mut info) = solve_problem(&rp.problem, "ruio", &formulation, settings, tol, RUIO_RELAX)?;
+    info.build_time = build_time;
     let ev = |ex: &Expr| sol.value(ex).map_err(|e| lmi_err("ruio", e));
     let (nx, h) = (plant.nx(), plant.a.len());
     let tm = linalg::diag(&rp.t);
@@ -408,20 +413,15 @@ pub fn synthesize_ruio(
         out.k.push(k_n);
     }
     check_ruio(plant, spec, &mut out);
-    if !out.certificate.certified {
-        let detail = first_failure(&out.certificate);
-        return Err(SynthError::NotCertified { problem: "ruio".into(), formulation, detail });
-    }
     Ok(out)
 }
 
-fn first_failure(c: &Certificate) -> String {
-    c.margins
-        .iter()
-        .chain(&c.pole_checks)
-        .find(|m| !m.ok)
-        .map(|m| format!("{} has margin value {:.3e}", m.label, m.value))
-        .unwrap_or_else(|| "a check failed".into())
+impl RuioDesign {
+    /// `Ok` if the certificate passed, else [`SynthError::NotCertified`]
+    /// naming the first failed check.
+    pub fn require_certified(&self) -> Result<(), SynthError> {
+        super::common::require_certified(&self.certificate, &self.formulation)
+    }
 }
 
 /// Normalised interior sample points of a box of `np` parameters: the

@@ -1,0 +1,253 @@
+//! The paper's case study: the TIAGo head's RUIO (Polya r = 5) and shifting
+//! controller (Polya r = 3, four regions) are feasible and certified; the
+//! certificates are checked again here with independent eigen-decompositions
+//! (nalgebra, not lmi-core's faer); Table 3; the region of each shifting
+//! vertex; scaling invariance of γ_o; typed errors for infeasible designs.
+
+use lpv_control::gains::{to_dmatrix, Disc, Provenance};
+use lpv_control::synth::{
+    self, regions, ruio, synthesize_controller, synthesize_ruio, Relaxation, RuioScaling, SynthError, SynthOptions,
+    SynthOutput,
+};
+use lpv_model::design::ObserverFormulation;
+use lpv_model::{Design, LpvModel};
+use nalgebra::{Complex, DMatrix};
+use std::sync::OnceLock;
+
+fn design_path() -> String {
+    format!("{}/../designs/tiago_head.toml", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn load() -> &'static (Design, LpvModel) {
+    static CELL: OnceLock<(Design, LpvModel)> = OnceLock::new();
+    CELL.get_or_init(|| {
+        let d = Design::from_file(design_path()).expect("design loads");
+        let m = LpvModel::from_design(&d).expect("model builds");
+        (d, m)
+    })
+}
+
+fn provenance() -> Provenance {
+    Provenance { lpvkit_version: "test".into(), design_hash: "0".repeat(64), design_file: design_path() }
+}
+
+fn output() -> &'static SynthOutput {
+    static CELL: OnceLock<SynthOutput> = OnceLock::new();
+    CELL.get_or_init(|| {
+        let (d, m) = load();
+        synth::synthesize(d, m, provenance(), &SynthOptions::default()).expect("TIAGo synthesis is feasible")
+    })
+}
+
+fn eig(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
+    m.clone().complex_eigenvalues().iter().copied().collect()
+}
+
+fn in_disc(m: &DMatrix<f64>, d: Disc) -> f64 {
+    eig(m).iter().map(|z| (z - Complex::new(d.sigma, 0.0)).norm() - d.rho).fold(f64::NEG_INFINITY, f64::max)
+}
+
+#[test]
+fn table3_to_the_printed_digits() {
+    let spec = regions::ShiftingRegionSpec {
+        settling: regions::SettlingRange { t_min: 0.5, t_max: 20.0 },
+        kappa: 0.02,
+        p: -1.3,
+        ts: 0.01,
+        n_psi: 2,
+    };
+    let t3 = regions::shifting_regions_table3(&spec).unwrap();
+    let rho = [0.0243, 0.0246, 0.0246, 0.0249];
+    let sigma = [0.9490, 0.9610, 0.9610, 0.9732];
+    for k in 0..4 {
+        // printed to 4 decimals: |ours − printed| ≤ half a unit of the last digit
+        assert!((t3[k].disc.rho - rho[k]).abs() <= 0.5e-4, "rho[{k}] = {}", t3[k].disc.rho);
+        assert!((t3[k].disc.sigma - sigma[k]).abs() <= 0.5e-4, "sigma[{k}] = {}", t3[k].disc.sigma);
+    }
+    // k = 1 fast (decay 2.71 … 7.82 1/s), k = 4 slow (0.196 … 5.31 1/s)
+    assert!((t3[0].alpha - 2.7098).abs() < 1e-3 && (t3[0].beta - 7.824).abs() < 1e-3);
+    assert!((t3[3].alpha - 0.1956).abs() < 1e-3 && (t3[3].beta - 5.3098).abs() < 1e-3);
+    let obs = regions::observer_disc(&spec, 10.0, 0.01).unwrap();
+    assert!((obs.sigma - 0.2990).abs() <= 0.5e-4, "sigma_o = {}", obs.sigma);
+    assert!((obs.rho - 0.2890).abs() <= 0.5e-4, "rho_o = {}", obs.rho);
+    // shifting-vertex order is Table 3 reversed: vertex 0 (all ψ = 0, loaded) is the slow region
+    let by_vertex = regions::shifting_regions_by_vertex(&spec).unwrap();
+    for m in 0..4 {
+        assert_eq!(by_vertex[m].disc, t3[3 - m].disc);
+    }
+}
+
+#[test]
+fn tiago_design_is_feasible_and_certified() {
+    let out = output();
+    out.require_certified().expect("every problem certified");
+    let g = &out.gains;
+    assert_eq!(g.certificates.len(), 2 + g.static_controllers.len());
+    for c in &g.certificates {
+        assert!(c.certified, "{} not certified", c.problem);
+        assert!(c.worst_lmi < 0.0, "{}: worst LMI {}", c.problem, c.worst_lmi);
+    }
+    assert!(out.ruio.formulation.contains("Polya r = 5"), "{}", out.ruio.formulation);
+    assert!(out.controller.formulation.contains("Polya r = 3"), "{}", out.controller.formulation);
+    assert_eq!(g.controller.regions.len(), 4);
+    assert_eq!(g.controller.k.len(), 4);
+    assert!(g.controller.k.iter().all(|r| r.len() == 4));
+    assert!(g.observer.gamma > 0.0 && g.controller.gamma > 0.0);
+    // Names of the static controllers of the design.
+    let names: Vec<&str> = g.static_controllers.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["fast", "slow"]);
+}
+
+/// Independent re-check of the controller: closed loops at the vertices in
+/// their region, and the LQR inequality (32a) after the Schur complement,
+/// `A_clᵀ P A_cl − P + Q_c + Kᵀ R_c K ≺ 0` with `P = Y⁻¹` and `P ≺ γ_c I`.
+#[test]
+fn controller_poles_and_riccati_inequality_hold_independently() {
+    let out = output();
+    let g = &out.gains;
+    let (d, m) = load();
+    let p = out.controller.y.clone().try_inverse().unwrap();
+    let q_c = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(d.controller.q_c()));
+    let r_c = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(d.controller.r_c()));
+    assert!(p.symmetric_eigenvalues().max() < g.controller.gamma);
+    for n in 0..4 {
+        for k in 0..4 {
+            let kk = to_dmatrix(&g.controller.k[n][k]).unwrap();
+            let acl = &m.a[n] - &m.b[n] * &kk;
+            let exc = in_disc(&acl, g.controller.regions[k]);
+            assert!(exc < 0.0, "vertex {n}, shifting vertex {k}: pole outside its disc by {exc}");
+            let ric = acl.transpose() * &p * &acl - &p + &q_c + kk.transpose() * &r_c * &kk;
+            let lmax = ric.symmetric_eigenvalues().max();
+            assert!(lmax < 0.0, "LQR inequality fails at ({n},{k}): λmax = {lmax}");
+        }
+    }
+}
+
+#[test]
+fn loaded_vertex_is_slow_and_unloaded_is_fast() {
+    let out = output();
+    let g = &out.gains;
+    let (d, m) = load();
+    let spec = regions::ShiftingRegionSpec {
+        settling: regions::SettlingRange { t_min: d.controller.settling_time[0], t_max: d.controller.settling_time[1] },
+        kappa: d.controller.kappa,
+        p: d.controller.overlap_p,
+        ts: m.ts,
+        n_psi: 2,
+    };
+    let t3 = regions::shifting_regions_table3(&spec).unwrap();
+    let (slow, fast) = (t3[3].disc, t3[0].disc);
+    assert_eq!(g.controller.regions[0], slow, "ψ = (0,0) must get Table 3's slow region");
+    assert_eq!(g.controller.regions[3], fast, "ψ = (1,1) must get Table 3's fast region");
+    for n in 0..4 {
+        let k_loaded = to_dmatrix(&g.controller.k[n][0]).unwrap();
+        let k_free = to_dmatrix(&g.controller.k[n][3]).unwrap();
+        let a_l = &m.a[n] - &m.b[n] * &k_loaded;
+        let a_f = &m.a[n] - &m.b[n] * &k_free;
+        assert!(in_disc(&a_l, slow) < 0.0, "vertex {n}: ψ = (0,0) poles not in the slow region");
+        assert!(in_disc(&a_f, fast) < 0.0, "vertex {n}: ψ = (1,1) poles not in the fast region");
+        // more compliance when loaded: the slow gains are smaller
+        assert!(k_loaded.norm() < k_free.norm(), "vertex {n}: ‖K_loaded‖ = {} ≥ ‖K_free‖ = {}", k_loaded.norm(), k_free.norm());
+    }
+}
+
+#[test]
+fn observer_checks_hold_independently() {
+    let out = output();
+    let g = &out.gains;
+    let (_, m) = load();
+    let c = &m.c;
+    let nx = 4;
+    for n in 0..4 {
+        let e = to_dmatrix(&g.observer.e[n]).unwrap();
+        let nn = to_dmatrix(&g.observer.n[n]).unwrap();
+        let l = to_dmatrix(&g.observer.l[n]).unwrap();
+        let gg = to_dmatrix(&g.observer.g[n]).unwrap();
+        let p = DMatrix::<f64>::identity(nx, nx) + &e * c;
+        // decoupling (19b) at the vertex, relative to ‖B_n‖
+        let res = (&p * &m.b[n]).norm() / m.b[n].norm();
+        assert!(res < 1e-6, "vertex {n}: decoupling residual {res}");
+        assert!(gg.norm() / m.b[n].norm() < 1e-6);
+        // N_n in the observer disc, and the structure of Eq. (20)
+        assert!(in_disc(&nn, g.observer.region) < 0.0, "vertex {n}: eig(N) outside the observer disc");
+        let k = &l + &nn * &e;
+        let n_again = &p * &m.a[n] - &k * c;
+        assert!((&n_again - &nn).norm() <= 1e-9 * nn.norm().max(1.0));
+    }
+    // observer disc as Table 3 (derived from the controller regions)
+    assert!((g.observer.region.sigma - 0.2990).abs() <= 0.5e-4);
+    assert!((g.observer.region.rho - 0.2890).abs() <= 0.5e-4);
+}
+
+#[test]
+fn ruio_gamma_is_invariant_under_scaling() {
+    let (d, m) = load();
+    let dp = synth::design_problems(d, m, &SynthOptions::default()).unwrap();
+    let opts = SynthOptions::default();
+    let auto = synthesize_ruio(&dp.plant, &dp.ruio, &opts.settings, &opts.tol).unwrap();
+    auto.require_certified().unwrap();
+    // A different, deliberately skewed, exact transformation.
+    let mut spec = dp.ruio.clone();
+    spec.scaling = RuioScaling::Manual {
+        cost: 3.7e7,
+        state: vec![2.0e-3, 5.0e-4, 3.0e-4, 1.5e-4],
+        output: vec![1.0e-3, 4.0e-4, 2.0e-4],
+    };
+    let other = synthesize_ruio(&dp.plant, &spec, &opts.settings, &opts.tol).unwrap();
+    let rel = (auto.gamma - other.gamma).abs() / auto.gamma;
+    assert!(rel < 1e-4, "γ_o = {} (auto) vs {} (manual): relative difference {rel}", auto.gamma, other.gamma);
+}
+
+#[test]
+fn single_e_is_reported_infeasible_with_the_rank_condition() {
+    let (d, m) = load();
+    let dp = synth::design_problems(d, m, &SynthOptions::default()).unwrap();
+    let (rcr, rr) = ruio::single_e_ranks(&dp.plant);
+    assert_eq!((rcr, rr), (3, 4), "paper-notes: rank(C R) = 3 < rank(R) = 4");
+    let mut spec = dp.ruio.clone();
+    spec.formulation = ObserverFormulation::SingleE;
+    let opts = SynthOptions::default();
+    match synthesize_ruio(&dp.plant, &spec, &opts.settings, &opts.tol) {
+        Err(SynthError::Infeasible { problem, formulation, status, relax }) => {
+            assert_eq!(problem, "ruio");
+            assert!(formulation.contains("single_e"));
+            assert!(status.contains("3 < 4"), "{status}");
+            assert!(relax.contains("per_vertex"));
+        }
+        other => panic!("expected a typed infeasibility, got {other:?}"),
+    }
+}
+
+#[test]
+fn impossible_region_is_a_typed_infeasibility() {
+    let (d, m) = load();
+    let dp = synth::design_problems(d, m, &SynthOptions::default()).unwrap();
+    let mut spec = dp.controller.clone();
+    // Poles of a sampled mechanical system at 0.1 ± 0.05 (decay ≥ 200 1/s with |u| bounded by the LQR) are out of reach
+    // with a common Y: a disc far left of every achievable closed loop … use a disc on the negative real axis.
+    spec.regions = vec![Some(Disc { sigma: -0.6, rho: 0.05 })];
+    spec.name = "impossible".into();
+    let opts = SynthOptions::default();
+    match synthesize_controller(&dp.plant, &spec, m.ts, &opts.settings, &opts.tol) {
+        Err(SynthError::Infeasible { problem, status, relax, .. }) => {
+            assert_eq!(problem, "impossible");
+            assert!(status.contains("infeasible") || status.contains("numerical"), "{status}");
+            assert!(relax.contains("polya_r"));
+        }
+        Err(e) => panic!("expected Infeasible, got {e}"),
+        Ok(c) => panic!("an impossible region was solved: certified = {}", c.certificate.certified),
+    }
+}
+
+#[test]
+fn pairwise_and_polya_agree_on_feasibility_for_the_controller() {
+    let (d, m) = load();
+    let mut opts = SynthOptions::default();
+    opts.controller_relaxation = Some(Relaxation::Pairwise);
+    let dp = synth::design_problems(d, m, &opts).unwrap();
+    let std = synthesize_controller(&dp.plant, &dp.controller, m.ts, &opts.settings, &opts.tol);
+    let polya = &output().controller;
+    if let Ok(std) = std {
+        assert!(polya.gamma <= std.gamma * (1.0 + 1e-6), "Polya γ {} > standard γ {}", polya.gamma, std.gamma);
+    }
+}

@@ -1,0 +1,109 @@
+//! `lpvkit reproduce`: the paper's whole case study (Sec. 6) in one command —
+//! every synthesis, every scenario × controller, the tables beside the
+//! paper's, the figures as SVG and PNG.
+
+use crate::error::CliError;
+use clap::Args as ClapArgs;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use lpvkit::report::case::{self, Options, Progress};
+use lpv_control::synth::SynthError;
+use lpvkit::report::output;
+use lpvkit::report::ReportError;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `lpvkit reproduce`.
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    /// The design file (TOML).
+    #[arg(long, default_value = "designs/tiago_head.toml")]
+    pub design: PathBuf,
+    /// Output directory for report.md, tables.json and the figures.
+    #[arg(long, default_value = "report")]
+    pub out: PathBuf,
+    /// Directory with the scenario files (t2_curves.toml, t2_mass.toml, t2_variant.toml, t1_steps.toml,
+    /// t1_half_sinus.toml); default: the shipped ones, compiled in.
+    #[arg(long)]
+    pub scenarios: Option<PathBuf>,
+    /// Simulated horizon of every run, s (default: each scenario's duration, 60 s).
+    #[arg(long, value_name = "S")]
+    pub horizon: Option<f64>,
+    /// Sensor-noise seed (the same for every run).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Also copy the key figures' PNGs into DIR (the README shows them).
+    #[arg(long, value_name = "DIR", num_args = 0..=1, default_missing_value = "docs/figures")]
+    pub docs: Option<PathBuf>,
+    /// No progress bar and no summary.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+struct Bar(ProgressBar);
+
+impl Progress for Bar {
+    fn begin(&self, total: u64) {
+        self.0.set_length(total);
+    }
+    fn step(&self, what: &str) {
+        self.0.set_message(what.to_string());
+        self.0.inc(1);
+    }
+}
+
+/// The exit code of a report error: bad input 2, infeasible 3, not certified 4, else 1.
+fn to_cli(e: ReportError) -> CliError {
+    let msg = e.to_string();
+    match e {
+        ReportError::Input(_) => CliError::input(msg),
+        ReportError::Synthesis { source: SynthError::Infeasible { .. }, .. } => CliError::infeasible(msg),
+        ReportError::Synthesis { source: SynthError::NotCertified { .. }, .. } => CliError::not_certified(msg),
+        ReportError::Synthesis { source: SynthError::Input(_), .. } => CliError::input(msg),
+        _ => CliError::other(msg),
+    }
+}
+
+/// Runs `lpvkit reproduce`.
+pub fn run(args: Args) -> Result<(), CliError> {
+    let t0 = Instant::now();
+    let show = !args.quiet && std::io::stderr().is_terminal();
+    let pb = if show {
+        let pb = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
+        pb.set_style(
+            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} {wide_msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        pb
+    } else {
+        ProgressBar::hidden()
+    };
+    let bar = Bar(pb);
+    let opts = Options { design: args.design.clone(), scenarios_dir: args.scenarios.clone(), horizon: args.horizon, seed: args.seed };
+    let cs = case::run_case_study(&opts, &bar).map_err(|e| {
+        bar.0.finish_and_clear();
+        to_cli(e)
+    })?;
+    bar.0.set_message("figures and report");
+    let written = output::write_report(&cs, &args.out, args.docs.as_deref()).map_err(to_cli)?;
+    bar.0.finish_and_clear();
+    if !args.quiet {
+        let claims = output::claims(&cs);
+        let held = claims.iter().filter(|c| c.holds).count();
+        #[allow(clippy::print_stdout)]
+        {
+            println!(
+                "wrote {} files to {} ({} runs, {held}/{} claims hold) in {:.2} s",
+                written.files.len(),
+                args.out.display(),
+                cs.runs.len(),
+                claims.len(),
+                t0.elapsed().as_secs_f64()
+            );
+            for c in &claims {
+                println!("  claim {}: {} — {}", c.id, if c.holds { "holds" } else { "DOES NOT HOLD" }, c.evidence);
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,188 @@
+//! `lpvkit synth`: the LMI synthesis of a design — the shifting controller,
+//! the static comparison controllers and the optimal RUIO — verified a
+//! posteriori, written as `gains.json` and a ROS 2 parameter file `gains.yaml`.
+//!
+//! Exit codes: 2 for a bad design file or flag, 3 if an LMI problem is
+//! infeasible (the message names the problem, its formulation, the solver's
+//! status and what to relax), 4 if solved but not certified (the gains are
+//! then written to `gains.uncertified.json` only, for inspection).
+
+use crate::error::CliError;
+use clap::{Args as ClapArgs, ValueEnum};
+use lpv_control::gains::Provenance;
+use lpv_control::synth::{self, SynthError, SynthOptions};
+use lpv_model::design::ObserverFormulation;
+use lpv_model::{Design, LpvModel};
+use sha2::{Digest, Sha256};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The observer formulation on the command line.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum Formulation {
+    /// One E_n per vertex, interpolated with μ (the default reading).
+    PerVertex,
+    /// One E for all vertices (Eq. 16b as printed); reports infeasibility when no E exists.
+    SingleE,
+}
+
+/// Arguments of `lpvkit synth`.
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    /// The design file (TOML), e.g. designs/tiago_head.toml.
+    #[arg(long)]
+    pub design: PathBuf,
+    /// Output directory for gains.json and gains.yaml (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write each LMI problem in SDPA sparse format (`<problem>.dat-s`) into this directory.
+    #[arg(long)]
+    pub sdpa: Option<PathBuf>,
+    /// Node name under which gains.yaml puts its `ros__parameters`.
+    #[arg(long, default_value = "lpvkit_controller")]
+    pub ros_node: String,
+    /// Override the design's observer formulation.
+    #[arg(long, value_enum)]
+    pub formulation: Option<Formulation>,
+}
+
+/// Maps a synthesis error to the CLI's exit codes.
+pub fn synth_error(design: &Path, e: SynthError) -> CliError {
+    let msg = format!("{}: {e}", design.display());
+    match e {
+        SynthError::Input(_) => CliError::input(msg),
+        SynthError::Infeasible { .. } => CliError::infeasible(msg),
+        SynthError::NotCertified { .. } => CliError::not_certified(msg),
+        SynthError::Lmi { .. } => CliError::other(msg),
+    }
+}
+
+/// Loads a design and its LPV model, mapping errors to exit codes.
+pub fn load(path: &Path) -> Result<(Design, LpvModel), CliError> {
+    let design = Design::from_file(path).map_err(|e| CliError::input(e.to_string()))?;
+    let model = LpvModel::from_design(&design).map_err(|e| match e {
+        lpv_model::Error::Key { .. } | lpv_model::Error::Expr { .. } => CliError::input(e.to_string()),
+        other => CliError::other(format!("{}: {other}", path.display())),
+    })?;
+    Ok((design, model))
+}
+
+fn write(path: &Path, text: &str) -> Result<(), CliError> {
+    std::fs::write(path, text).map_err(|e| CliError::other(format!("cannot write {}: {e}", path.display())))
+}
+
+/// SHA-256 of a file's bytes, hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    let digest = Sha256::digest(bytes);
+    let mut s = String::with_capacity(64);
+    for b in digest {
+        let _ = write!(s, "{b:02x}");
+    }
+    s
+}
+
+fn write_sdpa(dir: &Path, dp: &synth::DesignProblems, design: &Path) -> Result<Vec<PathBuf>, CliError> {
+    std::fs::create_dir_all(dir).map_err(|e| CliError::other(format!("cannot create {}: {e}", dir.display())))?;
+    let mut written = vec![];
+    let mut put = |name: &str, p: &lmi_core::Problem| -> Result<(), CliError> {
+        let path = dir.join(format!("{name}.dat-s"));
+        let mut buf = Vec::new();
+        p.write_sdpa(&mut buf).map_err(|e| CliError::other(format!("SDPA export of {name}: {e}")))?;
+        std::fs::write(&path, buf).map_err(|e| CliError::other(format!("cannot write {}: {e}", path.display())))?;
+        written.push(path);
+        Ok(())
+    };
+    let cp = synth::build_controller(&dp.plant, &dp.controller).map_err(|e| synth_error(design, e))?;
+    put(&dp.controller.name, &cp.problem)?;
+    for s in &dp.statics {
+        let cp = synth::build_controller(&dp.plant, s).map_err(|e| synth_error(design, e))?;
+        put(&s.name, &cp.problem)?;
+    }
+    if dp.ruio.formulation == ObserverFormulation::PerVertex || {
+        let (a, b) = synth::ruio::single_e_ranks(&dp.plant);
+        a == b
+    } {
+        let rp = synth::build_ruio(&dp.plant, &dp.ruio).map_err(|e| synth_error(design, e))?;
+        put("ruio", &rp.problem)?;
+    }
+    Ok(written)
+}
+
+fn summary(out: &synth::SynthOutput, files: &[PathBuf]) -> String {
+    let mut s = String::new();
+    let g = &out.gains;
+    let _ = writeln!(
+        s,
+        "RUIO ({}): γ_o = {:.6e}, disc σ_o = {:.4}, ρ_o = {:.4}",
+        out.ruio.formulation, g.observer.gamma, g.observer.region.sigma, g.observer.region.rho
+    );
+    let _ = writeln!(s, "shifting controller ({}): γ_c = {:.6e}", out.controller.formulation, g.controller.gamma);
+    for (m, d) in g.controller.regions.iter().enumerate() {
+        let _ = writeln!(s, "  shifting vertex {m}: region σ = {:.4}, ρ = {:.4}", d.sigma, d.rho);
+    }
+    for sc in &g.static_controllers {
+        let _ = writeln!(s, "static controller {}: γ = {:.6e}, region σ = {:.4}, ρ = {:.4}", sc.name, sc.gamma, sc.region.sigma, sc.region.rho);
+    }
+    let _ = writeln!(s, "observer/controller speed ratio: {:.2} (Sec. 6.1 asks for ≥ 10)", out.speed_ratio);
+    for c in &g.certificates {
+        let _ = writeln!(
+            s,
+            "certificate {:<12} {}: worst LMI λ = {:+.3e}, worst equality residual {:.3e}, {} constraints",
+            c.problem,
+            if c.certified { "CERTIFIED" } else { "NOT CERTIFIED" },
+            c.worst_lmi,
+            c.worst_equality,
+            c.margins.len()
+        );
+    }
+    for m in out.ruio.diagnostics.iter().filter(|m| m.label.starts_with("decoupling")) {
+        let _ = writeln!(s, "  {}: {:.3e}", m.label, m.values[0]);
+    }
+    for f in files {
+        let _ = writeln!(s, "wrote {}", f.display());
+    }
+    s.trim_end().to_string()
+}
+
+/// Runs `lpvkit synth`.
+pub fn run(args: Args) -> Result<(), CliError> {
+    let bytes = std::fs::read(&args.design)
+        .map_err(|e| CliError::input(format!("cannot read design file {}: {e}", args.design.display())))?;
+    let (design, model) = load(&args.design)?;
+    let mut opts = SynthOptions::default();
+    opts.observer_formulation = args.formulation.map(|f| match f {
+        Formulation::PerVertex => ObserverFormulation::PerVertex,
+        Formulation::SingleE => ObserverFormulation::SingleE,
+    });
+    let mut files = vec![];
+    if let Some(dir) = &args.sdpa {
+        let dp = synth::design_problems(&design, &model, &opts).map_err(|e| synth_error(&args.design, e))?;
+        files.extend(write_sdpa(dir, &dp, &args.design)?);
+    }
+    let provenance = Provenance {
+        lpvkit_version: env!("CARGO_PKG_VERSION").to_string(),
+        design_hash: sha256_hex(&bytes),
+        design_file: args.design.display().to_string(),
+    };
+    let out = synth::synthesize(&design, &model, provenance, &opts).map_err(|e| synth_error(&args.design, e))?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| CliError::other(format!("cannot create {}: {e}", args.out.display())))?;
+    let json = serde_json::to_string_pretty(&out.gains).map_err(|e| CliError::other(e.to_string()))?;
+    if let Err(e) = out.require_certified() {
+        let path = args.out.join("gains.uncertified.json");
+        write(&path, &json)?;
+        let err = synth_error(&args.design, e);
+        return Err(CliError::not_certified(format!("{} (gains written to {} for inspection only)", err.message, path.display())));
+    }
+    let jpath = args.out.join("gains.json");
+    write(&jpath, &json)?;
+    let ypath = args.out.join("gains.yaml");
+    write(&ypath, &synth::ros2::to_ros2_yaml(&out.gains, &args.ros_node))?;
+    files.push(jpath);
+    files.push(ypath);
+    #[allow(clippy::print_stdout)]
+    {
+        println!("{}", summary(&out, &files));
+    }
+    Ok(())
+}

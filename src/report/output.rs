@@ -1,0 +1,619 @@
+//! From a [`CaseStudy`] to the report: the paper's tables with our values
+//! beside its own ([`tables`]), the four claims of the issue checked on our
+//! runs ([`claims`]), the figures ([`figures`]), and the files
+//! `report.md`, `tables.json`, `figN.svg`, `figN.png` ([`write_report`]).
+//!
+//! Units as the paper prints them: RMSE in degrees (Tables 8, 10), q̇₁ in
+//! deg/s and τ_F in N·m (Table 9), saturation time in s.
+
+use super::case::{CaseStudy, Run, ScenarioId, Variant};
+use super::figures::{self, Curve};
+use super::plot::Figure;
+use super::table::Table;
+use super::{paper, write_figure, write_file, ReportError};
+use lpv_control::gains::{to_dmatrix, Certificate};
+use lpv_control::sim::ControllerKind as K;
+use nalgebra::DMatrix;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+fn rmse(cs: &CaseStudy, s: ScenarioId, v: Variant, joint: usize) -> Option<f64> {
+    cs.run(s, v).and_then(|r| r.result.metrics.rmse_deg.get(joint).copied())
+}
+
+fn est(run: Option<&Run>, key: &str) -> Option<f64> {
+    let e = run?.result.metrics.estimate_rmse.as_ref()?;
+    e.velocities.iter().chain(&e.tau_f).find(|(k, _)| k == key).map(|(_, v)| *v)
+}
+
+fn sat(cs: &CaseStudy, s: ScenarioId, v: Variant, joint: usize) -> Option<f64> {
+    cs.run(s, v).and_then(|r| r.result.metrics.saturation_s.get(joint).copied())
+}
+
+/// Mean of `q_j − q_ref,j` (degrees) over `t ∈ [t0, t1]` of a run's trace
+/// (`None` if the run is missing or the window is empty).
+pub fn mean_error_deg(run: Option<&Run>, joint: usize, t0: f64, t1: f64) -> Option<f64> {
+    let tr = &run?.result.trace;
+    let (t, q, r) = (tr.column("t")?, tr.column(&format!("q{}", joint + 1))?, tr.column(&format!("q_ref{}", joint + 1))?);
+    let (mut s, mut n) = (0.0, 0usize);
+    for i in 0..t.len() {
+        if t[i] >= t0 && t[i] <= t1 {
+            s += (q[i] - r[i]).to_degrees();
+            n += 1;
+        }
+    }
+    (n > 0).then(|| s / n as f64)
+}
+
+/// The window over which F.1's mass is fully applied and settled, s: from
+/// 2 s after its 25 s onset (1 s rise + 1 s) to its 34 s release.
+pub const MASS_WINDOW: (f64, f64) = (27.0, 34.0);
+
+/// The offset the mass force adds to joint `joint` for a controller: the
+/// mean tracking error over [`MASS_WINDOW`] under F.1 minus the same under no
+/// force (so the controller's own tracking lag on the T.2 curve cancels), deg.
+pub fn mass_offset_deg(cs: &CaseStudy, kind: K, joint: usize) -> Option<f64> {
+    let (a, b) = MASS_WINDOW;
+    let with = mean_error_deg(cs.run_kind(ScenarioId::T2Mass, kind), joint, a, b)?;
+    let without = mean_error_deg(cs.run_kind(ScenarioId::T2None, kind), joint, a, b)?;
+    Some(with - without)
+}
+
+/// The paper's tables with our values beside them, in paper order (3, 5, 6,
+/// 8, 9, 10, then the saturation times quoted with Fig. 9).
+pub fn tables(cs: &CaseStudy) -> Vec<Table> {
+    let mut out = Vec::new();
+
+    // Table 3.
+    let mut t3 = Table::new("table3", "Table 3 — LMI circular regions (radii ρ, centres σ)", &["problem", "region", "quantity"], 4)
+        .pivot(2);
+    let t3_regions = lpv_control::synth::regions::shifting_regions_table3(&cs.problems.region_spec).ok();
+    for k in 0..4 {
+        let d = t3_regions.as_ref().and_then(|r| r.get(k)).map(|r| r.disc);
+        let reg = format!("k = {}", k + 1);
+        t3.push(&["Shifting control", &reg, "ρ"], d.map(|d| d.rho), Some(paper::T3_CTRL_RHO[k]), "");
+        t3.push(&["Shifting control", &reg, "σ"], d.map(|d| d.sigma), Some(paper::T3_CTRL_SIGMA[k]), "");
+    }
+    let o = cs.synth.gains.observer.region;
+    t3.push(&["RUIO", "—", "ρ"], Some(o.rho), Some(paper::T3_OBS_RHO), "");
+    t3.push(&["RUIO", "—", "σ"], Some(o.sigma), Some(paper::T3_OBS_SIGMA), "");
+    t3.note(
+        "Regions k in Table 3's order (k−1 read as the set bits of the shifting vertex, Eq. (31)); \
+         the RUIO disc from the observer criterion of Sec. 6.1 (right edge ten times faster than the slowest \
+         controller region's fast edge, left edge 0.01).",
+    );
+    out.push(t3);
+
+    // Tables 5 and 6.
+    let cols = ["Def.", "Pole plac.", "Main LMI", "Equal.", "Total"];
+    for (id, title, problem, prows) in [
+        ("table5", "Table 5 — LMI constraints of the controller synthesis", "controller", &paper::T5[..]),
+        ("table6", "Table 6 — LMI constraints of the RUIO synthesis", "ruio", &paper::T6[..]),
+    ] {
+        let mut t = Table::new(id, title, &["formulation", "column"], 0).pivot(1);
+        let ours: Vec<_> = match &cs.counts {
+            Ok(rows) => rows.iter().filter(|r| r.problem == problem).collect(),
+            Err(_) => vec![],
+        };
+        for (i, p) in prows.iter().enumerate() {
+            let label = format!("{}, {}", p.0, p.1);
+            let o = ours.get(i).map(|r| r.ours);
+            let vals = [
+                (o.map(|c| c.definition as f64), Some(p.2 as f64)),
+                (o.map(|c| c.pole_placement as f64), Some(p.3 as f64)),
+                (o.map(|c| c.main_lmi as f64), Some(p.4 as f64)),
+                (o.map(|c| c.equality as f64), Some(p.5.unwrap_or(0) as f64)),
+                (o.map(|c| c.total as f64), Some(p.6 as f64)),
+            ];
+            for (c, (ov, pv)) in cols.iter().zip(vals) {
+                t.push(&[&label, c], ov, pv, "constraints");
+            }
+        }
+        if let Err(e) = &cs.counts {
+            t.note(format!("Counting failed: {e}"));
+        }
+        t.note(
+            "Our counts follow one rule each (see `lpvkit inspect` and the synthesis docs): a standard form has one LMI per \
+             ordered vertex pair, a Polya form one per multi-index of I⁺(r, h), times the number of regions; the bound is one \
+             LMI per Lyapunov matrix. The paper's Def. column and some of its LMI counts (68, 57) follow no rule we could \
+             reconstruct.",
+        );
+        out.push(t);
+    }
+
+    // Table 8.
+    let mut t8 = Table::new("table8", "Table 8 — tracking RMSE under T.2 curve references", &["scenario", "joint", "controller"], 4)
+        .pivot(2);
+    let sc8 = [ScenarioId::T2None, ScenarioId::T2Mass, ScenarioId::T2Variant];
+    let k8 = [K::Complete, K::Ekf, K::PdAc];
+    for (si, s) in sc8.iter().enumerate() {
+        for j in 0..2 {
+            let jn = format!("q{}", j + 1);
+            for (ci, k) in k8.iter().enumerate() {
+                t8.push(
+                    &[paper::T8_SCENARIOS[si], &jn, paper::T8_CONTROLLERS[ci]],
+                    rmse(cs, *s, Variant::Kind(*k), j),
+                    Some(paper::T8[si][j][ci]),
+                    "deg",
+                );
+            }
+            t8.push(&[paper::T8_SCENARIOS[si], &jn, "PD alone"], rmse(cs, *s, Variant::Kind(K::Pd), j), None, "deg");
+        }
+    }
+    t8.note(
+        "Our plant is the URDF's Newton–Euler dynamics, the paper's was Gazebo: absolute numbers differ; the claims \
+         compare controllers. \"PD alone\" is the servo PD without compensation (not in the paper's table; it carries \
+         the mass-force claim).",
+    );
+    out.push(t8);
+
+    // Table 9.
+    let mut t9 = Table::new("table9", "Table 9 — estimate RMSE under T.2 × F.2 (RUIO vs EKF, same control law)", &["variable", "estimator"], 4)
+        .pivot(1);
+    let ruio = cs.run_kind(ScenarioId::T2Variant, K::Complete);
+    let ekf = cs.run_kind(ScenarioId::T2Variant, K::Ekf);
+    for (i, key) in ["qd1", "tau_f1", "tau_f2"].iter().enumerate() {
+        let var = format!("{} [{}]", paper::T9_VARIABLES[i], paper::T9_UNITS[i]);
+        t9.push(&[&var, "RUIO"], est(ruio, key), Some(paper::T9[i][0]), paper::T9_UNITS[i]);
+        t9.push(&[&var, "EKF"], est(ekf, key), Some(paper::T9[i][1]), paper::T9_UNITS[i]);
+    }
+    t9.note(
+        "Against the simulator's noise-free ground truth at the same instants (the paper: \"excluding measurement noise \
+         effects\"); the estimators themselves see noisy measurements.",
+    );
+    out.push(t9);
+
+    // Table 10.
+    let mut t10 = Table::new("table10", "Table 10 — tracking RMSE under T.1 step references", &["scenario", "joint", "controller"], 4)
+        .pivot(2);
+    let sc10 = [ScenarioId::T1None, ScenarioId::T1HalfSinus];
+    let k10 = [K::Complete, K::Fast, K::Slow];
+    for (si, s) in sc10.iter().enumerate() {
+        for j in 0..2 {
+            let jn = format!("q{}", j + 1);
+            for (ci, k) in k10.iter().enumerate() {
+                t10.push(
+                    &[paper::T10_SCENARIOS[si], &jn, paper::T10_CONTROLLERS[ci]],
+                    rmse(cs, *s, Variant::Kind(*k), j),
+                    Some(paper::T10[si][j][ci]),
+                    "deg",
+                );
+            }
+        }
+    }
+    out.push(t10);
+
+    // Saturation times (Sec. 6.2.3, Fig. 9).
+    let mut ts = Table::new("saturation", "Time in actuator saturation under T.1 (Sec. 6.2.3, Fig. 9)", &["scenario", "joint", "controller"], 2)
+        .pivot(2);
+    for (si, s) in sc10.iter().enumerate() {
+        for j in 0..2 {
+            let jn = format!("q{}", j + 1);
+            for (ci, k) in k10.iter().enumerate() {
+                let p = (si == 1 && j == 0).then(|| paper::SATURATION_PAN_S[ci]);
+                ts.push(&[paper::T10_SCENARIOS[si], &jn, paper::T10_CONTROLLERS[ci]], sat(cs, *s, Variant::Kind(*k), j), p, "s");
+            }
+        }
+    }
+    ts.note("The paper quotes the pan joint under the half-sinus force only (0.01 s shifting, 0.07 s fast, 0.27 s slow).");
+    out.push(ts);
+    out
+}
+
+/// One of the paper's claims, checked on our runs.
+#[derive(Debug, Clone, Serialize)]
+pub struct Claim {
+    /// 1–4, as in the issue.
+    pub id: u8,
+    /// The claim.
+    pub statement: String,
+    /// Whether our runs satisfy it (`false` also when a number is missing).
+    pub holds: bool,
+    /// The numbers it rests on.
+    pub evidence: String,
+}
+
+fn lt(a: Option<f64>, b: Option<f64>) -> bool {
+    matches!((a, b), (Some(a), Some(b)) if a < b)
+}
+
+fn f(v: Option<f64>, d: usize) -> String {
+    v.map_or("—".into(), |x| format!("{x:.d$}"))
+}
+
+/// The four claims of the issue (Sec. 6.2), evaluated on the case study.
+/// `tests/paper_claims.rs` asserts the same comparisons on its own.
+pub fn claims(cs: &CaseStudy) -> Vec<Claim> {
+    let v = ScenarioId::T2Variant;
+    let r = |k: K, j: usize| rmse(cs, v, Variant::Kind(k), j);
+    let c1 = (0..2).all(|j| lt(r(K::Complete, j), r(K::Ekf, j)) && lt(r(K::Complete, j), r(K::PdAc, j)));
+    let ev1 = (0..2)
+        .map(|j| {
+            format!(
+                "q{}: complete {} °, EKF {} °, PD+AC {} °",
+                j + 1,
+                f(r(K::Complete, j), 3),
+                f(r(K::Ekf, j), 3),
+                f(r(K::PdAc, j), 3)
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ");
+
+    let (ru, ek) = (cs.run_kind(v, K::Complete), cs.run_kind(v, K::Ekf));
+    let keys = ["tau_f1", "tau_f2"];
+    let c2 = keys.iter().all(|k| matches!((est(ru, k), est(ek, k)), (Some(a), Some(b)) if 5.0 * a <= b));
+    let ev2 = keys
+        .iter()
+        .map(|k| {
+            let (a, b) = (est(ru, k), est(ek, k));
+            let ratio = match (a, b) {
+                (Some(a), Some(b)) if a > 0.0 => Some(b / a),
+                _ => None,
+            };
+            format!("{k}: RUIO {} N·m, EKF {} N·m (EKF/RUIO = {})", f(a, 4), f(b, 4), f(ratio, 1))
+        })
+        .collect::<Vec<_>>()
+        .join("; ");
+
+    let (opd, oc) = (mass_offset_deg(cs, K::Pd, 1), mass_offset_deg(cs, K::Complete, 1));
+    let c3 = matches!((opd, oc), (Some(p), Some(c)) if p.abs() >= 0.5 && c.abs() <= 0.1 * p.abs());
+    let ev3 = format!(
+        "offset of q2 added by the mass (mean error over {}–{} s under F.1 minus the same without force): PD {} °, \
+         complete {} ° (criterion: PD ≥ 0.5 °, complete ≤ 10 % of PD)",
+        MASS_WINDOW.0,
+        MASS_WINDOW.1,
+        f(opd, 3),
+        f(oc, 3)
+    );
+
+    let h = ScenarioId::T1HalfSinus;
+    let s = |k: K, j: usize| sat(cs, h, Variant::Kind(k), j);
+    let rr = |k: K, j: usize| rmse(cs, h, Variant::Kind(k), j);
+    let c4a = lt(s(K::Complete, 0), s(K::Fast, 0));
+    let c4b = (0..2).all(|j| lt(rr(K::Complete, j), rr(K::Slow, j)) && lt(rr(K::Fast, j), rr(K::Slow, j)));
+    let ev4 = format!(
+        "pan saturation: shifting {} s, fast {} s, slow {} s; RMSE q1 (shifting/fast/slow) {}/{}/{} °, q2 {}/{}/{} °",
+        f(s(K::Complete, 0), 2),
+        f(s(K::Fast, 0), 2),
+        f(s(K::Slow, 0), 2),
+        f(rr(K::Complete, 0), 2),
+        f(rr(K::Fast, 0), 2),
+        f(rr(K::Slow, 0), 2),
+        f(rr(K::Complete, 1), 2),
+        f(rr(K::Fast, 1), 2),
+        f(rr(K::Slow, 1), 2)
+    );
+    vec![
+        Claim {
+            id: 1,
+            statement: "Variant force: the complete scheme's RMSE is below the EKF variation's and below PD + AC's, on both joints"
+                .into(),
+            holds: c1,
+            evidence: ev1,
+        },
+        Claim {
+            id: 2,
+            statement: "Variant force: the RUIO's τ_F estimation RMSE is at least 5× below the EKF's, on both joints".into(),
+            holds: c2,
+            evidence: ev2,
+        },
+        Claim {
+            id: 3,
+            statement: "Mass force: PD alone keeps an offset on q₂ that the complete scheme removes".into(),
+            holds: c3,
+            evidence: ev3,
+        },
+        Claim {
+            id: 4,
+            statement: "Half-sinus force: the shifting controller spends less time saturated than the fast static one, \
+                        and the slow controller has the largest RMSE"
+                .into(),
+            holds: c4a && c4b,
+            evidence: ev4,
+        },
+    ]
+}
+
+fn eig(m: &DMatrix<f64>) -> Vec<(f64, f64)> {
+    if !m.iter().all(|v| v.is_finite()) || !m.is_square() {
+        return vec![];
+    }
+    match m.clone().try_schur(1e-14, 100_000) {
+        Some(s) => s.complex_eigenvalues().iter().map(|c| (c.re, c.im)).collect(),
+        None => vec![],
+    }
+}
+
+/// Closed-loop poles per shifting vertex `m`: eigenvalues of
+/// `A_n − B_n K_{n,m}` over the scheduling vertices `n`; and the observer's
+/// error-dynamics poles, eigenvalues of every `N_n`.
+pub fn poles(cs: &CaseStudy) -> (Vec<Vec<(f64, f64)>>, Vec<(f64, f64)>) {
+    let g = &cs.synth.gains;
+    let nm = g.controller.regions.len();
+    let mut ctrl = vec![Vec::new(); nm];
+    for (n, (a, b)) in g.plant.a.iter().zip(&g.plant.b).enumerate() {
+        let (Some(a), Some(b)) = (to_dmatrix(a), to_dmatrix(b)) else { continue };
+        for (m, poles) in ctrl.iter_mut().enumerate() {
+            if let Some(k) = g.controller.k.get(n).and_then(|r| r.get(m)).and_then(to_dmatrix) {
+                if b.ncols() == k.nrows() && k.ncols() == a.ncols() {
+                    poles.extend(eig(&(&a - &b * &k)));
+                }
+            }
+        }
+    }
+    let obs = g.observer.n.iter().filter_map(to_dmatrix).flat_map(|n| eig(&n)).collect();
+    (ctrl, obs)
+}
+
+fn col(run: &Run, name: &str) -> Vec<f64> {
+    run.result.trace.column(name).unwrap_or_default()
+}
+
+fn deg(v: Vec<f64>) -> Vec<f64> {
+    v.into_iter().map(f64::to_degrees).collect()
+}
+
+/// The paper's figures from the case study, as `(file stem, figure)`.
+/// Figures whose runs are missing are left out.
+pub fn figures(cs: &CaseStudy) -> Vec<(&'static str, Figure)> {
+    let mut out = Vec::new();
+    let (cp, op) = poles(cs);
+    out.push(("fig4", figures::fig4(&cp, &cs.synth.gains.controller.regions, &op, cs.synth.gains.observer.region)));
+
+    let lim = |j: usize| (cs.design.model.q_min[j].to_degrees(), cs.design.model.q_max[j].to_degrees());
+
+    if let (Some(opt), Some(std)) =
+        (cs.run_kind(ScenarioId::T2Variant, K::Complete), cs.run(ScenarioId::T2Variant, Variant::StandardRuio))
+    {
+        let t = col(opt, "t");
+        out.push((
+            "fig6",
+            figures::fig6(
+                &t,
+                &deg(col(opt, "qd1")),
+                &deg(col(std, "qd_hat1")),
+                &deg(col(opt, "qd_hat1")),
+                &col(opt, "tau_f1"),
+                &col(std, "tau_f_hat1"),
+                &col(opt, "tau_f_hat1"),
+                "standard RUIO",
+            ),
+        ));
+    }
+
+    for (stem, sid, kinds, title) in [
+        (
+            "fig7",
+            ScenarioId::T2Mass,
+            &[K::Complete, K::Ekf, K::PdAc, K::Pd][..],
+            "Fig. 7 — T.2 curve references under the mass force (F.1)",
+        ),
+        ("fig8", ScenarioId::T2Variant, &[K::Complete, K::Ekf, K::PdAc][..], "Fig. 8 — T.2 curve references under the variant force (F.2)"),
+    ] {
+        let runs: Vec<&Run> = kinds.iter().filter_map(|k| cs.run_kind(sid, *k)).collect();
+        let Some(first) = runs.first() else { continue };
+        let t = col(first, "t");
+        let data: Vec<(String, Vec<f64>, Vec<f64>)> = runs
+            .iter()
+            .map(|r| (pretty(r.variant), deg(col(r, "q1")), deg(col(r, "q2"))))
+            .collect();
+        let series: Vec<(&str, &[f64], &[f64])> = data.iter().map(|(l, a, b)| (l.as_str(), a.as_slice(), b.as_slice())).collect();
+        let (r1, r2) = (deg(col(first, "q_ref1")), deg(col(first, "q_ref2")));
+        let (mag, ang): (Vec<f64>, Vec<f64>) = match cs.scenario(sid).and_then(|s| s.force.as_ref()) {
+            Some(fs) => t.iter().map(|&x| (fs.magnitude.eval(x), fs.angle_deg.eval(x))).unzip(),
+            None => (vec![0.0; t.len()], vec![0.0; t.len()]),
+        };
+        out.push((stem, figures::fig_tracking(title, &t, [&r1, &r2], &series, [lim(0), lim(1)], &mag, &ang)));
+    }
+
+    let h = ScenarioId::T1HalfSinus;
+    let runs: Vec<&Run> = [K::Complete, K::Slow, K::Fast].iter().filter_map(|k| cs.run_kind(h, *k)).collect();
+    if let Some(first) = runs.first() {
+        let t = col(first, "t");
+        let data: Vec<(String, Vec<f64>, Vec<bool>)> = runs
+            .iter()
+            .map(|r| (pretty(r.variant), deg(col(r, "q1")), col(r, "sat1").iter().map(|v| *v > 0.5).collect()))
+            .collect();
+        let series: Vec<(&str, &[f64], &[bool])> = data.iter().map(|(l, a, b)| (l.as_str(), a.as_slice(), b.as_slice())).collect();
+        out.push(("fig9", figures::fig9(&t, &deg(col(first, "q_ref1")), &series, lim(0))));
+    }
+    if let Some(run) = cs.run_kind(h, K::Complete) {
+        let t = col(run, "t");
+        let n = cs.design.model.q_min.len();
+        let mut tq: Vec<(String, Vec<f64>)> = Vec::new();
+        for i in 1..=n {
+            tq.push((format!("τ̂_{{F,{i}}}"), col(run, &format!("tau_f_hat{i}"))));
+        }
+        for i in 1..=n {
+            tq.push((format!("ĝ_{{{i}}}"), col(run, &format!("g_hat{i}"))));
+        }
+        let psi: Vec<(String, Vec<f64>)> = (1..=n).map(|i| (format!("ψ_{{{i}}}"), col(run, &format!("psi{i}")))).collect();
+        let n_nu = run.result.trace.columns.names.iter().filter(|c| c.starts_with("nu")).count();
+        let nu: Vec<(String, Vec<f64>)> = (1..=n_nu).map(|m| (format!("ν_{{{m}}}"), col(run, &format!("nu{m}")))).collect();
+        let c = |v: &[(String, Vec<f64>)]| v.iter().map(|(l, y)| Curve { label: l, y }).collect::<Vec<_>>();
+        out.push(("fig10", figures::fig10(&t, &c(&tq), &c(&psi), &c(&nu))));
+    }
+    out
+}
+
+fn pretty(v: Variant) -> String {
+    match v {
+        Variant::Kind(K::Complete) => "complete scheme".into(),
+        Variant::Kind(K::Ekf) => "EKF variation".into(),
+        Variant::Kind(K::PdAc) => "PD + act. comp.".into(),
+        Variant::Kind(K::Pd) => "PD alone".into(),
+        Variant::Kind(K::Fast) => "fast".into(),
+        Variant::Kind(K::Slow) => "slow".into(),
+        Variant::StandardRuio => "complete, standard RUIO".into(),
+        Variant::Kind(_) => v.label().into(),
+    }
+}
+
+/// The figures whose PNGs `--docs` copies for the README.
+pub const DOCS_FIGURES: [&str; 6] = ["fig4", "fig6", "fig7", "fig8", "fig9", "fig10"];
+
+/// What [`write_report`] wrote.
+#[derive(Debug, Clone, Default)]
+pub struct Written {
+    /// Every file written.
+    pub files: Vec<PathBuf>,
+    /// Wall time of rendering and writing, s.
+    pub render_s: f64,
+}
+
+fn cert_line(c: &Certificate) -> String {
+    format!(
+        "| {} | {} | {:.3e} | {:.3e} | {} |",
+        c.problem,
+        if c.certified { "yes" } else { "**no**" },
+        c.worst_lmi,
+        c.worst_equality,
+        c.margins.len()
+    )
+}
+
+/// `report.md`: header, synthesis summary (γ_o, γ_c, margins), the tables,
+/// the claims, the figures, timings.
+pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str]) -> String {
+    let mut s = String::new();
+    let g = &cs.synth.gains;
+    let _ = writeln!(s, "# The paper's case study, reproduced by `lpvkit reproduce`\n");
+    let _ = writeln!(
+        s,
+        "Design `{}` (SHA-256 `{}`), lpvkit {}, sensor-noise seed {}, horizon {}. Every number below was produced by \
+         this run; the paper's values are transcribed from its text (Sec. 6, Appendix D).\n",
+        cs.options.design.display(),
+        &cs.design_hash[..16.min(cs.design_hash.len())],
+        env!("CARGO_PKG_VERSION"),
+        cs.options.seed,
+        cs.options.horizon.map_or("each scenario's own (60 s)".to_string(), |h| format!("{h} s"))
+    );
+    let _ = writeln!(s, "## Synthesis\n");
+    let _ = writeln!(s, "| quantity | value |\n| --- | --- |");
+    let _ = writeln!(s, "| γ_o (optimal RUIO, {}) | {:.6e} |", cs.synth.ruio.formulation, g.observer.gamma);
+    match &cs.standard_ruio {
+        Ok(r) => {
+            let _ = writeln!(s, "| γ_o (standard RUIO, {}) | {:.6e} |", r.formulation, r.gamma);
+        }
+        Err(e) => {
+            let _ = writeln!(s, "| standard RUIO | failed: {e} |");
+        }
+    }
+    let _ = writeln!(s, "| γ_c (shifting controller, {}) | {:.6e} |", cs.synth.controller.formulation, g.controller.gamma);
+    for st in &g.static_controllers {
+        let _ = writeln!(s, "| γ ({} static controller) | {:.6e} |", st.name, st.gamma);
+    }
+    let _ = writeln!(
+        s,
+        "| observer / controller speed ratio (Sec. 6.1 asks ≥ {}) | {:.2} |",
+        cs.design.observer.speed_factor, cs.synth.speed_ratio
+    );
+    let _ = writeln!(s, "\nCertification (a posteriori, every LMI's largest eigenvalue and every equality's residual):\n");
+    let _ = writeln!(s, "| problem | certified | worst LMI margin (≺ 0) | worst equality residual | constraints |");
+    let _ = writeln!(s, "| --- | --- | --- | --- | --- |");
+    for c in &g.certificates {
+        let _ = writeln!(s, "{}", cert_line(c));
+    }
+    if let Ok(r) = &cs.standard_ruio {
+        let _ = writeln!(s, "{}", cert_line(&r.certificate).replacen("| ruio", "| ruio (standard)", 1));
+    }
+    let _ = writeln!(s, "\n## Tables\n");
+    for t in tables {
+        let _ = writeln!(s, "{}", t.to_markdown());
+    }
+    let _ = writeln!(s, "## The paper's claims\n");
+    let _ = writeln!(s, "| # | claim | holds | evidence |\n| --- | --- | --- | --- |");
+    for c in claims {
+        let _ = writeln!(s, "| {} | {} | {} | {} |", c.id, c.statement, if c.holds { "yes" } else { "**no**" }, c.evidence);
+    }
+    let _ = writeln!(s, "\n## Figures\n");
+    for f in figs {
+        let _ = writeln!(s, "![{f}]({f}.png)\n");
+    }
+    let t = &cs.timings;
+    let _ = writeln!(
+        s,
+        "## Timings\n\nModel {:.2} s, syntheses {:.2} s (in parallel), {} runs {:.2} s wall ({:.2} s serial), case study {:.2} s.",
+        t.model_s,
+        t.synthesis_s,
+        cs.runs.len(),
+        t.simulation_s,
+        t.simulation_serial_s,
+        t.total_s
+    );
+    s
+}
+
+/// `tables.json`: provenance, synthesis summary, tables, claims, timings.
+pub fn json(cs: &CaseStudy, tables: &[Table], claims: &[Claim]) -> serde_json::Value {
+    let g = &cs.synth.gains;
+    let certs: Vec<_> = g
+        .certificates
+        .iter()
+        .map(|c| {
+            serde_json::json!({"problem": c.problem, "certified": c.certified, "worst_lmi": c.worst_lmi, "worst_equality": c.worst_equality})
+        })
+        .collect();
+    let t = &cs.timings;
+    serde_json::json!({
+        "lpvkit_version": env!("CARGO_PKG_VERSION"),
+        "design": cs.options.design.display().to_string(),
+        "design_hash": cs.design_hash,
+        "seed": cs.options.seed,
+        "horizon_s": cs.options.horizon,
+        "synthesis": {
+            "gamma_o": g.observer.gamma,
+            "gamma_o_standard": cs.standard_ruio.as_ref().ok().map(|r| r.gamma),
+            "gamma_c": g.controller.gamma,
+            "gamma_static": g.static_controllers.iter().map(|s| (s.name.clone(), s.gamma)).collect::<std::collections::BTreeMap<_, _>>(),
+            "speed_ratio": cs.synth.speed_ratio,
+            "certificates": certs,
+        },
+        "tables": tables,
+        "claims": claims,
+        "timings_s": {"model": t.model_s, "synthesis": t.synthesis_s, "simulation": t.simulation_s, "simulation_serial": t.simulation_serial_s, "case_study": t.total_s},
+    })
+}
+
+/// Writes `report.md`, `tables.json` and every figure (SVG + PNG) into
+/// `out`; with `docs`, also copies the PNGs of [`DOCS_FIGURES`] there.
+pub fn write_report(cs: &CaseStudy, out: &Path, docs: Option<&Path>) -> Result<Written, ReportError> {
+    let t0 = std::time::Instant::now();
+    let tables = tables(cs);
+    let claims = claims(cs);
+    let figs = figures(cs);
+    let rendered: Vec<Result<(PathBuf, PathBuf), ReportError>> =
+        figs.par_iter().map(|(stem, fig)| write_figure(fig, out, stem)).collect();
+    let mut w = Written::default();
+    for r in rendered {
+        let (a, b) = r?;
+        w.files.push(a);
+        w.files.push(b);
+    }
+    let stems: Vec<&str> = figs.iter().map(|(s, _)| *s).collect();
+    let md = markdown(cs, &tables, &claims, &stems);
+    let p = out.join("report.md");
+    write_file(&p, md.as_bytes())?;
+    w.files.push(p);
+    let js = serde_json::to_string_pretty(&json(cs, &tables, &claims))
+        .map_err(|source| ReportError::Json { what: "tables.json".into(), source })?;
+    let p = out.join("tables.json");
+    write_file(&p, js.as_bytes())?;
+    w.files.push(p);
+    if let Some(d) = docs {
+        for stem in DOCS_FIGURES {
+            let src = out.join(format!("{stem}.png"));
+            if src.exists() {
+                let dst = d.join(format!("{stem}.png"));
+                let bytes = std::fs::read(&src).map_err(|source| ReportError::Io { path: src.clone(), source })?;
+                write_file(&dst, &bytes)?;
+                w.files.push(dst);
+            }
+        }
+    }
+    w.render_s = t0.elapsed().as_secs_f64();
+    Ok(w)
+}
