@@ -38,9 +38,16 @@ fn tiago_states_file_matches_eq2() {
         .arg(&states)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(doc["joints"], serde_json::json!(["head_1_joint", "head_2_joint"]));
+    assert_eq!(
+        doc["joints"],
+        serde_json::json!(["head_1_joint", "head_2_joint"])
+    );
     assert_eq!(doc["b_pairs"], serde_json::json!([[0, 1]]));
     let st = doc["states"].as_array().unwrap();
     assert_eq!(st.len(), 3);
@@ -53,7 +60,8 @@ fn tiago_states_file_matches_eq2() {
         let (s2, c2) = q[1].sin_cos();
         let m11 = izz1 + m2 * (s2 * dy - c2 * dx).powi(2) + ixx2 * s2 * s2 + iyy2 * c2 * c2;
         let m22 = izz2 + m2 * (dx * dx + dy * dy);
-        let b11 = 2.0 * m2 * (s2 * dx + c2 * dy) * (s2 * dy - c2 * dx) + 2.0 * (ixx2 - iyy2) * s2 * c2;
+        let b11 =
+            2.0 * m2 * (s2 * dx + c2 * dy) * (s2 * dy - c2 * dx) + 2.0 * (ixx2 - iyy2) * s2 * c2;
         let g2 = m2 * (c2 * dx - s2 * dy) * 9.81;
         assert!((f(&s["M"][0][0]) - m11).abs() < 1e-12);
         assert!((f(&s["M"][1][1]) - m22).abs() < 1e-12);
@@ -77,11 +85,23 @@ fn tiago_states_file_matches_eq2() {
 fn one_state_from_flags_and_gravity() {
     let out = lpvkit()
         .args([
-            "dynamics", "--urdf", &tiago(), "--q", "0.2,-0.4", "--qd", "-1,0.5", "--gravity", "0,0,-1.62",
+            "dynamics",
+            "--urdf",
+            &tiago(),
+            "--q",
+            "0.2,-0.4",
+            "--qd",
+            "-1,0.5",
+            "--gravity",
+            "0,0,-1.62",
         ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
     let s = &doc["states"][0];
     let (s2, c2) = (-0.4f64).sin_cos();
@@ -117,7 +137,10 @@ fn bad_states_are_input_errors() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("bad_states.json") && err.contains("state 0"), "{err}");
+    assert!(
+        err.contains("bad_states.json") && err.contains("state 0"),
+        "{err}"
+    );
     let out = lpvkit()
         .args(["dynamics", "--urdf", &tiago(), "--q", "0.1,x"])
         .output()

@@ -52,6 +52,13 @@ fn is_zero(m: &DMatrix<f64>) -> bool {
     m.iter().all(|&v| v == 0.0)
 }
 
+/// `dst += s · src` (same shapes), in place.
+fn add_scaled(dst: &mut DMatrix<f64>, s: f64, src: &DMatrix<f64>) {
+    for (d, v) in dst.as_mut_slice().iter_mut().zip(src.as_slice()) {
+        *d += s * v;
+    }
+}
+
 fn merge_owner(a: Option<u64>, b: Option<u64>, op: &str) -> Result<Option<u64>> {
     match (a, b) {
         (Some(x), Some(y)) if x != y => Err(Error::ForeignExpression { what: op.to_string() }),
@@ -113,7 +120,7 @@ impl Affine {
         }
         self.owner = merge_owner(self.owner, other.owner, op)?;
         self.var = None;
-        self.constant.axpy(s, &other.constant, 1.0);
+        add_scaled(&mut self.constant, s, &other.constant);
         if other.terms.is_empty() {
             return Ok(());
         }
@@ -133,7 +140,7 @@ impl Affine {
                 }
             }
             if let Some((_, mb)) = theirs.next_if(|(kb, _)| *kb == ka) {
-                ma.axpy(s, mb, 1.0);
+                add_scaled(&mut ma, s, mb);
                 if !is_zero(&ma) {
                     out.push((ka, ma));
                 }

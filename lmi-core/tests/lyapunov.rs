@@ -1,5 +1,11 @@
 //! Discrete Lyapunov LMI `AᵀPA − P ≺ 0, P ≻ 0`: feasible exactly for
 //! Schur-stable `A`; the certificate is checked with nalgebra's eigenvalues.
+//!
+//! Both LMIs are homogeneous in `P`, so `P ≻ 0` is written `P − I ≻ 0`
+//! (any solution can be scaled to satisfy it). Without such a
+//! normalisation the only "infeasibility" left for an unstable `A` is at the
+//! scale of the margin ε, and Clarabel may stop with insufficient progress
+//! instead of returning a certificate.
 
 mod common;
 
@@ -12,7 +18,7 @@ fn lyapunov(a: &DMatrix<f64>) -> (Problem, lmi_core::Expr) {
     let mut p = Problem::new();
     let pv = p.sym("P", n);
     p.add((a.transpose() * &pv * a - &pv).negdef(), "A'PA - P < 0", Category::MainLmi).unwrap();
-    p.add(pv.clone().posdef(), "P > 0", Category::Definition).unwrap();
+    p.add((&pv - DMatrix::identity(n, n)).posdef(), "P - I > 0", Category::Definition).unwrap();
     (p, pv)
 }
 

@@ -1,52 +1,89 @@
-mod common;
-use common::*;
-use lmi_core::*;
+//! scratch
+#![allow(missing_docs, clippy::print_stdout)]
+use lmi_core::{eye, sym_block, Category, Expr, Problem, Region, SolveResult, SolverSettings, VerifyTolerances, STAR};
 use nalgebra::DMatrix;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A 2-joint mechanical system (state [q̇₁, q̇₂, q₁, q₂], input torques),
+/// Euler-discretised at 10 ms, with random inertia and coupling at 4 vertices.
+fn polytope(seed: u64) -> (Vec<DMatrix<f64>>, Vec<DMatrix<f64>>) {
+    let mut g = ChaCha8Rng::seed_from_u64(seed);
+    let ts = 0.01;
+    let mut a = Vec::new();
+    let mut b = Vec::new();
+    for _ in 0..4 {
+        let m11: f64 = g.random_range(0.8..1.2) * 0.05;
+        let m22: f64 = g.random_range(0.8..1.2) * 0.03;
+        let m12: f64 = g.random_range(-0.1..0.1) * 0.02;
+        let minv = DMatrix::from_row_slice(2, 2, &[m11, m12, m12, m22]).try_inverse().expect("inertia invertible");
+        let damp = DMatrix::from_fn(2, 2, |i, j| if i == j { -0.1 } else { g.random_range(-0.05..0.05) });
+        let mut ac = DMatrix::zeros(4, 4);
+        ac.view_mut((0, 0), (2, 2)).copy_from(&(&minv * damp));
+        ac.view_mut((2, 0), (2, 2)).copy_from(&DMatrix::identity(2, 2));
+        let mut bc = DMatrix::zeros(4, 2);
+        bc.view_mut((0, 0), (2, 2)).copy_from(&minv);
+        a.push(DMatrix::identity(4, 4) + ac * ts);
+        b.push(bc * ts);
+    }
+    (a, b)
+}
+
+struct Built {
+    p: Problem,
+}
+
+/// Eqs. (32a), (33) for all 16 vertex pairs (i₁, i₂), and (32b).
+fn build(a: &[DMatrix<f64>], b: &[DMatrix<f64>]) -> Built {
+    let q = DMatrix::from_diagonal(&nalgebra::dvector![0.99 / 9.0, 0.99 / 9.0, 0.01 / 1.31f64.powi(2), 0.01 / 1.05f64.powi(2)]);
+    let h = q.map(f64::sqrt);
+    let r_inv = DMatrix::from_diagonal(&nalgebra::dvector![36.0 / 0.9, 36.0 / 0.9]);
+    let disc = Region::Disc { center: 0.96, radius: 0.024 };
+    let mut p = Problem::new();
+    let y = p.sym("Y", 4);
+    let w: Vec<Expr> = (0..4).map(|i| p.full(&format!("W_{}", i + 1), 2, 4)).collect();
+    let g = p.scalar("gamma_c");
+    let yh = &y * h.transpose();
+    for i1 in 0..4 {
+        for i2 in 0..4 {
+            let f = &y * a[i1].transpose() - w[i1].t() * b[i2].transpose();
+            let lmi = sym_block![
+                [-&y, &f, &yh, w[i1].t()],
+                [STAR, -&y, 0, 0],
+                [STAR, 0, eye(-1.0), 0],
+                [STAR, 0, 0, -&r_inv],
+            ]
+            .expect("well-formed block");
+            p.add(lmi.negdef(), format!("32a i=({},{})", i1 + 1, i2 + 1), Category::MainLmi).expect("symmetric");
+            p.add_region(&disc, &y, &f.t(), format!("33 i=({},{})", i1 + 1, i2 + 1), Category::PolePlacement)
+                .expect("square");
+        }
+    }
+    p.add(
+        sym_block![[g.times_identity(4), eye(1.0)], [STAR, &y]].expect("well-formed block").posdef(),
+        "32b",
+        Category::Definition,
+    )
+    .expect("symmetric");
+    p.minimize(&g).expect("1×1");
+    Built { p }
+}
+
 
 #[test]
 fn scratch() {
-    let (a, b) = double_integrator(0.1);
-    let q = DMatrix::identity(2, 2);
-    let r = DMatrix::from_element(1, 1, 1.0);
-    let (_, k_are) = dare(&a, &b, &q, &r);
-    println!("free poles {:?} K {}", eig(&(&a - &b * &k_are)), k_are);
-    for (center, radius) in [(0.6, 0.1), (0.8, 0.1), (0.9, 0.05)] {
-    for trace in [true, false] {
-    for margin in [0.0, 1e-7] {
+    let (a, b) = polytope(7);
     for chordal in [true, false] {
-        let r_inv = r.clone().try_inverse().unwrap();
-        let mut p = Problem::new();
-        p.set_margin(margin).unwrap();
-        let y = p.sym("Y", 2);
-        let w = p.full("W", 1, 2);
-        let lmi = sym_block![
-            [-&y, &y * a.transpose() - w.t() * b.transpose(), &y * q.transpose(), w.t()],
-            [STAR, -&y, 0, 0],
-            [STAR, 0, eye(-1.0), 0],
-            [STAR, 0, 0, -&r_inv],
-        ].unwrap();
-        p.add(lmi.negdef(), "32a", Category::MainLmi).unwrap();
-        p.add(y.clone().posdef(), "Y > 0", Category::Definition).unwrap();
-        let bound = if trace {
-            let x = p.sym("X", 2);
-            p.add(sym_block![[&x, eye(1.0)], [STAR, &y]].unwrap().posdef(), "b", Category::Definition).unwrap();
-            x.trace()
-        } else {
-            let g = p.scalar("g");
-            p.add(sym_block![[g.times_identity(2), eye(1.0)], [STAR, &y]].unwrap().posdef(), "b", Category::Definition).unwrap();
-            g
-        };
-        p.minimize(&bound).unwrap();
-        let z = &a * &y - &b * &w;
-        p.add_region(&Region::Disc { center, radius }, &y, &z, "disc", Category::PolePlacement).unwrap();
-        let mut s = SolverSettings::default();
-        s.chordal_decomposition = chordal;
-        let res = p.solve(&s).unwrap();
+        let built = build(&a, &b);
+        let s = SolverSettings { chordal_decomposition: chordal, verbose: std::env::var("VERBOSE").is_ok(), ..SolverSettings::default() };
+        let res = built.p.solve(&s).unwrap();
         let st = res.stats();
-        let extra = if let Some(sol) = res.solution() {
-            let k = sol.value(&w).unwrap() * sol.value(&y).unwrap().try_inverse().unwrap();
-            format!("obj {:.6e} poles {:?} Y {:?}", sol.objective(), eig(&(&a - &b * &k)), sym_eig(&sol.value(&y).unwrap()))
-        } else { String::new() };
-        println!("c={center} r={radius} trace={trace} margin={margin} chordal={chordal}: {res} rp={:.1e} rd={:.1e} {extra}", st.primal_residual, st.dual_residual);
-    }}}}
+        println!("chordal {chordal}: {res} model {:.3} ms setup {:.3} ms solve {:.3} ms", st.model_time*1e3, st.setup_time*1e3, st.solve_time*1e3);
+        if let SolveResult::Solved(sol) = &res {
+            let rep = built.p.verify(sol, &VerifyTolerances::default()).unwrap();
+            for c in rep.failures() { println!("  FAIL {} value {:e} margin {:e} required {:e}", c.label, c.value, c.margin, c.required); }
+            println!("  worst {:?}", rep.worst_lmi().map(|c| (c.label.clone(), c.margin)));
+            println!("  gamma {}", sol.objective());
+        }
+    }
 }

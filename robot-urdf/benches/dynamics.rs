@@ -21,16 +21,30 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("panda7");
     g.bench_function("rnea", |b| {
         b.iter(|| {
-            rnea(&model, &mut data, black_box(&q), black_box(&qd), black_box(&qdd))
-                .map(|t| t[0])
-                .unwrap_or(0.0)
+            rnea(
+                &model,
+                &mut data,
+                black_box(&q),
+                black_box(&qd),
+                black_box(&qdd),
+            )
+            .map(|t| t[0])
+            .unwrap_or(0.0)
         })
     });
     g.bench_function("crba", |b| {
-        b.iter(|| crba(&model, &mut data, black_box(&q)).map(|m| m[(0, 0)]).unwrap_or(0.0))
+        b.iter(|| {
+            crba(&model, &mut data, black_box(&q))
+                .map(|m| m[(0, 0)])
+                .unwrap_or(0.0)
+        })
     });
     g.bench_function("gravity", |b| {
-        b.iter(|| gravity(&model, &mut data, black_box(&q)).map(|t| t[0]).unwrap_or(0.0))
+        b.iter(|| {
+            gravity(&model, &mut data, black_box(&q))
+                .map(|t| t[0])
+                .unwrap_or(0.0)
+        })
     });
     g.bench_function("coriolis_matrix", |b| {
         b.iter(|| {
@@ -55,9 +69,16 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("forward_dynamics", |b| {
         b.iter(|| {
-            forward_dynamics(&model, &mut data, black_box(&q), black_box(&qd), black_box(&qdd), None)
-                .map(|a| a[0])
-                .unwrap_or(0.0)
+            forward_dynamics(
+                &model,
+                &mut data,
+                black_box(&q),
+                black_box(&qd),
+                black_box(&qdd),
+                None,
+            )
+            .map(|a| a[0])
+            .unwrap_or(0.0)
         })
     });
     g.finish();

@@ -81,7 +81,14 @@ fn rotate_sym(r: &Matrix3<f64>, s: &Matrix3<f64>) -> Matrix3<f64> {
     let (r00, r01, r02) = (r[(0, 0)], r[(0, 1)], r[(0, 2)]);
     let (r10, r11, r12) = (r[(1, 0)], r[(1, 1)], r[(1, 2)]);
     let (r20, r21, r22) = (r[(2, 0)], r[(2, 1)], r[(2, 2)]);
-    let (s00, s01, s02, s11, s12, s22) = (s[(0, 0)], s[(0, 1)], s[(0, 2)], s[(1, 1)], s[(1, 2)], s[(2, 2)]);
+    let (s00, s01, s02, s11, s12, s22) = (
+        s[(0, 0)],
+        s[(0, 1)],
+        s[(0, 2)],
+        s[(1, 1)],
+        s[(1, 2)],
+        s[(2, 2)],
+    );
     let t00 = r00 * s00 + r01 * s01 + r02 * s02;
     let t01 = r00 * s01 + r01 * s11 + r02 * s12;
     let t02 = r00 * s02 + r01 * s12 + r02 * s22;
@@ -558,7 +565,7 @@ fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<()> {
         for k in 0..j {
             d -= a[(j, k)] * a[(j, k)];
         }
-        if !(d > 0.0) || !d.is_finite() {
+        if d.is_nan() || d <= 0.0 || d.is_infinite() {
             return Err(Error::SingularMassMatrix { pivot: j, value: d });
         }
         let d = d.sqrt();
@@ -595,7 +602,12 @@ fn cholesky_solve(l: &DMatrix<f64>, b: &mut DVector<f64>) {
 
 /// Position of a point fixed in `body` (given in the body's frame) in the base
 /// frame; needs `world_kinematics` done.
-fn point_world(model: &Model, world: &[WorldScratch], body: usize, point: &Vector3<f64>) -> Vector3<f64> {
+fn point_world(
+    model: &Model,
+    world: &[WorldScratch],
+    body: usize,
+    point: &Vector3<f64>,
+) -> Vector3<f64> {
     if body == 0 {
         return *point;
     }

@@ -35,6 +35,14 @@
 //! Links hanging off the chain through non-fixed joints (other branches) are not
 //! part of the model. Bad input gets a [`ParseErrorKind`] that names the element.
 //!
+//! ## The TIAGo head and the paper's Eq. (2)
+//! On `models/tiago_head.urdf` (Table 1, Appendix A) the crate gives Eq. (2a)
+//! `M`, (2b) `B` and (2d) `G` exactly as printed. For (2c) it gives the
+//! consistent centrifugal coefficient `C₂₁ = Γ₂₁₁ = −½ ∂M₁₁/∂q₂ = −½ B₁₁`, which
+//! differs from the printed `m₂(c₂D₂ₓ − s₂D₂ᵧ)(s₂D₂ₓ + c₂D₂ᵧ)` by the inertia term
+//! `−(I_xx₂ − I_yy₂) s₂c₂` missing from the print (see the README, "Reading the
+//! paper"); with it the paper's `B₁₁ = −2 C₂₁` holds exactly.
+//!
 //! ## Conventions
 //! SI units; joint angles in rad. Gravity is a model parameter in the base frame
 //! (default `(0, 0, −9.81)` m/s²). Spatial vectors are (angular, linear).
@@ -50,7 +58,7 @@ pub use algorithms::{
     forward_kinematics, gravity, nonlinear_effects, pair_index, point_jacobian, rnea,
 };
 pub use data::Data;
-/// The linear-algebra crate of the API types (`DVector`, `DMatrix`, `Vector3`, …).
-pub use nalgebra;
 pub use error::{Error, ParseErrorKind, Result};
 pub use model::{JointLimits, Model, STANDARD_GRAVITY};
+/// The linear-algebra crate of the API types (`DVector`, `DMatrix`, `Vector3`, …).
+pub use nalgebra;

@@ -60,7 +60,10 @@ fn err(source_name: &str, kind: ParseErrorKind) -> Error {
     }
 }
 
-fn pose_of(origin: &urdf_rs::Pose, element: impl FnOnce() -> String) -> std::result::Result<Pose, ParseErrorKind> {
+fn pose_of(
+    origin: &urdf_rs::Pose,
+    element: impl FnOnce() -> String,
+) -> std::result::Result<Pose, ParseErrorKind> {
     let xyz = origin.xyz.0;
     let rpy = origin.rpy.0;
     if xyz.iter().chain(rpy.iter()).any(|v| !v.is_finite()) {
@@ -97,7 +100,11 @@ fn check_xacro(xml: &str) -> std::result::Result<(), ParseErrorKind> {
 /// 1-based line of a byte offset.
 fn line_of(xml: &str, offset: u64) -> usize {
     let end = usize::try_from(offset).unwrap_or(usize::MAX).min(xml.len());
-    xml.as_bytes()[..end].iter().filter(|&&b| b == b'\n').count() + 1
+    xml.as_bytes()[..end]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
 }
 
 /// Well-formedness pre-check with positions and element names (urdf-rs's own
@@ -113,7 +120,10 @@ fn check_xml(xml: &str) -> std::result::Result<(), ParseErrorKind> {
         let pos = reader.buffer_position();
         let ev = reader.read_event();
         let fail = |reader: &quick_xml::Reader<&[u8]>, e: &dyn std::fmt::Display| {
-            ParseErrorKind::Xml(format!("line {}: {e}", line_of(xml, reader.error_position())))
+            ParseErrorKind::Xml(format!(
+                "line {}: {e}",
+                line_of(xml, reader.error_position())
+            ))
         };
         match ev {
             Ok(ref ev @ (Event::Start(ref e) | Event::Empty(ref e))) => {
@@ -307,7 +317,9 @@ fn link_inertial(
     if entries.iter().any(|v| !v.is_finite()) {
         return Err(inertia_err("an entry is not finite".to_string()));
     }
-    let tensor = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+    let tensor = Matrix3::new(
+        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+    );
     let l = principal_moments(&tensor)
         .ok_or_else(|| inertia_err("principal moments could not be computed".to_string()))?;
     let shown = format!("principal moments {:e}, {:e}, {:e} kg·m²", l[0], l[1], l[2]);
@@ -513,11 +525,7 @@ fn build_inner(
                 .collect();
             match roots.as_slice() {
                 [r] => *r,
-                [] => {
-                    return Err(ParseErrorKind::Chain(
-                        "the URDF has no links".to_string(),
-                    ))
-                }
+                [] => return Err(ParseErrorKind::Chain("the URDF has no links".to_string())),
                 many => {
                     let names: Vec<&str> = many.iter().map(|&l| g.link_name(l)).collect();
                     return Err(ParseErrorKind::Chain(format!(
@@ -635,10 +643,12 @@ fn build_inner(
         axes.push(av / norm);
         limits.push(joint_limits(joint)?);
         let parent = g.joint_parent[j];
-        let (b, member_pose) = link_map
-            .get(g.link_name(parent))
-            .copied()
-            .ok_or_else(|| ParseErrorKind::Chain(format!("internal: joint '{}' parent not in model", joint.name)))?;
+        let (b, member_pose) = link_map.get(g.link_name(parent)).copied().ok_or_else(|| {
+            ParseErrorKind::Chain(format!(
+                "internal: joint '{}' parent not in model",
+                joint.name
+            ))
+        })?;
         if b != k {
             return Err(ParseErrorKind::Chain(format!(
                 "internal: joint '{}' attached to body {b}, expected {k}",
@@ -664,12 +674,16 @@ fn build_inner(
         let mut parts = Vec::new();
         for (x, pose) in &members[b] {
             if let Some((m, c, i)) = link_inertial(&robot.links[*x])? {
-                parts.push((m, pose.rot * c + pose.trans, pose.rot * i * pose.rot.transpose()));
+                parts.push((
+                    m,
+                    pose.rot * c + pose.trans,
+                    pose.rot * i * pose.rot.transpose(),
+                ));
             }
         }
         let mass: f64 = parts.iter().map(|p| p.0).sum();
         let primary = g.link_name(primaries[b]).to_string();
-        if !(mass > 0.0) || !mass.is_finite() {
+        if mass.is_nan() || mass <= 0.0 || mass.is_infinite() {
             let names: Vec<&str> = members[b].iter().map(|(x, _)| g.link_name(*x)).collect();
             return Err(ParseErrorKind::Mass {
                 link: primary,
@@ -725,7 +739,10 @@ fn build_inner(
         .into_iter()
         .map(|(k, (b, p))| (k, (b, p.to_isometry())))
         .collect();
-    let body_links = primaries.iter().map(|&l| g.link_name(l).to_string()).collect();
+    let body_links = primaries
+        .iter()
+        .map(|&l| g.link_name(l).to_string())
+        .collect();
     Ok(Model {
         nv,
         joint_names,
@@ -769,7 +786,7 @@ fn joint_limits(joint: &urdf_rs::Joint) -> std::result::Result<JointLimits, Pars
     let (lower, upper) = match joint.joint_type {
         JointType::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
         _ => {
-            if !(l.lower < l.upper) {
+            if l.lower >= l.upper {
                 return Err(ParseErrorKind::Value {
                     element: element(),
                     reason: format!(

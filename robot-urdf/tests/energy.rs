@@ -8,13 +8,25 @@ use common::*;
 use nalgebra::DVector;
 use robot_urdf::{crba, forward_dynamics, gravity, Data, Model};
 
-fn energy(model: &Model, data: &mut Data, oracle: &Oracle, q: &DVector<f64>, qd: &DVector<f64>) -> f64 {
+fn energy(
+    model: &Model,
+    data: &mut Data,
+    oracle: &Oracle,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+) -> f64 {
     let m = crba(model, data, q.as_slice()).unwrap();
     0.5 * qd.dot(&(m * qd)) + oracle.potential(q.as_slice())
 }
 
 /// q̈ from the full forward dynamics, or with the velocity terms dropped.
-fn accel(model: &Model, data: &mut Data, q: &DVector<f64>, qd: &DVector<f64>, full: bool) -> DVector<f64> {
+fn accel(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+    full: bool,
+) -> DVector<f64> {
     let n = model.nv();
     let zero = vec![0.0; n];
     if full {
@@ -28,7 +40,15 @@ fn accel(model: &Model, data: &mut Data, q: &DVector<f64>, qd: &DVector<f64>, fu
     }
 }
 
-fn simulate(model: &Model, oracle: &Oracle, q0: &DVector<f64>, qd0: &DVector<f64>, dt: f64, steps: usize, full: bool) -> (f64, f64) {
+fn simulate(
+    model: &Model,
+    oracle: &Oracle,
+    q0: &DVector<f64>,
+    qd0: &DVector<f64>,
+    dt: f64,
+    steps: usize,
+    full: bool,
+) -> (f64, f64) {
     let mut data = Data::new(model);
     let (mut q, mut qd) = (q0.clone(), qd0.clone());
     let e0 = energy(model, &mut data, oracle, &q, &qd);
@@ -74,8 +94,14 @@ fn energy_is_conserved_in_free_motion() {
         };
         let (drift, moved) = simulate(&model, &oracle, &q0, &qd0, 2e-4, 2500, true);
         assert!(moved > 0.05, "{name}: the motion is trivial");
-        assert!(drift < 1e-8 * t0.max(1e-3), "{name}: energy drift {drift:e} (T0 = {t0:e})");
+        assert!(
+            drift < 1e-8 * t0.max(1e-3),
+            "{name}: energy drift {drift:e} (T0 = {t0:e})"
+        );
         let (bad, _) = simulate(&model, &oracle, &q0, &qd0, 2e-4, 2500, false);
-        assert!(bad > 1e3 * drift.max(1e-12), "{name}: dropping C did not break energy ({bad:e})");
+        assert!(
+            bad > 1e3 * drift.max(1e-12),
+            "{name}: dropping C did not break energy ({bad:e})"
+        );
     }
 }

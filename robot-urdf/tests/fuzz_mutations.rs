@@ -64,7 +64,8 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         any::<usize>().prop_map(Mutation::DuplicateTag),
         (any::<usize>(), number_text()).prop_map(|(i, t)| Mutation::Number(i, t)),
         (any::<usize>(), any::<usize>()).prop_map(|(i, j)| Mutation::Rename(i, j)),
-        (any::<usize>(), 0usize..SNIPPETS.len()).prop_map(|(i, k)| Mutation::Insert(i, SNIPPETS[k])),
+        (any::<usize>(), 0usize..SNIPPETS.len())
+            .prop_map(|(i, k)| Mutation::Insert(i, SNIPPETS[k])),
     ]
 }
 

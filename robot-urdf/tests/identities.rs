@@ -50,9 +50,15 @@ fn eq1_decomposition_reproduces_rnea() {
             let q = random_state(&mut r, n, 3.0);
             let qd = random_state(&mut r, n, 3.0);
             let qdd = random_state(&mut r, n, 5.0);
-            let tau = rnea(&model, &mut data, q.as_slice(), qd.as_slice(), qdd.as_slice())
-                .unwrap()
-                .clone();
+            let tau = rnea(
+                &model,
+                &mut data,
+                q.as_slice(),
+                qd.as_slice(),
+                qdd.as_slice(),
+            )
+            .unwrap()
+            .clone();
             let m = crba(&model, &mut data, q.as_slice()).unwrap().clone();
             let g = gravity(&model, &mut data, q.as_slice()).unwrap().clone();
             let (b, c) = coriolis_centrifugal(&model, &mut data, q.as_slice()).unwrap();
@@ -83,7 +89,10 @@ fn eq1_decomposition_reproduces_rnea() {
             // G = RNEA(q, 0, 0).
             let z = DVector::zeros(n);
             let g2 = rnea(&model, &mut data, q.as_slice(), z.as_slice(), z.as_slice()).unwrap();
-            assert!((g2 - &g).amax() / g.amax().max(1.0) < 1e-12, "{name}: G vs RNEA");
+            assert!(
+                (g2 - &g).amax() / g.amax().max(1.0) < 1e-12,
+                "{name}: G vs RNEA"
+            );
             // M column j = RNEA(q, 0, e_j) − G (independent of the CRBA).
             for j in 0..n {
                 let mut e = DVector::zeros(n);
@@ -125,8 +134,12 @@ fn mdot_minus_two_c_is_skew_symmetric() {
         for _ in 0..20 {
             let q = random_state(&mut r, n, 3.0);
             let qd = random_state(&mut r, n, 3.0);
-            let mp = crba(&model, &mut data, (&q + &qd * h).as_slice()).unwrap().clone();
-            let mm = crba(&model, &mut data, (&q - &qd * h).as_slice()).unwrap().clone();
+            let mp = crba(&model, &mut data, (&q + &qd * h).as_slice())
+                .unwrap()
+                .clone();
+            let mm = crba(&model, &mut data, (&q - &qd * h).as_slice())
+                .unwrap()
+                .clone();
             let mdot = (mp - mm) / (2.0 * h);
             let c = coriolis_matrix(&model, &mut data, q.as_slice(), qd.as_slice())
                 .unwrap()
@@ -204,9 +217,15 @@ fn forward_dynamics_inverts_rnea() {
             let qd = random_state(&mut r, n, 3.0);
             let qdd = random_state(&mut r, n, 5.0);
             let text = random_state(&mut r, n, 2.0);
-            let tau = rnea(&model, &mut data, q.as_slice(), qd.as_slice(), qdd.as_slice())
-                .unwrap()
-                .clone();
+            let tau = rnea(
+                &model,
+                &mut data,
+                q.as_slice(),
+                qd.as_slice(),
+                qdd.as_slice(),
+            )
+            .unwrap()
+            .clone();
             let tau_motor = &tau - &text;
             let a = forward_dynamics(
                 &model,
@@ -241,7 +260,11 @@ fn dimension_errors_not_panics() {
     let z6 = [0.0; 6];
     assert!(matches!(
         rnea(&model, &mut data, &z6, &z7, &z7),
-        Err(robot_urdf::Error::Dimension { what: "q", expected: 7, got: 6 })
+        Err(robot_urdf::Error::Dimension {
+            what: "q",
+            expected: 7,
+            got: 6
+        })
     ));
     assert!(rnea(&model, &mut data, &z7, &z6, &z7).is_err());
     assert!(rnea(&model, &mut data, &z7, &z7, &z6).is_err());

@@ -59,9 +59,15 @@ fn lagrangian_by_finite_differences_agrees_with_rnea() {
             let q = random_state(&mut r, n, 2.5);
             let qd = random_state(&mut r, n, 2.0);
             let qdd = random_state(&mut r, n, 3.0);
-            let tau = rnea(&model, &mut data, q.as_slice(), qd.as_slice(), qdd.as_slice())
-                .unwrap()
-                .clone();
+            let tau = rnea(
+                &model,
+                &mut data,
+                q.as_slice(),
+                qd.as_slice(),
+                qdd.as_slice(),
+            )
+            .unwrap()
+            .clone();
             let tl = oracle.lagrange_torque(q.as_slice(), qd.as_slice(), qdd.as_slice(), 1e-5);
             let e = (&tau - &tl).amax() / tau.amax().max(1.0);
             assert!(e < 1e-7, "{name}: RNEA vs Lagrange {e:e}\n{tau}\n{tl}");
@@ -118,8 +124,14 @@ fn forward_kinematics_and_link_placements_match_the_oracle() {
                 .to_vec();
             for (b, link) in model.link_names().iter().enumerate() {
                 let (ro, po) = oracle.link_pose(q.as_slice(), link);
-                assert!((poses[b].rotation.matrix() - ro).amax() < 1e-12, "{name}: R of {link}");
-                assert!((poses[b].translation.vector - po).amax() < 1e-12, "{name}: p of {link}");
+                assert!(
+                    (poses[b].rotation.matrix() - ro).amax() < 1e-12,
+                    "{name}: R of {link}"
+                );
+                assert!(
+                    (poses[b].translation.vector - po).amax() < 1e-12,
+                    "{name}: p of {link}"
+                );
             }
             // A merged link (e.g. the tool) through its placement in its body.
             let (b, placement) = model.link_placement(&tip).unwrap();
@@ -144,8 +156,13 @@ fn point_jacobian_and_external_torques_by_virtual_work() {
         for _ in 0..10 {
             let q = random_state(&mut r, n, 3.0);
             let dq = random_state(&mut r, n, 1.0);
-            let f = Vector3::from(random_state(&mut r, 3, 10.0).fixed_rows::<3>(0).into_owned());
-            let p_link = Vector3::from(random_state(&mut r, 3, 0.1).fixed_rows::<3>(0).into_owned());
+            let f = Vector3::from(
+                random_state(&mut r, 3, 10.0)
+                    .fixed_rows::<3>(0)
+                    .into_owned(),
+            );
+            let p_link =
+                Vector3::from(random_state(&mut r, 3, 0.1).fixed_rows::<3>(0).into_owned());
             let p_body = (placement * nalgebra::Point3::from(p_link)).coords;
             // δp along δq by central differences of the oracle's kinematics.
             let dp = (oracle.point((&q + &dq * h).as_slice(), &link, &p_link)
@@ -157,8 +174,8 @@ fn point_jacobian_and_external_torques_by_virtual_work() {
             let e = (&j * &dq - dp).amax() / dp.amax().max(1e-3);
             assert!(e < 1e-7, "{name}: J δq vs δp {e:e}");
             // Virtual work: τ_F · δq = F · δp.
-            let tau = external_force_torques(&model, &mut data, q.as_slice(), body, &p_body, &f)
-                .unwrap();
+            let tau =
+                external_force_torques(&model, &mut data, q.as_slice(), body, &p_body, &f).unwrap();
             let lhs = tau.dot(&dq);
             let rhs = f.dot(&dp);
             assert!(

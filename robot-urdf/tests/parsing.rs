@@ -44,7 +44,10 @@ fn file_errors_name_the_file() {
     let e = Model::from_urdf_file(&path, None, None).unwrap_err();
     assert!(e.to_string().contains("broken_head.urdf"), "{e}");
     let e = Model::from_urdf_file(dir.join("missing.urdf"), None, None).unwrap_err();
-    assert!(matches!(e, Error::Io { .. }) && e.to_string().contains("missing.urdf"), "{e}");
+    assert!(
+        matches!(e, Error::Io { .. }) && e.to_string().contains("missing.urdf"),
+        "{e}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -72,7 +75,11 @@ fn missing_or_bad_mass() {
     // A moving link with no <inertial>.
     let start = xml.find("<link name=\"head_2_link\">").unwrap();
     let end = xml[start..].find("</link>").unwrap() + start + "</link>".len();
-    let no_inertial = format!("{}<link name=\"head_2_link\"/>{}", &xml[..start], &xml[end..]);
+    let no_inertial = format!(
+        "{}<link name=\"head_2_link\"/>{}",
+        &xml[..start],
+        &xml[end..]
+    );
     match kind(parse(&no_inertial)) {
         ParseErrorKind::Mass { link, reason } => {
             assert_eq!(link, "head_2_link");
@@ -81,7 +88,10 @@ fn missing_or_bad_mass() {
         k => panic!("{k}"),
     }
     for bad in ["-0.661", "0", "nan", "inf"] {
-        let x = xml.replace("<mass value=\"0.661\"/>", &format!("<mass value=\"{bad}\"/>"));
+        let x = xml.replace(
+            "<mass value=\"0.661\"/>",
+            &format!("<mass value=\"{bad}\"/>"),
+        );
         match kind(parse(&x)) {
             ParseErrorKind::Mass { link, .. } => assert_eq!(link, "head_2_link"),
             k => panic!("mass {bad}: {k}"),
@@ -113,23 +123,38 @@ fn bad_inertia() {
         "ixx=\"1.192e-3\" ixy=\"0\"",
         "ixx=\"1.192e-3\" ixy=\"5e-3\"",
     );
-    assert!(matches!(kind(parse(&indefinite)), ParseErrorKind::Inertia { .. }));
+    assert!(matches!(
+        kind(parse(&indefinite)),
+        ParseErrorKind::Inertia { .. }
+    ));
 }
 
 #[test]
 fn unknown_links() {
-    let xml = tiago_xml().replace("<parent link=\"head_1_link\"/>", "<parent link=\"head_one\"/>");
+    let xml = tiago_xml().replace(
+        "<parent link=\"head_1_link\"/>",
+        "<parent link=\"head_one\"/>",
+    );
     match kind(parse(&xml)) {
-        ParseErrorKind::UnknownLink { referenced_by, name } => {
+        ParseErrorKind::UnknownLink {
+            referenced_by,
+            name,
+        } => {
             assert_eq!(name, "head_one");
             assert!(referenced_by.contains("head_2_joint"), "{referenced_by}");
         }
         k => panic!("{k}"),
     }
     let k = kind(Model::from_urdf_str(&tiago_xml(), Some("nope"), None));
-    assert!(matches!(k, ParseErrorKind::UnknownLink { ref name, .. } if name == "nope"), "{k}");
+    assert!(
+        matches!(k, ParseErrorKind::UnknownLink { ref name, .. } if name == "nope"),
+        "{k}"
+    );
     let k = kind(Model::from_urdf_str(&tiago_xml(), None, Some("nope")));
-    assert!(matches!(k, ParseErrorKind::UnknownLink { ref name, .. } if name == "nope"), "{k}");
+    assert!(
+        matches!(k, ParseErrorKind::UnknownLink { ref name, .. } if name == "nope"),
+        "{k}"
+    );
 }
 
 #[test]
@@ -160,9 +185,17 @@ fn cycles_and_multiple_parents() {
         joint("ab", "a", "b"),
         joint("cb", "c", "b")
     );
-    assert!(matches!(kind(parse(&two_parents)), ParseErrorKind::MultipleParents { ref link, .. } if link == "b"));
+    assert!(
+        matches!(kind(parse(&two_parents)), ParseErrorKind::MultipleParents { ref link, .. } if link == "b")
+    );
     let dup = format!("<robot name=\"c\">{}{}</robot>", link("a"), link("a"));
-    assert!(matches!(kind(parse(&dup)), ParseErrorKind::Duplicate { element: "link", .. }));
+    assert!(matches!(
+        kind(parse(&dup)),
+        ParseErrorKind::Duplicate {
+            element: "link",
+            ..
+        }
+    ));
 }
 
 #[test]
@@ -178,8 +211,12 @@ fn axes_zero_length_and_normalised() {
     let (a, b) = (parse(&xml).unwrap(), parse(&scaled).unwrap());
     let (mut da, mut db) = (Data::new(&a), Data::new(&b));
     let q = [0.3, -0.4];
-    let t1 = rnea(&a, &mut da, &q, &[1.0, 2.0], &[3.0, 4.0]).unwrap().clone();
-    let t2 = rnea(&b, &mut db, &q, &[1.0, 2.0], &[3.0, 4.0]).unwrap().clone();
+    let t1 = rnea(&a, &mut da, &q, &[1.0, 2.0], &[3.0, 4.0])
+        .unwrap()
+        .clone();
+    let t2 = rnea(&b, &mut db, &q, &[1.0, 2.0], &[3.0, 4.0])
+        .unwrap()
+        .clone();
     assert!((t1 - t2).amax() < 1e-15);
     assert!((b.joint_axis(0).unwrap() - Vector3::z()).norm() < 1e-15);
 }
@@ -229,7 +266,9 @@ fn limits_and_continuous_joints() {
     // NaN in an origin.
     let nan = xml.replace("xyz=\"0 0 0.098\"", "xyz=\"0 0 nan\"");
     match kind(parse(&nan)) {
-        ParseErrorKind::Value { element, .. } => assert!(element.contains("head_2_joint"), "{element}"),
+        ParseErrorKind::Value { element, .. } => {
+            assert!(element.contains("head_2_joint"), "{element}")
+        }
         k => panic!("{k}"),
     }
 }
@@ -308,8 +347,11 @@ fn fixed_joint_merging_equals_a_premerged_body() {
     let c2 = rot * c2_local + p;
     let m = m1 + m2;
     let c = (c1 * m1 + c2 * m2) / m;
-    let pa = |d: Vector3<f64>, mm: f64| (nalgebra::Matrix3::identity() * d.norm_squared() - d * d.transpose()) * mm;
-    let i = i1 + pa(c1 - c, m1) + rot.matrix() * i2_local * rot.matrix().transpose() + pa(c2 - c, m2);
+    let pa = |d: Vector3<f64>, mm: f64| {
+        (nalgebra::Matrix3::identity() * d.norm_squared() - d * d.transpose()) * mm
+    };
+    let i =
+        i1 + pa(c1 - c, m1) + rot.matrix() * i2_local * rot.matrix().transpose() + pa(c2 - c, m2);
     let inertia = |c: &Vector3<f64>, i: &nalgebra::Matrix3<f64>, m: f64| {
         format!(
             "<inertial><origin xyz=\"{} {} {}\"/><mass value=\"{m}\"/><inertia ixx=\"{:e}\" ixy=\"{:e}\" ixz=\"{:e}\" iyy=\"{:e}\" iyz=\"{:e}\" izz=\"{:e}\"/></inertial>",
@@ -325,7 +367,10 @@ fn fixed_joint_merging_equals_a_premerged_body() {
         inertia(&c1, &i1, m1),
         inertia(&c2_local, &i2_local, m2)
     );
-    let merged = format!("{head}<link name=\"l2\">{}</link></robot>", inertia(&c, &i, m));
+    let merged = format!(
+        "{head}<link name=\"l2\">{}</link></robot>",
+        inertia(&c, &i, m)
+    );
     let (a, b) = (parse(&separate).unwrap(), parse(&merged).unwrap());
     assert!((a.body_com(2).unwrap() - c).norm() < 1e-15);
     assert!((a.body_inertia(2).unwrap() - i).amax() < 1e-15);
@@ -335,8 +380,12 @@ fn fixed_joint_merging_equals_a_premerged_body() {
         let q = random_state(&mut r, 2, 3.0);
         let qd = random_state(&mut r, 2, 3.0);
         let qdd = random_state(&mut r, 2, 3.0);
-        let ta = rnea(&a, &mut da, q.as_slice(), qd.as_slice(), qdd.as_slice()).unwrap().clone();
-        let tb = rnea(&b, &mut db, q.as_slice(), qd.as_slice(), qdd.as_slice()).unwrap().clone();
+        let ta = rnea(&a, &mut da, q.as_slice(), qd.as_slice(), qdd.as_slice())
+            .unwrap()
+            .clone();
+        let tb = rnea(&b, &mut db, q.as_slice(), qd.as_slice(), qdd.as_slice())
+            .unwrap()
+            .clone();
         assert!((ta - tb).amax() < 1e-12);
         let ma = crba(&a, &mut da, q.as_slice()).unwrap().clone();
         let mb = crba(&b, &mut db, q.as_slice()).unwrap();

@@ -43,8 +43,8 @@ fn closed_form(q2: f64) -> Closed {
     let (s2, c2) = q2.sin_cos();
     let m11 = IZZ1 + M2 * (s2 * D2Y - c2 * D2X).powi(2) + IXX2 * s2 * s2 + IYY2 * c2 * c2;
     let m22 = IZZ2 + M2 * (D2X * D2X + D2Y * D2Y);
-    let b11 = 2.0 * M2 * (s2 * D2X + c2 * D2Y) * (s2 * D2Y - c2 * D2X)
-        + 2.0 * (IXX2 - IYY2) * s2 * c2;
+    let b11 =
+        2.0 * M2 * (s2 * D2X + c2 * D2Y) * (s2 * D2Y - c2 * D2X) + 2.0 * (IXX2 - IYY2) * s2 * c2;
     let c21_printed = M2 * (c2 * D2X - s2 * D2Y) * (s2 * D2X + c2 * D2Y);
     Closed {
         m11,
@@ -122,7 +122,10 @@ fn dynamics_match_eq2_closed_form() {
         assert!((c[(1, 0)] - cf.c21_consistent).abs() < 1e-12, "C21");
         // ... differs from the printed Eq. (2c) by exactly −(Ixx2 − Iyy2) s2 c2.
         let gap = c[(1, 0)] - cf.c21_printed;
-        assert!((gap + (IXX2 - IYY2) * s2 * c2).abs() < 1e-12, "printed C21 gap");
+        assert!(
+            (gap + (IXX2 - IYY2) * s2 * c2).abs() < 1e-12,
+            "printed C21 gap"
+        );
         max_print_gap = max_print_gap.max(gap.abs());
 
         // ∂M11/∂q2 by finite differences equals B11 (the Christoffel reading).

@@ -10,11 +10,13 @@ use std::path::PathBuf;
 
 /// Arguments of `lpvkit dynamics`.
 #[derive(ClapArgs, Debug)]
-#[command(after_help = "Prints JSON {\"joints\": [names], \"b_pairs\": [[j, k], ...], \"states\": [{\"q\", \"qd\", \"qdd\", \
+#[command(
+    after_help = "Prints JSON {\"joints\": [names], \"b_pairs\": [[j, k], ...], \"states\": [{\"q\", \"qd\", \"qdd\", \
     \"tau\", \"M\", \"G\", \"nle\", \"coriolis_matrix\", \"B\", \"C\"}]}: tau = M qdd + B[qd qd] + C[qd^2] + G \
     (Eq. 1), nle = n(q, qd) including gravity, coriolis_matrix = the Christoffel C(q, qd) with \
     C(q, qd) qd = nle - G; matrices as arrays of rows; B's columns are the pairs j < k of b_pairs \
-    (0-based). SI units: rad, rad/s, rad/s^2, N m.")]
+    (0-based). SI units: rad, rad/s, rad/s^2, N m."
+)]
 pub struct Args {
     /// The URDF file (plain URDF; run xacro first).
     #[arg(long)]
@@ -50,7 +52,9 @@ fn parse_list(flag: &str, s: &str) -> Result<Vec<f64>, CliError> {
             t.parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| CliError::input(format!("--{flag}: '{t}' is not a finite number (in '{s}')")))
+                .ok_or_else(|| {
+                    CliError::input(format!("--{flag}: '{t}' is not a finite number (in '{s}')"))
+                })
         })
         .collect()
 }
@@ -72,14 +76,16 @@ fn read_states(path: &PathBuf, n: usize) -> Result<Vec<State>, CliError> {
         .map_err(|e| CliError::input(format!("cannot read states file '{name}': {e}")))?;
     let v: Value = serde_json::from_str(&text)
         .map_err(|e| CliError::input(format!("states file '{name}' is not valid JSON: {e}")))?;
-    let arr = v
-        .as_array()
-        .ok_or_else(|| CliError::input(format!("states file '{name}': expected a JSON array of states")))?;
+    let arr = v.as_array().ok_or_else(|| {
+        CliError::input(format!(
+            "states file '{name}': expected a JSON array of states"
+        ))
+    })?;
     let mut out = Vec::with_capacity(arr.len());
     for (k, s) in arr.iter().enumerate() {
-        let obj = s
-            .as_object()
-            .ok_or_else(|| CliError::input(format!("states file '{name}': state {k} is not an object")))?;
+        let obj = s.as_object().ok_or_else(|| {
+            CliError::input(format!("states file '{name}': state {k} is not an object"))
+        })?;
         for key in obj.keys() {
             if !matches!(key.as_str(), "q" | "qd" | "qdd") {
                 return Err(CliError::input(format!(
@@ -90,14 +96,20 @@ fn read_states(path: &PathBuf, n: usize) -> Result<Vec<State>, CliError> {
         let get = |key: &str, required: bool| -> Result<Vec<f64>, CliError> {
             match obj.get(key) {
                 None if !required => Ok(vec![0.0; n]),
-                None => Err(CliError::input(format!("states file '{name}': state {k} has no \"{key}\""))),
+                None => Err(CliError::input(format!(
+                    "states file '{name}': state {k} has no \"{key}\""
+                ))),
                 Some(x) => {
                     let a = x.as_array().ok_or_else(|| {
-                        CliError::input(format!("states file '{name}': state {k} \"{key}\" is not an array"))
+                        CliError::input(format!(
+                            "states file '{name}': state {k} \"{key}\" is not an array"
+                        ))
                     })?;
                     let vals: Option<Vec<f64>> = a.iter().map(|e| e.as_f64()).collect();
                     let vals = vals.ok_or_else(|| {
-                        CliError::input(format!("states file '{name}': state {k} \"{key}\" has a non-number"))
+                        CliError::input(format!(
+                            "states file '{name}': state {k} \"{key}\" has a non-number"
+                        ))
                     })?;
                     if vals.len() != n {
                         return Err(CliError::input(format!(
@@ -122,17 +134,19 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if let Some(g) = &args.gravity {
         let v = parse_list("gravity", g)?;
         if v.len() != 3 {
-            return Err(CliError::input(format!("--gravity: expected x,y,z, got {} values in '{g}'", v.len())));
+            return Err(CliError::input(format!(
+                "--gravity: expected x,y,z, got {} values in '{g}'",
+                v.len()
+            )));
         }
         model.set_gravity(Vector3::new(v[0], v[1], v[2]));
     }
     let states: Vec<State> = match &args.states {
         Some(path) => read_states(path, n)?,
         None => {
-            let q = args
-                .q
-                .as_deref()
-                .ok_or_else(|| CliError::input("give --states FILE or --q (with optional --qd, --qdd)"))?;
+            let q = args.q.as_deref().ok_or_else(|| {
+                CliError::input("give --states FILE or --q (with optional --qd, --qdd)")
+            })?;
             let one = |flag: &str, s: Option<&str>| -> Result<Vec<f64>, CliError> {
                 match s {
                     None => Ok(vec![0.0; n]),
@@ -149,7 +163,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     }
                 }
             };
-            vec![(one("q", Some(q))?, one("qd", args.qd.as_deref())?, one("qdd", args.qdd.as_deref())?)]
+            vec![(
+                one("q", Some(q))?,
+                one("qd", args.qd.as_deref())?,
+                one("qdd", args.qdd.as_deref())?,
+            )]
         }
     };
 
@@ -157,10 +175,19 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let dyn_err = |e: robot_urdf::Error| CliError::input(e.to_string());
     let mut out_states = Vec::with_capacity(states.len());
     for (q, qd, qdd) in &states {
-        let tau = robot_urdf::rnea(&model, &mut data, q, qd, qdd).map_err(dyn_err)?.as_slice().to_vec();
+        let tau = robot_urdf::rnea(&model, &mut data, q, qd, qdd)
+            .map_err(dyn_err)?
+            .as_slice()
+            .to_vec();
         let m = rows(robot_urdf::crba(&model, &mut data, q).map_err(dyn_err)?);
-        let g = robot_urdf::gravity(&model, &mut data, q).map_err(dyn_err)?.as_slice().to_vec();
-        let nle = robot_urdf::nonlinear_effects(&model, &mut data, q, qd).map_err(dyn_err)?.as_slice().to_vec();
+        let g = robot_urdf::gravity(&model, &mut data, q)
+            .map_err(dyn_err)?
+            .as_slice()
+            .to_vec();
+        let nle = robot_urdf::nonlinear_effects(&model, &mut data, q, qd)
+            .map_err(dyn_err)?
+            .as_slice()
+            .to_vec();
         let cm = rows(robot_urdf::coriolis_matrix(&model, &mut data, q, qd).map_err(dyn_err)?);
         let (b, c) = robot_urdf::coriolis_centrifugal(&model, &mut data, q).map_err(dyn_err)?;
         out_states.push(json!({
@@ -169,7 +196,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
             "coriolis_matrix": cm, "B": rows(b), "C": rows(c),
         }));
     }
-    let pairs: Vec<[usize; 2]> = (0..n).flat_map(|j| (j + 1..n).map(move |k| [j, k])).collect();
+    let pairs: Vec<[usize; 2]> = (0..n)
+        .flat_map(|j| (j + 1..n).map(move |k| [j, k]))
+        .collect();
     let doc = json!({
         "urdf": args.urdf.display().to_string(),
         "joints": model.joint_names(),
@@ -179,6 +208,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     });
     let text = serde_json::to_string_pretty(&doc).map_err(|e| CliError::other(e.to_string()))?;
     let mut stdout = std::io::stdout().lock();
-    writeln!(stdout, "{text}").map_err(|e| CliError::other(format!("cannot write the output: {e}")))?;
+    writeln!(stdout, "{text}")
+        .map_err(|e| CliError::other(format!("cannot write the output: {e}")))?;
     Ok(())
 }

@@ -433,7 +433,9 @@ pub fn figures(cs: &CaseStudy) -> Vec<(&'static str, Figure)> {
         let psi: Vec<(String, Vec<f64>)> = (1..=n).map(|i| (format!("ψ_{{{i}}}"), col(run, &format!("psi{i}")))).collect();
         let n_nu = run.result.trace.columns.names.iter().filter(|c| c.starts_with("nu")).count();
         let nu: Vec<(String, Vec<f64>)> = (1..=n_nu).map(|m| (format!("ν_{{{m}}}"), col(run, &format!("nu{m}")))).collect();
-        let c = |v: &[(String, Vec<f64>)]| v.iter().map(|(l, y)| Curve { label: l, y }).collect::<Vec<_>>();
+        fn c(v: &[(String, Vec<f64>)]) -> Vec<Curve<'_>> {
+            v.iter().map(|(l, y)| Curve { label: l, y }).collect()
+        }
         out.push(("fig10", figures::fig10(&t, &c(&tq), &c(&psi), &c(&nu))));
     }
     out
@@ -448,7 +450,6 @@ fn pretty(v: Variant) -> String {
         Variant::Kind(K::Fast) => "fast".into(),
         Variant::Kind(K::Slow) => "slow".into(),
         Variant::StandardRuio => "complete, standard RUIO".into(),
-        Variant::Kind(_) => v.label().into(),
     }
 }
 

@@ -78,7 +78,8 @@ fn origin_xml(r: &mut ChaCha8Rng) -> String {
 /// with `fixed`, fixed joints between the moving ones carrying massive links
 /// and a massive tool at the end.
 pub fn random_chain_urdf(r: &mut ChaCha8Rng, n: usize, fixed: bool) -> String {
-    let mut s = String::from("<?xml version=\"1.0\"?>\n<robot name=\"random\">\n<link name=\"base\"/>\n");
+    let mut s =
+        String::from("<?xml version=\"1.0\"?>\n<robot name=\"random\">\n<link name=\"base\"/>\n");
     let mut parent = "base".to_string();
     for k in 0..n {
         if fixed && r.random_range(0.0..1.0) < 0.5 {
@@ -190,7 +191,9 @@ impl Oracle {
             links.push((current.clone(), frame, acc));
             if link.inertial.mass.value > 0.0 {
                 let i = &link.inertial.inertia;
-                let t = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+                let t = Matrix3::new(
+                    i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+                );
                 masses.push((
                     frame,
                     acc * pose_hom(&link.inertial.origin),
@@ -315,7 +318,8 @@ impl Oracle {
             let mut qm = qv.clone();
             qp[i] += h;
             qm[i] -= h;
-            let dt = (self.kinetic(qp.as_slice(), qd) - self.kinetic(qm.as_slice(), qd)) / (2.0 * h);
+            let dt =
+                (self.kinetic(qp.as_slice(), qd) - self.kinetic(qm.as_slice(), qd)) / (2.0 * h);
             let dv = (self.potential(qp.as_slice()) - self.potential(qm.as_slice())) / (2.0 * h);
             tau[i] += -dt + dv;
         }
@@ -334,7 +338,10 @@ impl Oracle {
     pub fn link_pose(&self, q: &[f64], link: &str) -> (Matrix3<f64>, Vector3<f64>) {
         let (_, f, t) = self.links.iter().find(|(n, _, _)| n == link).unwrap();
         let w = self.frames(q)[*f] * t;
-        (w.fixed_view::<3, 3>(0, 0).into(), w.fixed_view::<3, 1>(0, 3).into())
+        (
+            w.fixed_view::<3, 3>(0, 0).into(),
+            w.fixed_view::<3, 1>(0, 3).into(),
+        )
     }
 }
 
