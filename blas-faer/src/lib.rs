@@ -1,4 +1,4 @@
-//! Fortran BLAS/LAPACK symbols implemented on [faer], so that Clarabel's SDP
+//! Fortran BLAS/LAPACK symbols implemented on faer, so that Clarabel's SDP
 //! support builds and links with nothing but Rust.
 //!
 //! Clarabel 0.11 with features `sdp`, `blas-src`, `lapack-src` and no provider
@@ -75,11 +75,11 @@
 //! # Features
 //! - `faer-provider` (default): export the symbols above.
 //! - `system-openblas`: export nothing and link the system's `libopenblas`
-//!   (which contains LAPACK) from `build.rs`. Takes precedence if both are
-//!   enabled. A user who has OpenBLAS installed enables it on `lmi-core`
-//!   (whose `faer-blas` feature is the default) with
-//!   `default-features = false, features = ["system-openblas"]` or the
-//!   equivalent `cargo --no-default-features --features system-openblas`.
+//!   (which contains LAPACK) from `build.rs`. It takes precedence when both
+//!   features are on, so a user who has OpenBLAS installed just enables
+//!   `lmi-core`'s `system-openblas` feature (which forwards to this one),
+//!   e.g. `cargo build --release --features lmi-core/system-openblas`; no
+//!   need to turn off `lmi-core`'s default `faer-blas`.
 
 #[cfg(all(feature = "faer-provider", not(feature = "system-openblas")))]
 mod blas;

@@ -1100,3 +1100,27 @@ fn workspace_queries_report_usable_sizes() {
         assert!(work[0] >= (5 * n) as f64 && work[0] <= i32::MAX as f64);
     }
 }
+
+/// Non-finite input must neither hang nor unwind: the routines return
+/// (non-finite results or a positive `info`), never a negative `info`.
+#[test]
+fn non_finite_input_terminates() {
+    for bad in [f64::NAN, f64::INFINITY] {
+        for &n in &[4usize, 30] {
+            let mut r = rng(19);
+            let mut s = random_sym(n, &mut r);
+            s[(1, 2)] = bad;
+            s[(2, 1)] = bad;
+            for &jobz in b"NV" {
+                let mut a = Cm::from_na(&s, n);
+                let (info, _, _, _) = syevr(jobz, b'A', b'U', &mut a, 0.0, 0.0, 0, 0);
+                assert!(info >= 0, "dsyevr {jobz} on {bad}: info {info}");
+            }
+            let a = Cm::from_na(&s, n);
+            for dd in [true, false] {
+                let (info, _, _, _) = run_svd(dd, b'S', b'S', &a);
+                assert!(info >= 0, "svd on {bad}: info {info}");
+            }
+        }
+    }
+}

@@ -74,9 +74,11 @@ pub struct ModelReport {
 /// Discrete: one RK4-integrated step of `f` over Ts (20 substeps) from `x` with
 /// `u` held, against `Σ μ_n (A_n x + B_n (u − G(q)))`, i.e. gravity treated as
 /// an input torque held over the step, as the active compensation treats it.
-/// The discrete error is the ZOH's frozen-parameter error: Φ(x) and G(q) are
-/// held over a step while the state moves, so the local error is O(Ts²) (it
-/// vanishes with Ts² even for an exact continuous embedding). It is also given
+/// The discrete error of one step has two parts: Ts times the continuous
+/// interpolation error (O(Ts); zero for an exact embedding such as the
+/// automatic one), and the ZOH's frozen-parameter error — Φ(x) and G(q) are
+/// held over the step while the state moves — which is O(Ts²) and present
+/// even for an exact continuous embedding. It is also given
 /// as the equivalent input torque `B(μ)⁺ e` that a model-based disturbance
 /// observer (Eq. 13) would wrongly attribute to an external force.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -5,6 +5,7 @@ use clap::Args as ClapArgs;
 use lpv_model::{DMatrix, Design, LpvModel};
 use serde_json::{json, Value};
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::PathBuf;
 
 /// Arguments of `lpvkit model`.
@@ -100,8 +101,11 @@ pub fn summary(design: &Design, model: &LpvModel) -> String {
     let r = &model.report;
     let _ = writeln!(
         s,
-        "scheduling ({:?}): {} parameters, {} vertices; bounds from {} samples{} + compass refinement ({} evaluations)",
-        r.kind,
+        "scheduling ({}): {} parameters, {} vertices; bounds from {} samples{} + compass refinement ({} evaluations)",
+        match r.kind {
+            lpv_model::EmbeddingKind::User => "user",
+            lpv_model::EmbeddingKind::Auto => "auto",
+        },
         r.n_params,
         r.n_vertices,
         r.bound_samples,
@@ -163,7 +167,18 @@ pub fn summary(design: &Design, model: &LpvModel) -> String {
         "  polytopic, discrete (one ZOH step vs RK4 of the true dynamics): max |error| {:.3e}, relative to the step {:.3e}, as input torque {:.3e} N·m",
         e.discrete_max_abs, e.discrete_max_rel, e.discrete_equivalent_torque
     );
-    let _ = writeln!(s, "    (frozen-parameter ZOH error, O(Ts²) per step; rows [{}])", e.discrete_row_max_abs.iter().map(|v| format!("{v:.2e}")).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(
+        s,
+        "    (per step: Ts × the continuous interpolation error, O(Ts), plus the frozen-parameter ZOH error, O(Ts²); rows [{}])",
+        e.discrete_row_max_abs.iter().map(|v| format!("{v:.2e}")).collect::<Vec<_>>().join(", ")
+    );
+    if e.clamped_samples > 0 {
+        let _ = writeln!(
+            s,
+            "warning: Φ(x) left its bounds at {} of {} states (by up to {:.2e} of a range): raise scheduling.bounds.samples/starts",
+            e.clamped_samples, e.samples, e.max_clamp_excursion
+        );
+    }
     s
 }
 
@@ -179,9 +194,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
     } else {
         summary(&design, &model)
     };
-    #[allow(clippy::print_stdout)]
-    {
-        println!("{text}");
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{text}").and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        // A closed pipe (`lpvkit model … | head`) is not an error of ours.
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(CliError::other(format!("cannot write to stdout: {e}"))),
     }
-    Ok(())
 }

@@ -92,7 +92,7 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
         ("table5", "Table 5 — LMI constraints of the controller synthesis", "controller", &paper::T5[..]),
         ("table6", "Table 6 — LMI constraints of the RUIO synthesis", "ruio", &paper::T6[..]),
     ] {
-        let mut t = Table::new(id, title, &["formulation", "column"], 0).pivot(1);
+        let mut t = Table::new(id, title, &["formulation", "column"], 0).pivot(1).compact();
         let ours: Vec<_> = match &cs.counts {
             Ok(rows) => rows.iter().filter(|r| r.problem == problem).collect(),
             Err(_) => vec![],
@@ -114,6 +114,7 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
         if let Err(e) = &cs.counts {
             t.note(format!("Counting failed: {e}"));
         }
+        t.note("The paper prints \"-\" for the equalities of the controller problem; it is compared as 0.");
         t.note(
             "Our counts follow one rule each (see `lpvkit inspect` and the synthesis docs): a standard form has one LMI per \
              ordered vertex pair, a Polya form one per multi-index of I⁺(r, h), times the number of regions; the bound is one \
@@ -125,7 +126,8 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
 
     // Table 8.
     let mut t8 = Table::new("table8", "Table 8 — tracking RMSE under T.2 curve references", &["scenario", "joint", "controller"], 4)
-        .pivot(2);
+        .pivot(2)
+        .compact();
     let sc8 = [ScenarioId::T2None, ScenarioId::T2Mass, ScenarioId::T2Variant];
     let k8 = [K::Complete, K::Ekf, K::PdAc];
     for (si, s) in sc8.iter().enumerate() {

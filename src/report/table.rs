@@ -51,6 +51,10 @@ pub struct Table {
     pub decimals: usize,
     /// Key column to spread into column groups in the markdown (`None`: long form).
     pub pivot: Option<usize>,
+    /// Pivoted markdown with one cell per group, `**ours** (paper, Δ)`,
+    /// instead of three columns per group (for wide tables).
+    #[serde(default)]
+    pub compact: bool,
     /// Notes printed under the table (deviations, how a value was computed).
     pub notes: Vec<String>,
 }
@@ -65,8 +69,14 @@ impl Table {
             rows: Vec::new(),
             decimals,
             pivot: None,
+            compact: false,
             notes: Vec::new(),
         }
+    }
+    /// Use the compact pivoted layout (one cell per group).
+    pub fn compact(mut self) -> Self {
+        self.compact = true;
+        self
     }
     /// Pivot key column `k` into column groups in the markdown.
     pub fn pivot(mut self, k: usize) -> Self {
@@ -160,9 +170,13 @@ impl Table {
             head.push("unit".to_string());
         }
         for g in &groups {
-            head.push(format!("{g} (ours)"));
-            head.push(format!("{g} (paper)"));
-            head.push("Δ".to_string());
+            if self.compact {
+                head.push(g.clone());
+            } else {
+                head.push(format!("{g} (ours)"));
+                head.push(format!("{g} (paper)"));
+                head.push("Δ".to_string());
+            }
         }
         let _ = writeln!(s, "| {} |", head.join(" | "));
         let _ = writeln!(s, "|{}", head.iter().map(|_| " --- |").collect::<String>());
@@ -176,21 +190,30 @@ impl Table {
             }
             for g in &groups {
                 let row = self.rows.iter().find(|r| &r.key[p] == g && matches(r, rest));
-                match row {
-                    Some(r) => {
+                match (row, self.compact) {
+                    (Some(r), false) => {
                         cells.push(format!("**{}**", self.num(r.ours)));
                         cells.push(self.num(r.paper));
                         cells.push(self.signed(r.diff));
                     }
-                    None => cells.extend(["—", "—", "—"].map(String::from)),
+                    (Some(r), true) => {
+                        let mut c = format!("**{}**", self.num(r.ours));
+                        if r.paper.is_some() {
+                            let _ = write!(c, " ({}, {})", self.num(r.paper), self.signed(r.diff));
+                        }
+                        cells.push(c);
+                    }
+                    (None, false) => cells.extend(["—", "—", "—"].map(String::from)),
+                    (None, true) => cells.push("—".to_string()),
                 }
             }
             let _ = writeln!(s, "| {} |", cells.join(" | "));
         }
+        let how = if self.compact { "cells read **ours** (paper, Δ = ours − paper)" } else { "Δ = ours − paper" };
         if !unit.is_empty() && !mixed_units {
-            let _ = writeln!(s, "\nValues in {unit}; Δ = ours − paper.");
+            let _ = writeln!(s, "\nValues in {unit}; {how}.");
         } else {
-            let _ = writeln!(s, "\nΔ = ours − paper.");
+            let _ = writeln!(s, "\n{how}.");
         }
     }
 }
@@ -212,6 +235,10 @@ mod tests {
         assert!(md.contains("| scenario | joint | complete (ours) | complete (paper) | Δ | ekf (ours)"));
         assert!(md.contains("| F.2 | q1 | **1.000** | 1.966 | −0.966 | **4.000** | 3.887 | +0.113 |"), "{md}");
         assert!(md.contains("| F.2 | q2 | **—** | 2.807 | — | — | — | — |"), "{md}");
+        let mut c = t.clone().compact();
+        c.rows.truncate(2);
+        let mdc = c.to_markdown();
+        assert!(mdc.contains("| F.2 | q1 | **1.000** (1.966, −0.966) | **4.000** (3.887, +0.113) |"), "{mdc}");
         let js = serde_json::to_string(&t).unwrap();
         let back: Table = serde_json::from_str(&js).unwrap();
         assert_eq!(back, t);
