@@ -13,7 +13,7 @@ use faer::reborrow::ReborrowMut;
 use faer::{Accum, ColMut, ColRef, MatMut, MatRef, Par};
 
 use crate::util::{
-    bad_blas_arg, contained, int, max1, nonnull, opt, trans_flag, uplo_flag, val, vec_offset,
+    blas_entry, contained, int, max1, nonnull, opt, trans_flag, uplo_flag, val, vec_offset,
     ArgResult, Real,
 };
 
@@ -140,7 +140,7 @@ pub(crate) unsafe fn gemm<T: Real>(
     ldc: *const c_int,
 ) {
     // SAFETY: forwarded contract
-    let r = unsafe {
+    blas_entry(routine, || unsafe {
         (|| -> ArgResult<()> {
             let ta = trans_flag(opt(transa, 1)?, 1)?;
             let tb = trans_flag(opt(transb, 2)?, 2)?;
@@ -199,8 +199,7 @@ pub(crate) unsafe fn gemm<T: Real>(
             }
             Ok(())
         })()
-    };
-    bad_blas_arg(routine, r);
+    });
 }
 
 /// `?syrk`: `C ← alpha·A·Aᵀ + beta·C` (`trans = N`, `A` is `n×k`) or
@@ -224,7 +223,7 @@ pub(crate) unsafe fn syrk<T: Real>(
     ldc: *const c_int,
 ) {
     // SAFETY: forwarded contract
-    let r = unsafe {
+    blas_entry(routine, || unsafe {
         (|| -> ArgResult<()> {
             let upper = uplo_flag(opt(uplo, 1)?, 1)?;
             let t = trans_flag(opt(trans, 2)?, 2)?;
@@ -282,8 +281,7 @@ pub(crate) unsafe fn syrk<T: Real>(
             }
             Ok(())
         })()
-    };
-    bad_blas_arg(routine, r);
+    });
 }
 
 /// `?syr2k`: `C ← alpha·(A·Bᵀ + B·Aᵀ) + beta·C` (`trans = N`, `A`, `B` are
@@ -309,7 +307,7 @@ pub(crate) unsafe fn syr2k<T: Real>(
     ldc: *const c_int,
 ) {
     // SAFETY: forwarded contract
-    let r = unsafe {
+    blas_entry(routine, || unsafe {
         (|| -> ArgResult<()> {
             let upper = uplo_flag(opt(uplo, 1)?, 1)?;
             let t = trans_flag(opt(trans, 2)?, 2)?;
@@ -387,8 +385,7 @@ pub(crate) unsafe fn syr2k<T: Real>(
             }
             Ok(())
         })()
-    };
-    bad_blas_arg(routine, r);
+    });
 }
 
 /// Strided BLAS vector of length `len` as a faer column (negative increments
@@ -445,7 +442,7 @@ pub(crate) unsafe fn gemv<T: Real>(
     incy: *const c_int,
 ) {
     // SAFETY: forwarded contract
-    let r = unsafe {
+    blas_entry(routine, || unsafe {
         (|| -> ArgResult<()> {
             let t = trans_flag(opt(trans, 1)?, 1)?;
             let m = int(m, 2)?;
@@ -502,8 +499,7 @@ pub(crate) unsafe fn gemv<T: Real>(
             }
             Ok(())
         })()
-    };
-    bad_blas_arg(routine, r);
+    });
 }
 
 /// `?symv`: `y ← alpha·A·x + beta·y`, `A` symmetric `n×n` given by its `uplo`
@@ -526,7 +522,7 @@ pub(crate) unsafe fn symv<T: Real>(
     incy: *const c_int,
 ) {
     // SAFETY: forwarded contract
-    let r = unsafe {
+    blas_entry(routine, || unsafe {
         (|| -> ArgResult<()> {
             let upper = uplo_flag(opt(uplo, 1)?, 1)?;
             let n = int(n, 2)?;
@@ -613,6 +609,5 @@ pub(crate) unsafe fn symv<T: Real>(
             }
             Ok(())
         })()
-    };
-    bad_blas_arg(routine, r);
+    });
 }

@@ -24,9 +24,14 @@
 //! | `dgesv_`, `sgesv_` | solve `A·X = B` by LU with partial pivoting | — |
 //!
 //! Clarabel itself passes: `gemm` with N/T on either side, `syrk` with
-//! `uplo = U` and N or T, `syr2k` with `U`, `N`; `potrf`/`potrs` with `L`;
-//! `syevr` with `jobz` N or V, `range = A`, `uplo = U`; `gesdd`/`gesvd` with
-//! `S`; all LAPACK calls first as workspace queries.
+//! `uplo = U`, `syr2k` with `U`, `N`; `potrf`/`potrs` with `L`; `syevr` with
+//! `jobz` N or V, `range = A`, `uplo = U`; `gesdd`/`gesvd` with `S`, each
+//! preceded by a workspace query; `gesv` (its `LuSolver`, which the 0.11.1
+//! solver never calls). Its SDP solves (PSD
+//! cones of dimension ≥ 4; smaller ones use closed forms) call `dgemm_`,
+//! `dsyrk_`, `dsyr2k_`, `dpotrf_`, `dsyevr_` and `dgesdd_` ([`call_count`]
+//! shows which). The `s…_` symbols are referenced by Clarabel's `f32`
+//! trait impls and exported so that no linker configuration can miss them.
 //!
 //! # Conventions
 //! - Column-major storage with leading dimensions (`lda ≥ max(1, rows)`),
@@ -46,9 +51,11 @@
 //! - `potrf`: `info = k > 0` when the leading minor of order `k` is not
 //!   positive definite (a NaN or infinite pivot counts as such).
 //! - `syevr`: eigenvalues ascending; `range = V` selects the half-open
-//!   interval `(vl, vu]`, `range = I` the 1-based indices `il..=iu`;
-//!   `isuppz` is filled (first/last non-zero row of each eigenvector, 1-based)
-//!   when all eigenvalues are wanted, as in LAPACK. `A` is left unmodified.
+//!   interval `(vl, vu]`, `range = I` the 1-based indices `il..=iu`. When
+//!   all eigenvalues are wanted with vectors, `isuppz` receives the first and
+//!   last non-zero row (1-based) of each returned eigenvector (reference
+//!   LAPACK fills it in the same cases but in its tridiagonal basis; Clarabel
+//!   ignores it). `A` is left unmodified.
 //! - SVD: singular values descending, `A = U·diag(S)·Vᵀ`, `A` unmodified,
 //!   `iwork` of `gesdd` unused. `info = 1` if faer's iteration does not
 //!   converge (`syevr` likewise).
@@ -57,20 +64,27 @@
 //!   LAPACK minimum and large enough for faer's scratch, so a caller that
 //!   allocates what the query returns causes no heap allocation here. A
 //!   smaller (but LAPACK-valid) `lwork` still works, faer's scratch then
-//!   comes from the stack or the heap. `lwork` below the LAPACK minimum is an
-//!   argument error, as in LAPACK.
+//!   comes from the stack or the heap. An `lwork` below the smallest value
+//!   reference LAPACK accepts is an argument error, as in LAPACK: `26·n`
+//!   (`liwork`: `10·n`) for `syevr`; for `gesdd` `3·k² + 7·k` with
+//!   `jobz = S/A`, `8·k` with `N`; `5·k` for `gesvd` (`k = min(m, n)`; these
+//!   are the least of the bounds LAPACK's code applies on its various paths,
+//!   below its documented ones, so nothing LAPACK accepts is refused).
 //! - Everything runs sequentially (`faer::Par::Seq`). Panics never cross the
 //!   C ABI: an internal panic (a bug) is caught, a LAPACK routine then returns
-//!   `info = -1000`, a BLAS routine fills its output with NaN.
+//!   `info = -1000`, a BLAS routine fills its output with NaN (the standard
+//!   panic hook still reports the panic on stderr).
 //!
 //! # Linking
 //! Symbols in an rlib are only linked if the crate is part of the final
 //! link: a crate that needs them (here `lmi-core`) must mention this crate,
-//! e.g. `use blas_faer as _;`. With rust-lld (the default linker of the
-//! Linux toolchain this workspace uses) that is sufficient whatever the
-//! order of the archives. Linkers that pull archive members strictly in
-//! command-line order (GNU ld, `-fuse-ld=bfd`) may additionally need a call
-//! to [`link_all`] from the dependent crate, which references every symbol.
+//! e.g. `use blas_faer as _;`. That is sufficient with rust-lld (the default
+//! linker of the Linux toolchain this workspace uses), which resolves
+//! archive members in any order; GNU ld (`-C link-arg=-fuse-ld=bfd`) also
+//! linked a Clarabel SDP binary with only that line, as rustc put the
+//! `clarabel` archive before this one. A dependent crate that wants to be
+//! independent of that order calls [`link_all`], which references every
+//! symbol.
 //!
 //! # Features
 //! - `faer-provider` (default): export the symbols above.

@@ -188,11 +188,12 @@ pub(crate) fn contained<R>(routine: &'static str, f: impl FnOnce() -> R) -> Opti
     }
 }
 
-/// Reports a bad argument of a BLAS routine (which has no `info`): recorded
-/// for [`crate::take_last_error`]; the outputs are left untouched, as
-/// OpenBLAS does after its `xerbla` message.
-pub(crate) fn bad_blas_arg(routine: &'static str, r: ArgResult<()>) {
-    if let Err(position) = r {
+/// Runs the body of a BLAS routine (which has no `info`) with panics
+/// contained. A bad argument (`Err(i)`) is recorded for
+/// [`crate::take_last_error`] and the outputs are left untouched, as OpenBLAS
+/// does after its `xerbla` message.
+pub(crate) fn blas_entry(routine: &'static str, body: impl FnOnce() -> ArgResult<()>) {
+    if let Some(Err(position)) = contained(routine, body) {
         record(Error::BadArgument { routine, position });
     }
 }
@@ -275,5 +276,34 @@ pub(crate) fn vec_offset(i: usize, len: usize, inc: i32) -> isize {
         (i as isize) * inc as isize
     } else {
         ((len - 1 - i) as isize) * (-(inc as isize))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn work_sizes_never_round_down() {
+        for n in [
+            0usize,
+            1,
+            26,
+            16_777_216,
+            16_777_217,
+            33_554_435,
+            123_456_789,
+        ] {
+            assert!(<f32 as Real>::from_work_size(n) as usize >= n, "f32 {n}");
+            assert_eq!(<f64 as Real>::from_work_size(n) as usize, n, "f64 {n}");
+        }
+    }
+
+    #[test]
+    fn negative_increments_run_backwards() {
+        assert_eq!(vec_offset(0, 4, 2), 0);
+        assert_eq!(vec_offset(3, 4, 2), 6);
+        assert_eq!(vec_offset(0, 4, -2), 6);
+        assert_eq!(vec_offset(3, 4, -2), 0);
     }
 }

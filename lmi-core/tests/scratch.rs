@@ -1,6 +1,6 @@
 //! scratch
 #![allow(missing_docs, clippy::print_stdout)]
-use lmi_core::{eye, sym_block, Category, Expr, Problem, Region, SolveResult, SolverSettings, VerifyTolerances, STAR};
+use lmi_core::{KktSolver, eye, sym_block, Category, Expr, Problem, Region, SolveResult, SolverSettings, VerifyTolerances, STAR};
 use nalgebra::DMatrix;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -73,12 +73,12 @@ fn build(a: &[DMatrix<f64>], b: &[DMatrix<f64>]) -> Built {
 #[test]
 fn scratch() {
     let (a, b) = polytope(7);
-    for chordal in [true, false] {
+    for (chordal, kkt) in [(true, KktSolver::Faer), (false, KktSolver::Faer), (true, KktSolver::Qdldl)] {
         let built = build(&a, &b);
-        let s = SolverSettings { chordal_decomposition: chordal, verbose: std::env::var("VERBOSE").is_ok(), ..SolverSettings::default() };
+        let s = SolverSettings { chordal_decomposition: chordal, kkt_solver: kkt, verbose: std::env::var("VERBOSE").is_ok(), ..SolverSettings::default() };
         let res = built.p.solve(&s).unwrap();
         let st = res.stats();
-        println!("chordal {chordal}: {res} model {:.3} ms setup {:.3} ms solve {:.3} ms", st.model_time*1e3, st.setup_time*1e3, st.solve_time*1e3);
+        println!("chordal {chordal} {kkt:?}: {res} model {:.3} ms setup {:.3} ms solve {:.3} ms", st.model_time*1e3, st.setup_time*1e3, st.solve_time*1e3);
         if let SolveResult::Solved(sol) = &res {
             let rep = built.p.verify(sol, &VerifyTolerances::default()).unwrap();
             for c in rep.failures() { println!("  FAIL {} value {:e} margin {:e} required {:e}", c.label, c.value, c.margin, c.required); }

@@ -823,6 +823,22 @@ mod tests {
     }
 
     #[test]
+    fn signed_permutations_are_detected_and_snapped() {
+        let h = std::f64::consts::FRAC_PI_2;
+        let r = rpy_matrix(h, 0.0, -h);
+        assert!(r.iter().any(|v| v.abs() > 0.0 && v.abs() < 1e-15));
+        let (exact, p) = signed_perm(&r).unwrap();
+        assert!(exact.iter().all(|v| *v == 0.0 || v.abs() == 1.0));
+        assert!((exact - r).amax() < 1e-15);
+        for j in 0..3 {
+            assert_eq!(exact[(p.idx[j], j)], p.sign[j]);
+        }
+        assert!(signed_perm(&rpy_matrix(1.5708, 0.0, 0.0)).is_none());
+        assert!(signed_perm(&rpy_matrix(0.3, 0.0, 0.0)).is_none());
+        assert!(signed_perm(&Matrix3::identity()).is_some());
+    }
+
+    #[test]
     fn frame_for_axis_is_a_rotation_onto_the_axis() {
         for a in [
             Vector3::new(0.0, 0.0, 1.0),
