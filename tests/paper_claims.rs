@@ -23,25 +23,49 @@ fn study() -> &'static CaseStudy {
 }
 
 fn rmse(s: ScenarioId, k: K, joint: usize) -> f64 {
-    study().run_kind(s, k).expect("run present").result.metrics.rmse_deg[joint]
+    study()
+        .run_kind(s, k)
+        .expect("run present")
+        .result
+        .metrics
+        .rmse_deg[joint]
 }
 
 fn est(s: ScenarioId, k: K, key: &str) -> f64 {
     let m = &study().run_kind(s, k).expect("run present").result.metrics;
     let e = m.estimate_rmse.as_ref().expect("the controller estimates");
-    e.velocities.iter().chain(&e.tau_f).find(|(n, _)| n == key).expect("estimate key").1
+    e.velocities
+        .iter()
+        .chain(&e.tau_f)
+        .find(|(n, _)| n == key)
+        .expect("estimate key")
+        .1
 }
 
 #[test]
 fn every_gain_set_is_certified_and_every_run_finite() {
     let cs = study();
     for c in &cs.synth.gains.certificates {
-        assert!(c.certified, "{} is not certified (worst LMI {:e})", c.problem, c.worst_lmi);
+        assert!(
+            c.certified,
+            "{} is not certified (worst LMI {:e})",
+            c.problem, c.worst_lmi
+        );
     }
-    assert_eq!(cs.runs.len(), lpvkit::report::case::jobs().len(), "every job ran");
+    assert_eq!(
+        cs.runs.len(),
+        lpvkit::report::case::jobs().len(),
+        "every job ran"
+    );
     for r in &cs.runs {
         for (j, v) in r.result.metrics.rmse_deg.iter().enumerate() {
-            assert!(v.is_finite(), "{:?}/{:?}: RMSE q{} is {v}", r.scenario, r.variant, j + 1);
+            assert!(
+                v.is_finite(),
+                "{:?}/{:?}: RMSE q{} is {v}",
+                r.scenario,
+                r.variant,
+                j + 1
+            );
         }
     }
 }
@@ -53,9 +77,21 @@ fn every_gain_set_is_certified_and_every_run_finite() {
 fn claim1_variant_force_complete_beats_ekf_and_pd_ac() {
     let s = ScenarioId::T2Variant;
     for j in 0..2 {
-        let (c, e, p) = (rmse(s, K::Complete, j), rmse(s, K::Ekf, j), rmse(s, K::PdAc, j));
-        assert!(c < e, "q{}: complete {c:.4}° is not below EKF {e:.4}°", j + 1);
-        assert!(c < p, "q{}: complete {c:.4}° is not below PD+AC {p:.4}°", j + 1);
+        let (c, e, p) = (
+            rmse(s, K::Complete, j),
+            rmse(s, K::Ekf, j),
+            rmse(s, K::PdAc, j),
+        );
+        assert!(
+            c < e,
+            "q{}: complete {c:.4}° is not below EKF {e:.4}°",
+            j + 1
+        );
+        assert!(
+            c < p,
+            "q{}: complete {c:.4}° is not below PD+AC {p:.4}°",
+            j + 1
+        );
     }
 }
 
@@ -66,7 +102,11 @@ fn claim2_variant_force_ruio_estimates_tau_f_5x_better_than_ekf() {
     let s = ScenarioId::T2Variant;
     for key in ["tau_f1", "tau_f2"] {
         let (r, e) = (est(s, K::Complete, key), est(s, K::Ekf, key));
-        assert!(5.0 * r <= e, "{key}: RUIO {r:.5} N·m is not 5× below EKF {e:.5} N·m (ratio {:.2})", e / r);
+        assert!(
+            5.0 * r <= e,
+            "{key}: RUIO {r:.5} N·m is not 5× below EKF {e:.5} N·m (ratio {:.2})",
+            e / r
+        );
     }
 }
 
@@ -80,7 +120,10 @@ fn claim3_mass_force_pd_keeps_an_offset_the_complete_scheme_removes() {
     let cs = study();
     let pd = mass_offset_deg(cs, K::Pd, 1).expect("PD runs");
     let complete = mass_offset_deg(cs, K::Complete, 1).expect("complete runs");
-    assert!(pd.abs() >= 0.5, "PD's q2 offset over {MASS_WINDOW:?} s is only {pd:.3}°");
+    assert!(
+        pd.abs() >= 0.5,
+        "PD's q2 offset over {MASS_WINDOW:?} s is only {pd:.3}°"
+    );
     assert!(
         complete.abs() <= 0.1 * pd.abs(),
         "the complete scheme's q2 offset {complete:.3}° is not below a tenth of the PD's {pd:.3}°"
@@ -94,11 +137,29 @@ fn claim3_mass_force_pd_keeps_an_offset_the_complete_scheme_removes() {
 #[test]
 fn claim4_half_sinus_shifting_saturates_less_than_fast_and_slow_is_worst() {
     let s = ScenarioId::T1HalfSinus;
-    let sat = |k: K| study().run_kind(s, k).expect("run").result.metrics.saturation_s[0];
+    let sat = |k: K| {
+        study()
+            .run_kind(s, k)
+            .expect("run")
+            .result
+            .metrics
+            .saturation_s[0]
+    };
     let (c, f) = (sat(K::Complete), sat(K::Fast));
-    assert!(c < f, "pan saturation: shifting {c:.3} s is not below fast {f:.3} s");
+    assert!(
+        c < f,
+        "pan saturation: shifting {c:.3} s is not below fast {f:.3} s"
+    );
     for j in 0..2 {
-        let (c, f, sl) = (rmse(s, K::Complete, j), rmse(s, K::Fast, j), rmse(s, K::Slow, j));
-        assert!(sl > c && sl > f, "q{}: slow {sl:.3}° is not the largest (shifting {c:.3}°, fast {f:.3}°)", j + 1);
+        let (c, f, sl) = (
+            rmse(s, K::Complete, j),
+            rmse(s, K::Fast, j),
+            rmse(s, K::Slow, j),
+        );
+        assert!(
+            sl > c && sl > f,
+            "q{}: slow {sl:.3}° is not the largest (shifting {c:.3}°, fast {f:.3}°)",
+            j + 1
+        );
     }
 }

@@ -72,5 +72,5 @@ pub use problem::{
     Inspection, Problem, Sense, VarInfo, VarKind,
 };
 pub use region::Region;
-pub use solve::{KktSolver, Solution, SolveResult, SolveStats, SolverSettings};
+pub use solve::{Solution, SolveResult, SolveStats, SolverSettings};
 pub use verify::{ConstraintCheck, VerifyReport, VerifyTolerances};

@@ -22,19 +22,6 @@ use nalgebra::DMatrix;
 use std::fmt;
 use std::time::Instant;
 
-/// The sparse LDLᵀ factorisation of Clarabel's KKT systems.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum KktSolver {
-    /// Clarabel's choice: QDLDL for sparse factors, faer's supernodal
-    /// solver when the factor is dense enough (many flops per non-zero).
-    Auto,
-    /// QDLDL (simplicial).
-    Qdldl,
-    /// faer's supernodal LDLᵀ (dense BLAS-3 kernels on the dense blocks
-    /// that PSD cones put into the KKT matrix).
-    Faer,
-}
-
 /// Solver settings (a subset of Clarabel's, with `verbose = false`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolverSettings {
@@ -60,8 +47,8 @@ pub struct SolverSettings {
     pub presolve: bool,
     /// Clarabel's chordal decomposition of sparse PSD cones.
     pub chordal_decomposition: bool,
-    /// KKT factorisation.
-    pub kkt_solver: KktSolver,
+    /// Iterative refinement of the KKT solves.
+    pub iterative_refinement: bool,
     /// Print Clarabel's iteration log (to stdout; off by default — library
     /// users normally want silence).
     pub verbose: bool,
@@ -82,7 +69,7 @@ impl Default for SolverSettings {
             equilibrate: true,
             presolve: true,
             chordal_decomposition: true,
-            kkt_solver: KktSolver::Auto,
+            iterative_refinement: true,
             verbose: false,
         }
     }
@@ -321,14 +308,7 @@ impl Problem {
             .equilibrate_enable(settings.equilibrate)
             .presolve_enable(settings.presolve)
             .chordal_decomposition_enable(settings.chordal_decomposition)
-            .direct_solve_method(
-                match settings.kkt_solver {
-                    KktSolver::Auto => "auto",
-                    KktSolver::Qdldl => "qdldl",
-                    KktSolver::Faer => "faer",
-                }
-                .to_string(),
-            )
+            .iterative_refinement_enable(settings.iterative_refinement)
             .verbose(settings.verbose)
             .build()
             .map_err(|e| Error::Solver { message: e.to_string() })?;

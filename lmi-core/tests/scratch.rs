@@ -1,6 +1,6 @@
 //! scratch
 #![allow(missing_docs, clippy::print_stdout)]
-use lmi_core::{KktSolver, eye, sym_block, Category, Expr, Problem, Region, SolveResult, SolverSettings, VerifyTolerances, STAR};
+use lmi_core::{eye, sym_block, Category, Expr, Problem, Region, SolveResult, SolverSettings, VerifyTolerances, STAR};
 use nalgebra::DMatrix;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -31,15 +31,19 @@ fn polytope(seed: u64) -> (Vec<DMatrix<f64>>, Vec<DMatrix<f64>>) {
 
 struct Built {
     p: Problem,
+    y: Expr,
 }
 
 /// Eqs. (32a), (33) for all 16 vertex pairs (i₁, i₂), and (32b).
 fn build(a: &[DMatrix<f64>], b: &[DMatrix<f64>]) -> Built {
-    let q = DMatrix::from_diagonal(&nalgebra::dvector![0.99 / 9.0, 0.99 / 9.0, 0.01 / 1.31f64.powi(2), 0.01 / 1.05f64.powi(2)]);
+    let random = std::env::var("RANDOM").is_ok();
+    let q = if random { DMatrix::identity(4, 4) } else { DMatrix::from_diagonal(&nalgebra::dvector![0.99 / 9.0, 0.99 / 9.0, 0.01 / 1.31f64.powi(2), 0.01 / 1.05f64.powi(2)]) };
     let h = q.map(f64::sqrt);
-    let r_inv = DMatrix::from_diagonal(&nalgebra::dvector![36.0 / 0.9, 36.0 / 0.9]);
-    let disc = Region::Disc { center: 0.96, radius: 0.024 };
+    let r_inv = if random { DMatrix::identity(2, 2) } else { DMatrix::from_diagonal(&nalgebra::dvector![36.0 / 0.9, 36.0 / 0.9]) };
+    let (c, r) = if random { let c: f64 = std::env::var("C").map(|s| s.parse().unwrap()).unwrap_or(0.5); (c, std::env::var("R").map(|s| s.parse().unwrap()).unwrap_or(0.45)) } else { (0.96, 0.024) };
+    let disc = Region::Disc { center: c, radius: r };
     let mut p = Problem::new();
+    p.set_margin(std::env::var("MARGIN").map(|s| s.parse().unwrap()).unwrap_or(1e-8)).unwrap();
     let y = p.sym("Y", 4);
     let w: Vec<Expr> = (0..4).map(|i| p.full(&format!("W_{}", i + 1), 2, 4)).collect();
     let g = p.scalar("gamma_c");
@@ -66,24 +70,46 @@ fn build(a: &[DMatrix<f64>], b: &[DMatrix<f64>]) -> Built {
     )
     .expect("symmetric");
     p.minimize(&g).expect("1×1");
-    Built { p }
+    Built { p, y }
 }
 
 
+fn random_polytope(seed: u64) -> (Vec<DMatrix<f64>>, Vec<DMatrix<f64>>) {
+    let mut g = ChaCha8Rng::seed_from_u64(seed);
+    let rnd = |g: &mut ChaCha8Rng, r: usize, c: usize| DMatrix::from_fn(r, c, |_, _| g.random_range(-1.0..1.0));
+    let a0 = rnd(&mut g, 4, 4);
+    let ev = a0.complex_eigenvalues().iter().map(|c| c.norm()).fold(0.0, f64::max);
+    let rad: f64 = std::env::var("RAD").map(|s| s.parse().unwrap()).unwrap_or(1.05); let pa: f64 = std::env::var("PA").map(|s| s.parse().unwrap()).unwrap_or(0.05); let pb: f64 = std::env::var("PB").map(|s| s.parse().unwrap()).unwrap_or(0.1);
+    let a0 = a0 * (rad / ev);
+    let b0 = rnd(&mut g, 4, 2);
+    let mut a = Vec::new();
+    let mut b = Vec::new();
+    for _ in 0..4 {
+        a.push(&a0 + rnd(&mut g, 4, 4) * pa);
+        b.push(&b0 + rnd(&mut g, 4, 2) * pb);
+    }
+    (a, b)
+}
+
 #[test]
 fn scratch() {
-    let (a, b) = polytope(7);
-    for (chordal, kkt) in [(true, KktSolver::Faer), (false, KktSolver::Faer), (true, KktSolver::Qdldl)] {
+    let (a, b) = if std::env::var("RANDOM").is_ok() { random_polytope(7) } else { polytope(7) };
+    let cfg = std::env::var("CFG").unwrap_or_default();
+    let all = [(true, 0), (false, 0), (true, 0), (false, 0)];
+    let refine = std::env::var("NOREFINE").is_err();
+    let equil = std::env::var("NOEQUIL").is_err();
+    let sel: Vec<_> = match cfg.as_str() { "" => all.to_vec(), c => vec![all[c.parse::<usize>().unwrap()]; 5] };
+    for (chordal, kkt) in sel {
         let built = build(&a, &b);
-        let s = SolverSettings { chordal_decomposition: chordal, kkt_solver: kkt, verbose: std::env::var("VERBOSE").is_ok(), ..SolverSettings::default() };
+        let s = SolverSettings { chordal_decomposition: chordal, tol_feas: std::env::var("FEAS").map(|s| s.parse().unwrap()).unwrap_or(1e-8), tol_gap_abs: std::env::var("GAP").map(|s| s.parse().unwrap()).unwrap_or(1e-8), tol_gap_rel: std::env::var("GAP").map(|s| s.parse().unwrap()).unwrap_or(1e-8), iterative_refinement: refine, equilibrate: equil, verbose: std::env::var("VERBOSE").is_ok(), ..SolverSettings::default() };
         let res = built.p.solve(&s).unwrap();
         let st = res.stats();
-        println!("chordal {chordal} {kkt:?}: {res} model {:.3} ms setup {:.3} ms solve {:.3} ms", st.model_time*1e3, st.setup_time*1e3, st.solve_time*1e3);
+        println!("chordal {chordal} {kkt}: {res} model {:.3} ms setup {:.3} ms solve {:.3} ms", st.model_time*1e3, st.setup_time*1e3, st.solve_time*1e3);
         if let SolveResult::Solved(sol) = &res {
             let rep = built.p.verify(sol, &VerifyTolerances::default()).unwrap();
             for c in rep.failures() { println!("  FAIL {} value {:e} margin {:e} required {:e}", c.label, c.value, c.margin, c.required); }
             println!("  worst {:?}", rep.worst_lmi().map(|c| (c.label.clone(), c.margin)));
-            println!("  gamma {}", sol.objective());
+            println!("  gamma {} Y eig {:?} |x|max {:e}", sol.objective(), sol.value(&built.y).unwrap().symmetric_eigenvalues(), sol.x().iter().fold(0.0f64, |m, v| m.max(v.abs())));
         }
     }
 }

@@ -5,6 +5,7 @@ use lpv_control::sim::{joint_box, simulate, ControllerKind, Setup, SimOptions};
 use lpv_model::{Design, LpvModel};
 
 fn main() {
+    if std::env::var("TIMING").is_ok() { timing(); return; }
     let args: Vec<String> = std::env::args().collect();
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
     let design = Design::from_file(format!("{root}/designs/tiago_head.toml")).unwrap();
@@ -16,7 +17,12 @@ fn main() {
         let out = lpv_control::synth::synthesize(&design, &lpv, prov, &Default::default()).unwrap();
         out.gains
     } else {
-        reference_gains(&design, &lpv, &ReferenceOptions::default()).unwrap()
+        {
+        let mut o = ReferenceOptions::default();
+        if let Ok(v) = std::env::var("DEC") { o.decoupling = v.parse().unwrap(); }
+        if let Ok(v) = std::env::var("SLOW") { o.slow_factor = v.parse().unwrap(); }
+        reference_gains(&design, &lpv, &o).unwrap()
+    }
     };
     println!("gains in {:?}", t0.elapsed());
     for (v, n) in gains.observer.n.iter().enumerate() {
@@ -41,4 +47,45 @@ fn main() {
             Err(e) => println!("{:9}: error {e}", kind.name()),
         }
     }
+}
+
+#[allow(dead_code)]
+pub fn timing() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let design = Design::from_file(format!("{root}/designs/tiago_head.toml")).unwrap();
+    let m = &design.robot.model;
+    let mut d = robot_urdf::Data::new(m);
+    let n = 200_000;
+    let t0 = std::time::Instant::now();
+    let mut s = 0.0;
+    for k in 0..n {
+        let q = [0.1 + k as f64 * 1e-7, 0.2];
+        let a = robot_urdf::forward_dynamics(m, &mut d, &q, &[0.1, 0.2], &[0.3, 0.1], None).unwrap();
+        s += a[0];
+    }
+    println!("forward_dynamics {:?}/call {s}", t0.elapsed() / n);
+    let t0 = std::time::Instant::now();
+    for k in 0..n {
+        let q = [0.1 + k as f64 * 1e-7, 0.2];
+        let a = robot_urdf::external_force_torques(m, &mut d, &q, 2, &nalgebra::Vector3::new(0.047, 0.055, 0.0), &nalgebra::Vector3::new(0.0, 0.0, -9.81)).unwrap();
+        s += a[0];
+    }
+    println!("external {:?}/call {s}", t0.elapsed() / n);
+    let t0 = std::time::Instant::now();
+    for k in 0..n {
+        let q = [0.1 + k as f64 * 1e-7, 0.2];
+        let a = robot_urdf::gravity(m, &mut d, &q).unwrap();
+        s += a[0];
+    }
+    println!("gravity {:?}/call {s}", t0.elapsed() / n);
+    let lpv = LpvModel::from_design(&design).unwrap();
+    let mut sch = lpv.scheduler();
+    let mut phi = [0.0; 2];
+    let t0 = std::time::Instant::now();
+    for k in 0..n {
+        let q = [0.1 + k as f64 * 1e-7, 0.2];
+        sch.scheduling(&q, &[0.1, 0.2], &mut phi).unwrap();
+        s += phi[0];
+    }
+    println!("scheduling {:?}/call {s}", t0.elapsed() / n);
 }

@@ -17,6 +17,9 @@
 
 use crate::error::Result;
 
+/// A vector function evaluated at a point of the box: `f(point, out)`.
+pub type EvalFn<'a> = dyn FnMut(&[f64], &mut [f64]) -> Result<()> + 'a;
+
 /// One extreme: its value and the point of the box where it is attained.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Extreme {
@@ -58,7 +61,11 @@ pub fn dense_samples(lo: &[f64], hi: &[f64], budget: usize) -> (Vec<Vec<f64>>, O
     }
     let k = (budget as f64).powf(1.0 / dv as f64).floor() as usize;
     // Guard against floating error in the root (e.g. 8000^(1/3) = 19.99…).
-    let k = if (k + 1).checked_pow(dv as u32).is_some_and(|p| p <= budget) { k + 1 } else { k };
+    let k = if (k + 1).checked_pow(dv as u32).is_some_and(|p| p <= budget) {
+        k + 1
+    } else {
+        k
+    };
     if k >= 3 {
         let total = k.pow(dv as u32);
         let mut out = Vec::with_capacity(total);
@@ -136,7 +143,7 @@ fn probe(
     lo: &[f64],
     hi: &[f64],
     n_out: usize,
-    f: &mut dyn FnMut(&[f64], &mut [f64]) -> Result<()>,
+    f: &mut EvalFn<'_>,
 ) -> Result<(Vec<Vec<Dependence>>, usize)> {
     let d = lo.len();
     let n_probe = 24;
@@ -146,8 +153,9 @@ fn probe(
     let fracs = [0.0, 1.0, 0.5, 0.25, 0.8];
     let mut vals = vec![vec![0.0; n_out]; fracs.len()];
     for p in 0..n_probe {
-        let base: Vec<f64> =
-            (0..d).map(|i| lo[i] + radical_inverse(p + 7, primes[i]) * (hi[i] - lo[i])).collect();
+        let base: Vec<f64> = (0..d)
+            .map(|i| lo[i] + radical_inverse(p + 7, primes[i]) * (hi[i] - lo[i]))
+            .collect();
         for k in 0..d {
             if hi[k] <= lo[k] {
                 continue;
@@ -214,7 +222,7 @@ pub fn bound_functions(
     n_out: usize,
     budget: usize,
     starts: usize,
-    f: &mut dyn FnMut(&[f64], &mut [f64]) -> Result<()>,
+    f: &mut EvalFn<'_>,
 ) -> Result<(Vec<FunctionRange>, BoundStats)> {
     let d = lo.len();
     let (dep, probe_evals) = probe(lo, hi, n_out, f)?;
@@ -226,8 +234,16 @@ pub fn bound_functions(
             None => groups.push((sig.clone(), vec![m])),
         }
     }
-    let nan = || Extreme { value: f64::NAN, point: vec![f64::NAN; d] };
-    let mut out: Vec<FunctionRange> = (0..n_out).map(|_| FunctionRange { min: nan(), max: nan() }).collect();
+    let nan = || Extreme {
+        value: f64::NAN,
+        point: vec![f64::NAN; d],
+    };
+    let mut out: Vec<FunctionRange> = (0..n_out)
+        .map(|_| FunctionRange {
+            min: nan(),
+            max: nan(),
+        })
+        .collect();
     let mut total_samples = 0usize;
     let mut grid_points = None;
     let mut refine_evals = probe_evals;
@@ -236,14 +252,24 @@ pub fn bound_functions(
         let affine: Vec<usize> = (0..d).filter(|&k| sig[k] == Dependence::Affine).collect();
         let enumerate_affine = affine.len() < 30 && (1usize << affine.len()) <= (budget / 4).max(1);
         let general: Vec<usize> = (0..d)
-            .filter(|&k| sig[k] == Dependence::General || (sig[k] == Dependence::Affine && !enumerate_affine))
+            .filter(|&k| {
+                sig[k] == Dependence::General || (sig[k] == Dependence::Affine && !enumerate_affine)
+            })
             .collect();
-        let discrete: Vec<usize> = if enumerate_affine { affine.clone() } else { vec![] };
+        let discrete: Vec<usize> = if enumerate_affine {
+            affine.clone()
+        } else {
+            vec![]
+        };
         let n_corner = 1usize << discrete.len();
         // Dense samples over the general coordinates (others at their midpoint).
         let mid: Vec<f64> = (0..d).map(|i| 0.5 * (lo[i] + hi[i])).collect();
-        let glo: Vec<f64> = (0..d).map(|i| if general.contains(&i) { lo[i] } else { mid[i] }).collect();
-        let ghi: Vec<f64> = (0..d).map(|i| if general.contains(&i) { hi[i] } else { mid[i] }).collect();
+        let glo: Vec<f64> = (0..d)
+            .map(|i| if general.contains(&i) { lo[i] } else { mid[i] })
+            .collect();
+        let ghi: Vec<f64> = (0..d)
+            .map(|i| if general.contains(&i) { hi[i] } else { mid[i] })
+            .collect();
         let (base, grid) = dense_samples(&glo, &ghi, (budget / n_corner).max(1));
         grid_points = grid_points.max(grid);
         let mut samples = Vec::with_capacity(base.len() * n_corner);
@@ -269,7 +295,13 @@ pub fn bound_functions(
         for &m in members {
             let mut ext = [None::<Extreme>, None::<Extreme>];
             for (dir, sign) in [(0usize, 1.0f64), (1, -1.0)] {
-                let obj_of = |v: &[f64]| if v[m].is_nan() { f64::INFINITY } else { sign * v[m] };
+                let obj_of = |v: &[f64]| {
+                    if v[m].is_nan() {
+                        f64::INFINITY
+                    } else {
+                        sign * v[m]
+                    }
+                };
                 let mut order: Vec<usize> = (0..samples.len()).collect();
                 order.sort_by(|&a, &b| obj_of(&values[a]).total_cmp(&obj_of(&values[b])));
                 let mut chosen: Vec<usize> = Vec::new();
@@ -279,9 +311,9 @@ pub fn bound_functions(
                     }
                     let far = chosen.iter().all(|&c| {
                         discrete.iter().any(|&k| samples[i][k] != samples[c][k])
-                            || general
-                                .iter()
-                                .any(|&k| (samples[i][k] - samples[c][k]).abs() / width[k] > 0.5 * spacing)
+                            || general.iter().any(|&k| {
+                                (samples[i][k] - samples[c][k]).abs() / width[k] > 0.5 * spacing
+                            })
                     });
                     if far {
                         chosen.push(i);
@@ -349,13 +381,26 @@ pub fn bound_functions(
                         best = Some((fx, x));
                     }
                 }
-                ext[dir] = best.map(|(v, p)| Extreme { value: sign * v, point: p });
+                ext[dir] = best.map(|(v, p)| Extreme {
+                    value: sign * v,
+                    point: p,
+                });
             }
             let [mn, mx] = ext;
-            out[m] = FunctionRange { min: mn.unwrap_or_else(nan), max: mx.unwrap_or_else(nan) };
+            out[m] = FunctionRange {
+                min: mn.unwrap_or_else(nan),
+                max: mx.unwrap_or_else(nan),
+            };
         }
     }
-    Ok((out, BoundStats { samples: total_samples, grid_points, refine_evals }))
+    Ok((
+        out,
+        BoundStats {
+            samples: total_samples,
+            grid_points,
+            refine_evals,
+        },
+    ))
 }
 
 #[cfg(test)]

@@ -111,7 +111,9 @@ impl<'de> Deserialize<'de> for PerJoint {
         impl<'de> Visitor<'de> for V {
             type Value = PerJoint;
             fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("a quantity (number or string with unit) or an array with one per joint")
+                f.write_str(
+                    "a quantity (number or string with unit) or an array with one per joint",
+                )
             }
             fn visit_i64<E: de::Error>(self, v: i64) -> std::result::Result<PerJoint, E> {
                 Ok(PerJoint::One(RawQty::Num(v as f64)))
@@ -125,7 +127,10 @@ impl<'de> Deserialize<'de> for PerJoint {
             fn visit_str<E: de::Error>(self, v: &str) -> std::result::Result<PerJoint, E> {
                 Ok(PerJoint::One(RawQty::Str(v.to_string())))
             }
-            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<PerJoint, A::Error> {
+            fn visit_seq<A: SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> std::result::Result<PerJoint, A::Error> {
                 let mut v = Vec::new();
                 while let Some(x) = seq.next_element::<RawQty>()? {
                     v.push(x);
@@ -550,11 +555,19 @@ pub struct ControllerSection {
 impl ControllerSection {
     /// Diagonal of Q_c = Δ_Qc · diag(1/D̄²) (Eq. 26, Table 4).
     pub fn q_c(&self) -> Vec<f64> {
-        self.delta_q.iter().zip(&self.d_q).map(|(d, m)| d / (m * m)).collect()
+        self.delta_q
+            .iter()
+            .zip(&self.d_q)
+            .map(|(d, m)| d / (m * m))
+            .collect()
     }
     /// Diagonal of R_c = Δ_Rc · diag(1/D̄²) (Eq. 26, Table 4).
     pub fn r_c(&self) -> Vec<f64> {
-        self.delta_r.iter().zip(&self.d_r).map(|(d, m)| d / (m * m)).collect()
+        self.delta_r
+            .iter()
+            .zip(&self.d_r)
+            .map(|(d, m)| d / (m * m))
+            .collect()
     }
 }
 
@@ -631,7 +644,11 @@ impl SpanIndex {
             entries: &mut Vec<(String, Range<usize>, Range<usize>)>,
         ) {
             for (k, v) in t.iter() {
-                let p = if path.is_empty() { k.get_ref().to_string() } else { format!("{path}.{}", k.get_ref()) };
+                let p = if path.is_empty() {
+                    k.get_ref().to_string()
+                } else {
+                    format!("{path}.{}", k.get_ref())
+                };
                 entries.push((p.clone(), k.span(), v.span()));
                 walk_value(&p, v, entries);
             }
@@ -642,7 +659,8 @@ impl SpanIndex {
 
     /// The deepest key path whose key or value span contains `span`.
     fn path_at(&self, span: &Range<usize>) -> Option<&str> {
-        let within = |r: &Range<usize>| r.start <= span.start && span.end <= r.end && r.start < r.end;
+        let within =
+            |r: &Range<usize>| r.start <= span.start && span.end <= r.end && r.start < r.end;
         self.entries
             .iter()
             .filter(|(_, k, v)| within(k) || within(v))
@@ -652,7 +670,10 @@ impl SpanIndex {
 
     /// Byte offset of a key path's key (or value for array elements).
     fn offset_of(&self, path: &str) -> Option<usize> {
-        self.entries.iter().find(|(p, _, _)| p == path).map(|(_, k, _)| k.start)
+        self.entries
+            .iter()
+            .find(|(p, _, _)| p == path)
+            .map(|(_, k, _)| k.start)
     }
 }
 
@@ -686,7 +707,12 @@ impl Ctx<'_> {
                 }
             }
         });
-        Error::Key { file: self.file.to_path_buf(), key, line, message: message.into() }
+        Error::Key {
+            file: self.file.to_path_buf(),
+            key,
+            line,
+            message: message.into(),
+        }
     }
 
     fn expr_err(&self, key: &str, expr: &str, e: ExprError) -> Error {
@@ -709,12 +735,25 @@ impl Ctx<'_> {
 
     fn qty_list(&self, raw: &[RawQty], key: &str, dims: &[Dimension]) -> Result<Vec<f64>> {
         if raw.len() != dims.len() {
-            return Err(self.err(key, format!("has {} entries, expected {}", raw.len(), dims.len())));
+            return Err(self.err(
+                key,
+                format!("has {} entries, expected {}", raw.len(), dims.len()),
+            ));
         }
-        raw.iter().zip(dims).enumerate().map(|(i, (r, d))| self.qty(r, &format!("{key}[{i}]"), *d)).collect()
+        raw.iter()
+            .zip(dims)
+            .enumerate()
+            .map(|(i, (r, d))| self.qty(r, &format!("{key}[{i}]"), *d))
+            .collect()
     }
 
-    fn per_joint(&self, raw: &PerJoint, key: &str, dim: Dimension, joints: &[String]) -> Result<Vec<f64>> {
+    fn per_joint(
+        &self,
+        raw: &PerJoint,
+        key: &str,
+        dim: Dimension,
+        joints: &[String],
+    ) -> Result<Vec<f64>> {
         let n = joints.len();
         match raw {
             PerJoint::One(q) => Ok(vec![self.qty(q, key, dim)?; n]),
@@ -729,14 +768,20 @@ impl Ctx<'_> {
                         ),
                     ));
                 }
-                v.iter().enumerate().map(|(i, q)| self.qty(q, &format!("{key}[{i}]"), dim)).collect()
+                v.iter()
+                    .enumerate()
+                    .map(|(i, q)| self.qty(q, &format!("{key}[{i}]"), dim))
+                    .collect()
             }
         }
     }
 
     fn numbers(&self, v: &[f64], key: &str, len: usize, what: &str) -> Result<Vec<f64>> {
         if v.len() != len {
-            return Err(self.err(key, format!("has {} entries, expected {len} ({what})", v.len())));
+            return Err(self.err(
+                key,
+                format!("has {} entries, expected {len} ({what})", v.len()),
+            ));
         }
         for (i, x) in v.iter().enumerate() {
             if !x.is_finite() {
@@ -748,7 +793,7 @@ impl Ctx<'_> {
 
     fn positive(&self, v: &[f64], key: &str) -> Result<()> {
         for (i, x) in v.iter().enumerate() {
-            if !(*x > 0.0) {
+            if x.is_nan() || *x <= 0.0 {
                 return Err(self.err(format!("{key}[{i}]"), format!("must be positive, got {x}")));
             }
         }
@@ -757,8 +802,11 @@ impl Ctx<'_> {
 
     fn nonneg(&self, v: &[f64], key: &str) -> Result<()> {
         for (i, x) in v.iter().enumerate() {
-            if !(*x >= 0.0) {
-                return Err(self.err(format!("{key}[{i}]"), format!("must be non-negative, got {x}")));
+            if x.is_nan() || *x < 0.0 {
+                return Err(self.err(
+                    format!("{key}[{i}]"),
+                    format!("must be non-negative, got {x}"),
+                ));
             }
         }
         Ok(())
@@ -767,7 +815,13 @@ impl Ctx<'_> {
     fn settling(&self, raw: &[RawQty], key: &str) -> Result<[f64; 2]> {
         let v = self.qty_list(raw, key, &[Dimension::Time, Dimension::Time])?;
         if !(v[0] > 0.0 && v[0] <= v[1]) {
-            return Err(self.err(key, format!("must be [fastest, slowest] with 0 < fastest <= slowest, got [{}, {}] s", v[0], v[1])));
+            return Err(self.err(
+                key,
+                format!(
+                    "must be [fastest, slowest] with 0 < fastest <= slowest, got [{}, {}] s",
+                    v[0], v[1]
+                ),
+            ));
         }
         Ok([v[0], v[1]])
     }
@@ -778,13 +832,22 @@ fn serde_error(ctx: &Ctx<'_>, e: toml::de::Error) -> Error {
     let span = e.span().unwrap_or(0..0);
     let Some(index) = ctx.index.as_ref() else {
         let (line, column) = line_col(ctx.text, span.start);
-        return Error::Syntax { file: ctx.file.to_path_buf(), line, column, message: msg };
+        return Error::Syntax {
+            file: ctx.file.to_path_buf(),
+            line,
+            column,
+            message: msg,
+        };
     };
     let mut path = index.path_at(&span).unwrap_or("").to_string();
     let mut message = msg.clone();
     if let Some(rest) = msg.strip_prefix("missing field `") {
         if let Some(field) = rest.split('`').next() {
-            path = if path.is_empty() { field.to_string() } else { format!("{path}.{field}") };
+            path = if path.is_empty() {
+                field.to_string()
+            } else {
+                format!("{path}.{field}")
+            };
             message = "missing key (required)".to_string();
         }
     }
@@ -792,21 +855,36 @@ fn serde_error(ctx: &Ctx<'_>, e: toml::de::Error) -> Error {
         path = "(top level)".to_string();
     }
     let line = Some(line_col(ctx.text, span.start).0).filter(|_| span.end > 0);
-    Error::Key { file: ctx.file.to_path_buf(), key: path, line, message }
+    Error::Key {
+        file: ctx.file.to_path_buf(),
+        key: path,
+        line,
+        message,
+    }
 }
 
 fn parse_state_ref(s: &str, n: usize) -> Option<StateRef> {
-    let (vel, idx) = if let Some(r) = s.strip_prefix("qd") { (true, r) } else { (false, s.strip_prefix('q')?) };
+    let (vel, idx) = if let Some(r) = s.strip_prefix("qd") {
+        (true, r)
+    } else {
+        (false, s.strip_prefix('q')?)
+    };
     let i: usize = idx.parse().ok()?;
     if i == 0 || i > n {
         return None;
     }
-    Some(if vel { StateRef::Velocity(i - 1) } else { StateRef::Position(i - 1) })
+    Some(if vel {
+        StateRef::Velocity(i - 1)
+    } else {
+        StateRef::Position(i - 1)
+    })
 }
 
 fn is_identifier(s: &str) -> bool {
     let mut c = s.chars();
-    c.next().is_some_and(|f| f.is_ascii_alphabetic() || f == '_') && c.all(|x| x.is_ascii_alphanumeric() || x == '_')
+    c.next()
+        .is_some_and(|f| f.is_ascii_alphabetic() || f == '_')
+        && c.all(|x| x.is_ascii_alphanumeric() || x == '_')
 }
 
 impl Design {
@@ -814,7 +892,10 @@ impl Design {
     /// (resolved against the design file's directory).
     pub fn from_file(path: impl AsRef<Path>) -> Result<Design> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { file: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            file: path.to_path_buf(),
+            source,
+        })?;
         Self::from_toml_str(&text, path)
     }
 
@@ -824,9 +905,18 @@ impl Design {
         let syntax = toml::de::DeTable::parse(text);
         if let Err(e) = &syntax {
             let (line, column) = line_col(text, e.span().map_or(0, |s| s.start));
-            return Err(Error::Syntax { file: file.to_path_buf(), line, column, message: e.message().to_string() });
+            return Err(Error::Syntax {
+                file: file.to_path_buf(),
+                line,
+                column,
+                message: e.message().to_string(),
+            });
         }
-        let ctx = Ctx { file, text, index: SpanIndex::build(text) };
+        let ctx = Ctx {
+            file,
+            text,
+            index: SpanIndex::build(text),
+        };
         let raw: RawDesign = toml::from_str(text).map_err(|e| serde_error(&ctx, e))?;
 
         // [robot]
@@ -840,8 +930,12 @@ impl Design {
                 [v[0], v[1], v[2]]
             }
         };
-        let mut model = robot_urdf::Model::from_urdf_file(&urdf, rr.base.as_deref(), rr.tip.as_deref())
-            .map_err(|source| Error::Robot { file: file.to_path_buf(), source })?;
+        let mut model =
+            robot_urdf::Model::from_urdf_file(&urdf, rr.base.as_deref(), rr.tip.as_deref())
+                .map_err(|source| Error::Robot {
+                    file: file.to_path_buf(),
+                    source,
+                })?;
         model.set_gravity(nalgebra::Vector3::new(gravity[0], gravity[1], gravity[2]));
         let joints: Vec<String> = model.joint_names().to_vec();
         let n = joints.len();
@@ -853,10 +947,13 @@ impl Design {
         // [model]
         let rm = &raw.model;
         let ts = ctx.qty(&rm.ts, "model.ts", Dimension::Time)?;
-        if !(ts > 0.0) {
+        if ts.is_nan() || ts <= 0.0 {
             return Err(ctx.err("model.ts", format!("must be positive, got {ts} s")));
         }
-        let from_urdf = |key: &str, what: &str, f: &dyn Fn(&robot_urdf::JointLimits) -> f64| -> Result<Vec<f64>> {
+        let from_urdf = |key: &str,
+                         what: &str,
+                         f: &dyn Fn(&robot_urdf::JointLimits) -> f64|
+         -> Result<Vec<f64>> {
             limits
                 .iter()
                 .zip(&joints)
@@ -897,13 +994,19 @@ impl Design {
             if q_min[i] > q_max[i] {
                 return Err(ctx.err(
                     format!("model.q_min[{i}]"),
-                    format!("lower bound {} rad is above the upper bound {} rad (joint `{}`)", q_min[i], q_max[i], joints[i]),
+                    format!(
+                        "lower bound {} rad is above the upper bound {} rad (joint `{}`)",
+                        q_min[i], q_max[i], joints[i]
+                    ),
                 ));
             }
             if qd_min[i] > qd_max[i] {
                 return Err(ctx.err(
                     format!("model.qd_min[{i}]"),
-                    format!("lower bound {} rad/s is above the upper bound {} rad/s (joint `{}`)", qd_min[i], qd_max[i], joints[i]),
+                    format!(
+                        "lower bound {} rad/s is above the upper bound {} rad/s (joint `{}`)",
+                        qd_min[i], qd_max[i], joints[i]
+                    ),
                 ));
             }
         }
@@ -916,14 +1019,26 @@ impl Design {
                 .enumerate()
                 .map(|(i, s)| {
                     parse_state_ref(s, n).ok_or_else(|| {
-                        ctx.err(format!("{key}[{i}]"), format!("`{s}` is not a state; use qd1..qd{n} or q1..q{n}"))
+                        ctx.err(
+                            format!("{key}[{i}]"),
+                            format!("`{s}` is not a state; use qd1..qd{n} or q1..q{n}"),
+                        )
                     })
                 })
                 .collect()
         };
         let measured = refs(&rm.measured, "model.measured")?;
         let regulated = refs(&rm.regulated, "model.regulated")?;
-        let model_section = ModelSection { ts, q_min, q_max, qd_min, qd_max, tau_max, measured, regulated };
+        let model_section = ModelSection {
+            ts,
+            q_min,
+            q_max,
+            qd_min,
+            qd_max,
+            tau_max,
+            measured,
+            regulated,
+        };
 
         // [scheduling]
         let scheduling = Self::scheduling(&ctx, &raw.scheduling, n)?;
@@ -957,7 +1072,12 @@ impl Design {
                 v
             }
             (None, Some(pv), Some(pp)) => {
-                let v = ctx.per_joint(pv, "observer.process_noise_qd", Dimension::AngularVelocity, &joints)?;
+                let v = ctx.per_joint(
+                    pv,
+                    "observer.process_noise_qd",
+                    Dimension::AngularVelocity,
+                    &joints,
+                )?;
                 let p = ctx.per_joint(pp, "observer.process_noise_q", Dimension::Angle, &joints)?;
                 ctx.positive(&v, "observer.process_noise_qd")?;
                 ctx.positive(&p, "observer.process_noise_q")?;
@@ -969,14 +1089,30 @@ impl Design {
                     "give either `q_o` or both `process_noise_qd` and `process_noise_q`, not both",
                 ))
             }
-            (None, None, _) => return Err(ctx.err("observer.process_noise_qd", "missing key (required unless `q_o` is given)")),
-            (None, _, None) => return Err(ctx.err("observer.process_noise_q", "missing key (required unless `q_o` is given)")),
+            (None, None, _) => {
+                return Err(ctx.err(
+                    "observer.process_noise_qd",
+                    "missing key (required unless `q_o` is given)",
+                ))
+            }
+            (None, _, None) => {
+                return Err(ctx.err(
+                    "observer.process_noise_q",
+                    "missing key (required unless `q_o` is given)",
+                ))
+            }
         };
         if ro.polya_r < 2 {
-            return Err(ctx.err("observer.polya_r", format!("Polya degree must be at least 2, got {}", ro.polya_r)));
+            return Err(ctx.err(
+                "observer.polya_r",
+                format!("Polya degree must be at least 2, got {}", ro.polya_r),
+            ));
         }
         if !(ro.speed_factor > 0.0 && ro.speed_factor.is_finite()) {
-            return Err(ctx.err("observer.speed_factor", format!("must be positive, got {}", ro.speed_factor)));
+            return Err(ctx.err(
+                "observer.speed_factor",
+                format!("must be positive, got {}", ro.speed_factor),
+            ));
         }
         let region = match &ro.region {
             None => None,
@@ -987,7 +1123,10 @@ impl Design {
                         format!("disc centre {} radius {} must have a positive radius and lie inside the unit circle", r.center, r.radius),
                     ));
                 }
-                Some(DiscRegion { center: r.center, radius: r.radius })
+                Some(DiscRegion {
+                    center: r.center,
+                    radius: r.radius,
+                })
             }
         };
         let observer = ObserverSection {
@@ -1006,12 +1145,24 @@ impl Design {
 
         // [controller]
         let rc = &raw.controller;
-        let delta_q = ctx.numbers(&rc.delta_q, "controller.delta_q", 2 * n, "one weight per state [qd; q]")?;
+        let delta_q = ctx.numbers(
+            &rc.delta_q,
+            "controller.delta_q",
+            2 * n,
+            "one weight per state [qd; q]",
+        )?;
         ctx.nonneg(&delta_q, "controller.delta_q")?;
         let d_q = match &rc.d_q {
             Some(v) => {
-                let dims: Vec<Dimension> =
-                    (0..2 * n).map(|i| if i < n { Dimension::AngularVelocity } else { Dimension::Angle }).collect();
+                let dims: Vec<Dimension> = (0..2 * n)
+                    .map(|i| {
+                        if i < n {
+                            Dimension::AngularVelocity
+                        } else {
+                            Dimension::Angle
+                        }
+                    })
+                    .collect();
                 ctx.qty_list(v, "controller.d_q", &dims)?
             }
             None => {
@@ -1033,13 +1184,19 @@ impl Design {
         let settling_time = ctx.settling(&rc.settling_time, "controller.settling_time")?;
         let kappa = ctx.qty(&rc.kappa, "controller.kappa", Dimension::Dimensionless)?;
         if !(kappa > 0.0 && kappa < 1.0) {
-            return Err(ctx.err("controller.kappa", format!("settling band must be in (0, 1) (e.g. \"2 %\"), got {kappa}")));
+            return Err(ctx.err(
+                "controller.kappa",
+                format!("settling band must be in (0, 1) (e.g. \"2 %\"), got {kappa}"),
+            ));
         }
         if !rc.overlap_p.is_finite() {
             return Err(ctx.err("controller.overlap_p", "must be a finite number"));
         }
         if rc.polya_r < 2 {
-            return Err(ctx.err("controller.polya_r", format!("Polya degree must be at least 2, got {}", rc.polya_r)));
+            return Err(ctx.err(
+                "controller.polya_r",
+                format!("Polya degree must be at least 2, got {}", rc.polya_r),
+            ));
         }
         let mut statics = BTreeMap::new();
         for (name, s) in &rc.statics {
@@ -1047,9 +1204,18 @@ impl Design {
             let st = ctx.settling(&s.settling_time, &format!("{key}.settling_time"))?;
             let r = s.polya_r.unwrap_or(rc.polya_r);
             if r < 2 {
-                return Err(ctx.err(format!("{key}.polya_r"), format!("Polya degree must be at least 2, got {r}")));
+                return Err(ctx.err(
+                    format!("{key}.polya_r"),
+                    format!("Polya degree must be at least 2, got {r}"),
+                ));
             }
-            statics.insert(name.clone(), StaticController { settling_time: st, polya_r: r });
+            statics.insert(
+                name.clone(),
+                StaticController {
+                    settling_time: st,
+                    polya_r: r,
+                },
+            );
         }
         let controller = ControllerSection {
             delta_q,
@@ -1068,33 +1234,69 @@ impl Design {
         let mut baselines = BaselinesSection::default();
         if let Some(rb) = &raw.baselines {
             if let Some(pd) = &rb.pd {
-                let p = ctx.numbers(&pd.p_register, "baselines.pd.p_register", n, "one register value per joint")?;
-                let d = ctx.numbers(&pd.d_register, "baselines.pd.d_register", n, "one register value per joint")?;
+                let p = ctx.numbers(
+                    &pd.p_register,
+                    "baselines.pd.p_register",
+                    n,
+                    "one register value per joint",
+                )?;
+                let d = ctx.numbers(
+                    &pd.d_register,
+                    "baselines.pd.d_register",
+                    n,
+                    "one register value per joint",
+                )?;
                 ctx.nonneg(&p, "baselines.pd.p_register")?;
                 ctx.nonneg(&d, "baselines.pd.d_register")?;
-                let p_scale = pd.p_scale.as_ref().map(|q| ctx.qty(q, "baselines.pd.p_scale", Dimension::Stiffness)).transpose()?;
-                let d_scale = pd.d_scale.as_ref().map(|q| ctx.qty(q, "baselines.pd.d_scale", Dimension::Damping)).transpose()?;
-                baselines.pd = Some(PdBaseline { p_register: p, d_register: d, p_scale, d_scale });
+                let p_scale = pd
+                    .p_scale
+                    .as_ref()
+                    .map(|q| ctx.qty(q, "baselines.pd.p_scale", Dimension::Stiffness))
+                    .transpose()?;
+                let d_scale = pd
+                    .d_scale
+                    .as_ref()
+                    .map(|q| ctx.qty(q, "baselines.pd.d_scale", Dimension::Damping))
+                    .transpose()?;
+                baselines.pd = Some(PdBaseline {
+                    p_register: p,
+                    d_register: d,
+                    p_scale,
+                    d_scale,
+                });
             }
             if let Some(ekf) = &rb.ekf {
-                let pj = |r: &Option<PerJoint>, key: &str, dim: Dimension| -> Result<Option<Vec<f64>>> {
-                    r.as_ref()
-                        .map(|r| {
-                            let v = ctx.per_joint(r, key, dim, &joints)?;
-                            ctx.nonneg(&v, key)?;
-                            Ok(v)
-                        })
-                        .transpose()
-                };
+                let pj =
+                    |r: &Option<PerJoint>, key: &str, dim: Dimension| -> Result<Option<Vec<f64>>> {
+                        r.as_ref()
+                            .map(|r| {
+                                let v = ctx.per_joint(r, key, dim, &joints)?;
+                                ctx.nonneg(&v, key)?;
+                                Ok(v)
+                            })
+                            .transpose()
+                    };
                 baselines.ekf = Some(EkfBaseline {
-                    disturbance_noise: pj(&ekf.disturbance_noise, "baselines.ekf.disturbance_noise", Dimension::Torque)?,
+                    disturbance_noise: pj(
+                        &ekf.disturbance_noise,
+                        "baselines.ekf.disturbance_noise",
+                        Dimension::Torque,
+                    )?,
                     initial_disturbance_std: pj(
                         &ekf.initial_disturbance_std,
                         "baselines.ekf.initial_disturbance_std",
                         Dimension::Torque,
                     )?,
-                    process_noise_qd: pj(&ekf.process_noise_qd, "baselines.ekf.process_noise_qd", Dimension::AngularVelocity)?,
-                    process_noise_q: pj(&ekf.process_noise_q, "baselines.ekf.process_noise_q", Dimension::Angle)?,
+                    process_noise_qd: pj(
+                        &ekf.process_noise_qd,
+                        "baselines.ekf.process_noise_qd",
+                        Dimension::AngularVelocity,
+                    )?,
+                    process_noise_q: pj(
+                        &ekf.process_noise_q,
+                        "baselines.ekf.process_noise_q",
+                        Dimension::Angle,
+                    )?,
                 });
             }
         }
@@ -1122,18 +1324,33 @@ impl Design {
         let layout = VarLayout::new(n);
         let constant_tol = rs.constant_tol.unwrap_or(1e-9);
         if !(constant_tol > 0.0 && constant_tol < 1.0) {
-            return Err(ctx.err("scheduling.constant_tol", format!("must be in (0, 1), got {constant_tol}")));
+            return Err(ctx.err(
+                "scheduling.constant_tol",
+                format!("must be in (0, 1), got {constant_tol}"),
+            ));
         }
-        let (bound_samples, bound_starts) =
-            rs.bounds.as_ref().map_or((None, None), |b| (b.samples, b.starts));
+        let (bound_samples, bound_starts) = rs
+            .bounds
+            .as_ref()
+            .map_or((None, None), |b| (b.samples, b.starts));
         let bound_samples = bound_samples.unwrap_or(20_000);
         if bound_samples < 2 {
-            return Err(ctx.err("scheduling.bounds.samples", format!("must be at least 2, got {bound_samples}")));
+            return Err(ctx.err(
+                "scheduling.bounds.samples",
+                format!("must be at least 2, got {bound_samples}"),
+            ));
         }
-        let (ex_samples, ex_seed) = rs.exactness.as_ref().map_or((None, None), |e| (e.samples, e.seed));
+        let (ex_samples, ex_seed) = rs
+            .exactness
+            .as_ref()
+            .map_or((None, None), |e| (e.samples, e.seed));
         let mode = match rs.mode {
             RawMode::Auto => {
-                for (k, present) in [("param", !rs.param.is_empty()), ("a", rs.a.is_some()), ("b", rs.b.is_some())] {
+                for (k, present) in [
+                    ("param", !rs.param.is_empty()),
+                    ("a", rs.a.is_some()),
+                    ("b", rs.b.is_some()),
+                ] {
                     if present {
                         return Err(ctx.err(
                             format!("scheduling.{k}"),
@@ -1145,19 +1362,30 @@ impl Design {
             }
             RawMode::User => {
                 if rs.param.is_empty() {
-                    return Err(ctx.err("scheduling.param", "mode = \"user\" needs at least one [[scheduling.param]]"));
+                    return Err(ctx.err(
+                        "scheduling.param",
+                        "mode = \"user\" needs at least one [[scheduling.param]]",
+                    ));
                 }
                 let mut params: Vec<ParamDef> = Vec::new();
                 for (i, p) in rs.param.iter().enumerate() {
                     let key = format!("scheduling.param[{i}].name");
                     if !is_identifier(&p.name) {
-                        return Err(ctx.err(key, format!("`{}` is not an identifier (letters, digits, `_`)", p.name)));
+                        return Err(ctx.err(
+                            key,
+                            format!("`{}` is not an identifier (letters, digits, `_`)", p.name),
+                        ));
                     }
                     if layout.resolve(&p.name).is_ok() || p.name == "pi" {
-                        return Err(ctx.err(key, format!("`{}` is already the name of a model quantity", p.name)));
+                        return Err(ctx.err(
+                            key,
+                            format!("`{}` is already the name of a model quantity", p.name),
+                        ));
                     }
                     if params.iter().any(|q| q.name == p.name) {
-                        return Err(ctx.err(key, format!("parameter `{}` is defined twice", p.name)));
+                        return Err(
+                            ctx.err(key, format!("parameter `{}` is defined twice", p.name))
+                        );
                     }
                     let ekey = format!("scheduling.param[{i}].expr");
                     let compiled = Expr::compile(&p.expr, &mut |name| layout.resolve(name))
@@ -1168,12 +1396,19 @@ impl Design {
                             let bkey = format!("scheduling.param[{i}].bounds");
                             let v = ctx.numbers(v, &bkey, 2, "[min, max]")?;
                             if v[0] > v[1] {
-                                return Err(ctx.err(bkey, format!("min {} is above max {}", v[0], v[1])));
+                                return Err(
+                                    ctx.err(bkey, format!("min {} is above max {}", v[0], v[1]))
+                                );
                             }
                             Some([v[0], v[1]])
                         }
                     };
-                    params.push(ParamDef { name: p.name.clone(), expr: p.expr.clone(), compiled, bounds });
+                    params.push(ParamDef {
+                        name: p.name.clone(),
+                        expr: p.expr.clone(),
+                        compiled,
+                        bounds,
+                    });
                 }
                 let np = params.len();
                 let names: Vec<String> = params.iter().map(|p| p.name.clone()).collect();
@@ -1190,14 +1425,24 @@ impl Design {
                         Err(e) => Err(format!("{e}, or a parameter ({})", names.join(", "))),
                     }
                 };
-                let mut matrix = |raw: &Option<Vec<Vec<RawQty>>>, key: &str, cols: usize| -> Result<Vec<Vec<Expr>>> {
+                let mut matrix = |raw: &Option<Vec<Vec<RawQty>>>,
+                                  key: &str,
+                                  cols: usize|
+                 -> Result<Vec<Vec<Expr>>> {
                     let Some(rows) = raw else {
-                        return Err(ctx.err(format!("scheduling.{key}"), "missing key (required with mode = \"user\")"));
+                        return Err(ctx.err(
+                            format!("scheduling.{key}"),
+                            "missing key (required with mode = \"user\")",
+                        ));
                     };
                     if rows.len() != 2 * n {
                         return Err(ctx.err(
                             format!("scheduling.{key}"),
-                            format!("has {} rows, expected 2N = {} (state x = [qd; q], Eq. 3)", rows.len(), 2 * n),
+                            format!(
+                                "has {} rows, expected 2N = {} (state x = [qd; q], Eq. 3)",
+                                rows.len(),
+                                2 * n
+                            ),
                         ));
                     }
                     let mut out = Vec::with_capacity(rows.len());
@@ -1213,8 +1458,11 @@ impl Design {
                             let ekey = format!("scheduling.{key}[{i}][{j}]");
                             r.push(match e {
                                 RawQty::Num(v) if v.is_finite() => Expr::constant(*v),
-                                RawQty::Num(v) => return Err(ctx.err(ekey, format!("{v} is not a finite number"))),
-                                RawQty::Str(s) => Expr::compile(s, &mut resolve_entry).map_err(|er| ctx.expr_err(&ekey, s, er))?,
+                                RawQty::Num(v) => {
+                                    return Err(ctx.err(ekey, format!("{v} is not a finite number")))
+                                }
+                                RawQty::Str(s) => Expr::compile(s, &mut resolve_entry)
+                                    .map_err(|er| ctx.expr_err(&ekey, s, er))?,
                             });
                         }
                         out.push(r);
@@ -1259,7 +1507,11 @@ impl Design {
 
     /// A key error about this design file (used by [`crate::LpvModel`]).
     pub fn key_error(&self, key: impl Into<String>, message: impl Into<String>) -> Error {
-        let ctx = Ctx { file: &self.path, text: &self.source_text, index: SpanIndex::build(&self.source_text) };
+        let ctx = Ctx {
+            file: &self.path,
+            text: &self.source_text,
+            index: SpanIndex::build(&self.source_text),
+        };
         ctx.err(key, message)
     }
 }

@@ -168,16 +168,29 @@ impl Expr {
     ) -> Result<Expr, ExprError> {
         let tokens = tokenize(source)?;
         check_syntax(source, &tokens)?;
-        let tree = evalexpr::build_operator_tree::<DefaultNumericTypes>(source)
-            .map_err(|e| ExprError { column: 1, message: format!("evalexpr rejects the expression: {e}") })?;
-        let mut lower = Lowering { tokens: &tokens, resolve, code: Vec::new() };
+        let tree = evalexpr::build_operator_tree::<DefaultNumericTypes>(source).map_err(|e| {
+            ExprError {
+                column: 1,
+                message: format!("evalexpr rejects the expression: {e}"),
+            }
+        })?;
+        let mut lower = Lowering {
+            tokens: &tokens,
+            resolve,
+            code: Vec::new(),
+        };
         lower.node(&tree)?;
         let code = fold_constants(lower.code);
-        let expr = Expr { source: source.to_string(), code };
+        let expr = Expr {
+            source: source.to_string(),
+            code,
+        };
         if expr.stack_depth() > MAX_STACK {
             return Err(ExprError {
                 column: 1,
-                message: format!("expression too deeply nested (needs more than {MAX_STACK} stack slots)"),
+                message: format!(
+                    "expression too deeply nested (needs more than {MAX_STACK} stack slots)"
+                ),
             });
         }
         Ok(expr)
@@ -185,12 +198,18 @@ impl Expr {
 
     /// A constant expression (no slots).
     pub fn constant(value: f64) -> Expr {
-        Expr { source: format!("{value:e}"), code: vec![Instr::Const(value)] }
+        Expr {
+            source: format!("{value:e}"),
+            code: vec![Instr::Const(value)],
+        }
     }
 
     /// A single slot read.
     pub fn slot(index: usize, name: &str) -> Expr {
-        Expr { source: name.to_string(), code: vec![Instr::Slot(index)] }
+        Expr {
+            source: name.to_string(),
+            code: vec![Instr::Slot(index)],
+        }
     }
 
     /// The expression as written.
@@ -266,7 +285,11 @@ fn fold_constants(code: Vec<Instr>) -> Vec<Instr> {
         match instr {
             Instr::Neg | Instr::Call1(_) => {
                 if let Some(Instr::Const(c)) = out.last_mut() {
-                    *c = if let Instr::Call1(f) = instr { f.apply(*c) } else { -*c };
+                    *c = if let Instr::Call1(f) = instr {
+                        f.apply(*c)
+                    } else {
+                        -*c
+                    };
                     continue;
                 }
                 out.push(instr);
@@ -316,7 +339,8 @@ fn tokenize(src: &str) -> Result<Vec<Token>, ExprError> {
             i += 1;
             continue;
         }
-        if c.is_ascii_digit() || (c == '.' && chars.get(i + 1).is_some_and(|d| d.is_ascii_digit())) {
+        if c.is_ascii_digit() || (c == '.' && chars.get(i + 1).is_some_and(|d| d.is_ascii_digit()))
+        {
             while i < chars.len() && (chars[i].is_ascii_digit() || chars[i] == '.') {
                 i += 1;
             }
@@ -333,7 +357,10 @@ fn tokenize(src: &str) -> Result<Vec<Token>, ExprError> {
                     i = j;
                 }
             }
-            out.push(Token { tok: Tok::Num, column });
+            out.push(Token {
+                tok: Tok::Num,
+                column,
+            });
             continue;
         }
         if c.is_alphabetic() || c == '_' {
@@ -346,12 +373,17 @@ fn tokenize(src: &str) -> Result<Vec<Token>, ExprError> {
             {
                 i += if chars[i] == ':' { 2 } else { 1 };
             }
-            out.push(Token { tok: Tok::Ident(chars[start..i].iter().collect()), column });
+            out.push(Token {
+                tok: Tok::Ident(chars[start..i].iter().collect()),
+                column,
+            });
             continue;
         }
         let two: String = chars[i..(i + 2).min(chars.len())].iter().collect();
         let tok = match c {
-            '+' | '-' | '*' | '/' | '%' | '^' if !matches!(two.as_str(), "+=" | "-=" | "*=" | "/=" | "%=" | "^=") => {
+            '+' | '-' | '*' | '/' | '%' | '^'
+                if !matches!(two.as_str(), "+=" | "-=" | "*=" | "/=" | "%=" | "^=") =>
+            {
                 Tok::Arith(c)
             }
             '(' => Tok::LParen,
@@ -360,15 +392,31 @@ fn tokenize(src: &str) -> Result<Vec<Token>, ExprError> {
             _ => {
                 let op = if matches!(
                     two.as_str(),
-                    "==" | "!=" | "<=" | ">=" | "&&" | "||" | "+=" | "-=" | "*=" | "/=" | "%=" | "^="
+                    "==" | "!="
+                        | "<="
+                        | ">="
+                        | "&&"
+                        | "||"
+                        | "+="
+                        | "-="
+                        | "*="
+                        | "/="
+                        | "%="
+                        | "^="
                 ) {
                     i += 1;
                     two
                 } else {
                     c.to_string()
                 };
-                if !matches!(c, '=' | '!' | '<' | '>' | '&' | '|' | ';' | '+' | '-' | '*' | '/' | '%' | '^') {
-                    return Err(ExprError { column, message: format!("unexpected character `{c}`") });
+                if !matches!(
+                    c,
+                    '=' | '!' | '<' | '>' | '&' | '|' | ';' | '+' | '-' | '*' | '/' | '%' | '^'
+                ) {
+                    return Err(ExprError {
+                        column,
+                        message: format!("unexpected character `{c}`"),
+                    });
                 }
                 Tok::Other(op)
             }
@@ -396,13 +444,18 @@ fn describe(t: &Tok) -> String {
 fn check_syntax(src: &str, tokens: &[Token]) -> Result<(), ExprError> {
     let end_column = src.chars().count() + 1;
     if tokens.is_empty() {
-        return Err(ExprError { column: 1, message: "empty expression".into() });
+        return Err(ExprError {
+            column: 1,
+            message: "empty expression".into(),
+        });
     }
-    let unsupported = |t: &Token, op: &str| ExprError {
+    let unsupported = |t: &Token, op: &str| {
+        ExprError {
         column: t.column,
         message: format!(
             "operator `{op}` is not supported: an expression here is arithmetic over numbers (+ - * / % ^ and functions)"
         ),
+    }
     };
     // Stack of open parentheses: (column, is_function_call).
     let mut parens: Vec<(usize, bool)> = Vec::new();
@@ -416,7 +469,10 @@ fn check_syntax(src: &str, tokens: &[Token]) -> Result<(), ExprError> {
                         if matches!(tokens.get(k + 2).map(|n| &n.tok), Some(Tok::RParen)) {
                             return Err(ExprError {
                                 column: t.column,
-                                message: format!("function {} called without arguments", describe(&t.tok)),
+                                message: format!(
+                                    "function {} called without arguments",
+                                    describe(&t.tok)
+                                ),
                             });
                         }
                         // The `(` that follows is consumed as a call parenthesis.
@@ -433,7 +489,10 @@ fn check_syntax(src: &str, tokens: &[Token]) -> Result<(), ExprError> {
                 other => {
                     return Err(ExprError {
                         column: t.column,
-                        message: format!("expected a number, a name or `(`, found {}", describe(other)),
+                        message: format!(
+                            "expected a number, a name or `(`, found {}",
+                            describe(other)
+                        ),
                     })
                 }
             }
@@ -442,7 +501,10 @@ fn check_syntax(src: &str, tokens: &[Token]) -> Result<(), ExprError> {
                 Tok::Arith(_) => expect_operand = true,
                 Tok::RParen => {
                     if parens.pop().is_none() {
-                        return Err(ExprError { column: t.column, message: "unmatched `)`".into() });
+                        return Err(ExprError {
+                            column: t.column,
+                            message: "unmatched `)`".into(),
+                        });
                     }
                 }
                 Tok::Comma => {
@@ -465,10 +527,16 @@ fn check_syntax(src: &str, tokens: &[Token]) -> Result<(), ExprError> {
         }
     }
     if expect_operand {
-        return Err(ExprError { column: end_column, message: "expression ends where an operand is expected".into() });
+        return Err(ExprError {
+            column: end_column,
+            message: "expression ends where an operand is expected".into(),
+        });
     }
     if let Some((column, _)) = parens.last() {
-        return Err(ExprError { column: *column, message: "unmatched `(`".into() });
+        return Err(ExprError {
+            column: *column,
+            message: "unmatched `(`".into(),
+        });
     }
     Ok(())
 }
@@ -488,7 +556,10 @@ impl Lowering<'_> {
     }
 
     fn err(&self, ident: Option<&str>, message: String) -> ExprError {
-        ExprError { column: ident.map_or(1, |i| self.column_of(i)), message }
+        ExprError {
+            column: ident.map_or(1, |i| self.column_of(i)),
+            message,
+        }
     }
 
     fn node(&mut self, node: &Node<DefaultNumericTypes>) -> Result<(), ExprError> {
@@ -505,7 +576,10 @@ impl Lowering<'_> {
         };
         if let Some(op) = op2 {
             if ch.len() != 2 {
-                return Err(self.err(None, format!("operator `{}` needs two operands", node.operator())));
+                return Err(self.err(
+                    None,
+                    format!("operator `{}` needs two operands", node.operator()),
+                ));
             }
             self.node(&ch[0])?;
             self.node(&ch[1])?;
@@ -602,7 +676,10 @@ impl Lowering<'_> {
         };
         if let Some(f) = f1 {
             if args.len() != 1 {
-                return Err(self.err(Some(name), format!("function `{name}` takes 1 argument, got {}", args.len())));
+                return Err(self.err(
+                    Some(name),
+                    format!("function `{name}` takes 1 argument, got {}", args.len()),
+                ));
             }
             self.node(args[0])?;
             self.code.push(Instr::Call1(f));
@@ -624,7 +701,10 @@ impl Lowering<'_> {
         };
         if variadic {
             if args.is_empty() {
-                return Err(self.err(Some(name), format!("function `{name}` needs at least 1 argument")));
+                return Err(self.err(
+                    Some(name),
+                    format!("function `{name}` needs at least 1 argument"),
+                ));
             }
             self.node(args[0])?;
             for a in &args[1..] {
@@ -634,7 +714,10 @@ impl Lowering<'_> {
             return Ok(());
         }
         if args.len() != 2 {
-            return Err(self.err(Some(name), format!("function `{name}` takes 2 arguments, got {}", args.len())));
+            return Err(self.err(
+                Some(name),
+                format!("function `{name}` takes 2 arguments, got {}", args.len()),
+            ));
         }
         self.node(args[0])?;
         self.node(args[1])?;
@@ -691,7 +774,10 @@ mod tests {
         assert_eq!(c("2 * (3 + 1) / 4").unwrap().as_constant(), Some(2.0));
         assert_eq!(c("cos(0)").unwrap().as_constant(), Some(1.0));
         assert_eq!(c("x * 2").unwrap().as_constant(), None);
-        assert_eq!(c("x * y + x").unwrap().slots().collect::<Vec<_>>(), vec![0, 1, 0]);
+        assert_eq!(
+            c("x * y + x").unwrap().slots().collect::<Vec<_>>(),
+            vec![0, 1, 0]
+        );
     }
 
     #[test]

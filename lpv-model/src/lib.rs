@@ -56,8 +56,8 @@ mod zoh;
 pub use design::Design;
 pub use error::{Error, Result};
 pub use model::{EmbeddingKind, ExactnessReport, LpvModel, ModelReport, SchedulingParam};
+/// nalgebra's dynamic matrix, the type of the vertex matrices (re-exported for users).
+pub use nalgebra::DMatrix;
 pub use polytope::{ClampFlags, Polytope};
 pub use scheduling::Scheduler;
 pub use zoh::zoh;
-/// nalgebra's dynamic matrix, the type of the vertex matrices (re-exported for users).
-pub use nalgebra::DMatrix;

@@ -202,7 +202,9 @@ impl SplitMix {
 fn block_scale(layout: &VarLayout, block: Block, slots: &[f64]) -> f64 {
     let (r, c) = layout.shape(block);
     let o = layout.offset(block);
-    slots[o..o + r * c].iter().fold(0.0f64, |m, v| m.max(v.abs()))
+    slots[o..o + r * c]
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()))
 }
 
 impl LpvModel {
@@ -226,7 +228,10 @@ impl LpvModel {
 
         let (kind, user) = match &sched.mode {
             SchedulingMode::User(u) => (EmbeddingKind::User, u.clone()),
-            SchedulingMode::Auto => (EmbeddingKind::Auto, Self::auto_scheduling(design, &mut eval, &lo, &hi)?),
+            SchedulingMode::Auto => (
+                EmbeddingKind::Auto,
+                Self::auto_scheduling(design, &mut eval, &lo, &hi)?,
+            ),
         };
         let np = user.params.len();
 
@@ -254,7 +259,14 @@ impl LpvModel {
             .collect();
         let param_exprs: Vec<Expr> = user.params.iter().map(|p| p.compiled.clone()).collect();
         let needs_params = Needs::of(&layout, &param_exprs, 0);
-        let needs_check = Needs::of(&layout, &check_slots.iter().map(|&s| Expr::slot(s, "")).collect::<Vec<_>>(), 0);
+        let needs_check = Needs::of(
+            &layout,
+            &check_slots
+                .iter()
+                .map(|&s| Expr::slot(s, ""))
+                .collect::<Vec<_>>(),
+            0,
+        );
         let needs = Needs {
             mass: needs_params.mass || needs_check.mass,
             inverse: needs_params.inverse || needs_check.inverse,
@@ -275,8 +287,14 @@ impl LpvModel {
             }
             Ok(())
         };
-        let (ranges, stats): (Vec<FunctionRange>, BoundStats) =
-            bound_functions(&lo, &hi, n_out, sched.bound_samples, sched.bound_starts, &mut f)?;
+        let (ranges, stats): (Vec<FunctionRange>, BoundStats) = bound_functions(
+            &lo,
+            &hi,
+            n_out,
+            sched.bound_samples,
+            sched.bound_starts,
+            &mut f,
+        )?;
 
         // Constant-entry check (user mode).
         if kind == EmbeddingKind::User {
@@ -285,7 +303,8 @@ impl LpvModel {
                 let block = layout.block_of(slot).unwrap_or(Block::M);
                 let scale = block_scale(&layout, block, &center_slots).max(f64::MIN_POSITIVE);
                 let spread = r.max.value - r.min.value;
-                if spread > sched.constant_tol * scale.max(r.max.value.abs()).max(r.min.value.abs()) {
+                if spread > sched.constant_tol * scale.max(r.max.value.abs()).max(r.min.value.abs())
+                {
                     // Find the first entry that reads it, for the message.
                     let name = layout.name_of(slot);
                     for (mch, mat) in [('a', &user.a), ('b', &user.b)] {
@@ -314,7 +333,10 @@ impl LpvModel {
             if !(r.min.value.is_finite() && r.max.value.is_finite()) {
                 return Err(design.key_error(
                     format!("scheduling.param[{i}].expr"),
-                    format!("parameter `{}` = `{}` is not finite everywhere on the state box", p.name, p.expr),
+                    format!(
+                        "parameter `{}` = `{}` is not finite everywhere on the state box",
+                        p.name, p.expr
+                    ),
                 ));
             }
             let (min, max) = match p.bounds {
@@ -344,10 +366,17 @@ impl LpvModel {
                 argmax: r.max.point.clone(),
             });
         }
-        let polytope = Polytope::new(params.iter().map(|p| p.min).collect(), params.iter().map(|p| p.max).collect())?;
+        let polytope = Polytope::new(
+            params.iter().map(|p| p.min).collect(),
+            params.iter().map(|p| p.max).collect(),
+        )?;
         let vertices = polytope.vertices();
 
-        let entries = MatrixExprs { a: user.a.clone(), b: user.b.clone(), constants: center_slots.clone() };
+        let entries = MatrixExprs {
+            a: user.a.clone(),
+            b: user.b.clone(),
+            constants: center_slots.clone(),
+        };
         let mut slots = Vec::with_capacity(np + center_slots.len());
         let mut ac = Vec::with_capacity(vertices.len());
         let mut bc = Vec::with_capacity(vertices.len());
@@ -439,7 +468,12 @@ impl LpvModel {
     /// A candidate constant over the box (spread ≤ constant_tol × the block's
     /// scale) stays a constant; the others become parameters, one per distinct
     /// function (entries equal or opposite over the samples share one).
-    fn auto_scheduling(design: &Design, eval: &mut ModelEval, lo: &[f64], hi: &[f64]) -> Result<UserScheduling> {
+    fn auto_scheduling(
+        design: &Design,
+        eval: &mut ModelEval,
+        lo: &[f64],
+        hi: &[f64],
+    ) -> Result<UserScheduling> {
         let n = design.n_joints();
         let layout = VarLayout::new(n);
         let tol = design.scheduling.constant_tol;
@@ -450,7 +484,9 @@ impl LpvModel {
         let mut cands: Vec<(char, usize, usize, String)> = Vec::new();
         for i in 0..n {
             for j in 0..n {
-                let terms: Vec<String> = (0..n).map(|k| format!("{}*{}", name(minv(i, k)), name(cor(k, j)))).collect();
+                let terms: Vec<String> = (0..n)
+                    .map(|k| format!("{}*{}", name(minv(i, k)), name(cor(k, j))))
+                    .collect();
                 cands.push(('a', i, j, format!("-({})", terms.join(" + "))));
             }
         }
@@ -463,8 +499,18 @@ impl LpvModel {
             .iter()
             .map(|(_, _, _, s)| Expr::compile(s, &mut |v| layout.resolve(v)))
             .collect::<std::result::Result<_, _>>()
-            .map_err(|e| Error::Invalid(format!("internal: auto-mode expression failed to compile: {e}")))?;
-        let needs = Needs { mass: true, inverse: true, paper_bc: false, gravity: false, coriolis: true };
+            .map_err(|e| {
+                Error::Invalid(format!(
+                    "internal: auto-mode expression failed to compile: {e}"
+                ))
+            })?;
+        let needs = Needs {
+            mass: true,
+            inverse: true,
+            paper_bc: false,
+            gravity: false,
+            coriolis: true,
+        };
         // Samples for constancy and de-duplication.
         let (samples, _) = dense_samples(lo, hi, design.scheduling.bound_samples.min(4096));
         let mut vals = vec![vec![0.0; samples.len()]; cands.len()];
@@ -505,22 +551,34 @@ impl LpvModel {
         }
         for (c, (mch, i, j, src)) in cands.iter().enumerate() {
             let scale = if *mch == 'a' { scale_a } else { scale_b };
-            let (mn, mx) = vals[c].iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+            let (mn, mx) = vals[c]
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                    (a.min(*v), b.max(*v))
+                });
             let entry: Expr = if mx - mn <= tol * scale {
                 let v = center_vals[c];
                 Expr::constant(if v.abs() <= tol * scale { 0.0 } else { v })
             } else {
                 // Same function as an existing parameter (or its negative)?
                 let same = param_vals.iter().position(|&p| {
-                    vals[p].iter().zip(&vals[c]).all(|(x, y)| (x - y).abs() <= tol * scale)
+                    vals[p]
+                        .iter()
+                        .zip(&vals[c])
+                        .all(|(x, y)| (x - y).abs() <= tol * scale)
                 });
                 let opposite = param_vals.iter().position(|&p| {
-                    vals[p].iter().zip(&vals[c]).all(|(x, y)| (x + y).abs() <= tol * scale)
+                    vals[p]
+                        .iter()
+                        .zip(&vals[c])
+                        .all(|(x, y)| (x + y).abs() <= tol * scale)
                 });
                 match (same, opposite) {
                     (Some(k), _) => Expr::slot(k, &params[k].name),
-                    (None, Some(k)) => Expr::compile(&format!("-{}", params[k].name), &mut |_| Ok(k))
-                        .map_err(|e| Error::Invalid(format!("internal: {e}")))?,
+                    (None, Some(k)) => {
+                        Expr::compile(&format!("-{}", params[k].name), &mut |_| Ok(k))
+                            .map_err(|e| Error::Invalid(format!("internal: {e}")))?
+                    }
                     (None, None) => {
                         let k = params.len();
                         let pname = format!("phi{}", k + 1);
@@ -557,14 +615,19 @@ impl LpvModel {
     /// weights ν (Eq. 28) are [`Polytope::weights`].
     pub fn shifting_polytope(&self) -> Polytope {
         // N ≤ MAX_PARAMS holds for any robot this crate builds a model for.
-        Polytope::unit(self.n_joints.min(crate::polytope::MAX_PARAMS)).unwrap_or_else(|_| self.polytope.clone())
+        Polytope::unit(self.n_joints.min(crate::polytope::MAX_PARAMS))
+            .unwrap_or_else(|_| self.polytope.clone())
     }
 
     /// A^c(Φ), B^c(Φ) evaluated directly (not interpolated): the quasi-LPV
     /// model of Eq. (3). Allocates; for analysis.
     pub fn continuous_at(&self, phi: &[f64]) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
         if phi.len() != self.params.len() {
-            return Err(Error::Dimension { what: "scheduling vector Φ", expected: self.params.len(), got: phi.len() });
+            return Err(Error::Dimension {
+                what: "scheduling vector Φ",
+                expected: self.params.len(),
+                got: phi.len(),
+            });
         }
         let mut slots = Vec::new();
         Ok(self.entries.eval(phi, &mut slots))
@@ -609,7 +672,9 @@ impl LpvModel {
         let mut qdd = vec![0.0; n];
         let mut g = vec![0.0; n];
         for _ in 0..samples {
-            let x: Vec<f64> = (0..nx).map(|i| rng.uniform(self.state_min[i], self.state_max[i])).collect();
+            let x: Vec<f64> = (0..nx)
+                .map(|i| rng.uniform(self.state_min[i], self.state_max[i]))
+                .collect();
             let u: Vec<f64> = self.tau_max.iter().map(|t| rng.uniform(-t, *t)).collect();
             let (qd, q) = x.split_at(n);
             // True continuous dynamics.
@@ -620,7 +685,17 @@ impl LpvModel {
                 f_true[n + i] = qd[i];
             }
             // Gravity term g(x) = [−M⁻¹G; 0] and G.
-            eval.fill(q, qd, Needs { mass: true, inverse: true, paper_bc: false, gravity: true, coriolis: false })?;
+            eval.fill(
+                q,
+                qd,
+                Needs {
+                    mass: true,
+                    inverse: true,
+                    paper_bc: false,
+                    gravity: true,
+                    coriolis: false,
+                },
+            )?;
             let s = eval.slots();
             let layout = *eval.layout();
             for i in 0..n {
@@ -628,7 +703,9 @@ impl LpvModel {
             }
             let mut gx = DVector::zeros(nx);
             for i in 0..n {
-                gx[i] = -(0..n).map(|k| s[layout.offset(Block::Minv) + i * n + k] * g[k]).sum::<f64>();
+                gx[i] = -(0..n)
+                    .map(|k| s[layout.offset(Block::Minv) + i * n + k] * g[k])
+                    .sum::<f64>();
             }
             sched.scheduling(q, qd, &mut phi)?;
             let flags = self.polytope.weights(&phi, &mut mu)?;
@@ -674,23 +751,36 @@ impl LpvModel {
             let step = (&x_next - &xv).amax().max(f64::MIN_POSITIVE);
             rep.discrete_max_rel = rep.discrete_max_rel.max(ed.amax() / step);
             if let Ok(pinv) = bd.clone().pseudo_inverse(1e-12) {
-                rep.discrete_equivalent_torque = rep.discrete_equivalent_torque.max((pinv * &ed).amax());
+                rep.discrete_equivalent_torque =
+                    rep.discrete_equivalent_torque.max((pinv * &ed).amax());
             }
         }
-        rep.continuous_max_abs = rep.continuous_row_max_abs.iter().fold(0.0, |m, v| m.max(*v));
+        rep.continuous_max_abs = rep
+            .continuous_row_max_abs
+            .iter()
+            .fold(0.0, |m, v| m.max(*v));
         rep.discrete_max_abs = rep.discrete_row_max_abs.iter().fold(0.0, |m, v| m.max(*v));
         Ok(rep)
     }
 
     /// One RK4 step of the true dynamics over Ts with `substeps` substeps.
-    fn rk4_step(&self, eval: &mut ModelEval, x: &[f64], u: &[f64], substeps: usize) -> Result<DVector<f64>> {
+    fn rk4_step(
+        &self,
+        eval: &mut ModelEval,
+        x: &[f64],
+        u: &[f64],
+        substeps: usize,
+    ) -> Result<DVector<f64>> {
         let n = self.n_joints;
         let h = self.ts / substeps as f64;
         let mut qdd = vec![0.0; n];
         let mut f = |eval: &mut ModelEval, x: &DVector<f64>| -> Result<DVector<f64>> {
             let (qd, q) = x.as_slice().split_at(n);
             eval.forward_dynamics(q, qd, u, &mut qdd)?;
-            Ok(DVector::from_iterator(2 * n, qdd.iter().copied().chain(qd.iter().copied())))
+            Ok(DVector::from_iterator(
+                2 * n,
+                qdd.iter().copied().chain(qd.iter().copied()),
+            ))
         };
         let mut xs = DVector::from_column_slice(x);
         for _ in 0..substeps {
@@ -706,16 +796,24 @@ impl LpvModel {
 
 /// Entries of A(Φ), B(Φ) that are not multi-affine in Φ: compared with their
 /// multilinear interpolation Σ μ_n e(ω_n) at interior points of the box.
-fn non_affine_entries(entries: &MatrixExprs, poly: &Polytope, user: &UserScheduling) -> Vec<String> {
+fn non_affine_entries(
+    entries: &MatrixExprs,
+    poly: &Polytope,
+    user: &UserScheduling,
+) -> Vec<String> {
     let np = poly.n_params();
     let nv = poly.n_vertices();
     let mut slots = Vec::new();
-    let verts: Vec<(DMatrix<f64>, DMatrix<f64>)> = (0..nv).map(|j| entries.eval(&poly.vertex(j), &mut slots)).collect();
+    let verts: Vec<(DMatrix<f64>, DMatrix<f64>)> = (0..nv)
+        .map(|j| entries.eval(&poly.vertex(j), &mut slots))
+        .collect();
     let mut rng = SplitMix(12345);
     let mut mu = vec![0.0; nv];
     let mut bad: Vec<String> = Vec::new();
     for _ in 0..16 {
-        let phi: Vec<f64> = (0..np).map(|m| rng.uniform(poly.lower()[m], poly.upper()[m])).collect();
+        let phi: Vec<f64> = (0..np)
+            .map(|m| rng.uniform(poly.lower()[m], poly.upper()[m]))
+            .collect();
         if poly.weights(&phi, &mut mu).is_err() {
             continue;
         }
@@ -723,14 +821,22 @@ fn non_affine_entries(entries: &MatrixExprs, poly: &Polytope, user: &UserSchedul
         for (mch, m, idx) in [('A', &a, 0usize), ('B', &b, 1usize)] {
             for i in 0..m.nrows() {
                 for j in 0..m.ncols() {
-                    let interp: f64 = verts.iter().zip(&mu).map(|(v, w)| w * if idx == 0 { v.0[(i, j)] } else { v.1[(i, j)] }).sum();
+                    let interp: f64 = verts
+                        .iter()
+                        .zip(&mu)
+                        .map(|(v, w)| w * if idx == 0 { v.0[(i, j)] } else { v.1[(i, j)] })
+                        .sum();
                     let scale = verts
                         .iter()
                         .map(|v| if idx == 0 { v.0[(i, j)] } else { v.1[(i, j)] })
                         .fold(m[(i, j)].abs(), |s, x| s.max(x.abs()))
                         .max(f64::MIN_POSITIVE);
                     if (interp - m[(i, j)]).abs() > 1e-9 * scale {
-                        let src = if idx == 0 { user.a[i][j].source() } else { user.b[i][j].source() };
+                        let src = if idx == 0 {
+                            user.a[i][j].source()
+                        } else {
+                            user.b[i][j].source()
+                        };
                         let label = format!("{mch}[{i}][{j}] = {src}");
                         if !bad.contains(&label) {
                             bad.push(label);

@@ -50,7 +50,11 @@ impl Polytope {
     /// finite, `lower > upper`, or there are more than [`MAX_PARAMS`] parameters.
     pub fn new(lower: Vec<f64>, upper: Vec<f64>) -> Result<Self, Error> {
         if lower.len() != upper.len() {
-            return Err(Error::Dimension { what: "polytope upper bounds", expected: lower.len(), got: upper.len() });
+            return Err(Error::Dimension {
+                what: "polytope upper bounds",
+                expected: lower.len(),
+                got: upper.len(),
+            });
         }
         if lower.len() > MAX_PARAMS {
             return Err(Error::Invalid(format!(
@@ -103,7 +107,11 @@ impl Polytope {
     /// Writes vertex `j` (0-based, Eq. 10 order) into `out` (length `n`).
     pub fn vertex_into(&self, j: usize, out: &mut [f64]) {
         for (m, o) in out.iter_mut().enumerate().take(self.n_params()) {
-            *o = if Self::is_upper(j, m) { self.upper[m] } else { self.lower[m] };
+            *o = if Self::is_upper(j, m) {
+                self.upper[m]
+            } else {
+                self.lower[m]
+            };
         }
     }
 
@@ -132,16 +140,24 @@ impl Polytope {
     pub fn weights(&self, phi: &[f64], mu: &mut [f64]) -> Result<ClampFlags, Error> {
         let n = self.n_params();
         if phi.len() != n {
-            return Err(Error::Dimension { what: "scheduling vector Φ", expected: n, got: phi.len() });
+            return Err(Error::Dimension {
+                what: "scheduling vector Φ",
+                expected: n,
+                got: phi.len(),
+            });
         }
         if mu.len() != self.n_vertices() {
-            return Err(Error::Dimension { what: "weight vector μ", expected: self.n_vertices(), got: mu.len() });
+            return Err(Error::Dimension {
+                what: "weight vector μ",
+                expected: self.n_vertices(),
+                got: mu.len(),
+            });
         }
         let mut flags = ClampFlags::default();
         mu[0] = 1.0;
-        for m in 0..n {
+        for (m, &phi_m) in phi.iter().enumerate() {
             let (lo, hi) = (self.lower[m], self.upper[m]);
-            let mut p = phi[m];
+            let mut p = phi_m;
             if p.is_nan() {
                 flags.invalid |= 1 << m;
                 p = 0.5 * (lo + hi);
@@ -153,7 +169,11 @@ impl Polytope {
                 p = hi;
             }
             let width = hi - lo;
-            let eta1 = if width > 0.0 { ((p - lo) / width).clamp(0.0, 1.0) } else { 0.0 };
+            let eta1 = if width > 0.0 {
+                ((p - lo) / width).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             let eta0 = 1.0 - eta1;
             let half = 1usize << m;
             for j in 0..half {
@@ -167,16 +187,30 @@ impl Polytope {
     /// Σ μ_j ω_j into `phi` (the point the weights represent). Does not allocate.
     pub fn combine(&self, mu: &[f64], phi: &mut [f64]) -> Result<(), Error> {
         if mu.len() != self.n_vertices() {
-            return Err(Error::Dimension { what: "weight vector μ", expected: self.n_vertices(), got: mu.len() });
+            return Err(Error::Dimension {
+                what: "weight vector μ",
+                expected: self.n_vertices(),
+                got: mu.len(),
+            });
         }
         if phi.len() != self.n_params() {
-            return Err(Error::Dimension { what: "scheduling vector Φ", expected: self.n_params(), got: phi.len() });
+            return Err(Error::Dimension {
+                what: "scheduling vector Φ",
+                expected: self.n_params(),
+                got: phi.len(),
+            });
         }
         for (m, p) in phi.iter_mut().enumerate() {
             *p = mu
                 .iter()
                 .enumerate()
-                .map(|(j, w)| w * if Self::is_upper(j, m) { self.upper[m] } else { self.lower[m] })
+                .map(|(j, w)| {
+                    w * if Self::is_upper(j, m) {
+                        self.upper[m]
+                    } else {
+                        self.lower[m]
+                    }
+                })
                 .sum();
         }
         Ok(())
@@ -190,7 +224,15 @@ mod tests {
     #[test]
     fn eq10_order() {
         let p = Polytope::new(vec![0.0, 10.0], vec![1.0, 20.0]).unwrap();
-        assert_eq!(p.vertices(), vec![vec![0.0, 10.0], vec![1.0, 10.0], vec![0.0, 20.0], vec![1.0, 20.0]]);
+        assert_eq!(
+            p.vertices(),
+            vec![
+                vec![0.0, 10.0],
+                vec![1.0, 10.0],
+                vec![0.0, 20.0],
+                vec![1.0, 20.0]
+            ]
+        );
         // Eq. (10) literally, 1-based n and m.
         let p3 = Polytope::new(vec![0.0; 3], vec![1.0; 3]).unwrap();
         for n in 1..=8usize {

@@ -25,11 +25,17 @@ pub struct Needs {
 impl Needs {
     /// The blocks read by the slots of `exprs` (slot indices of `layout`,
     /// shifted by `offset`).
-    pub fn of<'a>(layout: &VarLayout, exprs: impl IntoIterator<Item = &'a Expr>, offset: usize) -> Needs {
+    pub fn of<'a>(
+        layout: &VarLayout,
+        exprs: impl IntoIterator<Item = &'a Expr>,
+        offset: usize,
+    ) -> Needs {
         let mut n = Needs::default();
         for e in exprs {
             for s in e.slots() {
-                let Some(s) = s.checked_sub(offset) else { continue };
+                let Some(s) = s.checked_sub(offset) else {
+                    continue;
+                };
                 match layout.block_of(s) {
                     Some(Block::M) => n.mass = true,
                     Some(Block::Minv) => {
@@ -48,7 +54,13 @@ impl Needs {
 
     /// Everything.
     pub fn all() -> Needs {
-        Needs { mass: true, inverse: true, paper_bc: true, gravity: true, coriolis: true }
+        Needs {
+            mass: true,
+            inverse: true,
+            paper_bc: true,
+            gravity: true,
+            coriolis: true,
+        }
     }
 }
 
@@ -101,10 +113,18 @@ impl ModelEval {
     pub fn fill(&mut self, q: &[f64], qd: &[f64], needs: Needs) -> Result<()> {
         let n = self.layout.n();
         if q.len() != n {
-            return Err(Error::Dimension { what: "joint positions q", expected: n, got: q.len() });
+            return Err(Error::Dimension {
+                what: "joint positions q",
+                expected: n,
+                got: q.len(),
+            });
         }
         if qd.len() != n {
-            return Err(Error::Dimension { what: "joint velocities qd", expected: n, got: qd.len() });
+            return Err(Error::Dimension {
+                what: "joint velocities qd",
+                expected: n,
+                got: qd.len(),
+            });
         }
         let l = self.layout;
         let off = |b| l.offset(b);
@@ -168,10 +188,20 @@ impl ModelEval {
     }
 
     /// The true joint accelerations `q̈ = M⁻¹(τ − n(q, q̇))` into `qdd`. No allocation.
-    pub fn forward_dynamics(&mut self, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) -> Result<()> {
+    pub fn forward_dynamics(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        qdd: &mut [f64],
+    ) -> Result<()> {
         let n = self.layout.n();
         if qdd.len() != n {
-            return Err(Error::Dimension { what: "joint accelerations qdd", expected: n, got: qdd.len() });
+            return Err(Error::Dimension {
+                what: "joint accelerations qdd",
+                expected: n,
+                got: qdd.len(),
+            });
         }
         let a = robot_urdf::forward_dynamics(&self.model, &mut self.data, q, qd, tau, None)?;
         qdd.copy_from_slice(a.as_slice());
@@ -182,7 +212,11 @@ impl ModelEval {
     pub fn gravity_torque(&mut self, q: &[f64], g: &mut [f64]) -> Result<()> {
         let n = self.layout.n();
         if g.len() != n {
-            return Err(Error::Dimension { what: "gravity torque G", expected: n, got: g.len() });
+            return Err(Error::Dimension {
+                what: "gravity torque G",
+                expected: n,
+                got: g.len(),
+            });
         }
         let v = robot_urdf::gravity(&self.model, &mut self.data, q)?;
         g.copy_from_slice(v.as_slice());
@@ -199,7 +233,9 @@ fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<()> {
             d -= a[(j, k)] * a[(j, k)];
         }
         if !(d > 0.0 && d.is_finite()) {
-            return Err(Error::Invalid(format!("mass matrix not positive definite (pivot {j} = {d:e})")));
+            return Err(Error::Invalid(format!(
+                "mass matrix not positive definite (pivot {j} = {d:e})"
+            )));
         }
         let d = d.sqrt();
         a[(j, j)] = d;
@@ -248,7 +284,11 @@ impl Scheduler {
     pub fn new(model: &Model, params: Vec<Expr>) -> Self {
         let eval = ModelEval::new(model);
         let needs = Needs::of(eval.layout(), &params, 0);
-        Scheduler { eval, params, needs }
+        Scheduler {
+            eval,
+            params,
+            needs,
+        }
     }
 
     /// Number of parameters nΦ.
@@ -270,7 +310,11 @@ impl Scheduler {
     /// mismatches or a dynamics failure (non-positive-definite M).
     pub fn scheduling(&mut self, q: &[f64], qd: &[f64], phi: &mut [f64]) -> Result<()> {
         if phi.len() != self.params.len() {
-            return Err(Error::Dimension { what: "scheduling vector Φ", expected: self.params.len(), got: phi.len() });
+            return Err(Error::Dimension {
+                what: "scheduling vector Φ",
+                expected: self.params.len(),
+                got: phi.len(),
+            });
         }
         self.eval.fill(q, qd, self.needs)?;
         let slots = self.eval.slots();
@@ -284,7 +328,11 @@ impl Scheduler {
     pub fn scheduling_state(&mut self, x: &[f64], phi: &mut [f64]) -> Result<()> {
         let n = self.n_joints();
         if x.len() != 2 * n {
-            return Err(Error::Dimension { what: "state x", expected: 2 * n, got: x.len() });
+            return Err(Error::Dimension {
+                what: "state x",
+                expected: 2 * n,
+                got: x.len(),
+            });
         }
         let (qd, q) = x.split_at(n);
         self.scheduling(q, qd, phi)

@@ -76,7 +76,11 @@ impl fmt::Display for UnitError {
         match self {
             UnitError::BadNumber(s) => write!(f, "`{s}` does not start with a number"),
             UnitError::UnknownUnit(u) => write!(f, "unknown unit `{u}`"),
-            UnitError::WrongDimension { unit, found, expected } => write!(
+            UnitError::WrongDimension {
+                unit,
+                found,
+                expected,
+            } => write!(
                 f,
                 "unit `{unit}` is {found}, but this key expects {expected}"
             ),
@@ -96,9 +100,21 @@ const UNITS: &[(&str, Dimension, f64)] = &[
     ("°", Dimension::Angle, std::f64::consts::PI / 180.0),
     ("rad/s", Dimension::AngularVelocity, 1.0),
     ("mrad/s", Dimension::AngularVelocity, 1e-3),
-    ("deg/s", Dimension::AngularVelocity, std::f64::consts::PI / 180.0),
-    ("°/s", Dimension::AngularVelocity, std::f64::consts::PI / 180.0),
-    ("rpm", Dimension::AngularVelocity, std::f64::consts::PI / 30.0),
+    (
+        "deg/s",
+        Dimension::AngularVelocity,
+        std::f64::consts::PI / 180.0,
+    ),
+    (
+        "°/s",
+        Dimension::AngularVelocity,
+        std::f64::consts::PI / 180.0,
+    ),
+    (
+        "rpm",
+        Dimension::AngularVelocity,
+        std::f64::consts::PI / 30.0,
+    ),
     ("N*m", Dimension::Torque, 1.0),
     ("Nm", Dimension::Torque, 1.0),
     ("mN*m", Dimension::Torque, 1e-3),
@@ -133,7 +149,12 @@ fn normalise_unit(u: &str) -> String {
                 pending_space = false;
             }
             _ => {
-                if pending_space && !out.ends_with('*') && !out.ends_with('/') && c != '*' && c != '/' {
+                if pending_space
+                    && !out.ends_with('*')
+                    && !out.ends_with('/')
+                    && c != '*'
+                    && c != '/'
+                {
                     out.push('*');
                 }
                 pending_space = false;
@@ -173,7 +194,9 @@ fn split_number(s: &str) -> Result<(f64, &str), UnitError> {
             i = j;
         }
     }
-    let num: f64 = t[..i].parse().map_err(|_| UnitError::BadNumber(s.to_string()))?;
+    let num: f64 = t[..i]
+        .parse()
+        .map_err(|_| UnitError::BadNumber(s.to_string()))?;
     Ok((num, &t[i..]))
 }
 
@@ -190,7 +213,11 @@ pub fn parse_quantity(s: &str, expected: Dimension) -> Result<f64, UnitError> {
             return Err(UnitError::UnknownUnit(unit));
         };
         if dim != expected {
-            return Err(UnitError::WrongDimension { unit, found: dim, expected });
+            return Err(UnitError::WrongDimension {
+                unit,
+                found: dim,
+                expected,
+            });
         }
         num * factor
     };
@@ -216,8 +243,14 @@ mod tests {
         assert_eq!(parse_quantity("6 N m", Dimension::Torque), Ok(6.0));
         assert_eq!(parse_quantity("10 ms", Dimension::Time), Ok(0.01));
         assert_eq!(parse_quantity("10ms", Dimension::Time), Ok(0.01));
-        assert_eq!(parse_quantity("3 rad/s", Dimension::AngularVelocity), Ok(3.0));
-        assert_eq!(parse_quantity("-9.81 m/s²", Dimension::Acceleration), Ok(-9.81));
+        assert_eq!(
+            parse_quantity("3 rad/s", Dimension::AngularVelocity),
+            Ok(3.0)
+        );
+        assert_eq!(
+            parse_quantity("-9.81 m/s²", Dimension::Acceleration),
+            Ok(-9.81)
+        );
         assert_eq!(parse_quantity("2 %", Dimension::Dimensionless), Ok(0.02));
     }
 
@@ -225,10 +258,22 @@ mod tests {
     fn rejects_wrong_units() {
         assert!(matches!(
             parse_quantity("6 N*m", Dimension::Angle),
-            Err(UnitError::WrongDimension { found: Dimension::Torque, .. })
+            Err(UnitError::WrongDimension {
+                found: Dimension::Torque,
+                ..
+            })
         ));
-        assert!(matches!(parse_quantity("3 furlongs", Dimension::Angle), Err(UnitError::UnknownUnit(_))));
-        assert!(matches!(parse_quantity("deg", Dimension::Angle), Err(UnitError::BadNumber(_))));
-        assert!(matches!(parse_quantity("1e999", Dimension::Angle), Err(UnitError::NotFinite(_))));
+        assert!(matches!(
+            parse_quantity("3 furlongs", Dimension::Angle),
+            Err(UnitError::UnknownUnit(_))
+        ));
+        assert!(matches!(
+            parse_quantity("deg", Dimension::Angle),
+            Err(UnitError::BadNumber(_))
+        ));
+        assert!(matches!(
+            parse_quantity("1e999", Dimension::Angle),
+            Err(UnitError::NotFinite(_))
+        ));
     }
 }

@@ -74,7 +74,16 @@ impl VarLayout {
         }
     }
 
-    const ORDER: [Block; 8] = [Block::Q, Block::Qd, Block::M, Block::Minv, Block::B, Block::C, Block::G, Block::Cor];
+    const ORDER: [Block; 8] = [
+        Block::Q,
+        Block::Qd,
+        Block::M,
+        Block::Minv,
+        Block::B,
+        Block::C,
+        Block::G,
+        Block::Cor,
+    ];
 
     /// First slot of a block.
     pub fn offset(&self, b: Block) -> usize {
@@ -102,12 +111,18 @@ impl VarLayout {
 
     /// The block a slot belongs to.
     pub fn block_of(&self, slot: usize) -> Option<Block> {
-        Self::ORDER.into_iter().rev().find(|b| slot >= self.offset(*b)).filter(|_| slot < self.len())
+        Self::ORDER
+            .into_iter()
+            .rev()
+            .find(|b| slot >= self.offset(*b))
+            .filter(|_| slot < self.len())
     }
 
     /// The name of a slot as an expression would write it (`M12`, `qd1`, `B_1_10`).
     pub fn name_of(&self, slot: usize) -> String {
-        let Some(b) = self.block_of(slot) else { return format!("slot{slot}") };
+        let Some(b) = self.block_of(slot) else {
+            return format!("slot{slot}");
+        };
         let k = slot - self.offset(b);
         let (_, cols) = self.shape(b);
         let prefix = Self::prefix(b);
@@ -174,7 +189,9 @@ impl VarLayout {
         ];
         let unknown = || format!("unknown name `{name}`; available: {}", self.help());
         for (prefix, block) in table {
-            let Some(rest) = name.strip_prefix(prefix) else { continue };
+            let Some(rest) = name.strip_prefix(prefix) else {
+                continue;
+            };
             if rest.is_empty() || !rest.chars().all(|c| c.is_ascii_digit() || c == '_') {
                 continue;
             }
@@ -182,7 +199,11 @@ impl VarLayout {
             let vector = matches!(block, Block::Q | Block::Qd | Block::G);
             let idx: Vec<usize> = if rest.contains('_') {
                 let parts: Vec<&str> = rest.trim_start_matches('_').split('_').collect();
-                match parts.iter().map(|p| p.parse::<usize>()).collect::<Result<Vec<_>, _>>() {
+                match parts
+                    .iter()
+                    .map(|p| p.parse::<usize>())
+                    .collect::<Result<Vec<_>, _>>()
+                {
                     Ok(v) => v,
                     Err(_) => return Err(unknown()),
                 }
@@ -200,12 +221,14 @@ impl VarLayout {
             };
             let k = match (vector, idx.as_slice()) {
                 (true, [i]) if (1..=rows).contains(i) => i - 1,
-                (false, [i, j]) if (1..=rows).contains(i) && (1..=cols).contains(j) => (i - 1) * cols + (j - 1),
+                (false, [i, j]) if (1..=rows).contains(i) && (1..=cols).contains(j) => {
+                    (i - 1) * cols + (j - 1)
+                }
                 _ => {
                     return Err(format!(
-                        "`{name}` is out of range: `{prefix}` is {rows}×{cols} for this {}-joint chain",
-                        self.n
-                    ))
+                    "`{name}` is out of range: `{prefix}` is {rows}×{cols} for this {}-joint chain",
+                    self.n
+                ))
                 }
             };
             return Ok(self.offset(block) + k);

@@ -10,19 +10,35 @@ use nalgebra::DMatrix;
 ///
 /// Errors if `A` is not square, `B` has another row count, `ts` is not
 /// positive and finite, or an entry is not finite.
-pub fn zoh(ac: &DMatrix<f64>, bc: &DMatrix<f64>, ts: f64) -> Result<(DMatrix<f64>, DMatrix<f64>), Error> {
+pub fn zoh(
+    ac: &DMatrix<f64>,
+    bc: &DMatrix<f64>,
+    ts: f64,
+) -> Result<(DMatrix<f64>, DMatrix<f64>), Error> {
     let n = ac.nrows();
     if ac.ncols() != n {
-        return Err(Error::Dimension { what: "columns of A (square)", expected: n, got: ac.ncols() });
+        return Err(Error::Dimension {
+            what: "columns of A (square)",
+            expected: n,
+            got: ac.ncols(),
+        });
     }
     if bc.nrows() != n {
-        return Err(Error::Dimension { what: "rows of B", expected: n, got: bc.nrows() });
+        return Err(Error::Dimension {
+            what: "rows of B",
+            expected: n,
+            got: bc.nrows(),
+        });
     }
     if !(ts.is_finite() && ts > 0.0) {
-        return Err(Error::Invalid(format!("sampling time {ts} s is not positive")));
+        return Err(Error::Invalid(format!(
+            "sampling time {ts} s is not positive"
+        )));
     }
     if ac.iter().chain(bc.iter()).any(|v| !v.is_finite()) {
-        return Err(Error::Invalid("a matrix to discretise has a non-finite entry".into()));
+        return Err(Error::Invalid(
+            "a matrix to discretise has a non-finite entry".into(),
+        ));
     }
     let m = bc.ncols();
     let mut aug = DMatrix::<f64>::zeros(n + m, n + m);

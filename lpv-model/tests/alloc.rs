@@ -51,7 +51,9 @@ fn scheduling_and_weights_do_not_allocate() {
             assert!(flags.is_clean());
             shift.weights(&[0.3, 1.2], &mut nu).unwrap();
             s.model_eval().gravity_torque(&q, &mut g).unwrap();
-            s.model_eval().forward_dynamics(&q, &qd, &[0.1, 0.2], &mut qdd).unwrap();
+            s.model_eval()
+                .forward_dynamics(&q, &qd, &[0.1, 0.2], &mut qdd)
+                .unwrap();
         }
         let after = ALLOCS.load(Ordering::SeqCst);
         assert_eq!(after - before, 0, "allocations in the run-time path");

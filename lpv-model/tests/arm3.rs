@@ -12,10 +12,18 @@ fn arm3_auto_embedding_is_exact() {
     let r = &lpv.report;
     assert_eq!(r.n_params, lpv.params.len());
     assert_eq!(r.n_vertices, 1 << r.n_params);
-    assert!(r.non_affine_entries.is_empty(), "{:?}", r.non_affine_entries);
+    assert!(
+        r.non_affine_entries.is_empty(),
+        "{:?}",
+        r.non_affine_entries
+    );
     // Far more than 64 vertices: the report warns (without printing).
     assert!(r.n_vertices > 64);
-    assert!(r.warnings.iter().any(|w| w.contains("vertices")), "{:?}", r.warnings);
+    assert!(
+        r.warnings.iter().any(|w| w.contains("vertices")),
+        "{:?}",
+        r.warnings
+    );
     let e = &lpv.exactness;
     assert!(e.embedding_max_abs < 1e-10, "{e:?}");
     assert!(e.continuous_max_abs < 1e-10, "{e:?}");

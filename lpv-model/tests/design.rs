@@ -18,18 +18,33 @@ fn shipped_design_holds_the_papers_values() {
     assert_eq!(m.qd_max, vec![3.0, 3.0]);
     assert_eq!(m.qd_min, vec![-3.0, -3.0]);
     assert_eq!(m.tau_max, vec![6.0, 6.0]);
-    assert_eq!(m.measured, vec![StateRef::Velocity(1), StateRef::Position(0), StateRef::Position(1)]);
+    assert_eq!(
+        m.measured,
+        vec![
+            StateRef::Velocity(1),
+            StateRef::Position(0),
+            StateRef::Position(1)
+        ]
+    );
     let o = &d.observer;
     assert_eq!((o.sigma_p, o.sigma_v), (1e-4, 3e-4));
     assert_eq!(o.r_o, vec![9e-8, 1e-8, 1e-8]);
     for (q, want) in o.q_o.iter().zip([9e-8, 9e-8, 1e-8, 1e-8]) {
         assert!((q - want).abs() < 1e-22);
     }
-    assert_eq!((o.polya_r, o.formulation, o.speed_factor), (5, ObserverFormulation::PerVertex, 10.0));
+    assert_eq!(
+        (o.polya_r, o.formulation, o.speed_factor),
+        (5, ObserverFormulation::PerVertex, 10.0)
+    );
     let c = &d.controller;
     // Table 4 / paper-notes: Q_c = diag(0.99/3², 0.99/3², 0.01/1.31², 0.01/1.05²), R_c = diag(0.9/6², 0.9/6²).
     let qc = c.q_c();
-    for (q, want) in qc.iter().zip([0.99 / 9.0, 0.99 / 9.0, 0.01 / 1.31f64.powi(2), 0.01 / 1.05f64.powi(2)]) {
+    for (q, want) in qc.iter().zip([
+        0.99 / 9.0,
+        0.99 / 9.0,
+        0.01 / 1.31f64.powi(2),
+        0.01 / 1.05f64.powi(2),
+    ]) {
         assert!((q - want).abs() < 1e-15, "{qc:?}");
     }
     assert_eq!(c.r_c(), vec![0.9 / 36.0, 0.9 / 36.0]);
@@ -39,7 +54,10 @@ fn shipped_design_holds_the_papers_values() {
     assert_eq!(c.statics["fast"].settling_time, [0.5, 1.0]);
     assert_eq!(c.statics["slow"].settling_time, [0.5, 20.0]);
     let pd = d.baselines.pd.as_ref().unwrap();
-    assert_eq!((pd.p_register.clone(), pd.d_register.clone()), (vec![1.0, 5.0], vec![32.0, 34.0]));
+    assert_eq!(
+        (pd.p_register.clone(), pd.d_register.clone()),
+        (vec![1.0, 5.0], vec![32.0, 34.0])
+    );
     assert_eq!((pd.p_scale, pd.d_scale), (None, None));
 }
 
@@ -57,7 +75,10 @@ fn state_box_defaults_to_the_urdf_limits() {
     assert_eq!(d.model.qd_max, vec![l[0].velocity, l[1].velocity]);
     assert_eq!(d.model.tau_max, vec![l[0].effort, l[1].effort]);
     // The controller's Bryson maxima default from the box when not given.
-    let t2 = t.replace("d_q = [\"3 rad/s\", \"3 rad/s\", \"1.31 rad\", \"1.05 rad\"]", "");
+    let t2 = t.replace(
+        "d_q = [\"3 rad/s\", \"3 rad/s\", \"1.31 rad\", \"1.05 rad\"]",
+        "",
+    );
     let d2 = head_variant(&t2).unwrap();
     assert!((d2.controller.d_q[2] - 75f64.to_radians()).abs() < 1e-12);
     assert!((d2.controller.d_q[3] - 60f64.to_radians()).abs() < 1e-12);
@@ -87,31 +108,123 @@ fn assert_names(msg: &str, parts: &[&str]) {
 #[test]
 fn errors_name_the_file_and_key() {
     let cases: &[(&str, &str, &[&str])] = &[
-        ("ts = \"10 ms\"", "ts = \"10 ms\"\nfoo = 1", &["model.foo", "unknown field"]),
+        (
+            "ts = \"10 ms\"",
+            "ts = \"10 ms\"\nfoo = 1",
+            &["model.foo", "unknown field"],
+        ),
         ("ts = \"10 ms\"", "", &["model.ts", "missing"]),
-        ("ts = \"10 ms\"", "ts = \"10 N*m\"", &["model.ts", "N*m", "duration"]),
-        ("ts = \"10 ms\"", "ts = \"10 parsecs\"", &["model.ts", "unknown unit"]),
+        (
+            "ts = \"10 ms\"",
+            "ts = \"10 N*m\"",
+            &["model.ts", "N*m", "duration"],
+        ),
+        (
+            "ts = \"10 ms\"",
+            "ts = \"10 parsecs\"",
+            &["model.ts", "unknown unit"],
+        ),
         ("ts = \"10 ms\"", "ts = true", &["model.ts", "invalid type"]),
-        ("q_min = [\"-75 deg\", \"-60 deg\"]", "q_min = [\"-75 deg\", \"-60 deg\", \"0 deg\"]", &["model.q_min", "3 entries", "2 joints"]),
-        ("q_min = [\"-75 deg\", \"-60 deg\"]", "q_min = [\"-75 deg\", \"6 N*m\"]", &["model.q_min[1]", "torque", "angle"]),
-        ("q_max = [\"75 deg\", \"45 deg\"]", "q_max = [\"-80 deg\", \"45 deg\"]", &["model.q_min[0]", "above"]),
-        ("measured = [\"qd2\", \"q1\", \"q2\"]", "measured = [\"qd3\", \"q1\"]", &["model.measured[0]", "qd3"]),
-        ("mode = \"user\"", "mode = \"manual\"", &["scheduling.mode", "manual"]),
-        ("mode = \"user\"", "mode = \"auto\"", &["scheduling.param", "only allowed"]),
-        ("\n[observer]\n", "\n", &["scheduling.exactness.", "unknown field"]),
-        ("\n[controller]\n", "\n[controler]\n", &["controler", "unknown field"]),
-        ("polya_r = 5", "polya_r = \"five\"", &["observer.polya_r", "invalid type"]),
-        ("polya_r = 5", "polya_r = 1", &["observer.polya_r", "at least 2"]),
-        ("kappa = \"2 %\"", "kappa = \"2 deg\"", &["controller.kappa", "deg"]),
-        ("delta_r = [0.9, 0.9]", "delta_r = [0.9]", &["controller.delta_r", "1 entries"]),
-        ("gravity = [0, 0, \"-9.81 m/s^2\"]", "gravity = [0, \"-9.81 m/s^2\"]", &["robot.gravity", "2 entries"]),
-        ("urdf = \"../models/tiago_head.urdf\"", "urdf = \"../models/nope.urdf\"", &["robot.urdf", "nope.urdf"]),
-        ("settling_time = [\"0.5 s\", \"1 s\"]", "settling_time = [\"2 s\", \"1 s\"]", &["controller.static.fast.settling_time"]),
-        ("[0,        \"1/M22\"],", "[0,        \"1/M22\"],\n  [0, 0],", &["scheduling.b", "5 rows"]),
-        ("[0,           \"2*phi2/phi1\", 0, 0],", "[0, \"2*phi2/phi1\", 0],", &["scheduling.a[0]", "3 columns"]),
-        ("p_register = [1, 5]", "p_register = [1, 5, 7]", &["baselines.pd.p_register", "3 entries"]),
-        ("process_noise_q = \"1e-4 rad\"", "", &["observer.process_noise_q", "missing"]),
-        ("[baselines.ekf]", "[baselines.ekf]\ndisturbance_noise = \"1 rad\"", &["baselines.ekf.disturbance_noise", "torque"]),
+        (
+            "q_min = [\"-75 deg\", \"-60 deg\"]",
+            "q_min = [\"-75 deg\", \"-60 deg\", \"0 deg\"]",
+            &["model.q_min", "3 entries", "2 joints"],
+        ),
+        (
+            "q_min = [\"-75 deg\", \"-60 deg\"]",
+            "q_min = [\"-75 deg\", \"6 N*m\"]",
+            &["model.q_min[1]", "torque", "angle"],
+        ),
+        (
+            "q_max = [\"75 deg\", \"45 deg\"]",
+            "q_max = [\"-80 deg\", \"45 deg\"]",
+            &["model.q_min[0]", "above"],
+        ),
+        (
+            "measured = [\"qd2\", \"q1\", \"q2\"]",
+            "measured = [\"qd3\", \"q1\"]",
+            &["model.measured[0]", "qd3"],
+        ),
+        (
+            "mode = \"user\"",
+            "mode = \"manual\"",
+            &["scheduling.mode", "manual"],
+        ),
+        (
+            "mode = \"user\"",
+            "mode = \"auto\"",
+            &["scheduling.param", "only allowed"],
+        ),
+        (
+            "\n[observer]\n",
+            "\n",
+            &["scheduling.exactness.", "unknown field"],
+        ),
+        (
+            "\n[controller]\n",
+            "\n[controler]\n",
+            &["controler", "unknown field"],
+        ),
+        (
+            "polya_r = 5",
+            "polya_r = \"five\"",
+            &["observer.polya_r", "invalid type"],
+        ),
+        (
+            "polya_r = 5",
+            "polya_r = 1",
+            &["observer.polya_r", "at least 2"],
+        ),
+        (
+            "kappa = \"2 %\"",
+            "kappa = \"2 deg\"",
+            &["controller.kappa", "deg"],
+        ),
+        (
+            "delta_r = [0.9, 0.9]",
+            "delta_r = [0.9]",
+            &["controller.delta_r", "1 entries"],
+        ),
+        (
+            "gravity = [0, 0, \"-9.81 m/s^2\"]",
+            "gravity = [0, \"-9.81 m/s^2\"]",
+            &["robot.gravity", "2 entries"],
+        ),
+        (
+            "urdf = \"../models/tiago_head.urdf\"",
+            "urdf = \"../models/nope.urdf\"",
+            &["robot.urdf", "nope.urdf"],
+        ),
+        (
+            "settling_time = [\"0.5 s\", \"1 s\"]",
+            "settling_time = [\"2 s\", \"1 s\"]",
+            &["controller.static.fast.settling_time"],
+        ),
+        (
+            "[0,        \"1/M22\"],",
+            "[0,        \"1/M22\"],\n  [0, 0],",
+            &["scheduling.b", "5 rows"],
+        ),
+        (
+            "[0,           \"2*phi2/phi1\", 0, 0],",
+            "[0, \"2*phi2/phi1\", 0],",
+            &["scheduling.a[0]", "3 columns"],
+        ),
+        (
+            "p_register = [1, 5]",
+            "p_register = [1, 5, 7]",
+            &["baselines.pd.p_register", "3 entries"],
+        ),
+        (
+            "process_noise_q = \"1e-4 rad\"",
+            "",
+            &["observer.process_noise_q", "missing"],
+        ),
+        (
+            "[baselines.ekf]",
+            "[baselines.ekf]\ndisturbance_noise = \"1 rad\"",
+            &["baselines.ekf.disturbance_noise", "torque"],
+        ),
     ];
     for (from, to, parts) in cases {
         let msg = error_of(from, to);
@@ -122,7 +235,10 @@ fn errors_name_the_file_and_key() {
 #[test]
 fn a_missing_section_is_named() {
     let t = head_text();
-    let (a, b) = (t.find("\n[observer]\n").unwrap(), t.find("\n[controller]\n").unwrap());
+    let (a, b) = (
+        t.find("\n[observer]\n").unwrap(),
+        t.find("\n[controller]\n").unwrap(),
+    );
     let cut = format!("{}{}", &t[..a], &t[b..]);
     let msg = head_variant(&cut).unwrap_err().to_string();
     assert_names(&msg, &["key `observer`", "missing"]);
@@ -131,18 +247,35 @@ fn a_missing_section_is_named() {
 #[test]
 fn expression_errors_point_into_the_expression() {
     let msg = error_of("expr = \"C21 * qd1\"", "expr = \"C21 * * qd1\"");
-    assert_names(&msg, &["scheduling.param[1].expr", "phi2", "column 7", "C21 * * qd1"]);
+    assert_names(
+        &msg,
+        &[
+            "scheduling.param[1].expr",
+            "phi2",
+            "column 7",
+            "C21 * * qd1",
+        ],
+    );
     let msg = error_of("expr = \"C21 * qd1\"", "expr = \"C21 * qdd1\"");
-    assert_names(&msg, &["scheduling.param[1].expr", "column 7", "qdd1", "available"]);
+    assert_names(
+        &msg,
+        &["scheduling.param[1].expr", "column 7", "qdd1", "available"],
+    );
     let msg = error_of("expr = \"M11\"", "expr = \"M13\"");
-    assert_names(&msg, &["scheduling.param[0].expr", "column 1", "out of range"]);
+    assert_names(
+        &msg,
+        &["scheduling.param[0].expr", "column 1", "out of range"],
+    );
     let msg = error_of("expr = \"M11\"", "expr = \"(M11\"");
     assert_names(&msg, &["scheduling.param[0].expr", "column 1", "unmatched"]);
     let msg = error_of("\"2*phi2/phi1\"", "\"2*phi2/phi1 + q1\"");
     assert_names(&msg, &["scheduling.a[0][1]", "column 15", "state variable"]);
     let msg = error_of("\"2*phi2/phi1\"", "\"2*phi2/phi3\"");
     assert_names(&msg, &["scheduling.a[0][1]", "column 8", "phi3"]);
-    let msg = error_of("{ name = \"phi1\", expr = \"M11\" }", "{ name = \"M22\", expr = \"M11\" }");
+    let msg = error_of(
+        "{ name = \"phi1\", expr = \"M11\" }",
+        "{ name = \"M22\", expr = \"M11\" }",
+    );
     assert_names(&msg, &["scheduling.param[0].name", "M22"]);
 }
 
@@ -157,14 +290,23 @@ fn matrix_entries_must_not_read_varying_model_entries() {
 fn bounds_override() {
     // The paper's Table 2 bounds contain ours: accepted and used.
     let t = head_text()
-        .replace("{ name = \"phi1\", expr = \"M11\" }", "{ name = \"phi1\", expr = \"M11\", bounds = [0.0055, 0.0091] }")
-        .replace("{ name = \"phi2\", expr = \"C21 * qd1\" }", "{ name = \"phi2\", expr = \"C21 * qd1\", bounds = [-0.0110, 0.0110] }");
+        .replace(
+            "{ name = \"phi1\", expr = \"M11\" }",
+            "{ name = \"phi1\", expr = \"M11\", bounds = [0.0055, 0.0091] }",
+        )
+        .replace(
+            "{ name = \"phi2\", expr = \"C21 * qd1\" }",
+            "{ name = \"phi2\", expr = \"C21 * qd1\", bounds = [-0.0110, 0.0110] }",
+        );
     let lpv = build(&head_variant(&t).unwrap());
     assert_eq!((lpv.params[0].min, lpv.params[0].max), (0.0055, 0.0091));
     assert_eq!(lpv.polytope.upper(), &[0.0091, 0.0110]);
     assert!(lpv.params[1].computed_max < 0.006);
     // Bounds that cut the reachable range are an error naming the key.
-    let msg = error_of("{ name = \"phi2\", expr = \"C21 * qd1\" }", "{ name = \"phi2\", expr = \"C21 * qd1\", bounds = [-0.001, 0.001] }");
+    let msg = error_of(
+        "{ name = \"phi2\", expr = \"C21 * qd1\" }",
+        "{ name = \"phi2\", expr = \"C21 * qd1\", bounds = [-0.001, 0.001] }",
+    );
     assert_names(&msg, &["scheduling.param[1].bounds", "does not contain"]);
 }
 

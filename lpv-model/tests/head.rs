@@ -22,7 +22,10 @@ fn gravity_term(model: &Model, data: &mut Data, x: &[f64]) -> Vec<f64> {
     let m = robot_urdf::crba(model, data, q).unwrap().clone();
     let g = robot_urdf::gravity(model, data, q).unwrap().clone();
     let mg = m.cholesky().unwrap().solve(&g);
-    (0..n).map(|i| -mg[i]).chain(std::iter::repeat_n(0.0, n)).collect()
+    (0..n)
+        .map(|i| -mg[i])
+        .chain(std::iter::repeat_n(0.0, n))
+        .collect()
 }
 
 fn polytopic_f(lpv: &LpvModel, x: &[f64], u: &[f64], gx: &[f64]) -> Vec<f64> {
@@ -32,7 +35,10 @@ fn polytopic_f(lpv: &LpvModel, x: &[f64], u: &[f64], gx: &[f64]) -> Vec<f64> {
     sched.scheduling(&x[n..], &x[..n], &mut phi).unwrap();
     let mut mu = vec![0.0; lpv.polytope.n_vertices()];
     let flags = lpv.polytope.weights(&phi, &mut mu).unwrap();
-    assert!(flags.is_clean(), "Φ(x) inside its bounds for x in the box: {phi:?}");
+    assert!(
+        flags.is_clean(),
+        "Φ(x) inside its bounds for x in the box: {phi:?}"
+    );
     let a = LpvModel::interpolate(&lpv.ac, &mu);
     let b = LpvModel::interpolate(&lpv.bc, &mu);
     let f = a * DMatrix::from_column_slice(2 * n, 1, x) + b * DMatrix::from_column_slice(n, 1, u);
@@ -40,8 +46,14 @@ fn polytopic_f(lpv: &LpvModel, x: &[f64], u: &[f64], gx: &[f64]) -> Vec<f64> {
 }
 
 fn random_state(rng: &mut ChaCha8Rng, lpv: &LpvModel) -> (Vec<f64>, Vec<f64>) {
-    let x = (0..2 * lpv.n_joints).map(|i| rng.random_range(lpv.state_min[i]..=lpv.state_max[i])).collect();
-    let u = lpv.tau_max.iter().map(|t| rng.random_range(-t..=*t)).collect();
+    let x = (0..2 * lpv.n_joints)
+        .map(|i| rng.random_range(lpv.state_min[i]..=lpv.state_max[i]))
+        .collect();
+    let u = lpv
+        .tau_max
+        .iter()
+        .map(|t| rng.random_range(-t..=*t))
+        .collect();
     (x, u)
 }
 
@@ -70,7 +82,10 @@ fn user_embedding_is_the_papers() {
     // C selects [qd2, q1, q2] (Eq. 14); C_r selects [q1, q2].
     let c = DMatrix::from_row_slice(3, 4, &[0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1.]);
     assert_eq!(lpv.c, c);
-    assert_eq!(lpv.c_r, DMatrix::from_row_slice(2, 4, &[0., 0., 1., 0., 0., 0., 0., 1.]));
+    assert_eq!(
+        lpv.c_r,
+        DMatrix::from_row_slice(2, 4, &[0., 0., 1., 0., 0., 0., 0., 1.])
+    );
     assert!((lpv.ts - 0.01).abs() < 1e-15);
 }
 
@@ -88,7 +103,9 @@ fn head_bounds_match_an_independent_dense_grid() {
         let q2 = lo + (hi - lo) * i as f64 / (k - 1) as f64;
         let q = [0.3, q2];
         let m11 = robot_urdf::crba(model, &mut data, &q).unwrap()[(0, 0)];
-        let c21 = robot_urdf::coriolis_centrifugal(model, &mut data, &q).unwrap().1[(1, 0)];
+        let c21 = robot_urdf::coriolis_centrifugal(model, &mut data, &q)
+            .unwrap()
+            .1[(1, 0)];
         m_lo = m_lo.min(m11);
         m_hi = m_hi.max(m11);
         c_abs = c_abs.max(c21.abs());
@@ -96,17 +113,39 @@ fn head_bounds_match_an_independent_dense_grid() {
     let (p1, p2) = (&lpv.params[0], &lpv.params[1]);
     let tol = |v: f64| 1e-9 * v.abs();
     // Ours are at least as extreme as the grid's and agree to the grid's resolution.
-    assert!(p1.min <= m_lo + 1e-18 && (p1.min - m_lo).abs() < tol(m_lo), "{} vs {m_lo}", p1.min);
-    assert!(p1.max >= m_hi - 1e-18 && (p1.max - m_hi).abs() < tol(m_hi), "{} vs {m_hi}", p1.max);
-    assert!((p2.max - 3.0 * c_abs).abs() < tol(c_abs), "{} vs {}", p2.max, 3.0 * c_abs);
-    assert!((p2.min + 3.0 * c_abs).abs() < tol(c_abs), "{} vs {}", p2.min, -3.0 * c_abs);
+    assert!(
+        p1.min <= m_lo + 1e-18 && (p1.min - m_lo).abs() < tol(m_lo),
+        "{} vs {m_lo}",
+        p1.min
+    );
+    assert!(
+        p1.max >= m_hi - 1e-18 && (p1.max - m_hi).abs() < tol(m_hi),
+        "{} vs {m_hi}",
+        p1.max
+    );
+    assert!(
+        (p2.max - 3.0 * c_abs).abs() < tol(c_abs),
+        "{} vs {}",
+        p2.max,
+        3.0 * c_abs
+    );
+    assert!(
+        (p2.min + 3.0 * c_abs).abs() < tol(c_abs),
+        "{} vs {}",
+        p2.min,
+        -3.0 * c_abs
+    );
     // The argmin/argmax states attain the bounds.
     let mut s = lpv.scheduler();
     let mut phi = [0.0; 2];
     for (m, p) in lpv.params.iter().enumerate() {
         for (x, v) in [(&p.argmin, p.min), (&p.argmax, p.max)] {
             s.scheduling_state(x, &mut phi).unwrap();
-            assert!((phi[m] - v).abs() <= 1e-15 * v.abs().max(1e-3), "{} at {x:?}", p.name);
+            assert!(
+                (phi[m] - v).abs() <= 1e-15 * v.abs().max(1e-3),
+                "{} at {x:?}",
+                p.name
+            );
             for (i, xi) in x.iter().enumerate() {
                 assert!(*xi >= lpv.state_min[i] && *xi <= lpv.state_max[i]);
             }
@@ -135,19 +174,31 @@ fn head_user_embedding_exact_where_it_should_be() {
         let mut phi = [0.0; 2];
         s.scheduling_state(&x, &mut phi).unwrap();
         let (a, b) = lpv.continuous_at(&phi).unwrap();
-        let fe = a * DMatrix::from_column_slice(4, 1, &x) + b * DMatrix::from_column_slice(2, 1, &u);
+        let fe =
+            a * DMatrix::from_column_slice(4, 1, &x) + b * DMatrix::from_column_slice(2, 1, &u);
         let fe: Vec<f64> = (0..4).map(|i| fe[i] + gx[i]).collect();
-        assert!(max_abs_diff(&fe, &f) < 1e-12 * scale, "embedding error at {x:?}");
+        assert!(
+            max_abs_diff(&fe, &f) < 1e-12 * scale,
+            "embedding error at {x:?}"
+        );
         // 2. The polytopic model: the rows affine in Φ (q̈2: −φ2/M22, 1/M22; and
         //    the kinematic rows) are exact everywhere; the q̈1 row interpolates
         //    2φ2/φ1 and 1/φ1 and is not.
         let fp = polytopic_f(&lpv, &x, &u, &gx);
         for i in 1..4 {
-            assert!((fp[i] - f[i]).abs() < 1e-12 * scale, "row {i} at {x:?}: {} vs {}", fp[i], f[i]);
+            assert!(
+                (fp[i] - f[i]).abs() < 1e-12 * scale,
+                "row {i} at {x:?}: {} vs {}",
+                fp[i],
+                f[i]
+            );
         }
         worst_row0 = worst_row0.max((fp[0] - f[0]).abs() / scale);
     }
-    assert!(worst_row0 > 1e-4, "the q̈1 row should show the interpolation error, got {worst_row0:e}");
+    assert!(
+        worst_row0 > 1e-4,
+        "the q̈1 row should show the interpolation error, got {worst_row0:e}"
+    );
     // 3. At its definition points — φ1 at a bound, i.e. q2 at argmin/argmax φ1
     //    (the polytope's φ1 faces, where φ2 enters affinely) — it is exact.
     let p1 = lpv.params[0].clone();
@@ -159,13 +210,19 @@ fn head_user_embedding_exact_where_it_should_be() {
             let gx = gravity_term(model, &mut data, &x);
             let fp = polytopic_f(&lpv, &x, &u, &gx);
             let scale = f[..2].iter().fold(1.0f64, |m, v| m.max(v.abs()));
-            assert!(max_abs_diff(&fp, &f) < 1e-11 * scale, "at φ1 bound, x = {x:?}: {fp:?} vs {f:?}");
+            assert!(
+                max_abs_diff(&fp, &f) < 1e-11 * scale,
+                "at φ1 bound, x = {x:?}: {fp:?} vs {f:?}"
+            );
         }
     }
     // The report agrees.
     let e = &lpv.exactness;
     assert!(e.embedding_max_abs < 1e-9, "{e:?}");
-    assert!(e.continuous_row_max_abs[0] > 1.0 && e.continuous_row_max_abs[1] < 1e-9, "{e:?}");
+    assert!(
+        e.continuous_row_max_abs[0] > 1.0 && e.continuous_row_max_abs[1] < 1e-9,
+        "{e:?}"
+    );
 }
 
 #[test]
@@ -187,7 +244,11 @@ fn head_auto_embedding_is_exact() {
         let scale = f[..2].iter().fold(1.0f64, |m, v| m.max(v.abs()));
         assert!(max_abs_diff(&fp, &f) < 1e-12 * scale, "x = {x:?}");
     }
-    assert!(lpv.exactness.continuous_max_rel < 1e-12, "{:?}", lpv.exactness);
+    assert!(
+        lpv.exactness.continuous_max_rel < 1e-12,
+        "{:?}",
+        lpv.exactness
+    );
 }
 
 #[test]
@@ -198,5 +259,8 @@ fn discrete_error_is_second_order_in_ts_for_the_exact_embedding() {
     let e2 = build(&head_variant(&t.replace("ts = \"10 ms\"", "ts = \"2 ms\"")).unwrap()).exactness;
     let e1 = build(&head_variant(&t.replace("ts = \"10 ms\"", "ts = \"1 ms\"")).unwrap()).exactness;
     let ratio = e2.discrete_max_abs / e1.discrete_max_abs;
-    assert!((3.5..4.6).contains(&ratio), "halving Ts should divide the local error by ~4, got {ratio}");
+    assert!(
+        (3.5..4.6).contains(&ratio),
+        "halving Ts should divide the local error by ~4, got {ratio}"
+    );
 }

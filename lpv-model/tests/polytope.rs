@@ -4,8 +4,12 @@ use lpv_model::Polytope;
 use proptest::prelude::*;
 
 fn boxes() -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
-    prop::collection::vec((-10.0f64..10.0, 0.001f64..5.0), 1..6)
-        .prop_map(|v| (v.iter().map(|(l, _)| *l).collect(), v.iter().map(|(l, w)| l + w).collect()))
+    prop::collection::vec((-10.0f64..10.0, 0.001f64..5.0), 1..6).prop_map(|v| {
+        (
+            v.iter().map(|(l, _)| *l).collect(),
+            v.iter().map(|(l, w)| l + w).collect(),
+        )
+    })
 }
 
 proptest! {

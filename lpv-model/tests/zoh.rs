@@ -30,7 +30,10 @@ fn zoh_rk4(a: &DMatrix<f64>, b: &DMatrix<f64>, ts: f64) -> (DMatrix<f64>, DMatri
     aug.view_mut((0, 0), (n, n)).copy_from(a);
     aug.view_mut((0, n), (n, m)).copy_from(b);
     let t = rk4_transition(&aug, ts, 2000);
-    (t.view((0, 0), (n, n)).into_owned(), t.view((0, n), (n, m)).into_owned())
+    (
+        t.view((0, 0), (n, n)).into_owned(),
+        t.view((0, n), (n, m)).into_owned(),
+    )
 }
 
 fn check(a: &DMatrix<f64>, b: &DMatrix<f64>, ts: f64) {
@@ -38,7 +41,10 @@ fn check(a: &DMatrix<f64>, b: &DMatrix<f64>, ts: f64) {
     let (ar, br) = zoh_rk4(a, b, ts);
     let ea = (&ad - &ar).amax();
     let eb = (&bd - &br).amax();
-    assert!(ea < 1e-10 && eb < 1e-10, "ZOH vs RK4: |ΔA| = {ea:e}, |ΔB| = {eb:e}");
+    assert!(
+        ea < 1e-10 && eb < 1e-10,
+        "ZOH vs RK4: |ΔA| = {ea:e}, |ΔB| = {eb:e}"
+    );
 }
 
 #[test]

@@ -484,9 +484,15 @@ pub fn coriolis_matrix<'d>(
     Ok(&data.coriolis_matrix)
 }
 
-/// Index of the pair `(j, k)`, `j < k`, in the lexicographic order of the
-/// columns of the paper's `B(q)`: `(0,1), (0,2), …, (0,N−1), (1,2), …`.
-pub fn pair_index(n: usize, j: usize, k: usize) -> usize {
+/// Index of the pair `(j, k)`, `j < k < n`, in the lexicographic order of the
+/// columns of the paper's `B(q)`: `(0,1), (0,2), …, (0,N−1), (1,2), …`;
+/// `None` unless `j < k < n`.
+pub fn pair_index(n: usize, j: usize, k: usize) -> Option<usize> {
+    (j < k && k < n).then(|| pair_index_unchecked(n, j, k))
+}
+
+#[inline(always)]
+fn pair_index_unchecked(n: usize, j: usize, k: usize) -> usize {
     j * n - j * (j + 1) / 2 + (k - j - 1)
 }
 
@@ -517,7 +523,7 @@ pub fn coriolis_centrifugal<'d>(
         for i in 0..n {
             data.centrifugal_c[(i, l)] = data.tmp_nn[(i, l)];
             for k in 0..l {
-                data.coriolis_b[(i, pair_index(n, k, l))] = 2.0 * data.tmp_nn[(i, k)];
+                data.coriolis_b[(i, pair_index_unchecked(n, k, l))] = 2.0 * data.tmp_nn[(i, k)];
             }
         }
     }

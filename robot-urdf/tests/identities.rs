@@ -67,7 +67,7 @@ fn eq1_decomposition_reproduces_rnea() {
             let mut qq = DVector::zeros(n * (n - 1) / 2);
             for j in 0..n {
                 for k in j + 1..n {
-                    qq[pair_index(n, j, k)] = qd[j] * qd[k];
+                    qq[pair_index(n, j, k).unwrap()] = qd[j] * qd[k];
                 }
             }
             let q2 = qd.map(|v| v * v);
@@ -197,7 +197,7 @@ fn coriolis_matrix_is_the_christoffel_one() {
                     assert!((cc[(i, j)] - gamma_ijj).abs() < 1e-7 * scale_of(&c_fd).max(1.0));
                     for k in j + 1..n {
                         let gamma = 0.5 * (dm[k][(i, j)] + dm[j][(i, k)] - dm[i][(j, k)]);
-                        let bv = b[(i, pair_index(n, j, k))];
+                        let bv = b[(i, pair_index(n, j, k).unwrap())];
                         assert!((bv - 2.0 * gamma).abs() < 1e-7 * scale_of(&c_fd).max(1.0));
                     }
                 }
@@ -250,6 +250,19 @@ fn forward_dynamics_inverts_rnea() {
             assert!((a - &qdd).amax() / qdd.amax() < 1e-9);
         }
     }
+}
+
+#[test]
+fn pair_order_is_lexicographic() {
+    let n = 4;
+    let pairs: Vec<(usize, usize)> = (0..n).flat_map(|j| (j + 1..n).map(move |k| (j, k))).collect();
+    for (idx, (j, k)) in pairs.iter().enumerate() {
+        assert_eq!(pair_index(n, *j, *k), Some(idx));
+    }
+    assert_eq!(pair_index(n, 2, 2), None);
+    assert_eq!(pair_index(n, 3, 1), None);
+    assert_eq!(pair_index(n, 1, 4), None);
+    assert_eq!(pair_index(n, usize::MAX, 2), None);
 }
 
 #[test]

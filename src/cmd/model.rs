@@ -20,7 +20,11 @@ pub struct Args {
 }
 
 fn rows(m: &DMatrix<f64>) -> Value {
-    Value::Array((0..m.nrows()).map(|i| Value::from((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<f64>>())).collect())
+    Value::Array(
+        (0..m.nrows())
+            .map(|i| Value::from((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<f64>>()))
+            .collect(),
+    )
 }
 
 /// The JSON document of a model.
@@ -57,13 +61,18 @@ pub fn to_json(model: &LpvModel) -> Value {
 
 fn fmt_matrix(out: &mut String, indent: &str, m: &DMatrix<f64>) {
     for i in 0..m.nrows() {
-        let row: Vec<String> = (0..m.ncols()).map(|j| format!("{:>13.6e}", m[(i, j)])).collect();
+        let row: Vec<String> = (0..m.ncols())
+            .map(|j| format!("{:>13.6e}", m[(i, j)]))
+            .collect();
         let _ = writeln!(out, "{indent}[{}]", row.join(" "));
     }
 }
 
 fn state_names(n: usize) -> Vec<String> {
-    (1..=n).map(|i| format!("qd{i}")).chain((1..=n).map(|i| format!("q{i}"))).collect()
+    (1..=n)
+        .map(|i| format!("qd{i}"))
+        .chain((1..=n).map(|i| format!("q{i}")))
+        .collect()
 }
 
 fn fmt_state(x: &[f64], n: usize) -> String {
@@ -71,7 +80,13 @@ fn fmt_state(x: &[f64], n: usize) -> String {
     x.iter()
         .zip(&names)
         .enumerate()
-        .map(|(i, (v, s))| if i < n { format!("{s}={v:.4}") } else { format!("{s}={:.2}°", v.to_degrees()) })
+        .map(|(i, (v, s))| {
+            if i < n {
+                format!("{s}={v:.4}")
+            } else {
+                format!("{s}={:.2}°", v.to_degrees())
+            }
+        })
         .collect::<Vec<_>>()
         .join(" ")
 }
@@ -81,7 +96,13 @@ pub fn summary(design: &Design, model: &LpvModel) -> String {
     let n = model.n_joints;
     let mut s = String::new();
     let _ = writeln!(s, "design   {}", design.path.display());
-    let _ = writeln!(s, "robot    {} ({} joints: {})", design.robot.urdf.display(), n, model.joint_names.join(", "));
+    let _ = writeln!(
+        s,
+        "robot    {} ({} joints: {})",
+        design.robot.urdf.display(),
+        n,
+        model.joint_names.join(", ")
+    );
     let _ = writeln!(s, "ts       {} ms", model.ts * 1e3);
     let _ = writeln!(s, "state box");
     for i in 0..n {
@@ -116,22 +137,38 @@ pub fn summary(design: &Design, model: &LpvModel) -> String {
         let _ = writeln!(s, "  {} = {}", p.name, p.expr);
         let _ = writeln!(s, "      ∈ [{:.6e}, {:.6e}]", p.min, p.max);
         if p.min != p.computed_min || p.max != p.computed_max {
-            let _ = writeln!(s, "      (computed [{:.6e}, {:.6e}], overridden by the design)", p.computed_min, p.computed_max);
+            let _ = writeln!(
+                s,
+                "      (computed [{:.6e}, {:.6e}], overridden by the design)",
+                p.computed_min, p.computed_max
+            );
         }
         let _ = writeln!(s, "      min at {}", fmt_state(&p.argmin, n));
         let _ = writeln!(s, "      max at {}", fmt_state(&p.argmax, n));
     }
     if !r.non_affine_entries.is_empty() {
-        let _ = writeln!(s, "  not affine in Φ (interpolated between vertices): {}", r.non_affine_entries.join("; "));
+        let _ = writeln!(
+            s,
+            "  not affine in Φ (interpolated between vertices): {}",
+            r.non_affine_entries.join("; ")
+        );
     }
     for w in &r.warnings {
         let _ = writeln!(s, "warning: {w}");
     }
     let names: Vec<String> = model.params.iter().map(|p| p.name.clone()).collect();
-    let _ = writeln!(s, "vertices (Eq. 10 order) and vertex systems (state [{}])", state_names(n).join(", "));
+    let _ = writeln!(
+        s,
+        "vertices (Eq. 10 order) and vertex systems (state [{}])",
+        state_names(n).join(", ")
+    );
     let shown = model.vertices.len().min(16);
     for (j, w) in model.vertices.iter().enumerate().take(shown) {
-        let coords: Vec<String> = names.iter().zip(w).map(|(nm, v)| format!("{nm}={v:.6e}")).collect();
+        let coords: Vec<String> = names
+            .iter()
+            .zip(w)
+            .map(|(nm, v)| format!("{nm}={v:.6e}"))
+            .collect();
         let _ = writeln!(s, "  vertex {}: {}", j + 1, coords.join(" "));
         let _ = writeln!(s, "    Ac =");
         fmt_matrix(&mut s, "      ", &model.ac[j]);
@@ -143,15 +180,27 @@ pub fn summary(design: &Design, model: &LpvModel) -> String {
         fmt_matrix(&mut s, "      ", &model.b[j]);
     }
     if shown < model.vertices.len() {
-        let _ = writeln!(s, "  … {} more vertices (use --json for all)", model.vertices.len() - shown);
+        let _ = writeln!(
+            s,
+            "  … {} more vertices (use --json for all)",
+            model.vertices.len() - shown
+        );
     }
     let _ = writeln!(s, "C (y = C x) =");
     fmt_matrix(&mut s, "  ", &model.c);
     let _ = writeln!(s, "C_r =");
     fmt_matrix(&mut s, "  ", &model.c_r);
     let e = &model.exactness;
-    let _ = writeln!(s, "exactness ({} random states and torques, seed {})", e.samples, e.seed);
-    let _ = writeln!(s, "  quasi-LPV embedding A(Φ(x))x + B(Φ(x))u + g(x): max |error| {:.3e} rad/s²", e.embedding_max_abs);
+    let _ = writeln!(
+        s,
+        "exactness ({} random states and torques, seed {})",
+        e.samples, e.seed
+    );
+    let _ = writeln!(
+        s,
+        "  quasi-LPV embedding A(Φ(x))x + B(Φ(x))u + g(x): max |error| {:.3e} rad/s²",
+        e.embedding_max_abs
+    );
     let _ = writeln!(
         s,
         "  polytopic, continuous: max |error| {:.3e} rad/s², max relative {:.3e}, mean relative {:.3e}",
@@ -160,7 +209,11 @@ pub fn summary(design: &Design, model: &LpvModel) -> String {
     let _ = writeln!(
         s,
         "    per state row: [{}]",
-        e.continuous_row_max_abs.iter().map(|v| format!("{v:.2e}")).collect::<Vec<_>>().join(", ")
+        e.continuous_row_max_abs
+            .iter()
+            .map(|v| format!("{v:.2e}"))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     let _ = writeln!(
         s,
@@ -186,11 +239,14 @@ pub fn summary(design: &Design, model: &LpvModel) -> String {
 pub fn run(args: Args) -> Result<(), CliError> {
     let design = Design::from_file(&args.design).map_err(|e| CliError::input(e.to_string()))?;
     let model = LpvModel::from_design(&design).map_err(|e| match e {
-        lpv_model::Error::Key { .. } | lpv_model::Error::Expr { .. } => CliError::input(e.to_string()),
+        lpv_model::Error::Key { .. } | lpv_model::Error::Expr { .. } => {
+            CliError::input(e.to_string())
+        }
         other => CliError::other(format!("{}: {other}", args.design.display())),
     })?;
     let text = if args.json {
-        serde_json::to_string_pretty(&to_json(&model)).map_err(|e| CliError::other(e.to_string()))?
+        serde_json::to_string_pretty(&to_json(&model))
+            .map_err(|e| CliError::other(e.to_string()))?
     } else {
         summary(&design, &model)
     };

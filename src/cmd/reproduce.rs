@@ -5,8 +5,8 @@
 use crate::error::CliError;
 use clap::Args as ClapArgs;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use lpvkit::report::case::{self, Options, Progress};
 use lpv_control::synth::SynthError;
+use lpvkit::report::case::{self, Options, Progress};
 use lpvkit::report::output;
 use lpvkit::report::ReportError;
 use std::io::IsTerminal;
@@ -57,9 +57,18 @@ fn to_cli(e: ReportError) -> CliError {
     let msg = e.to_string();
     match e {
         ReportError::Input(_) => CliError::input(msg),
-        ReportError::Synthesis { source: SynthError::Infeasible { .. }, .. } => CliError::infeasible(msg),
-        ReportError::Synthesis { source: SynthError::NotCertified { .. }, .. } => CliError::not_certified(msg),
-        ReportError::Synthesis { source: SynthError::Input(_), .. } => CliError::input(msg),
+        ReportError::Synthesis {
+            source: SynthError::Infeasible { .. },
+            ..
+        } => CliError::infeasible(msg),
+        ReportError::Synthesis {
+            source: SynthError::NotCertified { .. },
+            ..
+        } => CliError::not_certified(msg),
+        ReportError::Synthesis {
+            source: SynthError::Input(_),
+            ..
+        } => CliError::input(msg),
         _ => CliError::other(msg),
     }
 }
@@ -71,15 +80,22 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let pb = if show {
         let pb = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
         pb.set_style(
-            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} {wide_msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} {wide_msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
         pb
     } else {
         ProgressBar::hidden()
     };
     let bar = Bar(pb);
-    let opts = Options { design: args.design.clone(), scenarios_dir: args.scenarios.clone(), horizon: args.horizon, seed: args.seed };
+    let opts = Options {
+        design: args.design.clone(),
+        scenarios_dir: args.scenarios.clone(),
+        horizon: args.horizon,
+        seed: args.seed,
+    };
     let cs = case::run_case_study(&opts, &bar).map_err(|e| {
         bar.0.finish_and_clear();
         to_cli(e)
@@ -101,7 +117,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 t0.elapsed().as_secs_f64()
             );
             for c in &claims {
-                println!("  claim {}: {} — {}", c.id, if c.holds { "holds" } else { "DOES NOT HOLD" }, c.evidence);
+                println!(
+                    "  claim {}: {} — {}",
+                    c.id,
+                    if c.holds { "holds" } else { "DOES NOT HOLD" },
+                    c.evidence
+                );
             }
         }
     }

@@ -16,9 +16,11 @@
 use super::ReportError;
 use lpv_control::gains::GainSet;
 use lpv_control::scenario::Scenario;
-use lpv_control::sim::{self, ControllerKind, SimOptions, SimResult, Setup};
+use lpv_control::sim::{self, ControllerKind, Setup, SimOptions, SimResult};
 use lpv_control::synth::counts::{self, CountRow};
-use lpv_control::synth::{self, DesignProblems, Performance, RuioDesign, RuioSpec, SynthOptions, SynthOutput};
+use lpv_control::synth::{
+    self, DesignProblems, Performance, RuioDesign, RuioSpec, SynthOptions, SynthOutput,
+};
 use lpv_model::{Design, LpvModel};
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
@@ -42,8 +44,13 @@ pub enum ScenarioId {
 
 impl ScenarioId {
     /// Every scenario, in report order.
-    pub const ALL: [ScenarioId; 5] =
-        [ScenarioId::T2None, ScenarioId::T2Mass, ScenarioId::T2Variant, ScenarioId::T1None, ScenarioId::T1HalfSinus];
+    pub const ALL: [ScenarioId; 5] = [
+        ScenarioId::T2None,
+        ScenarioId::T2Mass,
+        ScenarioId::T2Variant,
+        ScenarioId::T1None,
+        ScenarioId::T1HalfSinus,
+    ];
 
     /// The file name under `scenarios/`.
     pub fn file(self) -> &'static str {
@@ -107,7 +114,11 @@ impl Variant {
 pub fn jobs() -> Vec<(ScenarioId, Variant)> {
     use ControllerKind as K;
     let mut v = Vec::new();
-    for s in [ScenarioId::T2None, ScenarioId::T2Mass, ScenarioId::T2Variant] {
+    for s in [
+        ScenarioId::T2None,
+        ScenarioId::T2Mass,
+        ScenarioId::T2Variant,
+    ] {
         for k in [K::Complete, K::Ekf, K::PdAc, K::Pd] {
             v.push((s, Variant::Kind(k)));
         }
@@ -138,7 +149,12 @@ pub struct Options {
 impl Options {
     /// The shipped design at `design`, shipped scenarios, full horizon, seed 1.
     pub fn new(design: impl Into<PathBuf>) -> Self {
-        Self { design: design.into(), scenarios_dir: None, horizon: None, seed: 1 }
+        Self {
+            design: design.into(),
+            scenarios_dir: None,
+            horizon: None,
+            seed: 1,
+        }
     }
 }
 
@@ -217,7 +233,9 @@ pub struct CaseStudy {
 impl CaseStudy {
     /// The run of `variant` on `scenario`, if it was part of the study.
     pub fn run(&self, scenario: ScenarioId, variant: Variant) -> Option<&Run> {
-        self.runs.iter().find(|r| r.scenario == scenario && r.variant == variant)
+        self.runs
+            .iter()
+            .find(|r| r.scenario == scenario && r.variant == variant)
     }
     /// Shorthand for [`CaseStudy::run`] with a simulator controller.
     pub fn run_kind(&self, scenario: ScenarioId, kind: ControllerKind) -> Option<&Run> {
@@ -225,13 +243,20 @@ impl CaseStudy {
     }
     /// The compiled scenario.
     pub fn scenario(&self, id: ScenarioId) -> Option<&Scenario> {
-        self.scenarios.iter().find(|(i, _)| *i == id).map(|(_, s)| s)
+        self.scenarios
+            .iter()
+            .find(|(i, _)| *i == id)
+            .map(|(_, s)| s)
     }
 }
 
 /// The gain set of the design with the observer replaced by `ruio`.
 pub fn with_observer(gains: &GainSet, ruio: &RuioDesign) -> GainSet {
-    let rows = |ms: &[nalgebra::DMatrix<f64>]| ms.iter().map(lpv_control::gains::from_dmatrix).collect::<Vec<_>>();
+    let rows = |ms: &[nalgebra::DMatrix<f64>]| {
+        ms.iter()
+            .map(lpv_control::gains::from_dmatrix)
+            .collect::<Vec<_>>()
+    };
     let mut g = gains.clone();
     g.observer.e = rows(&ruio.e);
     g.observer.n = rows(&ruio.n);
@@ -246,11 +271,17 @@ fn sha256_hex(bytes: &[u8]) -> String {
     d.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-fn load_scenario(id: ScenarioId, dir: Option<&Path>, design: &Design) -> Result<Scenario, ReportError> {
+fn load_scenario(
+    id: ScenarioId,
+    dir: Option<&Path>,
+    design: &Design,
+) -> Result<Scenario, ReportError> {
     let limits = sim::joint_box(design);
     let res = match dir {
         Some(d) => Scenario::from_file(d.join(id.file()), &limits),
-        None => Scenario::from_toml_str(id.embedded(), &format!("scenarios/{}", id.file()), &limits),
+        None => {
+            Scenario::from_toml_str(id.embedded(), &format!("scenarios/{}", id.file()), &limits)
+        }
     };
     res.map_err(|e| ReportError::Input(format!("scenario {}: {e}", id.file())))
 }
@@ -263,7 +294,9 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
     progress.begin(2 + jobs.len() as u64);
     if let Some(h) = opts.horizon {
         if !(h.is_finite() && h > 0.0) {
-            return Err(ReportError::Input(format!("--horizon {h}: the horizon must be a positive number of seconds")));
+            return Err(ReportError::Input(format!(
+                "--horizon {h}: the horizon must be a positive number of seconds"
+            )));
         }
     }
 
@@ -277,14 +310,20 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
 
     let t1 = Instant::now();
     let sopts = SynthOptions::default();
-    let problems = synth::design_problems(&design, &lpv, &sopts)
-        .map_err(|source| ReportError::Synthesis { design: opts.design.display().to_string(), source })?;
+    let problems =
+        synth::design_problems(&design, &lpv, &sopts).map_err(|source| ReportError::Synthesis {
+            design: opts.design.display().to_string(),
+            source,
+        })?;
     let provenance = lpv_control::gains::Provenance {
         lpvkit_version: env!("CARGO_PKG_VERSION").to_string(),
         design_hash: design_hash.clone(),
         design_file: opts.design.display().to_string(),
     };
-    let std_spec = RuioSpec { performance: Performance::Stability, ..problems.ruio.clone() };
+    let std_spec = RuioSpec {
+        performance: Performance::Stability,
+        ..problems.ruio.clone()
+    };
     let (synth_out, (standard_ruio, counts)) = rayon::join(
         || synth::synthesize(&design, &lpv, provenance, &sopts),
         || {
@@ -297,26 +336,42 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
             )
         },
     );
-    let synth_out =
-        synth_out.map_err(|source| ReportError::Synthesis { design: opts.design.display().to_string(), source })?;
+    let synth_out = synth_out.map_err(|source| ReportError::Synthesis {
+        design: opts.design.display().to_string(),
+        source,
+    })?;
     let synthesis_s = t1.elapsed().as_secs_f64();
     progress.step("syntheses");
 
     let mut scenarios = Vec::new();
     for id in ScenarioId::ALL {
-        scenarios.push((id, load_scenario(id, opts.scenarios_dir.as_deref(), &design)?));
+        scenarios.push((
+            id,
+            load_scenario(id, opts.scenarios_dir.as_deref(), &design)?,
+        ));
     }
-    let std_gains = standard_ruio.as_ref().ok().map(|r| with_observer(&synth_out.gains, r));
+    let std_gains = standard_ruio
+        .as_ref()
+        .ok()
+        .map(|r| with_observer(&synth_out.gains, r));
 
     let t2 = Instant::now();
-    let sim_opts = SimOptions { seed: opts.seed, duration: opts.horizon, ..SimOptions::default() };
+    let sim_opts = SimOptions {
+        seed: opts.seed,
+        duration: opts.horizon,
+        ..SimOptions::default()
+    };
     let results: Vec<Result<Option<Run>, ReportError>> = jobs
         .par_iter()
         .map(|&(sid, variant)| {
             let start = Instant::now();
-            let scenario = &scenarios.iter().find(|(i, _)| *i == sid).map(|(_, s)| s).ok_or_else(|| {
-                ReportError::Simulation(format!("scenario {} was not loaded", sid.file()))
-            })?;
+            let scenario = &scenarios
+                .iter()
+                .find(|(i, _)| *i == sid)
+                .map(|(_, s)| s)
+                .ok_or_else(|| {
+                    ReportError::Simulation(format!("scenario {} was not loaded", sid.file()))
+                })?;
             let (gains, kind) = match variant {
                 Variant::Kind(k) => (&synth_out.gains, k),
                 Variant::StandardRuio => match &std_gains {
@@ -327,12 +382,25 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
                     }
                 },
             };
-            let setup = Setup { design: &design, lpv: &lpv, gains };
+            let setup = Setup {
+                design: &design,
+                lpv: &lpv,
+                gains,
+            };
             let result = sim::simulate(setup, scenario, kind, &sim_opts).map_err(|e| {
-                ReportError::Simulation(format!("simulation of {} with {}: {e}", sid.file(), variant.label()))
+                ReportError::Simulation(format!(
+                    "simulation of {} with {}: {e}",
+                    sid.file(),
+                    variant.label()
+                ))
             })?;
             progress.step(&format!("{} · {}", sid.label(), variant.label()));
-            Ok(Some(Run { scenario: sid, variant, result, wall_s: start.elapsed().as_secs_f64() }))
+            Ok(Some(Run {
+                scenario: sid,
+                variant,
+                result,
+                wall_s: start.elapsed().as_secs_f64(),
+            }))
         })
         .collect();
     let mut runs = Vec::with_capacity(results.len());
@@ -355,6 +423,12 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
         counts,
         scenarios,
         runs,
-        timings: Timings { model_s, synthesis_s, simulation_s, simulation_serial_s, total_s: t0.elapsed().as_secs_f64() },
+        timings: Timings {
+            model_s,
+            synthesis_s,
+            simulation_s,
+            simulation_serial_s,
+            total_s: t0.elapsed().as_secs_f64(),
+        },
     })
 }

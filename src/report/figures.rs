@@ -4,7 +4,9 @@
 //! Units: angles in degrees, torques in N·m, forces in N, time in s — as the
 //! paper's figures print them.
 
-use super::plot::{Circle, Color, Dash, Figure, LegendPos, Line, Markers, Panel, Rect, RefLine, VSpans};
+use super::plot::{
+    Circle, Color, Dash, Figure, LegendPos, Line, Markers, Panel, Rect, RefLine, VSpans,
+};
 use lpv_control::gains::Disc;
 
 /// A named sampled signal on a figure's common time base.
@@ -40,14 +42,24 @@ pub fn fig4(
         .ref_line(RefLine::Vertical(0.0))
         .circle(Circle::new("unit circle", 0.0, 0.0, 1.0, Color::BLACK))
         .circle(
-            Circle::new("RUIO region", observer_region.sigma, 0.0, observer_region.rho, Color::BLUE)
-                .fill(Color::BLUE, 0.12),
+            Circle::new(
+                "RUIO region",
+                observer_region.sigma,
+                0.0,
+                observer_region.rho,
+                Color::BLUE,
+            )
+            .fill(Color::BLUE, 0.12),
         );
     for (k, r) in controller_regions.iter().enumerate() {
         let lab = if k == 0 { "controller regions" } else { "" };
         a = a.circle(Circle::new(lab, r.sigma, 0.0, r.rho, Color::RED).fill(Color::RED, 0.12));
     }
-    a = a.markers(Markers::new("RUIO poles", observer_poles.to_vec(), Color::BLUE));
+    a = a.markers(Markers::new(
+        "RUIO poles",
+        observer_poles.to_vec(),
+        Color::BLUE,
+    ));
     let all: Vec<(f64, f64)> = controller_poles.iter().flatten().copied().collect();
     a = a.markers(Markers::new("closed-loop poles", all.clone(), Color::RED));
 
@@ -135,10 +147,38 @@ pub fn fig6(
     let std_c = format!("(c) {standard_label}");
     Figure::new(1100.0, 640.0, 2, 2)
         .title("Fig. 6 — RUIO estimates under T.2 × F.2")
-        .panel(p(&std_t, "q̇_{1} [deg/s]", qd1_true, qd1_standard, Color::ORANGE, "estimate"))
-        .panel(p("(b) optimal RUIO", "q̇_{1} [deg/s]", qd1_true, qd1_optimal, Color::BLUE, "estimate"))
-        .panel(p(&std_c, "τ_{F,1} [N·m]", tau1_true, tau1_standard, Color::ORANGE, "estimate"))
-        .panel(p("(d) optimal RUIO", "τ_{F,1} [N·m]", tau1_true, tau1_optimal, Color::BLUE, "estimate"))
+        .panel(p(
+            &std_t,
+            "q̇_{1} [deg/s]",
+            qd1_true,
+            qd1_standard,
+            Color::ORANGE,
+            "estimate",
+        ))
+        .panel(p(
+            "(b) optimal RUIO",
+            "q̇_{1} [deg/s]",
+            qd1_true,
+            qd1_optimal,
+            Color::BLUE,
+            "estimate",
+        ))
+        .panel(p(
+            &std_c,
+            "τ_{F,1} [N·m]",
+            tau1_true,
+            tau1_standard,
+            Color::ORANGE,
+            "estimate",
+        ))
+        .panel(p(
+            "(d) optimal RUIO",
+            "τ_{F,1} [N·m]",
+            tau1_true,
+            tau1_optimal,
+            Color::BLUE,
+            "estimate",
+        ))
 }
 
 /// The range of all finite samples of `ys`, padded by 5 % (both panels of a
@@ -174,8 +214,16 @@ pub fn fig_tracking(
         let letter = ["(a)", "(b)"][j];
         let mut p = Panel::new("t [s]", format!("q_{{{}}} [deg]", j + 1))
             .title(format!("{letter} q_{{{}}}", j + 1))
-            .legend(if j == 0 { LegendPos::BottomLeft } else { LegendPos::None })
-            .limits(if j == 0 { "joint limits" } else { "" }, limits[j].0, limits[j].1);
+            .legend(if j == 0 {
+                LegendPos::BottomLeft
+            } else {
+                LegendPos::None
+            })
+            .limits(
+                if j == 0 { "joint limits" } else { "" },
+                limits[j].0,
+                limits[j].1,
+            );
         for (i, (lab, q1, q2)) in runs.iter().enumerate() {
             let y = if j == 0 { q1 } else { q2 };
             p = p.line(Line::new(*lab, t.to_vec(), y.to_vec(), Color::palette(i)).width(1.3));
@@ -191,20 +239,37 @@ pub fn fig_tracking(
         Panel::new("t [s]", "|F| [N]")
             .title("(c) force magnitude and orientation")
             .legend(LegendPos::None)
-            .line(Line::new("", t.to_vec(), force_magnitude.to_vec(), Color::BLACK)),
+            .line(Line::new(
+                "",
+                t.to_vec(),
+                force_magnitude.to_vec(),
+                Color::BLACK,
+            )),
     );
     panels.push(
         Panel::new("t [s]", "F^{φ} [deg]")
             .legend(LegendPos::None)
-            .line(Line::new("", t.to_vec(), force_angle_deg.to_vec(), Color::PURPLE)),
+            .line(Line::new(
+                "",
+                t.to_vec(),
+                force_angle_deg.to_vec(),
+                Color::PURPLE,
+            )),
     );
-    Figure::stacked(1000.0, 900.0, panels).title(title).row_heights(vec![1.0, 1.0, 0.6, 0.6])
+    Figure::stacked(1000.0, 900.0, panels)
+        .title(title)
+        .row_heights(vec![1.0, 1.0, 0.6, 0.6])
 }
 
 /// Fig. 9: q₁ under the half-sinus force with the pan actuator's saturation
 /// flag shaded in blue, for the shifting (a), slow (b) and fast (c)
 /// controllers. `runs[i] = (label, q1 [deg], saturated flag per sample)`.
-pub fn fig9(t: &[f64], q1_ref: &[f64], runs: &[(&str, &[f64], &[bool])], limits: (f64, f64)) -> Figure {
+pub fn fig9(
+    t: &[f64],
+    q1_ref: &[f64],
+    runs: &[(&str, &[f64], &[bool])],
+    limits: (f64, f64),
+) -> Figure {
     let mut panels = Vec::new();
     for (i, (lab, q1, sat)) in runs.iter().enumerate() {
         let letter = ["(a)", "(b)", "(c)", "(d)", "(e)"][i.min(4)];
@@ -218,7 +283,13 @@ pub fn fig9(t: &[f64], q1_ref: &[f64], runs: &[(&str, &[f64], &[bool])], limits:
                 .title(format!("{letter} {lab} — saturated {total:.2} s"))
                 .legend(LegendPos::BottomLeft)
                 .limits("joint limits", limits.0, limits.1)
-                .vspans(VSpans::from_flags("saturation flag", t, sat, Color::BLUE, 0.35))
+                .vspans(VSpans::from_flags(
+                    "saturation flag",
+                    t,
+                    sat,
+                    Color::BLUE,
+                    0.35,
+                ))
                 .line(Line::new(*lab, t.to_vec(), q1.to_vec(), Color::palette(i)).width(1.3))
                 .line(
                     Line::new("reference", t.to_vec(), q1_ref.to_vec(), Color::BLACK)
@@ -235,7 +306,9 @@ pub fn fig9(t: &[f64], q1_ref: &[f64], runs: &[(&str, &[f64], &[bool])], limits:
 /// variables ψ_i (b) and weights ν_m (c), complete scheme under T.1 × F.3.
 pub fn fig10(t: &[f64], torques: &[Curve<'_>], psi: &[Curve<'_>], nu: &[Curve<'_>]) -> Figure {
     let mk = |title: &str, ylab: &str, cs: &[Curve<'_>]| {
-        let mut p = Panel::new("t [s]", ylab).title(title).legend(LegendPos::TopRight);
+        let mut p = Panel::new("t [s]", ylab)
+            .title(title)
+            .legend(LegendPos::TopRight);
         for (i, c) in cs.iter().enumerate() {
             p = p.line(Line::new(c.label, t.to_vec(), c.y.to_vec(), Color::palette(i)).width(1.3));
         }
@@ -260,7 +333,10 @@ mod tests {
 
     fn ink(png_svg: &str) -> usize {
         let p = raster::rasterize_with(png_svg, 1.0, raster::Fonts::Embedded).unwrap();
-        p.pixels().iter().filter(|c| c.red() < 100 && c.green() < 100 && c.blue() < 100).count()
+        p.pixels()
+            .iter()
+            .filter(|c| c.red() < 100 && c.green() < 100 && c.blue() < 100)
+            .count()
     }
 
     #[test]
@@ -270,22 +346,69 @@ mod tests {
         let c: Vec<f64> = t.iter().map(|x| 30.0 * (0.3 * x).cos()).collect();
         let sat: Vec<bool> = t.iter().map(|x| (10.0..10.5).contains(x)).collect();
         let regions = [
-            Disc { sigma: 0.949, rho: 0.0243 },
-            Disc { sigma: 0.961, rho: 0.0246 },
-            Disc { sigma: 0.961, rho: 0.0246 },
-            Disc { sigma: 0.9732, rho: 0.0249 },
+            Disc {
+                sigma: 0.949,
+                rho: 0.0243,
+            },
+            Disc {
+                sigma: 0.961,
+                rho: 0.0246,
+            },
+            Disc {
+                sigma: 0.961,
+                rho: 0.0246,
+            },
+            Disc {
+                sigma: 0.9732,
+                rho: 0.0249,
+            },
         ];
         let figs = [
             fig4(
-                &[vec![(0.95, 0.01)], vec![(0.96, 0.0)], vec![(0.965, -0.01)], vec![(0.97, 0.0)]],
+                &[
+                    vec![(0.95, 0.01)],
+                    vec![(0.96, 0.0)],
+                    vec![(0.965, -0.01)],
+                    vec![(0.97, 0.0)],
+                ],
                 &regions,
                 &[(0.3, 0.1), (0.3, -0.1)],
-                Disc { sigma: 0.299, rho: 0.289 },
+                Disc {
+                    sigma: 0.299,
+                    rho: 0.289,
+                },
             ),
             fig6(&t, &s, &c, &s, &c, &s, &c, "standard RUIO"),
-            fig_tracking("Fig. 7", &t, [&s, &c], &[("complete", &s, &c), ("ekf", &c, &s)], [(-75.0, 75.0), (-60.0, 45.0)], &s, &c),
-            fig9(&t, &s, &[("shifting", &s, &sat), ("slow", &c, &sat)], (-75.0, 75.0)),
-            fig10(&t, &[Curve { label: "τ̂_{F,1}", y: &s }], &[Curve { label: "ψ_{1}", y: &c }], &[Curve { label: "ν_{1}", y: &s }]),
+            fig_tracking(
+                "Fig. 7",
+                &t,
+                [&s, &c],
+                &[("complete", &s, &c), ("ekf", &c, &s)],
+                [(-75.0, 75.0), (-60.0, 45.0)],
+                &s,
+                &c,
+            ),
+            fig9(
+                &t,
+                &s,
+                &[("shifting", &s, &sat), ("slow", &c, &sat)],
+                (-75.0, 75.0),
+            ),
+            fig10(
+                &t,
+                &[Curve {
+                    label: "τ̂_{F,1}",
+                    y: &s,
+                }],
+                &[Curve {
+                    label: "ψ_{1}",
+                    y: &c,
+                }],
+                &[Curve {
+                    label: "ν_{1}",
+                    y: &s,
+                }],
+            ),
         ];
         for f in &figs {
             let svg = f.to_svg();
@@ -295,6 +418,8 @@ mod tests {
             assert_eq!(&png[1..4], b"PNG");
         }
         // The saturation span is in the SVG of Fig. 9, as a blue filled path.
-        assert!(figs[3].to_svg().contains("fill=\"#1f77b4\" fill-opacity=\"0.35\""));
+        assert!(figs[3]
+            .to_svg()
+            .contains("fill=\"#1f77b4\" fill-opacity=\"0.35\""));
     }
 }

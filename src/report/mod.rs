@@ -63,10 +63,15 @@ pub enum ReportError {
 /// Write `contents` to `path`, creating parent directories.
 pub fn write_file(path: &Path, contents: &[u8]) -> Result<(), ReportError> {
     if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)
-            .map_err(|source| ReportError::Io { path: dir.to_path_buf(), source })?;
+        std::fs::create_dir_all(dir).map_err(|source| ReportError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
     }
-    std::fs::write(path, contents).map_err(|source| ReportError::Io { path: path.to_path_buf(), source })
+    std::fs::write(path, contents).map_err(|source| ReportError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// PNG resolution: pixels per SVG user unit.
@@ -80,7 +85,10 @@ pub fn write_figure(
 ) -> Result<(PathBuf, PathBuf), ReportError> {
     let svg = fig.to_svg();
     let png = raster::svg_to_png(&svg, PNG_SCALE)?;
-    let (ps, pp) = (dir.join(format!("{name}.svg")), dir.join(format!("{name}.png")));
+    let (ps, pp) = (
+        dir.join(format!("{name}.svg")),
+        dir.join(format!("{name}.png")),
+    );
     write_file(&ps, svg.as_bytes())?;
     write_file(&pp, &png)?;
     Ok((ps, pp))

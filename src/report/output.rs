@@ -20,23 +20,33 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 fn rmse(cs: &CaseStudy, s: ScenarioId, v: Variant, joint: usize) -> Option<f64> {
-    cs.run(s, v).and_then(|r| r.result.metrics.rmse_deg.get(joint).copied())
+    cs.run(s, v)
+        .and_then(|r| r.result.metrics.rmse_deg.get(joint).copied())
 }
 
 fn est(run: Option<&Run>, key: &str) -> Option<f64> {
     let e = run?.result.metrics.estimate_rmse.as_ref()?;
-    e.velocities.iter().chain(&e.tau_f).find(|(k, _)| k == key).map(|(_, v)| *v)
+    e.velocities
+        .iter()
+        .chain(&e.tau_f)
+        .find(|(k, _)| k == key)
+        .map(|(_, v)| *v)
 }
 
 fn sat(cs: &CaseStudy, s: ScenarioId, v: Variant, joint: usize) -> Option<f64> {
-    cs.run(s, v).and_then(|r| r.result.metrics.saturation_s.get(joint).copied())
+    cs.run(s, v)
+        .and_then(|r| r.result.metrics.saturation_s.get(joint).copied())
 }
 
 /// Mean of `q_j − q_ref,j` (degrees) over `t ∈ [t0, t1]` of a run's trace
 /// (`None` if the run is missing or the window is empty).
 pub fn mean_error_deg(run: Option<&Run>, joint: usize, t0: f64, t1: f64) -> Option<f64> {
     let tr = &run?.result.trace;
-    let (t, q, r) = (tr.column("t")?, tr.column(&format!("q{}", joint + 1))?, tr.column(&format!("q_ref{}", joint + 1))?);
+    let (t, q, r) = (
+        tr.column("t")?,
+        tr.column(&format!("q{}", joint + 1))?,
+        tr.column(&format!("q_ref{}", joint + 1))?,
+    );
     let (mut s, mut n) = (0.0, 0usize);
     for i in 0..t.len() {
         if t[i] >= t0 && t[i] <= t1 {
@@ -67,18 +77,44 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
     let mut out = Vec::new();
 
     // Table 3.
-    let mut t3 = Table::new("table3", "Table 3 — LMI circular regions (radii ρ, centres σ)", &["problem", "region", "quantity"], 4)
-        .pivot(2);
-    let t3_regions = lpv_control::synth::regions::shifting_regions_table3(&cs.problems.region_spec).ok();
+    let mut t3 = Table::new(
+        "table3",
+        "Table 3 — LMI circular regions (radii ρ, centres σ)",
+        &["problem", "region", "quantity"],
+        4,
+    )
+    .pivot(2);
+    let t3_regions =
+        lpv_control::synth::regions::shifting_regions_table3(&cs.problems.region_spec).ok();
     for k in 0..4 {
         let d = t3_regions.as_ref().and_then(|r| r.get(k)).map(|r| r.disc);
         let reg = format!("k = {}", k + 1);
-        t3.push(&["Shifting control", &reg, "ρ"], d.map(|d| d.rho), Some(paper::T3_CTRL_RHO[k]), "");
-        t3.push(&["Shifting control", &reg, "σ"], d.map(|d| d.sigma), Some(paper::T3_CTRL_SIGMA[k]), "");
+        t3.push(
+            &["Shifting control", &reg, "ρ"],
+            d.map(|d| d.rho),
+            Some(paper::T3_CTRL_RHO[k]),
+            "",
+        );
+        t3.push(
+            &["Shifting control", &reg, "σ"],
+            d.map(|d| d.sigma),
+            Some(paper::T3_CTRL_SIGMA[k]),
+            "",
+        );
     }
     let o = cs.synth.gains.observer.region;
-    t3.push(&["RUIO", "—", "ρ"], Some(o.rho), Some(paper::T3_OBS_RHO), "");
-    t3.push(&["RUIO", "—", "σ"], Some(o.sigma), Some(paper::T3_OBS_SIGMA), "");
+    t3.push(
+        &["RUIO", "—", "ρ"],
+        Some(o.rho),
+        Some(paper::T3_OBS_RHO),
+        "",
+    );
+    t3.push(
+        &["RUIO", "—", "σ"],
+        Some(o.sigma),
+        Some(paper::T3_OBS_SIGMA),
+        "",
+    );
     t3.note(
         "Regions k in Table 3's order (k−1 read as the set bits of the shifting vertex, Eq. (31)); \
          the RUIO disc from the observer criterion of Sec. 6.1 (right edge ten times faster than the slowest \
@@ -89,10 +125,22 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
     // Tables 5 and 6.
     let cols = ["Def.", "Pole plac.", "Main LMI", "Equal.", "Total"];
     for (id, title, problem, prows) in [
-        ("table5", "Table 5 — LMI constraints of the controller synthesis", "controller", &paper::T5[..]),
-        ("table6", "Table 6 — LMI constraints of the RUIO synthesis", "ruio", &paper::T6[..]),
+        (
+            "table5",
+            "Table 5 — LMI constraints of the controller synthesis",
+            "controller",
+            &paper::T5[..],
+        ),
+        (
+            "table6",
+            "Table 6 — LMI constraints of the RUIO synthesis",
+            "ruio",
+            &paper::T6[..],
+        ),
     ] {
-        let mut t = Table::new(id, title, &["formulation", "column"], 0).pivot(1).compact();
+        let mut t = Table::new(id, title, &["formulation", "column"], 0)
+            .pivot(1)
+            .compact();
         let ours: Vec<_> = match &cs.counts {
             Ok(rows) => rows.iter().filter(|r| r.problem == problem).collect(),
             Err(_) => vec![],
@@ -125,10 +173,19 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
     }
 
     // Table 8.
-    let mut t8 = Table::new("table8", "Table 8 — tracking RMSE under T.2 curve references", &["scenario", "joint", "controller"], 4)
-        .pivot(2)
-        .compact();
-    let sc8 = [ScenarioId::T2None, ScenarioId::T2Mass, ScenarioId::T2Variant];
+    let mut t8 = Table::new(
+        "table8",
+        "Table 8 — tracking RMSE under T.2 curve references",
+        &["scenario", "joint", "controller"],
+        4,
+    )
+    .pivot(2)
+    .compact();
+    let sc8 = [
+        ScenarioId::T2None,
+        ScenarioId::T2Mass,
+        ScenarioId::T2Variant,
+    ];
     let k8 = [K::Complete, K::Ekf, K::PdAc];
     for (si, s) in sc8.iter().enumerate() {
         for j in 0..2 {
@@ -141,7 +198,12 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
                     "deg",
                 );
             }
-            t8.push(&[paper::T8_SCENARIOS[si], &jn, "PD alone"], rmse(cs, *s, Variant::Kind(K::Pd), j), None, "deg");
+            t8.push(
+                &[paper::T8_SCENARIOS[si], &jn, "PD alone"],
+                rmse(cs, *s, Variant::Kind(K::Pd), j),
+                None,
+                "deg",
+            );
         }
     }
     t8.note(
@@ -152,14 +214,29 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
     out.push(t8);
 
     // Table 9.
-    let mut t9 = Table::new("table9", "Table 9 — estimate RMSE under T.2 × F.2 (RUIO vs EKF, same control law)", &["variable", "estimator"], 4)
-        .pivot(1);
+    let mut t9 = Table::new(
+        "table9",
+        "Table 9 — estimate RMSE under T.2 × F.2 (RUIO vs EKF, same control law)",
+        &["variable", "estimator"],
+        4,
+    )
+    .pivot(1);
     let ruio = cs.run_kind(ScenarioId::T2Variant, K::Complete);
     let ekf = cs.run_kind(ScenarioId::T2Variant, K::Ekf);
     for (i, key) in ["qd1", "tau_f1", "tau_f2"].iter().enumerate() {
         let var = format!("{} [{}]", paper::T9_VARIABLES[i], paper::T9_UNITS[i]);
-        t9.push(&[&var, "RUIO"], est(ruio, key), Some(paper::T9[i][0]), paper::T9_UNITS[i]);
-        t9.push(&[&var, "EKF"], est(ekf, key), Some(paper::T9[i][1]), paper::T9_UNITS[i]);
+        t9.push(
+            &[&var, "RUIO"],
+            est(ruio, key),
+            Some(paper::T9[i][0]),
+            paper::T9_UNITS[i],
+        );
+        t9.push(
+            &[&var, "EKF"],
+            est(ekf, key),
+            Some(paper::T9[i][1]),
+            paper::T9_UNITS[i],
+        );
     }
     t9.note(
         "Against the simulator's noise-free ground truth at the same instants (the paper: \"excluding measurement noise \
@@ -168,8 +245,13 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
     out.push(t9);
 
     // Table 10.
-    let mut t10 = Table::new("table10", "Table 10 — tracking RMSE under T.1 step references", &["scenario", "joint", "controller"], 4)
-        .pivot(2);
+    let mut t10 = Table::new(
+        "table10",
+        "Table 10 — tracking RMSE under T.1 step references",
+        &["scenario", "joint", "controller"],
+        4,
+    )
+    .pivot(2);
     let sc10 = [ScenarioId::T1None, ScenarioId::T1HalfSinus];
     let k10 = [K::Complete, K::Fast, K::Slow];
     for (si, s) in sc10.iter().enumerate() {
@@ -188,14 +270,24 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
     out.push(t10);
 
     // Saturation times (Sec. 6.2.3, Fig. 9).
-    let mut ts = Table::new("saturation", "Time in actuator saturation under T.1 (Sec. 6.2.3, Fig. 9)", &["scenario", "joint", "controller"], 2)
-        .pivot(2);
+    let mut ts = Table::new(
+        "saturation",
+        "Time in actuator saturation under T.1 (Sec. 6.2.3, Fig. 9)",
+        &["scenario", "joint", "controller"],
+        2,
+    )
+    .pivot(2);
     for (si, s) in sc10.iter().enumerate() {
         for j in 0..2 {
             let jn = format!("q{}", j + 1);
             for (ci, k) in k10.iter().enumerate() {
                 let p = (si == 1 && j == 0).then(|| paper::SATURATION_PAN_S[ci]);
-                ts.push(&[paper::T10_SCENARIOS[si], &jn, paper::T10_CONTROLLERS[ci]], sat(cs, *s, Variant::Kind(*k), j), p, "s");
+                ts.push(
+                    &[paper::T10_SCENARIOS[si], &jn, paper::T10_CONTROLLERS[ci]],
+                    sat(cs, *s, Variant::Kind(*k), j),
+                    p,
+                    "s",
+                );
             }
         }
     }
@@ -230,7 +322,8 @@ fn f(v: Option<f64>, d: usize) -> String {
 pub fn claims(cs: &CaseStudy) -> Vec<Claim> {
     let v = ScenarioId::T2Variant;
     let r = |k: K, j: usize| rmse(cs, v, Variant::Kind(k), j);
-    let c1 = (0..2).all(|j| lt(r(K::Complete, j), r(K::Ekf, j)) && lt(r(K::Complete, j), r(K::PdAc, j)));
+    let c1 =
+        (0..2).all(|j| lt(r(K::Complete, j), r(K::Ekf, j)) && lt(r(K::Complete, j), r(K::PdAc, j)));
     let ev1 = (0..2)
         .map(|j| {
             format!(
@@ -246,7 +339,9 @@ pub fn claims(cs: &CaseStudy) -> Vec<Claim> {
 
     let (ru, ek) = (cs.run_kind(v, K::Complete), cs.run_kind(v, K::Ekf));
     let keys = ["tau_f1", "tau_f2"];
-    let c2 = keys.iter().all(|k| matches!((est(ru, k), est(ek, k)), (Some(a), Some(b)) if 5.0 * a <= b));
+    let c2 = keys
+        .iter()
+        .all(|k| matches!((est(ru, k), est(ek, k)), (Some(a), Some(b)) if 5.0 * a <= b));
     let ev2 = keys
         .iter()
         .map(|k| {
@@ -255,12 +350,20 @@ pub fn claims(cs: &CaseStudy) -> Vec<Claim> {
                 (Some(a), Some(b)) if a > 0.0 => Some(b / a),
                 _ => None,
             };
-            format!("{k}: RUIO {} N·m, EKF {} N·m (EKF/RUIO = {})", f(a, 4), f(b, 4), f(ratio, 1))
+            format!(
+                "{k}: RUIO {} N·m, EKF {} N·m (EKF/RUIO = {})",
+                f(a, 4),
+                f(b, 4),
+                f(ratio, 1)
+            )
         })
         .collect::<Vec<_>>()
         .join("; ");
 
-    let (opd, oc) = (mass_offset_deg(cs, K::Pd, 1), mass_offset_deg(cs, K::Complete, 1));
+    let (opd, oc) = (
+        mass_offset_deg(cs, K::Pd, 1),
+        mass_offset_deg(cs, K::Complete, 1),
+    );
     let c3 = matches!((opd, oc), (Some(p), Some(c)) if p.abs() >= 0.5 && c.abs() <= 0.1 * p.abs());
     let ev3 = format!(
         "offset of q2 added by the mass (mean error over {}–{} s under F.1 minus the same without force): PD {} °, \
@@ -275,7 +378,8 @@ pub fn claims(cs: &CaseStudy) -> Vec<Claim> {
     let s = |k: K, j: usize| sat(cs, h, Variant::Kind(k), j);
     let rr = |k: K, j: usize| rmse(cs, h, Variant::Kind(k), j);
     let c4a = lt(s(K::Complete, 0), s(K::Fast, 0));
-    let c4b = (0..2).all(|j| lt(rr(K::Complete, j), rr(K::Slow, j)) && lt(rr(K::Fast, j), rr(K::Slow, j)));
+    let c4b = (0..2)
+        .all(|j| lt(rr(K::Complete, j), rr(K::Slow, j)) && lt(rr(K::Fast, j), rr(K::Slow, j)));
     let ev4 = format!(
         "pan saturation: shifting {} s, fast {} s, slow {} s; RMSE q1 (shifting/fast/slow) {}/{}/{} °, q2 {}/{}/{} °",
         f(s(K::Complete, 0), 2),
@@ -324,7 +428,11 @@ fn eig(m: &DMatrix<f64>) -> Vec<(f64, f64)> {
         return vec![];
     }
     match m.clone().try_schur(1e-14, 100_000) {
-        Some(s) => s.complex_eigenvalues().iter().map(|c| (c.re, c.im)).collect(),
+        Some(s) => s
+            .complex_eigenvalues()
+            .iter()
+            .map(|c| (c.re, c.im))
+            .collect(),
         None => vec![],
     }
 }
@@ -337,16 +445,30 @@ pub fn poles(cs: &CaseStudy) -> (Vec<Vec<(f64, f64)>>, Vec<(f64, f64)>) {
     let nm = g.controller.regions.len();
     let mut ctrl = vec![Vec::new(); nm];
     for (n, (a, b)) in g.plant.a.iter().zip(&g.plant.b).enumerate() {
-        let (Some(a), Some(b)) = (to_dmatrix(a), to_dmatrix(b)) else { continue };
+        let (Some(a), Some(b)) = (to_dmatrix(a), to_dmatrix(b)) else {
+            continue;
+        };
         for (m, poles) in ctrl.iter_mut().enumerate() {
-            if let Some(k) = g.controller.k.get(n).and_then(|r| r.get(m)).and_then(to_dmatrix) {
+            if let Some(k) = g
+                .controller
+                .k
+                .get(n)
+                .and_then(|r| r.get(m))
+                .and_then(to_dmatrix)
+            {
                 if b.ncols() == k.nrows() && k.ncols() == a.ncols() {
                     poles.extend(eig(&(&a - &b * &k)));
                 }
             }
         }
     }
-    let obs = g.observer.n.iter().filter_map(to_dmatrix).flat_map(|n| eig(&n)).collect();
+    let obs = g
+        .observer
+        .n
+        .iter()
+        .filter_map(to_dmatrix)
+        .flat_map(|n| eig(&n))
+        .collect();
     (ctrl, obs)
 }
 
@@ -363,13 +485,27 @@ fn deg(v: Vec<f64>) -> Vec<f64> {
 pub fn figures(cs: &CaseStudy) -> Vec<(&'static str, Figure)> {
     let mut out = Vec::new();
     let (cp, op) = poles(cs);
-    out.push(("fig4", figures::fig4(&cp, &cs.synth.gains.controller.regions, &op, cs.synth.gains.observer.region)));
+    out.push((
+        "fig4",
+        figures::fig4(
+            &cp,
+            &cs.synth.gains.controller.regions,
+            &op,
+            cs.synth.gains.observer.region,
+        ),
+    ));
 
-    let lim = |j: usize| (cs.design.model.q_min[j].to_degrees(), cs.design.model.q_max[j].to_degrees());
+    let lim = |j: usize| {
+        (
+            cs.design.model.q_min[j].to_degrees(),
+            cs.design.model.q_max[j].to_degrees(),
+        )
+    };
 
-    if let (Some(opt), Some(std)) =
-        (cs.run_kind(ScenarioId::T2Variant, K::Complete), cs.run(ScenarioId::T2Variant, Variant::StandardRuio))
-    {
+    if let (Some(opt), Some(std)) = (
+        cs.run_kind(ScenarioId::T2Variant, K::Complete),
+        cs.run(ScenarioId::T2Variant, Variant::StandardRuio),
+    ) {
         let t = col(opt, "t");
         out.push((
             "fig6",
@@ -393,7 +529,12 @@ pub fn figures(cs: &CaseStudy) -> Vec<(&'static str, Figure)> {
             &[K::Complete, K::Ekf, K::PdAc, K::Pd][..],
             "Fig. 7 — T.2 curve references under the mass force (F.1)",
         ),
-        ("fig8", ScenarioId::T2Variant, &[K::Complete, K::Ekf, K::PdAc][..], "Fig. 8 — T.2 curve references under the variant force (F.2)"),
+        (
+            "fig8",
+            ScenarioId::T2Variant,
+            &[K::Complete, K::Ekf, K::PdAc][..],
+            "Fig. 8 — T.2 curve references under the variant force (F.2)",
+        ),
     ] {
         let runs: Vec<&Run> = kinds.iter().filter_map(|k| cs.run_kind(sid, *k)).collect();
         let Some(first) = runs.first() else { continue };
@@ -402,25 +543,50 @@ pub fn figures(cs: &CaseStudy) -> Vec<(&'static str, Figure)> {
             .iter()
             .map(|r| (pretty(r.variant), deg(col(r, "q1")), deg(col(r, "q2"))))
             .collect();
-        let series: Vec<(&str, &[f64], &[f64])> = data.iter().map(|(l, a, b)| (l.as_str(), a.as_slice(), b.as_slice())).collect();
+        let series: Vec<(&str, &[f64], &[f64])> = data
+            .iter()
+            .map(|(l, a, b)| (l.as_str(), a.as_slice(), b.as_slice()))
+            .collect();
         let (r1, r2) = (deg(col(first, "q_ref1")), deg(col(first, "q_ref2")));
-        let (mag, ang): (Vec<f64>, Vec<f64>) = match cs.scenario(sid).and_then(|s| s.force.as_ref()) {
-            Some(fs) => t.iter().map(|&x| (fs.magnitude.eval(x), fs.angle_deg.eval(x))).unzip(),
+        let (mag, ang): (Vec<f64>, Vec<f64>) = match cs.scenario(sid).and_then(|s| s.force.as_ref())
+        {
+            Some(fs) => t
+                .iter()
+                .map(|&x| (fs.magnitude.eval(x), fs.angle_deg.eval(x)))
+                .unzip(),
             None => (vec![0.0; t.len()], vec![0.0; t.len()]),
         };
-        out.push((stem, figures::fig_tracking(title, &t, [&r1, &r2], &series, [lim(0), lim(1)], &mag, &ang)));
+        out.push((
+            stem,
+            figures::fig_tracking(title, &t, [&r1, &r2], &series, [lim(0), lim(1)], &mag, &ang),
+        ));
     }
 
     let h = ScenarioId::T1HalfSinus;
-    let runs: Vec<&Run> = [K::Complete, K::Slow, K::Fast].iter().filter_map(|k| cs.run_kind(h, *k)).collect();
+    let runs: Vec<&Run> = [K::Complete, K::Slow, K::Fast]
+        .iter()
+        .filter_map(|k| cs.run_kind(h, *k))
+        .collect();
     if let Some(first) = runs.first() {
         let t = col(first, "t");
         let data: Vec<(String, Vec<f64>, Vec<bool>)> = runs
             .iter()
-            .map(|r| (pretty(r.variant), deg(col(r, "q1")), col(r, "sat1").iter().map(|v| *v > 0.5).collect()))
+            .map(|r| {
+                (
+                    pretty(r.variant),
+                    deg(col(r, "q1")),
+                    col(r, "sat1").iter().map(|v| *v > 0.5).collect(),
+                )
+            })
             .collect();
-        let series: Vec<(&str, &[f64], &[bool])> = data.iter().map(|(l, a, b)| (l.as_str(), a.as_slice(), b.as_slice())).collect();
-        out.push(("fig9", figures::fig9(&t, &deg(col(first, "q_ref1")), &series, lim(0))));
+        let series: Vec<(&str, &[f64], &[bool])> = data
+            .iter()
+            .map(|(l, a, b)| (l.as_str(), a.as_slice(), b.as_slice()))
+            .collect();
+        out.push((
+            "fig9",
+            figures::fig9(&t, &deg(col(first, "q_ref1")), &series, lim(0)),
+        ));
     }
     if let Some(run) = cs.run_kind(h, K::Complete) {
         let t = col(run, "t");
@@ -432,9 +598,20 @@ pub fn figures(cs: &CaseStudy) -> Vec<(&'static str, Figure)> {
         for i in 1..=n {
             tq.push((format!("ĝ_{{{i}}}"), col(run, &format!("g_hat{i}"))));
         }
-        let psi: Vec<(String, Vec<f64>)> = (1..=n).map(|i| (format!("ψ_{{{i}}}"), col(run, &format!("psi{i}")))).collect();
-        let n_nu = run.result.trace.columns.names.iter().filter(|c| c.starts_with("nu")).count();
-        let nu: Vec<(String, Vec<f64>)> = (1..=n_nu).map(|m| (format!("ν_{{{m}}}"), col(run, &format!("nu{m}")))).collect();
+        let psi: Vec<(String, Vec<f64>)> = (1..=n)
+            .map(|i| (format!("ψ_{{{i}}}"), col(run, &format!("psi{i}"))))
+            .collect();
+        let n_nu = run
+            .result
+            .trace
+            .columns
+            .names
+            .iter()
+            .filter(|c| c.starts_with("nu"))
+            .count();
+        let nu: Vec<(String, Vec<f64>)> = (1..=n_nu)
+            .map(|m| (format!("ν_{{{m}}}"), col(run, &format!("nu{m}"))))
+            .collect();
         fn c(v: &[(String, Vec<f64>)]) -> Vec<Curve<'_>> {
             v.iter().map(|(l, y)| Curve { label: l, y }).collect()
         }
@@ -483,7 +660,10 @@ fn cert_line(c: &Certificate) -> String {
 pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str]) -> String {
     let mut s = String::new();
     let g = &cs.synth.gains;
-    let _ = writeln!(s, "# The paper's case study, reproduced by `lpvkit reproduce`\n");
+    let _ = writeln!(
+        s,
+        "# The paper's case study, reproduced by `lpvkit reproduce`\n"
+    );
     let _ = writeln!(
         s,
         "Design `{}` (SHA-256 `{}`), lpvkit {}, sensor-noise seed {}, horizon {}. Every number below was produced by \
@@ -496,18 +676,34 @@ pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str
     );
     let _ = writeln!(s, "## Synthesis\n");
     let _ = writeln!(s, "| quantity | value |\n| --- | --- |");
-    let _ = writeln!(s, "| γ_o (optimal RUIO, {}) | {:.6e} |", cs.synth.ruio.formulation, g.observer.gamma);
+    let _ = writeln!(
+        s,
+        "| γ_o (optimal RUIO, {}) | {:.6e} |",
+        cs.synth.ruio.formulation, g.observer.gamma
+    );
     match &cs.standard_ruio {
         Ok(r) => {
-            let _ = writeln!(s, "| γ_o (standard RUIO, {}) | {:.6e} |", r.formulation, r.gamma);
+            let _ = writeln!(
+                s,
+                "| γ_o (standard RUIO, {}) | {:.6e} |",
+                r.formulation, r.gamma
+            );
         }
         Err(e) => {
             let _ = writeln!(s, "| standard RUIO | failed: {e} |");
         }
     }
-    let _ = writeln!(s, "| γ_c (shifting controller, {}) | {:.6e} |", cs.synth.controller.formulation, g.controller.gamma);
+    let _ = writeln!(
+        s,
+        "| γ_c (shifting controller, {}) | {:.6e} |",
+        cs.synth.controller.formulation, g.controller.gamma
+    );
     for st in &g.static_controllers {
-        let _ = writeln!(s, "| γ ({} static controller) | {:.6e} |", st.name, st.gamma);
+        let _ = writeln!(
+            s,
+            "| γ ({} static controller) | {:.6e} |",
+            st.name, st.gamma
+        );
     }
     let _ = writeln!(
         s,
@@ -515,22 +711,39 @@ pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str
         cs.design.observer.speed_factor, cs.synth.speed_ratio
     );
     let _ = writeln!(s, "\nCertification (a posteriori, every LMI's largest eigenvalue and every equality's residual):\n");
-    let _ = writeln!(s, "| problem | certified | worst LMI margin (≺ 0) | worst equality residual | constraints |");
+    let _ = writeln!(
+        s,
+        "| problem | certified | worst LMI margin (≺ 0) | worst equality residual | constraints |"
+    );
     let _ = writeln!(s, "| --- | --- | --- | --- | --- |");
     for c in &g.certificates {
         let _ = writeln!(s, "{}", cert_line(c));
     }
     if let Ok(r) = &cs.standard_ruio {
-        let _ = writeln!(s, "{}", cert_line(&r.certificate).replacen("| ruio", "| ruio (standard)", 1));
+        let _ = writeln!(
+            s,
+            "{}",
+            cert_line(&r.certificate).replacen("| ruio", "| ruio (standard)", 1)
+        );
     }
     let _ = writeln!(s, "\n## Tables\n");
     for t in tables {
         let _ = writeln!(s, "{}", t.to_markdown());
     }
     let _ = writeln!(s, "## The paper's claims\n");
-    let _ = writeln!(s, "| # | claim | holds | evidence |\n| --- | --- | --- | --- |");
+    let _ = writeln!(
+        s,
+        "| # | claim | holds | evidence |\n| --- | --- | --- | --- |"
+    );
     for c in claims {
-        let _ = writeln!(s, "| {} | {} | {} | {} |", c.id, c.statement, if c.holds { "yes" } else { "**no**" }, c.evidence);
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} |",
+            c.id,
+            c.statement,
+            if c.holds { "yes" } else { "**no**" },
+            c.evidence
+        );
     }
     let _ = writeln!(s, "\n## Figures\n");
     for f in figs {
@@ -583,13 +796,19 @@ pub fn json(cs: &CaseStudy, tables: &[Table], claims: &[Claim]) -> serde_json::V
 
 /// Writes `report.md`, `tables.json` and every figure (SVG + PNG) into
 /// `out`; with `docs`, also copies the PNGs of [`DOCS_FIGURES`] there.
-pub fn write_report(cs: &CaseStudy, out: &Path, docs: Option<&Path>) -> Result<Written, ReportError> {
+pub fn write_report(
+    cs: &CaseStudy,
+    out: &Path,
+    docs: Option<&Path>,
+) -> Result<Written, ReportError> {
     let t0 = std::time::Instant::now();
     let tables = tables(cs);
     let claims = claims(cs);
     let figs = figures(cs);
-    let rendered: Vec<Result<(PathBuf, PathBuf), ReportError>> =
-        figs.par_iter().map(|(stem, fig)| write_figure(fig, out, stem)).collect();
+    let rendered: Vec<Result<(PathBuf, PathBuf), ReportError>> = figs
+        .par_iter()
+        .map(|(stem, fig)| write_figure(fig, out, stem))
+        .collect();
     let mut w = Written::default();
     for r in rendered {
         let (a, b) = r?;
@@ -601,8 +820,12 @@ pub fn write_report(cs: &CaseStudy, out: &Path, docs: Option<&Path>) -> Result<W
     let p = out.join("report.md");
     write_file(&p, md.as_bytes())?;
     w.files.push(p);
-    let js = serde_json::to_string_pretty(&json(cs, &tables, &claims))
-        .map_err(|source| ReportError::Json { what: "tables.json".into(), source })?;
+    let js = serde_json::to_string_pretty(&json(cs, &tables, &claims)).map_err(|source| {
+        ReportError::Json {
+            what: "tables.json".into(),
+            source,
+        }
+    })?;
     let p = out.join("tables.json");
     write_file(&p, js.as_bytes())?;
     w.files.push(p);
@@ -611,7 +834,10 @@ pub fn write_report(cs: &CaseStudy, out: &Path, docs: Option<&Path>) -> Result<W
             let src = out.join(format!("{stem}.png"));
             if src.exists() {
                 let dst = d.join(format!("{stem}.png"));
-                let bytes = std::fs::read(&src).map_err(|source| ReportError::Io { path: src.clone(), source })?;
+                let bytes = std::fs::read(&src).map_err(|source| ReportError::Io {
+                    path: src.clone(),
+                    source,
+                })?;
                 write_file(&dst, &bytes)?;
                 w.files.push(dst);
             }

@@ -244,7 +244,11 @@ impl VSpans {
         opacity: f64,
     ) -> Self {
         let n = x.len().min(flag.len());
-        let dx = if n >= 2 { (x[n - 1] - x[0]) / (n - 1) as f64 } else { 0.0 };
+        let dx = if n >= 2 {
+            (x[n - 1] - x[0]) / (n - 1) as f64
+        } else {
+            0.0
+        };
         let mut spans = Vec::new();
         let mut start: Option<usize> = None;
         for i in 0..n {
@@ -261,7 +265,12 @@ impl VSpans {
             spans.push((x[s], x[n - 1] + dx));
         }
         let label = label.into();
-        Self { label: (!label.is_empty()).then_some(label), spans, color, opacity }
+        Self {
+            label: (!label.is_empty()).then_some(label),
+            spans,
+            color,
+            opacity,
+        }
     }
 }
 
@@ -401,7 +410,11 @@ pub struct Panel {
 impl Panel {
     /// An empty panel with axis labels.
     pub fn new(x_label: impl Into<String>, y_label: impl Into<String>) -> Self {
-        Self { x_label: x_label.into(), y_label: y_label.into(), ..Self::default() }
+        Self {
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            ..Self::default()
+        }
     }
     /// Set the title.
     pub fn title(mut self, t: impl Into<String>) -> Self {
@@ -664,7 +677,11 @@ impl Figure {
                 w: cell_w,
                 h: row_top[r + 1] - row_top[r],
             };
-            let xr = if self.share_x { p.x_range.or(col_x[c]) } else { p.x_range };
+            let xr = if self.share_x {
+                p.x_range.or(col_x[c])
+            } else {
+                p.x_range
+            };
             draw_panel(&mut s, p, i, cell, xr, show_x);
         }
         s.push_str("</g>\n</svg>\n");
@@ -788,7 +805,15 @@ fn draw_panel(
 
     // Title.
     if let Some(t) = &p.title {
-        text(s, (m.px0 + m.px1) / 2.0, cell.y + 16.0, FONT, Anchor::Middle, None, t);
+        text(
+            s,
+            (m.px0 + m.px1) / 2.0,
+            cell.y + 16.0,
+            FONT,
+            Anchor::Middle,
+            None,
+            t,
+        );
     }
 
     // Grid and ticks.
@@ -870,7 +895,15 @@ fn draw_panel(
         text(s, m.px0 - 4.0, py + 4.0, TICK_FONT, Anchor::End, None, lab);
     }
     if show_x && !p.x_label.is_empty() {
-        text(s, (m.px0 + m.px1) / 2.0, m.py1 + 34.0, FONT, Anchor::Middle, None, &p.x_label);
+        text(
+            s,
+            (m.px0 + m.px1) / 2.0,
+            m.py1 + 34.0,
+            FONT,
+            Anchor::Middle,
+            None,
+            &p.x_label,
+        );
     }
     if !p.y_label.is_empty() {
         let (x, y) = (cell.x + 14.0, (m.py0 + m.py1) / 2.0);
@@ -920,7 +953,11 @@ fn draw_item(s: &mut String, it: &Item, m: &Map) {
             for &(a, b) in &v.spans {
                 let (xa, xb) = (m.cx(m.x(a)), m.cx(m.x(b)));
                 // At least half a pixel wide, so one-sample flags stay visible.
-                let (xa, xb) = if xb - xa < 0.5 { (xa - 0.25, xa + 0.25) } else { (xa, xb) };
+                let (xa, xb) = if xb - xa < 0.5 {
+                    (xa - 0.25, xa + 0.25)
+                } else {
+                    (xa, xb)
+                };
                 let _ = write!(
                     d,
                     "M{} {}H{}V{}H{}Z",
@@ -941,7 +978,9 @@ fn draw_item(s: &mut String, it: &Item, m: &Map) {
             }
         }
         Item::Circle(c) => {
-            let (fill, op) = c.fill.map_or(("none".to_string(), 1.0), |(col, o)| (col.hex(), o));
+            let (fill, op) = c
+                .fill
+                .map_or(("none".to_string(), 1.0), |(col, o)| (col.hex(), o));
             let _ = writeln!(
                 s,
                 "<ellipse cx=\"{}\" cy=\"{}\" rx=\"{}\" ry=\"{}\" fill=\"{fill}\" fill-opacity=\"{}\" stroke=\"{}\" stroke-width=\"{}\"{}/>",
@@ -997,7 +1036,13 @@ fn line_path(l: &Line, m: &Map) -> String {
     // Pixel-column bucket state: (column, first, min, max, last) in pixels.
     let mut bucket: Option<(i64, (f64, f64), (f64, f64), (f64, f64), (f64, f64))> = None;
     let mut emit = |d: &mut String, pen: &mut bool, p: (f64, f64)| {
-        let _ = write!(d, "{}{} {}", if *pen { "L" } else { "M" }, fmt(p.0), fmt(p.1));
+        let _ = write!(
+            d,
+            "{}{} {}",
+            if *pen { "L" } else { "M" },
+            fmt(p.0),
+            fmt(p.1)
+        );
         *pen = true;
     };
     let flush = |d: &mut String,
@@ -1065,10 +1110,22 @@ fn draw_legend(s: &mut String, p: &Panel, m: &Map) {
     let mut entries: Vec<(&str, Swatch)> = Vec::new();
     for it in &p.items {
         let e = match it {
-            Item::Line(l) => l.label.as_deref().map(|t| (t, Swatch::Line(l.color, l.dash, l.width))),
-            Item::Markers(mk) => mk.label.as_deref().map(|t| (t, Swatch::Marker(mk.color, mk.marker))),
-            Item::HBand(b) => b.label.as_deref().map(|t| (t, Swatch::Patch(b.color, b.opacity))),
-            Item::VSpans(v) => v.label.as_deref().map(|t| (t, Swatch::Patch(v.color, v.opacity))),
+            Item::Line(l) => l
+                .label
+                .as_deref()
+                .map(|t| (t, Swatch::Line(l.color, l.dash, l.width))),
+            Item::Markers(mk) => mk
+                .label
+                .as_deref()
+                .map(|t| (t, Swatch::Marker(mk.color, mk.marker))),
+            Item::HBand(b) => b
+                .label
+                .as_deref()
+                .map(|t| (t, Swatch::Patch(b.color, b.opacity))),
+            Item::VSpans(v) => v
+                .label
+                .as_deref()
+                .map(|t| (t, Swatch::Patch(v.color, v.opacity))),
             Item::Circle(c) => c.label.as_deref().map(|t| {
                 let sw = match c.fill {
                     Some((col, o)) => Swatch::Patch(col, o.max(0.3)),
@@ -1076,7 +1133,10 @@ fn draw_legend(s: &mut String, p: &Panel, m: &Map) {
                 };
                 (t, sw)
             }),
-            Item::Rect(r) => r.label.as_deref().map(|t| (t, Swatch::Ring(r.color, r.dash))),
+            Item::Rect(r) => r
+                .label
+                .as_deref()
+                .map(|t| (t, Swatch::Ring(r.color, r.dash))),
             Item::RefLine(_) => None,
         };
         if let Some(e) = e {
@@ -1088,7 +1148,10 @@ fn draw_legend(s: &mut String, p: &Panel, m: &Map) {
     }
     let lh = 15.0;
     let sw = 22.0;
-    let tw = entries.iter().map(|(t, _)| text_width(t, TICK_FONT)).fold(0.0, f64::max);
+    let tw = entries
+        .iter()
+        .map(|(t, _)| text_width(t, TICK_FONT))
+        .fold(0.0, f64::max);
     let bw = sw + 14.0 + tw;
     let bh = lh * entries.len() as f64 + 6.0;
     let (bx, by) = match p.legend {
@@ -1188,7 +1251,11 @@ fn draw_marker_px(s: &mut String, mk: &Markers, px: f64, py: f64) {
             );
         }
         Marker::Circle | Marker::Dot => {
-            let fill = if mk.marker == Marker::Dot { c.as_str() } else { "none" };
+            let fill = if mk.marker == Marker::Dot {
+                c.as_str()
+            } else {
+                "none"
+            };
             let _ = writeln!(
                 s,
                 "<circle cx=\"{}\" cy=\"{}\" r=\"{}\" fill=\"{fill}\" stroke=\"{c}\" stroke-width=\"1.2\"/>",
@@ -1399,7 +1466,9 @@ mod tests {
     #[test]
     fn flags_merge_into_spans() {
         let x: Vec<f64> = (0..10).map(|i| i as f64 * 0.5).collect();
-        let f = [false, true, true, false, false, true, false, false, true, true];
+        let f = [
+            false, true, true, false, false, true, false, false, true, true,
+        ];
         let s = VSpans::from_flags("sat", &x, &f, Color::BLUE, 0.3);
         assert_eq!(s.spans, vec![(0.5, 1.5), (2.5, 3.0), (4.0, 5.0)]);
     }
@@ -1424,7 +1493,9 @@ mod tests {
         // and be much shorter than the raw one.
         let n = 20_000;
         let x: Vec<f64> = (0..n).map(|i| i as f64).collect();
-        let y: Vec<f64> = (0..n).map(|i| if i % 2 == 0 { -1.0 } else { 1.0 }).collect();
+        let y: Vec<f64> = (0..n)
+            .map(|i| if i % 2 == 0 { -1.0 } else { 1.0 })
+            .collect();
         let p = Panel::new("t", "y")
             .y_range(-2.0, 2.0)
             .line(Line::new("sq", x, y, Color::BLUE));
@@ -1447,8 +1518,22 @@ mod tests {
 
     #[test]
     fn non_finite_samples_break_the_line() {
-        let l = Line::new("", vec![0.0, 1.0, 2.0, 3.0], vec![0.0, 1.0, f64::NAN, 1.0], Color::RED);
-        let m = Map { px0: 0.0, px1: 100.0, py0: 0.0, py1: 100.0, x0: 0.0, x1: 3.0, y0: 0.0, y1: 1.0 };
+        let l = Line::new(
+            "",
+            vec![0.0, 1.0, 2.0, 3.0],
+            vec![0.0, 1.0, f64::NAN, 1.0],
+            Color::RED,
+        );
+        let m = Map {
+            px0: 0.0,
+            px1: 100.0,
+            py0: 0.0,
+            py1: 100.0,
+            x0: 0.0,
+            x1: 3.0,
+            y0: 0.0,
+            y1: 1.0,
+        };
         let d = line_path(&l, &m);
         assert_eq!(d.matches('M').count(), 2, "{d}");
         assert!(!d.contains("NaN"));

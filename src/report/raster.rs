@@ -36,7 +36,11 @@ static EMBEDDED: LazyLock<Arc<fontdb::Database>> = LazyLock::new(|| {
 
 /// Rasterise an SVG document to an RGBA pixmap at `scale` (1.0 = one pixel
 /// per SVG user unit), on a white background.
-pub fn rasterize_with(svg: &str, scale: f32, fonts: Fonts) -> Result<tiny_skia::Pixmap, ReportError> {
+pub fn rasterize_with(
+    svg: &str,
+    scale: f32,
+    fonts: Fonts,
+) -> Result<tiny_skia::Pixmap, ReportError> {
     let db = match fonts {
         Fonts::Embedded => EMBEDDED.clone(),
         Fonts::None => Arc::new(fontdb::Database::new()),
@@ -49,11 +53,18 @@ pub fn rasterize_with(svg: &str, scale: f32, fonts: Fonts) -> Result<tiny_skia::
     let tree = usvg::Tree::from_str(svg, &opt)
         .map_err(|e| ReportError::Render(format!("the SVG does not parse: {e}")))?;
     let size = tree.size();
-    let (w, h) = ((size.width() * scale).ceil() as u32, (size.height() * scale).ceil() as u32);
+    let (w, h) = (
+        (size.width() * scale).ceil() as u32,
+        (size.height() * scale).ceil() as u32,
+    );
     let mut pix = tiny_skia::Pixmap::new(w.max(1), h.max(1))
         .ok_or_else(|| ReportError::Render(format!("cannot allocate a {w}×{h} pixmap")))?;
     pix.fill(tiny_skia::Color::WHITE);
-    resvg::render(&tree, tiny_skia::Transform::from_scale(scale, scale), &mut pix.as_mut());
+    resvg::render(
+        &tree,
+        tiny_skia::Transform::from_scale(scale, scale),
+        &mut pix.as_mut(),
+    );
     Ok(pix)
 }
 
@@ -61,7 +72,8 @@ pub fn rasterize_with(svg: &str, scale: f32, fonts: Fonts) -> Result<tiny_skia::
 /// DejaVu Sans.
 pub fn svg_to_png(svg: &str, scale: f32) -> Result<Vec<u8>, ReportError> {
     let pix = rasterize_with(svg, scale, Fonts::Embedded)?;
-    pix.encode_png().map_err(|e| ReportError::Render(format!("PNG encoding failed: {e}")))
+    pix.encode_png()
+        .map_err(|e| ReportError::Render(format!("PNG encoding failed: {e}")))
 }
 
 #[cfg(test)]
@@ -69,7 +81,10 @@ mod tests {
     use super::*;
 
     fn dark_pixels(p: &tiny_skia::Pixmap) -> usize {
-        p.pixels().iter().filter(|c| c.red() < 128 && c.green() < 128 && c.blue() < 128).count()
+        p.pixels()
+            .iter()
+            .filter(|c| c.red() < 128 && c.green() < 128 && c.blue() < 128)
+            .count()
     }
 
     #[test]
@@ -78,8 +93,16 @@ mod tests {
             <text x="10" y="28" font-family="DejaVu Sans" font-size="20">q̇₁ τ<tspan baseline-shift="sub" font-size="14">F,1</tspan></text></svg>"#;
         let with = rasterize_with(svg, 1.0, Fonts::Embedded).unwrap();
         let without = rasterize_with(svg, 1.0, Fonts::None).unwrap();
-        assert_eq!(dark_pixels(&without), 0, "no font, no ink: the oracle is meaningful");
-        assert!(dark_pixels(&with) > 100, "text must leave ink: {}", dark_pixels(&with));
+        assert_eq!(
+            dark_pixels(&without),
+            0,
+            "no font, no ink: the oracle is meaningful"
+        );
+        assert!(
+            dark_pixels(&with) > 100,
+            "text must leave ink: {}",
+            dark_pixels(&with)
+        );
     }
 
     #[test]

@@ -32,7 +32,13 @@ impl Row {
             (Some(a), Some(b)) => Some(a - b),
             _ => None,
         };
-        Self { key, ours, paper, diff, unit: unit.to_string() }
+        Self {
+            key,
+            ours,
+            paper,
+            diff,
+            unit: unit.to_string(),
+        }
     }
 }
 
@@ -85,7 +91,12 @@ impl Table {
     }
     /// Add a row.
     pub fn push(&mut self, key: &[&str], ours: Option<f64>, paper: Option<f64>, unit: &str) {
-        self.rows.push(Row::new(key.iter().map(|s| s.to_string()).collect(), ours, paper, unit));
+        self.rows.push(Row::new(
+            key.iter().map(|s| s.to_string()).collect(),
+            ours,
+            paper,
+            unit,
+        ));
     }
     /// Add a note.
     pub fn note(&mut self, n: impl Into<String>) {
@@ -93,7 +104,9 @@ impl Table {
     }
     /// Find a row by its full key.
     pub fn get(&self, key: &[&str]) -> Option<&Row> {
-        self.rows.iter().find(|r| r.key.iter().map(String::as_str).eq(key.iter().copied()))
+        self.rows
+            .iter()
+            .find(|r| r.key.iter().map(String::as_str).eq(key.iter().copied()))
     }
 
     fn num(&self, v: Option<f64>) -> String {
@@ -156,16 +169,26 @@ impl Table {
             if !groups.contains(g) {
                 groups.push(g.clone());
             }
-            let rest: Vec<String> =
-                r.key.iter().enumerate().filter(|(i, _)| *i != p).map(|(_, k)| k.clone()).collect();
+            let rest: Vec<String> = r
+                .key
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != p)
+                .map(|(_, k)| k.clone())
+                .collect();
             if !lines.contains(&rest) {
                 lines.push(rest);
             }
         }
         let unit = self.rows.first().map(|r| r.unit.as_str()).unwrap_or("");
         let mixed_units = self.rows.iter().any(|r| r.unit != unit);
-        let mut head: Vec<String> =
-            self.keys.iter().enumerate().filter(|(i, _)| *i != p).map(|(_, k)| k.clone()).collect();
+        let mut head: Vec<String> = self
+            .keys
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != p)
+            .map(|(_, k)| k.clone())
+            .collect();
         if mixed_units {
             head.push("unit".to_string());
         }
@@ -181,15 +204,28 @@ impl Table {
         let _ = writeln!(s, "| {} |", head.join(" | "));
         let _ = writeln!(s, "|{}", head.iter().map(|_| " --- |").collect::<String>());
         let matches = |r: &Row, rest: &[String]| {
-            r.key.iter().enumerate().filter(|(i, _)| *i != p).map(|(_, k)| k).eq(rest.iter())
+            r.key
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != p)
+                .map(|(_, k)| k)
+                .eq(rest.iter())
         };
         for rest in &lines {
             let mut cells = rest.clone();
             if mixed_units {
-                cells.push(self.rows.iter().find(|r| matches(r, rest)).map_or(String::new(), |r| r.unit.clone()));
+                cells.push(
+                    self.rows
+                        .iter()
+                        .find(|r| matches(r, rest))
+                        .map_or(String::new(), |r| r.unit.clone()),
+                );
             }
             for g in &groups {
-                let row = self.rows.iter().find(|r| &r.key[p] == g && matches(r, rest));
+                let row = self
+                    .rows
+                    .iter()
+                    .find(|r| &r.key[p] == g && matches(r, rest));
                 match (row, self.compact) {
                     (Some(r), false) => {
                         cells.push(format!("**{}**", self.num(r.ours)));
@@ -209,7 +245,11 @@ impl Table {
             }
             let _ = writeln!(s, "| {} |", cells.join(" | "));
         }
-        let how = if self.compact { "cells read **ours** (paper, Δ = ours − paper)" } else { "Δ = ours − paper" };
+        let how = if self.compact {
+            "cells read **ours** (paper, Δ = ours − paper)"
+        } else {
+            "Δ = ours − paper"
+        };
         if !unit.is_empty() && !mixed_units {
             let _ = writeln!(s, "\nValues in {unit}; {how}.");
         } else {
@@ -232,13 +272,24 @@ mod tests {
         assert!((r.diff.unwrap() - (1.0 - 1.9658)).abs() < 1e-15);
         assert_eq!(t.get(&["F.2", "q2", "complete"]).unwrap().diff, None);
         let md = t.to_markdown();
-        assert!(md.contains("| scenario | joint | complete (ours) | complete (paper) | Δ | ekf (ours)"));
-        assert!(md.contains("| F.2 | q1 | **1.000** | 1.966 | −0.966 | **4.000** | 3.887 | +0.113 |"), "{md}");
-        assert!(md.contains("| F.2 | q2 | **—** | 2.807 | — | — | — | — |"), "{md}");
+        assert!(
+            md.contains("| scenario | joint | complete (ours) | complete (paper) | Δ | ekf (ours)")
+        );
+        assert!(
+            md.contains("| F.2 | q1 | **1.000** | 1.966 | −0.966 | **4.000** | 3.887 | +0.113 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| F.2 | q2 | **—** | 2.807 | — | — | — | — |"),
+            "{md}"
+        );
         let mut c = t.clone().compact();
         c.rows.truncate(2);
         let mdc = c.to_markdown();
-        assert!(mdc.contains("| F.2 | q1 | **1.000** (1.966, −0.966) | **4.000** (3.887, +0.113) |"), "{mdc}");
+        assert!(
+            mdc.contains("| F.2 | q1 | **1.000** (1.966, −0.966) | **4.000** (3.887, +0.113) |"),
+            "{mdc}"
+        );
         let js = serde_json::to_string(&t).unwrap();
         let back: Table = serde_json::from_str(&js).unwrap();
         assert_eq!(back, t);

@@ -50,11 +50,14 @@ pub struct ReferenceOptions {
     pub tol: f64,
     /// Iteration cap of the Riccati iterations.
     pub max_iter: usize,
+    /// Degree of unknown-input decoupling `s ∈ (0, 1]` of the observer in the
+    /// weakest input direction (see the module docs; 1 = exact).
+    pub decoupling: f64,
 }
 
 impl Default for ReferenceOptions {
     fn default() -> Self {
-        ReferenceOptions { slow_factor: 100.0, tol: 1e-13, max_iter: 200_000 }
+        ReferenceOptions { slow_factor: 100.0, tol: 1e-13, max_iter: 200_000, decoupling: 0.5 }
     }
 }
 
@@ -180,11 +183,16 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
     for v in 0..nv {
         let (a, b) = (&lpv.a[v], &lpv.b[v]);
         let cb = c * b;
-        let cb_pinv = cb.clone().pseudo_inverse(1e-14).map_err(|e| Error::Numerical {
+        let sv = cb.singular_values();
+        let smin = sv.iter().fold(f64::INFINITY, |a, v| a.min(*v));
+        let s = opt.decoupling.clamp(1e-6, 1.0);
+        let eps = smin * smin * (1.0 - s) / s;
+        let gram = cb.transpose() * &cb + DMatrix::<f64>::identity(cb.ncols(), cb.ncols()) * eps;
+        let inv = gram.try_inverse().ok_or_else(|| Error::Numerical {
             what: format!("observer E at vertex {v}"),
-            message: e.to_string(),
+            message: "(CB)ᵀCB is singular: the unknown input is not visible in y".into(),
         })?;
-        let e = -(b * cb_pinv);
+        let e = -(b * inv * cb.transpose());
         let proj = &eye + &e * c;
         let abar = &proj * a;
         let k = kalman_gain(&abar, c, &qo, &ro, opt).map_err(|err| Error::Numerical {
