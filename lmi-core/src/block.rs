@@ -138,7 +138,14 @@ fn size_conflict(i: usize, j: usize, what: &str, had: usize, got: usize) -> Erro
 }
 
 /// Records that block row/column `k` has size `s`.
-fn set_size(sizes: &mut [Option<usize>], k: usize, s: usize, i: usize, j: usize, what: &str) -> Result<()> {
+fn set_size(
+    sizes: &mut [Option<usize>],
+    k: usize,
+    s: usize,
+    i: usize,
+    j: usize,
+    what: &str,
+) -> Result<()> {
     match sizes[k] {
         Some(h) if h != s => Err(size_conflict(i, j, what, h, s)),
         _ => {
@@ -167,28 +174,41 @@ struct Assembler {
 
 impl Assembler {
     fn new(rows: usize, cols: usize) -> Self {
-        Assembler { rows, cols, owner: None, constant: DMatrix::zeros(rows, cols), terms: BTreeMap::new() }
+        Assembler {
+            rows,
+            cols,
+            owner: None,
+            constant: DMatrix::zeros(rows, cols),
+            terms: BTreeMap::new(),
+        }
     }
 
     fn place(&mut self, r0: usize, c0: usize, a: &Affine, transpose: bool) -> Result<()> {
         match (self.owner, a.owner) {
             (Some(x), Some(y)) if x != y => {
-                return Err(Error::ForeignExpression { what: "block matrix".into() })
+                return Err(Error::ForeignExpression {
+                    what: "block matrix".into(),
+                })
             }
             (None, o) => self.owner = o,
             _ => {}
         }
         let put = |dst: &mut DMatrix<f64>, src: &DMatrix<f64>| {
             if transpose {
-                dst.view_mut((r0, c0), (src.ncols(), src.nrows())).tr_copy_from(src);
+                dst.view_mut((r0, c0), (src.ncols(), src.nrows()))
+                    .tr_copy_from(src);
             } else {
-                dst.view_mut((r0, c0), (src.nrows(), src.ncols())).copy_from(src);
+                dst.view_mut((r0, c0), (src.nrows(), src.ncols()))
+                    .copy_from(src);
             }
         };
         put(&mut self.constant, &a.constant);
         let (rows, cols) = (self.rows, self.cols);
         for (k, m) in &a.terms {
-            let dst = self.terms.entry(*k).or_insert_with(|| DMatrix::zeros(rows, cols));
+            let dst = self
+                .terms
+                .entry(*k)
+                .or_insert_with(|| DMatrix::zeros(rows, cols));
             put(dst, m);
         }
         Ok(())
@@ -211,7 +231,9 @@ fn entry_affine(e: &Entry, i: usize, j: usize) -> Result<Option<&Affine>> {
         Entry::Expr(x) => x.affine().map(Some).map_err(|err| Error::BlockLayout {
             detail: format!("block ({i},{j}): {err}"),
         }),
-        Entry::Invalid(what) => Err(Error::BlockLayout { detail: format!("block ({i},{j}) is {what}") }),
+        Entry::Invalid(what) => Err(Error::BlockLayout {
+            detail: format!("block ({i},{j}) is {what}"),
+        }),
         _ => Ok(None),
     }
 }
@@ -221,11 +243,17 @@ fn materialize(e: &Entry, rows: usize, cols: usize, i: usize, j: usize) -> Resul
         Entry::Identity(s) => {
             if rows != cols {
                 return Err(Error::BlockLayout {
-                    detail: format!("block ({i},{j}) is an identity but its block is {rows}×{cols}"),
+                    detail: format!(
+                        "block ({i},{j}) is an identity but its block is {rows}×{cols}"
+                    ),
                 });
             }
             if !s.is_finite() {
-                return Err(Error::NonFinite { what: format!("identity block ({i},{j})"), row: 0, col: 0 });
+                return Err(Error::NonFinite {
+                    what: format!("identity block ({i},{j})"),
+                    row: 0,
+                    col: 0,
+                });
             }
             Ok(Some(Affine::constant(DMatrix::identity(rows, rows) * *s)))
         }
@@ -242,7 +270,9 @@ impl Block {
     pub fn sym(rows: Vec<Vec<Entry>>) -> Result<Expr> {
         let n = rows.len();
         if n == 0 {
-            return Err(Error::BlockLayout { detail: "no block rows".into() });
+            return Err(Error::BlockLayout {
+                detail: "no block rows".into(),
+            });
         }
         // upper[i][j - i] for j >= i; lower: explicit entries left of the diagonal
         let mut upper: Vec<Vec<Entry>> = Vec::with_capacity(n);
@@ -365,7 +395,9 @@ impl Block {
     pub fn full(rows: Vec<Vec<Entry>>) -> Result<Expr> {
         let nr = rows.len();
         if nr == 0 {
-            return Err(Error::BlockLayout { detail: "no block rows".into() });
+            return Err(Error::BlockLayout {
+                detail: "no block rows".into(),
+            });
         }
         let nc = rows[0].len();
         let mut h = vec![None; nr];
@@ -373,13 +405,18 @@ impl Block {
         for (i, row) in rows.iter().enumerate() {
             if row.len() != nc {
                 return Err(Error::BlockLayout {
-                    detail: format!("block row {i} has {} blocks but block row 0 has {nc}", row.len()),
+                    detail: format!(
+                        "block row {i} has {} blocks but block row 0 has {nc}",
+                        row.len()
+                    ),
                 });
             }
             for (j, e) in row.iter().enumerate() {
                 if let Entry::Star = e {
                     return Err(Error::BlockLayout {
-                        detail: format!("block ({i},{j}) is (*), which only symmetric block matrices allow"),
+                        detail: format!(
+                            "block ({i},{j}) is (*), which only symmetric block matrices allow"
+                        ),
                     });
                 }
                 if let Some(a) = entry_affine(e, i, j)? {
@@ -465,7 +502,10 @@ mod tests {
         assert_eq!(v, m2.eval(&[]).unwrap());
         assert_eq!(v, m3.eval(&[]).unwrap());
         assert_eq!(v.view((2, 0), (3, 2)).clone_owned(), b.transpose());
-        assert_eq!(v.view((2, 2), (3, 3)).clone_owned(), DMatrix::identity(3, 3) * -2.0);
+        assert_eq!(
+            v.view((2, 2), (3, 3)).clone_owned(),
+            DMatrix::identity(3, 3) * -2.0
+        );
         // a wrong explicit lower block is an error
         assert!(crate::sym_block![[&a, &b], [0, eye(-2.0)]].is_err());
         // a nonsymmetric diagonal block is an error

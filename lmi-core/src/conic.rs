@@ -75,15 +75,19 @@ pub(crate) fn lower(p: &Problem) -> Conic {
                         }
                     }
                 }
-                cones.push(ConeRows { constraint: ci, kind: ConeKind::Psd(d), row0 });
+                cones.push(ConeRows {
+                    constraint: ci,
+                    kind: ConeKind::Psd(d),
+                    row0,
+                });
             }
             Sense::Zero => {
                 let mut entries = Vec::new();
                 for j in 0..a.cols {
                     let i_end = if c.eq_upper_only { j + 1 } else { a.rows };
                     for i in 0..i_end {
-                        let trivial =
-                            a.constant[(i, j)] == 0.0 && a.terms.iter().all(|(_, m)| m[(i, j)] == 0.0);
+                        let trivial = a.constant[(i, j)] == 0.0
+                            && a.terms.iter().all(|(_, m)| m[(i, j)] == 0.0);
                         if !trivial {
                             entries.push((i, j));
                         }
@@ -105,7 +109,11 @@ pub(crate) fn lower(p: &Problem) -> Conic {
                         }
                     }
                 }
-                cones.push(ConeRows { constraint: ci, kind: ConeKind::Zero(entries.len()), row0 });
+                cones.push(ConeRows {
+                    constraint: ci,
+                    kind: ConeKind::Zero(entries.len()),
+                    row0,
+                });
             }
         }
     }
@@ -117,7 +125,16 @@ pub(crate) fn lower(p: &Problem) -> Conic {
             c[*k] = m[(0, 0)];
         }
     }
-    Conic { n: p.n, m: g0.len(), c, c0, cones, g0, offdiag, cols }
+    Conic {
+        n: p.n,
+        m: g0.len(),
+        c,
+        c0,
+        cones,
+        g0,
+        offdiag,
+        cols,
+    }
 }
 
 /// Row index → (i, j) of a PSD cone's svec (upper triangle, column-major).

@@ -38,7 +38,9 @@ pub enum Error {
         shape: (usize, usize),
     },
     /// A matrix that must be symmetric is not.
-    #[error("{what} must be symmetric, but entry ({row},{col}) differs from its mirror by {diff:e}")]
+    #[error(
+        "{what} must be symmetric, but entry ({row},{col}) differs from its mirror by {diff:e}"
+    )]
     NotSymmetric {
         /// What was expected to be symmetric.
         what: String,

@@ -61,7 +61,9 @@ fn add_scaled(dst: &mut DMatrix<f64>, s: f64, src: &DMatrix<f64>) {
 
 fn merge_owner(a: Option<u64>, b: Option<u64>, op: &str) -> Result<Option<u64>> {
     match (a, b) {
-        (Some(x), Some(y)) if x != y => Err(Error::ForeignExpression { what: op.to_string() }),
+        (Some(x), Some(y)) if x != y => Err(Error::ForeignExpression {
+            what: op.to_string(),
+        }),
         (Some(x), _) | (_, Some(x)) => Ok(Some(x)),
         _ => Ok(None),
     }
@@ -80,7 +82,14 @@ impl Affine {
     }
 
     pub(crate) fn constant(m: DMatrix<f64>) -> Self {
-        Affine { rows: m.nrows(), cols: m.ncols(), owner: None, constant: m, terms: Vec::new(), var: None }
+        Affine {
+            rows: m.nrows(),
+            cols: m.ncols(),
+            owner: None,
+            constant: m,
+            terms: Vec::new(),
+            var: None,
+        }
     }
 
     pub(crate) fn shape(&self) -> (usize, usize) {
@@ -99,7 +108,14 @@ impl Affine {
             .map(|(k, m)| (*k, f(m)))
             .filter(|(_, m)| !is_zero(m))
             .collect();
-        Affine { rows, cols, owner: self.owner, constant: f(&self.constant), terms, var: None }
+        Affine {
+            rows,
+            cols,
+            owner: self.owner,
+            constant: f(&self.constant),
+            terms,
+            var: None,
+        }
     }
 
     fn scale_in_place(&mut self, s: f64) {
@@ -116,7 +132,11 @@ impl Affine {
     /// `self += s * other`; shapes must already agree.
     pub(crate) fn axpy(&mut self, s: f64, other: &Affine, op: &'static str) -> Result<()> {
         if self.shape() != other.shape() {
-            return Err(Error::ShapeMismatch { op, left: self.shape(), right: other.shape() });
+            return Err(Error::ShapeMismatch {
+                op,
+                left: self.shape(),
+                right: other.shape(),
+            });
         }
         self.owner = merge_owner(self.owner, other.owner, op)?;
         self.var = None;
@@ -164,14 +184,22 @@ impl Affine {
 
     fn lmul(&self, c: &DMatrix<f64>) -> Result<Affine> {
         if c.ncols() != self.rows {
-            return Err(Error::ShapeMismatch { op: "product", left: shape_of(c), right: self.shape() });
+            return Err(Error::ShapeMismatch {
+                op: "product",
+                left: shape_of(c),
+                right: self.shape(),
+            });
         }
         Ok(self.map(c.nrows(), self.cols, |m| c * m))
     }
 
     fn rmul(&self, c: &DMatrix<f64>) -> Result<Affine> {
         if self.cols != c.nrows() {
-            return Err(Error::ShapeMismatch { op: "product", left: self.shape(), right: shape_of(c) });
+            return Err(Error::ShapeMismatch {
+                op: "product",
+                left: self.shape(),
+                right: shape_of(c),
+            });
         }
         Ok(self.map(self.rows, c.ncols(), |m| m * c))
     }
@@ -221,11 +249,19 @@ impl Affine {
     /// Errors unless square and symmetric to `rel_tol` relative to its largest coefficient.
     pub(crate) fn check_symmetric(&self, what: &str, rel_tol: f64) -> Result<()> {
         if self.rows != self.cols {
-            return Err(Error::NotSquare { what: what.to_string(), shape: self.shape() });
+            return Err(Error::NotSquare {
+                what: what.to_string(),
+                shape: self.shape(),
+            });
         }
         let (d, i, j, scale) = self.asymmetry();
         if d > rel_tol * scale.max(f64::MIN_POSITIVE) {
-            return Err(Error::NotSymmetric { what: what.to_string(), row: i, col: j, diff: d });
+            return Err(Error::NotSymmetric {
+                what: what.to_string(),
+                row: i,
+                col: j,
+                diff: d,
+            });
         }
         Ok(())
     }
@@ -244,11 +280,15 @@ impl Affine {
     }
 
     fn kron_left(&self, l: &DMatrix<f64>) -> Affine {
-        self.map(l.nrows() * self.rows, l.ncols() * self.cols, |m| l.kronecker(m))
+        self.map(l.nrows() * self.rows, l.ncols() * self.cols, |m| {
+            l.kronecker(m)
+        })
     }
 
     fn kron_right(&self, r: &DMatrix<f64>) -> Affine {
-        self.map(self.rows * r.nrows(), self.cols * r.ncols(), |m| m.kronecker(r))
+        self.map(self.rows * r.nrows(), self.cols * r.ncols(), |m| {
+            m.kronecker(r)
+        })
     }
 }
 
@@ -270,7 +310,11 @@ impl Expr {
         for j in 0..m.ncols() {
             for i in 0..m.nrows() {
                 if !m[(i, j)].is_finite() {
-                    return Expr::err(Error::NonFinite { what: "constant matrix".into(), row: i, col: j });
+                    return Expr::err(Error::NonFinite {
+                        what: "constant matrix".into(),
+                        row: i,
+                        col: j,
+                    });
                 }
             }
         }
@@ -313,7 +357,10 @@ impl Expr {
 
     /// True if the expression depends on no decision variable (errors: false).
     pub fn is_constant(&self) -> bool {
-        self.inner.as_ref().map(Affine::is_constant).unwrap_or(false)
+        self.inner
+            .as_ref()
+            .map(Affine::is_constant)
+            .unwrap_or(false)
     }
 
     /// Number of scalar unknowns the expression depends on.
@@ -337,7 +384,10 @@ impl Expr {
     /// `self + selfᵀ` (the "He" operator of LMI texts); square expressions only.
     pub fn he(&self) -> Expr {
         match &self.inner {
-            Ok(a) if a.rows != a.cols => Expr::err(Error::NotSquare { what: "argument of he()".into(), shape: a.shape() }),
+            Ok(a) if a.rows != a.cols => Expr::err(Error::NotSquare {
+                what: "argument of he()".into(),
+                shape: a.shape(),
+            }),
             _ => self + self.t(),
         }
     }
@@ -349,7 +399,10 @@ impl Expr {
             Err(e) => return Expr::err(e),
         };
         if a.rows != a.cols {
-            return Expr::err(Error::NotSquare { what: "argument of trace()".into(), shape: a.shape() });
+            return Expr::err(Error::NotSquare {
+                what: "argument of trace()".into(),
+                shape: a.shape(),
+            });
         }
         Expr::ok(a.map(1, 1, |m| DMatrix::from_element(1, 1, m.trace())))
     }
@@ -389,7 +442,10 @@ impl Expr {
         let a = self.affine()?;
         if let Some((k, _)) = a.terms.last() {
             if *k >= x.len() {
-                return Err(Error::PointLength { expected: *k + 1, got: x.len() });
+                return Err(Error::PointLength {
+                    expected: *k + 1,
+                    got: x.len(),
+                });
             }
         }
         Ok(a.eval(x))
@@ -452,7 +508,10 @@ fn mul_ref(a: &Expr, b: &Expr) -> Expr {
             } else if x.is_constant() {
                 y.lmul(&x.constant)
             } else {
-                Err(Error::NotAffine { left: x.shape(), right: y.shape() })
+                Err(Error::NotAffine {
+                    left: x.shape(),
+                    right: y.shape(),
+                })
             };
             match r {
                 Ok(r) => Expr::ok(r),
@@ -642,7 +701,11 @@ mod tests {
         let b = Expr::constant(dmatrix![1.0, 2.0, 3.0]);
         let e = (&a + &b) * 2.0 - &a;
         match e.shape() {
-            Err(Error::ShapeMismatch { op: "addition", left: (2, 2), right: (1, 3) }) => {}
+            Err(Error::ShapeMismatch {
+                op: "addition",
+                left: (2, 2),
+                right: (1, 3),
+            }) => {}
             other => panic!("unexpected {other:?}"),
         }
         let msg = e.check().unwrap_err().to_string();
@@ -657,13 +720,20 @@ mod tests {
         assert_eq!(e.eval(&[]).unwrap(), &a * &b * &a);
         assert!(matches!(
             (Expr::constant(a.clone()) * dmatrix![1.0, 2.0, 3.0]).shape(),
-            Err(Error::ShapeMismatch { op: "product", left: (2, 2), right: (1, 3) })
+            Err(Error::ShapeMismatch {
+                op: "product",
+                left: (2, 2),
+                right: (1, 3)
+            })
         ));
     }
 
     #[test]
     fn non_finite_constant_is_error() {
         let e = Expr::constant(dmatrix![1.0, f64::NAN]);
-        assert!(matches!(e.shape(), Err(Error::NonFinite { row: 0, col: 1, .. })));
+        assert!(matches!(
+            e.shape(),
+            Err(Error::NonFinite { row: 0, col: 1, .. })
+        ));
     }
 }

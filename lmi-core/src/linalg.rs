@@ -14,16 +14,21 @@ fn to_faer(m: &DMatrix<f64>) -> faer::Mat<f64> {
 /// ascending. Errors if `m` is not square or the decomposition fails.
 pub fn sym_eigenvalues(m: &DMatrix<f64>) -> Result<Vec<f64>> {
     if m.nrows() != m.ncols() {
-        return Err(Error::NotSquare { what: "argument of sym_eigenvalues".into(), shape: m.shape() });
+        return Err(Error::NotSquare {
+            what: "argument of sym_eigenvalues".into(),
+            shape: m.shape(),
+        });
     }
     let n = m.nrows();
     if n == 0 {
         return Ok(Vec::new());
     }
     let f = faer::Mat::from_fn(n, n, |i, j| 0.5 * (m[(i, j)] + m[(j, i)]));
-    let mut ev = f
-        .self_adjoint_eigenvalues(faer::Side::Lower)
-        .map_err(|_| Error::Decomposition { what: format!("a symmetric {n}×{n} matrix") })?;
+    let mut ev =
+        f.self_adjoint_eigenvalues(faer::Side::Lower)
+            .map_err(|_| Error::Decomposition {
+                what: format!("a symmetric {n}×{n} matrix"),
+            })?;
     ev.sort_by(f64::total_cmp);
     Ok(ev)
 }
@@ -32,21 +37,27 @@ pub fn sym_eigenvalues(m: &DMatrix<f64>) -> Result<Vec<f64>> {
 /// in the order faer returns them.
 pub fn eigenvalues(m: &DMatrix<f64>) -> Result<Vec<(f64, f64)>> {
     if m.nrows() != m.ncols() {
-        return Err(Error::NotSquare { what: "argument of eigenvalues".into(), shape: m.shape() });
+        return Err(Error::NotSquare {
+            what: "argument of eigenvalues".into(),
+            shape: m.shape(),
+        });
     }
     if m.nrows() == 0 {
         return Ok(Vec::new());
     }
     let f = to_faer(m);
-    let ev = f
-        .eigenvalues()
-        .map_err(|_| Error::Decomposition { what: format!("a {0}×{0} matrix", m.nrows()) })?;
+    let ev = f.eigenvalues().map_err(|_| Error::Decomposition {
+        what: format!("a {0}×{0} matrix", m.nrows()),
+    })?;
     Ok(ev.into_iter().map(|c| (c.re, c.im)).collect())
 }
 
 /// Spectral radius `max |λᵢ|` of a square matrix.
 pub fn spectral_radius(m: &DMatrix<f64>) -> Result<f64> {
-    Ok(eigenvalues(m)?.into_iter().map(|(re, im)| re.hypot(im)).fold(0.0, f64::max))
+    Ok(eigenvalues(m)?
+        .into_iter()
+        .map(|(re, im)| re.hypot(im))
+        .fold(0.0, f64::max))
 }
 
 #[cfg(test)]

@@ -56,7 +56,10 @@ pub fn distinct_permutations(i: &[usize]) -> Vec<Vec<usize>> {
     let mut out = vec![cur.clone()];
     loop {
         // next permutation (lexicographic)
-        let Some(k) = (0..cur.len().saturating_sub(1)).rev().find(|&k| cur[k] < cur[k + 1]) else {
+        let Some(k) = (0..cur.len().saturating_sub(1))
+            .rev()
+            .find(|&k| cur[k] < cur[k + 1])
+        else {
             return out;
         };
         let Some(l) = (k + 1..cur.len()).rev().find(|&l| cur[k] < cur[l]) else {
@@ -166,9 +169,19 @@ where
         }
         let expr = match acc {
             Some(a) => Expr::ok(a),
-            None => return Err(Error::InvalidArgument { name: "r".into(), value: r.to_string(), reason: "no permutations".into() }),
+            None => {
+                return Err(Error::InvalidArgument {
+                    name: "r".into(),
+                    value: r.to_string(),
+                    reason: "no permutations".into(),
+                })
+            }
         };
-        out.push(PolyaSum { index: i, terms, expr });
+        out.push(PolyaSum {
+            index: i,
+            terms,
+            expr,
+        });
     }
     Ok(out)
 }
@@ -195,11 +208,11 @@ where
         let mut acc: Option<crate::expr::Affine> = None;
         let mut terms = 0;
         for ((a, b), count) in pair_multiplicities(&i)? {
-            if !cache.contains_key(&(a, b)) {
-                let e = q(a, b)?.check()?;
-                cache.insert((a, b), e);
+            let qa = match cache.entry((a, b)) {
+                std::collections::btree_map::Entry::Occupied(o) => o.into_mut(),
+                std::collections::btree_map::Entry::Vacant(v) => v.insert(q(a, b)?.check()?),
             }
-            let qa = cache[&(a, b)].affine()?;
+            .affine()?;
             terms += count;
             match &mut acc {
                 None => {
@@ -220,7 +233,11 @@ where
                 })
             }
         };
-        out.push(PolyaSum { index: i, terms, expr });
+        out.push(PolyaSum {
+            index: i,
+            terms,
+            expr,
+        });
     }
     Ok(out)
 }

@@ -11,7 +11,14 @@ use std::sync::atomic::{AtomicU64, Ordering};
 static NEXT_PROBLEM_ID: AtomicU64 = AtomicU64::new(1);
 
 /// Default strictness margin ε of `≺ 0` / `≻ 0` constraints (`F ≼ −εI`).
-pub const DEFAULT_MARGIN: f64 = 1e-8;
+///
+/// The solver returns points that satisfy the cone constraints up to its
+/// feasibility tolerance times the size of the data and of the solution
+/// (Clarabel's default 1e-8 relative), so a margin that is to survive
+/// verification must exceed that: 1e-6 suits problems scaled to O(1)
+/// with the default [`SolverSettings`](crate::SolverSettings). Badly scaled
+/// problems should be rescaled rather than given a smaller margin.
+pub const DEFAULT_MARGIN: f64 = 1e-6;
 
 /// The structure of a decision variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -56,8 +63,12 @@ pub enum Category {
 
 impl Category {
     /// All categories in table order.
-    pub const ALL: [Category; 4] =
-        [Category::Definition, Category::PolePlacement, Category::MainLmi, Category::Equality];
+    pub const ALL: [Category; 4] = [
+        Category::Definition,
+        Category::PolePlacement,
+        Category::MainLmi,
+        Category::Equality,
+    ];
 
     /// The column heading of the paper's tables.
     pub fn heading(self) -> &'static str {
@@ -127,17 +138,29 @@ impl Constraint {
 impl Expr {
     /// The constraint `self ≺ 0` (symmetric square expressions), imposed as `self ≼ −εI`.
     pub fn negdef(self) -> Constraint {
-        Constraint { expr: self, sense: Sense::NegDef, margin: None }
+        Constraint {
+            expr: self,
+            sense: Sense::NegDef,
+            margin: None,
+        }
     }
 
     /// The constraint `self ≻ 0` (symmetric square expressions), imposed as `self ≽ εI`.
     pub fn posdef(self) -> Constraint {
-        Constraint { expr: self, sense: Sense::PosDef, margin: None }
+        Constraint {
+            expr: self,
+            sense: Sense::PosDef,
+            margin: None,
+        }
     }
 
     /// The matrix equality `self = 0` (any shape).
     pub fn eq0(self) -> Constraint {
-        Constraint { expr: self, sense: Sense::Zero, margin: None }
+        Constraint {
+            expr: self,
+            sense: Sense::Zero,
+            margin: None,
+        }
     }
 }
 
@@ -281,26 +304,47 @@ impl Inspection {
 
 impl fmt::Display for Inspection {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(f, "variables: {} matrices, {} scalar unknowns", self.variables.len(), self.n_scalars)?;
+        writeln!(
+            f,
+            "variables: {} matrices, {} scalar unknowns",
+            self.variables.len(),
+            self.n_scalars
+        )?;
         for v in &self.variables {
             let kind = match v.kind {
                 VarKind::Symmetric => "symmetric",
                 VarKind::Full => "full",
                 VarKind::Scalar => "scalar",
             };
-            writeln!(f, "  {:<12} {:>3}×{:<3} {:<9} {:>5} unknowns", v.name, v.rows, v.cols, kind, v.len)?;
+            writeln!(
+                f,
+                "  {:<12} {:>3}×{:<3} {:<9} {:>5} unknowns",
+                v.name, v.rows, v.cols, kind, v.len
+            )?;
         }
         write!(f, "constraints:")?;
         for c in Category::ALL {
             write!(f, " {} {}", c.heading(), self.counts.get(c))?;
         }
         writeln!(f, ", total {}", self.counts.total())?;
-        let hist: Vec<String> = self.psd_histogram().iter().map(|(d, k)| format!("{k}×PSD({d})")).collect();
+        let hist: Vec<String> = self
+            .psd_histogram()
+            .iter()
+            .map(|(d, k)| format!("{k}×PSD({d})"))
+            .collect();
         writeln!(
             f,
             "cones: {}{}; {} rows, {} non-zeros",
-            if hist.is_empty() { "none".to_string() } else { hist.join(" + ") },
-            if self.zero_rows() > 0 { format!(" + zero({})", self.zero_rows()) } else { String::new() },
+            if hist.is_empty() {
+                "none".to_string()
+            } else {
+                hist.join(" + ")
+            },
+            if self.zero_rows() > 0 {
+                format!(" + zero({})", self.zero_rows())
+            } else {
+                String::new()
+            },
             self.n_rows,
             self.nnz
         )
@@ -372,7 +416,14 @@ impl Problem {
         };
         let offset = self.n;
         let index = self.vars.len();
-        self.vars.push(VarInfo { name: name.to_string(), kind, rows, cols, offset, len });
+        self.vars.push(VarInfo {
+            name: name.to_string(),
+            kind,
+            rows,
+            cols,
+            offset,
+            len,
+        });
         self.n += len;
         let mut terms = Vec::with_capacity(len);
         match kind {
@@ -435,7 +486,9 @@ impl Problem {
 
     fn own(&self, a: &Affine, what: &str) -> Result<()> {
         match a.owner {
-            Some(o) if o != self.id => Err(Error::ForeignExpression { what: what.to_string() }),
+            Some(o) if o != self.id => Err(Error::ForeignExpression {
+                what: what.to_string(),
+            }),
             _ => Ok(()),
         }
     }
@@ -444,9 +497,17 @@ impl Problem {
     /// category (for counting). `≺ 0` / `≻ 0` need a square matrix that is
     /// symmetric to 1e-10 relative to its largest coefficient (it is then
     /// symmetrised). Errors name the label.
-    pub fn add(&mut self, c: Constraint, label: impl Into<String>, category: Category) -> Result<ConstraintId> {
+    pub fn add(
+        &mut self,
+        c: Constraint,
+        label: impl Into<String>,
+        category: Category,
+    ) -> Result<ConstraintId> {
         let label = label.into();
-        let wrap = |e: Error| Error::Constraint { label: label.clone(), source: Box::new(e) };
+        let wrap = |e: Error| Error::Constraint {
+            label: label.clone(),
+            source: Box::new(e),
+        };
         let mut a = c.expr.affine().map_err(wrap)?.clone();
         self.own(&a, "adding a constraint").map_err(wrap)?;
         let margin = match c.sense {
@@ -460,7 +521,8 @@ impl Problem {
         let mut eq_upper_only = false;
         match c.sense {
             Sense::NegDef | Sense::PosDef => {
-                a.check_symmetric("the matrix of an inequality", 1e-10).map_err(wrap)?;
+                a.check_symmetric("the matrix of an inequality", 1e-10)
+                    .map_err(wrap)?;
                 a.symmetrize();
             }
             Sense::Zero => {
@@ -471,7 +533,14 @@ impl Problem {
             }
         }
         a.var = None;
-        self.constraints.push(ConstraintData { label, category, sense: c.sense, margin, expr: a, eq_upper_only });
+        self.constraints.push(ConstraintData {
+            label,
+            category,
+            sense: c.sense,
+            margin,
+            expr: a,
+            eq_upper_only,
+        });
         Ok(ConstraintId(self.constraints.len() - 1))
     }
 
@@ -487,7 +556,10 @@ impl Problem {
         category: Category,
     ) -> Result<ConstraintId> {
         let label = label.into();
-        let m = region.lmi(y, z).map_err(|e| Error::Constraint { label: label.clone(), source: Box::new(e) })?;
+        let m = region.lmi(y, z).map_err(|e| Error::Constraint {
+            label: label.clone(),
+            source: Box::new(e),
+        })?;
         self.add(m.negdef(), label, category)
     }
 
@@ -496,7 +568,11 @@ impl Problem {
     pub fn minimize(&mut self, objective: &Expr) -> Result<()> {
         let a = objective.affine()?;
         if a.shape() != (1, 1) {
-            return Err(Error::ShapeMismatch { op: "objective (must be 1×1)", left: a.shape(), right: (1, 1) });
+            return Err(Error::ShapeMismatch {
+                op: "objective (must be 1×1)",
+                left: a.shape(),
+                right: (1, 1),
+            });
         }
         self.own(a, "objective")?;
         self.objective = Some(a.clone());
@@ -569,14 +645,23 @@ impl Problem {
         let a = var.affine()?;
         self.own(a, "set_value")?;
         let Some(index) = a.var else {
-            return Err(Error::NotAVariable { what: "set_value".into() });
+            return Err(Error::NotAVariable {
+                what: "set_value".into(),
+            });
         };
         if x.len() != self.n {
-            return Err(Error::PointLength { expected: self.n, got: x.len() });
+            return Err(Error::PointLength {
+                expected: self.n,
+                got: x.len(),
+            });
         }
         let v = &self.vars[index];
         if value.shape() != (v.rows, v.cols) {
-            return Err(Error::ShapeMismatch { op: "set_value", left: (v.rows, v.cols), right: value.shape() });
+            return Err(Error::ShapeMismatch {
+                op: "set_value",
+                left: (v.rows, v.cols),
+                right: value.shape(),
+            });
         }
         match v.kind {
             VarKind::Symmetric => {

@@ -63,7 +63,11 @@ pub enum Region {
 }
 
 fn invalid(name: &str, value: f64, reason: &str) -> Error {
-    Error::InvalidArgument { name: name.into(), value: value.to_string(), reason: reason.into() }
+    Error::InvalidArgument {
+        name: name.into(),
+        value: value.to_string(),
+        reason: reason.into(),
+    }
 }
 
 impl Region {
@@ -75,7 +79,11 @@ impl Region {
                     return Err(invalid("disc center", *center, "must be finite"));
                 }
                 if !(radius.is_finite() && *radius > 0.0) {
-                    return Err(invalid("disc radius", *radius, "must be finite and positive"));
+                    return Err(invalid(
+                        "disc radius",
+                        *radius,
+                        "must be finite and positive",
+                    ));
                 }
                 let l = DMatrix::from_row_slice(2, 2, &[-radius, -center, -center, -radius]);
                 let m = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0]);
@@ -85,15 +93,26 @@ impl Region {
                 if !re.is_finite() {
                     return Err(invalid("half-plane bound", *re, "must be finite"));
                 }
-                let s = if matches!(self, Region::LeftOf { .. }) { 1.0 } else { -1.0 };
-                Ok((DMatrix::from_element(1, 1, -2.0 * s * re), DMatrix::from_element(1, 1, s)))
+                let s = if matches!(self, Region::LeftOf { .. }) {
+                    1.0
+                } else {
+                    -1.0
+                };
+                Ok((
+                    DMatrix::from_element(1, 1, -2.0 * s * re),
+                    DMatrix::from_element(1, 1, s),
+                ))
             }
             Region::Sector { apex, half_angle } => {
                 if !apex.is_finite() {
                     return Err(invalid("sector apex", *apex, "must be finite"));
                 }
                 if !(*half_angle > 0.0 && *half_angle < std::f64::consts::FRAC_PI_2) {
-                    return Err(invalid("sector half angle", *half_angle, "must lie in (0, π/2) rad"));
+                    return Err(invalid(
+                        "sector half angle",
+                        *half_angle,
+                        "must lie in (0, π/2) rad",
+                    ));
                 }
                 let (s, c) = half_angle.sin_cos();
                 let l = DMatrix::identity(2, 2) * (-2.0 * apex * s);
@@ -110,7 +129,8 @@ impl Region {
                 }
                 Expr::constant(l.clone()).check()?;
                 Expr::constant(m.clone()).check()?;
-                crate::expr::Affine::constant(l.clone()).check_symmetric("region matrix L", 1e-12)?;
+                crate::expr::Affine::constant(l.clone())
+                    .check_symmetric("region matrix L", 1e-12)?;
                 Ok((l.clone(), m.clone()))
             }
         }
@@ -124,12 +144,20 @@ impl Region {
         let ys = y.shape()?;
         let zs = z.shape()?;
         if ys.0 != ys.1 {
-            return Err(Error::NotSquare { what: "Lyapunov matrix of a region LMI".into(), shape: ys });
+            return Err(Error::NotSquare {
+                what: "Lyapunov matrix of a region LMI".into(),
+                shape: ys,
+            });
         }
         if zs != ys {
-            return Err(Error::ShapeMismatch { op: "region LMI (Y and Z)", left: ys, right: zs });
+            return Err(Error::ShapeMismatch {
+                op: "region LMI (Y and Z)",
+                left: ys,
+                right: zs,
+            });
         }
-        y.affine()?.check_symmetric("Lyapunov matrix of a region LMI", 1e-10)?;
+        y.affine()?
+            .check_symmetric("Lyapunov matrix of a region LMI", 1e-10)?;
         (y.lkron(&l) + z.lkron(&m) + z.t().lkron(&m.transpose())).check()
     }
 
@@ -164,7 +192,10 @@ mod tests {
 
     #[test]
     fn characteristic_functions() {
-        let d = Region::Disc { center: 0.96, radius: 0.024 };
+        let d = Region::Disc {
+            center: 0.96,
+            radius: 0.024,
+        };
         let v = d.char_max_eig(0.97, 0.01).unwrap();
         assert!((v - ((0.01f64).hypot(0.01) - 0.024)).abs() < 1e-14);
         assert!(d.contains(0.95, 0.0).unwrap() && !d.contains(0.9, 0.0).unwrap());
@@ -173,9 +204,17 @@ mod tests {
         assert!(l.contains(0.4, 3.0).unwrap() && !l.contains(0.6, 0.0).unwrap());
         let r = Region::RightOf { re: 0.5 };
         assert!(!r.contains(0.4, 3.0).unwrap() && r.contains(0.6, 0.0).unwrap());
-        let s = Region::Sector { apex: 1.0, half_angle: std::f64::consts::FRAC_PI_4 };
+        let s = Region::Sector {
+            apex: 1.0,
+            half_angle: std::f64::consts::FRAC_PI_4,
+        };
         assert!(s.contains(0.0, 0.9).unwrap() && !s.contains(0.0, 1.1).unwrap());
         assert!(!s.contains(1.1, 0.0).unwrap());
-        assert!(Region::Disc { center: 0.0, radius: -1.0 }.lm().is_err());
+        assert!(Region::Disc {
+            center: 0.0,
+            radius: -1.0
+        }
+        .lm()
+        .is_err());
     }
 }

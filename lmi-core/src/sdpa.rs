@@ -26,7 +26,10 @@ use crate::problem::{ConeKind, Problem, VarKind};
 use std::io::Write;
 
 fn io(e: std::io::Error) -> Error {
-    Error::Io { what: "SDPA export".into(), message: e.to_string() }
+    Error::Io {
+        what: "SDPA export".into(),
+        message: e.to_string(),
+    }
 }
 
 /// Shortest representation that reads back to the same f64.
@@ -38,12 +41,25 @@ impl Problem {
     /// Writes the problem in SDPA sparse format (see the module docs).
     pub fn write_sdpa<W: Write>(&self, w: &mut W) -> Result<()> {
         let conic = lower(self);
-        let psd: Vec<_> = conic.cones.iter().filter(|c| matches!(c.kind, ConeKind::Psd(_))).collect();
-        let zero: Vec<_> = conic.cones.iter().filter(|c| matches!(c.kind, ConeKind::Zero(_))).collect();
+        let psd: Vec<_> = conic
+            .cones
+            .iter()
+            .filter(|c| matches!(c.kind, ConeKind::Psd(_)))
+            .collect();
+        let zero: Vec<_> = conic
+            .cones
+            .iter()
+            .filter(|c| matches!(c.kind, ConeKind::Zero(_)))
+            .collect();
         let q: usize = zero.iter().map(|c| c.kind.rows()).sum();
         let nblocks = psd.len() + usize::from(q > 0);
 
-        writeln!(w, "\"lmi-core export: {} scalar unknowns, {} blocks\"", conic.n, nblocks).map_err(io)?;
+        writeln!(
+            w,
+            "\"lmi-core export: {} scalar unknowns, {} blocks\"",
+            conic.n, nblocks
+        )
+        .map_err(io)?;
         writeln!(w, "* minimise c'x + {} (objective constant)", num(conic.c0)).map_err(io)?;
         for v in &self.vars {
             let kind = match v.kind {
@@ -51,21 +67,50 @@ impl Problem {
                 VarKind::Full => "full, column-major",
                 VarKind::Scalar => "scalar",
             };
-            writeln!(w, "* x{}..x{}: {} ({}x{}, {})", v.offset + 1, v.offset + v.len, v.name, v.rows, v.cols, kind)
-                .map_err(io)?;
+            writeln!(
+                w,
+                "* x{}..x{}: {} ({}x{}, {})",
+                v.offset + 1,
+                v.offset + v.len,
+                v.name,
+                v.rows,
+                v.cols,
+                kind
+            )
+            .map_err(io)?;
         }
         for (b, c) in psd.iter().enumerate() {
             let d = &self.constraints[c.constraint];
-            writeln!(w, "* block {}: {} [{}, {}, margin {}]", b + 1, d.label, d.category, d.sense, num(d.margin))
-                .map_err(io)?;
+            writeln!(
+                w,
+                "* block {}: {} [{}, {}, margin {}]",
+                b + 1,
+                d.label,
+                d.category,
+                d.sense,
+                num(d.margin)
+            )
+            .map_err(io)?;
         }
         if q > 0 {
-            writeln!(w, "* block {}: equalities as pairs e >= 0, -e >= 0:", psd.len() + 1).map_err(io)?;
+            writeln!(
+                w,
+                "* block {}: equalities as pairs e >= 0, -e >= 0:",
+                psd.len() + 1
+            )
+            .map_err(io)?;
             let mut r = 0;
             for c in &zero {
                 let d = &self.constraints[c.constraint];
-                writeln!(w, "*   diagonal {}..{}: {} [{}]", 2 * r + 1, 2 * (r + c.kind.rows()), d.label, d.category)
-                    .map_err(io)?;
+                writeln!(
+                    w,
+                    "*   diagonal {}..{}: {} [{}]",
+                    2 * r + 1,
+                    2 * (r + c.kind.rows()),
+                    d.label,
+                    d.category
+                )
+                .map_err(io)?;
                 r += c.kind.rows();
             }
         }
@@ -96,7 +141,11 @@ impl Problem {
         for (b, c) in psd.iter().enumerate() {
             for r in 0..c.kind.rows() {
                 let (i, j) = svec_position(r);
-                dest[c.row0 + r] = Dest::Psd { blk: b + 1, i: i + 1, j: j + 1 };
+                dest[c.row0 + r] = Dest::Psd {
+                    blk: b + 1,
+                    i: i + 1,
+                    j: j + 1,
+                };
             }
         }
         let lp_blk = psd.len() + 1;
@@ -112,7 +161,9 @@ impl Problem {
                 return Ok(());
             }
             match dest[row] {
-                Dest::Psd { blk, i, j } => writeln!(w, "{mat} {blk} {i} {j} {}", num(v)).map_err(io),
+                Dest::Psd { blk, i, j } => {
+                    writeln!(w, "{mat} {blk} {i} {j} {}", num(v)).map_err(io)
+                }
                 Dest::Lp { blk, k } => {
                     writeln!(w, "{mat} {blk} {0} {0} {1}", 2 * k + 1, num(v)).map_err(io)?;
                     writeln!(w, "{mat} {blk} {0} {0} {1}", 2 * k + 2, num(-v)).map_err(io)

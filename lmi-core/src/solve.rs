@@ -139,7 +139,9 @@ impl Solution {
         let a = e.affine()?;
         if let Some(o) = a.owner {
             if o != self.problem_id {
-                return Err(Error::ForeignExpression { what: "Solution::value".into() });
+                return Err(Error::ForeignExpression {
+                    what: "Solution::value".into(),
+                });
             }
         }
         e.eval(&self.x)
@@ -149,7 +151,11 @@ impl Solution {
     pub fn scalar(&self, e: &Expr) -> Result<f64> {
         let v = self.value(e)?;
         if v.shape() != (1, 1) {
-            return Err(Error::ShapeMismatch { op: "Solution::scalar (needs 1×1)", left: v.shape(), right: (1, 1) });
+            return Err(Error::ShapeMismatch {
+                op: "Solution::scalar (needs 1×1)",
+                left: v.shape(),
+                right: (1, 1),
+            });
         }
         Ok(v[(0, 0)])
     }
@@ -201,7 +207,9 @@ impl SolveResult {
     pub fn stats(&self) -> &SolveStats {
         match self {
             SolveResult::Solved(s) => &s.stats,
-            SolveResult::PrimalInfeasible(s) | SolveResult::DualInfeasible(s) | SolveResult::NumericalTrouble(s) => s,
+            SolveResult::PrimalInfeasible(s)
+            | SolveResult::DualInfeasible(s)
+            | SolveResult::NumericalTrouble(s) => s,
         }
     }
 
@@ -222,7 +230,9 @@ impl SolveResult {
     pub fn into_solution(self) -> Result<Solution> {
         match self {
             SolveResult::Solved(s) => Ok(s),
-            other => Err(Error::NoSolution { status: other.to_string() }),
+            other => Err(Error::NoSolution {
+                status: other.to_string(),
+            }),
         }
     }
 }
@@ -231,7 +241,9 @@ impl fmt::Display for SolveResult {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let s = self.stats();
         match self {
-            SolveResult::Solved(sol) if sol.reduced_accuracy => write!(f, "solved (reduced accuracy)")?,
+            SolveResult::Solved(sol) if sol.reduced_accuracy => {
+                write!(f, "solved (reduced accuracy)")?
+            }
             SolveResult::Solved(_) => write!(f, "solved")?,
             SolveResult::PrimalInfeasible(_) => write!(f, "primal infeasible")?,
             SolveResult::DualInfeasible(_) => write!(f, "dual infeasible (unbounded objective)")?,
@@ -249,8 +261,11 @@ pub(crate) struct ClarabelData {
 }
 
 pub(crate) fn clarabel_data(conic: &Conic) -> ClarabelData {
-    let scale: Vec<f64> =
-        conic.offdiag.iter().map(|&o| if o { std::f64::consts::SQRT_2 } else { 1.0 }).collect();
+    let scale: Vec<f64> = conic
+        .offdiag
+        .iter()
+        .map(|&o| if o { std::f64::consts::SQRT_2 } else { 1.0 })
+        .collect();
     let b: Vec<f64> = conic.g0.iter().zip(&scale).map(|(g, s)| g * s).collect();
     let nnz: usize = conic.cols.iter().map(Vec::len).sum();
     let mut colptr = Vec::with_capacity(conic.n + 1);
@@ -311,11 +326,15 @@ impl Problem {
             .iterative_refinement_enable(settings.iterative_refinement)
             .verbose(settings.verbose)
             .build()
-            .map_err(|e| Error::Solver { message: e.to_string() })?;
+            .map_err(|e| Error::Solver {
+                message: e.to_string(),
+            })?;
 
         let t1 = Instant::now();
         let mut solver = DefaultSolver::new(&p, &conic.c, &data.a, &data.b, &data.cones, cs)
-            .map_err(|e| Error::Solver { message: e.to_string() })?;
+            .map_err(|e| Error::Solver {
+                message: e.to_string(),
+            })?;
         let setup_time = t1.elapsed().as_secs_f64();
         let t2 = Instant::now();
         solver.solve();
@@ -347,7 +366,9 @@ impl Problem {
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                 SolveResult::PrimalInfeasible(stats)
             }
-            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => SolveResult::DualInfeasible(stats),
+            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+                SolveResult::DualInfeasible(stats)
+            }
             _ => SolveResult::NumericalTrouble(stats),
         })
     }

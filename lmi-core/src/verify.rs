@@ -33,7 +33,12 @@ pub struct VerifyTolerances {
 
 impl Default for VerifyTolerances {
     fn default() -> Self {
-        VerifyTolerances { min_margin: 0.0, eig_rel: 1e-12, eq_abs: 1e-9, eq_rel: 1e-7 }
+        VerifyTolerances {
+            min_margin: 0.0,
+            eig_rel: 1e-12,
+            eq_abs: 1e-9,
+            eq_rel: 1e-7,
+        }
     }
 }
 
@@ -84,7 +89,10 @@ impl VerifyReport {
 
     /// The LMI (≺ 0 or ≻ 0) with the smallest margin, if any.
     pub fn worst_lmi(&self) -> Option<&ConstraintCheck> {
-        self.checks.iter().filter(|c| c.sense != Sense::Zero).min_by(|a, b| a.margin.total_cmp(&b.margin))
+        self.checks
+            .iter()
+            .filter(|c| c.sense != Sense::Zero)
+            .min_by(|a, b| a.margin.total_cmp(&b.margin))
     }
 
     /// The smallest LMI margin (`−λmax` for `≺ 0`, `λmin` for `≻ 0`), if any LMI.
@@ -94,14 +102,28 @@ impl VerifyReport {
 
     /// The largest equality residual, if any equality.
     pub fn max_eq_residual(&self) -> Option<f64> {
-        self.checks.iter().filter(|c| c.sense == Sense::Zero).map(|c| c.value).reduce(f64::max)
+        self.checks
+            .iter()
+            .filter(|c| c.sense == Sense::Zero)
+            .map(|c| c.value)
+            .reduce(f64::max)
     }
 }
 
 impl fmt::Display for VerifyReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let w = self.checks.iter().map(|c| c.label.chars().count()).max().unwrap_or(5).max(10);
-        writeln!(f, "{:<w$}  {:<14} {:>4} {:>4}  {:>13}  {:>11}  {:>10}  result", "constraint", "category", "rel.", "dim", "value", "margin", "required")?;
+        let w = self
+            .checks
+            .iter()
+            .map(|c| c.label.chars().count())
+            .max()
+            .unwrap_or(5)
+            .max(10);
+        writeln!(
+            f,
+            "{:<w$}  {:<14} {:>4} {:>4}  {:>13}  {:>11}  {:>10}  result",
+            "constraint", "category", "rel.", "dim", "value", "margin", "required"
+        )?;
         for c in &self.checks {
             let what = match c.sense {
                 Sense::NegDef => "λmax",
@@ -137,10 +159,17 @@ impl fmt::Display for VerifyReport {
 impl Problem {
     /// Verifies every constraint at a point (a [`Solution`](crate::Solution),
     /// or any slice of all scalar unknowns) with own eigen-decompositions.
-    pub fn verify<P: AsRef<[f64]> + ?Sized>(&self, point: &P, tol: &VerifyTolerances) -> Result<VerifyReport> {
+    pub fn verify<P: AsRef<[f64]> + ?Sized>(
+        &self,
+        point: &P,
+        tol: &VerifyTolerances,
+    ) -> Result<VerifyReport> {
         let x = point.as_ref();
         if x.len() != self.n {
-            return Err(Error::PointLength { expected: self.n, got: x.len() });
+            return Err(Error::PointLength {
+                expected: self.n,
+                got: x.len(),
+            });
         }
         let mut checks = Vec::with_capacity(self.constraints.len());
         for c in &self.constraints {
@@ -149,8 +178,10 @@ impl Problem {
             let d = c.expr.rows.max(1) as f64;
             let (value, margin, required, scale) = match c.sense {
                 Sense::NegDef | Sense::PosDef => {
-                    let ev = sym_eigenvalues(&f)
-                        .map_err(|e| Error::Constraint { label: c.label.clone(), source: Box::new(e) })?;
+                    let ev = sym_eigenvalues(&f).map_err(|e| Error::Constraint {
+                        label: c.label.clone(),
+                        source: Box::new(e),
+                    })?;
                     let scale = d * mag.amax();
                     let required = tol.min_margin + tol.eig_rel * scale;
                     let (value, margin) = if c.sense == Sense::NegDef {

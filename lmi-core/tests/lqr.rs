@@ -20,7 +20,8 @@ mod common;
 
 use common::*;
 use lmi_core::{
-    eye, sym_block, Category, Expr, Problem, Region, SolveResult, SolverSettings, VerifyTolerances, STAR,
+    eye, sym_block, Category, Expr, Problem, Region, SolveResult, SolverSettings, VerifyTolerances,
+    STAR,
 };
 use nalgebra::DMatrix;
 
@@ -33,7 +34,14 @@ struct Lqr {
 
 /// Eq. (32a) for one vertex, and a bound: trace form if `trace`, else
 /// (32b); strictness margin `margin`.
-fn lqr_problem(a: &DMatrix<f64>, b: &DMatrix<f64>, h: &DMatrix<f64>, r: &DMatrix<f64>, trace: bool, margin: f64) -> Lqr {
+fn lqr_problem(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    h: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    trace: bool,
+    margin: f64,
+) -> Lqr {
     let (n, m) = (a.nrows(), b.ncols());
     let r_inv = r.clone().try_inverse().unwrap();
     let mut p = Problem::new();
@@ -41,30 +49,49 @@ fn lqr_problem(a: &DMatrix<f64>, b: &DMatrix<f64>, h: &DMatrix<f64>, r: &DMatrix
     let y = p.sym("Y", n);
     let w = p.full("W", m, n);
     let lmi = sym_block![
-        [-&y, &y * a.transpose() - w.t() * b.transpose(), &y * h.transpose(), w.t()],
+        [
+            -&y,
+            &y * a.transpose() - w.t() * b.transpose(),
+            &y * h.transpose(),
+            w.t()
+        ],
         [STAR, -&y, 0, 0],
         [STAR, 0, eye(-1.0), 0],
         [STAR, 0, 0, -&r_inv],
     ]
     .unwrap();
     p.add(lmi.negdef(), "32a", Category::MainLmi).unwrap();
-    p.add(y.clone().posdef(), "Y > 0", Category::Definition).unwrap();
+    p.add(y.clone().posdef(), "Y > 0", Category::Definition)
+        .unwrap();
     let bound = if trace {
         let x = p.sym("X", n);
-        p.add(sym_block![[&x, eye(1.0)], [STAR, &y]].unwrap().posdef(), "[[X,I],[I,Y]] > 0", Category::Definition)
-            .unwrap();
+        p.add(
+            sym_block![[&x, eye(1.0)], [STAR, &y]].unwrap().posdef(),
+            "[[X,I],[I,Y]] > 0",
+            Category::Definition,
+        )
+        .unwrap();
         x.trace()
     } else {
         let g = p.scalar("gamma");
-        p.add(sym_block![[g.times_identity(n), eye(1.0)], [STAR, &y]].unwrap().posdef(), "32b", Category::Definition)
-            .unwrap();
+        p.add(
+            sym_block![[g.times_identity(n), eye(1.0)], [STAR, &y]]
+                .unwrap()
+                .posdef(),
+            "32b",
+            Category::Definition,
+        )
+        .unwrap();
         g
     };
     p.minimize(&bound).unwrap();
     Lqr { p, y, w, bound }
 }
 
-fn cases() -> Vec<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>)> {
+/// (A, B, Q, R).
+type Case = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
+
+fn cases() -> Vec<Case> {
     let (a, b) = double_integrator(0.1);
     let q = DMatrix::from_diagonal(&nalgebra::dvector![1.0, 0.5]);
     let r = DMatrix::from_element(1, 1, 0.3);
@@ -88,7 +115,9 @@ fn trace_bound_gives_the_riccati_gain() {
         let h = sqrt_diag(&q); // H_c = Q^½, HᵀH = Q
         let lqr = lqr_problem(&a, &b, &h, &r, true, 0.0);
         let res = lqr.p.solve(&SolverSettings::tight()).unwrap();
-        let SolveResult::Solved(sol) = res else { panic!("{res}") };
+        let SolveResult::Solved(sol) = res else {
+            panic!("{res}")
+        };
         let yv = sol.value(&lqr.y).unwrap();
         let k = sol.value(&lqr.w).unwrap() * yv.clone().try_inverse().unwrap();
         let e = rel_err(&k, &k_are);
@@ -108,9 +137,17 @@ fn gamma_bound_gives_lambda_max_of_riccati_solution() {
         let (p_are, _) = dare(&a, &b, &q, &r);
         let lmax = *sym_eig(&p_are).last().unwrap();
         let lqr = lqr_problem(&a, &b, &sqrt_diag(&q), &r, false, 0.0);
-        let sol = lqr.p.solve(&SolverSettings::tight()).unwrap().into_solution().unwrap();
+        let sol = lqr
+            .p
+            .solve(&SolverSettings::tight())
+            .unwrap()
+            .into_solution()
+            .unwrap();
         let gamma = sol.scalar(&lqr.bound).unwrap();
-        assert!((gamma - lmax).abs() / lmax < 1e-6, "γ = {gamma}, λmax(P_are) = {lmax}");
+        assert!(
+            (gamma - lmax).abs() / lmax < 1e-6,
+            "γ = {gamma}, λmax(P_are) = {lmax}"
+        );
         let k = sol.value(&lqr.w).unwrap() * sol.value(&lqr.y).unwrap().try_inverse().unwrap();
         assert!(rho(&(&a - &b * k)) < 1.0);
     }
@@ -126,12 +163,23 @@ fn disc_region_places_all_closed_loop_poles() {
     // without the region the LQR poles are not all in the disc (else the test proves nothing)
     let (_, k_are) = dare(&a, &b, &q, &r);
     let free = eig(&(&a - &b * &k_are));
-    assert!(free.iter().any(|&(re, im)| (re - center).hypot(im) >= radius), "{free:?}");
+    assert!(
+        free.iter()
+            .any(|&(re, im)| (re - center).hypot(im) >= radius),
+        "{free:?}"
+    );
 
     let mut lqr = lqr_problem(&a, &b, &q, &r, true, 1e-7);
     let z = &a * &lqr.y - &b * &lqr.w; // A Y − B W, Eq. (33)
-    lqr.p.add_region(&disc, &lqr.y, &z, "33 disc", Category::PolePlacement).unwrap();
-    let sol = lqr.p.solve(&SolverSettings::default()).unwrap().into_solution().unwrap();
+    lqr.p
+        .add_region(&disc, &lqr.y, &z, "33 disc", Category::PolePlacement)
+        .unwrap();
+    let sol = lqr
+        .p
+        .solve(&SolverSettings::default())
+        .unwrap()
+        .into_solution()
+        .unwrap();
     let rep = lqr.p.verify(&sol, &VerifyTolerances::default()).unwrap();
     assert!(rep.passed(), "{rep}");
     let k = sol.value(&lqr.w).unwrap() * sol.value(&lqr.y).unwrap().try_inverse().unwrap();
@@ -147,7 +195,10 @@ fn disc_region_in_lyapunov_form_is_exact() {
     // A's eigenvalues in the disc iff ∃ P ≻ 0: [[−ρP, PA − σP], [*, −ρP]] ≺ 0.
     // The LMIs are homogeneous in P; P ≽ I normalises them so that the
     // infeasible case has a well-posed certificate.
-    let disc = Region::Disc { center: 0.5, radius: 0.3 };
+    let disc = Region::Disc {
+        center: 0.5,
+        radius: 0.3,
+    };
     let mut g = rng(21);
     for (inside, scale) in [(true, 0.25), (false, 0.35)] {
         // eigenvalues 0.5 ± scale·(random with spectral radius 1)
@@ -158,12 +209,21 @@ fn disc_region_in_lyapunov_form_is_exact() {
         assert_eq!(all_in, inside, "{ev:?}");
         let mut p = Problem::new();
         let pv = p.sym("P", n);
-        p.add((&pv - DMatrix::identity(n, n)).posdef(), "P - I > 0", Category::Definition).unwrap();
-        p.add_region(&disc, &pv, &(&pv * &a), "disc", Category::PolePlacement).unwrap();
+        p.add(
+            (&pv - DMatrix::identity(n, n)).posdef(),
+            "P - I > 0",
+            Category::Definition,
+        )
+        .unwrap();
+        p.add_region(&disc, &pv, &(&pv * &a), "disc", Category::PolePlacement)
+            .unwrap();
         let res = p.solve(&SolverSettings::default()).unwrap();
         if inside {
             let sol = res.solution().unwrap_or_else(|| panic!("{res}"));
-            assert!(p.verify(sol, &VerifyTolerances::default()).unwrap().passed());
+            assert!(p
+                .verify(sol, &VerifyTolerances::default())
+                .unwrap()
+                .passed());
         } else {
             assert!(matches!(res, SolveResult::PrimalInfeasible(_)), "{res}");
         }

@@ -17,8 +17,18 @@ fn lyapunov(a: &DMatrix<f64>) -> (Problem, lmi_core::Expr) {
     let n = a.nrows();
     let mut p = Problem::new();
     let pv = p.sym("P", n);
-    p.add((a.transpose() * &pv * a - &pv).negdef(), "A'PA - P < 0", Category::MainLmi).unwrap();
-    p.add((&pv - DMatrix::identity(n, n)).posdef(), "P - I > 0", Category::Definition).unwrap();
+    p.add(
+        (a.transpose() * &pv * a - &pv).negdef(),
+        "A'PA - P < 0",
+        Category::MainLmi,
+    )
+    .unwrap();
+    p.add(
+        (&pv - DMatrix::identity(n, n)).posdef(),
+        "P - I > 0",
+        Category::Definition,
+    )
+    .unwrap();
     (p, pv)
 }
 
@@ -29,7 +39,9 @@ fn feasible_for_schur_stable() {
         let a = rand_with_radius(&mut g, n, radius);
         let (p, pv) = lyapunov(&a);
         let res = p.solve(&SolverSettings::default()).unwrap();
-        let SolveResult::Solved(sol) = res else { panic!("n={n} ρ={radius}: {res}") };
+        let SolveResult::Solved(sol) = res else {
+            panic!("n={n} ρ={radius}: {res}")
+        };
         let rep = p.verify(&sol, &VerifyTolerances::default()).unwrap();
         assert!(rep.passed(), "n={n}: {rep}");
         // independent check of the certificate
@@ -50,7 +62,10 @@ fn infeasible_for_unstable() {
         let a = rand_with_radius(&mut g, n, radius);
         let (p, _) = lyapunov(&a);
         let res = p.solve(&SolverSettings::default()).unwrap();
-        assert!(matches!(res, SolveResult::PrimalInfeasible(_)), "n={n} ρ={radius}: {res}");
+        assert!(
+            matches!(res, SolveResult::PrimalInfeasible(_)),
+            "n={n} ρ={radius}: {res}"
+        );
         assert!(res.solution().is_none());
         assert!(res.into_solution().is_err());
     }

@@ -1,7 +1,8 @@
 //! Polya multi-indices and permutation sums (Appendix C).
 
 use lmi_core::{
-    distinct_permutations, multinomial, polya_multi_indices, polya_pair_sums, polya_sums, Expr, Problem,
+    distinct_permutations, multinomial, polya_multi_indices, polya_pair_sums, polya_sums, Expr,
+    Problem,
 };
 use nalgebra::DMatrix;
 
@@ -60,7 +61,10 @@ fn permutation_counts_are_multinomial() {
         }
     }
     // every element of I(r,h) is a permutation of exactly one element of I⁺(r,h)
-    let total: usize = polya_multi_indices(4, 3).iter().map(|i| distinct_permutations(i).len()).sum();
+    let total: usize = polya_multi_indices(4, 3)
+        .iter()
+        .map(|i| distinct_permutations(i).len())
+        .sum();
     assert_eq!(total, 3usize.pow(4));
 }
 
@@ -95,6 +99,9 @@ fn permutation_sums() {
             assert!((&eg - &direct).amax() < 1e-12 && (&es - &direct).amax() < 1e-12);
         }
     }
-    assert_eq!(polya_sums(2, 4, |_| Ok(Expr::identity(2))).unwrap()[1].label(), "(1,2)");
+    assert_eq!(
+        polya_sums(2, 4, |_| Ok(Expr::identity(2))).unwrap()[1].label(),
+        "(1,2)"
+    );
     assert!(polya_pair_sums(1, 4, |_, _| Ok(Expr::identity(2))).is_err());
 }

@@ -20,7 +20,6 @@ fn main() {
         {
         let mut o = ReferenceOptions::default();
         if let Ok(v) = std::env::var("DEC") { o.decoupling = v.parse().unwrap(); }
-        if let Ok(v) = std::env::var("SLOW") { o.slow_factor = v.parse().unwrap(); }
         reference_gains(&design, &lpv, &o).unwrap()
     }
     };

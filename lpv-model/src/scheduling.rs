@@ -338,7 +338,43 @@ impl Scheduler {
         self.scheduling(q, qd, phi)
     }
 
-    /// The model workspace (true dynamics, gravity).
+    /// The gravity term of Eq. (3), `g(x) = [−M(q)⁻¹ G(q); 0]` (rad/s², then
+    /// zeros), at the state `x = [q̇; q]`, into `out` (length 2N). No allocation.
+    pub fn gravity_term(&mut self, x: &[f64], out: &mut [f64]) -> Result<()> {
+        let n = self.n_joints();
+        if x.len() != 2 * n {
+            return Err(Error::Dimension {
+                what: "state x",
+                expected: 2 * n,
+                got: x.len(),
+            });
+        }
+        if out.len() != 2 * n {
+            return Err(Error::Dimension {
+                what: "gravity term g(x)",
+                expected: 2 * n,
+                got: out.len(),
+            });
+        }
+        let (qd, q) = x.split_at(n);
+        let needs = Needs {
+            mass: true,
+            inverse: true,
+            gravity: true,
+            ..Needs::default()
+        };
+        self.eval.fill(q, qd, needs)?;
+        let l = *self.eval.layout();
+        let s = self.eval.slots();
+        let (om, og) = (l.offset(Block::Minv), l.offset(Block::G));
+        for i in 0..n {
+            out[i] = -(0..n).map(|k| s[om + i * n + k] * s[og + k]).sum::<f64>();
+            out[n + i] = 0.0;
+        }
+        Ok(())
+    }
+
+    /// The model workspace (true dynamics, gravity torque).
     pub fn model_eval(&mut self) -> &mut ModelEval {
         &mut self.eval
     }

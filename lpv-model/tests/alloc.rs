@@ -40,6 +40,7 @@ fn scheduling_and_weights_do_not_allocate() {
         let mut nu = vec![0.0; shift.n_vertices()];
         let mut g = vec![0.0; 2];
         let mut qdd = vec![0.0; 2];
+        let mut gx = vec![0.0; 4];
         let (q, qd, x) = ([0.2, -0.3], [1.0, -0.5], [1.0, -0.5, 0.2, -0.3]);
         s.scheduling(&q, &qd, &mut phi).unwrap();
         let before = ALLOCS.load(Ordering::SeqCst);
@@ -51,6 +52,7 @@ fn scheduling_and_weights_do_not_allocate() {
             assert!(flags.is_clean());
             shift.weights(&[0.3, 1.2], &mut nu).unwrap();
             s.model_eval().gravity_torque(&q, &mut g).unwrap();
+            s.gravity_term(&x, &mut gx).unwrap();
             s.model_eval()
                 .forward_dynamics(&q, &qd, &[0.1, 0.2], &mut qdd)
                 .unwrap();

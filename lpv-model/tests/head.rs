@@ -168,6 +168,12 @@ fn head_user_embedding_exact_where_it_should_be() {
         let (x, u) = random_state(&mut rng, &lpv);
         let f = true_f(model, &mut data, &x, &u);
         let gx = gravity_term(model, &mut data, &x);
+        let mut gs = [0.0; 4];
+        lpv.scheduler().gravity_term(&x, &mut gs).unwrap();
+        assert!(
+            max_abs_diff(&gs, &gx) < 1e-12 * gx[1].abs().max(1.0),
+            "gravity term {gs:?} vs {gx:?}"
+        );
         let scale = f[..2].iter().fold(1.0f64, |m, v| m.max(v.abs()));
         // 1. The quasi-LPV model A(Φ(x))x + B(Φ(x))u + g(x) is exact everywhere.
         let mut s = lpv.scheduler();

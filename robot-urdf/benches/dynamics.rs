@@ -1,9 +1,14 @@
 //! Speed of the dynamics on the 7-DoF Panda-like arm (tests/data/panda_like.urdf):
 //! RNEA, M(q) (CRBA), G(q), the Coriolis matrix C(q, q̇), and, for reference,
-//! the paper's B(q)/C(q) factors and the forward dynamics.
+//! the nonlinear effects, the paper's B(q)/C(q) factors and the forward dynamics.
 //!
-//! Run: `cargo bench -p robot-urdf`.
+//! Run: `cargo bench -p robot-urdf`. Two groups: `panda7` measures wall-clock
+//! time (criterion's default); on Linux `panda7_cpu` measures the same
+//! functions in thread CPU time (`CLOCK_THREAD_CPUTIME_ID`), which does not
+//! count the time the benchmark thread is descheduled, so it stays meaningful on
+//! a machine shared with other jobs. On an idle machine the two agree.
 
+use criterion::measurement::Measurement;
 use criterion::{criterion_group, criterion_main, Criterion};
 use robot_urdf::{
     coriolis_centrifugal, coriolis_matrix, crba, forward_dynamics, gravity, nonlinear_effects,
@@ -11,14 +16,14 @@ use robot_urdf::{
 };
 use std::hint::black_box;
 
-fn bench(c: &mut Criterion) {
+fn bench_all<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/panda_like.urdf");
     let model = Model::from_urdf_file(path, None, None).expect("panda_like.urdf");
     let mut data = Data::new(&model);
     let q = [0.1, -0.4, 0.3, -1.8, 0.2, 1.5, -0.6];
     let qd = [0.5, -0.3, 0.8, 0.2, -0.9, 0.4, 1.1];
     let qdd = [1.0, -2.0, 0.5, 0.3, 2.0, -1.0, 0.7];
-    let mut g = c.benchmark_group("panda7");
+    let mut g = c.benchmark_group(group);
     g.bench_function("rnea", |b| {
         b.iter(|| {
             rnea(
@@ -84,5 +89,90 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+fn wall(c: &mut Criterion) {
+    bench_all(c, "panda7");
+}
+
+#[cfg(target_os = "linux")]
+mod cpu {
+    use criterion::measurement::{Measurement, ValueFormatter};
+    use criterion::Throughput;
+
+    /// Thread CPU time in nanoseconds.
+    pub struct ThreadCpuTime;
+
+    fn now_ns() -> u64 {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant
+        // supported by Linux.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+        ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+    }
+
+    struct Ns;
+    impl ValueFormatter for Ns {
+        fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
+            let (f, unit) = if typical < 1e3 {
+                (1.0, "ns")
+            } else if typical < 1e6 {
+                (1e-3, "µs")
+            } else {
+                (1e-6, "ms")
+            };
+            values.iter_mut().for_each(|v| *v *= f);
+            unit
+        }
+        fn scale_throughputs(&self, _: f64, _: &Throughput, values: &mut [f64]) -> &'static str {
+            values.iter_mut().for_each(|v| *v = 1e9 / *v);
+            "1/s"
+        }
+        fn scale_for_machines(&self, _: &mut [f64]) -> &'static str {
+            "ns"
+        }
+    }
+
+    impl Measurement for ThreadCpuTime {
+        type Intermediate = u64;
+        type Value = u64;
+        fn start(&self) -> u64 {
+            now_ns()
+        }
+        fn end(&self, i: u64) -> u64 {
+            now_ns().saturating_sub(i)
+        }
+        fn add(&self, a: &u64, b: &u64) -> u64 {
+            a + b
+        }
+        fn zero(&self) -> u64 {
+            0
+        }
+        fn to_f64(&self, v: &u64) -> f64 {
+            *v as f64
+        }
+        fn formatter(&self) -> &dyn ValueFormatter {
+            &Ns
+        }
+    }
+}
+
+#[cfg(target_os = "linux")]
+fn cpu_time(c: &mut Criterion<cpu::ThreadCpuTime>) {
+    bench_all(c, "panda7_cpu");
+}
+
+#[cfg(target_os = "linux")]
+criterion_group! {
+    name = cpu_benches;
+    config = Criterion::default().with_measurement(cpu::ThreadCpuTime);
+    targets = cpu_time
+}
+criterion_group!(wall_benches, wall);
+
+#[cfg(target_os = "linux")]
+criterion_main!(wall_benches, cpu_benches);
+#[cfg(not(target_os = "linux"))]
+criterion_main!(wall_benches);

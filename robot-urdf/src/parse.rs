@@ -833,7 +833,7 @@ mod tests {
         for j in 0..3 {
             assert_eq!(exact[(p.idx[j], j)], p.sign[j]);
         }
-        assert!(signed_perm(&rpy_matrix(1.5708, 0.0, 0.0)).is_none());
+        assert!(signed_perm(&rpy_matrix(h + 3.7e-6, 0.0, 0.0)).is_none());
         assert!(signed_perm(&rpy_matrix(0.3, 0.0, 0.0)).is_none());
         assert!(signed_perm(&Matrix3::identity()).is_some());
     }

@@ -255,7 +255,9 @@ fn forward_dynamics_inverts_rnea() {
 #[test]
 fn pair_order_is_lexicographic() {
     let n = 4;
-    let pairs: Vec<(usize, usize)> = (0..n).flat_map(|j| (j + 1..n).map(move |k| (j, k))).collect();
+    let pairs: Vec<(usize, usize)> = (0..n)
+        .flat_map(|j| (j + 1..n).map(move |k| (j, k)))
+        .collect();
     for (idx, (j, k)) in pairs.iter().enumerate() {
         assert_eq!(pair_index(n, *j, *k), Some(idx));
     }

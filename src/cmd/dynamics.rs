@@ -15,7 +15,7 @@ use std::path::PathBuf;
     \"tau\", \"M\", \"G\", \"nle\", \"coriolis_matrix\", \"B\", \"C\"}]}: tau = M qdd + B[qd qd] + C[qd^2] + G \
     (Eq. 1), nle = n(q, qd) including gravity, coriolis_matrix = the Christoffel C(q, qd) with \
     C(q, qd) qd = nle - G; matrices as arrays of rows; B's columns are the pairs j < k of b_pairs \
-    (0-based). SI units: rad, rad/s, rad/s^2, N m."
+    (0-based). SI units: rad, rad/s, rad/s^2, N m.\n\nExample:\n  lpvkit dynamics --urdf models/tiago_head.urdf --q 0.1,-0.2 --qd 0.3,0"
 )]
 pub struct Args {
     /// The URDF file (plain URDF; run xacro first).

@@ -10,6 +10,7 @@ use std::path::PathBuf;
 
 /// Arguments of `lpvkit inspect`.
 #[derive(ClapArgs, Debug)]
+#[command(after_help = "Example:\n  lpvkit inspect --design designs/tiago_head.toml --json")]
 pub struct Args {
     /// The design file (TOML), e.g. designs/tiago_head.toml.
     #[arg(long)]

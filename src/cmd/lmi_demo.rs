@@ -18,6 +18,7 @@ use std::path::PathBuf;
 
 /// Options of `lpvkit lmi-demo`.
 #[derive(clap::Args, Debug)]
+#[command(after_help = "Example:\n  lpvkit lmi-demo --ts 0.1 --center 0.8 --radius 0.1 --sdpa demo.dat-s")]
 pub struct Args {
     /// Sampling time of the ZOH discretisation, in seconds.
     #[arg(long, default_value_t = 0.1)]

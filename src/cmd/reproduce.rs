@@ -15,6 +15,7 @@ use std::time::Instant;
 
 /// Arguments of `lpvkit reproduce`.
 #[derive(ClapArgs, Debug)]
+#[command(after_help = "Example:\n  lpvkit reproduce --design designs/tiago_head.toml --out report --seed 1")]
 pub struct Args {
     /// The design file (TOML).
     #[arg(long, default_value = "designs/tiago_head.toml")]

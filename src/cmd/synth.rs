@@ -28,6 +28,7 @@ pub enum Formulation {
 
 /// Arguments of `lpvkit synth`.
 #[derive(ClapArgs, Debug)]
+#[command(after_help = "Example:\n  lpvkit synth --design designs/tiago_head.toml --out out/gains")]
 pub struct Args {
     /// The design file (TOML), e.g. designs/tiago_head.toml.
     #[arg(long)]

@@ -432,3 +432,77 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
         },
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn design() -> Design {
+        Design::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("designs/tiago_head.toml"))
+            .unwrap()
+    }
+
+    #[test]
+    fn every_shipped_scenario_compiles_against_the_shipped_design() {
+        let d = design();
+        for id in ScenarioId::ALL {
+            let s = load_scenario(id, None, &d).unwrap();
+            assert_eq!(s.n_joints(), 2, "{}", id.file());
+            // The embedded text is the file on disk (same bytes).
+            let on_disk = std::fs::read_to_string(
+                Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join("scenarios")
+                    .join(id.file()),
+            )
+            .unwrap();
+            assert_eq!(on_disk, id.embedded(), "{}", id.file());
+            let from_dir = load_scenario(
+                id,
+                Some(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios")),
+                &d,
+            )
+            .unwrap();
+            assert_eq!(from_dir.reference.len(), s.reference.len());
+        }
+    }
+
+    #[test]
+    fn the_jobs_cover_tables_8_9_10_and_fig_6() {
+        use ControllerKind as K;
+        let j = jobs();
+        for s in [
+            ScenarioId::T2None,
+            ScenarioId::T2Mass,
+            ScenarioId::T2Variant,
+        ] {
+            for k in [K::Complete, K::Ekf, K::PdAc, K::Pd] {
+                assert!(j.contains(&(s, Variant::Kind(k))), "{s:?} {k:?}");
+            }
+        }
+        assert!(j.contains(&(ScenarioId::T2Variant, Variant::StandardRuio)));
+        for s in [ScenarioId::T1None, ScenarioId::T1HalfSinus] {
+            for k in [K::Complete, K::Fast, K::Slow] {
+                assert!(j.contains(&(s, Variant::Kind(k))), "{s:?} {k:?}");
+            }
+        }
+        let mut u = j.clone();
+        u.dedup();
+        assert_eq!(u.len(), j.len(), "no job twice");
+    }
+
+    #[test]
+    fn a_bad_horizon_is_an_input_error_naming_the_flag() {
+        let mut o =
+            Options::new(Path::new(env!("CARGO_MANIFEST_DIR")).join("designs/tiago_head.toml"));
+        o.horizon = Some(-1.0);
+        match run_case_study(&o, &Silent) {
+            Err(ReportError::Input(m)) => assert!(m.contains("--horizon"), "{m}"),
+            other => panic!("expected an input error, got {other:?}"),
+        }
+        let o = Options::new("no/such/design.toml");
+        match run_case_study(&o, &Silent) {
+            Err(ReportError::Input(m)) => assert!(m.contains("no/such/design.toml"), "{m}"),
+            other => panic!("expected an input error, got {other:?}"),
+        }
+    }
+}

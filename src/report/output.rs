@@ -569,7 +569,7 @@ pub fn figures(cs: &CaseStudy) -> Vec<(&'static str, Figure)> {
         .collect();
     if let Some(first) = runs.first() {
         let t = col(first, "t");
-        let data: Vec<(String, Vec<f64>, Vec<bool>)> = runs
+        let data: Vec<Fig9Row> = runs
             .iter()
             .map(|r| {
                 (
@@ -619,6 +619,9 @@ pub fn figures(cs: &CaseStudy) -> Vec<(&'static str, Figure)> {
     }
     out
 }
+
+/// One run of Fig. 9: label, q₁ in degrees, saturation flag per sample.
+type Fig9Row = (String, Vec<f64>, Vec<bool>);
 
 fn pretty(v: Variant) -> String {
     match v {
@@ -763,6 +766,60 @@ pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str
     s
 }
 
+/// The README's "Reproducing the paper" section: the claims, the tables
+/// (compact: **ours** (paper, Δ)), and the key figures from `fig_dir` (a path
+/// relative to the README, e.g. `docs/figures`).
+pub fn readme_section(cs: &CaseStudy, tables: &[Table], claims: &[Claim], fig_dir: &str) -> String {
+    let mut s = String::new();
+    let t = &cs.timings;
+    let _ = writeln!(
+        s,
+        "Produced by `lpvkit reproduce --docs` (design `{}`, seed {}, {} runs, every number below from that run; \
+         the paper's values in parentheses with Δ = ours − paper). Case study {:.1} s wall.\n",
+        cs.options.design.display(),
+        cs.options.seed,
+        cs.runs.len(),
+        t.total_s
+    );
+    let _ = writeln!(
+        s,
+        "| # | the paper's claim | ours | evidence |\n| --- | --- | --- | --- |"
+    );
+    for c in claims {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} |",
+            c.id,
+            c.statement,
+            if c.holds {
+                "holds"
+            } else {
+                "**does not hold**"
+            },
+            c.evidence
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nγ_o = {:.4e} (optimal RUIO), γ_c = {:.4e} (shifting controller); every gain set certified: {}.\n",
+        cs.synth.gains.observer.gamma,
+        cs.synth.gains.controller.gamma,
+        if lpv_control::synth::all_certified(&cs.synth.gains.certificates) { "yes" } else { "**no**" }
+    );
+    for t in tables {
+        let mut c = t.clone();
+        if c.pivot.is_some() {
+            c.compact = true;
+        }
+        c.notes.clear();
+        let _ = writeln!(s, "{}", c.to_markdown());
+    }
+    for f in DOCS_FIGURES {
+        let _ = writeln!(s, "![{f}]({fig_dir}/{f}.png)\n");
+    }
+    s
+}
+
 /// `tables.json`: provenance, synthesis summary, tables, claims, timings.
 pub fn json(cs: &CaseStudy, tables: &[Table], claims: &[Claim]) -> serde_json::Value {
     let g = &cs.synth.gains;
@@ -829,6 +886,12 @@ pub fn write_report(
     let p = out.join("tables.json");
     write_file(&p, js.as_bytes())?;
     w.files.push(p);
+    let p = out.join("README-section.md");
+    write_file(
+        &p,
+        readme_section(cs, &tables, &claims, "docs/figures").as_bytes(),
+    )?;
+    w.files.push(p);
     if let Some(d) = docs {
         for stem in DOCS_FIGURES {
             let src = out.join(format!("{stem}.png"));
@@ -845,4 +908,74 @@ pub fn write_report(
     }
     w.render_s = t0.elapsed().as_secs_f64();
     Ok(w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lpv_control::sim::{Columns, Metrics, SimResult, Trace};
+
+    fn run_with(t: &[f64], q2: &[f64], r2: &[f64]) -> Run {
+        let names: Vec<String> = ["t", "q1", "q2", "q_ref1", "q_ref2"]
+            .map(String::from)
+            .to_vec();
+        let mut values = Vec::new();
+        for i in 0..t.len() {
+            values.extend([t[i], 0.0, q2[i], 0.0, r2[i]]);
+        }
+        let trace = Trace {
+            columns: Columns { names },
+            values,
+            rows: t.len(),
+        };
+        let metrics = Metrics {
+            rmse_deg: vec![0.0, 0.0],
+            estimate_rmse: None,
+            saturation_s: vec![0.0, 0.0],
+            hard_stop_s: 0.0,
+            fault_steps: 0,
+            phi_clamped_steps: 0,
+            psi_clamped_steps: 0,
+            max_abs_tau: 0.0,
+            duration_s: 0.0,
+        };
+        Run {
+            scenario: ScenarioId::T2Mass,
+            variant: Variant::Kind(K::Pd),
+            result: SimResult { trace, metrics },
+            wall_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn mean_error_is_taken_over_the_window_only_and_in_degrees() {
+        let t: Vec<f64> = (0..100).map(|i| i as f64).collect();
+        // Error 0.1 rad inside [20, 29], 5 rad outside.
+        let q2: Vec<f64> = t
+            .iter()
+            .map(|&x| if (20.0..=29.0).contains(&x) { 0.1 } else { 5.0 })
+            .collect();
+        let r = run_with(&t, &q2, &vec![0.0; t.len()]);
+        let m = mean_error_deg(Some(&r), 1, 20.0, 29.0).unwrap();
+        assert!((m - 0.1f64.to_degrees()).abs() < 1e-12, "{m}");
+        assert_eq!(mean_error_deg(Some(&r), 1, 200.0, 300.0), None);
+        assert_eq!(mean_error_deg(None, 1, 0.0, 1.0), None);
+    }
+
+    #[test]
+    fn eigenvalues_match_a_known_rotation() {
+        // [[a, -b], [b, a]] has eigenvalues a ± i b.
+        let m = DMatrix::from_row_slice(2, 2, &[0.9, -0.2, 0.2, 0.9]);
+        let mut e = eig(&m);
+        e.sort_by(|x, y| x.1.total_cmp(&y.1));
+        assert!(
+            (e[0].0 - 0.9).abs() < 1e-12 && (e[0].1 + 0.2).abs() < 1e-12,
+            "{e:?}"
+        );
+        assert!(
+            (e[1].0 - 0.9).abs() < 1e-12 && (e[1].1 - 0.2).abs() < 1e-12,
+            "{e:?}"
+        );
+        assert!(eig(&DMatrix::from_row_slice(1, 1, &[f64::NAN])).is_empty());
+    }
 }

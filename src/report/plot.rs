@@ -1025,76 +1025,100 @@ fn draw_item(s: &mut String, it: &Item, m: &Map) {
     }
 }
 
+/// The points of one pixel column of a dense line: first, lowest, highest
+/// (in pixels, so "lowest" has the largest y) and last.
+#[derive(Clone, Copy)]
+struct Bucket {
+    col: i64,
+    first: (f64, f64),
+    lo: (f64, f64),
+    hi: (f64, f64),
+    last: (f64, f64),
+}
+
+/// Appends pen moves to an SVG path.
+struct PathPen {
+    d: String,
+    down: bool,
+}
+
+impl PathPen {
+    fn to(&mut self, p: (f64, f64)) {
+        let _ = write!(
+            self.d,
+            "{}{} {}",
+            if self.down { "L" } else { "M" },
+            fmt(p.0),
+            fmt(p.1)
+        );
+        self.down = true;
+    }
+    /// Draws a bucket's points (first, then the extremes, then last; the
+    /// vertical stroke through a column covers both extremes either way).
+    fn flush(&mut self, b: &mut Option<Bucket>) {
+        if let Some(b) = b.take() {
+            self.to(b.first);
+            if b.lo != b.first && b.lo != b.last {
+                self.to(b.lo);
+            }
+            if b.hi != b.first && b.hi != b.last && b.hi != b.lo {
+                self.to(b.hi);
+            }
+            if b.last != b.first {
+                self.to(b.last);
+            }
+        }
+    }
+}
+
 /// The SVG path of a line, decimated per pixel column when dense and broken
 /// at non-finite samples.
 fn line_path(l: &Line, m: &Map) -> String {
     let n = l.x.len().min(l.y.len());
-    let mut d = String::new();
-    let mut pen_down = false;
     let width_px = (m.px1 - m.px0).max(1.0);
     let dense = n as f64 > 4.0 * width_px;
-    // Pixel-column bucket state: (column, first, min, max, last) in pixels.
-    let mut bucket: Option<(i64, (f64, f64), (f64, f64), (f64, f64), (f64, f64))> = None;
-    let mut emit = |d: &mut String, pen: &mut bool, p: (f64, f64)| {
-        let _ = write!(
-            d,
-            "{}{} {}",
-            if *pen { "L" } else { "M" },
-            fmt(p.0),
-            fmt(p.1)
-        );
-        *pen = true;
+    let mut pen = PathPen {
+        d: String::new(),
+        down: false,
     };
-    let flush = |d: &mut String,
-                 pen: &mut bool,
-                 b: &mut Option<(i64, (f64, f64), (f64, f64), (f64, f64), (f64, f64))>,
-                 emit: &mut dyn FnMut(&mut String, &mut bool, (f64, f64))| {
-        if let Some((_, first, lo, hi, last)) = b.take() {
-            emit(d, pen, first);
-            // Keep the order of the extremes as they occurred is not tracked;
-            // draw min then max (a vertical stroke covers both either way).
-            if lo != first && lo != last {
-                emit(d, pen, lo);
-            }
-            if hi != first && hi != last && hi != lo {
-                emit(d, pen, hi);
-            }
-            if last != first {
-                emit(d, pen, last);
-            }
-        }
-    };
+    let mut bucket: Option<Bucket> = None;
     for i in 0..n {
         let (x, y) = (l.x[i], l.y[i]);
         if !(x.is_finite() && y.is_finite()) {
-            flush(&mut d, &mut pen_down, &mut bucket, &mut emit);
-            pen_down = false;
+            pen.flush(&mut bucket);
+            pen.down = false;
             continue;
         }
         let p = (m.cx(m.x(x)), m.cy(m.y(y)));
         if !dense {
-            emit(&mut d, &mut pen_down, p);
+            pen.to(p);
             continue;
         }
         let col = p.0.floor() as i64;
         match &mut bucket {
-            Some((c, _, lo, hi, last)) if *c == col => {
-                if p.1 > lo.1 {
-                    *lo = p;
+            Some(b) if b.col == col => {
+                if p.1 > b.lo.1 {
+                    b.lo = p;
                 }
-                if p.1 < hi.1 {
-                    *hi = p;
+                if p.1 < b.hi.1 {
+                    b.hi = p;
                 }
-                *last = p;
+                b.last = p;
             }
             _ => {
-                flush(&mut d, &mut pen_down, &mut bucket, &mut emit);
-                bucket = Some((col, p, p, p, p));
+                pen.flush(&mut bucket);
+                bucket = Some(Bucket {
+                    col,
+                    first: p,
+                    lo: p,
+                    hi: p,
+                    last: p,
+                });
             }
         }
     }
-    flush(&mut d, &mut pen_down, &mut bucket, &mut emit);
-    d
+    pen.flush(&mut bucket);
+    pen.d
 }
 
 fn draw_legend(s: &mut String, p: &Panel, m: &Map) {

@@ -15,11 +15,20 @@ pub fn double_integrator(ts: f64) -> (DMatrix<f64>, DMatrix<f64>) {
 /// Solves the discrete algebraic Riccati equation
 /// `P = Q + AᵀPA − AᵀPB (R + BᵀPB)⁻¹ BᵀPA` by iterating it from `P = Q`
 /// to convergence; returns `(P, K)` with `K = (R + BᵀPB)⁻¹ BᵀPA` (u = −Kx).
-pub fn dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+pub fn dare(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> (DMatrix<f64>, DMatrix<f64>) {
     let mut p = q.clone();
     for _ in 0..2_000_000 {
         let s = r + b.transpose() * &p * b;
-        let k = s.clone().lu().solve(&(b.transpose() * &p * a)).expect("R + BᵀPB is invertible");
+        let k = s
+            .clone()
+            .lu()
+            .solve(&(b.transpose() * &p * a))
+            .expect("R + BᵀPB is invertible");
         let next = q + a.transpose() * &p * a - a.transpose() * &p * b * &k;
         let next = (&next + next.transpose()) * 0.5;
         let diff = (&next - &p).amax();
@@ -29,18 +38,27 @@ pub fn dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f6
         }
     }
     let s = r + b.transpose() * &p * b;
-    let k = s.lu().solve(&(b.transpose() * &p * a)).expect("R + BᵀPB is invertible");
+    let k = s
+        .lu()
+        .solve(&(b.transpose() * &p * a))
+        .expect("R + BᵀPB is invertible");
     (p, k)
 }
 
 /// Eigenvalues (re, im) by nalgebra's Schur decomposition (independent of faer).
 pub fn eig(m: &DMatrix<f64>) -> Vec<(f64, f64)> {
-    m.complex_eigenvalues().iter().map(|c| (c.re, c.im)).collect()
+    m.complex_eigenvalues()
+        .iter()
+        .map(|c| (c.re, c.im))
+        .collect()
 }
 
 /// Spectral radius by nalgebra.
 pub fn rho(m: &DMatrix<f64>) -> f64 {
-    eig(m).into_iter().map(|(re, im)| re.hypot(im)).fold(0.0, f64::max)
+    eig(m)
+        .into_iter()
+        .map(|(re, im)| re.hypot(im))
+        .fold(0.0, f64::max)
 }
 
 /// Symmetric eigenvalues by nalgebra, ascending.

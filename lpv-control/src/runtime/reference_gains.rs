@@ -7,17 +7,19 @@
 //! [`crate::gains`]:
 //!
 //! - **Controller**: for every scheduling vertex `n` and shifting vertex `m`,
-//!   the discrete LQR gain of `(A_n, B_n)` with `Q_c` and
-//!   `R_c · slow_factor^{s_m}`, where `s_m ∈ [0, 1]` is the fraction of
-//!   shifting parameters at their *lower* bound in vertex `m` (ψ_i = 0: the
-//!   compensated torque of joint `i` is at its limit). So the vertex with all
-//!   ψ = 1 (nothing to compensate) gets the fastest gain and the vertex with
-//!   all ψ = 0 the most compliant one, as Sec. 5.2 asks ("as the
-//!   compensated torque increases, the compliance is increased"). `S_{n,m}`
-//!   by Eq. (23) with `K_{n,m}` (Remark 6).
-//! - **Static controllers**: one per entry of the design's
-//!   `[controller.static.*]` (or `fast` and `slow` if none): the LQR gain with
-//!   `R_c` (`fast`) or `R_c · slow_factor` (any other name), per vertex.
+//!   the discrete LQR gain of `(A_n, B_n)` with `Q_c`, `R_c` and a prescribed
+//!   degree of stability: the LQR of `(A_n/r_m, B_n/r_m)`, which puts every
+//!   closed-loop eigenvalue of `A_n − B_n K` inside `|z| < r_m`, with
+//!   `r_m = e^(−α_m Ts)` and `α_m` the slowest decay rate of the region of
+//!   Eq. (31) that vertex `m` gets (the reading of `paper-notes.md`, same
+//!   vertex-to-region association as `synth::regions`): the vertex with all
+//!   ψ = 1 (nothing to compensate) gets the fastest region, the vertex with all
+//!   ψ = 0 (compensated torque at the limit) the slowest, i.e. the most
+//!   compliant controller (Sec. 5.2). Only the slow edge of each disc is
+//!   enforced. `S_{n,m}` by Eq. (23) with `K_{n,m}` (Remark 6).
+//! - **Static controllers**: one per `[controller.static.*]` of the design
+//!   (or `fast` = [0.5, 1] s and `slow` = [0.5, 20] s if none), the same
+//!   construction with `α = −ln κ / T_max` of its settling range.
 //! - **Observer**: an unknown-input observer in the RUIO structure (Eq. 16)
 //!   per vertex: `E_n = −B_n (C B_n)⁺`, which decouples exactly,
 //!   `(I + E_n C) B_n = 0`; `N_n = (I + E_n C) A_n − K_n C` with `K_n` the
@@ -28,9 +30,9 @@
 //!   the Kalman iteration does not converge and the function fails with a
 //!   [`Error::Numerical`] naming the vertex.
 //!
-//! No pole region is imposed here: each `Disc` records as `sigma` the largest
-//! closed-loop (or observer) spectral radius over the vertices, with
-//! `rho = 0`. The single certificate says `certified: false`.
+//! The controller `Disc`s record the enforced bound as the disc centred at 0
+//! of radius `r` (`sigma = 0`, `rho = r`); the observer's records its largest
+//! spectral radius the same way. The single certificate says `certified: false`.
 
 use crate::error::{Error, Result};
 use crate::gains::{
@@ -43,9 +45,6 @@ use nalgebra::DMatrix;
 /// Options of the reference gain set.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReferenceOptions {
-    /// Multiplier of `R_c` for the most compliant shifting vertex and the
-    /// `slow` static controller.
-    pub slow_factor: f64,
     /// Convergence tolerance of the Riccati iterations (relative, max-abs).
     pub tol: f64,
     /// Iteration cap of the Riccati iterations.
@@ -57,7 +56,7 @@ pub struct ReferenceOptions {
 
 impl Default for ReferenceOptions {
     fn default() -> Self {
-        ReferenceOptions { slow_factor: 100.0, tol: 1e-13, max_iter: 200_000, decoupling: 0.5 }
+        ReferenceOptions { tol: 1e-13, max_iter: 200_000, decoupling: 0.5 }
     }
 }
 
@@ -91,6 +90,19 @@ pub fn dlqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f6
         }
     }
     Err(Error::Numerical { what: "LQR Riccati iteration".into(), message: format!("no convergence in {} iterations", opt.max_iter) })
+}
+
+/// LQR gain with a prescribed degree of stability: the LQR gain of
+/// `(A/r, B/r)`, whose closed loop `A − B K` has every eigenvalue in `|z| < r`.
+pub fn dlqr_degree(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r_w: &DMatrix<f64>,
+    r: f64,
+    opt: &ReferenceOptions,
+) -> Result<DMatrix<f64>> {
+    dlqr(&(a / r), &(b / r), q, r_w, opt)
 }
 
 /// Steady-state Kalman (predictor) gain `K = A P Cᵀ (C P Cᵀ + R)⁻¹` of the
@@ -139,42 +151,45 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
     let c = &lpv.c;
     let psi = Polytope::unit(n)?;
     let n_shift = psi.n_vertices();
+    let ctl = &design.controller;
+    let ts = lpv.ts;
+    let rate = |t: f64| -ctl.kappa.ln() / t;
+    let (tau_lo, tau_hi) = (rate(ctl.settling_time[1]), rate(ctl.settling_time[0]));
+    let chi_lo = 0.5 * (tau_lo + tau_hi) + ctl.overlap_p;
     let mut k_all = Vec::with_capacity(nv);
     let mut s_all = Vec::with_capacity(nv);
-    let mut region_rad = vec![0.0f64; n_shift];
+    let mut regions = Vec::with_capacity(n_shift);
+    for m in 0..n_shift {
+        let lower = (0..n).filter(|&i| !Polytope::is_upper(m, i)).count();
+        let s_m = lower as f64 / n as f64;
+        regions.push((1.0 - s_m) * chi_lo + s_m * tau_lo);
+    }
     for v in 0..nv {
         let (a, b) = (&lpv.a[v], &lpv.b[v]);
         let (mut kv, mut sv) = (Vec::new(), Vec::new());
-        for (m, rad) in region_rad.iter_mut().enumerate() {
-            let lower = (0..n).filter(|&i| !Polytope::is_upper(m, i)).count();
-            let s_m = lower as f64 / n as f64;
-            let r = &rc * opt.slow_factor.powf(s_m);
-            let k = dlqr(a, b, &qc, &r, opt)?;
-            let s = feedforward(a, b, &k, &lpv.c_r)?;
-            *rad = rad.max(spectral_radius(&(a - b * &k)));
+        for &alpha in &regions {
+            let k = dlqr_degree(a, b, &qc, &rc, (-alpha * ts).exp(), opt)?;
+            sv.push(from_dmatrix(&feedforward(a, b, &k, &lpv.c_r)?));
             kv.push(from_dmatrix(&k));
-            sv.push(from_dmatrix(&s));
         }
         k_all.push(kv);
         s_all.push(sv);
     }
     let mut statics = Vec::new();
-    let names: Vec<String> = if design.controller.statics.is_empty() {
-        vec!["fast".into(), "slow".into()]
+    let specs: Vec<(String, f64)> = if ctl.statics.is_empty() {
+        vec![("fast".into(), 1.0), ("slow".into(), ctl.settling_time[1])]
     } else {
-        design.controller.statics.keys().cloned().collect()
+        ctl.statics.iter().map(|(k, v)| (k.clone(), v.settling_time[1])).collect()
     };
-    for name in names {
-        let r = if name == "fast" { rc.clone() } else { &rc * opt.slow_factor };
+    for (name, t_max) in specs {
+        let r = (-rate(t_max) * ts).exp();
         let (mut ks, mut ss) = (Vec::new(), Vec::new());
-        let mut rad = 0.0f64;
         for v in 0..nv {
-            let k = dlqr(&lpv.a[v], &lpv.b[v], &qc, &r, opt)?;
+            let k = dlqr_degree(&lpv.a[v], &lpv.b[v], &qc, &rc, r, opt)?;
             ss.push(from_dmatrix(&feedforward(&lpv.a[v], &lpv.b[v], &k, &lpv.c_r)?));
-            rad = rad.max(spectral_radius(&(&lpv.a[v] - &lpv.b[v] * &k)));
             ks.push(from_dmatrix(&k));
         }
-        statics.push(StaticControllerGains { name, k: ks, s: ss, region: Disc { sigma: rad, rho: 0.0 }, gamma: 0.0 });
+        statics.push(StaticControllerGains { name, k: ks, s: ss, region: Disc { sigma: 0.0, rho: r }, gamma: 0.0 });
     }
     // Observer.
     let (mut e_all, mut n_all, mut g_all, mut l_all) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
@@ -236,7 +251,7 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
             g: g_all,
             l: l_all,
             gamma: 0.0,
-            region: Disc { sigma: obs_rad, rho: 0.0 },
+            region: Disc { sigma: 0.0, rho: obs_rad },
         },
         controller: ControllerGains {
             shifting: PolytopeSpec {
@@ -246,7 +261,7 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
             },
             k: k_all,
             s: s_all,
-            regions: region_rad.iter().map(|&r| Disc { sigma: r, rho: 0.0 }).collect(),
+            regions: regions.iter().map(|&a| Disc { sigma: 0.0, rho: (-a * ts).exp() }).collect(),
             gamma: 0.0,
         },
         static_controllers: statics,
