@@ -518,6 +518,13 @@ impl Problem {
                 m
             }
         };
+        if a.rows == 0 || a.cols == 0 {
+            return Err(wrap(Error::InvalidArgument {
+                name: "constraint matrix".into(),
+                value: format!("{}×{}", a.rows, a.cols),
+                reason: "must not be empty".into(),
+            }));
+        }
         let mut eq_upper_only = false;
         match c.sense {
             Sense::NegDef | Sense::PosDef => {

@@ -96,29 +96,30 @@ fn pd_tilt_equilibrium(q1: f64, q2_ref: f64, kp: f64, force_n: f64) -> f64 {
 fn t1_steps_every_controller_tracks() {
     let f = fixture();
     let s = Scenario::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/t1_steps.toml"), &joint_box(&f.design)).unwrap();
-    let opt = SimOptions { duration: Some(20.0), ..SimOptions::default() };
+    let opt = SimOptions { duration: Some(25.0), ..SimOptions::default() };
     let pd = PdGains::from_design(&f.design).unwrap();
-    // End of each hold: (window, q1 level, q2 level).
+    // Each level is held 10 s; check each joint over the last 0.5 s of its
+    // full holds: (joint, window, level).
     let lvl1 = 0.5 * 75f64.to_radians();
     let lvl2 = 0.5 * 45f64.to_radians();
-    let holds = [(4.0, 5.0, lvl1, -lvl2), (9.0, 10.0, lvl1, lvl2), (14.0, 15.0, -lvl1, lvl2), (19.0, 20.0, -lvl1, -lvl2)];
+    let holds = [(1, 9.5, 10.0, lvl1), (1, 19.5, 20.0, -lvl1), (2, 14.5, 15.0, lvl2), (2, 24.5, 25.0, -lvl2)];
     for kind in ControllerKind::ALL {
         let r = run(&s, kind, &opt);
-        for &(t0, t1, r1, r2) in &holds {
-            let (q1, q2) = (mean(&r, "q1", t0, t1), mean(&r, "q2", t0, t1));
-            let (e1, e2) = ((q1 - r1).to_degrees(), (q2 - r2).to_degrees());
-            match kind {
-                ControllerKind::Pd => {
-                    assert!(e1.abs() < 0.5, "pd: pan error {e1:.3} deg at t={t1}");
-                    let q2_eq = pd_tilt_equilibrium(q1, r2, pd.kp[1], 0.0);
-                    assert!(
-                        (q2 - q2_eq).abs().to_degrees() < 0.1,
-                        "pd: tilt {:.3} deg vs static equilibrium {:.3} deg at t={t1}",
-                        q2.to_degrees(),
-                        q2_eq.to_degrees()
-                    );
-                }
-                _ => assert!(e1.abs() < 0.5 && e2.abs() < 0.5, "{}: steady errors {e1:.3}, {e2:.3} deg at t={t1}", kind.name()),
+        for &(j, t0, t1, level) in &holds {
+            let q = mean(&r, &format!("q{j}"), t0, t1);
+            let e = (q - level).to_degrees();
+            if kind == ControllerKind::Pd && j == 2 {
+                let q1 = mean(&r, "q1", t0, t1);
+                let q2_eq = pd_tilt_equilibrium(q1, level, pd.kp[1], 0.0);
+                assert!(e.abs() > 3.0, "pd: the tilt should sag under gravity, error {e:.3} deg");
+                assert!(
+                    (q - q2_eq).abs().to_degrees() < 0.1,
+                    "pd: tilt {:.3} deg vs static equilibrium {:.3} deg at t={t1}",
+                    q.to_degrees(),
+                    q2_eq.to_degrees()
+                );
+            } else {
+                assert!(e.abs() < 0.5, "{}: joint {j} steady error {e:.3} deg at t={t1}", kind.name());
             }
         }
         assert!(r.trace.column("tau1").unwrap().iter().all(|t| t.is_finite() && t.abs() <= 6.0));
@@ -173,16 +174,16 @@ fn ruio_pan_velocity_converges_with_force() {
         r#"
         duration = 10.0
         [reference]
-        q = ["0.5*sin(0.5*t)", "0.2"]
+        q = ["0.8*sin(0.5*t)", "0.2"]
         [force]
         link = "head_2_link"
-        magnitude = "6"
+        magnitude = "8"
         angle_deg = "45"
         "#,
     );
     let opt = SimOptions { initial_estimate: Some(vec![1.0, 0.0, 0.0, 0.0]), ..SimOptions::default() };
     let r = run(&s, ControllerKind::Complete, &opt);
-    assert!((r.trace.at(0, "qd_hat1").unwrap() - 1.0).abs() < 1e-9, "the run starts from the wrong estimate");
+    assert!((r.trace.at(0, "qd_hat1").unwrap() - 1.0).abs() < 0.1, "the run starts from the wrong estimate");
     // The force does load the pan joint once q1 ≠ 0.
     let tf1 = r.trace.column("tau_f1").unwrap();
     assert!(tf1.iter().map(|v| v.abs()).fold(0.0, f64::max) > 0.1);

@@ -1,27 +1,34 @@
 //! Speed of the run-time pieces a control step calls every Ts: Φ(q, q̇) for
 //! the TIAGo head (the paper's user embedding and the automatic one), the
-//! weights μ(Φ), and the gravity term; and, for reference, building the model.
+//! weights μ(Φ), the gravity term g(x); and, for reference, building the model.
 //!
-//! Run: `cargo bench -p lpv-model`.
+//! Run: `cargo bench -p lpv-model --bench scheduling`. Two groups:
+//! `tiago_head` in wall-clock time (criterion's default) and, on Linux,
+//! `tiago_head_cpu` in thread CPU time (`CLOCK_THREAD_CPUTIME_ID`), which does
+//! not count the time the thread is descheduled on a shared machine.
 
+use criterion::measurement::Measurement;
 use criterion::{criterion_group, criterion_main, Criterion};
 use lpv_model::{Design, LpvModel};
 use std::hint::black_box;
 
-fn bench(c: &mut Criterion) {
+fn designs() -> (Design, Design) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../designs/tiago_head.toml");
     let text = std::fs::read_to_string(path).expect("designs/tiago_head.toml");
     let user = Design::from_file(path).expect("head design");
-    let auto_text = {
-        let t = text.replace("mode = \"user\"", "mode = \"auto\"");
-        let (a, b) = (
-            t.find("param = [").expect("param"),
-            t.find("[scheduling.bounds]").expect("bounds"),
-        );
-        format!("{}{}", &t[..a], &t[b..])
-    };
+    let t = text.replace("mode = \"user\"", "mode = \"auto\"");
+    let (a, b) = (
+        t.find("param = [").expect("param"),
+        t.find("[scheduling.bounds]").expect("bounds"),
+    );
+    let auto_text = format!("{}{}", &t[..a], &t[b..]);
     let auto = Design::from_toml_str(&auto_text, std::path::Path::new(path)).expect("auto design");
-    let mut g = c.benchmark_group("tiago_head");
+    (user, auto)
+}
+
+fn bench_all<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
+    let (user, auto) = designs();
+    let mut g = c.benchmark_group(group);
     for (name, d) in [("user", &user), ("auto", &auto)] {
         let lpv = LpvModel::from_design(d).expect("model");
         let mut s = lpv.scheduler();
@@ -53,5 +60,90 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+fn wall(c: &mut Criterion) {
+    bench_all(c, "tiago_head");
+}
+
+#[cfg(target_os = "linux")]
+mod cpu {
+    use criterion::measurement::{Measurement, ValueFormatter};
+    use criterion::Throughput;
+
+    /// Thread CPU time in nanoseconds.
+    pub struct ThreadCpuTime;
+
+    fn now_ns() -> u64 {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant
+        // supported by Linux.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+        ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+    }
+
+    struct Ns;
+    impl ValueFormatter for Ns {
+        fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
+            let (f, unit) = if typical < 1e3 {
+                (1.0, "ns")
+            } else if typical < 1e6 {
+                (1e-3, "µs")
+            } else {
+                (1e-6, "ms")
+            };
+            values.iter_mut().for_each(|v| *v *= f);
+            unit
+        }
+        fn scale_throughputs(&self, _: f64, _: &Throughput, values: &mut [f64]) -> &'static str {
+            values.iter_mut().for_each(|v| *v = 1e9 / *v);
+            "1/s"
+        }
+        fn scale_for_machines(&self, _: &mut [f64]) -> &'static str {
+            "ns"
+        }
+    }
+
+    impl Measurement for ThreadCpuTime {
+        type Intermediate = u64;
+        type Value = u64;
+        fn start(&self) -> u64 {
+            now_ns()
+        }
+        fn end(&self, i: u64) -> u64 {
+            now_ns().saturating_sub(i)
+        }
+        fn add(&self, a: &u64, b: &u64) -> u64 {
+            a + b
+        }
+        fn zero(&self) -> u64 {
+            0
+        }
+        fn to_f64(&self, v: &u64) -> f64 {
+            *v as f64
+        }
+        fn formatter(&self) -> &dyn ValueFormatter {
+            &Ns
+        }
+    }
+}
+
+#[cfg(target_os = "linux")]
+fn cpu_time(c: &mut Criterion<cpu::ThreadCpuTime>) {
+    bench_all(c, "tiago_head_cpu");
+}
+
+#[cfg(target_os = "linux")]
+criterion_group! {
+    name = cpu_benches;
+    config = Criterion::default().with_measurement(cpu::ThreadCpuTime);
+    targets = cpu_time
+}
+criterion_group!(wall_benches, wall);
+
+#[cfg(target_os = "linux")]
+criterion_main!(wall_benches, cpu_benches);
+#[cfg(not(target_os = "linux"))]
+criterion_main!(wall_benches);

@@ -10,7 +10,9 @@ use std::path::PathBuf;
 
 /// Arguments of `lpvkit model`.
 #[derive(ClapArgs, Debug)]
-#[command(after_help = "Example:\n  lpvkit model --design designs/tiago_head.toml --json > model.json")]
+#[command(
+    after_help = "Example:\n  lpvkit model --design designs/tiago_head.toml --json > model.json"
+)]
 pub struct Args {
     /// The design file (TOML), e.g. designs/tiago_head.toml.
     #[arg(long)]

@@ -313,7 +313,7 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
     let problems =
         synth::design_problems(&design, &lpv, &sopts).map_err(|source| ReportError::Synthesis {
             design: opts.design.display().to_string(),
-            source,
+            source: Box::new(source),
         })?;
     let provenance = lpv_control::gains::Provenance {
         lpvkit_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -338,7 +338,7 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
     );
     let synth_out = synth_out.map_err(|source| ReportError::Synthesis {
         design: opts.design.display().to_string(),
-        source,
+        source: Box::new(source),
     })?;
     let synthesis_s = t1.elapsed().as_secs_f64();
     progress.step("syntheses");
