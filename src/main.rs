@@ -30,6 +30,8 @@ enum Command {
     LmiDemo(cmd::lmi_demo::Args),
     /// The paper's case study (Sec. 6) in one command: every synthesis and run, tables beside the paper's, figures.
     Reproduce(cmd::reproduce::Args),
+    /// One closed-loop run of a scenario with one controller: trace.csv and metrics.json.
+    Simulate(cmd::simulate::Args),
 }
 
 fn main() -> ExitCode {
@@ -46,6 +48,7 @@ fn main() -> ExitCode {
         Command::Dynamics(args) => cmd::dynamics::run(args),
         Command::LmiDemo(args) => cmd::lmi_demo::run(&args),
         Command::Reproduce(args) => cmd::reproduce::run(args),
+        Command::Simulate(args) => cmd::simulate::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -12,7 +12,22 @@ fn main() {
     let lpv = LpvModel::from_design(&design).unwrap();
     println!("phi bounds {:?} {:?}", lpv.polytope.lower(), lpv.polytope.upper());
     let t0 = std::time::Instant::now();
-    let gains = if args.get(1).map(|s| s.as_str()) == Some("synth") {
+    let gains = if args.get(1).map(|s| s.as_str()) == Some("ruio") {
+        let mut g = reference_gains(&design, &lpv, &ReferenceOptions::default()).unwrap();
+        let opts = lpv_control::synth::SynthOptions::default();
+        let dp = lpv_control::synth::design_problems(&design, &lpv, &opts).unwrap();
+        let r = lpv_control::synth::synthesize_ruio(&dp.plant, &dp.ruio, &opts.settings, &opts.tol);
+        match r {
+            Ok(r) => {
+                println!("ruio gamma {} certified {}", r.gamma, r.certificate.certified);
+                for m in &r.diagnostics { println!("  diag {:?}", m); }
+                let rows = |v: &Vec<nalgebra::DMatrix<f64>>| v.iter().map(lpv_control::gains::from_dmatrix).collect::<Vec<_>>();
+                g.observer.e = rows(&r.e); g.observer.n = rows(&r.n); g.observer.g = rows(&r.g); g.observer.l = rows(&r.l);
+            }
+            Err(e) => { println!("ruio failed: {e}"); }
+        }
+        g
+    } else if args.get(1).map(|s| s.as_str()) == Some("synth") {
         let prov = lpv_control::gains::Provenance { lpvkit_version: "x".into(), design_hash: "".into(), design_file: "".into() };
         let out = lpv_control::synth::synthesize(&design, &lpv, prov, &Default::default()).unwrap();
         out.gains

@@ -3,3 +3,4 @@ pub mod dynamics;
 pub mod lmi_demo;
 pub mod model;
 pub mod reproduce;
+pub mod simulate;

@@ -15,7 +15,9 @@ use std::time::Instant;
 
 /// Arguments of `lpvkit reproduce`.
 #[derive(ClapArgs, Debug)]
-#[command(after_help = "Example:\n  lpvkit reproduce --design designs/tiago_head.toml --out report --seed 1")]
+#[command(
+    after_help = "Example:\n  lpvkit reproduce --design designs/tiago_head.toml --out report --seed 1"
+)]
 pub struct Args {
     /// The design file (TOML).
     #[arg(long, default_value = "designs/tiago_head.toml")]
@@ -58,18 +60,12 @@ fn to_cli(e: ReportError) -> CliError {
     let msg = e.to_string();
     match e {
         ReportError::Input(_) => CliError::input(msg),
-        ReportError::Synthesis {
-            source: SynthError::Infeasible { .. },
-            ..
-        } => CliError::infeasible(msg),
-        ReportError::Synthesis {
-            source: SynthError::NotCertified { .. },
-            ..
-        } => CliError::not_certified(msg),
-        ReportError::Synthesis {
-            source: SynthError::Input(_),
-            ..
-        } => CliError::input(msg),
+        ReportError::Synthesis { source, .. } => match *source {
+            SynthError::Infeasible { .. } => CliError::infeasible(msg),
+            SynthError::NotCertified { .. } => CliError::not_certified(msg),
+            SynthError::Input(_) => CliError::input(msg),
+            _ => CliError::other(msg),
+        },
         _ => CliError::other(msg),
     }
 }
@@ -102,6 +98,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         to_cli(e)
     })?;
     bar.0.set_message("figures and report");
+    let t_render = Instant::now();
     let written = output::write_report(&cs, &args.out, args.docs.as_deref()).map_err(to_cli)?;
     bar.0.finish_and_clear();
     if !args.quiet {

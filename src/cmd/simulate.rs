@@ -1,0 +1,223 @@
+//! `lpvkit simulate`: one closed-loop run of a scenario with one of the
+//! paper's controllers, against the nonlinear robot dynamics.
+//!
+//! Writes `DIR/trace.csv` (one row per control period: time, references, true
+//! and estimated states, true and estimated τ_F, ĝ, torques, ψ, ν, μ, flags;
+//! `#` comment lines carry the lpvkit version, the design's SHA-256, the seed,
+//! the scenario, the controller and the gains' origin) and `DIR/metrics.json`
+//! (`rmse_deg` per joint, `estimate_rmse` {`qd1`, `tau_f1`, `tau_f2`},
+//! `saturation_s` per joint, with the same provenance).
+//!
+//! Gains: `--gains FILE` loads a `gains.json` written by `lpvkit synth`;
+//! without it the design is synthesised first (LMI synthesis, certified;
+//! exit code 3 if infeasible, 4 if not certified). `--reference-gains` uses
+//! instead the closed-form Riccati gain set of
+//! `lpv_control::runtime::reference_gains` (uncertified; for exercising the
+//! loop when the LMI design is not available). The servo PD (`--controller
+//! pd`) needs no gains.
+
+use crate::error::CliError;
+use clap::{Args as ClapArgs, ValueEnum};
+use lpv_control::gains::{GainSet, Provenance};
+use lpv_control::runtime::reference_gains::{reference_gains, ReferenceOptions};
+use lpv_control::scenario::Scenario;
+use lpv_control::sim::{self, ControllerKind, RunMeta, Setup, SimOptions};
+use lpv_control::synth::{self, SynthError, SynthOptions};
+use lpv_model::{Design, LpvModel};
+use sha2::{Digest, Sha256};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The controller to run.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum Controller {
+    /// RUIO + disturbance observer + shifting LQR + active compensation.
+    Complete,
+    /// The complete scheme with an EKF on [x; τ_F] instead of the RUIO.
+    Ekf,
+    /// The servo's joint-independent PD (Table 7), no compensation.
+    Pd,
+    /// The servo PD with active compensation (RUIO + disturbance observer).
+    PdAc,
+    /// The static fast state-feedback controller (with compensation).
+    Fast,
+    /// The static slow state-feedback controller (with compensation).
+    Slow,
+}
+
+impl Controller {
+    fn kind(self) -> ControllerKind {
+        match self {
+            Controller::Complete => ControllerKind::Complete,
+            Controller::Ekf => ControllerKind::Ekf,
+            Controller::Pd => ControllerKind::Pd,
+            Controller::PdAc => ControllerKind::PdAc,
+            Controller::Fast => ControllerKind::Fast,
+            Controller::Slow => ControllerKind::Slow,
+        }
+    }
+}
+
+/// Arguments of `lpvkit simulate`.
+#[derive(ClapArgs, Debug)]
+#[command(after_help = "Example:\n  lpvkit simulate --design designs/tiago_head.toml \
+                        --scenario scenarios/t2_variant.toml --controller complete --seed 1 --out out/run")]
+pub struct Args {
+    /// The design file (TOML), e.g. designs/tiago_head.toml.
+    #[arg(long)]
+    pub design: PathBuf,
+    /// The scenario file (TOML), e.g. scenarios/t2_mass.toml.
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// The controller.
+    #[arg(long, value_enum)]
+    pub controller: Controller,
+    /// Seed of the sensor noise (same seed, bit-identical run).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// A gains.json from `lpvkit synth` (default: synthesise the design now).
+    #[arg(long, conflicts_with = "reference_gains")]
+    pub gains: Option<PathBuf>,
+    /// Use the closed-form (Riccati) reference gains instead of the LMI synthesis (uncertified).
+    #[arg(long)]
+    pub reference_gains: bool,
+    /// Output directory for trace.csv and metrics.json (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Plant integration rate, Hz (RK4 sub-steps per control period).
+    #[arg(long, default_value_t = 1000.0)]
+    pub plant_rate: f64,
+    /// Override the scenario's duration, s.
+    #[arg(long)]
+    pub duration: Option<f64>,
+}
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    let mut s = String::with_capacity(64);
+    for b in Sha256::digest(bytes) {
+        let _ = write!(s, "{b:02x}");
+    }
+    s
+}
+
+fn synth_error(design: &Path, e: SynthError) -> CliError {
+    let msg = format!("{}: {e}", design.display());
+    match e {
+        SynthError::Input(_) => CliError::input(msg),
+        SynthError::Infeasible { .. } => CliError::infeasible(msg),
+        SynthError::NotCertified { .. } => CliError::not_certified(msg),
+        SynthError::Lmi { .. } => CliError::other(msg),
+    }
+}
+
+fn load_gains(path: &Path, design_hash: &str) -> Result<GainSet, CliError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::input(format!("cannot read gains file {}: {e}", path.display())))?;
+    let gains: GainSet = serde_json::from_str(&text)
+        .map_err(|e| CliError::input(format!("gains file {} is not a valid gains.json: {e}", path.display())))?;
+    if !gains.provenance.design_hash.is_empty() && gains.provenance.design_hash != design_hash {
+        #[allow(clippy::print_stderr)]
+        {
+            eprintln!(
+                "warning: {} was synthesised for a design with SHA-256 {}, not this design file ({design_hash})",
+                path.display(),
+                gains.provenance.design_hash
+            );
+        }
+    }
+    Ok(gains)
+}
+
+/// Runs `lpvkit simulate`.
+pub fn run(args: Args) -> Result<(), CliError> {
+    let bytes = std::fs::read(&args.design)
+        .map_err(|e| CliError::input(format!("cannot read design file {}: {e}", args.design.display())))?;
+    let design_hash = sha256_hex(&bytes);
+    let design = Design::from_file(&args.design).map_err(|e| CliError::input(e.to_string()))?;
+    let lpv = LpvModel::from_design(&design).map_err(|e| match e {
+        lpv_model::Error::Key { .. } | lpv_model::Error::Expr { .. } => CliError::input(e.to_string()),
+        other => CliError::other(format!("{}: {other}", args.design.display())),
+    })?;
+    let scenario = Scenario::from_file(&args.scenario, &sim::joint_box(&design)).map_err(|e| CliError::input(e.to_string()))?;
+    let kind = args.controller.kind();
+    let version = env!("CARGO_PKG_VERSION").to_string();
+    let reference = || {
+        reference_gains(&design, &lpv, &ReferenceOptions::default())
+            .map_err(|e| CliError::other(format!("{}: reference gains: {e}", args.design.display())))
+    };
+    let (gains, source) = if let Some(path) = &args.gains {
+        (load_gains(path, &design_hash)?, path.display().to_string())
+    } else if args.reference_gains {
+        (reference()?, "reference (closed-form Riccati, uncertified)".to_string())
+    } else if kind == ControllerKind::Pd {
+        // The servo PD uses no gain set; the reference set only fills the slot.
+        (reference()?, "none (servo PD)".to_string())
+    } else {
+        let provenance = Provenance {
+            lpvkit_version: version.clone(),
+            design_hash: design_hash.clone(),
+            design_file: args.design.display().to_string(),
+        };
+        let out = synth::synthesize(&design, &lpv, provenance, &SynthOptions::default())
+            .map_err(|e| synth_error(&args.design, e))?;
+        if !synth::all_certified(&out.gains.certificates) {
+            return Err(CliError::not_certified(format!(
+                "{}: the synthesised gains did not pass certification; run `lpvkit synth` for the margins",
+                args.design.display()
+            )));
+        }
+        (out.gains, "synthesised (LMI, certified)".to_string())
+    };
+    let opt = SimOptions {
+        seed: args.seed,
+        plant_rate_hz: args.plant_rate,
+        duration: args.duration,
+        ..SimOptions::default()
+    };
+    let result = sim::simulate(Setup { design: &design, lpv: &lpv, gains: &gains }, &scenario, kind, &opt)
+        .map_err(|e| match e {
+            lpv_control::Error::Scenario { .. } | lpv_control::Error::GainSet { .. } | lpv_control::Error::Dimension { .. } => {
+                CliError::input(e.to_string())
+            }
+            other => CliError::other(format!("simulation of {}: {other}", args.scenario.display())),
+        })?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| CliError::other(format!("cannot create {}: {e}", args.out.display())))?;
+    let meta = RunMeta {
+        lpvkit_version: version,
+        design_hash,
+        seed: args.seed,
+        scenario: args.scenario.display().to_string(),
+        controller: kind.name().to_string(),
+        gains: source,
+    };
+    let trace_path = args.out.join("trace.csv");
+    let file = std::fs::File::create(&trace_path)
+        .map_err(|e| CliError::other(format!("cannot write {}: {e}", trace_path.display())))?;
+    let mut w = std::io::BufWriter::new(file);
+    result
+        .trace
+        .write_csv(&mut w, &meta)
+        .and_then(|()| std::io::Write::flush(&mut w))
+        .map_err(|e| CliError::other(format!("cannot write {}: {e}", trace_path.display())))?;
+    let metrics_path = args.out.join("metrics.json");
+    let json = serde_json::to_string_pretty(&result.metrics.to_json(&meta)).unwrap_or_default();
+    std::fs::write(&metrics_path, json + "\n")
+        .map_err(|e| CliError::other(format!("cannot write {}: {e}", metrics_path.display())))?;
+    let m = &result.metrics;
+    #[allow(clippy::print_stdout)]
+    {
+        println!(
+            "{} on {} ({:.1} s, seed {}): RMSE {} deg; saturated {} s; wrote {} and {}",
+            kind.name(),
+            scenario.name,
+            m.duration_s,
+            args.seed,
+            m.rmse_deg.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>().join(" / "),
+            m.saturation_s.iter().map(|v| format!("{v:.2}")).collect::<Vec<_>>().join(" / "),
+            trace_path.display(),
+            metrics_path.display()
+        );
+    }
+    Ok(())
+}
