@@ -22,7 +22,7 @@
 
 use crate::conic::{lower, svec_position};
 use crate::error::{Error, Result};
-use crate::problem::{ConeKind, Problem, VarKind};
+use crate::problem::{ConeKind, Problem, Sense, VarKind};
 use std::io::Write;
 
 fn io(e: std::io::Error) -> Error {
@@ -81,13 +81,17 @@ impl Problem {
         }
         for (b, c) in psd.iter().enumerate() {
             let d = &self.constraints[c.constraint];
+            let rel = match d.sense {
+                Sense::NegDef => "< 0",
+                Sense::PosDef => "> 0",
+                Sense::Zero => "= 0",
+            };
             writeln!(
                 w,
-                "* block {}: {} [{}, {}, margin {}]",
+                "* block {}: {} [{}, {rel}, margin {}]",
                 b + 1,
                 d.label,
                 d.category,
-                d.sense,
                 num(d.margin)
             )
             .map_err(io)?;

@@ -57,6 +57,7 @@ fn spec(q: DMatrix<f64>, r: DMatrix<f64>, bound: CostBound) -> ControllerSpec {
         relaxation: Relaxation::Pairwise,
         performance: Performance::Optimal,
         bound,
+        margin: 1e-9,
     }
 }
 

@@ -68,6 +68,7 @@ fn polya_is_never_more_conservative() {
             relaxation,
             performance: Performance::Optimal,
             bound: CostBound::LambdaMax,
+            margin: 1e-8,
         };
         let s = gamma_or_none(synthesize_controller(&plant, &ctl(Relaxation::Pairwise), 0.01, &settings, &tol), |d| d.gamma);
         let p = gamma_or_none(synthesize_controller(&plant, &ctl(Relaxation::Polya(3)), 0.01, &settings, &tol), |d| d.gamma);
@@ -89,6 +90,7 @@ fn polya_is_never_more_conservative() {
             performance: Performance::Optimal,
             formulation: ObserverFormulation::PerVertex,
             scaling: RuioScaling::Auto,
+            margin: 1e-8,
         };
         let s = gamma_or_none(synthesize_ruio(&plant, &obs(Relaxation::Pairwise), &settings, &tol), |d| d.gamma);
         let p = gamma_or_none(synthesize_ruio(&plant, &obs(Relaxation::Polya(3)), &settings, &tol), |d| d.gamma);

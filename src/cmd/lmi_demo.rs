@@ -11,14 +11,17 @@
 
 use crate::error::CliError;
 use lmi_core::{
-    eye, linalg, sym_block, Category, DMatrix, Problem, Region, SolveResult, SolverSettings, VerifyTolerances, STAR,
+    eye, linalg, sym_block, Category, DMatrix, Problem, Region, SolveResult, SolverSettings,
+    VerifyTolerances, STAR,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 /// Options of `lpvkit lmi-demo`.
 #[derive(clap::Args, Debug)]
-#[command(after_help = "Example:\n  lpvkit lmi-demo --ts 0.1 --center 0.8 --radius 0.1 --sdpa demo.dat-s")]
+#[command(
+    after_help = "Example:\n  lpvkit lmi-demo --ts 0.1 --center 0.8 --radius 0.1 --sdpa demo.dat-s"
+)]
 pub struct Args {
     /// Sampling time of the ZOH discretisation, in seconds.
     #[arg(long, default_value_t = 0.1)]
@@ -30,7 +33,7 @@ pub struct Args {
     #[arg(long, default_value_t = 0.1)]
     pub radius: f64,
     /// Strictness margin ε of the LMIs (F ≺ 0 imposed as F ≼ −εI).
-    #[arg(long, default_value_t = 1e-7)]
+    #[arg(long, default_value_t = 1e-6)]
     pub margin: f64,
     /// Also write the SDP in SDPA sparse format (.dat-s) to this file.
     #[arg(long, value_name = "FILE")]
@@ -40,7 +43,9 @@ pub struct Args {
 fn fmt_mat(m: &DMatrix<f64>) -> String {
     let rows: Vec<String> = (0..m.nrows())
         .map(|i| {
-            let r: Vec<String> = (0..m.ncols()).map(|j| format!("{:.6}", m[(i, j)])).collect();
+            let r: Vec<String> = (0..m.ncols())
+                .map(|j| format!("{:.6}", m[(i, j)]))
+                .collect();
             r.join(", ")
         })
         .collect();
@@ -54,10 +59,17 @@ fn lmi_err(e: lmi_core::Error) -> CliError {
 /// Runs the demo; prints to stdout.
 pub fn run(args: &Args) -> Result<(), CliError> {
     if !(args.ts.is_finite() && args.ts > 0.0) {
-        return Err(CliError::input(format!("--ts {} must be a positive number of seconds", args.ts)));
+        return Err(CliError::input(format!(
+            "--ts {} must be a positive number of seconds",
+            args.ts
+        )));
     }
-    let disc = Region::Disc { center: args.center, radius: args.radius };
-    disc.lm().map_err(|e| CliError::input(format!("--center/--radius: {e}")))?;
+    let disc = Region::Disc {
+        center: args.center,
+        radius: args.radius,
+    };
+    disc.lm()
+        .map_err(|e| CliError::input(format!("--center/--radius: {e}")))?;
 
     let ts = args.ts;
     let a = DMatrix::from_row_slice(2, 2, &[1.0, ts, 0.0, 1.0]);
@@ -66,7 +78,8 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let r_inv = DMatrix::from_element(1, 1, 1.0); // R = 1
 
     let mut p = Problem::new();
-    p.set_margin(args.margin).map_err(|e| CliError::input(format!("--margin: {e}")))?;
+    p.set_margin(args.margin)
+        .map_err(|e| CliError::input(format!("--margin: {e}")))?;
     let y = p.sym("Y", 2);
     let w = p.full("W", 1, 2);
     let g = p.scalar("gamma");
@@ -78,11 +91,15 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         [STAR, 0, 0, -&r_inv],
     ]
     .map_err(lmi_err)?;
-    p.add(lmi.negdef(), "(32a) LQR", Category::MainLmi).map_err(lmi_err)?;
+    p.add(lmi.negdef(), "(32a) LQR", Category::MainLmi)
+        .map_err(lmi_err)?;
     let bound = sym_block![[g.times_identity(2), eye(1.0)], [STAR, &y]].map_err(lmi_err)?;
-    p.add(bound.posdef(), "(32b) gamma bound", Category::Definition).map_err(lmi_err)?;
-    p.add(y.clone().posdef(), "Y > 0", Category::Definition).map_err(lmi_err)?;
-    p.add_region(&disc, &y, &f.t(), "(33) disc", Category::PolePlacement).map_err(lmi_err)?;
+    p.add(bound.posdef(), "(32b) gamma bound", Category::Definition)
+        .map_err(lmi_err)?;
+    p.add(y.clone().posdef(), "Y > 0", Category::Definition)
+        .map_err(lmi_err)?;
+    p.add_region(&disc, &y, &f.t(), "(33) disc", Category::PolePlacement)
+        .map_err(lmi_err)?;
     p.minimize(&g).map_err(lmi_err)?;
 
     let mut out = String::new();
@@ -102,8 +119,10 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         let file = std::fs::File::create(path)
             .map_err(|e| CliError::other(format!("cannot create {}: {e}", path.display())))?;
         let mut wr = std::io::BufWriter::new(file);
-        p.write_sdpa(&mut wr).map_err(|e| CliError::other(format!("{}: {e}", path.display())))?;
-        std::io::Write::flush(&mut wr).map_err(|e| CliError::other(format!("{}: {e}", path.display())))?;
+        p.write_sdpa(&mut wr)
+            .map_err(|e| CliError::other(format!("{}: {e}", path.display())))?;
+        std::io::Write::flush(&mut wr)
+            .map_err(|e| CliError::other(format!("{}: {e}", path.display())))?;
         let _ = writeln!(out, "SDPA export written to {}\n", path.display());
     }
 
@@ -128,7 +147,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         }
         other => {
             print!("{out}");
-            return Err(CliError::not_certified(format!("lmi-demo: no certified solution: {other}")));
+            return Err(CliError::not_certified(format!(
+                "lmi-demo: no certified solution: {other}"
+            )));
         }
     };
     let value = |e| sol.value(e).map_err(lmi_err);
@@ -140,14 +161,24 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         .try_inverse()
         .ok_or_else(|| CliError::not_certified("lmi-demo: the solution's Y is singular"))?;
     let k = &wv * &y_inv;
-    let _ = writeln!(out, "solution: gamma = {gamma:.6}, K = W Y^-1 = {} (u = -K x)\n", fmt_mat(&k));
+    let _ = writeln!(
+        out,
+        "solution: gamma = {gamma:.6}, K = W Y^-1 = {} (u = -K x)\n",
+        fmt_mat(&k)
+    );
 
-    let rep = p.verify(&sol, &VerifyTolerances::default()).map_err(lmi_err)?;
+    let rep = p
+        .verify(&sol, &VerifyTolerances::default())
+        .map_err(lmi_err)?;
     let _ = writeln!(out, "verification (own eigen-decomposition):\n{rep}\n");
 
     let acl = &a - &b * &k;
     let poles = linalg::eigenvalues(&acl).map_err(lmi_err)?;
-    let _ = writeln!(out, "closed-loop poles of A - B K against the disc |z - {}| < {}:", args.center, args.radius);
+    let _ = writeln!(
+        out,
+        "closed-loop poles of A - B K against the disc |z - {}| < {}:",
+        args.center, args.radius
+    );
     let mut all_in = true;
     for (re, im) in &poles {
         let d = (re - args.center).hypot(*im);
@@ -169,7 +200,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         )));
     }
     if !all_in {
-        return Err(CliError::not_certified("lmi-demo: a closed-loop pole lies outside the disc"));
+        return Err(CliError::not_certified(
+            "lmi-demo: a closed-loop pole lies outside the disc",
+        ));
     }
     println!("certified: every constraint verified, every closed-loop pole inside the disc");
     Ok(())

@@ -98,7 +98,6 @@ pub fn run(args: Args) -> Result<(), CliError> {
         to_cli(e)
     })?;
     bar.0.set_message("figures and report");
-    let t_render = Instant::now();
     let written = output::write_report(&cs, &args.out, args.docs.as_deref()).map_err(to_cli)?;
     bar.0.finish_and_clear();
     if !args.quiet {
@@ -106,13 +105,19 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let held = claims.iter().filter(|c| c.holds).count();
         #[allow(clippy::print_stdout)]
         {
+            let t = &cs.timings;
             println!(
-                "wrote {} files to {} ({} runs, {held}/{} claims hold) in {:.2} s",
+                "wrote {} files to {} ({} runs, {held}/{} claims hold) in {:.2} s \
+                 (model {:.2} s, syntheses {:.2} s, runs {:.2} s, figures and report {:.2} s)",
                 written.files.len(),
                 args.out.display(),
                 cs.runs.len(),
                 claims.len(),
-                t0.elapsed().as_secs_f64()
+                t0.elapsed().as_secs_f64(),
+                t.model_s,
+                t.synthesis_s,
+                t.simulation_s,
+                written.render_s
             );
             for c in &claims {
                 println!(

@@ -45,6 +45,11 @@ pub struct Args {
     /// Override the design's observer formulation.
     #[arg(long, value_enum)]
     pub formulation: Option<Formulation>,
+    /// Margin every LMI must keep beyond the verifier's noise floor for the gains to count as certified
+    /// (largest eigenvalue of each `F ≺ 0` at the solution ≤ −M; default 0). A solved design whose margin
+    /// is smaller exits with code 4.
+    #[arg(long, value_name = "M", default_value_t = 0.0)]
+    pub min_margin: f64,
 }
 
 /// Maps a synthesis error to the CLI's exit codes.
@@ -151,6 +156,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map_err(|e| CliError::input(format!("cannot read design file {}: {e}", args.design.display())))?;
     let (design, model) = load(&args.design)?;
     let mut opts = SynthOptions::default();
+    if !(args.min_margin.is_finite() && args.min_margin >= 0.0) {
+        return Err(CliError::input(format!("--min-margin {}: must be a finite number ≥ 0", args.min_margin)));
+    }
+    opts.tol.min_margin = args.min_margin;
     opts.observer_formulation = args.formulation.map(|f| match f {
         Formulation::PerVertex => ObserverFormulation::PerVertex,
         Formulation::SingleE => ObserverFormulation::SingleE,

@@ -410,7 +410,7 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
         }
     }
     let simulation_s = t2.elapsed().as_secs_f64();
-    let simulation_serial_s = runs.iter().map(|r| r.wall_s).sum();
+    let simulation_serial_s = runs.iter().map(|r| r.wall_s).fold(0.0, |a, b| a + b);
 
     Ok(CaseStudy {
         options: opts.clone(),

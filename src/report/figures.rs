@@ -132,53 +132,89 @@ pub fn fig6(
     tau1_optimal: &[f64],
     standard_label: &str,
 ) -> Figure {
-    let rq = joint_range(&[qd1_true, qd1_standard, qd1_optimal]);
-    let rt = joint_range(&[tau1_true, tau1_standard, tau1_optimal]);
-    let p = |title: &str, ylab: &str, truth: &[f64], est: &[f64], c: Color, hat: &str| {
+    // Both panels of a row share one scale, set by the truth and the optimal
+    // estimate (with room): a standard RUIO whose noise dwarfs the signal is
+    // clipped at the frame, and its RMSE in the title says by how much.
+    let widen = |(lo, hi): (f64, f64)| {
+        let d = 0.25 * (hi - lo);
+        (lo - d, hi + d)
+    };
+    let rq = widen(joint_range(&[qd1_true, qd1_optimal]));
+    let rt = widen(joint_range(&[tau1_true, tau1_optimal]));
+    let p = |title: String, ylab: &str, truth: &[f64], est: &[f64], c: Color, unit: &str| {
         let r = if ylab.starts_with('q') { rq } else { rt };
+        let e = rms_diff(truth, est);
         Panel::new("t [s]", ylab)
-            .title(title)
+            .title(format!("{title} — RMSE {} {unit}", short(e)))
             .y_range(r.0, r.1)
             .legend(LegendPos::TopLeft)
-            .line(Line::new(hat, t.to_vec(), est.to_vec(), c).width(1.0))
+            .line(Line::new("estimate", t.to_vec(), est.to_vec(), c).width(1.0))
             .line(Line::new("true", t.to_vec(), truth.to_vec(), Color::BLACK).width(1.2))
     };
-    let std_t = format!("(a) {standard_label}");
-    let std_c = format!("(c) {standard_label}");
+    let qd = "q̇_{1} [deg/s]";
+    let tf = "τ_{F,1} [N·m]";
     Figure::new(1100.0, 640.0, 2, 2)
-        .title("Fig. 6 — RUIO estimates under T.2 × F.2")
+        .title("Fig. 6 — q̇₁ and τ_F,1 and their RUIO estimates under T.2 × F.2")
         .panel(p(
-            &std_t,
-            "q̇_{1} [deg/s]",
+            format!("(a) {standard_label}"),
+            qd,
             qd1_true,
             qd1_standard,
             Color::ORANGE,
-            "estimate",
+            "deg/s",
         ))
         .panel(p(
-            "(b) optimal RUIO",
-            "q̇_{1} [deg/s]",
+            "(b) optimal RUIO".into(),
+            qd,
             qd1_true,
             qd1_optimal,
             Color::BLUE,
-            "estimate",
+            "deg/s",
         ))
         .panel(p(
-            &std_c,
-            "τ_{F,1} [N·m]",
+            format!("(c) {standard_label}"),
+            tf,
             tau1_true,
             tau1_standard,
             Color::ORANGE,
-            "estimate",
+            "N·m",
         ))
         .panel(p(
-            "(d) optimal RUIO",
-            "τ_{F,1} [N·m]",
+            "(d) optimal RUIO".into(),
+            tf,
             tau1_true,
             tau1_optimal,
             Color::BLUE,
-            "estimate",
+            "N·m",
         ))
+}
+
+/// RMS of `a − b` over the samples where both are finite (NaN if none).
+fn rms_diff(a: &[f64], b: &[f64]) -> f64 {
+    let (mut s, mut n) = (0.0, 0usize);
+    for (x, y) in a.iter().zip(b) {
+        if x.is_finite() && y.is_finite() {
+            s += (x - y) * (x - y);
+            n += 1;
+        }
+    }
+    if n == 0 {
+        f64::NAN
+    } else {
+        (s / n as f64).sqrt()
+    }
+}
+
+/// Three significant digits, exponent form outside [0.01, 1e4).
+fn short(v: f64) -> String {
+    let a = v.abs();
+    if !v.is_finite() {
+        "—".into()
+    } else if a != 0.0 && !(0.01..1e4).contains(&a) {
+        format!("{v:.2e}")
+    } else {
+        format!("{v:.3}")
+    }
 }
 
 /// The range of all finite samples of `ys`, padded by 5 % (both panels of a
@@ -277,7 +313,7 @@ pub fn fig9(
             .spans
             .iter()
             .map(|(a, b)| b - a)
-            .sum();
+            .fold(0.0, |acc, d| acc + d);
         panels.push(
             Panel::new("t [s]", "q_{1} [deg]")
                 .title(format!("{letter} {lab} — saturated {total:.2} s"))

@@ -952,9 +952,9 @@ fn draw_item(s: &mut String, it: &Item, m: &Map) {
             let mut d = String::new();
             for &(a, b) in &v.spans {
                 let (xa, xb) = (m.cx(m.x(a)), m.cx(m.x(b)));
-                // At least half a pixel wide, so one-sample flags stay visible.
-                let (xa, xb) = if xb - xa < 0.5 {
-                    (xa - 0.25, xa + 0.25)
+                // At least 1.5 px wide, so one-sample flags stay visible.
+                let (xa, xb) = if xb - xa < 1.5 {
+                    ((xa + xb) / 2.0 - 0.75, (xa + xb) / 2.0 + 0.75)
                 } else {
                     (xa, xb)
                 };

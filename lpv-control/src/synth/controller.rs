@@ -67,6 +67,9 @@ pub struct ControllerSpec {
     pub performance: Performance,
     /// The bound minimised.
     pub bound: CostBound,
+    /// Strictness margin ε of the `≺ 0` / `≻ 0` constraints (`F ≼ −εI`),
+    /// applied in the coordinates the problem is solved in.
+    pub margin: f64,
 }
 
 /// The controller LMI problem, built but not solved.
@@ -169,6 +172,7 @@ pub fn build_controller(plant: &PlantData, spec: &ControllerSpec) -> Result<Cont
     let bt: Vec<DMatrix<f64>> = plant.b.iter().map(|b| b.transpose()).collect();
 
     let mut p = Problem::new();
+    p.set_margin(spec.margin).map_err(|e| lmi_err(name, e))?;
     let y = p.sym("Y", nx);
     let w: Vec<Vec<Expr>> = (0..h)
         .map(|n| (0..nk).map(|k| p.full(&format!("W_{},{}", n + 1, k + 1), nu, nx)).collect())

@@ -67,6 +67,10 @@ pub struct SynthOptions {
     pub ruio_relaxation: Option<Relaxation>,
     /// Override of the controller relaxation (default: Polya with `controller.polya_r`).
     pub controller_relaxation: Option<Relaxation>,
+    /// Strictness margin ε of the controllers' LMIs.
+    pub controller_margin: f64,
+    /// Strictness margin ε of the RUIO's LMIs (in its scaled coordinates).
+    pub ruio_margin: f64,
 }
 
 impl Default for SynthOptions {
@@ -79,6 +83,8 @@ impl Default for SynthOptions {
             observer_formulation: None,
             ruio_relaxation: None,
             controller_relaxation: None,
+            controller_margin: 1e-7,
+            ruio_margin: 1e-7,
         }
     }
 }
@@ -164,6 +170,7 @@ pub fn design_problems(design: &Design, model: &LpvModel, opts: &SynthOptions) -
         relaxation: relax_c,
         performance: Performance::Optimal,
         bound: CostBound::LambdaMax,
+        margin: opts.controller_margin,
     };
     let mut statics = vec![];
     for (name, sc) in &ctl.statics {
@@ -180,6 +187,7 @@ pub fn design_problems(design: &Design, model: &LpvModel, opts: &SynthOptions) -
             relaxation: opts.controller_relaxation.unwrap_or(Relaxation::Polya(sc.polya_r)),
             performance: Performance::Optimal,
             bound: CostBound::LambdaMax,
+            margin: opts.controller_margin,
         });
     }
     let obs = &design.observer;
@@ -206,6 +214,7 @@ pub fn design_problems(design: &Design, model: &LpvModel, opts: &SynthOptions) -
         performance: Performance::Optimal,
         formulation: opts.observer_formulation.unwrap_or(obs.formulation),
         scaling: opts.ruio_scaling.clone(),
+        margin: opts.ruio_margin,
     };
     Ok(DesignProblems { plant, ts: model.ts, controller, controller_regions, statics, ruio, region_spec })
 }

@@ -98,6 +98,9 @@ pub struct RuioSpec {
     pub formulation: ObserverFormulation,
     /// Coordinates the SDP is solved in.
     pub scaling: RuioScaling,
+    /// Strictness margin ε of the `≺ 0` / `≻ 0` constraints (`F ≼ −εI`),
+    /// applied in the coordinates the problem is solved in.
+    pub margin: f64,
 }
 
 /// The observer LMI problem, built but not solved.
@@ -266,6 +269,7 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
 
     let formulation = formulation_label(spec);
     let mut p = Problem::new();
+    p.set_margin(spec.margin).map_err(|e| lmi_err("ruio", e))?;
     let single = spec.formulation == ObserverFormulation::SingleE;
     let (x, s): (Vec<Expr>, Vec<Expr>) = if single {
         let x = p.sym("X", nx);
