@@ -238,6 +238,10 @@ impl Plant {
             return Ok(());
         }
         let f = scenario.force_vector(t, self.down);
+        if f == [0.0; 3] {
+            self.tau_ext.fill(0.0);
+            return Ok(());
+        }
         let fv = Vector3::new(f[0], f[1], f[2]);
         let te = robot_urdf::external_force_torques(&self.model, &mut self.data, &self.q, self.body, &self.point, &fv)?;
         self.tau_ext.copy_from_slice(te.as_slice());
@@ -394,7 +398,8 @@ impl Trace {
                 let v = self.values[r * nc + j];
                 if v.is_finite() {
                     use std::fmt::Write as _;
-                    let _ = write!(line, "{v}");
+                    // `+ 0.0` turns −0 into 0 (same value, no sign noise in the file).
+                    let _ = write!(line, "{}", v + 0.0);
                 }
             }
             writeln!(w, "{line}")?;

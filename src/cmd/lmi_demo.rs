@@ -52,6 +52,11 @@ fn fmt_mat(m: &DMatrix<f64>) -> String {
     format!("[{}]", rows.join("; "))
 }
 
+/// Writes to stdout (a closed pipe is not an error of the demo).
+fn emit(text: &str) {
+    let _ = std::io::Write::write_all(&mut std::io::stdout().lock(), text.as_bytes());
+}
+
 fn lmi_err(e: lmi_core::Error) -> CliError {
     CliError::other(format!("lmi-demo: building the LMI problem failed: {e}"))
 }
@@ -139,14 +144,14 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let sol = match res {
         SolveResult::Solved(sol) => sol,
         SolveResult::PrimalInfeasible(_) => {
-            print!("{out}");
+            emit(&out);
             return Err(CliError::infeasible(format!(
                 "lmi-demo: the LMIs are infeasible (no gain puts the poles in the disc of centre {} and radius {})",
                 args.center, args.radius
             )));
         }
         other => {
-            print!("{out}");
+            emit(&out);
             return Err(CliError::not_certified(format!(
                 "lmi-demo: no certified solution: {other}"
             )));
@@ -191,7 +196,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             if inside { "inside" } else { "OUTSIDE" }
         );
     }
-    print!("{out}");
+    emit(&out);
     if !rep.passed() {
         let worst: Vec<String> = rep.failures().map(|c| c.label.clone()).collect();
         return Err(CliError::not_certified(format!(
@@ -204,6 +209,6 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             "lmi-demo: a closed-loop pole lies outside the disc",
         ));
     }
-    println!("certified: every constraint verified, every closed-loop pole inside the disc");
+    emit("certified: every constraint verified, every closed-loop pole inside the disc\n");
     Ok(())
 }

@@ -119,17 +119,26 @@ pub fn fig4(
         .panel(b)
 }
 
+/// One estimator's run for Fig. 6: the true and estimated q̇₁ (deg/s) and
+/// τ_F,1 (N·m), each from that estimator's own closed-loop run.
+#[derive(Debug, Clone, Copy)]
+pub struct EstimateRun<'a> {
+    /// True q̇₁, deg/s.
+    pub qd1: &'a [f64],
+    /// Estimated q̇₁, deg/s.
+    pub qd1_hat: &'a [f64],
+    /// True τ_F,1, N·m.
+    pub tau1: &'a [f64],
+    /// Estimated τ_F,1, N·m.
+    pub tau1_hat: &'a [f64],
+}
+
 /// Fig. 6: q̇₁ and τ_F,1 with their estimates, standard RUIO (a, c) vs
-/// optimal RUIO (b, d), under T.2 × F.2. Velocities in deg/s, torques in N·m.
-#[allow(clippy::too_many_arguments)]
+/// optimal RUIO (b, d), under T.2 × F.2.
 pub fn fig6(
     t: &[f64],
-    qd1_true: &[f64],
-    qd1_standard: &[f64],
-    qd1_optimal: &[f64],
-    tau1_true: &[f64],
-    tau1_standard: &[f64],
-    tau1_optimal: &[f64],
+    standard: EstimateRun<'_>,
+    optimal: EstimateRun<'_>,
     standard_label: &str,
 ) -> Figure {
     // Both panels of a row share one scale, set by the truth and the optimal
@@ -139,8 +148,12 @@ pub fn fig6(
         let d = 0.25 * (hi - lo);
         (lo - d, hi + d)
     };
-    let rq = widen(joint_range(&[qd1_true, qd1_optimal]));
-    let rt = widen(joint_range(&[tau1_true, tau1_optimal]));
+    let rq = widen(joint_range(&[standard.qd1, optimal.qd1, optimal.qd1_hat]));
+    let rt = widen(joint_range(&[
+        standard.tau1,
+        optimal.tau1,
+        optimal.tau1_hat,
+    ]));
     let p = |title: String, ylab: &str, truth: &[f64], est: &[f64], c: Color, unit: &str| {
         let r = if ylab.starts_with('q') { rq } else { rt };
         let e = rms_diff(truth, est);
@@ -414,7 +427,22 @@ mod tests {
                     rho: 0.289,
                 },
             ),
-            fig6(&t, &s, &c, &s, &c, &s, &c, "standard RUIO"),
+            fig6(
+                &t,
+                EstimateRun {
+                    qd1: &s,
+                    qd1_hat: &c,
+                    tau1: &s,
+                    tau1_hat: &c,
+                },
+                EstimateRun {
+                    qd1: &s,
+                    qd1_hat: &s,
+                    tau1: &c,
+                    tau1_hat: &c,
+                },
+                "standard RUIO",
+            ),
             fig_tracking(
                 "Fig. 7",
                 &t,

@@ -7,7 +7,7 @@
 //! deg/s and τ_F in N·m (Table 9), saturation time in s.
 
 use super::case::{CaseStudy, Run, ScenarioId, Variant};
-use super::figures::{self, Curve};
+use super::figures::{self, Curve, EstimateRun};
 use super::plot::Figure;
 use super::table::Table;
 use super::{paper, write_figure, write_file, ReportError};
@@ -507,19 +507,23 @@ pub fn figures(cs: &CaseStudy) -> Vec<(&'static str, Figure)> {
         cs.run(ScenarioId::T2Variant, Variant::StandardRuio),
     ) {
         let t = col(opt, "t");
-        out.push((
-            "fig6",
-            figures::fig6(
-                &t,
-                &deg(col(opt, "qd1")),
-                &deg(col(std, "qd_hat1")),
-                &deg(col(opt, "qd_hat1")),
-                &col(opt, "tau_f1"),
-                &col(std, "tau_f_hat1"),
-                &col(opt, "tau_f_hat1"),
-                "standard RUIO",
-            ),
-        ));
+        let cols = |r: &Run| {
+            (
+                deg(col(r, "qd1")),
+                deg(col(r, "qd_hat1")),
+                col(r, "tau_f1"),
+                col(r, "tau_f_hat1"),
+            )
+        };
+        let (so, eo) = (cols(std), cols(opt));
+        let run = |c: &(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)| EstimateRun {
+            qd1: &c.0,
+            qd1_hat: &c.1,
+            tau1: &c.2,
+            tau1_hat: &c.3,
+        };
+        let fig = figures::fig6(&t, run(&so), run(&eo), "standard RUIO");
+        out.push(("fig6", fig));
     }
 
     for (stem, sid, kinds, title) in [

@@ -325,6 +325,9 @@ impl Scenario {
     pub fn force_vector(&self, t: f64, down: [f64; 3]) -> [f64; 3] {
         let Some(f) = &self.force else { return [0.0; 3] };
         let mag = f.magnitude.eval(t);
+        if mag == 0.0 {
+            return [0.0; 3];
+        }
         let phi = f.angle_deg.eval(t).to_radians();
         let h = horizontal(f.plane_axis, down);
         let (s, c) = phi.sin_cos();
