@@ -36,7 +36,11 @@ fn bench(c: &mut Criterion) {
     let ys: Vec<[f64; 3]> = (0..64)
         .map(|k| {
             let t = k as f64 * 0.01;
-            [0.3 * (2.0 * t).cos(), 0.5 * (0.7 * t).sin(), 0.2 * (1.3 * t).sin()]
+            [
+                0.3 * (2.0 * t).cos(),
+                0.5 * (0.7 * t).sin(),
+                0.2 * (1.3 * t).sin(),
+            ]
         })
         .collect();
     let qr = [0.6, 0.3];
@@ -50,13 +54,27 @@ fn bench(c: &mut Criterion) {
         })
     });
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-    let scen = Scenario::from_file(format!("{root}/scenarios/t2_variant.toml"), &joint_box(&design)).expect("scenario");
-    let setup = Setup { design: &design, lpv: &lpv, gains: &gains };
+    let scen = Scenario::from_file(
+        format!("{root}/scenarios/t2_variant.toml"),
+        &joint_box(&design),
+    )
+    .expect("scenario");
+    let setup = Setup {
+        design: &design,
+        lpv: &lpv,
+        gains: &gains,
+    };
     let mut g = c.benchmark_group("scenario");
     g.sample_size(10);
     g.bench_function("scenario_60s_complete_1khz", |b| {
         b.iter(|| {
-            let r = simulate(setup, &scen, ControllerKind::Complete, &SimOptions::default()).expect("simulate");
+            let r = simulate(
+                setup,
+                &scen,
+                ControllerKind::Complete,
+                &SimOptions::default(),
+            )
+            .expect("simulate");
             black_box(r.metrics.rmse_deg[0]);
         })
     });

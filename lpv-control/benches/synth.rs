@@ -48,17 +48,29 @@ fn bench(c: &mut Criterion) {
     let r = synthesize_ruio(&dp.plant, &dp.ruio, &opts.settings, &opts.tol).expect("ruio");
     share("ruio (Polya r = 5)", t.elapsed(), &r.solve);
     let t = Instant::now();
-    let k = synthesize_controller(&dp.plant, &dp.controller, dp.ts, &opts.settings, &opts.tol).expect("controller");
-    share("shifting controller (Polya r = 3, 4 regions)", t.elapsed(), &k.solve);
+    let k = synthesize_controller(&dp.plant, &dp.controller, dp.ts, &opts.settings, &opts.tol)
+        .expect("controller");
+    share(
+        "shifting controller (Polya r = 3, 4 regions)",
+        t.elapsed(),
+        &k.solve,
+    );
 
     let mut g = c.benchmark_group("synth");
     g.sample_size(20);
     g.bench_function("ruio_polya5_build_solve_verify", |b| {
-        b.iter(|| black_box(synthesize_ruio(&dp.plant, &dp.ruio, &opts.settings, &opts.tol).expect("ruio")))
+        b.iter(|| {
+            black_box(
+                synthesize_ruio(&dp.plant, &dp.ruio, &opts.settings, &opts.tol).expect("ruio"),
+            )
+        })
     });
     g.bench_function("shifting_polya3_4regions_build_solve_verify", |b| {
         b.iter(|| {
-            black_box(synthesize_controller(&dp.plant, &dp.controller, dp.ts, &opts.settings, &opts.tol).expect("ctl"))
+            black_box(
+                synthesize_controller(&dp.plant, &dp.controller, dp.ts, &opts.settings, &opts.tol)
+                    .expect("ctl"),
+            )
         })
     });
     g.finish();

@@ -87,7 +87,10 @@ pub struct PdGains {
 pub fn mx64_scales(u_max: f64) -> (f64, f64) {
     let nm_per_pwm = u_max / MX_PWM_FULL_SCALE;
     let ticks_per_rad = MX64_TICKS_PER_REV / (2.0 * std::f64::consts::PI);
-    (nm_per_pwm * ticks_per_rad / 8.0, nm_per_pwm * ticks_per_rad * 4.0 / 1000.0)
+    (
+        nm_per_pwm * ticks_per_rad / 8.0,
+        nm_per_pwm * ticks_per_rad * 4.0 / 1000.0,
+    )
 }
 
 impl PdGains {
@@ -97,7 +100,10 @@ impl PdGains {
     pub fn from_design(design: &Design) -> Result<PdGains> {
         let pd = design.baselines.pd.as_ref().ok_or_else(|| Error::Invalid {
             what: "design".into(),
-            message: format!("{} has no [baselines.pd] section (the servo PD of Table 7)", design.path.display()),
+            message: format!(
+                "{} has no [baselines.pd] section (the servo PD of Table 7)",
+                design.path.display()
+            ),
         })?;
         let u_max = &design.model.tau_max;
         let n = u_max.len();
@@ -115,7 +121,12 @@ impl PdGains {
             kd.push(pd.d_scale.unwrap_or(ds) * pd.d_register[i]);
             registers.push((pd.p_register[i], pd.d_register[i]));
         }
-        Ok(PdGains { kp, kd, u_max: u_max.clone(), registers })
+        Ok(PdGains {
+            kp,
+            kd,
+            u_max: u_max.clone(),
+            registers,
+        })
     }
 
     /// `τ_i = K_p,i e_i + K_d,i ė_i` with `e = q_r − q`, `ė = q̇_r − q̇`, written
@@ -149,7 +160,11 @@ impl EkfTuning {
         let n = m.n_joints();
         let o = &design.observer;
         if o.q_o.len() != 2 * n {
-            return Err(Error::Dimension { what: "observer Q_o diagonal".into(), expected: 2 * n, got: o.q_o.len() });
+            return Err(Error::Dimension {
+                what: "observer Q_o diagonal".into(),
+                expected: 2 * n,
+                got: o.q_o.len(),
+            });
         }
         let ekf = design.baselines.ekf.clone().unwrap_or_default();
         let mut q_state = o.q_o.clone();
@@ -167,9 +182,17 @@ impl EkfTuning {
         let q_disturbance: Vec<f64> = match &ekf.disturbance_noise {
             Some(v) if v.len() == n => v.iter().map(|s| s * s).collect(),
             Some(v) => {
-                return Err(Error::Dimension { what: "[baselines.ekf] disturbance_noise".into(), expected: n, got: v.len() })
+                return Err(Error::Dimension {
+                    what: "[baselines.ekf] disturbance_noise".into(),
+                    expected: n,
+                    got: v.len(),
+                })
             }
-            None => m.tau_max.iter().map(|u| (u * m.ts / T_RISE).powi(2)).collect(),
+            None => m
+                .tau_max
+                .iter()
+                .map(|u| (u * m.ts / T_RISE).powi(2))
+                .collect(),
         };
         let mut p0 = Vec::with_capacity(3 * n);
         for i in 0..n {
@@ -179,10 +202,19 @@ impl EkfTuning {
             p0.push(o.sigma_p * o.sigma_p);
         }
         for i in 0..n {
-            let s = ekf.initial_disturbance_std.as_ref().and_then(|v| v.get(i).copied()).unwrap_or(m.tau_max[i]);
+            let s = ekf
+                .initial_disturbance_std
+                .as_ref()
+                .and_then(|v| v.get(i).copied())
+                .unwrap_or(m.tau_max[i]);
             p0.push(s * s);
         }
-        Ok(EkfTuning { q_state, q_disturbance, r: o.r_o.clone(), p0 })
+        Ok(EkfTuning {
+            q_state,
+            q_disturbance,
+            r: o.r_o.clone(),
+            p0,
+        })
     }
 }
 
@@ -234,14 +266,31 @@ pub struct EkfData {
 impl EkfModel {
     /// An EKF for `robot` with output matrix `c` (row-major `ny × 2N`),
     /// sampling time `ts` and tuning `tuning`.
-    pub fn new(robot: &Model, c: &[f64], ny: usize, ts: f64, tuning: &EkfTuning) -> Result<EkfModel> {
+    pub fn new(
+        robot: &Model,
+        c: &[f64],
+        ny: usize,
+        ts: f64,
+        tuning: &EkfTuning,
+    ) -> Result<EkfModel> {
         let n = robot.nv();
         let ns = 3 * n;
         if c.len() != ny * 2 * n {
-            return Err(Error::Dimension { what: "EKF output matrix C".into(), expected: ny * 2 * n, got: c.len() });
+            return Err(Error::Dimension {
+                what: "EKF output matrix C".into(),
+                expected: ny * 2 * n,
+                got: c.len(),
+            });
         }
-        if tuning.q_state.len() != 2 * n || tuning.q_disturbance.len() != n || tuning.r.len() != ny || tuning.p0.len() != ns {
-            return Err(Error::Invalid { what: "EKF tuning".into(), message: "covariance diagonals do not match the state/output sizes".into() });
+        if tuning.q_state.len() != 2 * n
+            || tuning.q_disturbance.len() != n
+            || tuning.r.len() != ny
+            || tuning.p0.len() != ns
+        {
+            return Err(Error::Invalid {
+                what: "EKF tuning".into(),
+                message: "covariance diagonals do not match the state/output sizes".into(),
+            });
         }
         let mut cx = vec![0.0; ny * ns];
         for i in 0..ny {
@@ -251,7 +300,18 @@ impl EkfModel {
         }
         let mut q = tuning.q_state.clone();
         q.extend_from_slice(&tuning.q_disturbance);
-        Ok(EkfModel { n, ns, ny, ts, substeps: 2, c: cx, q, r: tuning.r.clone(), p0: tuning.p0.clone(), robot: robot.clone() })
+        Ok(EkfModel {
+            n,
+            ns,
+            ny,
+            ts,
+            substeps: 2,
+            c: cx,
+            q,
+            r: tuning.r.clone(),
+            p0: tuning.p0.clone(),
+            robot: robot.clone(),
+        })
     }
 }
 
@@ -323,7 +383,17 @@ fn predict_map(model: &EkfModel, d: &mut EkfData, xi_in_is_x0: bool, u: &[f64]) 
     for _ in 0..model.substeps {
         let nx = 2 * n;
         d.xs.copy_from_slice(&d.x1[..nx]);
-        let EkfData { robot, xs, k1, k2, k3, k4, x1, tau_buf, .. } = d;
+        let EkfData {
+            robot,
+            xs,
+            k1,
+            k2,
+            k3,
+            k4,
+            x1,
+            tau_buf,
+            ..
+        } = d;
         if !deriv(model, robot, xs, tau_buf, k1) {
             return false;
         }

@@ -23,6 +23,17 @@
 //! observers see only `y = C x_meas`; the servo PD sees its own joint's noisy
 //! position and velocity. The ground truth is logged beside the estimates.
 //!
+//! # Trace
+//! One row per control instant `t_k = k·Ts`, written before the plant moves
+//! on: `t`, `q_ref*`, the true `q*`, `qd*`, the estimates `q_hat*`, `qd_hat*`,
+//! the true `tau_f*` (`Jᵀ(q(t_k)) F(t_k)`) and the estimate `tau_f_hat*`, the
+//! gravity effect `g_hat*` (= −G(q̂)), the applied torque `tau*`, the
+//! state-feedback part `u_c*`, `psi*`, `nu*`, `mu*`, the per-joint saturation
+//! flags `sat*`, and `fault`, `recovered`, `phi_clamped`, `psi_clamped`,
+//! `hard_stop` (a stop was hit during the period *ending* at `t_k`) and the
+//! raw [`StepFlags`] bits. Quantities a controller does not have (the PD's
+//! estimates) are NaN (empty fields in the CSV).
+//!
 //! # Metrics
 //! - `rmse_deg`: per joint, `sqrt(mean_k (q_i(t_k) − q_r,i(t_k))²)` over every
 //!   control instant of the run, in degrees (Tables 8 and 10), with the true
@@ -69,8 +80,14 @@ pub enum ControllerKind {
 
 impl ControllerKind {
     /// All kinds, in the CLI's order.
-    pub const ALL: [ControllerKind; 6] =
-        [ControllerKind::Complete, ControllerKind::Ekf, ControllerKind::Pd, ControllerKind::PdAc, ControllerKind::Fast, ControllerKind::Slow];
+    pub const ALL: [ControllerKind; 6] = [
+        ControllerKind::Complete,
+        ControllerKind::Ekf,
+        ControllerKind::Pd,
+        ControllerKind::PdAc,
+        ControllerKind::Fast,
+        ControllerKind::Slow,
+    ];
 
     /// The CLI name (`complete`, `ekf`, `pd`, `pd-ac`, `fast`, `slow`).
     pub fn name(self) -> &'static str {
@@ -88,10 +105,14 @@ impl ControllerKind {
 impl std::str::FromStr for ControllerKind {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
-        ControllerKind::ALL.iter().copied().find(|k| k.name() == s).ok_or_else(|| Error::Invalid {
-            what: "controller".into(),
-            message: format!("`{s}` is not one of complete, ekf, pd, pd-ac, fast, slow"),
-        })
+        ControllerKind::ALL
+            .iter()
+            .copied()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| Error::Invalid {
+                what: "controller".into(),
+                message: format!("`{s}` is not one of complete, ekf, pd, pd-ac, fast, slow"),
+            })
     }
 }
 
@@ -129,7 +150,14 @@ pub struct SimOptions {
 
 impl Default for SimOptions {
     fn default() -> Self {
-        SimOptions { seed: 0, plant_rate_hz: 1000.0, initial_estimate: None, faults: Vec::new(), duration: None, noise_scale: 1.0 }
+        SimOptions {
+            seed: 0,
+            plant_rate_hz: 1000.0,
+            initial_estimate: None,
+            faults: Vec::new(),
+            duration: None,
+            noise_scale: 1.0,
+        }
     }
 }
 
@@ -142,7 +170,10 @@ struct Noise {
 
 impl Noise {
     fn new(seed: u64) -> Noise {
-        Noise { rng: ChaCha8Rng::seed_from_u64(seed), spare: None }
+        Noise {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            spare: None,
+        }
     }
     fn uniform(&mut self) -> f64 {
         (self.rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
@@ -187,7 +218,11 @@ impl Plant {
         let n = model.nv();
         let g = model.gravity();
         let gn = g.norm();
-        let down = if gn > 0.0 { [g[0] / gn, g[1] / gn, g[2] / gn] } else { [0.0, 0.0, -1.0] };
+        let down = if gn > 0.0 {
+            [g[0] / gn, g[1] / gn, g[2] / gn]
+        } else {
+            [0.0, 0.0, -1.0]
+        };
         let (body, point, has_force) = match &scenario.force {
             None => (n, Vector3::zeros(), false),
             Some(f) => {
@@ -243,13 +278,27 @@ impl Plant {
             return Ok(());
         }
         let fv = Vector3::new(f[0], f[1], f[2]);
-        let te = robot_urdf::external_force_torques(&self.model, &mut self.data, &self.q, self.body, &self.point, &fv)?;
+        let te = robot_urdf::external_force_torques(
+            &self.model,
+            &mut self.data,
+            &self.q,
+            self.body,
+            &self.point,
+            &fv,
+        )?;
         self.tau_ext.copy_from_slice(te.as_slice());
         Ok(())
     }
 
     fn accel(&mut self, stage: usize) -> Result<()> {
-        let qdd = robot_urdf::forward_dynamics(&self.model, &mut self.data, &self.qs, &self.qds, &self.tau_tot, None)?;
+        let qdd = robot_urdf::forward_dynamics(
+            &self.model,
+            &mut self.data,
+            &self.qs,
+            &self.qds,
+            &self.tau_tot,
+            None,
+        )?;
         self.kv[stage].copy_from_slice(qdd.as_slice());
         self.kq[stage].copy_from_slice(&self.qds);
         Ok(())
@@ -257,7 +306,14 @@ impl Plant {
 
     /// Integrates one control period with torque `tau` held. Returns whether a
     /// hard stop was hit.
-    fn advance(&mut self, scenario: &Scenario, tau: &[f64], t0: f64, ts: f64, n_sub: usize) -> Result<bool> {
+    fn advance(
+        &mut self,
+        scenario: &Scenario,
+        tau: &[f64],
+        t0: f64,
+        ts: f64,
+        n_sub: usize,
+    ) -> Result<bool> {
         let n = self.n;
         let h = ts / n_sub as f64;
         let mut hit = false;
@@ -279,8 +335,10 @@ impl Plant {
                 self.accel(stage)?;
             }
             for i in 0..n {
-                self.q[i] += h / 6.0 * (self.kq[0][i] + 2.0 * self.kq[1][i] + 2.0 * self.kq[2][i] + self.kq[3][i]);
-                self.qd[i] += h / 6.0 * (self.kv[0][i] + 2.0 * self.kv[1][i] + 2.0 * self.kv[2][i] + self.kv[3][i]);
+                self.q[i] += h / 6.0
+                    * (self.kq[0][i] + 2.0 * self.kq[1][i] + 2.0 * self.kq[2][i] + self.kq[3][i]);
+                self.qd[i] += h / 6.0
+                    * (self.kv[0][i] + 2.0 * self.kv[1][i] + 2.0 * self.kv[2][i] + self.kv[3][i]);
                 if self.q[i] < self.lower[i] {
                     self.q[i] = self.lower[i];
                     self.qd[i] = self.qd[i].max(0.0);
@@ -305,10 +363,26 @@ impl Plant {
 /// The controller under test, with its own state.
 #[derive(Debug, Clone)]
 enum Ctl {
-    Lpv { m: RuntimeModel, d: RuntimeData },
-    PdAc { m: RuntimeModel, d: RuntimeData, pd: PdGains },
-    Pd { pd: PdGains, tau: Vec<f64>, flags: StepFlags },
-    Ekf { m: RuntimeModel, d: RuntimeData, em: EkfModel, ed: EkfData },
+    Lpv {
+        m: RuntimeModel,
+        d: RuntimeData,
+    },
+    PdAc {
+        m: RuntimeModel,
+        d: RuntimeData,
+        pd: PdGains,
+    },
+    Pd {
+        pd: PdGains,
+        tau: Vec<f64>,
+        flags: StepFlags,
+    },
+    Ekf {
+        m: RuntimeModel,
+        d: RuntimeData,
+        em: EkfModel,
+        ed: EkfData,
+    },
 }
 
 /// Column layout of a [`Trace`].
@@ -340,7 +414,17 @@ impl Columns {
         per("nu", n_nu);
         per("mu", n_mu);
         per("sat", n);
-        names.extend(["fault", "recovered", "phi_clamped", "psi_clamped", "hard_stop", "flags"].map(String::from));
+        names.extend(
+            [
+                "fault",
+                "recovered",
+                "phi_clamped",
+                "psi_clamped",
+                "hard_stop",
+                "flags",
+            ]
+            .map(String::from),
+        );
         Columns { names }
     }
     /// Index of a named column.
@@ -525,22 +609,37 @@ pub struct Setup<'a> {
 
 /// The joint box of the design, for compiling scenarios.
 pub fn joint_box(design: &Design) -> JointBox {
-    JointBox { lower: design.model.q_min.clone(), upper: design.model.q_max.clone() }
+    JointBox {
+        lower: design.model.q_min.clone(),
+        upper: design.model.q_max.clone(),
+    }
 }
 
 /// Runs `scenario` in closed loop with `kind`. Deterministic for a given seed.
-pub fn simulate(setup: Setup<'_>, scenario: &Scenario, kind: ControllerKind, opt: &SimOptions) -> Result<SimResult> {
+pub fn simulate(
+    setup: Setup<'_>,
+    scenario: &Scenario,
+    kind: ControllerKind,
+    opt: &SimOptions,
+) -> Result<SimResult> {
     let design = setup.design;
     let lpv = setup.lpv;
     let robot = &design.robot.model;
     let n = robot.nv();
     if scenario.n_joints() != n {
-        return Err(Error::Dimension { what: format!("joints of scenario `{}`", scenario.source), expected: n, got: scenario.n_joints() });
+        return Err(Error::Dimension {
+            what: format!("joints of scenario `{}`", scenario.source),
+            expected: n,
+            got: scenario.n_joints(),
+        });
     }
     let nx = 2 * n;
     let ts = lpv.ts;
     if !(opt.plant_rate_hz.is_finite() && opt.plant_rate_hz > 0.0) {
-        return Err(Error::Invalid { what: "plant rate".into(), message: format!("{} Hz", opt.plant_rate_hz) });
+        return Err(Error::Invalid {
+            what: "plant rate".into(),
+            message: format!("{} Hz", opt.plant_rate_hz),
+        });
     }
     let n_sub = ((opt.plant_rate_hz * ts) - 1e-9).ceil().max(1.0) as usize;
     let duration = opt.duration.unwrap_or(scenario.duration);
@@ -551,13 +650,26 @@ pub fn simulate(setup: Setup<'_>, scenario: &Scenario, kind: ControllerKind, opt
     // Controller.
     let mut ctl = build_controller(setup, kind)?;
     let (n_nu, n_mu, c, ny) = match &ctl {
-        Ctl::Lpv { m, .. } | Ctl::PdAc { m, .. } | Ctl::Ekf { m, .. } => (m.n_nu(), m.n_vert, m.c().to_vec(), m.ny),
+        Ctl::Lpv { m, .. } | Ctl::PdAc { m, .. } | Ctl::Ekf { m, .. } => {
+            (m.n_nu(), m.n_vert, m.c().to_vec(), m.ny)
+        }
         Ctl::Pd { .. } => (0, 0, lpv.c.transpose().as_slice().to_vec(), lpv.c.nrows()),
     };
-    let x_true0: Vec<f64> = scenario.initial_qd.iter().chain(&scenario.initial_q).copied().collect();
+    let x_true0: Vec<f64> = scenario
+        .initial_qd
+        .iter()
+        .chain(&scenario.initial_q)
+        .copied()
+        .collect();
     let x_hat0 = match &opt.initial_estimate {
         Some(x) if x.len() == nx => x.clone(),
-        Some(x) => return Err(Error::Dimension { what: "initial estimate".into(), expected: nx, got: x.len() }),
+        Some(x) => {
+            return Err(Error::Dimension {
+                what: "initial estimate".into(),
+                expected: nx,
+                got: x.len(),
+            })
+        }
         None => x_true0.clone(),
     };
     match &mut ctl {
@@ -604,7 +716,11 @@ pub fn simulate(setup: Setup<'_>, scenario: &Scenario, kind: ControllerKind, opt
         }
         scenario.reference_into(t, &mut q_r);
         for i in 0..n {
-            qd_r[i] = if k == 0 { 0.0 } else { (q_r[i] - q_r_prev[i]) / ts };
+            qd_r[i] = if k == 0 {
+                0.0
+            } else {
+                (q_r[i] - q_r_prev[i]) / ts
+            };
         }
         // Control.
         let flags = match &mut ctl {
@@ -693,9 +809,15 @@ pub fn simulate(setup: Setup<'_>, scenario: &Scenario, kind: ControllerKind, opt
             row[j + i] = f64::from(u8::from(fl.saturated(i)));
         }
         j += n;
-        for (o, f) in [StepFlags::FAULT, StepFlags::RECOVERED, StepFlags::PHI_CLAMPED, StepFlags::PSI_CLAMPED, StepFlags::HARD_STOP]
-            .iter()
-            .enumerate()
+        for (o, f) in [
+            StepFlags::FAULT,
+            StepFlags::RECOVERED,
+            StepFlags::PHI_CLAMPED,
+            StepFlags::PSI_CLAMPED,
+            StepFlags::HARD_STOP,
+        ]
+        .iter()
+        .enumerate()
         {
             row[j + o] = f64::from(u8::from(fl.contains(*f)));
         }
@@ -705,7 +827,11 @@ pub fn simulate(setup: Setup<'_>, scenario: &Scenario, kind: ControllerKind, opt
         hard_prev = plant.advance(scenario, &tau_cmd, t, ts, n_sub)?;
         q_r_prev.copy_from_slice(&q_r);
     }
-    let trace = Trace { columns: cols, values, rows: steps };
+    let trace = Trace {
+        columns: cols,
+        values,
+        rows: steps,
+    };
     let metrics = compute_metrics(&trace, n, &c, ny, ts, !matches!(kind, ControllerKind::Pd));
     Ok(SimResult { trace, metrics })
 }
@@ -726,12 +852,20 @@ fn build_controller(setup: Setup<'_>, kind: ControllerKind) -> Result<Ctl> {
         ControllerKind::PdAc => {
             let m = RuntimeModel::from_lpv(gains, lpv, law)?;
             let d = RuntimeData::new(&m);
-            Ctl::PdAc { m, d, pd: PdGains::from_design(design)? }
+            Ctl::PdAc {
+                m,
+                d,
+                pd: PdGains::from_design(design)?,
+            }
         }
         ControllerKind::Pd => {
             let pd = PdGains::from_design(design)?;
             let n = pd.kp.len();
-            Ctl::Pd { pd, tau: vec![0.0; n], flags: StepFlags::EMPTY }
+            Ctl::Pd {
+                pd,
+                tau: vec![0.0; n],
+                flags: StepFlags::EMPTY,
+            }
         }
         ControllerKind::Ekf => {
             let m = RuntimeModel::from_lpv(gains, lpv, law)?;
@@ -757,7 +891,14 @@ fn rms(it: impl Iterator<Item = f64>) -> f64 {
     }
 }
 
-fn compute_metrics(trace: &Trace, n: usize, c: &[f64], ny: usize, ts: f64, has_estimates: bool) -> Metrics {
+fn compute_metrics(
+    trace: &Trace,
+    n: usize,
+    c: &[f64],
+    ny: usize,
+    ts: f64,
+    has_estimates: bool,
+) -> Metrics {
     let nx = 2 * n;
     let col = |name: String| trace.column(&name).unwrap_or_default();
     let mut rmse_deg = Vec::new();
@@ -773,13 +914,19 @@ fn compute_metrics(trace: &Trace, n: usize, c: &[f64], ny: usize, ts: f64, has_e
             let measured = (0..ny).any(|r| c[r * nx + i] != 0.0);
             if !measured {
                 let (a, b) = (col(format!("qd_hat{}", i + 1)), col(format!("qd{}", i + 1)));
-                velocities.push((format!("qd{}", i + 1), rms(a.iter().zip(&b).map(|(x, y)| (x - y).to_degrees()))));
+                velocities.push((
+                    format!("qd{}", i + 1),
+                    rms(a.iter().zip(&b).map(|(x, y)| (x - y).to_degrees())),
+                ));
             }
         }
         let mut tau_f = Vec::new();
         for i in 1..=n {
             let (a, b) = (col(format!("tau_f_hat{i}")), col(format!("tau_f{i}")));
-            tau_f.push((format!("tau_f{i}"), rms(a.iter().zip(&b).map(|(x, y)| x - y))));
+            tau_f.push((
+                format!("tau_f{i}"),
+                rms(a.iter().zip(&b).map(|(x, y)| x - y)),
+            ));
         }
         EstimateRmse { velocities, tau_f }
     });

@@ -52,7 +52,11 @@ fn control_step_does_not_allocate() {
                     150 => [0.0, f64::INFINITY, 0.0],
                     // far outside the box: q̇ and Φ clamped, torques saturated
                     200..=210 => [50.0, 1.2, -1.0],
-                    _ => [0.3 * (2.0 * t).cos(), 0.5 * (0.7 * t).sin(), 0.2 * (1.3 * t).sin()],
+                    _ => [
+                        0.3 * (2.0 * t).cos(),
+                        0.5 * (0.7 * t).sin(),
+                        0.2 * (1.3 * t).sin(),
+                    ],
                 }
             })
             .collect();
@@ -67,21 +71,37 @@ fn control_step_does_not_allocate() {
             seen.insert(data.flags);
         }
         let after = ALLOCS.load(Ordering::SeqCst);
-        assert_eq!(after - before, 0, "the control step allocated {} times", after - before);
+        assert_eq!(
+            after - before,
+            0,
+            "the control step allocated {} times",
+            after - before
+        );
         assert!(seen.contains(StepFlags::FAULT) && seen.contains(StepFlags::RECOVERED));
         assert!(seen.any_saturated());
     }
     // The EKF cycle of the EKF variation.
     let tuning = EkfTuning::from_design(&design).unwrap();
-    let c: Vec<f64> = (0..lpv.c.nrows()).flat_map(|i| (0..lpv.c.ncols()).map(move |j| (i, j))).map(|(i, j)| lpv.c[(i, j)]).collect();
+    let c: Vec<f64> = (0..lpv.c.nrows())
+        .flat_map(|i| (0..lpv.c.ncols()).map(move |j| (i, j)))
+        .map(|(i, j)| lpv.c[(i, j)])
+        .collect();
     let em = EkfModel::new(&design.robot.model, &c, lpv.c.nrows(), lpv.ts, &tuning).unwrap();
     let mut ed = EkfData::new(&em);
     let u = [0.1, -0.2];
     ekf_step(&em, &mut ed, &[0.0, 0.0, 0.0], &u);
     let before = ALLOCS.load(Ordering::SeqCst);
     for k in 0..50 {
-        let y = if k == 20 { [f64::NAN, 0.0, 0.0] } else { [0.01 * k as f64, 0.001 * k as f64, 0.0] };
+        let y = if k == 20 {
+            [f64::NAN, 0.0, 0.0]
+        } else {
+            [0.01 * k as f64, 0.001 * k as f64, 0.0]
+        };
         ekf_step(&em, &mut ed, &y, &u);
     }
-    assert_eq!(ALLOCS.load(Ordering::SeqCst) - before, 0, "the EKF step allocated");
+    assert_eq!(
+        ALLOCS.load(Ordering::SeqCst) - before,
+        0,
+        "the EKF step allocated"
+    );
 }

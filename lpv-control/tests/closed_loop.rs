@@ -9,7 +9,9 @@ use lpv_control::baselines::PdGains;
 use lpv_control::gains::GainSet;
 use lpv_control::runtime::reference_gains::{reference_gains, ReferenceOptions};
 use lpv_control::scenario::Scenario;
-use lpv_control::sim::{joint_box, simulate, ControllerKind, MeasurementFault, Setup, SimOptions, SimResult};
+use lpv_control::sim::{
+    joint_box, simulate, ControllerKind, MeasurementFault, Setup, SimOptions, SimResult,
+};
 use lpv_model::{Design, LpvModel};
 use nalgebra::Vector3;
 use std::sync::OnceLock;
@@ -38,14 +40,29 @@ fn scenario(text: &str) -> Scenario {
 
 fn run(s: &Scenario, kind: ControllerKind, opt: &SimOptions) -> SimResult {
     let f = fixture();
-    simulate(Setup { design: &f.design, lpv: &f.lpv, gains: &f.gains }, s, kind, opt).unwrap()
+    simulate(
+        Setup {
+            design: &f.design,
+            lpv: &f.lpv,
+            gains: &f.gains,
+        },
+        s,
+        kind,
+        opt,
+    )
+    .unwrap()
 }
 
 /// Mean of column `name` over the rows with `t ∈ [t0, t1)`.
 fn mean(r: &SimResult, name: &str, t0: f64, t1: f64) -> f64 {
     let t = r.trace.column("t").unwrap();
     let v = r.trace.column(name).unwrap();
-    let sel: Vec<f64> = t.iter().zip(&v).filter(|(t, _)| **t >= t0 && **t < t1).map(|(_, v)| *v).collect();
+    let sel: Vec<f64> = t
+        .iter()
+        .zip(&v)
+        .filter(|(t, _)| **t >= t0 && **t < t1)
+        .map(|(_, v)| *v)
+        .collect();
     sel.iter().sum::<f64>() / sel.len() as f64
 }
 
@@ -72,7 +89,15 @@ fn pd_tilt_equilibrium(q1: f64, q2_ref: f64, kp: f64, force_n: f64) -> f64 {
     let mut residual = |q2: f64| {
         let q = [q1, q2];
         let g = robot_urdf::gravity(m, &mut d, &q).unwrap()[1];
-        let tf = robot_urdf::external_force_torques(m, &mut d, &q, body, &com, &Vector3::new(0.0, 0.0, -force_n)).unwrap()[1];
+        let tf = robot_urdf::external_force_torques(
+            m,
+            &mut d,
+            &q,
+            body,
+            &com,
+            &Vector3::new(0.0, 0.0, -force_n),
+        )
+        .unwrap()[1];
         kp * (q2_ref - q2) - (g - tf)
     };
     let (mut lo, mut hi) = (q2_ref - 1.5, q2_ref + 0.5);
@@ -95,14 +120,26 @@ fn pd_tilt_equilibrium(q1: f64, q2_ref: f64, kp: f64, force_n: f64) -> f64 {
 #[test]
 fn t1_steps_every_controller_tracks() {
     let f = fixture();
-    let s = Scenario::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/t1_steps.toml"), &joint_box(&f.design)).unwrap();
-    let opt = SimOptions { duration: Some(25.0), ..SimOptions::default() };
+    let s = Scenario::from_file(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/t1_steps.toml"),
+        &joint_box(&f.design),
+    )
+    .unwrap();
+    let opt = SimOptions {
+        duration: Some(25.0),
+        ..SimOptions::default()
+    };
     let pd = PdGains::from_design(&f.design).unwrap();
     // Each level is held 10 s; check each joint over the last 0.5 s of its
     // full holds: (joint, window, level).
     let lvl1 = 0.5 * 75f64.to_radians();
     let lvl2 = 0.5 * 45f64.to_radians();
-    let holds = [(1, 9.5, 10.0, lvl1), (1, 19.5, 20.0, -lvl1), (2, 14.5, 15.0, lvl2), (2, 24.5, 25.0, -lvl2)];
+    let holds = [
+        (1, 9.5, 10.0, lvl1),
+        (1, 19.5, 20.0, -lvl1),
+        (2, 14.5, 15.0, lvl2),
+        (2, 24.5, 25.0, -lvl2),
+    ];
     for kind in ControllerKind::ALL {
         let r = run(&s, kind, &opt);
         for &(j, t0, t1, level) in &holds {
@@ -111,7 +148,10 @@ fn t1_steps_every_controller_tracks() {
             if kind == ControllerKind::Pd && j == 2 {
                 let q1 = mean(&r, "q1", t0, t1);
                 let q2_eq = pd_tilt_equilibrium(q1, level, pd.kp[1], 0.0);
-                assert!(e.abs() > 3.0, "pd: the tilt should sag under gravity, error {e:.3} deg");
+                assert!(
+                    e.abs() > 3.0,
+                    "pd: the tilt should sag under gravity, error {e:.3} deg"
+                );
                 assert!(
                     (q - q2_eq).abs().to_degrees() < 0.1,
                     "pd: tilt {:.3} deg vs static equilibrium {:.3} deg at t={t1}",
@@ -121,10 +161,19 @@ fn t1_steps_every_controller_tracks() {
             } else {
                 // The design's settling band: κ = 2 % of the step (75° pan, 45° tilt).
                 let band = 0.02 * (2.0 * level.abs()).to_degrees();
-                assert!(e.abs() < band, "{}: joint {j} steady error {e:.3} deg at t={t1} (band {band:.2})", kind.name());
+                assert!(
+                    e.abs() < band,
+                    "{}: joint {j} steady error {e:.3} deg at t={t1} (band {band:.2})",
+                    kind.name()
+                );
             }
         }
-        assert!(r.trace.column("tau1").unwrap().iter().all(|t| t.is_finite() && t.abs() <= 6.0));
+        assert!(r
+            .trace
+            .column("tau1")
+            .unwrap()
+            .iter()
+            .all(|t| t.is_finite() && t.abs() <= 6.0));
     }
 }
 
@@ -151,17 +200,41 @@ fn mass_force_pd_offset_complete_removes_it() {
     let r = run(&s, ControllerKind::Pd, &opt);
     let q2 = mean(&r, "q2", 11.0, 12.0);
     let q2_eq = pd_tilt_equilibrium(0.3, 0.2, pd.kp[1], 9.81);
-    assert!((0.2 - q2).to_degrees() > 10.0, "pd offset only {:.2} deg", (0.2 - q2).to_degrees());
-    assert!((q2 - q2_eq).abs().to_degrees() < 0.1, "pd tilt {:.3} deg vs oracle {:.3} deg", q2.to_degrees(), q2_eq.to_degrees());
+    assert!(
+        (0.2 - q2).to_degrees() > 10.0,
+        "pd offset only {:.2} deg",
+        (0.2 - q2).to_degrees()
+    );
+    assert!(
+        (q2 - q2_eq).abs().to_degrees() < 0.1,
+        "pd tilt {:.3} deg vs oracle {:.3} deg",
+        q2.to_degrees(),
+        q2_eq.to_degrees()
+    );
 
-    for kind in [ControllerKind::Complete, ControllerKind::PdAc, ControllerKind::Ekf] {
+    for kind in [
+        ControllerKind::Complete,
+        ControllerKind::PdAc,
+        ControllerKind::Ekf,
+    ] {
         let r = run(&s, kind, &opt);
         let e2 = (mean(&r, "q2", 11.0, 12.0) - 0.2).to_degrees();
-        assert!(e2.abs() < 0.05, "{}: tilt offset {e2:.4} deg under the mass", kind.name());
+        assert!(
+            e2.abs() < 0.05,
+            "{}: tilt offset {e2:.4} deg under the mass",
+            kind.name()
+        );
         // τ̂_F vs the true Jᵀ F (noise-free ground truth), averaged over the last second.
-        let (est, truth) = (mean(&r, "tau_f_hat2", 11.0, 12.0), mean(&r, "tau_f2", 11.0, 12.0));
+        let (est, truth) = (
+            mean(&r, "tau_f_hat2", 11.0, 12.0),
+            mean(&r, "tau_f2", 11.0, 12.0),
+        );
         assert!(truth < -0.3, "the mass should load the tilt: {truth}");
-        assert!((est - truth).abs() < 0.01 * truth.abs(), "{}: tau_f_hat2 {est:.5} vs true {truth:.5}", kind.name());
+        assert!(
+            (est - truth).abs() < 0.01 * truth.abs(),
+            "{}: tau_f_hat2 {est:.5} vs true {truth:.5}",
+            kind.name()
+        );
         // The vertical force exerts no torque on the vertical pan axis.
         assert!(mean(&r, "tau_f_hat1", 11.0, 12.0).abs() < 2e-3);
     }
@@ -188,27 +261,52 @@ fn ruio_pan_velocity_converges_with_force() {
         angle_deg = "45"
         "#,
     );
-    let wrong = SimOptions { initial_estimate: Some(vec![1.0, 0.0, 0.0, 0.0]), ..SimOptions::default() };
+    let wrong = SimOptions {
+        initial_estimate: Some(vec![1.0, 0.0, 0.0, 0.0]),
+        ..SimOptions::default()
+    };
     let a = run(&s, ControllerKind::Complete, &wrong);
     let b = run(&s, ControllerKind::Complete, &SimOptions::default());
-    assert!((a.trace.at(0, "qd_hat1").unwrap() - 1.0).abs() < 0.1, "the run starts from the wrong estimate");
+    assert!(
+        (a.trace.at(0, "qd_hat1").unwrap() - 1.0).abs() < 0.1,
+        "the run starts from the wrong estimate"
+    );
     // The force does load the pan joint once q1 ≠ 0.
     let tf1 = a.trace.column("tau_f1").unwrap();
     assert!(tf1.iter().map(|v| v.abs()).fold(0.0, f64::max) > 0.1);
     let err = |r: &SimResult| -> Vec<f64> {
-        let (h, q) = (r.trace.column("qd_hat1").unwrap(), r.trace.column("qd1").unwrap());
+        let (h, q) = (
+            r.trace.column("qd_hat1").unwrap(),
+            r.trace.column("qd1").unwrap(),
+        );
         h.iter().zip(&q).map(|(x, y)| x - y).collect()
     };
     let (ea, eb) = (err(&a), err(&b));
     let t = a.trace.column("t").unwrap();
     let late = |k: usize| t[k] >= 0.5;
-    let conv = (0..t.len()).filter(|&k| late(k)).map(|k| (ea[k] - eb[k]).abs()).fold(0.0, f64::max);
-    assert!(conv < 0.02, "initial-state error still {conv:.4} rad/s after 0.5 s");
-    let band = (0..t.len()).filter(|&k| late(k)).map(|k| ea[k].abs()).fold(0.0, f64::max);
-    assert!(band < 0.1, "pan velocity estimate error {band:.4} rad/s after 0.5 s");
+    let conv = (0..t.len())
+        .filter(|&k| late(k))
+        .map(|k| (ea[k] - eb[k]).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        conv < 0.02,
+        "initial-state error still {conv:.4} rad/s after 0.5 s"
+    );
+    let band = (0..t.len())
+        .filter(|&k| late(k))
+        .map(|k| ea[k].abs())
+        .fold(0.0, f64::max);
+    assert!(
+        band < 0.1,
+        "pan velocity estimate error {band:.4} rad/s after 0.5 s"
+    );
     let est = a.metrics.estimate_rmse.as_ref().unwrap();
     assert_eq!(est.velocities[0].0, "qd1");
-    assert!(est.velocities[0].1 < 4.0, "qd1 RMSE {:.3} deg/s", est.velocities[0].1);
+    assert!(
+        est.velocities[0].1 < 4.0,
+        "qd1 RMSE {:.3} deg/s",
+        est.velocities[0].1
+    );
 }
 
 /// NaN and ∞ measurements: no NaN torque, torques within limits, fault
@@ -216,31 +314,74 @@ fn ruio_pan_velocity_converges_with_force() {
 #[test]
 fn bad_measurements_are_flagged_and_recovered() {
     let f = fixture();
-    let s = Scenario::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/t2_mass.toml"), &joint_box(&f.design)).unwrap();
+    let s = Scenario::from_file(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/t2_mass.toml"),
+        &joint_box(&f.design),
+    )
+    .unwrap();
     let faults = vec![
-        MeasurementFault { start: 3.0, end: 3.5, output: 1, value: f64::NAN },
-        MeasurementFault { start: 6.0, end: 6.05, output: 0, value: f64::INFINITY },
-        MeasurementFault { start: 27.0, end: 27.3, output: 2, value: f64::NEG_INFINITY },
+        MeasurementFault {
+            start: 3.0,
+            end: 3.5,
+            output: 1,
+            value: f64::NAN,
+        },
+        MeasurementFault {
+            start: 6.0,
+            end: 6.05,
+            output: 0,
+            value: f64::INFINITY,
+        },
+        MeasurementFault {
+            start: 27.0,
+            end: 27.3,
+            output: 2,
+            value: f64::NEG_INFINITY,
+        },
     ];
-    let base = SimOptions { duration: Some(32.0), ..SimOptions::default() };
-    let bad = SimOptions { faults: faults.clone(), ..base.clone() };
-    for kind in [ControllerKind::Complete, ControllerKind::Ekf, ControllerKind::PdAc] {
+    let base = SimOptions {
+        duration: Some(32.0),
+        ..SimOptions::default()
+    };
+    let bad = SimOptions {
+        faults: faults.clone(),
+        ..base.clone()
+    };
+    for kind in [
+        ControllerKind::Complete,
+        ControllerKind::Ekf,
+        ControllerKind::PdAc,
+    ] {
         let clean = run(&s, kind, &base);
         let r = run(&s, kind, &bad);
         let t = r.trace.column("t").unwrap();
         let fault = r.trace.column("fault").unwrap();
         for i in 1..=2 {
             for v in r.trace.column(&format!("tau{i}")).unwrap() {
-                assert!(v.is_finite() && v.abs() <= 6.0, "{}: torque {v}", kind.name());
+                assert!(
+                    v.is_finite() && v.abs() <= 6.0,
+                    "{}: torque {v}",
+                    kind.name()
+                );
             }
         }
         for (k, tk) in t.iter().enumerate() {
             let in_window = faults.iter().any(|f| *tk >= f.start && *tk < f.end);
-            assert_eq!(fault[k] > 0.5, in_window, "{}: fault flag at t = {tk}", kind.name());
+            assert_eq!(
+                fault[k] > 0.5,
+                in_window,
+                "{}: fault flag at t = {tk}",
+                kind.name()
+            );
         }
         if kind != ControllerKind::Ekf {
             let rec = r.trace.column("recovered").unwrap();
-            assert_eq!(rec.iter().filter(|v| **v > 0.5).count(), 3, "{}: one recovery per fault window", kind.name());
+            assert_eq!(
+                rec.iter().filter(|v| **v > 0.5).count(),
+                3,
+                "{}: one recovery per fault window",
+                kind.name()
+            );
         }
         // Recovered: one second after the last fault the run is back on the clean one.
         for i in 1..=2 {
@@ -253,7 +394,12 @@ fn bad_measurements_are_flagged_and_recovered() {
                 .filter(|(t, _)| **t >= 28.5)
                 .map(|(_, (a, b))| (a - b).abs())
                 .fold(0.0, f64::max);
-            assert!(worst.to_degrees() < 0.2, "{}: joint {i} off the clean run by {:.3} deg after recovery", kind.name(), worst.to_degrees());
+            assert!(
+                worst.to_degrees() < 0.2,
+                "{}: joint {i} off the clean run by {:.3} deg after recovery",
+                kind.name(),
+                worst.to_degrees()
+            );
         }
     }
 }
@@ -262,8 +408,16 @@ fn bad_measurements_are_flagged_and_recovered() {
 #[test]
 fn same_seed_is_bit_identical() {
     let f = fixture();
-    let s = Scenario::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/t2_variant.toml"), &joint_box(&f.design)).unwrap();
-    let opt = SimOptions { seed: 7, duration: Some(25.0), ..SimOptions::default() };
+    let s = Scenario::from_file(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/t2_variant.toml"),
+        &joint_box(&f.design),
+    )
+    .unwrap();
+    let opt = SimOptions {
+        seed: 7,
+        duration: Some(25.0),
+        ..SimOptions::default()
+    };
     let meta = lpv_control::sim::RunMeta {
         lpvkit_version: "test".into(),
         design_hash: "h".into(),
@@ -275,14 +429,29 @@ fn same_seed_is_bit_identical() {
     for kind in [ControllerKind::Complete, ControllerKind::Ekf] {
         let a = run(&s, kind, &opt);
         let b = run(&s, kind, &opt);
-        assert!(a.trace.values.iter().zip(&b.trace.values).all(|(x, y)| x.to_bits() == y.to_bits()));
+        assert!(a
+            .trace
+            .values
+            .iter()
+            .zip(&b.trace.values)
+            .all(|(x, y)| x.to_bits() == y.to_bits()));
         assert_eq!(a.metrics, b.metrics);
         let (mut ca, mut cb) = (Vec::new(), Vec::new());
         a.trace.write_csv(&mut ca, &meta).unwrap();
         b.trace.write_csv(&mut cb, &meta).unwrap();
         assert_eq!(ca, cb);
-        assert_eq!(a.metrics.to_json(&meta).to_string(), b.metrics.to_json(&meta).to_string());
-        let c = run(&s, kind, &SimOptions { seed: 8, ..opt.clone() });
+        assert_eq!(
+            a.metrics.to_json(&meta).to_string(),
+            b.metrics.to_json(&meta).to_string()
+        );
+        let c = run(
+            &s,
+            kind,
+            &SimOptions {
+                seed: 8,
+                ..opt.clone()
+            },
+        );
         assert_ne!(a.metrics.rmse_deg, c.metrics.rmse_deg);
     }
 }

@@ -39,10 +39,19 @@ fn fixture() -> &'static Fixture {
         let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
         let design = Design::from_file(format!("{root}/designs/tiago_head.toml")).expect("design");
         let lpv = LpvModel::from_design(&design).expect("model");
-        let gains = reference_gains(&design, &lpv, &ReferenceOptions::default()).expect("reference gains");
-        let scenario =
-            Scenario::from_file(format!("{root}/scenarios/t2_curves.toml"), &sim::joint_box(&design)).expect("scenario");
-        Fixture { design, lpv, gains, scenario }
+        let gains =
+            reference_gains(&design, &lpv, &ReferenceOptions::default()).expect("reference gains");
+        let scenario = Scenario::from_file(
+            format!("{root}/scenarios/t2_curves.toml"),
+            &sim::joint_box(&design),
+        )
+        .expect("scenario");
+        Fixture {
+            design,
+            lpv,
+            gains,
+            scenario,
+        }
     })
 }
 
@@ -80,7 +89,8 @@ fn bad() -> impl Strategy<Value = Bad> {
         Just(Bad::Nan),
         Just(Bad::PosInf),
         Just(Bad::NegInf),
-        prop::sample::select(vec![1e300, -1e300, 1e12, -1e12, f64::MAX, -f64::MAX]).prop_map(Bad::Huge),
+        prop::sample::select(vec![1e300, -1e300, 1e12, -1e12, f64::MAX, -f64::MAX])
+            .prop_map(Bad::Huge),
         prop::sample::select(vec![10.0, -10.0, 1000.0, -1000.0]).prop_map(Bad::OutOfLimits),
         (-1.5f64..1.5).prop_map(Bad::Jump),
     ]
@@ -89,7 +99,12 @@ fn bad() -> impl Strategy<Value = Bad> {
 fn assert_torque_ok(tau: &[f64], u_max: &[f64], k: usize) {
     for (i, (t, u)) in tau.iter().zip(u_max).enumerate() {
         assert!(t.is_finite(), "step {k}: τ{} = {t} is not finite", i + 1);
-        assert!(t.abs() <= *u, "step {k}: |τ{}| = {} exceeds ū = {u}", i + 1, t.abs());
+        assert!(
+            t.abs() <= *u,
+            "step {k}: |τ{}| = {} exceeds ū = {u}",
+            i + 1,
+            t.abs()
+        );
     }
 }
 
@@ -151,8 +166,17 @@ proptest! {
 
 fn run(faults: Vec<MeasurementFault>, duration: f64) -> SimResult {
     let f = fixture();
-    let setup = sim::Setup { design: &f.design, lpv: &f.lpv, gains: &f.gains };
-    let opt = SimOptions { seed: 7, duration: Some(duration), faults, ..SimOptions::default() };
+    let setup = sim::Setup {
+        design: &f.design,
+        lpv: &f.lpv,
+        gains: &f.gains,
+    };
+    let opt = SimOptions {
+        seed: 7,
+        duration: Some(duration),
+        faults,
+        ..SimOptions::default()
+    };
     sim::simulate(setup, &f.scenario, ControllerKind::Complete, &opt).expect("simulation runs")
 }
 
@@ -167,7 +191,13 @@ fn errors_after(r: &SimResult, from: f64) -> (f64, f64, f64) {
     let col = |s: &str| r.trace.column(s).unwrap_or_else(|| panic!("column {s}"));
     let (mut eq, mut eqd, mut etrack) = (0.0f64, 0.0f64, 0.0f64);
     for i in 1..=2 {
-        let (q, qh, qd, qdh, qr) = (col(&format!("q{i}")), col(&format!("q_hat{i}")), col(&format!("qd{i}")), col(&format!("qd_hat{i}")), col(&format!("q_ref{i}")));
+        let (q, qh, qd, qdh, qr) = (
+            col(&format!("q{i}")),
+            col(&format!("q_hat{i}")),
+            col(&format!("qd{i}")),
+            col(&format!("qd_hat{i}")),
+            col(&format!("q_ref{i}")),
+        );
         for k in 0..t.len() {
             if t[k] >= from {
                 eq = eq.max((qh[k] - q[k]).abs());
@@ -237,6 +267,9 @@ proptest! {
 fn fault_free_closed_loop_tracks() {
     let (r, (eq, eqd, etrack)) = baseline();
     assert_eq!(r.metrics.fault_steps, 0);
-    assert!(*eq < 5e-3 && *eqd < 5e-2, "fault-free estimate errors {eq} rad, {eqd} rad/s");
+    assert!(
+        *eq < 5e-3 && *eqd < 5e-2,
+        "fault-free estimate errors {eq} rad, {eqd} rad/s"
+    );
     assert!(*etrack < 0.05, "fault-free tracking error {etrack} rad");
 }

@@ -8,16 +8,21 @@
 //! compared with the trace bound (`P ≺ Γ`, minimise `tr Γ`), whose unique
 //! minimiser is the Riccati solution; for (32b) the test checks γ_c = λmax(P*).
 
+use lmi_core::{SolverSettings, VerifyTolerances};
 use lpv_control::synth::{
     synthesize_controller, ControllerSpec, CostBound, Performance, PlantData, Relaxation,
 };
-use lmi_core::{SolverSettings, VerifyTolerances};
 use nalgebra::DMatrix;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// P = AᵀPA − AᵀPB(R + BᵀPB)⁻¹BᵀPA + Q iterated to convergence; K = (R + BᵀPB)⁻¹BᵀPA.
-fn dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+fn dare(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> (DMatrix<f64>, DMatrix<f64>) {
     let mut p = q.clone();
     for _ in 0..200_000 {
         let s = r + b.transpose() * &p * b;
@@ -35,12 +40,21 @@ fn dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) 
     (p, k)
 }
 
-fn random_system(seed: u64, nx: usize, nu: usize) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+fn random_system(
+    seed: u64,
+    nx: usize,
+    nu: usize,
+) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut u = || rng.random_range(-1.0..1.0);
     let mut a = DMatrix::from_fn(nx, nx, |_, _| u());
     // scale to spectral radius 1.05 (mildly unstable open loop)
-    let rho = a.clone().complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max);
+    let rho = a
+        .clone()
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max);
     a *= 1.05 / rho;
     let b = DMatrix::from_fn(nx, nu, |_, _| u());
     let q = DMatrix::from_diagonal(&nalgebra::DVector::from_fn(nx, |i, _| 0.5 + i as f64 * 0.3));
@@ -67,22 +81,53 @@ fn lmi_gain_equals_riccati_gain() {
         let (a, b, q, r) = random_system(seed, nx, nu);
         let (p_star, k_star) = dare(&a, &b, &q, &r);
         let c_r = DMatrix::from_fn(nu, nx, |i, j| if i == j { 1.0 } else { 0.0 });
-        let plant = PlantData { a: vec![a.clone()], b: vec![b.clone()], c: c_r.clone(), c_r };
+        let plant = PlantData {
+            a: vec![a.clone()],
+            b: vec![b.clone()],
+            c: c_r.clone(),
+            c_r,
+        };
         let settings = SolverSettings::tight();
         let tol = VerifyTolerances::default();
 
-        let tr = synthesize_controller(&plant, &spec(q.clone(), r.clone(), CostBound::Trace), 0.01, &settings, &tol).unwrap();
+        let tr = synthesize_controller(
+            &plant,
+            &spec(q.clone(), r.clone(), CostBound::Trace),
+            0.01,
+            &settings,
+            &tol,
+        )
+        .unwrap();
         tr.require_certified().unwrap();
         let k = &tr.k[0][0];
         let rel = (k - &k_star).norm() / k_star.norm();
-        assert!(rel < 1e-6, "seed {seed}: LMI gain {k} vs Riccati {k_star}: relative error {rel:e}");
+        assert!(
+            rel < 1e-6,
+            "seed {seed}: LMI gain {k} vs Riccati {k_star}: relative error {rel:e}"
+        );
         let rel_tr = (tr.gamma - p_star.trace()).abs() / p_star.trace();
-        assert!(rel_tr < 1e-6, "seed {seed}: tr Γ = {} vs tr P* = {}", tr.gamma, p_star.trace());
+        assert!(
+            rel_tr < 1e-6,
+            "seed {seed}: tr Γ = {} vs tr P* = {}",
+            tr.gamma,
+            p_star.trace()
+        );
 
-        let lm = synthesize_controller(&plant, &spec(q.clone(), r.clone(), CostBound::LambdaMax), 0.01, &settings, &tol).unwrap();
+        let lm = synthesize_controller(
+            &plant,
+            &spec(q.clone(), r.clone(), CostBound::LambdaMax),
+            0.01,
+            &settings,
+            &tol,
+        )
+        .unwrap();
         lm.require_certified().unwrap();
         let lmax = p_star.symmetric_eigenvalues().max();
         let rel_g = (lm.gamma - lmax).abs() / lmax;
-        assert!(rel_g < 1e-6, "seed {seed}: γ_c = {} vs λmax(P*) = {lmax}", lm.gamma);
+        assert!(
+            rel_g < 1e-6,
+            "seed {seed}: γ_c = {} vs λmax(P*) = {lmax}",
+            lm.gamma
+        );
     }
 }

@@ -10,8 +10,8 @@
 use lmi_core::{SolverSettings, VerifyTolerances};
 use lpv_control::gains::Disc;
 use lpv_control::synth::{
-    synthesize_controller, synthesize_ruio, ControllerSpec, CostBound, Performance, PlantData, Relaxation,
-    RuioScaling, RuioSpec, SynthError,
+    synthesize_controller, synthesize_ruio, ControllerSpec, CostBound, Performance, PlantData,
+    Relaxation, RuioScaling, RuioSpec, SynthError,
 };
 use lpv_model::design::ObserverFormulation;
 use nalgebra::DMatrix;
@@ -24,11 +24,20 @@ fn random_plant(seed: u64, spread: f64) -> PlantData {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut u = move || rng.random_range(-1.0..1.0);
     let mut a0 = DMatrix::from_fn(3, 3, |_, _| u());
-    let rho = a0.clone().complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max);
+    let rho = a0
+        .clone()
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max);
     a0 *= 1.0 / rho;
     let b0 = DMatrix::from_fn(3, 1, |_, _| u());
-    let da: Vec<DMatrix<f64>> = (0..2).map(|_| DMatrix::from_fn(3, 3, |_, _| spread * u())).collect();
-    let db: Vec<DMatrix<f64>> = (0..2).map(|_| DMatrix::from_fn(3, 1, |_, _| spread * u())).collect();
+    let da: Vec<DMatrix<f64>> = (0..2)
+        .map(|_| DMatrix::from_fn(3, 3, |_, _| spread * u()))
+        .collect();
+    let db: Vec<DMatrix<f64>> = (0..2)
+        .map(|_| DMatrix::from_fn(3, 1, |_, _| spread * u()))
+        .collect();
     let mut a = vec![];
     let mut b = vec![];
     for n in 0..4usize {
@@ -64,14 +73,23 @@ fn polya_is_never_more_conservative() {
             name: format!("random {seed}"),
             q_c: DMatrix::identity(3, 3),
             r_c: DMatrix::identity(1, 1),
-            regions: vec![Some(Disc { sigma: 0.3, rho: 0.65 })],
+            regions: vec![Some(Disc {
+                sigma: 0.3,
+                rho: 0.65,
+            })],
             relaxation,
             performance: Performance::Optimal,
             bound: CostBound::LambdaMax,
             margin: 1e-8,
         };
-        let s = gamma_or_none(synthesize_controller(&plant, &ctl(Relaxation::Pairwise), 0.01, &settings, &tol), |d| d.gamma);
-        let p = gamma_or_none(synthesize_controller(&plant, &ctl(Relaxation::Polya(3)), 0.01, &settings, &tol), |d| d.gamma);
+        let s = gamma_or_none(
+            synthesize_controller(&plant, &ctl(Relaxation::Pairwise), 0.01, &settings, &tol),
+            |d| d.gamma,
+        );
+        let p = gamma_or_none(
+            synthesize_controller(&plant, &ctl(Relaxation::Polya(3)), 0.01, &settings, &tol),
+            |d| d.gamma,
+        );
         match (s, p) {
             (Some(gs), Some(gp)) => {
                 std_feasible[0] += 1;
@@ -85,27 +103,49 @@ fn polya_is_never_more_conservative() {
         let obs = |relaxation| RuioSpec {
             q_o: DMatrix::identity(3, 3) * 0.1,
             r_o: DMatrix::identity(2, 2) * 0.01,
-            region: Some(Disc { sigma: 0.2, rho: 0.75 }),
+            region: Some(Disc {
+                sigma: 0.2,
+                rho: 0.75,
+            }),
             relaxation,
             performance: Performance::Optimal,
             formulation: ObserverFormulation::PerVertex,
             scaling: RuioScaling::Auto,
             margin: 1e-8,
         };
-        let s = gamma_or_none(synthesize_ruio(&plant, &obs(Relaxation::Pairwise), &settings, &tol), |d| d.gamma);
-        let p = gamma_or_none(synthesize_ruio(&plant, &obs(Relaxation::Polya(3)), &settings, &tol), |d| d.gamma);
+        let s = gamma_or_none(
+            synthesize_ruio(&plant, &obs(Relaxation::Pairwise), &settings, &tol),
+            |d| d.gamma,
+        );
+        let p = gamma_or_none(
+            synthesize_ruio(&plant, &obs(Relaxation::Polya(3)), &settings, &tol),
+            |d| d.gamma,
+        );
         match (s, p) {
             (Some(gs), Some(gp)) => {
                 std_feasible[1] += 1;
-                assert!(gp <= gs * (1.0 + 1e-6) + 1e-12, "seed {seed}: RUIO Polya γ {gp} > standard γ {gs}");
+                assert!(
+                    gp <= gs * (1.0 + 1e-6) + 1e-12,
+                    "seed {seed}: RUIO Polya γ {gp} > standard γ {gs}"
+                );
             }
-            (Some(gs), None) => panic!("seed {seed}: RUIO feasible in standard form (γ = {gs}) but not with Polya r = 3"),
+            (Some(gs), None) => panic!(
+                "seed {seed}: RUIO feasible in standard form (γ = {gs}) but not with Polya r = 3"
+            ),
             (None, Some(_)) => polya_only[1] += 1,
             (None, None) => {}
         }
     }
     // The family must exercise the claim, not pass vacuously.
-    assert!(std_feasible[0] >= 3, "only {} controller problems feasible in standard form", std_feasible[0]);
-    assert!(std_feasible[1] >= 3, "only {} observer problems feasible in standard form", std_feasible[1]);
+    assert!(
+        std_feasible[0] >= 3,
+        "only {} controller problems feasible in standard form",
+        std_feasible[0]
+    );
+    assert!(
+        std_feasible[1] >= 3,
+        "only {} observer problems feasible in standard form",
+        std_feasible[1]
+    );
     let _ = polya_only;
 }

@@ -6,8 +6,8 @@
 
 use lpv_control::gains::{to_dmatrix, Disc, Provenance};
 use lpv_control::synth::{
-    self, regions, ruio, synthesize_controller, synthesize_ruio, Relaxation, RuioScaling, SynthError, SynthOptions,
-    SynthOutput,
+    self, regions, ruio, synthesize_controller, synthesize_ruio, Relaxation, RuioScaling,
+    SynthError, SynthOptions, SynthOutput,
 };
 use lpv_model::design::ObserverFormulation;
 use lpv_model::{Design, LpvModel};
@@ -28,14 +28,19 @@ fn load() -> &'static (Design, LpvModel) {
 }
 
 fn provenance() -> Provenance {
-    Provenance { lpvkit_version: "test".into(), design_hash: "0".repeat(64), design_file: design_path() }
+    Provenance {
+        lpvkit_version: "test".into(),
+        design_hash: "0".repeat(64),
+        design_file: design_path(),
+    }
 }
 
 fn output() -> &'static SynthOutput {
     static CELL: OnceLock<SynthOutput> = OnceLock::new();
     CELL.get_or_init(|| {
         let (d, m) = load();
-        synth::synthesize(d, m, provenance(), &SynthOptions::default()).expect("TIAGo synthesis is feasible")
+        synth::synthesize(d, m, provenance(), &SynthOptions::default())
+            .expect("TIAGo synthesis is feasible")
     })
 }
 
@@ -44,13 +49,19 @@ fn eig(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
 }
 
 fn in_disc(m: &DMatrix<f64>, d: Disc) -> f64 {
-    eig(m).iter().map(|z| (z - Complex::new(d.sigma, 0.0)).norm() - d.rho).fold(f64::NEG_INFINITY, f64::max)
+    eig(m)
+        .iter()
+        .map(|z| (z - Complex::new(d.sigma, 0.0)).norm() - d.rho)
+        .fold(f64::NEG_INFINITY, f64::max)
 }
 
 #[test]
 fn table3_to_the_printed_digits() {
     let spec = regions::ShiftingRegionSpec {
-        settling: regions::SettlingRange { t_min: 0.5, t_max: 20.0 },
+        settling: regions::SettlingRange {
+            t_min: 0.5,
+            t_max: 20.0,
+        },
         kappa: 0.02,
         p: -1.3,
         ts: 0.01,
@@ -61,14 +72,26 @@ fn table3_to_the_printed_digits() {
     let sigma = [0.9490, 0.9610, 0.9610, 0.9732];
     for k in 0..4 {
         // printed to 4 decimals: |ours − printed| ≤ half a unit of the last digit
-        assert!((t3[k].disc.rho - rho[k]).abs() <= 0.5e-4, "rho[{k}] = {}", t3[k].disc.rho);
-        assert!((t3[k].disc.sigma - sigma[k]).abs() <= 0.5e-4, "sigma[{k}] = {}", t3[k].disc.sigma);
+        assert!(
+            (t3[k].disc.rho - rho[k]).abs() <= 0.5e-4,
+            "rho[{k}] = {}",
+            t3[k].disc.rho
+        );
+        assert!(
+            (t3[k].disc.sigma - sigma[k]).abs() <= 0.5e-4,
+            "sigma[{k}] = {}",
+            t3[k].disc.sigma
+        );
     }
     // k = 1 fast (decay 2.71 … 7.82 1/s), k = 4 slow (0.196 … 5.31 1/s)
     assert!((t3[0].alpha - 2.7098).abs() < 1e-3 && (t3[0].beta - 7.824).abs() < 1e-3);
     assert!((t3[3].alpha - 0.1956).abs() < 1e-3 && (t3[3].beta - 5.3098).abs() < 1e-3);
     let obs = regions::observer_disc(&spec, 10.0, 0.01).unwrap();
-    assert!((obs.sigma - 0.2990).abs() <= 0.5e-4, "sigma_o = {}", obs.sigma);
+    assert!(
+        (obs.sigma - 0.2990).abs() <= 0.5e-4,
+        "sigma_o = {}",
+        obs.sigma
+    );
     assert!((obs.rho - 0.2890).abs() <= 0.5e-4, "rho_o = {}", obs.rho);
     // shifting-vertex order is Table 3 reversed: vertex 0 (all ψ = 0, loaded) is the slow region
     let by_vertex = regions::shifting_regions_by_vertex(&spec).unwrap();
@@ -85,16 +108,33 @@ fn tiago_design_is_feasible_and_certified() {
     assert_eq!(g.certificates.len(), 2 + g.static_controllers.len());
     for c in &g.certificates {
         assert!(c.certified, "{} not certified", c.problem);
-        assert!(c.worst_lmi < 0.0, "{}: worst LMI {}", c.problem, c.worst_lmi);
+        assert!(
+            c.worst_lmi < 0.0,
+            "{}: worst LMI {}",
+            c.problem,
+            c.worst_lmi
+        );
     }
-    assert!(out.ruio.formulation.contains("Polya r = 5"), "{}", out.ruio.formulation);
-    assert!(out.controller.formulation.contains("Polya r = 3"), "{}", out.controller.formulation);
+    assert!(
+        out.ruio.formulation.contains("Polya r = 5"),
+        "{}",
+        out.ruio.formulation
+    );
+    assert!(
+        out.controller.formulation.contains("Polya r = 3"),
+        "{}",
+        out.controller.formulation
+    );
     assert_eq!(g.controller.regions.len(), 4);
     assert_eq!(g.controller.k.len(), 4);
     assert!(g.controller.k.iter().all(|r| r.len() == 4));
     assert!(g.observer.gamma > 0.0 && g.controller.gamma > 0.0);
     // Names of the static controllers of the design.
-    let names: Vec<&str> = g.static_controllers.iter().map(|s| s.name.as_str()).collect();
+    let names: Vec<&str> = g
+        .static_controllers
+        .iter()
+        .map(|s| s.name.as_str())
+        .collect();
     assert_eq!(names, ["fast", "slow"]);
 }
 
@@ -115,10 +155,16 @@ fn controller_poles_and_riccati_inequality_hold_independently() {
             let kk = to_dmatrix(&g.controller.k[n][k]).unwrap();
             let acl = &m.a[n] - &m.b[n] * &kk;
             let exc = in_disc(&acl, g.controller.regions[k]);
-            assert!(exc < 0.0, "vertex {n}, shifting vertex {k}: pole outside its disc by {exc}");
+            assert!(
+                exc < 0.0,
+                "vertex {n}, shifting vertex {k}: pole outside its disc by {exc}"
+            );
             let ric = acl.transpose() * &p * &acl - &p + &q_c + kk.transpose() * &r_c * &kk;
             let lmax = ric.symmetric_eigenvalues().max();
-            assert!(lmax < 0.0, "LQR inequality fails at ({n},{k}): λmax = {lmax}");
+            assert!(
+                lmax < 0.0,
+                "LQR inequality fails at ({n},{k}): λmax = {lmax}"
+            );
         }
     }
 }
@@ -129,7 +175,10 @@ fn loaded_vertex_is_slow_and_unloaded_is_fast() {
     let g = &out.gains;
     let (d, m) = load();
     let spec = regions::ShiftingRegionSpec {
-        settling: regions::SettlingRange { t_min: d.controller.settling_time[0], t_max: d.controller.settling_time[1] },
+        settling: regions::SettlingRange {
+            t_min: d.controller.settling_time[0],
+            t_max: d.controller.settling_time[1],
+        },
         kappa: d.controller.kappa,
         p: d.controller.overlap_p,
         ts: m.ts,
@@ -137,17 +186,34 @@ fn loaded_vertex_is_slow_and_unloaded_is_fast() {
     };
     let t3 = regions::shifting_regions_table3(&spec).unwrap();
     let (slow, fast) = (t3[3].disc, t3[0].disc);
-    assert_eq!(g.controller.regions[0], slow, "ψ = (0,0) must get Table 3's slow region");
-    assert_eq!(g.controller.regions[3], fast, "ψ = (1,1) must get Table 3's fast region");
+    assert_eq!(
+        g.controller.regions[0], slow,
+        "ψ = (0,0) must get Table 3's slow region"
+    );
+    assert_eq!(
+        g.controller.regions[3], fast,
+        "ψ = (1,1) must get Table 3's fast region"
+    );
     for n in 0..4 {
         let k_loaded = to_dmatrix(&g.controller.k[n][0]).unwrap();
         let k_free = to_dmatrix(&g.controller.k[n][3]).unwrap();
         let a_l = &m.a[n] - &m.b[n] * &k_loaded;
         let a_f = &m.a[n] - &m.b[n] * &k_free;
-        assert!(in_disc(&a_l, slow) < 0.0, "vertex {n}: ψ = (0,0) poles not in the slow region");
-        assert!(in_disc(&a_f, fast) < 0.0, "vertex {n}: ψ = (1,1) poles not in the fast region");
+        assert!(
+            in_disc(&a_l, slow) < 0.0,
+            "vertex {n}: ψ = (0,0) poles not in the slow region"
+        );
+        assert!(
+            in_disc(&a_f, fast) < 0.0,
+            "vertex {n}: ψ = (1,1) poles not in the fast region"
+        );
         // more compliance when loaded: the slow gains are smaller
-        assert!(k_loaded.norm() < k_free.norm(), "vertex {n}: ‖K_loaded‖ = {} ≥ ‖K_free‖ = {}", k_loaded.norm(), k_free.norm());
+        assert!(
+            k_loaded.norm() < k_free.norm(),
+            "vertex {n}: ‖K_loaded‖ = {} ≥ ‖K_free‖ = {}",
+            k_loaded.norm(),
+            k_free.norm()
+        );
     }
 }
 
@@ -169,7 +235,10 @@ fn observer_checks_hold_independently() {
         assert!(res < 1e-6, "vertex {n}: decoupling residual {res}");
         assert!(gg.norm() / m.b[n].norm() < 1e-6);
         // N_n in the observer disc, and the structure of Eq. (20)
-        assert!(in_disc(&nn, g.observer.region) < 0.0, "vertex {n}: eig(N) outside the observer disc");
+        assert!(
+            in_disc(&nn, g.observer.region) < 0.0,
+            "vertex {n}: eig(N) outside the observer disc"
+        );
         let k = &l + &nn * &e;
         let n_again = &p * &m.a[n] - &k * c;
         assert!((&n_again - &nn).norm() <= 1e-9 * nn.norm().max(1.0));
@@ -195,7 +264,12 @@ fn ruio_gamma_is_invariant_under_scaling() {
     };
     let other = synthesize_ruio(&dp.plant, &spec, &opts.settings, &opts.tol).unwrap();
     let rel = (auto.gamma - other.gamma).abs() / auto.gamma;
-    assert!(rel < 1e-4, "γ_o = {} (auto) vs {} (manual): relative difference {rel}", auto.gamma, other.gamma);
+    assert!(
+        rel < 1e-4,
+        "γ_o = {} (auto) vs {} (manual): relative difference {rel}",
+        auto.gamma,
+        other.gamma
+    );
 }
 
 #[test]
@@ -203,12 +277,21 @@ fn single_e_is_reported_infeasible_with_the_rank_condition() {
     let (d, m) = load();
     let dp = synth::design_problems(d, m, &SynthOptions::default()).unwrap();
     let (rcr, rr) = ruio::single_e_ranks(&dp.plant);
-    assert_eq!((rcr, rr), (3, 4), "paper-notes: rank(C R) = 3 < rank(R) = 4");
+    assert_eq!(
+        (rcr, rr),
+        (3, 4),
+        "paper-notes: rank(C R) = 3 < rank(R) = 4"
+    );
     let mut spec = dp.ruio.clone();
     spec.formulation = ObserverFormulation::SingleE;
     let opts = SynthOptions::default();
     match synthesize_ruio(&dp.plant, &spec, &opts.settings, &opts.tol) {
-        Err(SynthError::Infeasible { problem, formulation, status, relax }) => {
+        Err(SynthError::Infeasible {
+            problem,
+            formulation,
+            status,
+            relax,
+        }) => {
             assert_eq!(problem, "ruio");
             assert!(formulation.contains("single_e"));
             assert!(status.contains("3 < 4"), "{status}");
@@ -225,17 +308,31 @@ fn impossible_region_is_a_typed_infeasibility() {
     let mut spec = dp.controller.clone();
     // Poles of a sampled mechanical system at 0.1 ± 0.05 (decay ≥ 200 1/s with |u| bounded by the LQR) are out of reach
     // with a common Y: a disc far left of every achievable closed loop … use a disc on the negative real axis.
-    spec.regions = vec![Some(Disc { sigma: -0.6, rho: 0.05 })];
+    spec.regions = vec![Some(Disc {
+        sigma: -0.6,
+        rho: 0.05,
+    })];
     spec.name = "impossible".into();
     let opts = SynthOptions::default();
     match synthesize_controller(&dp.plant, &spec, m.ts, &opts.settings, &opts.tol) {
-        Err(SynthError::Infeasible { problem, status, relax, .. }) => {
+        Err(SynthError::Infeasible {
+            problem,
+            status,
+            relax,
+            ..
+        }) => {
             assert_eq!(problem, "impossible");
-            assert!(status.contains("infeasible") || status.contains("numerical"), "{status}");
+            assert!(
+                status.contains("infeasible") || status.contains("numerical"),
+                "{status}"
+            );
             assert!(relax.contains("polya_r"));
         }
         Err(e) => panic!("expected Infeasible, got {e}"),
-        Ok(c) => panic!("an impossible region was solved: certified = {}", c.certificate.certified),
+        Ok(c) => panic!(
+            "an impossible region was solved: certified = {}",
+            c.certificate.certified
+        ),
     }
 }
 
@@ -248,6 +345,11 @@ fn pairwise_and_polya_agree_on_feasibility_for_the_controller() {
     let std = synthesize_controller(&dp.plant, &dp.controller, m.ts, &opts.settings, &opts.tol);
     let polya = &output().controller;
     if let Ok(std) = std {
-        assert!(polya.gamma <= std.gamma * (1.0 + 1e-6), "Polya γ {} > standard γ {}", polya.gamma, std.gamma);
+        assert!(
+            polya.gamma <= std.gamma * (1.0 + 1e-6),
+            "Polya γ {} > standard γ {}",
+            polya.gamma,
+            std.gamma
+        );
     }
 }

@@ -60,8 +60,10 @@ impl Controller {
 
 /// Arguments of `lpvkit simulate`.
 #[derive(ClapArgs, Debug)]
-#[command(after_help = "Example:\n  lpvkit simulate --design designs/tiago_head.toml \
-                        --scenario scenarios/t2_variant.toml --controller complete --seed 1 --out out/run")]
+#[command(
+    after_help = "Example:\n  lpvkit simulate --design designs/tiago_head.toml \
+                        --scenario scenarios/t2_variant.toml --controller complete --seed 1 --out out/run"
+)]
 pub struct Args {
     /// The design file (TOML), e.g. designs/tiago_head.toml.
     #[arg(long)]
@@ -113,8 +115,12 @@ fn synth_error(design: &Path, e: SynthError) -> CliError {
 fn load_gains(path: &Path, design_hash: &str) -> Result<GainSet, CliError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| CliError::input(format!("cannot read gains file {}: {e}", path.display())))?;
-    let gains: GainSet = serde_json::from_str(&text)
-        .map_err(|e| CliError::input(format!("gains file {} is not a valid gains.json: {e}", path.display())))?;
+    let gains: GainSet = serde_json::from_str(&text).map_err(|e| {
+        CliError::input(format!(
+            "gains file {} is not a valid gains.json: {e}",
+            path.display()
+        ))
+    })?;
     if !gains.provenance.design_hash.is_empty() && gains.provenance.design_hash != design_hash {
         #[allow(clippy::print_stderr)]
         {
@@ -130,25 +136,36 @@ fn load_gains(path: &Path, design_hash: &str) -> Result<GainSet, CliError> {
 
 /// Runs `lpvkit simulate`.
 pub fn run(args: Args) -> Result<(), CliError> {
-    let bytes = std::fs::read(&args.design)
-        .map_err(|e| CliError::input(format!("cannot read design file {}: {e}", args.design.display())))?;
+    let bytes = std::fs::read(&args.design).map_err(|e| {
+        CliError::input(format!(
+            "cannot read design file {}: {e}",
+            args.design.display()
+        ))
+    })?;
     let design_hash = sha256_hex(&bytes);
     let design = Design::from_file(&args.design).map_err(|e| CliError::input(e.to_string()))?;
     let lpv = LpvModel::from_design(&design).map_err(|e| match e {
-        lpv_model::Error::Key { .. } | lpv_model::Error::Expr { .. } => CliError::input(e.to_string()),
+        lpv_model::Error::Key { .. } | lpv_model::Error::Expr { .. } => {
+            CliError::input(e.to_string())
+        }
         other => CliError::other(format!("{}: {other}", args.design.display())),
     })?;
-    let scenario = Scenario::from_file(&args.scenario, &sim::joint_box(&design)).map_err(|e| CliError::input(e.to_string()))?;
+    let scenario = Scenario::from_file(&args.scenario, &sim::joint_box(&design))
+        .map_err(|e| CliError::input(e.to_string()))?;
     let kind = args.controller.kind();
     let version = env!("CARGO_PKG_VERSION").to_string();
     let reference = || {
-        reference_gains(&design, &lpv, &ReferenceOptions::default())
-            .map_err(|e| CliError::other(format!("{}: reference gains: {e}", args.design.display())))
+        reference_gains(&design, &lpv, &ReferenceOptions::default()).map_err(|e| {
+            CliError::other(format!("{}: reference gains: {e}", args.design.display()))
+        })
     };
     let (gains, source) = if let Some(path) = &args.gains {
         (load_gains(path, &design_hash)?, path.display().to_string())
     } else if args.reference_gains {
-        (reference()?, "reference (closed-form Riccati, uncertified)".to_string())
+        (
+            reference()?,
+            "reference (closed-form Riccati, uncertified)".to_string(),
+        )
     } else if kind == ControllerKind::Pd {
         // The servo PD uses no gain set; the reference set only fills the slot.
         (reference()?, "none (servo PD)".to_string())
@@ -174,13 +191,25 @@ pub fn run(args: Args) -> Result<(), CliError> {
         duration: args.duration,
         ..SimOptions::default()
     };
-    let result = sim::simulate(Setup { design: &design, lpv: &lpv, gains: &gains }, &scenario, kind, &opt)
-        .map_err(|e| match e {
-            lpv_control::Error::Scenario { .. } | lpv_control::Error::GainSet { .. } | lpv_control::Error::Dimension { .. } => {
-                CliError::input(e.to_string())
-            }
-            other => CliError::other(format!("simulation of {}: {other}", args.scenario.display())),
-        })?;
+    let result = sim::simulate(
+        Setup {
+            design: &design,
+            lpv: &lpv,
+            gains: &gains,
+        },
+        &scenario,
+        kind,
+        &opt,
+    )
+    .map_err(|e| match e {
+        lpv_control::Error::Scenario { .. }
+        | lpv_control::Error::GainSet { .. }
+        | lpv_control::Error::Dimension { .. } => CliError::input(e.to_string()),
+        other => CliError::other(format!(
+            "simulation of {}: {other}",
+            args.scenario.display()
+        )),
+    })?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError::other(format!("cannot create {}: {e}", args.out.display())))?;
     let meta = RunMeta {
@@ -213,8 +242,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
             scenario.name,
             m.duration_s,
             args.seed,
-            m.rmse_deg.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>().join(" / "),
-            m.saturation_s.iter().map(|v| format!("{v:.2}")).collect::<Vec<_>>().join(" / "),
+            m.rmse_deg
+                .iter()
+                .map(|v| format!("{v:.3}"))
+                .collect::<Vec<_>>()
+                .join(" / "),
+            m.saturation_s
+                .iter()
+                .map(|v| format!("{v:.2}"))
+                .collect::<Vec<_>>()
+                .join(" / "),
             trace_path.display(),
             metrics_path.display()
         );

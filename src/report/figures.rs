@@ -166,37 +166,41 @@ pub fn fig6(
     };
     let qd = "q̇_{1} [deg/s]";
     let tf = "τ_{F,1} [N·m]";
+    let (sa, sc) = (
+        format!("(a) {standard_label}"),
+        format!("(c) {standard_label}"),
+    );
     Figure::new(1100.0, 640.0, 2, 2)
-        .title("Fig. 6 — q̇₁ and τ_F,1 and their RUIO estimates under T.2 × F.2")
+        .title("Fig. 6 — q̇_{1} and τ_{F,1} and their RUIO estimates under T.2 × F.2")
         .panel(p(
-            format!("(a) {standard_label}"),
+            sa,
             qd,
-            qd1_true,
-            qd1_standard,
+            standard.qd1,
+            standard.qd1_hat,
             Color::ORANGE,
             "deg/s",
         ))
         .panel(p(
             "(b) optimal RUIO".into(),
             qd,
-            qd1_true,
-            qd1_optimal,
+            optimal.qd1,
+            optimal.qd1_hat,
             Color::BLUE,
             "deg/s",
         ))
         .panel(p(
-            format!("(c) {standard_label}"),
+            sc,
             tf,
-            tau1_true,
-            tau1_standard,
+            standard.tau1,
+            standard.tau1_hat,
             Color::ORANGE,
             "N·m",
         ))
         .panel(p(
             "(d) optimal RUIO".into(),
             tf,
-            tau1_true,
-            tau1_optimal,
+            optimal.tau1,
+            optimal.tau1_hat,
             Color::BLUE,
             "N·m",
         ))

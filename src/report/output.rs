@@ -516,12 +516,14 @@ pub fn figures(cs: &CaseStudy) -> Vec<(&'static str, Figure)> {
             )
         };
         let (so, eo) = (cols(std), cols(opt));
-        let run = |c: &(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)| EstimateRun {
-            qd1: &c.0,
-            qd1_hat: &c.1,
-            tau1: &c.2,
-            tau1_hat: &c.3,
-        };
+        fn run(c: &(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)) -> EstimateRun<'_> {
+            EstimateRun {
+                qd1: &c.0,
+                qd1_hat: &c.1,
+                tau1: &c.2,
+                tau1_hat: &c.3,
+            }
+        }
         let fig = figures::fig6(&t, run(&so), run(&eo), "standard RUIO");
         out.push(("fig6", fig));
     }

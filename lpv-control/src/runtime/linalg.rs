@@ -22,7 +22,15 @@ pub(crate) fn blend(out: &mut [f64], mats: &[f64], weights: &[f64], len: usize) 
 
 /// `y = alpha · A x + beta · y` for `A` (`rows × cols`, row-major).
 #[inline]
-pub(crate) fn gemv(y: &mut [f64], alpha: f64, a: &[f64], rows: usize, cols: usize, x: &[f64], beta: f64) {
+pub(crate) fn gemv(
+    y: &mut [f64],
+    alpha: f64,
+    a: &[f64],
+    rows: usize,
+    cols: usize,
+    x: &[f64],
+    beta: f64,
+) {
     for i in 0..rows {
         let row = &a[i * cols..(i + 1) * cols];
         let mut s = 0.0;
@@ -35,7 +43,15 @@ pub(crate) fn gemv(y: &mut [f64], alpha: f64, a: &[f64], rows: usize, cols: usiz
 
 /// `y = alpha · Aᵀ x + beta · y` for `A` (`rows × cols`, row-major); `y` has `cols` entries.
 #[inline]
-pub(crate) fn gemv_t(y: &mut [f64], alpha: f64, a: &[f64], rows: usize, cols: usize, x: &[f64], beta: f64) {
+pub(crate) fn gemv_t(
+    y: &mut [f64],
+    alpha: f64,
+    a: &[f64],
+    rows: usize,
+    cols: usize,
+    x: &[f64],
+    beta: f64,
+) {
     for j in 0..cols {
         y[j] = if beta == 0.0 { 0.0 } else { beta * y[j] };
     }
@@ -155,33 +171,55 @@ mod tests {
         let a = DMatrix::from_fn(3, 2, |i, j| (i * 2 + j) as f64 * 0.7 - 1.1);
         let b = DMatrix::from_fn(2, 4, |i, j| (i + 3 * j) as f64 * 0.3 + 0.2);
         let flat = |m: &DMatrix<f64>| -> Vec<f64> {
-            (0..m.nrows()).flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)])).collect()
+            (0..m.nrows())
+                .flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)]))
+                .collect()
         };
         let (fa, fb) = (flat(&a), flat(&b));
         let mut c = vec![0.0; 12];
         matmul(&mut c, &fa, &fb, 3, 2, 4);
-        assert!(c.iter().zip(flat(&(&a * &b))).all(|(x, y)| (x - y).abs() < 1e-14));
+        assert!(c
+            .iter()
+            .zip(flat(&(&a * &b)))
+            .all(|(x, y)| (x - y).abs() < 1e-14));
         let bt = b.transpose();
         matmul_bt(&mut c, &fa, &flat(&bt), 3, 2, 4);
-        assert!(c.iter().zip(flat(&(&a * &b))).all(|(x, y)| (x - y).abs() < 1e-14));
+        assert!(c
+            .iter()
+            .zip(flat(&(&a * &b)))
+            .all(|(x, y)| (x - y).abs() < 1e-14));
         let x = [0.5, -2.0];
         let mut y = [1.0; 3];
         gemv(&mut y, 2.0, &fa, 3, 2, &x, 0.5);
-        let want = &a * nalgebra::DVector::from_row_slice(&x) * 2.0 + nalgebra::DVector::from_element(3, 0.5);
-        assert!(y.iter().zip(want.iter()).all(|(p, q)| (p - q).abs() < 1e-14));
+        let want = &a * nalgebra::DVector::from_row_slice(&x) * 2.0
+            + nalgebra::DVector::from_element(3, 0.5);
+        assert!(y
+            .iter()
+            .zip(want.iter())
+            .all(|(p, q)| (p - q).abs() < 1e-14));
         let mut yt = [3.0; 2];
         gemv_t(&mut yt, -1.0, &fa, 3, 2, &[1.0, 2.0, 3.0], 1.0);
         let want = a.transpose() * nalgebra::DVector::from_row_slice(&[1.0, 2.0, 3.0]) * -1.0
             + nalgebra::DVector::from_element(2, 3.0);
-        assert!(yt.iter().zip(want.iter()).all(|(p, q)| (p - q).abs() < 1e-14));
+        assert!(yt
+            .iter()
+            .zip(want.iter())
+            .all(|(p, q)| (p - q).abs() < 1e-14));
         let mut g = [0.0; 4];
         gram(&mut g, &fa, 3, 2);
         let want = a.transpose() * &a;
-        assert!(g.iter().zip(flat(&want)).all(|(p, q)| (p - q).abs() < 1e-12));
+        assert!(g
+            .iter()
+            .zip(flat(&want))
+            .all(|(p, q)| (p - q).abs() < 1e-12));
         assert!(cholesky(&mut g, 2));
         let mut rhs = [1.0, -1.0];
         cholesky_solve(&g, 2, &mut rhs);
-        let sol = want.clone().lu().solve(&nalgebra::DVector::from_row_slice(&[1.0, -1.0])).unwrap();
+        let sol = want
+            .clone()
+            .lu()
+            .solve(&nalgebra::DVector::from_row_slice(&[1.0, -1.0]))
+            .unwrap();
         assert!((rhs[0] - sol[0]).abs() < 1e-10 && (rhs[1] - sol[1]).abs() < 1e-10);
         let mut bad = [1.0, 2.0, 2.0, 1.0];
         assert!(!cholesky(&mut bad, 2));

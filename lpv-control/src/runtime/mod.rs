@@ -184,7 +184,9 @@ fn flatten(what: &str, m: &Rows, rows: usize, cols: usize, out: &mut Vec<f64>) -
     for (i, r) in m.iter().enumerate() {
         for (j, v) in r.iter().enumerate() {
             if !v.is_finite() {
-                return Err(Error::GainSet { what: format!("{what}[{i}][{j}] = {v} is not finite") });
+                return Err(Error::GainSet {
+                    what: format!("{what}[{i}][{j}] = {v} is not finite"),
+                });
             }
             out.push(*v);
         }
@@ -212,11 +214,17 @@ impl RuntimeModel {
             });
         }
         if nu != n {
-            return Err(Error::Dimension { what: "inputs of the gain set's B (one torque per joint)".into(), expected: n, got: nu });
+            return Err(Error::Dimension {
+                what: "inputs of the gain set's B (one torque per joint)".into(),
+                expected: n,
+                got: nu,
+            });
         }
         let n_phi = p.scheduling.names.len();
         if p.scheduling.min.len() != n_phi || p.scheduling.max.len() != n_phi {
-            return Err(Error::GainSet { what: "scheduling polytope bounds do not match its names".into() });
+            return Err(Error::GainSet {
+                what: "scheduling polytope bounds do not match its names".into(),
+            });
         }
         if scheduler.n_params() != n_phi {
             return Err(Error::Dimension {
@@ -229,7 +237,11 @@ impl RuntimeModel {
         let n_vert = phi_poly.n_vertices();
         let count = |what: &str, got: usize| -> Result<()> {
             if got != n_vert {
-                Err(Error::GainSet { what: format!("{what} has {got} vertex matrices, the polytope has {n_vert} vertices") })
+                Err(Error::GainSet {
+                    what: format!(
+                        "{what} has {got} vertex matrices, the polytope has {n_vert} vertices"
+                    ),
+                })
             } else {
                 Ok(())
             }
@@ -241,14 +253,30 @@ impl RuntimeModel {
         count("observer.n", o.n.len())?;
         count("observer.g", o.g.len())?;
         count("observer.l", o.l.len())?;
-        if p.torque_limits.len() != n || p.torque_limits.iter().any(|u| !(u.is_finite() && *u > 0.0)) {
-            return Err(Error::GainSet { what: format!("plant.torque_limits must be {n} positive numbers, got {:?}", p.torque_limits) });
+        if p.torque_limits.len() != n
+            || p.torque_limits.iter().any(|u| !(u.is_finite() && *u > 0.0))
+        {
+            return Err(Error::GainSet {
+                what: format!(
+                    "plant.torque_limits must be {n} positive numbers, got {:?}",
+                    p.torque_limits
+                ),
+            });
         }
         if !(p.ts.is_finite() && p.ts > 0.0) {
-            return Err(Error::GainSet { what: format!("plant.ts = {} is not a positive sampling time", p.ts) });
+            return Err(Error::GainSet {
+                what: format!("plant.ts = {} is not a positive sampling time", p.ts),
+            });
         }
-        let (mut a, mut b, mut c, mut e, mut n_obs, mut g_obs, mut l_obs) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut a, mut b, mut c, mut e, mut n_obs, mut g_obs, mut l_obs) = (
+            Vec::new(),
+            Vec::new(),
+            Vec::new(),
+            Vec::new(),
+            Vec::new(),
+            Vec::new(),
+            Vec::new(),
+        );
         for v in 0..n_vert {
             flatten(&format!("plant.a[{v}]"), &p.a[v], nx, nx, &mut a)?;
             flatten(&format!("plant.b[{v}]"), &p.b[v], nx, nu, &mut b)?;
@@ -267,7 +295,10 @@ impl RuntimeModel {
             what: "plant.c does not have full row rank (C Cᵀ is singular)".into(),
         })?;
         let pinv = cm.transpose() * inv;
-        let c_pinv: Vec<f64> = (0..nx).flat_map(|i| (0..ny).map(move |j| (i, j))).map(|(i, j)| pinv[(i, j)]).collect();
+        let c_pinv: Vec<f64> = (0..nx)
+            .flat_map(|i| (0..ny).map(move |j| (i, j)))
+            .map(|(i, j)| pinv[(i, j)])
+            .collect();
 
         let (k, s, n_shift, psi_poly) = match &law {
             ControlLaw::Shifting => {
@@ -286,23 +317,46 @@ impl RuntimeModel {
                 for v in 0..n_vert {
                     if cg.k[v].len() != n_shift || cg.s[v].len() != n_shift {
                         return Err(Error::GainSet {
-                            what: format!("controller.k[{v}] / s[{v}] need {n_shift} shifting vertices"),
+                            what: format!(
+                                "controller.k[{v}] / s[{v}] need {n_shift} shifting vertices"
+                            ),
                         });
                     }
                     for m in 0..n_shift {
-                        flatten(&format!("controller.k[{v}][{m}]"), &cg.k[v][m], nu, nx, &mut k)?;
-                        flatten(&format!("controller.s[{v}][{m}]"), &cg.s[v][m], nu, nr, &mut s)?;
+                        flatten(
+                            &format!("controller.k[{v}][{m}]"),
+                            &cg.k[v][m],
+                            nu,
+                            nx,
+                            &mut k,
+                        )?;
+                        flatten(
+                            &format!("controller.s[{v}][{m}]"),
+                            &cg.s[v][m],
+                            nu,
+                            nr,
+                            &mut s,
+                        )?;
                     }
                 }
                 (k, s, n_shift, psi_poly)
             }
             ControlLaw::Static(name) => {
-                let sc = gains.static_controllers.iter().find(|c| &c.name == name).ok_or_else(|| Error::GainSet {
-                    what: format!(
-                        "no static controller named `{name}` (available: {})",
-                        gains.static_controllers.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
-                    ),
-                })?;
+                let sc = gains
+                    .static_controllers
+                    .iter()
+                    .find(|c| &c.name == name)
+                    .ok_or_else(|| Error::GainSet {
+                        what: format!(
+                            "no static controller named `{name}` (available: {})",
+                            gains
+                                .static_controllers
+                                .iter()
+                                .map(|c| c.name.as_str())
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    })?;
                 count(&format!("static controller `{name}` k"), sc.k.len())?;
                 count(&format!("static controller `{name}` s"), sc.s.len())?;
                 let (mut k, mut s) = (Vec::new(), Vec::new());
@@ -469,7 +523,13 @@ impl RuntimeData {
 /// Computes μ(Φ(x)) into `mu`; returns whether Φ was clamped. On a scheduler
 /// error (cannot happen for a consistent model) the weights are left as they
 /// were and the step is flagged as clamped.
-fn weights_at(model: &RuntimeModel, sched: &mut Scheduler, phi: &mut [f64], mu: &mut [f64], x: &[f64]) -> bool {
+fn weights_at(
+    model: &RuntimeModel,
+    sched: &mut Scheduler,
+    phi: &mut [f64],
+    mu: &mut [f64],
+    x: &[f64],
+) -> bool {
     if sched.scheduling_state(x, phi).is_err() {
         return true;
     }
@@ -499,7 +559,13 @@ pub fn reset(model: &RuntimeModel, data: &mut RuntimeData, x0: &[f64]) {
         data.x_hat.fill(0.0);
     }
     data.x_hat_prev.copy_from_slice(&data.x_hat);
-    let clamped = weights_at(model, &mut data.scheduler, &mut data.phi, &mut data.mu, &data.x_hat);
+    let clamped = weights_at(
+        model,
+        &mut data.scheduler,
+        &mut data.phi,
+        &mut data.mu,
+        &data.x_hat,
+    );
     if clamped && data.mu.iter().sum::<f64>() == 0.0 {
         data.mu.fill(1.0 / model.n_vert as f64);
     }
@@ -543,7 +609,13 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
             *r += yi;
         }
         gemv(&mut data.x_hat, 1.0, &model.c_pinv, nx, ny, &data.v_y, 1.0);
-        if weights_at(model, &mut data.scheduler, &mut data.phi, &mut data.mu, &data.x_hat) {
+        if weights_at(
+            model,
+            &mut data.scheduler,
+            &mut data.phi,
+            &mut data.mu,
+            &data.x_hat,
+        ) {
             data.flags.insert(StepFlags::PHI_CLAMPED);
         }
         blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
@@ -556,7 +628,13 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
         data.v_x.copy_from_slice(&data.z);
         gemv(&mut data.v_x, -1.0, &data.m_xy, nx, ny, y, 1.0);
-        if weights_at(model, &mut data.scheduler, &mut data.phi, &mut data.mu, &data.v_x) {
+        if weights_at(
+            model,
+            &mut data.scheduler,
+            &mut data.phi,
+            &mut data.mu,
+            &data.v_x,
+        ) {
             data.flags.insert(StepFlags::PHI_CLAMPED);
         }
         blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
@@ -584,7 +662,15 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         blend(&mut data.m_xx, &model.a, &data.mu_prev, nx * nx);
         blend(&mut data.m_xu, &model.b, &data.mu_prev, nx * nu);
         data.v_x2.copy_from_slice(&data.x_hat);
-        gemv(&mut data.v_x2, -1.0, &data.m_xx, nx, nx, &data.x_hat_prev, 1.0);
+        gemv(
+            &mut data.v_x2,
+            -1.0,
+            &data.m_xx,
+            nx,
+            nx,
+            &data.x_hat_prev,
+            1.0,
+        );
         gemv(&mut data.v_x2, -1.0, &data.m_xu, nx, nu, &data.u_prev, 1.0);
         // τ̂ = (BᵀB)⁻¹ Bᵀ r + G(q̂(k−1))
         gram(&mut data.m_uu, &data.m_xu, nx, nu);
@@ -631,7 +717,11 @@ fn shifting_weights(model: &RuntimeModel, data: &mut RuntimeData) {
         let u2 = model.u_max[i] * model.u_max[i];
         let comp = data.tau_f_hat[i] + data.g_hat[i];
         let raw = (u2 - comp * comp) / u2;
-        let v = if raw.is_nan() { 0.0 } else { raw.clamp(0.0, 1.0) };
+        let v = if raw.is_nan() {
+            0.0
+        } else {
+            raw.clamp(0.0, 1.0)
+        };
         if v != raw {
             clamped = true;
         }
@@ -706,7 +796,12 @@ pub fn propagate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
 /// saturation + RUIO update) for measurement `y(k)` (`n_y`) and reference
 /// `q_r(k)` (`n_r`, rad). Returns the torque to apply, N·m. Allocates nothing,
 /// never panics; see the module docs for bad data.
-pub fn step<'d>(model: &RuntimeModel, data: &'d mut RuntimeData, y: &[f64], q_r: &[f64]) -> &'d [f64] {
+pub fn step<'d>(
+    model: &RuntimeModel,
+    data: &'d mut RuntimeData,
+    y: &[f64],
+    q_r: &[f64],
+) -> &'d [f64] {
     estimate(model, data, y);
     shifting_law(model, data, q_r);
     propagate(model, data, y);
@@ -716,7 +811,13 @@ pub fn step<'d>(model: &RuntimeModel, data: &'d mut RuntimeData, y: &[f64], q_r:
 /// Sets the estimate from an external estimator (the EKF variation): copies
 /// `x_hat` and `tau_f_hat`, recomputes μ(Φ(x̂)) and `ĝ = −G(q̂)`, and clears
 /// the flags (keeping a fault if `fault`). Does not allocate.
-pub fn set_estimate(model: &RuntimeModel, data: &mut RuntimeData, x_hat: &[f64], tau_f_hat: &[f64], fault: bool) {
+pub fn set_estimate(
+    model: &RuntimeModel,
+    data: &mut RuntimeData,
+    x_hat: &[f64],
+    tau_f_hat: &[f64],
+    fault: bool,
+) {
     data.flags.clear();
     if fault {
         data.flags.insert(StepFlags::FAULT);
@@ -727,7 +828,13 @@ pub fn set_estimate(model: &RuntimeModel, data: &mut RuntimeData, x_hat: &[f64],
     if tau_f_hat.len() == model.nu && all_finite(tau_f_hat) {
         data.tau_f_hat.copy_from_slice(tau_f_hat);
     }
-    if weights_at(model, &mut data.scheduler, &mut data.phi, &mut data.mu, &data.x_hat) {
+    if weights_at(
+        model,
+        &mut data.scheduler,
+        &mut data.phi,
+        &mut data.mu,
+        &data.x_hat,
+    ) {
         data.flags.insert(StepFlags::PHI_CLAMPED);
     }
     gravity_at(model, &mut data.scheduler, &data.x_hat, &mut data.grav);

@@ -36,8 +36,8 @@
 
 use crate::error::{Error, Result};
 use crate::gains::{
-    from_dmatrix, Certificate, ControllerGains, Disc, GainSet, ObserverGains, PlantSpec, PolytopeSpec, Provenance,
-    StaticControllerGains,
+    from_dmatrix, Certificate, ControllerGains, Disc, GainSet, ObserverGains, PlantSpec,
+    PolytopeSpec, Provenance, StaticControllerGains,
 };
 use lpv_model::{Design, LpvModel, Polytope};
 use nalgebra::DMatrix;
@@ -56,7 +56,11 @@ pub struct ReferenceOptions {
 
 impl Default for ReferenceOptions {
     fn default() -> Self {
-        ReferenceOptions { tol: 1e-13, max_iter: 200_000, decoupling: 0.5 }
+        ReferenceOptions {
+            tol: 1e-13,
+            max_iter: 200_000,
+            decoupling: 0.5,
+        }
     }
 }
 
@@ -66,7 +70,13 @@ fn max_abs(m: &DMatrix<f64>) -> f64 {
 
 /// Discrete LQR gain `K` (`u = −K x`) of `(A, B)` with weights `Q`, `R`, by
 /// iterating the Riccati difference equation from `P = Q` to convergence.
-pub fn dlqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, opt: &ReferenceOptions) -> Result<DMatrix<f64>> {
+pub fn dlqr(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    opt: &ReferenceOptions,
+) -> Result<DMatrix<f64>> {
     let mut p = q.clone();
     for _ in 0..opt.max_iter {
         let btp = b.transpose() * &p;
@@ -74,7 +84,10 @@ pub fn dlqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f6
         let k = s
             .clone()
             .cholesky()
-            .ok_or_else(|| Error::Numerical { what: "LQR Riccati iteration".into(), message: "R + BᵀPB is not positive definite".into() })?
+            .ok_or_else(|| Error::Numerical {
+                what: "LQR Riccati iteration".into(),
+                message: "R + BᵀPB is not positive definite".into(),
+            })?
             .solve(&(&btp * a));
         let p_new = q + a.transpose() * &p * a - a.transpose() * &p * b * &k;
         let p_new = (&p_new + p_new.transpose()) * 0.5;
@@ -86,10 +99,16 @@ pub fn dlqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f6
         if diff <= opt.tol * max_abs(&p).max(1e-300) {
             let btp = b.transpose() * &p;
             let k = (r + &btp * b).cholesky().map(|c| c.solve(&(&btp * a)));
-            return k.ok_or_else(|| Error::Numerical { what: "LQR gain".into(), message: "singular R + BᵀPB".into() });
+            return k.ok_or_else(|| Error::Numerical {
+                what: "LQR gain".into(),
+                message: "singular R + BᵀPB".into(),
+            });
         }
     }
-    Err(Error::Numerical { what: "LQR Riccati iteration".into(), message: format!("no convergence in {} iterations", opt.max_iter) })
+    Err(Error::Numerical {
+        what: "LQR Riccati iteration".into(),
+        message: format!("no convergence in {} iterations", opt.max_iter),
+    })
 }
 
 /// LQR gain with a prescribed degree of stability: the LQR gain of
@@ -107,28 +126,43 @@ pub fn dlqr_degree(
 
 /// Steady-state Kalman (predictor) gain `K = A P Cᵀ (C P Cᵀ + R)⁻¹` of the
 /// pair `(A, C)` with process noise `Q` and measurement noise `R`.
-pub fn kalman_gain(a: &DMatrix<f64>, c: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, opt: &ReferenceOptions) -> Result<DMatrix<f64>> {
+pub fn kalman_gain(
+    a: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    opt: &ReferenceOptions,
+) -> Result<DMatrix<f64>> {
     // Dual LQR: K = L(Aᵀ, Cᵀ)ᵀ.
     let l = dlqr(&a.transpose(), &c.transpose(), q, r, opt)?;
     Ok(l.transpose())
 }
 
 /// Feedforward scaling of Eq. (23): `S = [C_r (I + B K − A)⁻¹ B]⁻¹`.
-pub fn feedforward(a: &DMatrix<f64>, b: &DMatrix<f64>, k: &DMatrix<f64>, c_r: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+pub fn feedforward(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    c_r: &DMatrix<f64>,
+) -> Result<DMatrix<f64>> {
     let n = a.nrows();
     let m = DMatrix::<f64>::identity(n, n) + b * k - a;
     let inv = m.try_inverse().ok_or_else(|| Error::Numerical {
         what: "feedforward scaling (Eq. 23)".into(),
         message: "I + BK − A is singular".into(),
     })?;
-    (c_r * inv * b).try_inverse().ok_or_else(|| Error::Numerical {
-        what: "feedforward scaling (Eq. 23)".into(),
-        message: "C_r (I + BK − A)⁻¹ B is singular".into(),
-    })
+    (c_r * inv * b)
+        .try_inverse()
+        .ok_or_else(|| Error::Numerical {
+            what: "feedforward scaling (Eq. 23)".into(),
+            message: "C_r (I + BK − A)⁻¹ B is singular".into(),
+        })
 }
 
 fn spectral_radius(m: &DMatrix<f64>) -> f64 {
-    m.complex_eigenvalues().iter().fold(0.0f64, |a, z| a.max(z.norm()))
+    m.complex_eigenvalues()
+        .iter()
+        .fold(0.0f64, |a, z| a.max(z.norm()))
 }
 
 /// The reference gain set for `lpv` with the weights of `design`
@@ -138,9 +172,15 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
     let nx = 2 * n;
     let diag = |v: &[f64], what: &str, len: usize| -> Result<DMatrix<f64>> {
         if v.len() != len {
-            return Err(Error::Dimension { what: what.into(), expected: len, got: v.len() });
+            return Err(Error::Dimension {
+                what: what.into(),
+                expected: len,
+                got: v.len(),
+            });
         }
-        Ok(DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(v)))
+        Ok(DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(
+            v,
+        )))
     };
     let qc = diag(&design.controller.q_c(), "Q_c diagonal", nx)?;
     let rc = diag(&design.controller.r_c(), "R_c diagonal", n)?;
@@ -179,20 +219,32 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
     let specs: Vec<(String, f64)> = if ctl.statics.is_empty() {
         vec![("fast".into(), 1.0), ("slow".into(), ctl.settling_time[1])]
     } else {
-        ctl.statics.iter().map(|(k, v)| (k.clone(), v.settling_time[1])).collect()
+        ctl.statics
+            .iter()
+            .map(|(k, v)| (k.clone(), v.settling_time[1]))
+            .collect()
     };
     for (name, t_max) in specs {
         let r = (-rate(t_max) * ts).exp();
         let (mut ks, mut ss) = (Vec::new(), Vec::new());
         for v in 0..nv {
             let k = dlqr_degree(&lpv.a[v], &lpv.b[v], &qc, &rc, r, opt)?;
-            ss.push(from_dmatrix(&feedforward(&lpv.a[v], &lpv.b[v], &k, &lpv.c_r)?));
+            ss.push(from_dmatrix(&feedforward(
+                &lpv.a[v], &lpv.b[v], &k, &lpv.c_r,
+            )?));
             ks.push(from_dmatrix(&k));
         }
-        statics.push(StaticControllerGains { name, k: ks, s: ss, region: Disc { sigma: 0.0, rho: r }, gamma: 0.0 });
+        statics.push(StaticControllerGains {
+            name,
+            k: ks,
+            s: ss,
+            region: Disc { sigma: 0.0, rho: r },
+            gamma: 0.0,
+        });
     }
     // Observer.
-    let (mut e_all, mut n_all, mut g_all, mut l_all) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut e_all, mut n_all, mut g_all, mut l_all) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let eye = DMatrix::<f64>::identity(nx, nx);
     let mut obs_rad = 0.0f64;
     for v in 0..nv {
@@ -251,7 +303,10 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
             g: g_all,
             l: l_all,
             gamma: 0.0,
-            region: Disc { sigma: 0.0, rho: obs_rad },
+            region: Disc {
+                sigma: 0.0,
+                rho: obs_rad,
+            },
         },
         controller: ControllerGains {
             shifting: PolytopeSpec {
@@ -261,7 +316,13 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
             },
             k: k_all,
             s: s_all,
-            regions: regions.iter().map(|&a| Disc { sigma: 0.0, rho: (-a * ts).exp() }).collect(),
+            regions: regions
+                .iter()
+                .map(|&a| Disc {
+                    sigma: 0.0,
+                    rho: (-a * ts).exp(),
+                })
+                .collect(),
             gamma: 0.0,
         },
         static_controllers: statics,

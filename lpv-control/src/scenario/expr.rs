@@ -157,7 +157,10 @@ pub struct TimeExpr {
 impl TimeExpr {
     /// Parses and compiles `source`; `constant` resolves every name other than
     /// `t` to a number, or says why it is unknown. Errors are one sentence.
-    pub fn compile(source: &str, constant: &dyn Fn(&str) -> Option<f64>) -> Result<TimeExpr, String> {
+    pub fn compile(
+        source: &str,
+        constant: &dyn Fn(&str) -> Option<f64>,
+    ) -> Result<TimeExpr, String> {
         if source.trim().is_empty() {
             return Err("the expression is empty".into());
         }
@@ -166,16 +169,24 @@ impl TimeExpr {
         let mut code = Vec::new();
         lower(&tree, constant, &mut code)?;
         let code = fold(code);
-        let e = TimeExpr { source: source.to_string(), code };
+        let e = TimeExpr {
+            source: source.to_string(),
+            code,
+        };
         if e.depth() > MAX_STACK {
-            return Err(format!("`{source}` is nested too deeply (more than {MAX_STACK} stack slots)"));
+            return Err(format!(
+                "`{source}` is nested too deeply (more than {MAX_STACK} stack slots)"
+            ));
         }
         Ok(e)
     }
 
     /// A constant expression.
     pub fn constant(value: f64) -> TimeExpr {
-        TimeExpr { source: format!("{value:e}"), code: vec![Instr::Const(value)] }
+        TimeExpr {
+            source: format!("{value:e}"),
+            code: vec![Instr::Const(value)],
+        }
     }
 
     /// The expression as written.
@@ -236,7 +247,11 @@ impl TimeExpr {
                         return f64::NAN;
                     }
                     sp -= 2;
-                    st[sp - 1] = if st[sp - 1] != 0.0 { st[sp] } else { st[sp + 1] };
+                    st[sp - 1] = if st[sp - 1] != 0.0 {
+                        st[sp]
+                    } else {
+                        st[sp + 1]
+                    };
                 }
                 Instr::Clamp => {
                     if sp < 3 {
@@ -277,7 +292,9 @@ fn fold(code: Vec<Instr>) -> Vec<Instr> {
             }
             Instr::Select | Instr::Clamp => {
                 if n >= 3 {
-                    if let (Instr::Const(a), Instr::Const(b), Instr::Const(c)) = (out[n - 3], out[n - 2], out[n - 1]) {
+                    if let (Instr::Const(a), Instr::Const(b), Instr::Const(c)) =
+                        (out[n - 3], out[n - 2], out[n - 1])
+                    {
                         out.truncate(n - 3);
                         let v = if ins == Instr::Select {
                             if a != 0.0 {
@@ -343,7 +360,11 @@ fn lower(
                 return Err(format!("operator `{}` needs one operand", node.operator()));
             }
             lower(&ch[0], constant, code)?;
-            code.push(Instr::Call1(if matches!(node.operator(), Operator::Neg) { F1::Neg } else { F1::Not }));
+            code.push(Instr::Call1(if matches!(node.operator(), Operator::Neg) {
+                F1::Neg
+            } else {
+                F1::Not
+            }));
             Ok(())
         }
         Operator::Const { value } => {
@@ -372,7 +393,9 @@ fn lower(
             }
         }
         Operator::FunctionIdentifier { identifier } => call(identifier, ch, constant, code),
-        other => Err(format!("operator `{other}` is not supported in a scenario expression")),
+        other => Err(format!(
+            "operator `{other}` is not supported in a scenario expression"
+        )),
     }
 }
 
@@ -422,7 +445,10 @@ fn call(
         if args.len() == n {
             Ok(())
         } else {
-            Err(format!("function `{name}` takes {n} argument(s), got {}", args.len()))
+            Err(format!(
+                "function `{name}` takes {n} argument(s), got {}",
+                args.len()
+            ))
         }
     };
     if let Some(f) = f1 {
@@ -486,7 +512,9 @@ mod tests {
         let cases: &[(&str, fn(f64) -> f64)] = &[
             ("a*t + 1", |t| 2.0 * t + 1.0),
             ("sin(0.04*t)", |t| (0.04 * t).sin()),
-            ("math::sin(0.08*t - 26e-4*t^2)", |t| (0.08 * t - 26e-4 * t * t).sin()),
+            ("math::sin(0.08*t - 26e-4*t^2)", |t| {
+                (0.08 * t - 26e-4 * t * t).sin()
+            }),
             ("if(t < 5, 1, -1)", |t| if t < 5.0 { 1.0 } else { -1.0 }),
             ("clamp(t - 25, 0, 1)", |t| (t - 25.0).clamp(0.0, 1.0)),
             ("max(0.15*(t-20), 0)", |t| (0.15 * (t - 20.0)).max(0.0)),
@@ -506,7 +534,10 @@ mod tests {
             let e = TimeExpr::compile(src, &names).unwrap_or_else(|e| panic!("{src}: {e}"));
             for &t in &[0.0, 0.3, 4.99, 5.0, 12.7, 20.0, 25.5, 33.0, 61.0] {
                 let (got, want) = (e.eval(t), f(t));
-                assert!((got - want).abs() <= 1e-12 * want.abs().max(1.0), "{src} at {t}: {got} vs {want}");
+                assert!(
+                    (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+                    "{src} at {t}: {got} vs {want}"
+                );
             }
         }
     }
@@ -515,8 +546,12 @@ mod tests {
     fn folds_and_rejects() {
         let e = TimeExpr::compile("2*a + pi", &names).unwrap();
         assert_eq!(e.code.len(), 1);
-        assert!(TimeExpr::compile("x + 1", &names).unwrap_err().contains("`x`"));
-        assert!(TimeExpr::compile("foo(t)", &names).unwrap_err().contains("foo"));
+        assert!(TimeExpr::compile("x + 1", &names)
+            .unwrap_err()
+            .contains("`x`"));
+        assert!(TimeExpr::compile("foo(t)", &names)
+            .unwrap_err()
+            .contains("foo"));
         assert!(TimeExpr::compile("sin(t, t)", &names).is_err());
         assert!(TimeExpr::compile("t = 3", &names).is_err());
         assert!(TimeExpr::compile("", &names).is_err());

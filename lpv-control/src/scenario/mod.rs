@@ -163,13 +163,20 @@ impl Scenario {
     pub fn from_file(path: impl AsRef<std::path::Path>, limits: &JointBox) -> Result<Scenario> {
         let path = path.as_ref();
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: name.clone(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: name.clone(),
+            source,
+        })?;
         Self::from_toml_str(&text, &name, limits)
     }
 
     /// Parses and compiles a scenario from TOML text; `source` names it in errors.
     pub fn from_toml_str(text: &str, source: &str, limits: &JointBox) -> Result<Scenario> {
-        let err = |key: &str, message: String| Error::Scenario { file: source.to_string(), key: key.to_string(), message };
+        let err = |key: &str, message: String| Error::Scenario {
+            file: source.to_string(),
+            key: key.to_string(),
+            message,
+        };
         let raw: RawScenario = toml::from_str(text).map_err(|e| {
             let msg = e.message().to_string();
             let span = e.span().map(|s| {
@@ -180,20 +187,36 @@ impl Scenario {
         })?;
         let n = limits.lower.len();
         if limits.upper.len() != n {
-            return Err(Error::Dimension { what: "joint limit box".into(), expected: n, got: limits.upper.len() });
+            return Err(Error::Dimension {
+                what: "joint limit box".into(),
+                expected: n,
+                got: limits.upper.len(),
+            });
         }
         if !(raw.duration.is_finite() && raw.duration > 0.0) {
-            return Err(err("duration", format!("must be a positive number of seconds, got {}", raw.duration)));
+            return Err(err(
+                "duration",
+                format!("must be a positive number of seconds, got {}", raw.duration),
+            ));
         }
         let reserved = |k: &str| -> bool {
-            k == "t" || k == "pi" || k == "deg" || (k.starts_with('q') && (k.ends_with("_min") || k.ends_with("_max")))
+            k == "t"
+                || k == "pi"
+                || k == "deg"
+                || (k.starts_with('q') && (k.ends_with("_min") || k.ends_with("_max")))
         };
         for (k, v) in &raw.params {
             if reserved(k) {
-                return Err(err(&format!("params.{k}"), "this name is reserved (t, pi, deg, qN_min, qN_max)".into()));
+                return Err(err(
+                    &format!("params.{k}"),
+                    "this name is reserved (t, pi, deg, qN_min, qN_max)".into(),
+                ));
             }
             if !v.is_finite() {
-                return Err(err(&format!("params.{k}"), format!("must be a finite number, got {v}")));
+                return Err(err(
+                    &format!("params.{k}"),
+                    format!("must be a finite number, got {v}"),
+                ));
             }
         }
         let params = raw.params.clone();
@@ -223,12 +246,18 @@ impl Scenario {
         if raw.reference.q.len() != n {
             return Err(err(
                 "reference.q",
-                format!("needs one expression per joint ({n}), got {}", raw.reference.q.len()),
+                format!(
+                    "needs one expression per joint ({n}), got {}",
+                    raw.reference.q.len()
+                ),
             ));
         }
         let mut reference = Vec::with_capacity(n);
         for (i, s) in raw.reference.q.iter().enumerate() {
-            reference.push(TimeExpr::compile(s, &constant).map_err(|m| err(&format!("reference.q[{i}]"), m))?);
+            reference.push(
+                TimeExpr::compile(s, &constant)
+                    .map_err(|m| err(&format!("reference.q[{i}]"), m))?,
+            );
         }
         let force = match raw.force {
             None => None,
@@ -242,39 +271,65 @@ impl Scenario {
                             p[k] = match v {
                                 toml::Value::Float(x) => *x,
                                 toml::Value::Integer(i) => *i as f64,
-                                _ => return Err(err("force.point", "entries must be numbers (m)".into())),
+                                _ => {
+                                    return Err(err(
+                                        "force.point",
+                                        "entries must be numbers (m)".into(),
+                                    ))
+                                }
                             };
                         }
                         ForcePoint::Point(p)
                     }
                     Some(other) => {
-                        return Err(err("force.point", format!("must be \"com\" or [x, y, z] in m, got {other}")))
+                        return Err(err(
+                            "force.point",
+                            format!("must be \"com\" or [x, y, z] in m, got {other}"),
+                        ))
                     }
                 };
-                let magnitude =
-                    TimeExpr::compile(&f.magnitude, &constant).map_err(|m| err("force.magnitude", m))?;
+                let magnitude = TimeExpr::compile(&f.magnitude, &constant)
+                    .map_err(|m| err("force.magnitude", m))?;
                 let angle_deg = match &f.angle_deg {
                     None => TimeExpr::constant(0.0),
-                    Some(s) => TimeExpr::compile(s, &constant).map_err(|m| err("force.angle_deg", m))?,
+                    Some(s) => {
+                        TimeExpr::compile(s, &constant).map_err(|m| err("force.angle_deg", m))?
+                    }
                 };
                 let plane_axis = f.plane_axis.unwrap_or([1.0, 0.0, 0.0]);
-                if plane_axis.iter().any(|x| !x.is_finite()) || plane_axis.iter().all(|x| *x == 0.0) {
-                    return Err(err("force.plane_axis", format!("must be a finite non-zero vector, got {plane_axis:?}")));
+                if plane_axis.iter().any(|x| !x.is_finite()) || plane_axis.iter().all(|x| *x == 0.0)
+                {
+                    return Err(err(
+                        "force.plane_axis",
+                        format!("must be a finite non-zero vector, got {plane_axis:?}"),
+                    ));
                 }
-                Some(ForceSpec { link: f.link, point, magnitude, angle_deg, plane_axis })
+                Some(ForceSpec {
+                    link: f.link,
+                    point,
+                    magnitude,
+                    angle_deg,
+                    plane_axis,
+                })
             }
         };
         let (mut initial_q, mut initial_qd) = (vec![0.0; n], vec![0.0; n]);
         if let Some(init) = raw.initial {
             if let Some(q) = init.q {
                 if q.len() != n || q.iter().any(|x| !x.is_finite()) {
-                    return Err(err("initial.q", format!("needs {n} finite numbers (rad), got {q:?}")));
+                    return Err(err(
+                        "initial.q",
+                        format!("needs {n} finite numbers (rad), got {q:?}"),
+                    ));
                 }
                 initial_q = q;
             }
             if let Some(qd) = init.qd {
                 if qd.len() != n || qd.iter().any(|x| !x.is_finite()) {
-                    return Err(err("initial.qd", format!("needs {n} finite numbers (rad/s), got {qd:?}")));
+                    return Err(err(
+                        "initial.qd",
+                        format!("needs {n} finite numbers (rad/s), got {qd:?}"),
+                    ));
                 }
                 initial_qd = qd;
             }
@@ -283,13 +338,19 @@ impl Scenario {
         if let Some(nz) = raw.noise {
             if let Some(s) = nz.sigma_position {
                 if !(s.is_finite() && s >= 0.0) {
-                    return Err(err("noise.sigma_position", format!("must be ≥ 0 (rad), got {s}")));
+                    return Err(err(
+                        "noise.sigma_position",
+                        format!("must be ≥ 0 (rad), got {s}"),
+                    ));
                 }
                 sigma_position = Some(s);
             }
             if let Some(s) = nz.sigma_velocity {
                 if !(s.is_finite() && s >= 0.0) {
-                    return Err(err("noise.sigma_velocity", format!("must be ≥ 0 (rad/s), got {s}")));
+                    return Err(err(
+                        "noise.sigma_velocity",
+                        format!("must be ≥ 0 (rad/s), got {s}"),
+                    ));
                 }
                 sigma_velocity = Some(s);
             }
@@ -323,7 +384,9 @@ impl Scenario {
     /// The force vector in the base frame at time `t` (N), for gravity
     /// direction `down` (unit, base frame). Zero if the scenario has no force.
     pub fn force_vector(&self, t: f64, down: [f64; 3]) -> [f64; 3] {
-        let Some(f) = &self.force else { return [0.0; 3] };
+        let Some(f) = &self.force else {
+            return [0.0; 3];
+        };
         let mag = f.magnitude.eval(t);
         if mag == 0.0 {
             return [0.0; 3];
@@ -331,7 +394,11 @@ impl Scenario {
         let phi = f.angle_deg.eval(t).to_radians();
         let h = horizontal(f.plane_axis, down);
         let (s, c) = phi.sin_cos();
-        [mag * (c * down[0] + s * h[0]), mag * (c * down[1] + s * h[1]), mag * (c * down[2] + s * h[2])]
+        [
+            mag * (c * down[0] + s * h[0]),
+            mag * (c * down[1] + s * h[1]),
+            mag * (c * down[2] + s * h[2]),
+        ]
     }
 }
 
@@ -358,7 +425,10 @@ mod tests {
     use super::*;
 
     fn tiago_box() -> JointBox {
-        JointBox { lower: vec![-75f64.to_radians(), -60f64.to_radians()], upper: vec![75f64.to_radians(), 45f64.to_radians()] }
+        JointBox {
+            lower: vec![-75f64.to_radians(), -60f64.to_radians()],
+            upper: vec![75f64.to_radians(), 45f64.to_radians()],
+        }
     }
 
     #[test]
@@ -394,15 +464,29 @@ mod tests {
     #[test]
     fn errors_name_the_key() {
         let bad = |text: &str, key: &str| {
-            let e = Scenario::from_toml_str(text, "<t>", &tiago_box()).unwrap_err().to_string();
+            let e = Scenario::from_toml_str(text, "<t>", &tiago_box())
+                .unwrap_err()
+                .to_string();
             assert!(e.contains(key), "{e} does not name {key}");
         };
         bad("duration = 1\n[reference]\nq = [\"t\"]", "reference.q");
-        bad("duration = 1\n[reference]\nq = [\"t\", \"zz\"]", "reference.q[1]");
+        bad(
+            "duration = 1\n[reference]\nq = [\"t\", \"zz\"]",
+            "reference.q[1]",
+        );
         bad("duration = -1\n[reference]\nq = [\"t\", \"t\"]", "duration");
-        bad("duration = 1\nfoo = 2\n[reference]\nq = [\"t\", \"t\"]", "foo");
-        bad("duration = 1\n[reference]\nq = [\"t\", \"t\"]\n[force]\nmagnitude = \"1\"\npoint = 3", "force.point");
-        bad("duration = 1\n[params]\nt = 1\n[reference]\nq = [\"t\", \"t\"]", "params.t");
+        bad(
+            "duration = 1\nfoo = 2\n[reference]\nq = [\"t\", \"t\"]",
+            "foo",
+        );
+        bad(
+            "duration = 1\n[reference]\nq = [\"t\", \"t\"]\n[force]\nmagnitude = \"1\"\npoint = 3",
+            "force.point",
+        );
+        bad(
+            "duration = 1\n[params]\nt = 1\n[reference]\nq = [\"t\", \"t\"]",
+            "params.t",
+        );
     }
 
     /// Every shipped scenario file parses against the TIAGo box.

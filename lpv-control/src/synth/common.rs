@@ -3,7 +3,7 @@
 
 use super::error::SynthError;
 use crate::gains::{Certificate, Margin};
-use lmi_core::{Problem, SolveResult, Solution, SolverSettings, VerifyReport, VerifyTolerances};
+use lmi_core::{Problem, Solution, SolveResult, SolverSettings, VerifyReport, VerifyTolerances};
 use nalgebra::DMatrix;
 use std::time::Instant;
 
@@ -54,8 +54,15 @@ impl PlantData {
                     self.b[n].shape()
                 )));
             }
-            if !self.a[n].iter().chain(self.b[n].iter()).all(|v| v.is_finite()) {
-                return Err(SynthError::Input(format!("vertex {}: A or B has a non-finite entry", n + 1)));
+            if !self.a[n]
+                .iter()
+                .chain(self.b[n].iter())
+                .all(|v| v.is_finite())
+            {
+                return Err(SynthError::Input(format!(
+                    "vertex {}: A or B has a non-finite entry",
+                    n + 1
+                )));
             }
         }
         if self.c.ncols() != nx || self.c_r.ncols() != nx {
@@ -118,22 +125,42 @@ pub struct Measurement {
 impl Measurement {
     /// A scalar measurement.
     pub fn new(label: &str, value: f64, note: &str) -> Measurement {
-        Measurement { label: label.into(), values: vec![value], note: note.into() }
+        Measurement {
+            label: label.into(),
+            values: vec![value],
+            note: note.into(),
+        }
     }
     /// A vector measurement.
     pub fn vector(label: &str, values: &[f64], note: &str) -> Measurement {
-        Measurement { label: label.into(), values: values.to_vec(), note: note.into() }
+        Measurement {
+            label: label.into(),
+            values: values.to_vec(),
+            note: note.into(),
+        }
     }
     /// As certificate entries (`measured: …`, always `ok`: informational).
     pub fn to_margins(&self) -> Vec<Margin> {
-        let note = if self.note.is_empty() { String::new() } else { format!(" [{}]", self.note) };
+        let note = if self.note.is_empty() {
+            String::new()
+        } else {
+            format!(" [{}]", self.note)
+        };
         if self.values.len() == 1 {
-            vec![Margin { label: format!("measured: {}{note}", self.label), value: self.values[0], ok: true }]
+            vec![Margin {
+                label: format!("measured: {}{note}", self.label),
+                value: self.values[0],
+                ok: true,
+            }]
         } else {
             self.values
                 .iter()
                 .enumerate()
-                .map(|(i, &v)| Margin { label: format!("measured: {} #{}{note}", self.label, i + 1), value: v, ok: true })
+                .map(|(i, &v)| Margin {
+                    label: format!("measured: {} #{}{note}", self.label, i + 1),
+                    value: v,
+                    ok: true,
+                })
                 .collect()
         }
     }
@@ -167,7 +194,10 @@ pub struct SolveInfo {
 }
 
 pub(crate) fn lmi_err(problem: &str, source: lmi_core::Error) -> SynthError {
-    SynthError::Lmi { problem: problem.into(), source }
+    SynthError::Lmi {
+        problem: problem.into(),
+        source,
+    }
 }
 
 /// Solves and verifies; an infeasible or failed solve is a typed error.
@@ -213,7 +243,12 @@ pub(crate) fn solve_problem(
 /// A certificate from lmi-core's verification: per constraint `λmax` of a
 /// `≺ 0` LMI, `−λmin` of a `≻ 0` LMI (so negative = satisfied for both), or
 /// the max-abs residual of an equality.
-pub(crate) fn cert_from_report(problem: &str, formulation: &str, report: &VerifyReport, info: Option<&SolveInfo>) -> Certificate {
+pub(crate) fn cert_from_report(
+    problem: &str,
+    formulation: &str,
+    report: &VerifyReport,
+    info: Option<&SolveInfo>,
+) -> Certificate {
     let mut margins = Vec::with_capacity(report.checks.len());
     let mut worst_lmi = f64::NEG_INFINITY;
     let mut worst_eq = 0.0f64;
@@ -228,7 +263,11 @@ pub(crate) fn cert_from_report(problem: &str, formulation: &str, report: &Verify
                 -c.margin
             }
         };
-        margins.push(Margin { label: c.label.clone(), value, ok: c.passed });
+        margins.push(Margin {
+            label: c.label.clone(),
+            value,
+            ok: c.passed,
+        });
     }
     let mut pole_checks = vec![Margin {
         label: format!("measured: formulation {formulation}"),
@@ -240,7 +279,11 @@ pub(crate) fn cert_from_report(problem: &str, formulation: &str, report: &Verify
             label: format!(
                 "measured: solver {}{} after {} iterations (value: Clarabel time, s)",
                 i.status,
-                if i.reduced_accuracy { " (reduced accuracy)" } else { "" },
+                if i.reduced_accuracy {
+                    " (reduced accuracy)"
+                } else {
+                    ""
+                },
                 i.iterations
             ),
             value: i.clarabel_time,
@@ -249,7 +292,11 @@ pub(crate) fn cert_from_report(problem: &str, formulation: &str, report: &Verify
     }
     Certificate {
         problem: problem.into(),
-        worst_lmi: if worst_lmi.is_finite() { worst_lmi } else { 0.0 },
+        worst_lmi: if worst_lmi.is_finite() {
+            worst_lmi
+        } else {
+            0.0
+        },
         worst_equality: worst_eq,
         certified: report.passed(),
         margins,
@@ -270,5 +317,9 @@ pub(crate) fn require_certified(c: &Certificate, formulation: &str) -> Result<()
         .find(|m| !m.ok)
         .map(|m| format!("`{}` has value {:.3e}", m.label, m.value))
         .unwrap_or_else(|| "a check failed".into());
-    Err(SynthError::NotCertified { problem: c.problem.clone(), formulation: formulation.into(), detail })
+    Err(SynthError::NotCertified {
+        problem: c.problem.clone(),
+        formulation: formulation.into(),
+        detail,
+    })
 }

@@ -33,11 +33,16 @@
 //! smallest `P` in the PSD order), so with one vertex, one region and no pole
 //! constraint it reproduces the discrete LQR gain.
 
-use super::common::{cert_from_report, lmi_err, solve_problem, Measurement, Performance, PlantData, Relaxation, SolveInfo};
+use super::common::{
+    cert_from_report, lmi_err, solve_problem, Measurement, Performance, PlantData, Relaxation,
+    SolveInfo,
+};
 use super::error::SynthError;
 use super::linalg;
 use crate::gains::{Certificate, Disc, Margin};
-use lmi_core::{eye, sym_block, Category, Expr, Problem, Region, SolverSettings, VerifyTolerances, STAR};
+use lmi_core::{
+    eye, sym_block, Category, Expr, Problem, Region, SolverSettings, VerifyTolerances, STAR,
+};
 use nalgebra::DMatrix;
 
 /// The bound on the cost matrix `P = Y⁻¹` that is minimised.
@@ -121,7 +126,11 @@ pub fn formulation_label(spec: &ControllerSpec) -> String {
         CostBound::LambdaMax => "",
         CostBound::Trace => ", trace bound",
     };
-    format!("{}, {perf}, {} gain set(s), {nreg} region(s){bound}", spec.relaxation.label(), spec.regions.len())
+    format!(
+        "{}, {perf}, {} gain set(s), {nreg} region(s){bound}",
+        spec.relaxation.label(),
+        spec.regions.len()
+    )
 }
 
 fn check_spec(plant: &PlantData, spec: &ControllerSpec) -> Result<(), SynthError> {
@@ -135,18 +144,31 @@ fn check_spec(plant: &PlantData, spec: &ControllerSpec) -> Result<(), SynthError
         )));
     }
     if linalg::sym_min_eig(&spec.r_c) <= 0.0 || !spec.r_c.iter().all(|v| v.is_finite()) {
-        return Err(SynthError::Input(format!("{name}: R_c must be symmetric positive definite")));
+        return Err(SynthError::Input(format!(
+            "{name}: R_c must be symmetric positive definite"
+        )));
     }
-    if linalg::sym_min_eig(&spec.q_c) < -1e-12 * linalg::max_abs(&spec.q_c) || !spec.q_c.iter().all(|v| v.is_finite()) {
-        return Err(SynthError::Input(format!("{name}: Q_c must be symmetric positive semidefinite")));
+    if linalg::sym_min_eig(&spec.q_c) < -1e-12 * linalg::max_abs(&spec.q_c)
+        || !spec.q_c.iter().all(|v| v.is_finite())
+    {
+        return Err(SynthError::Input(format!(
+            "{name}: Q_c must be symmetric positive semidefinite"
+        )));
     }
     if spec.regions.is_empty() {
-        return Err(SynthError::Input(format!("{name}: at least one gain set (region) is needed")));
+        return Err(SynthError::Input(format!(
+            "{name}: at least one gain set (region) is needed"
+        )));
     }
     for (k, d) in spec.regions.iter().enumerate() {
         if let Some(d) = d {
             if !(d.rho > 0.0 && d.sigma.is_finite()) {
-                return Err(SynthError::Input(format!("{name}: region {} σ = {}, ρ = {} is not a disc", k + 1, d.sigma, d.rho)));
+                return Err(SynthError::Input(format!(
+                    "{name}: region {} σ = {}, ρ = {} is not a disc",
+                    k + 1,
+                    d.sigma,
+                    d.rho
+                )));
             }
         }
     }
@@ -154,7 +176,10 @@ fn check_spec(plant: &PlantData, spec: &ControllerSpec) -> Result<(), SynthError
 }
 
 /// Builds the controller problem (without solving).
-pub fn build_controller(plant: &PlantData, spec: &ControllerSpec) -> Result<ControllerProblem, SynthError> {
+pub fn build_controller(
+    plant: &PlantData,
+    spec: &ControllerSpec,
+) -> Result<ControllerProblem, SynthError> {
     plant.check()?;
     check_spec(plant, spec)?;
     let (nx, nu, h, nk) = (plant.nx(), plant.nu(), plant.a.len(), spec.regions.len());
@@ -166,7 +191,8 @@ pub fn build_controller(plant: &PlantData, spec: &ControllerSpec) -> Result<Cont
         let d = DMatrix::from_diagonal(&eg.eigenvalues.map(|v| v.max(0.0).sqrt()));
         &eg.eigenvectors * d * eg.eigenvectors.transpose()
     };
-    let r_inv = linalg::inverse(&spec.r_c).ok_or_else(|| SynthError::Input(format!("{name}: R_c is singular")))?;
+    let r_inv = linalg::inverse(&spec.r_c)
+        .ok_or_else(|| SynthError::Input(format!("{name}: R_c is singular")))?;
     let r_inv = (&r_inv + r_inv.transpose()) * 0.5;
     let at: Vec<DMatrix<f64>> = plant.a.iter().map(|a| a.transpose()).collect();
     let bt: Vec<DMatrix<f64>> = plant.b.iter().map(|b| b.transpose()).collect();
@@ -175,19 +201,25 @@ pub fn build_controller(plant: &PlantData, spec: &ControllerSpec) -> Result<Cont
     p.set_margin(spec.margin).map_err(|e| lmi_err(name, e))?;
     let y = p.sym("Y", nx);
     let w: Vec<Vec<Expr>> = (0..h)
-        .map(|n| (0..nk).map(|k| p.full(&format!("W_{},{}", n + 1, k + 1), nu, nx)).collect())
+        .map(|n| {
+            (0..nk)
+                .map(|k| p.full(&format!("W_{},{}", n + 1, k + 1), nu, nx))
+                .collect()
+        })
         .collect();
     let objective = match spec.bound {
         CostBound::LambdaMax => {
             let g = p.scalar("gamma_c");
             let m = sym_block![[g.times_identity(nx), eye(1.0)], [STAR, &y]].map_err(e)?;
-            p.add(m.posdef(), "(32b) bound", Category::Definition).map_err(e)?;
+            p.add(m.posdef(), "(32b) bound", Category::Definition)
+                .map_err(e)?;
             g
         }
         CostBound::Trace => {
             let g = p.sym("Gamma_c", nx);
             let m = sym_block![[&g, eye(1.0)], [STAR, &y]].map_err(e)?;
-            p.add(m.posdef(), "(32b') trace bound", Category::Definition).map_err(e)?;
+            p.add(m.posdef(), "(32b') trace bound", Category::Definition)
+                .map_err(e)?;
             g.trace()
         }
     };
@@ -206,7 +238,10 @@ pub fn build_controller(plant: &PlantData, spec: &ControllerSpec) -> Result<Cont
                 Performance::Stability => sym_block![[-&y, off], [STAR, -&y]],
             }
         };
-        let region = spec.regions[k].map(|d| Region::Disc { center: d.sigma, radius: d.rho });
+        let region = spec.regions[k].map(|d| Region::Disc {
+            center: d.sigma,
+            radius: d.rho,
+        });
         let pole = |j1: usize, j2: usize| -> Result<Expr, lmi_core::Error> {
             let z = &plant.a[j1] * &y - &plant.b[j2] * wk[j1];
             match &region {
@@ -214,21 +249,34 @@ pub fn build_controller(plant: &PlantData, spec: &ControllerSpec) -> Result<Cont
                 None => Ok(z),
             }
         };
-        let ks = if nk > 1 { format!(" region {}", k + 1) } else { String::new() };
+        let ks = if nk > 1 {
+            format!(" region {}", k + 1)
+        } else {
+            String::new()
+        };
         match spec.relaxation {
             Relaxation::Pairwise => {
                 for j1 in 0..h {
                     for j2 in 0..h {
                         let m = main(j1, j2).map_err(e)?;
-                        p.add(m.negdef(), format!("(32a){ks} pair ({},{})", j1 + 1, j2 + 1), Category::MainLmi).map_err(e)?;
+                        p.add(
+                            m.negdef(),
+                            format!("(32a){ks} pair ({},{})", j1 + 1, j2 + 1),
+                            Category::MainLmi,
+                        )
+                        .map_err(e)?;
                     }
                 }
                 if region.is_some() {
                     for j1 in 0..h {
                         for j2 in 0..h {
                             let m = pole(j1, j2).map_err(e)?;
-                            p.add(m.negdef(), format!("(33){ks} pair ({},{})", j1 + 1, j2 + 1), Category::PolePlacement)
-                                .map_err(e)?;
+                            p.add(
+                                m.negdef(),
+                                format!("(33){ks} pair ({},{})", j1 + 1, j2 + 1),
+                                Category::PolePlacement,
+                            )
+                            .map_err(e)?;
                         }
                     }
                 }
@@ -236,26 +284,40 @@ pub fn build_controller(plant: &PlantData, spec: &ControllerSpec) -> Result<Cont
             Relaxation::Polya(r) => {
                 for ps in lmi_core::polya_pair_sums(r, h, main).map_err(e)? {
                     let label = format!("(34a){ks} Polya r={r} {}", ps.label());
-                    p.add(ps.expr.negdef(), label, Category::MainLmi).map_err(e)?;
+                    p.add(ps.expr.negdef(), label, Category::MainLmi)
+                        .map_err(e)?;
                 }
                 if region.is_some() {
                     for ps in lmi_core::polya_pair_sums(r, h, pole).map_err(e)? {
                         let label = format!("(34b){ks} Polya r={r} {}", ps.label());
-                        p.add(ps.expr.negdef(), label, Category::PolePlacement).map_err(e)?;
+                        p.add(ps.expr.negdef(), label, Category::PolePlacement)
+                            .map_err(e)?;
                     }
                 }
             }
         }
     }
     p.minimize(&objective).map_err(e)?;
-    Ok(ControllerProblem { problem: p, formulation: formulation_label(spec), y, w, objective })
+    Ok(ControllerProblem {
+        problem: p,
+        formulation: formulation_label(spec),
+        y,
+        w,
+        objective,
+    })
 }
 
-const CTRL_RELAX: &str = "raise controller.polya_r, widen the settling-time range (controller.settling_time), \
+const CTRL_RELAX: &str =
+    "raise controller.polya_r, widen the settling-time range (controller.settling_time), \
                           or lower controller.overlap_p (more overlap between the regions)";
 
 /// The feedforward scaling `[C_r (I + B K − A)⁻¹ B]⁻¹` (Eq. 23); `None` if singular.
-pub fn feedforward(a: &DMatrix<f64>, b: &DMatrix<f64>, k: &DMatrix<f64>, c_r: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+pub fn feedforward(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    c_r: &DMatrix<f64>,
+) -> Option<DMatrix<f64>> {
     let nx = a.nrows();
     let m = DMatrix::<f64>::identity(nx, nx) + b * k - a;
     let dc = c_r * linalg::solve(&m, b)?;
@@ -281,7 +343,14 @@ pub fn synthesize_controller(
     let cp = build_controller(plant, spec)?;
     let build_time = t0.elapsed().as_secs_f64();
     let name = spec.name.clone();
-    let (sol, report, mut info) = solve_problem(&cp.problem, &name, &cp.formulation, settings, tol, CTRL_RELAX)?;
+    let (sol, report, mut info) = solve_problem(
+        &cp.problem,
+        &name,
+        &cp.formulation,
+        settings,
+        tol,
+        CTRL_RELAX,
+    )?;
     info.build_time = build_time;
     let ev = |ex: &Expr| sol.value(ex).map_err(|e| lmi_err(&name, e));
     let y = ev(&cp.y)?;
@@ -302,10 +371,16 @@ pub fn synthesize_controller(
                 detail: "Y is singular at the solution".into(),
             })?;
             let kk = kt.transpose();
-            let s = feedforward(&plant.a[n], &plant.b[n], &kk, &plant.c_r).ok_or_else(|| SynthError::NotCertified {
-                problem: name.clone(),
-                formulation: cp.formulation.clone(),
-                detail: format!("the feedforward S_{},{} of Eq. (23) is singular", n + 1, k + 1),
+            let s = feedforward(&plant.a[n], &plant.b[n], &kk, &plant.c_r).ok_or_else(|| {
+                SynthError::NotCertified {
+                    problem: name.clone(),
+                    formulation: cp.formulation.clone(),
+                    detail: format!(
+                        "the feedforward S_{},{} of Eq. (23) is singular",
+                        n + 1,
+                        k + 1
+                    ),
+                }
             })?;
             kr.push(kk);
             sr.push(s);
@@ -344,7 +419,9 @@ fn pole_stats(m: &DMatrix<f64>, disc: Option<Disc>) -> (f64, f64, f64) {
     let rho = ev.iter().map(|z| z.norm()).fold(0.0, f64::max);
     let min_mod = ev.iter().map(|z| z.norm()).fold(f64::INFINITY, f64::min);
     let exc = disc.map_or(f64::NEG_INFINITY, |d| {
-        ev.iter().map(|&z| linalg::disc_excess(z, d.sigma, d.rho)).fold(f64::NEG_INFINITY, f64::max)
+        ev.iter()
+            .map(|&z| linalg::disc_excess(z, d.sigma, d.rho))
+            .fold(f64::NEG_INFINITY, f64::max)
     });
     (exc, rho, min_mod)
 }
@@ -357,7 +434,13 @@ fn check_controller(plant: &PlantData, spec: &ControllerSpec, ts: f64, d: &mut C
     let cert = &mut d.certificate;
     let mut diag = vec![];
     let mut fastest = f64::INFINITY; // smallest pole modulus among covered loops
-    let ks = |k: usize| if nk > 1 { format!(" region {}", k + 1) } else { String::new() };
+    let ks = |k: usize| {
+        if nk > 1 {
+            format!(" region {}", k + 1)
+        } else {
+            String::new()
+        }
+    };
     for k in 0..nk {
         let disc = spec.regions[k];
         // Covered: A_n − B_n K_{n,k} at every vertex …
@@ -393,7 +476,10 @@ fn check_controller(plant: &PlantData, spec: &ControllerSpec, ts: f64, d: &mut C
             });
         }
         cert.pole_checks.push(Margin {
-            label: format!("spectral radius of A(μ) − B(μ)K{}(μ), vertices and interior grid", ks(k)),
+            label: format!(
+                "spectral radius of A(μ) − B(μ)K{}(μ), vertices and interior grid",
+                ks(k)
+            ),
             value: worst_rho,
             ok: worst_rho < 1.0,
         });
@@ -426,19 +512,34 @@ fn check_controller(plant: &PlantData, spec: &ControllerSpec, ts: f64, d: &mut C
                     "max |z − σ| − ρ; negative = inside",
                 ));
             }
-            diag.push(Measurement::new(&format!("spectral radius of A_n − B_m K_n{}, n ≠ m", ks(k)), cross_rho, ""));
+            diag.push(Measurement::new(
+                &format!("spectral radius of A_n − B_m K_n{}, n ≠ m", ks(k)),
+                cross_rho,
+                "",
+            ));
         }
-        let kmax = (0..h).map(|n| linalg::norm2(&d.k[n][k])).fold(0.0, f64::max);
-        diag.push(Measurement::new(&format!("largest ‖K_n{}‖₂", ks(k)), kmax, "N·m per state unit"));
+        let kmax = (0..h)
+            .map(|n| linalg::norm2(&d.k[n][k]))
+            .fold(0.0, f64::max);
+        diag.push(Measurement::new(
+            &format!("largest ‖K_n{}‖₂", ks(k)),
+            kmax,
+            "N·m per state unit",
+        ));
     }
-    let rate = if fastest > 0.0 { -fastest.ln() / ts } else { f64::INFINITY };
+    let rate = if fastest > 0.0 {
+        -fastest.ln() / ts
+    } else {
+        f64::INFINITY
+    };
     diag.push(Measurement::new(
         "fastest certified closed-loop pole: decay rate −ln|z|/Ts",
         rate,
         &format!("1/s; |z| = {fastest:.6}"),
     ));
     d.fastest_pole_modulus = fastest;
-    cert.pole_checks.extend(diag.iter().flat_map(Measurement::to_margins));
+    cert.pole_checks
+        .extend(diag.iter().flat_map(Measurement::to_margins));
     d.diagnostics = diag;
     cert.certified = cert.certified && cert.pole_checks.iter().all(|m| m.ok);
 }

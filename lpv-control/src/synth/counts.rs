@@ -36,8 +36,19 @@ pub struct Counts {
 
 impl Counts {
     /// From four columns.
-    pub fn new(definition: usize, pole_placement: usize, main_lmi: usize, equality: usize) -> Counts {
-        Counts { definition, pole_placement, main_lmi, equality, total: definition + pole_placement + main_lmi + equality }
+    pub fn new(
+        definition: usize,
+        pole_placement: usize,
+        main_lmi: usize,
+        equality: usize,
+    ) -> Counts {
+        Counts {
+            definition,
+            pole_placement,
+            main_lmi,
+            equality,
+            total: definition + pole_placement + main_lmi + equality,
+        }
     }
     fn of(c: &lmi_core::CategoryCounts) -> Counts {
         Counts::new(c.definition, c.pole_placement, c.main_lmi, c.equality)
@@ -94,7 +105,10 @@ fn row_of(
 /// The rows of Tables 5 and 6 for a design, built (not solved) with our
 /// formulation. `polya_r` overrides the Polya degree of the Polya rows
 /// (default: the paper's, 3 for the controller and 5 for the RUIO).
-pub fn table_rows(dp: &DesignProblems, polya_r: Option<usize>) -> Result<Vec<CountRow>, SynthError> {
+pub fn table_rows(
+    dp: &DesignProblems,
+    polya_r: Option<usize>,
+) -> Result<Vec<CountRow>, SynthError> {
     let mut out = vec![];
     let rc = polya_r.unwrap_or(3);
     let ro = polya_r.unwrap_or(5);
@@ -108,32 +122,77 @@ pub fn table_rows(dp: &DesignProblems, polya_r: Option<usize>) -> Result<Vec<Cou
         ..dp.controller.clone()
     };
     let cases = [
-        ("Standard, Stability", ctl(Relaxation::Pairwise, Performance::Stability, single_region.clone()), Some(Counts::new(3, 16, 16, 0)), None),
+        (
+            "Standard, Stability",
+            ctl(
+                Relaxation::Pairwise,
+                Performance::Stability,
+                single_region.clone(),
+            ),
+            Some(Counts::new(3, 16, 16, 0)),
+            None,
+        ),
         (
             "Polya's (r=3), LQR & No Shifting",
-            ctl(Relaxation::Polya(rc), Performance::Optimal, single_region.clone()),
+            ctl(
+                Relaxation::Polya(rc),
+                Performance::Optimal,
+                single_region.clone(),
+            ),
             Some(Counts::new(3, 20, 20, 0)),
             Some(3),
         ),
         (
             "Polya's (r=3), LQR & Shifting",
-            ctl(Relaxation::Polya(rc), Performance::Optimal, dp.controller.regions.clone()),
+            ctl(
+                Relaxation::Polya(rc),
+                Performance::Optimal,
+                dp.controller.regions.clone(),
+            ),
             Some(Counts::new(3, 68, 68, 0)),
             Some(3),
         ),
     ];
     for (row, spec, paper, pr) in cases {
         let cp = build_controller(&dp.plant, &spec)?;
-        out.push(row_of("controller", row, cp.formulation.clone(), cp.problem.inspect(), paper, pr));
+        out.push(row_of(
+            "controller",
+            row,
+            cp.formulation.clone(),
+            cp.problem.inspect(),
+            paper,
+            pr,
+        ));
     }
-    let obs = |relaxation, performance| RuioSpec { relaxation, performance, ..dp.ruio.clone() };
+    let obs = |relaxation, performance| RuioSpec {
+        relaxation,
+        performance,
+        ..dp.ruio.clone()
+    };
     let cases = [
-        ("Standard, Stability", obs(Relaxation::Pairwise, Performance::Stability), Some(Counts::new(4, 4, 16, 4)), None),
-        ("Polya's (r=5), LQR", obs(Relaxation::Polya(ro), Performance::Optimal), Some(Counts::new(5, 4, 57, 4)), Some(5)),
+        (
+            "Standard, Stability",
+            obs(Relaxation::Pairwise, Performance::Stability),
+            Some(Counts::new(4, 4, 16, 4)),
+            None,
+        ),
+        (
+            "Polya's (r=5), LQR",
+            obs(Relaxation::Polya(ro), Performance::Optimal),
+            Some(Counts::new(5, 4, 57, 4)),
+            Some(5),
+        ),
     ];
     for (row, spec, paper, pr) in cases {
         let rp = build_ruio(&dp.plant, &spec)?;
-        out.push(row_of("ruio", row, rp.formulation.clone(), rp.problem.inspect(), paper, pr));
+        out.push(row_of(
+            "ruio",
+            row,
+            rp.formulation.clone(),
+            rp.problem.inspect(),
+            paper,
+            pr,
+        ));
     }
     Ok(out)
 }
@@ -142,13 +201,34 @@ pub fn table_rows(dp: &DesignProblems, polya_r: Option<usize>) -> Result<Vec<Cou
 pub fn design_rows(dp: &DesignProblems) -> Result<Vec<CountRow>, SynthError> {
     let mut out = vec![];
     let cp = build_controller(&dp.plant, &dp.controller)?;
-    out.push(row_of("controller", "this design: shifting", cp.formulation.clone(), cp.problem.inspect(), None, None));
+    out.push(row_of(
+        "controller",
+        "this design: shifting",
+        cp.formulation.clone(),
+        cp.problem.inspect(),
+        None,
+        None,
+    ));
     for s in &dp.statics {
         let cp = build_controller(&dp.plant, s)?;
-        out.push(row_of("controller", &format!("this design: {}", s.name), cp.formulation.clone(), cp.problem.inspect(), None, None));
+        out.push(row_of(
+            "controller",
+            &format!("this design: {}", s.name),
+            cp.formulation.clone(),
+            cp.problem.inspect(),
+            None,
+            None,
+        ));
     }
     let rp = build_ruio(&dp.plant, &dp.ruio)?;
-    out.push(row_of("ruio", "this design: observer", rp.formulation.clone(), rp.problem.inspect(), None, None));
+    out.push(row_of(
+        "ruio",
+        "this design: observer",
+        rp.formulation.clone(),
+        rp.problem.inspect(),
+        None,
+        None,
+    ));
     Ok(out)
 }
 
@@ -161,7 +241,12 @@ pub fn format_table(rows: &[CountRow]) -> String {
         "{:<10} {:<34} {:>16} {:>16}  {:>7} {:>6}  formulation",
         "problem", "row", "ours D/P/L/E=T", "paper D/P/L/E=T", "scalars", "rows"
     );
-    let fmt = |c: &Counts| format!("{}/{}/{}/{}={}", c.definition, c.pole_placement, c.main_lmi, c.equality, c.total);
+    let fmt = |c: &Counts| {
+        format!(
+            "{}/{}/{}/{}={}",
+            c.definition, c.pole_placement, c.main_lmi, c.equality, c.total
+        )
+    };
     for r in rows {
         let paper = r.paper.as_ref().map_or("-".to_string(), fmt);
         let differs = r.paper.is_some_and(|p| p != r.ours);

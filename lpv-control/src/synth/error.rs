@@ -17,9 +17,7 @@ pub enum SynthError {
         source: lmi_core::Error,
     },
     /// The LMI problem has no solution (or the solver could not find one).
-    #[error(
-        "{problem} ({formulation}) is infeasible: {status}; to relax it: {relax}"
-    )]
+    #[error("{problem} ({formulation}) is infeasible: {status}; to relax it: {relax}")]
     Infeasible {
         /// Problem name (`ruio`, `shifting`, `static_fast`, …).
         problem: String,

@@ -17,13 +17,19 @@ pub fn spectral_radius(m: &DMatrix<f64>) -> f64 {
 /// Largest eigenvalue of a symmetric matrix (symmetrised first).
 pub fn sym_max_eig(m: &DMatrix<f64>) -> f64 {
     let s = (m + m.transpose()) * 0.5;
-    s.symmetric_eigenvalues().iter().copied().fold(f64::NEG_INFINITY, f64::max)
+    s.symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// Smallest eigenvalue of a symmetric matrix (symmetrised first).
 pub fn sym_min_eig(m: &DMatrix<f64>) -> f64 {
     let s = (m + m.transpose()) * 0.5;
-    s.symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min)
+    s.symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Numerical rank: singular values above `rel_tol · σ_max`.
@@ -44,7 +50,12 @@ pub fn norm2(m: &DMatrix<f64>) -> f64 {
     if m.is_empty() {
         return 0.0;
     }
-    m.clone().svd(false, false).singular_values.iter().copied().fold(0.0, f64::max)
+    m.clone()
+        .svd(false, false)
+        .singular_values
+        .iter()
+        .copied()
+        .fold(0.0, f64::max)
 }
 
 /// Inverse of a square matrix by LU; `None` if singular.
@@ -87,7 +98,12 @@ pub fn combine(ws: &[f64], ms: &[DMatrix<f64>]) -> DMatrix<f64> {
 pub fn box_weights(t: &[f64]) -> Vec<f64> {
     let nv = 1usize << t.len();
     (0..nv)
-        .map(|j| t.iter().enumerate().map(|(m, &tm)| if (j >> m) & 1 == 1 { tm } else { 1.0 - tm }).product())
+        .map(|j| {
+            t.iter()
+                .enumerate()
+                .map(|(m, &tm)| if (j >> m) & 1 == 1 { tm } else { 1.0 - tm })
+                .product()
+        })
         .collect()
 }
 

@@ -33,14 +33,16 @@ pub mod ros2;
 pub mod ruio;
 
 pub use common::{Measurement, Performance, PlantData, Relaxation, SolveInfo};
-pub use controller::{build_controller, synthesize_controller, ControllerDesign, ControllerSpec, CostBound};
+pub use controller::{
+    build_controller, synthesize_controller, ControllerDesign, ControllerSpec, CostBound,
+};
 pub use error::SynthError;
 pub use regions::{DecayRegion, SettlingRange, ShiftingRegionSpec};
 pub use ruio::{build_ruio, synthesize_ruio, RuioDesign, RuioScaling, RuioSpec};
 
 use crate::gains::{
-    from_dmatrix, Certificate, ControllerGains, Disc, GainSet, Margin, ObserverGains, PlantSpec, PolytopeSpec,
-    Provenance, StaticControllerGains,
+    from_dmatrix, Certificate, ControllerGains, Disc, GainSet, Margin, ObserverGains, PlantSpec,
+    PolytopeSpec, Provenance, StaticControllerGains,
 };
 use lmi_core::{SolverSettings, VerifyTolerances};
 use lpv_model::design::ObserverFormulation;
@@ -112,7 +114,9 @@ impl DesignProblems {
     /// The one region over the whole settling range (a non-shifting
     /// controller; Table 5's rows without shifting).
     pub fn controller_regions_full(&self) -> Option<Disc> {
-        regions::static_region(self.region_spec.settling, self.region_spec.kappa, self.ts).ok().map(|r| r.disc)
+        regions::static_region(self.region_spec.settling, self.region_spec.kappa, self.ts)
+            .ok()
+            .map(|r| r.disc)
     }
 }
 
@@ -134,7 +138,12 @@ pub struct SynthOutput {
 
 /// The plant data of an LPV model.
 pub fn plant_of(model: &LpvModel) -> PlantData {
-    PlantData { a: model.a.clone(), b: model.b.clone(), c: model.c.clone(), c_r: model.c_r.clone() }
+    PlantData {
+        a: model.a.clone(),
+        b: model.b.clone(),
+        c: model.c.clone(),
+        c_r: model.c_r.clone(),
+    }
 }
 
 fn diag(v: &[f64]) -> DMatrix<f64> {
@@ -142,13 +151,24 @@ fn diag(v: &[f64]) -> DMatrix<f64> {
 }
 
 /// Translates a design into problem specifications (no solving).
-pub fn design_problems(design: &Design, model: &LpvModel, opts: &SynthOptions) -> Result<DesignProblems, SynthError> {
+pub fn design_problems(
+    design: &Design,
+    model: &LpvModel,
+    opts: &SynthOptions,
+) -> Result<DesignProblems, SynthError> {
     let plant = plant_of(model);
     plant.check()?;
     let ctl = &design.controller;
-    let n_psi = if ctl.shifting { model.shifting_polytope().n_params() } else { 0 };
+    let n_psi = if ctl.shifting {
+        model.shifting_polytope().n_params()
+    } else {
+        0
+    };
     let region_spec = ShiftingRegionSpec {
-        settling: SettlingRange { t_min: ctl.settling_time[0], t_max: ctl.settling_time[1] },
+        settling: SettlingRange {
+            t_min: ctl.settling_time[0],
+            t_max: ctl.settling_time[1],
+        },
         kappa: ctl.kappa,
         p: ctl.overlap_p,
         ts: model.ts,
@@ -157,11 +177,17 @@ pub fn design_problems(design: &Design, model: &LpvModel, opts: &SynthOptions) -
     let controller_regions = if ctl.shifting {
         regions::shifting_regions_by_vertex(&region_spec)?
     } else {
-        vec![regions::static_region(region_spec.settling, ctl.kappa, model.ts)?]
+        vec![regions::static_region(
+            region_spec.settling,
+            ctl.kappa,
+            model.ts,
+        )?]
     };
     let q_c = diag(&ctl.q_c());
     let r_c = diag(&ctl.r_c());
-    let relax_c = opts.controller_relaxation.unwrap_or(Relaxation::Polya(ctl.polya_r));
+    let relax_c = opts
+        .controller_relaxation
+        .unwrap_or(Relaxation::Polya(ctl.polya_r));
     let controller = ControllerSpec {
         name: "shifting".into(),
         q_c: q_c.clone(),
@@ -175,7 +201,10 @@ pub fn design_problems(design: &Design, model: &LpvModel, opts: &SynthOptions) -
     let mut statics = vec![];
     for (name, sc) in &ctl.statics {
         let reg = regions::static_region(
-            SettlingRange { t_min: sc.settling_time[0], t_max: sc.settling_time[1] },
+            SettlingRange {
+                t_min: sc.settling_time[0],
+                t_max: sc.settling_time[1],
+            },
             ctl.kappa,
             model.ts,
         )?;
@@ -184,7 +213,9 @@ pub fn design_problems(design: &Design, model: &LpvModel, opts: &SynthOptions) -
             q_c: q_c.clone(),
             r_c: r_c.clone(),
             regions: vec![Some(reg.disc)],
-            relaxation: opts.controller_relaxation.unwrap_or(Relaxation::Polya(sc.polya_r)),
+            relaxation: opts
+                .controller_relaxation
+                .unwrap_or(Relaxation::Polya(sc.polya_r)),
             performance: Performance::Optimal,
             bound: CostBound::LambdaMax,
             margin: opts.controller_margin,
@@ -192,10 +223,16 @@ pub fn design_problems(design: &Design, model: &LpvModel, opts: &SynthOptions) -
     }
     let obs = &design.observer;
     let region = match obs.region {
-        Some(r) => Disc { sigma: r.center, rho: r.radius },
+        Some(r) => Disc {
+            sigma: r.center,
+            rho: r.radius,
+        },
         None => {
             // The slowest controller region's fast edge, sped up by speed_factor.
-            let slow_fast_edge = controller_regions.iter().map(|r| r.beta).fold(f64::INFINITY, f64::min);
+            let slow_fast_edge = controller_regions
+                .iter()
+                .map(|r| r.beta)
+                .fold(f64::INFINITY, f64::min);
             let right = (-obs.speed_factor * slow_fast_edge * model.ts).exp();
             if !(opts.observer_left_edge >= 0.0 && opts.observer_left_edge < right) {
                 return Err(SynthError::Input(format!(
@@ -210,13 +247,23 @@ pub fn design_problems(design: &Design, model: &LpvModel, opts: &SynthOptions) -
         q_o: diag(&obs.q_o),
         r_o: diag(&obs.r_o),
         region: Some(region),
-        relaxation: opts.ruio_relaxation.unwrap_or(Relaxation::Polya(obs.polya_r)),
+        relaxation: opts
+            .ruio_relaxation
+            .unwrap_or(Relaxation::Polya(obs.polya_r)),
         performance: Performance::Optimal,
         formulation: opts.observer_formulation.unwrap_or(obs.formulation),
         scaling: opts.ruio_scaling.clone(),
         margin: opts.ruio_margin,
     };
-    Ok(DesignProblems { plant, ts: model.ts, controller, controller_regions, statics, ruio, region_spec })
+    Ok(DesignProblems {
+        plant,
+        ts: model.ts,
+        controller,
+        controller_regions,
+        statics,
+        ruio,
+        region_spec,
+    })
 }
 
 fn rows(ms: &[DMatrix<f64>]) -> Vec<crate::gains::Rows> {
@@ -236,17 +283,34 @@ pub fn synthesize(
     opts: &SynthOptions,
 ) -> Result<SynthOutput, SynthError> {
     let dp = design_problems(design, model, opts)?;
-    let controller = synthesize_controller(&dp.plant, &dp.controller, dp.ts, &opts.settings, &opts.tol)?;
+    let controller =
+        synthesize_controller(&dp.plant, &dp.controller, dp.ts, &opts.settings, &opts.tol)?;
     let mut statics = vec![];
     for s in &dp.statics {
-        statics.push(synthesize_controller(&dp.plant, s, dp.ts, &opts.settings, &opts.tol)?);
+        statics.push(synthesize_controller(
+            &dp.plant,
+            s,
+            dp.ts,
+            &opts.settings,
+            &opts.tol,
+        )?);
     }
     let mut ruio = synthesize_ruio(&dp.plant, &dp.ruio, &opts.settings, &opts.tol)?;
 
     // Observer against controller speed (Sec. 6.1): slowest observer pole
     // (largest |z| over the N_n) against the fastest controller pole.
-    let obs_slowest = ruio.n.iter().map(linalg::spectral_radius).fold(0.0, f64::max);
-    let rate = |z: f64| if z > 0.0 { -z.ln() / dp.ts } else { f64::INFINITY };
+    let obs_slowest = ruio
+        .n
+        .iter()
+        .map(linalg::spectral_radius)
+        .fold(0.0, f64::max);
+    let rate = |z: f64| {
+        if z > 0.0 {
+            -z.ln() / dp.ts
+        } else {
+            f64::INFINITY
+        }
+    };
     let speed_ratio = rate(obs_slowest) / rate(controller.fastest_pole_modulus);
     let m = Measurement::new(
         "observer speed: slowest N_n pole decay rate / fastest shifting-controller pole decay rate",
@@ -270,7 +334,11 @@ pub fn synthesize(
             max: sp.upper().to_vec(),
         }
     } else {
-        PolytopeSpec { names: vec![], min: vec![], max: vec![] }
+        PolytopeSpec {
+            names: vec![],
+            min: vec![],
+            max: vec![],
+        }
     };
     let gains = GainSet {
         provenance,
@@ -298,7 +366,10 @@ pub fn synthesize(
             g: rows(&ruio.g),
             l: rows(&ruio.l),
             gamma: ruio.gamma,
-            region: ruio.region.unwrap_or(Disc { sigma: 0.0, rho: 1.0 }),
+            region: ruio.region.unwrap_or(Disc {
+                sigma: 0.0,
+                rho: 1.0,
+            }),
         },
         controller: ControllerGains {
             shifting: shifting_poly,
@@ -313,7 +384,10 @@ pub fn synthesize(
                 name: s.name.trim_start_matches("static_").to_string(),
                 k: s.k.iter().map(|r| from_dmatrix(&r[0])).collect(),
                 s: s.s.iter().map(|r| from_dmatrix(&r[0])).collect(),
-                region: s.regions[0].unwrap_or(Disc { sigma: 0.0, rho: 1.0 }),
+                region: s.regions[0].unwrap_or(Disc {
+                    sigma: 0.0,
+                    rho: 1.0,
+                }),
                 gamma: s.gamma,
             })
             .collect(),
@@ -323,7 +397,13 @@ pub fn synthesize(
             .cloned()
             .collect(),
     };
-    Ok(SynthOutput { gains, ruio, controller, statics, speed_ratio })
+    Ok(SynthOutput {
+        gains,
+        ruio,
+        controller,
+        statics,
+        speed_ratio,
+    })
 }
 
 impl SynthOutput {
@@ -345,5 +425,9 @@ pub fn all_certified(certs: &[Certificate]) -> bool {
 
 /// The non-`measured:` failing checks of a certificate.
 pub fn failures(c: &Certificate) -> Vec<&Margin> {
-    c.margins.iter().chain(&c.pole_checks).filter(|m| !m.ok).collect()
+    c.margins
+        .iter()
+        .chain(&c.pole_checks)
+        .filter(|m| !m.ok)
+        .collect()
 }

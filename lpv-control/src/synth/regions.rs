@@ -90,18 +90,25 @@ pub fn disc_from_decay(alpha: f64, beta: f64, ts: f64) -> Disc {
     let right = (-alpha * ts).exp();
     let left = (-beta * ts).exp();
     let rho = (right - left) / 2.0;
-    Disc { sigma: rho + left, rho }
+    Disc {
+        sigma: rho + left,
+        rho,
+    }
 }
 
 /// The disc spanning `[left, right]` on the real axis.
 pub fn disc_from_span(left: f64, right: f64) -> Disc {
     let rho = (right - left) / 2.0;
-    Disc { sigma: left + rho, rho }
+    Disc {
+        sigma: left + rho,
+        rho,
+    }
 }
 
 fn check_spec(spec: &ShiftingRegionSpec) -> Result<(), SynthError> {
     let s = spec.settling;
-    let bad = |what: &str, v: f64| SynthError::Input(format!("Eq. (31): {what} = {v} is not admissible"));
+    let bad =
+        |what: &str, v: f64| SynthError::Input(format!("Eq. (31): {what} = {v} is not admissible"));
     if !(s.t_min.is_finite() && s.t_min > 0.0) {
         return Err(bad("settling time t_min (s)", s.t_min));
     }
@@ -109,7 +116,10 @@ fn check_spec(spec: &ShiftingRegionSpec) -> Result<(), SynthError> {
         return Err(bad("settling time t_max (s, must be ≥ t_min)", s.t_max));
     }
     if !(spec.kappa > 0.0 && spec.kappa < 1.0) {
-        return Err(bad("settling band kappa (a fraction in (0, 1))", spec.kappa));
+        return Err(bad(
+            "settling band kappa (a fraction in (0, 1))",
+            spec.kappa,
+        ));
     }
     if !(spec.ts.is_finite() && spec.ts > 0.0) {
         return Err(bad("sampling time Ts (s)", spec.ts));
@@ -141,7 +151,11 @@ pub fn shifting_region(spec: &ShiftingRegionSpec, s: f64) -> Result<DecayRegion,
             0.5 * (tau_hi - tau_lo)
         )));
     }
-    Ok(DecayRegion { alpha, beta, disc: disc_from_decay(alpha, beta, spec.ts) })
+    Ok(DecayRegion {
+        alpha,
+        beta,
+        disc: disc_from_decay(alpha, beta, spec.ts),
+    })
 }
 
 /// Compliance level of Table 3's region `k` (0-based): `popcount(k)/n_Ψ`.
@@ -166,27 +180,50 @@ pub fn shifting_vertex_level(m: usize, n_psi: usize) -> f64 {
 
 /// The `2^n_Ψ` regions in Table 3's order (region `k` has level `popcount(k)/n_Ψ`).
 pub fn shifting_regions_table3(spec: &ShiftingRegionSpec) -> Result<Vec<DecayRegion>, SynthError> {
-    (0..1usize << spec.n_psi).map(|k| shifting_region(spec, table3_level(k, spec.n_psi))).collect()
+    (0..1usize << spec.n_psi)
+        .map(|k| shifting_region(spec, table3_level(k, spec.n_psi)))
+        .collect()
 }
 
 /// The region of shifting vertex `m` (0-based): level `(n_Ψ − popcount(m))/n_Ψ`.
-pub fn region_for_shifting_vertex(spec: &ShiftingRegionSpec, m: usize) -> Result<DecayRegion, SynthError> {
+pub fn region_for_shifting_vertex(
+    spec: &ShiftingRegionSpec,
+    m: usize,
+) -> Result<DecayRegion, SynthError> {
     shifting_region(spec, shifting_vertex_level(m, spec.n_psi))
 }
 
 /// The `2^n_Ψ` regions in shifting-vertex order: entry `m` is the region of
 /// shifting vertex `m` (the order of `ControllerGains::regions`).
-pub fn shifting_regions_by_vertex(spec: &ShiftingRegionSpec) -> Result<Vec<DecayRegion>, SynthError> {
-    (0..1usize << spec.n_psi).map(|m| region_for_shifting_vertex(spec, m)).collect()
+pub fn shifting_regions_by_vertex(
+    spec: &ShiftingRegionSpec,
+) -> Result<Vec<DecayRegion>, SynthError> {
+    (0..1usize << spec.n_psi)
+        .map(|m| region_for_shifting_vertex(spec, m))
+        .collect()
 }
 
 /// The single region of a static controller over a settling range (Sec. 6.2.3):
 /// decay rates `[τ̲, τ̄]` of its own range.
-pub fn static_region(settling: SettlingRange, kappa: f64, ts: f64) -> Result<DecayRegion, SynthError> {
-    check_spec(&ShiftingRegionSpec { settling, kappa, p: 0.0, ts, n_psi: 0 })?;
+pub fn static_region(
+    settling: SettlingRange,
+    kappa: f64,
+    ts: f64,
+) -> Result<DecayRegion, SynthError> {
+    check_spec(&ShiftingRegionSpec {
+        settling,
+        kappa,
+        p: 0.0,
+        ts,
+        n_psi: 0,
+    })?;
     let alpha = decay_rate(kappa, settling.t_max);
     let beta = decay_rate(kappa, settling.t_min);
-    Ok(DecayRegion { alpha, beta, disc: disc_from_decay(alpha, beta, ts) })
+    Ok(DecayRegion {
+        alpha,
+        beta,
+        disc: disc_from_decay(alpha, beta, ts),
+    })
 }
 
 /// The observer's disc (Sec. 6.1, Table 3): real-axis span
@@ -194,7 +231,11 @@ pub fn static_region(settling: SettlingRange, kappa: f64, ts: f64) -> Result<Dec
 /// fast edge (largest decay rate) of the slowest shifting region, so the
 /// observer's dominant poles are `speed_factor` times faster than that edge.
 /// `left_edge` (the paper: 0.01) keeps the observer poles in the right half plane.
-pub fn observer_disc(spec: &ShiftingRegionSpec, speed_factor: f64, left_edge: f64) -> Result<Disc, SynthError> {
+pub fn observer_disc(
+    spec: &ShiftingRegionSpec,
+    speed_factor: f64,
+    left_edge: f64,
+) -> Result<Disc, SynthError> {
     let slow = shifting_region(spec, 1.0)?;
     let right = (-speed_factor * slow.beta * spec.ts).exp();
     if !(speed_factor > 0.0 && left_edge >= 0.0 && left_edge < right) {
@@ -210,7 +251,16 @@ mod tests {
     use super::*;
 
     fn paper() -> ShiftingRegionSpec {
-        ShiftingRegionSpec { settling: SettlingRange { t_min: 0.5, t_max: 20.0 }, kappa: 0.02, p: -1.3, ts: 0.01, n_psi: 2 }
+        ShiftingRegionSpec {
+            settling: SettlingRange {
+                t_min: 0.5,
+                t_max: 20.0,
+            },
+            kappa: 0.02,
+            p: -1.3,
+            ts: 0.01,
+            n_psi: 2,
+        }
     }
 
     #[test]

@@ -31,7 +31,11 @@ pub fn yaml_double(x: f64) -> String {
         return ".nan".into();
     }
     if x.is_infinite() {
-        return if x > 0.0 { ".inf".into() } else { "-.inf".into() };
+        return if x > 0.0 {
+            ".inf".into()
+        } else {
+            "-.inf".into()
+        };
     }
     let s = format!("{x:?}");
     // `{:?}` gives e.g. "0.01", "1.0", "1e-8", "1.5e-8": add ".0" to a bare mantissa.
@@ -105,7 +109,10 @@ impl Writer {
 
 /// The ROS 2 parameter file of a gain set, for node `node` (see the module docs).
 pub fn to_ros2_yaml(gains: &GainSet, node: &str) -> String {
-    let mut w = Writer { out: String::new(), indent: 0 };
+    let mut w = Writer {
+        out: String::new(),
+        indent: 0,
+    };
     let _ = writeln!(
         w.out,
         "# lpvkit {} gain set for design {} (sha256 {}).\n\
@@ -118,13 +125,23 @@ pub fn to_ros2_yaml(gains: &GainSet, node: &str) -> String {
     w.string("lpvkit_version", &gains.provenance.lpvkit_version);
     w.string("design_hash", &gains.provenance.design_hash);
     w.string("design_file", &gains.provenance.design_file);
-    w.line("certified", if gains.certificates.iter().all(|c| c.certified) { "true" } else { "false" });
+    w.line(
+        "certified",
+        if gains.certificates.iter().all(|c| c.certified) {
+            "true"
+        } else {
+            "false"
+        },
+    );
 
     let p = &gains.plant;
     w.open("plant");
     w.double("ts", p.ts);
     w.int("n_states", p.a.first().map_or(0, Vec::len));
-    w.int("n_inputs", p.b.first().and_then(|b| b.first()).map_or(0, Vec::len));
+    w.int(
+        "n_inputs",
+        p.b.first().and_then(|b| b.first()).map_or(0, Vec::len),
+    );
     w.int("n_outputs", p.c.len());
     w.int("n_vertices", p.a.len());
     w.strings("joints", &p.joints);
@@ -162,8 +179,14 @@ pub fn to_ros2_yaml(gains: &GainSet, node: &str) -> String {
     w.strings("shifting_names", &c.shifting.names);
     w.doubles("shifting_min", &c.shifting.min);
     w.doubles("shifting_max", &c.shifting.max);
-    w.doubles("region_sigma", &c.regions.iter().map(|d| d.sigma).collect::<Vec<_>>());
-    w.doubles("region_rho", &c.regions.iter().map(|d| d.rho).collect::<Vec<_>>());
+    w.doubles(
+        "region_sigma",
+        &c.regions.iter().map(|d| d.sigma).collect::<Vec<_>>(),
+    );
+    w.doubles(
+        "region_rho",
+        &c.regions.iter().map(|d| d.rho).collect::<Vec<_>>(),
+    );
     for (n, row) in c.k.iter().enumerate() {
         for (m, k) in row.iter().enumerate() {
             w.matrix(&format!("K_{n}_{m}"), k);
@@ -196,7 +219,15 @@ pub fn to_ros2_yaml(gains: &GainSet, node: &str) -> String {
 
 /// A ROS 2 parameter-name-safe version of `s` (letters, digits, `_`).
 fn sanitize(s: &str) -> String {
-    s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect()
+    s.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -205,7 +236,17 @@ mod tests {
 
     #[test]
     fn doubles_always_have_a_point_and_round_trip() {
-        for x in [1.0, -2.0, 1e-8, 1.5e-8, 0.01, 123456789.0, 1e300, -0.0, std::f64::consts::PI] {
+        for x in [
+            1.0,
+            -2.0,
+            1e-8,
+            1.5e-8,
+            0.01,
+            123456789.0,
+            1e300,
+            -0.0,
+            std::f64::consts::PI,
+        ] {
             let s = yaml_double(x);
             assert!(s.contains('.'), "{s}");
             assert_eq!(s.parse::<f64>().unwrap().to_bits(), x.to_bits(), "{s}");

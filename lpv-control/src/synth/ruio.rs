@@ -54,12 +54,15 @@
 //! `T = Q_o^½` (diagonal), `D = R_o^½` (diagonal), `c = 1`, so `Q̃ = R̃ = I`.
 
 use super::common::{
-    cert_from_report, lmi_err, solve_problem, Measurement, Performance, PlantData, Relaxation, SolveInfo,
+    cert_from_report, lmi_err, solve_problem, Measurement, Performance, PlantData, Relaxation,
+    SolveInfo,
 };
 use super::error::SynthError;
 use super::linalg;
 use crate::gains::{Certificate, Disc, Margin};
-use lmi_core::{eye, sym_block, Category, Expr, Problem, Region, SolverSettings, VerifyTolerances, STAR};
+use lmi_core::{
+    eye, sym_block, Category, Expr, Problem, Region, SolverSettings, VerifyTolerances, STAR,
+};
 use lpv_model::design::ObserverFormulation;
 use nalgebra::DMatrix;
 
@@ -148,7 +151,11 @@ pub struct RuioDesign {
     pub solve: SolveInfo,
 }
 
-fn scaling_factors(spec: &RuioSpec, nx: usize, ny: usize) -> Result<(f64, Vec<f64>, Vec<f64>), SynthError> {
+fn scaling_factors(
+    spec: &RuioSpec,
+    nx: usize,
+    ny: usize,
+) -> Result<(f64, Vec<f64>, Vec<f64>), SynthError> {
     let pos = |v: f64| v.is_finite() && v > 0.0;
     match &spec.scaling {
         RuioScaling::None => Ok((1.0, vec![1.0; nx], vec![1.0; ny])),
@@ -158,14 +165,30 @@ fn scaling_factors(spec: &RuioSpec, nx: usize, ny: usize) -> Result<(f64, Vec<f6
             let fallback = if pos_q.is_empty() {
                 1.0
             } else {
-                (pos_q.iter().map(|q| q.ln()).sum::<f64>() / pos_q.len() as f64).exp().sqrt()
+                (pos_q.iter().map(|q| q.ln()).sum::<f64>() / pos_q.len() as f64)
+                    .exp()
+                    .sqrt()
             };
-            let t = qd.iter().map(|&q| if pos(q) { q.sqrt() } else { fallback }).collect();
-            let d = (0..ny).map(|j| spec.r_o[(j, j)]).map(|r| if pos(r) { r.sqrt() } else { 1.0 }).collect();
+            let t = qd
+                .iter()
+                .map(|&q| if pos(q) { q.sqrt() } else { fallback })
+                .collect();
+            let d = (0..ny)
+                .map(|j| spec.r_o[(j, j)])
+                .map(|r| if pos(r) { r.sqrt() } else { 1.0 })
+                .collect();
             Ok((1.0, t, d))
         }
-        RuioScaling::Manual { cost, state, output } => {
-            if !pos(*cost) || state.len() != nx || output.len() != ny || !state.iter().chain(output).all(|&v| pos(v)) {
+        RuioScaling::Manual {
+            cost,
+            state,
+            output,
+        } => {
+            if !pos(*cost)
+                || state.len() != nx
+                || output.len() != ny
+                || !state.iter().chain(output).all(|&v| pos(v))
+            {
                 return Err(SynthError::Input(format!(
                     "RUIO scaling: cost {cost} must be positive, state scaling needs {nx} and output scaling {ny} positive entries \
                      (got {} and {})",
@@ -190,20 +213,37 @@ fn sym_sqrt(m: &DMatrix<f64>) -> DMatrix<f64> {
 fn check_spec(plant: &PlantData, spec: &RuioSpec) -> Result<(), SynthError> {
     let (nx, ny) = (plant.nx(), plant.c.nrows());
     if spec.q_o.shape() != (nx, nx) {
-        return Err(SynthError::Input(format!("observer Q_o is {}×{}, expected {nx}×{nx}", spec.q_o.nrows(), spec.q_o.ncols())));
+        return Err(SynthError::Input(format!(
+            "observer Q_o is {}×{}, expected {nx}×{nx}",
+            spec.q_o.nrows(),
+            spec.q_o.ncols()
+        )));
     }
     if spec.r_o.shape() != (ny, ny) {
-        return Err(SynthError::Input(format!("observer R_o is {}×{}, expected {ny}×{ny}", spec.r_o.nrows(), spec.r_o.ncols())));
+        return Err(SynthError::Input(format!(
+            "observer R_o is {}×{}, expected {ny}×{ny}",
+            spec.r_o.nrows(),
+            spec.r_o.ncols()
+        )));
     }
     if linalg::sym_min_eig(&spec.r_o) <= 0.0 || !spec.r_o.iter().all(|v| v.is_finite()) {
-        return Err(SynthError::Input("observer R_o must be symmetric positive definite".into()));
+        return Err(SynthError::Input(
+            "observer R_o must be symmetric positive definite".into(),
+        ));
     }
-    if linalg::sym_min_eig(&spec.q_o) < -1e-12 * linalg::max_abs(&spec.q_o) || !spec.q_o.iter().all(|v| v.is_finite()) {
-        return Err(SynthError::Input("observer Q_o must be symmetric positive semidefinite".into()));
+    if linalg::sym_min_eig(&spec.q_o) < -1e-12 * linalg::max_abs(&spec.q_o)
+        || !spec.q_o.iter().all(|v| v.is_finite())
+    {
+        return Err(SynthError::Input(
+            "observer Q_o must be symmetric positive semidefinite".into(),
+        ));
     }
     if let Some(d) = spec.region {
         if !(d.rho > 0.0 && d.sigma.is_finite()) {
-            return Err(SynthError::Input(format!("observer region σ = {}, ρ = {} is not a disc", d.sigma, d.rho)));
+            return Err(SynthError::Input(format!(
+                "observer region σ = {}, ρ = {} is not a disc",
+                d.sigma, d.rho
+            )));
         }
     }
     Ok(())
@@ -264,7 +304,8 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
     let q_s = (&tinv * &spec.q_o * &tinv) * cost;
     let r_s = (&dinv * &spec.r_o * &dinv) * cost;
     let h_s = sym_sqrt(&q_s); // H̃ᵀH̃ = Q̃ (symmetric root)
-    let r_inv = linalg::inverse(&r_s).ok_or_else(|| SynthError::Input("observer R_o is singular".into()))?;
+    let r_inv = linalg::inverse(&r_s)
+        .ok_or_else(|| SynthError::Input("observer R_o is singular".into()))?;
     let r_inv = (&r_inv + r_inv.transpose()) * 0.5;
 
     let formulation = formulation_label(spec);
@@ -276,15 +317,25 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
         let s = p.full("S", nx, ny);
         (vec![x; h], vec![s; h])
     } else {
-        (0..h).map(|n| (p.sym(&format!("X_{}", n + 1), nx), p.full(&format!("S_{}", n + 1), nx, ny))).unzip()
+        (0..h)
+            .map(|n| {
+                (
+                    p.sym(&format!("X_{}", n + 1), nx),
+                    p.full(&format!("S_{}", n + 1), nx, ny),
+                )
+            })
+            .unzip()
     };
-    let w: Vec<Expr> = (0..h).map(|n| p.full(&format!("W_{}", n + 1), nx, ny)).collect();
+    let w: Vec<Expr> = (0..h)
+        .map(|n| p.full(&format!("W_{}", n + 1), nx, ny))
+        .collect();
     let gamma = p.scalar("gamma_o");
     let e = |e: lmi_core::Error| lmi_err("ruio", e);
 
     // X_n N_n = X_n A_n + S_n C A_n − W_n C (scaled coordinates)
-    let xn: Vec<Expr> =
-        (0..h).map(|n| &x[n] * &a_s[n] + &s[n] * (&c_s * &a_s[n]) - &w[n] * &c_s).collect();
+    let xn: Vec<Expr> = (0..h)
+        .map(|n| &x[n] * &a_s[n] + &s[n] * (&c_s * &a_s[n]) - &w[n] * &c_s)
+        .collect();
 
     let q_block = |j1: usize, j2: usize| -> Result<Expr, lmi_core::Error> {
         match spec.performance {
@@ -302,14 +353,20 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
             for j1 in 0..h {
                 for j2 in 0..h {
                     let m = q_block(j1, j2).map_err(e)?;
-                    p.add(m.negdef(), format!("(19a) pair ({},{})", j1 + 1, j2 + 1), Category::MainLmi).map_err(e)?;
+                    p.add(
+                        m.negdef(),
+                        format!("(19a) pair ({},{})", j1 + 1, j2 + 1),
+                        Category::MainLmi,
+                    )
+                    .map_err(e)?;
                 }
             }
         }
         Relaxation::Polya(r) => {
             for ps in lmi_core::polya_pair_sums(r, h, q_block).map_err(e)? {
                 let label = format!("(21) Polya r={r} {}", ps.label());
-                p.add(ps.expr.negdef(), label, Category::MainLmi).map_err(e)?;
+                p.add(ps.expr.negdef(), label, Category::MainLmi)
+                    .map_err(e)?;
             }
         }
     }
@@ -317,28 +374,57 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
     // (19b) decoupling, per vertex (B_n differ even for a common X, S).
     for n in 0..h {
         let eq = (&x[n] + &s[n] * &c_s) * &b_s[n];
-        p.add(eq.eq0(), format!("(19b) decoupling vertex {}", n + 1), Category::Equality).map_err(e)?;
+        p.add(
+            eq.eq0(),
+            format!("(19b) decoupling vertex {}", n + 1),
+            Category::Equality,
+        )
+        .map_err(e)?;
     }
     // (19c) bound, per Lyapunov matrix: [[γ̃ I, T], [T, X̃]] ≻ 0.
     for n in 0..n_x_vars {
         let m = sym_block![[gamma.times_identity(nx), &tm], [STAR, &x[n]]].map_err(e)?;
-        let label = if single { "(19c) bound".to_string() } else { format!("(19c) bound vertex {}", n + 1) };
+        let label = if single {
+            "(19c) bound".to_string()
+        } else {
+            format!("(19c) bound vertex {}", n + 1)
+        };
         p.add(m.posdef(), label, Category::Definition).map_err(e)?;
     }
     // (35) D-region per vertex.
     if let Some(disc) = spec.region {
-        let region = Region::Disc { center: disc.sigma, radius: disc.rho };
+        let region = Region::Disc {
+            center: disc.sigma,
+            radius: disc.rho,
+        };
         for n in 0..h {
-            p.add_region(&region, &x[n], &xn[n], format!("(35) region vertex {}", n + 1), Category::PolePlacement)
-                .map_err(e)?;
+            p.add_region(
+                &region,
+                &x[n],
+                &xn[n],
+                format!("(35) region vertex {}", n + 1),
+                Category::PolePlacement,
+            )
+            .map_err(e)?;
         }
     }
     p.minimize(&gamma).map_err(e)?;
-    Ok(RuioProblem { problem: p, formulation, x, s, w, gamma, t, d, cost })
+    Ok(RuioProblem {
+        problem: p,
+        formulation,
+        x,
+        s,
+        w,
+        gamma,
+        t,
+        d,
+        cost,
+    })
 }
 
 /// What to relax when the observer is infeasible.
-const RUIO_RELAX: &str = "raise observer.polya_r, widen the observer disc (observer.region or a smaller \
+const RUIO_RELAX: &str =
+    "raise observer.polya_r, widen the observer disc (observer.region or a smaller \
                           observer.speed_factor), or use formulation = \"per_vertex\"";
 
 /// Builds, solves, maps back, and certifies the RUIO. An infeasible problem
@@ -369,7 +455,8 @@ pub fn synthesize_ruio(
     let t0 = std::time::Instant::now();
     let rp = build_ruio(plant, spec)?;
     let build_time = t0.elapsed().as_secs_f64();
-    let (sol, report, mut info) = solve_problem(&rp.problem, "ruio", &formulation, settings, tol, RUIO_RELAX)?;
+    let (sol, report, mut info) =
+        solve_problem(&rp.problem, "ruio", &formulation, settings, tol, RUIO_RELAX)?;
     info.build_time = build_time;
     let ev = |ex: &Expr| sol.value(ex).map_err(|e| lmi_err("ruio", e));
     let (nx, h) = (plant.nx(), plant.a.len());
@@ -466,7 +553,10 @@ fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign) {
     for n in 0..h {
         let res = linalg::norm2(&(&d.g[n])) / linalg::norm2(&plant.b[n]).max(f64::MIN_POSITIVE);
         cert.pole_checks.push(Margin {
-            label: format!("decoupling ‖(I + E_{0} C) B_{0}‖/‖B_{0}‖ at vertex {0}", n + 1),
+            label: format!(
+                "decoupling ‖(I + E_{0} C) B_{0}‖/‖B_{0}‖ at vertex {0}",
+                n + 1
+            ),
             value: res,
             ok: res < 1e-6,
         });
@@ -476,7 +566,10 @@ fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign) {
         let ev = linalg::eigenvalues(&d.n[n]);
         let rho = ev.iter().map(|z| z.norm()).fold(0.0, f64::max);
         if let Some(disc) = spec.region {
-            let exc = ev.iter().map(|&z| linalg::disc_excess(z, disc.sigma, disc.rho)).fold(f64::NEG_INFINITY, f64::max);
+            let exc = ev
+                .iter()
+                .map(|&z| linalg::disc_excess(z, disc.sigma, disc.rho))
+                .fold(f64::NEG_INFINITY, f64::max);
             cert.pole_checks.push(Margin {
                 label: format!("eig(N_{}) in observer disc (max |z − σ_o| − ρ_o)", n + 1),
                 value: exc,
@@ -508,13 +601,18 @@ fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign) {
         let ev = linalg::eigenvalues(&n_mu);
         worst_rho = worst_rho.max(ev.iter().map(|z| z.norm()).fold(0.0, f64::max));
         if let Some(disc) = spec.region {
-            worst_exc = worst_exc.max(ev.iter().map(|&z| linalg::disc_excess(z, disc.sigma, disc.rho)).fold(f64::NEG_INFINITY, f64::max));
+            worst_exc = worst_exc.max(
+                ev.iter()
+                    .map(|&z| linalg::disc_excess(z, disc.sigma, disc.rho))
+                    .fold(f64::NEG_INFINITY, f64::max),
+            );
         }
     }
     let centre = vec![0.5; np];
     let mu_c = linalg::box_weights(&centre);
-    let res_c = linalg::norm2(&((&eye + linalg::combine(&mu_c, &d.e) * &plant.c) * linalg::combine(&mu_c, &plant.b)))
-        / linalg::norm2(&linalg::combine(&mu_c, &plant.b));
+    let res_c = linalg::norm2(
+        &((&eye + linalg::combine(&mu_c, &d.e) * &plant.c) * linalg::combine(&mu_c, &plant.b)),
+    ) / linalg::norm2(&linalg::combine(&mu_c, &plant.b));
     let mut diag = vec![
         Measurement::new(
             "decoupling residual ‖(I + E(μ)C)B(μ)‖/‖B(μ)‖ at the polytope centre",
@@ -526,7 +624,11 @@ fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign) {
             worst_dec,
             &format!("relative; at normalised Φ = {worst_dec_at:?}"),
         ),
-        Measurement::new("spectral radius of N(μ) = Σ μ_n N_n, worst on the interior grid", worst_rho, ""),
+        Measurement::new(
+            "spectral radius of N(μ) = Σ μ_n N_n, worst on the interior grid",
+            worst_rho,
+            "",
+        ),
     ];
     if spec.region.is_some() {
         diag.push(Measurement::new(
@@ -545,7 +647,10 @@ fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign) {
             let cov = sig + &ere;
             let std: Vec<f64> = (0..nx).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
             diag.push(Measurement::vector(
-                &format!("estimation error std from sensor noise R_o, vertex {}", n + 1),
+                &format!(
+                    "estimation error std from sensor noise R_o, vertex {}",
+                    n + 1
+                ),
                 &std,
                 "per state [q̇ (rad/s)…, q (rad)…]",
             ));
@@ -554,15 +659,23 @@ fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign) {
             let cov = sig + &ere;
             let std: Vec<f64> = (0..nx).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
             diag.push(Measurement::vector(
-                &format!("estimation error std from sensor and process noise (R_o, Q_o), vertex {}", n + 1),
+                &format!(
+                    "estimation error std from sensor and process noise (R_o, Q_o), vertex {}",
+                    n + 1
+                ),
                 &std,
                 "per state",
             ));
         }
         let gmax = linalg::max_abs(&d.e[n]).max(linalg::max_abs(&d.l[n]));
-        diag.push(Measurement::new(&format!("largest |entry| of E_{0}, L_{0}", n + 1), gmax, ""));
+        diag.push(Measurement::new(
+            &format!("largest |entry| of E_{0}, L_{0}", n + 1),
+            gmax,
+            "",
+        ));
     }
-    cert.pole_checks.extend(diag.iter().flat_map(Measurement::to_margins));
+    cert.pole_checks
+        .extend(diag.iter().flat_map(Measurement::to_margins));
     d.diagnostics = diag;
     cert.certified = cert.certified && cert.pole_checks.iter().all(|m| m.ok);
 }
