@@ -461,7 +461,7 @@ proptest! {
     #[test]
     fn mutated_design_expressions(which in any::<prop::sample::Index>(), muts in prop::collection::vec(expr_mutation(), 1..4)) {
         let exprs = shipped_design_exprs();
-        let src = mutate_expr(which.get(&exprs), &muts);
+        let src = mutate_expr(which.get(&exprs[..]).as_str(), &muts);
         match compile_design_expr(&src) {
             Ok(e) => {
                 for slots in [[0.1, -0.2, 0.3, 0.0, 0.007, 0.002, 0.001, 1.0, 0.5], [f64::NAN; 9], [f64::INFINITY; 9]] {
@@ -482,7 +482,7 @@ proptest! {
     #[test]
     fn unknown_names_are_located(which in any::<prop::sample::Index>()) {
         let exprs = shipped_design_exprs();
-        let base = which.get(&exprs);
+        let base = which.get(&exprs[..]).as_str();
         let src = format!("{base} + zz9");
         let err = compile_design_expr(&src).expect_err("zz9 is unknown");
         prop_assert_eq!(err.column, base.chars().count() + 4, "{}", err);
@@ -493,7 +493,7 @@ proptest! {
     #[test]
     fn mutated_time_expressions(which in any::<prop::sample::Index>(), muts in prop::collection::vec(expr_mutation(), 1..4)) {
         let exprs = shipped_time_exprs();
-        let src = mutate_expr(which.get(&exprs), &muts);
+        let src = mutate_expr(which.get(&exprs[..]).as_str(), &muts);
         match TimeExpr::compile(&src, &time_constant) {
             Ok(e) => {
                 for t in [0.0, 12.5, -1.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300] {

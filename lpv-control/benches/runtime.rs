@@ -2,9 +2,9 @@
 //!
 //! `cargo bench -p lpv-control --bench runtime`
 //!
-//! - `complete_step`: one complete control step (RUIO + disturbance observer
-//!   + shifting law + compensation + saturation + RUIO update) on the TIAGo
-//!   head, cycling over a set of recorded measurements (target ≤ 2 µs).
+//! - `complete_step`: one complete control step (RUIO, disturbance observer,
+//!   shifting law, compensation, saturation, RUIO update) on the TIAGo head,
+//!   cycling over a set of synthetic measurements (target ≤ 2 µs).
 //! - `scenario_60s`: a 60 s T.2 × F.2 scenario at a 1 kHz plant rate with the
 //!   complete scheme (target ≤ 50 ms).
 //!

@@ -58,6 +58,8 @@
 //! measured, disturbance unknown within the torque range). A bad
 //! measurement skips the update (prediction only) and flags a fault.
 
+#![allow(clippy::needless_range_loop)] // index loops over small dense arrays read like the maths
+
 use crate::error::{Error, Result};
 use crate::runtime::linalg::{all_finite, cholesky, cholesky_solve};
 use lpv_model::Design;

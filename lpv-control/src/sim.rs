@@ -48,6 +48,8 @@
 //! - `saturation_s`: per joint, the time during which the commanded torque was
 //!   clipped by Eq. (29) (number of saturated control periods × Ts; Fig. 9).
 
+#![allow(clippy::needless_range_loop)] // index loops over small dense arrays read like the maths
+
 use crate::baselines::{ekf_reset, ekf_step, EkfData, EkfModel, EkfTuning, PdGains};
 use crate::error::{Error, Result};
 use crate::gains::GainSet;
@@ -360,8 +362,10 @@ impl Plant {
     }
 }
 
-/// The controller under test, with its own state.
+/// The controller under test, with its own state (one per run, so the
+/// size difference of the variants does not matter).
 #[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)]
 enum Ctl {
     Lpv {
         m: RuntimeModel,

@@ -66,16 +66,6 @@ fn mean(r: &SimResult, name: &str, t0: f64, t1: f64) -> f64 {
     sel.iter().sum::<f64>() / sel.len() as f64
 }
 
-fn max_abs_diff(r: &SimResult, a: &str, b: &str, t0: f64, t1: f64) -> f64 {
-    let t = r.trace.column("t").unwrap();
-    let (va, vb) = (r.trace.column(a).unwrap(), r.trace.column(b).unwrap());
-    t.iter()
-        .zip(va.iter().zip(&vb))
-        .filter(|(t, _)| **t >= t0 && **t < t1)
-        .map(|(_, (x, y))| (x - y).abs())
-        .fold(0.0, f64::max)
-}
-
 /// Static equilibrium of the servo PD on the tilt joint under gravity and an
 /// optional downward force at the link-2 CoM: solves
 /// `K_p (q_r − q₂) = G₂(q) − τ_F,2(q)` for q₂ (pan at `q1`) by bisection on

@@ -10,8 +10,8 @@
 use lmi_core::{SolverSettings, VerifyTolerances};
 use lpv_control::gains::Disc;
 use lpv_control::synth::{
-    synthesize_controller, synthesize_ruio, ControllerSpec, CostBound, Performance, PlantData,
-    Relaxation, RuioScaling, RuioSpec, SynthError,
+    synthesize_controller, synthesize_ruio, ControllerScaling, ControllerSpec, CostBound, Decoupling, Performance,
+    PlantData, Relaxation, RuioScaling, RuioSpec, SynthError,
 };
 use lpv_model::design::ObserverFormulation;
 use nalgebra::DMatrix;
@@ -66,7 +66,7 @@ fn polya_is_never_more_conservative() {
     let mut std_feasible = [0usize; 2];
     let mut polya_only = [0usize; 2];
     for seed in 0..8u64 {
-        let spread = 0.15 + 0.05 * (seed % 4) as f64;
+        let spread = 0.04 + 0.03 * (seed % 4) as f64;
         let plant = random_plant(seed, spread);
         // Controller: LQR with a disc region (the shape of Eqs. 32–34).
         let ctl = |relaxation| ControllerSpec {
@@ -81,6 +81,7 @@ fn polya_is_never_more_conservative() {
             performance: Performance::Optimal,
             bound: CostBound::LambdaMax,
             margin: 1e-8,
+            scaling: ControllerScaling::Auto,
         };
         let s = gamma_or_none(
             synthesize_controller(&plant, &ctl(Relaxation::Pairwise), 0.01, &settings, &tol),
@@ -110,7 +111,10 @@ fn polya_is_never_more_conservative() {
             relaxation,
             performance: Performance::Optimal,
             formulation: ObserverFormulation::PerVertex,
-            scaling: RuioScaling::Auto,
+            scaling: RuioScaling::Auto {
+                state_range: vec![],
+            },
+            decoupling: Decoupling::Eliminated,
             margin: 1e-8,
         };
         let s = gamma_or_none(

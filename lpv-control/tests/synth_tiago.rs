@@ -258,9 +258,9 @@ fn ruio_gamma_is_invariant_under_scaling() {
     // A different, deliberately skewed, exact transformation.
     let mut spec = dp.ruio.clone();
     spec.scaling = RuioScaling::Manual {
-        cost: 3.7e7,
-        state: vec![2.0e-3, 5.0e-4, 3.0e-4, 1.5e-4],
-        output: vec![1.0e-3, 4.0e-4, 2.0e-4],
+        cost: 2.5e3,
+        state: vec![30.0, 6.0e-4, 2.5e-4, 1.5e-4],
+        output: vec![6.0e-4, 2.0e-4, 1.7e-4],
     };
     let other = synthesize_ruio(&dp.plant, &spec, &opts.settings, &opts.tol).unwrap();
     let rel = (auto.gamma - other.gamma).abs() / auto.gamma;

@@ -437,10 +437,13 @@ fn eig(m: &DMatrix<f64>) -> Vec<(f64, f64)> {
     }
 }
 
+/// Points of the complex plane, `(re, im)`.
+pub type Points = Vec<(f64, f64)>;
+
 /// Closed-loop poles per shifting vertex `m`: eigenvalues of
 /// `A_n − B_n K_{n,m}` over the scheduling vertices `n`; and the observer's
 /// error-dynamics poles, eigenvalues of every `N_n`.
-pub fn poles(cs: &CaseStudy) -> (Vec<Vec<(f64, f64)>>, Vec<(f64, f64)>) {
+pub fn poles(cs: &CaseStudy) -> (Vec<Points>, Points) {
     let g = &cs.synth.gains;
     let nm = g.controller.regions.len();
     let mut ctrl = vec![Vec::new(); nm];

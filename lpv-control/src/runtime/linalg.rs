@@ -5,6 +5,8 @@
 //! of the runtime models); the kernels index with `get`-free loops over the
 //! given sizes and never panic for consistent sizes.
 
+#![allow(clippy::needless_range_loop)] // index loops over small dense arrays read like the maths
+
 /// `out = Σ_j w[j] · mats[j]`, each matrix `len` entries long, stored back to back.
 #[inline]
 pub(crate) fn blend(out: &mut [f64], mats: &[f64], weights: &[f64], len: usize) {

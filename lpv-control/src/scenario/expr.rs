@@ -281,33 +281,29 @@ fn fold(code: Vec<Instr>) -> Vec<Instr> {
                     continue;
                 }
             }
-            Instr::Call2(f) => {
-                if n >= 2 {
-                    if let (Instr::Const(a), Instr::Const(b)) = (out[n - 2], out[n - 1]) {
-                        out.truncate(n - 2);
-                        out.push(Instr::Const(f.apply(a, b)));
-                        continue;
-                    }
+            Instr::Call2(f) if n >= 2 => {
+                if let (Instr::Const(a), Instr::Const(b)) = (out[n - 2], out[n - 1]) {
+                    out.truncate(n - 2);
+                    out.push(Instr::Const(f.apply(a, b)));
+                    continue;
                 }
             }
-            Instr::Select | Instr::Clamp => {
-                if n >= 3 {
-                    if let (Instr::Const(a), Instr::Const(b), Instr::Const(c)) =
-                        (out[n - 3], out[n - 2], out[n - 1])
-                    {
-                        out.truncate(n - 3);
-                        let v = if ins == Instr::Select {
-                            if a != 0.0 {
-                                b
-                            } else {
-                                c
-                            }
+            Instr::Select | Instr::Clamp if n >= 3 => {
+                if let (Instr::Const(a), Instr::Const(b), Instr::Const(c)) =
+                    (out[n - 3], out[n - 2], out[n - 1])
+                {
+                    out.truncate(n - 3);
+                    let v = if ins == Instr::Select {
+                        if a != 0.0 {
+                            b
                         } else {
-                            a.max(b).min(c)
-                        };
-                        out.push(Instr::Const(v));
-                        continue;
-                    }
+                            c
+                        }
+                    } else {
+                        a.max(b).min(c)
+                    };
+                    out.push(Instr::Const(v));
+                    continue;
                 }
             }
             _ => {}
@@ -509,7 +505,8 @@ mod tests {
 
     #[test]
     fn evaluates_against_rust() {
-        let cases: &[(&str, fn(f64) -> f64)] = &[
+        type Case = (&'static str, fn(f64) -> f64);
+        let cases: &[Case] = &[
             ("a*t + 1", |t| 2.0 * t + 1.0),
             ("sin(0.04*t)", |t| (0.04 * t).sin()),
             ("math::sin(0.08*t - 26e-4*t^2)", |t| {

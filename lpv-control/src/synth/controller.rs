@@ -75,6 +75,49 @@ pub struct ControllerSpec {
     /// Strictness margin ε of the `≺ 0` / `≻ 0` constraints (`F ≼ −εI`),
     /// applied in the coordinates the problem is solved in.
     pub margin: f64,
+    /// Cost scaling of the SDP (see [`ControllerScaling`]).
+    pub scaling: ControllerScaling,
+}
+
+/// Exact cost scaling of the controller SDP: `Q_c, R_c → c Q_c, c R_c` maps
+/// `P → c P`, `Y → Y/c`, `W → W/c`, `γ → c γ` and leaves `K = W Y⁻¹`, the
+/// regions and feasibility unchanged; it only moves the problem to a scale
+/// where the strictness margin ε is negligible against the LMI entries
+/// (the region LMIs scale with `ρ_k Y`, ρ_k ≈ 0.024 for the head).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ControllerScaling {
+    /// `c = 1/λmax(P*)` with `P*` the Riccati (LQR) solution of the
+    /// vertex-averaged plant, so that the scaled γ is of order 1.
+    Auto,
+    /// `c = 1`.
+    None,
+    /// An explicit `c > 0`.
+    Cost(f64),
+}
+
+/// The cost scaling `c` of a spec (see [`ControllerScaling`]).
+pub fn cost_scale(plant: &PlantData, spec: &ControllerSpec) -> f64 {
+    match spec.scaling {
+        ControllerScaling::None => 1.0,
+        ControllerScaling::Cost(c) if c.is_finite() && c > 0.0 => c,
+        ControllerScaling::Cost(_) => 1.0,
+        ControllerScaling::Auto => {
+            let h = plant.a.len() as f64;
+            let a = plant.a.iter().fold(DMatrix::zeros(plant.nx(), plant.nx()), |s, m| s + m) / h;
+            let b = plant.b.iter().fold(DMatrix::zeros(plant.nx(), plant.nu()), |s, m| s + m) / h;
+            match linalg::dare(&a, &b, &spec.q_c, &spec.r_c, 200) {
+                Some(p) => {
+                    let l = linalg::sym_max_eig(&p);
+                    if l.is_finite() && l > 0.0 {
+                        1.0 / l
+                    } else {
+                        1.0
+                    }
+                }
+                None => 1.0,
+            }
+        }
+    }
 }
 
 /// The controller LMI problem, built but not solved.
@@ -83,6 +126,8 @@ pub struct ControllerProblem {
     pub problem: Problem,
     /// A label such as `Polya r = 3, LQR, 4 regions`.
     pub formulation: String,
+    /// The cost scaling `c` the problem is written in.
+    pub cost: f64,
     y: Expr,
     w: Vec<Vec<Expr>>,
     objective: Expr,
@@ -185,13 +230,14 @@ pub fn build_controller(
     let (nx, nu, h, nk) = (plant.nx(), plant.nu(), plant.a.len(), spec.regions.len());
     let name = spec.name.as_str();
     let e = |e: lmi_core::Error| lmi_err(name, e);
+    let cost = cost_scale(plant, spec);
     let h_c = {
-        let s = (&spec.q_c + spec.q_c.transpose()) * 0.5;
+        let s = (&spec.q_c + spec.q_c.transpose()) * (0.5 * cost);
         let eg = s.symmetric_eigen();
         let d = DMatrix::from_diagonal(&eg.eigenvalues.map(|v| v.max(0.0).sqrt()));
         &eg.eigenvectors * d * eg.eigenvectors.transpose()
     };
-    let r_inv = linalg::inverse(&spec.r_c)
+    let r_inv = linalg::inverse(&(&spec.r_c * cost))
         .ok_or_else(|| SynthError::Input(format!("{name}: R_c is singular")))?;
     let r_inv = (&r_inv + r_inv.transpose()) * 0.5;
     let at: Vec<DMatrix<f64>> = plant.a.iter().map(|a| a.transpose()).collect();
@@ -299,6 +345,7 @@ pub fn build_controller(
     }
     p.minimize(&objective).map_err(e)?;
     Ok(ControllerProblem {
+        cost,
         problem: p,
         formulation: formulation_label(spec),
         y,
@@ -353,9 +400,10 @@ pub fn synthesize_controller(
     )?;
     info.build_time = build_time;
     let ev = |ex: &Expr| sol.value(ex).map_err(|e| lmi_err(&name, e));
+    // back from the scaled problem: Y = c Ỹ, W = c W̃ (K = W̃ Ỹ⁻¹ unchanged), γ = γ̃ / c
     let y = ev(&cp.y)?;
-    let y = (&y + y.transpose()) * 0.5;
-    let gamma = sol.scalar(&cp.objective).map_err(|e| lmi_err(&name, e))?;
+    let y = (&y + y.transpose()) * (0.5 * cp.cost);
+    let gamma = sol.scalar(&cp.objective).map_err(|e| lmi_err(&name, e))? / cp.cost;
     let (h, nk) = (plant.a.len(), spec.regions.len());
     let mut k_all = vec![];
     let mut s_all = vec![];
@@ -363,7 +411,7 @@ pub fn synthesize_controller(
         let mut kr = vec![];
         let mut sr = vec![];
         for k in 0..nk {
-            let w = ev(&cp.w[n][k])?;
+            let w = ev(&cp.w[n][k])? * cp.cost;
             // K = W Y⁻¹  ⇔  Y Kᵀ = Wᵀ (Y symmetric)
             let kt = linalg::solve(&y, &w.transpose()).ok_or_else(|| SynthError::NotCertified {
                 problem: name.clone(),

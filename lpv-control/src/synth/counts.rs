@@ -15,7 +15,7 @@
 use super::common::{Performance, Relaxation};
 use super::controller::{build_controller, ControllerSpec, CostBound};
 use super::error::SynthError;
-use super::ruio::{build_ruio, RuioSpec};
+use super::ruio::{build_ruio, Decoupling, RuioSpec};
 use super::DesignProblems;
 use serde::Serialize;
 
@@ -164,9 +164,12 @@ pub fn table_rows(
             pr,
         ));
     }
+    // The paper's form, with the decoupling (19b) as equality constraints
+    // (the solver's default eliminates them exactly; see `design_rows`).
     let obs = |relaxation, performance| RuioSpec {
         relaxation,
         performance,
+        decoupling: Decoupling::Equality,
         ..dp.ruio.clone()
     };
     let cases = [

@@ -34,11 +34,12 @@ pub mod ruio;
 
 pub use common::{Measurement, Performance, PlantData, Relaxation, SolveInfo};
 pub use controller::{
+    ControllerScaling,
     build_controller, synthesize_controller, ControllerDesign, ControllerSpec, CostBound,
 };
 pub use error::SynthError;
 pub use regions::{DecayRegion, SettlingRange, ShiftingRegionSpec};
-pub use ruio::{build_ruio, synthesize_ruio, RuioDesign, RuioScaling, RuioSpec};
+pub use ruio::{build_ruio, synthesize_ruio, Decoupling, RuioDesign, RuioScaling, RuioSpec};
 
 use crate::gains::{
     from_dmatrix, Certificate, ControllerGains, Disc, GainSet, Margin, ObserverGains, PlantSpec,
@@ -73,6 +74,8 @@ pub struct SynthOptions {
     pub controller_margin: f64,
     /// Strictness margin ε of the RUIO's LMIs (in its scaled coordinates).
     pub ruio_margin: f64,
+    /// How the RUIO's decoupling (19b) enters the problem.
+    pub ruio_decoupling: Decoupling,
 }
 
 impl Default for SynthOptions {
@@ -81,12 +84,15 @@ impl Default for SynthOptions {
             settings: SolverSettings::default(),
             tol: VerifyTolerances::default(),
             observer_left_edge: 0.01,
-            ruio_scaling: RuioScaling::Auto,
+            ruio_scaling: RuioScaling::Auto {
+                state_range: vec![],
+            },
             observer_formulation: None,
             ruio_relaxation: None,
             controller_relaxation: None,
-            controller_margin: 1e-7,
-            ruio_margin: 1e-7,
+            controller_margin: 1e-6,
+            ruio_margin: 1e-6,
+            ruio_decoupling: Decoupling::Eliminated,
         }
     }
 }
@@ -197,6 +203,7 @@ pub fn design_problems(
         performance: Performance::Optimal,
         bound: CostBound::LambdaMax,
         margin: opts.controller_margin,
+        scaling: ControllerScaling::Auto,
     };
     let mut statics = vec![];
     for (name, sc) in &ctl.statics {
@@ -219,6 +226,7 @@ pub fn design_problems(
             performance: Performance::Optimal,
             bound: CostBound::LambdaMax,
             margin: opts.controller_margin,
+            scaling: ControllerScaling::Auto,
         });
     }
     let obs = &design.observer;
@@ -252,7 +260,18 @@ pub fn design_problems(
             .unwrap_or(Relaxation::Polya(obs.polya_r)),
         performance: Performance::Optimal,
         formulation: opts.observer_formulation.unwrap_or(obs.formulation),
-        scaling: opts.ruio_scaling.clone(),
+        scaling: match &opts.ruio_scaling {
+            RuioScaling::Auto { state_range } if state_range.is_empty() => RuioScaling::Auto {
+                state_range: model
+                    .state_min
+                    .iter()
+                    .zip(&model.state_max)
+                    .map(|(a, b)| a.abs().max(b.abs()))
+                    .collect(),
+            },
+            other => other.clone(),
+        },
+        decoupling: opts.ruio_decoupling,
         margin: opts.ruio_margin,
     };
     Ok(DesignProblems {

@@ -50,8 +50,9 @@
 //! Then `X̃ = T X T / c`, `Ẽ = T⁻¹ E D`, `K̃ = T⁻¹ K D`, and (19c) becomes
 //! `[[γ̃ I, T], [T, X̃_n]] ≻ 0` with `γ̃ = c γ_o` — the same bound on `P` in
 //! original coordinates. The gains are mapped back exactly:
-//! `E = T Ẽ D⁻¹`, `K = T K̃ D⁻¹`. [`RuioScaling::Auto`] normalises the noise:
-//! `T = Q_o^½` (diagonal), `D = R_o^½` (diagonal), `c = 1`, so `Q̃ = R̃ = I`.
+//! `E = T Ẽ D⁻¹`, `K = T K̃ D⁻¹`. [`RuioScaling::Auto`] normalises the
+//! sensor noise (`D = R_o^½`, measured states in their sensor's units) and
+//! scales unmeasured states by their admissible range.
 
 use super::common::{
     cert_from_report, lmi_err, solve_problem, Measurement, Performance, PlantData, Relaxation,
@@ -69,8 +70,17 @@ use nalgebra::DMatrix;
 /// How the RUIO problem is scaled before solving (see the module docs).
 #[derive(Debug, Clone, PartialEq)]
 pub enum RuioScaling {
-    /// Noise-normalised: `T = diag(√Q_o,ii)`, `D = diag(√R_o,jj)`, `c = 1`.
-    Auto,
+    /// Noise-normalised: `D = diag(√R_o,jj)`, `c = 1`; a state measured
+    /// directly by output `j` (a row of C that selects it) gets `T_i = D_j`,
+    /// the others (unmeasured) `T_i = state_range[i]` — their estimation
+    /// error is not known before solving, and for the TIAGo head (q̇₁
+    /// unmeasured, its decoupled estimate needs gains ~1e5) the state's
+    /// admissible range is the right order; `T_i = √Q_o,ii` there (the noise
+    /// scale) leaves the SDP unsolvable. An empty `state_range` uses 1.
+    Auto {
+        /// Half-range of each state (e.g. 3 rad/s, 1.31 rad), used for unmeasured states.
+        state_range: Vec<f64>,
+    },
     /// No scaling (`T = I`, `D = I`, `c = 1`): the problem as printed.
     None,
     /// Explicit factors.
@@ -101,9 +111,58 @@ pub struct RuioSpec {
     pub formulation: ObserverFormulation,
     /// Coordinates the SDP is solved in.
     pub scaling: RuioScaling,
+    /// Decoupling (19b) as equalities (as printed) or eliminated (default).
+    pub decoupling: Decoupling,
     /// Strictness margin ε of the `≺ 0` / `≻ 0` constraints (`F ≼ −εI`),
     /// applied in the coordinates the problem is solved in.
     pub margin: f64,
+}
+
+/// How the decoupling condition (19b) enters the problem.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Decoupling {
+    /// As printed: variables `S_n` and the equality constraints (19b).
+    Equality,
+    /// Eliminated exactly: every solution of (19b) is `S_n = X_n E₀,n + Z_n N_nᵀ`
+    /// with `E₀,n = −B_n (C B_n)⁺` and `N_n` a basis of the left null space
+    /// of `C B_n`, so `X_n + S_n C = X_n P₀,n + Z_n N_nᵀ C` with the constant
+    /// projection `P₀,n = I + E₀,n C`. The feasible set in `(X, E, W)` is the
+    /// same, there are no equality constraints, and the large terms of `X A`
+    /// and `S C A` that cancel in `(X + S C) A` cancel in the data instead of
+    /// inside the solver (for the TIAGo head this is what makes the SDP
+    /// solvable to certification).
+    Eliminated,
+}
+
+/// `(E₀, N)`: the minimum-norm solution `E₀ = −R (C R)⁺` of `E C R = −R`,
+/// and a basis `N` (n_y × q) of the left null space of `C R`; `None` if
+/// `rank(C R) < rank(R)` (no E exists).
+pub fn decoupling_basis(
+    r: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
+    let cr = c * r;
+    let rank_cr = linalg::rank(&cr, 1e-9);
+    if rank_cr < linalg::rank(r, 1e-9) {
+        return None;
+    }
+    let pinv = cr.clone().pseudo_inverse(1e-12 * linalg::norm2(&cr)).ok()?;
+    let e0 = -(r * pinv);
+    let ny = c.nrows();
+    // Left null space of C R: the columns of U (in C R = U Σ Vᵀ, with C R
+    // padded to ny columns) beyond the rank, by decreasing singular value.
+    let mut full = DMatrix::zeros(ny, cr.ncols().max(ny));
+    full.view_mut((0, 0), (ny, cr.ncols())).copy_from(&cr);
+    let svd = full.svd(true, false);
+    let u = svd.u?;
+    let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
+    order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
+    let cols: Vec<usize> = order.into_iter().skip(rank_cr).take(ny - rank_cr).collect();
+    let mut null = DMatrix::zeros(ny, cols.len());
+    for (j, &k) in cols.iter().enumerate() {
+        null.set_column(j, &u.column(k));
+    }
+    Some((e0, null))
 }
 
 /// The observer LMI problem, built but not solved.
@@ -153,29 +212,39 @@ pub struct RuioDesign {
 
 fn scaling_factors(
     spec: &RuioSpec,
-    nx: usize,
-    ny: usize,
+    plant_c: &DMatrix<f64>,
 ) -> Result<(f64, Vec<f64>, Vec<f64>), SynthError> {
+    let (ny, nx) = plant_c.shape();
     let pos = |v: f64| v.is_finite() && v > 0.0;
     match &spec.scaling {
         RuioScaling::None => Ok((1.0, vec![1.0; nx], vec![1.0; ny])),
-        RuioScaling::Auto => {
-            let qd: Vec<f64> = (0..nx).map(|i| spec.q_o[(i, i)]).collect();
-            let pos_q: Vec<f64> = qd.iter().copied().filter(|&q| pos(q)).collect();
-            let fallback = if pos_q.is_empty() {
-                1.0
-            } else {
-                (pos_q.iter().map(|q| q.ln()).sum::<f64>() / pos_q.len() as f64)
-                    .exp()
-                    .sqrt()
-            };
-            let t = qd
-                .iter()
-                .map(|&q| if pos(q) { q.sqrt() } else { fallback })
-                .collect();
-            let d = (0..ny)
+        RuioScaling::Auto { state_range } => {
+            let d: Vec<f64> = (0..ny)
                 .map(|j| spec.r_o[(j, j)])
                 .map(|r| if pos(r) { r.sqrt() } else { 1.0 })
+                .collect();
+            let c = &plant_c;
+            let t = (0..nx)
+                .map(|i| {
+                    // an output row that is a pure selector of state i
+                    let sel = (0..ny).find(|&j| {
+                        (0..nx).all(|k| {
+                            if k == i {
+                                c[(j, k)] != 0.0
+                            } else {
+                                c[(j, k)] == 0.0
+                            }
+                        })
+                    });
+                    match sel {
+                        Some(j) => d[j] / c[(j, i)].abs(),
+                        None => state_range
+                            .get(i)
+                            .copied()
+                            .filter(|&v| pos(v))
+                            .unwrap_or(1.0),
+                    }
+                })
                 .collect();
             Ok((1.0, t, d))
         }
@@ -281,7 +350,7 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
     plant.check()?;
     check_spec(plant, spec)?;
     let (nx, ny, h) = (plant.nx(), plant.c.nrows(), plant.a.len());
-    let (cost, t, d) = scaling_factors(spec, nx, ny)?;
+    let (cost, t, d) = scaling_factors(spec, &plant.c)?;
     let tm = linalg::diag(&t);
     let tinv = linalg::diag(&t.iter().map(|v| 1.0 / v).collect::<Vec<_>>());
     let dinv = linalg::diag(&d.iter().map(|v| 1.0 / v).collect::<Vec<_>>());
@@ -312,30 +381,82 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
     let mut p = Problem::new();
     p.set_margin(spec.margin).map_err(|e| lmi_err("ruio", e))?;
     let single = spec.formulation == ObserverFormulation::SingleE;
-    let (x, s): (Vec<Expr>, Vec<Expr>) = if single {
-        let x = p.sym("X", nx);
-        let s = p.full("S", nx, ny);
-        (vec![x; h], vec![s; h])
+    let e = |e: lmi_core::Error| lmi_err("ruio", e);
+    let x: Vec<Expr> = if single {
+        vec![p.sym("X", nx); h]
     } else {
-        (0..h)
-            .map(|n| {
-                (
-                    p.sym(&format!("X_{}", n + 1), nx),
-                    p.full(&format!("S_{}", n + 1), nx, ny),
-                )
-            })
-            .unzip()
+        (0..h).map(|n| p.sym(&format!("X_{}", n + 1), nx)).collect()
+    };
+    // S_n, and the part X_n A_n + S_n C A_n of X_n N_n (scaled coordinates).
+    let (s, xa): (Vec<Expr>, Vec<Expr>) = match spec.decoupling {
+        Decoupling::Equality => {
+            let s: Vec<Expr> = if single {
+                vec![p.full("S", nx, ny); h]
+            } else {
+                (0..h)
+                    .map(|n| p.full(&format!("S_{}", n + 1), nx, ny))
+                    .collect()
+            };
+            let xa = (0..h)
+                .map(|n| &x[n] * &a_s[n] + &s[n] * (&c_s * &a_s[n]))
+                .collect();
+            (s, xa)
+        }
+        Decoupling::Eliminated => {
+            // Every solution of S C R = −X R is S = X E₀ + Z Nᵀ with E₀ = −R (C R)⁺
+            // and N a basis of the left null space of C R; then X + S C = X P₀ + Z Nᵀ C
+            // with P₀ = I + E₀ C computed here, in the constant data.
+            let groups: Vec<Vec<usize>> = if single {
+                vec![(0..h).collect()]
+            } else {
+                (0..h).map(|n| vec![n]).collect()
+            };
+            let mut s_all = vec![Expr::zeros(nx, ny); h];
+            let mut xa_all = vec![Expr::zeros(nx, nx); h];
+            let nu = b_s[0].ncols();
+            for (gi, g) in groups.iter().enumerate() {
+                let mut r = DMatrix::zeros(nx, nu * g.len());
+                for (j, &n) in g.iter().enumerate() {
+                    r.view_mut((0, j * nu), (nx, nu)).copy_from(&b_s[n]);
+                }
+                let (e0, null) = decoupling_basis(&r, &c_s).ok_or_else(|| SynthError::Infeasible {
+                    problem: "ruio".into(),
+                    formulation: formulation.clone(),
+                    status: format!(
+                        "not solved: no E decouples the unknown input at {}, rank(C R) < rank(R)",
+                        if single { "all vertices".to_string() } else { format!("vertex {}", g[0] + 1) }
+                    ),
+                    relax: "measure outputs that see every unknown-input direction (model.measured)".into(),
+                })?;
+                let p0 = DMatrix::<f64>::identity(nx, nx) + &e0 * &c_s;
+                let z = (null.ncols() > 0).then(|| {
+                    let name = if single {
+                        "Z".to_string()
+                    } else {
+                        format!("Z_{}", gi + 1)
+                    };
+                    p.full(&name, nx, null.ncols())
+                });
+                for &n in g {
+                    let mut sn = &x[n] * &e0;
+                    let mut xan = &x[n] * (&p0 * &a_s[n]);
+                    if let Some(z) = &z {
+                        sn = sn + z * null.transpose();
+                        xan = xan + z * (null.transpose() * &c_s * &a_s[n]);
+                    }
+                    s_all[n] = sn;
+                    xa_all[n] = xan;
+                }
+            }
+            (s_all, xa_all)
+        }
     };
     let w: Vec<Expr> = (0..h)
         .map(|n| p.full(&format!("W_{}", n + 1), nx, ny))
         .collect();
     let gamma = p.scalar("gamma_o");
-    let e = |e: lmi_core::Error| lmi_err("ruio", e);
-
-    // X_n N_n = X_n A_n + S_n C A_n − W_n C (scaled coordinates)
-    let xn: Vec<Expr> = (0..h)
-        .map(|n| &x[n] * &a_s[n] + &s[n] * (&c_s * &a_s[n]) - &w[n] * &c_s)
-        .collect();
+    // X_n N_n = X_n A_n + S_n C A_n − W_n C
+    let xn: Vec<Expr> = (0..h).map(|n| &xa[n] - &w[n] * &c_s).collect();
 
     let q_block = |j1: usize, j2: usize| -> Result<Expr, lmi_core::Error> {
         match spec.performance {
@@ -371,15 +492,14 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
         }
     }
     let n_x_vars = if single { 1 } else { h };
-    // (19b) decoupling, per vertex (B_n differ even for a common X, S).
-    for n in 0..h {
-        let eq = (&x[n] + &s[n] * &c_s) * &b_s[n];
-        p.add(
-            eq.eq0(),
-            format!("(19b) decoupling vertex {}", n + 1),
-            Category::Equality,
-        )
-        .map_err(e)?;
+    // (19b) decoupling, per vertex (B_n differ even for a common X, S); the
+    // eliminated form satisfies it by construction.
+    if spec.decoupling == Decoupling::Equality {
+        for n in 0..h {
+            let eq = (&x[n] + &s[n] * &c_s) * &b_s[n];
+            let label = format!("(19b) decoupling vertex {}", n + 1);
+            p.add(eq.eq0(), label, Category::Equality).map_err(e)?;
+        }
     }
     // (19c) bound, per Lyapunov matrix: [[γ̃ I, T], [T, X̃]] ≻ 0.
     for n in 0..n_x_vars {
