@@ -27,19 +27,31 @@ pub struct CliError {
 impl CliError {
     /// An input error (exit code 2).
     pub fn input(message: impl Into<String>) -> Self {
-        Self { kind: ErrorKind::Input, message: message.into() }
+        Self {
+            kind: ErrorKind::Input,
+            message: message.into(),
+        }
     }
     /// An infeasible design (exit code 3).
     pub fn infeasible(message: impl Into<String>) -> Self {
-        Self { kind: ErrorKind::Infeasible, message: message.into() }
+        Self {
+            kind: ErrorKind::Infeasible,
+            message: message.into(),
+        }
     }
     /// Solved but not certified (exit code 4).
     pub fn not_certified(message: impl Into<String>) -> Self {
-        Self { kind: ErrorKind::NotCertified, message: message.into() }
+        Self {
+            kind: ErrorKind::NotCertified,
+            message: message.into(),
+        }
     }
     /// Any other failure (exit code 1).
     pub fn other(message: impl Into<String>) -> Self {
-        Self { kind: ErrorKind::Other, message: message.into() }
+        Self {
+            kind: ErrorKind::Other,
+            message: message.into(),
+        }
     }
     /// The process exit code for this error.
     pub fn exit_code(&self) -> u8 {

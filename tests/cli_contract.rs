@@ -60,9 +60,18 @@ fn expect_code(out: &Output, want: i32, args: &[&str]) {
         text(&out.stderr)
     );
     if want != 0 {
-        assert!(!out.stderr.is_empty(), "`lpvkit {}` failed without a message on stderr", args.join(" "));
+        assert!(
+            !out.stderr.is_empty(),
+            "`lpvkit {}` failed without a message on stderr",
+            args.join(" ")
+        );
         if want == 2 {
-            assert!(out.stdout.is_empty(), "`lpvkit {}` wrote data to stdout on an input error:\n{}", args.join(" "), text(&out.stdout));
+            assert!(
+                out.stdout.is_empty(),
+                "`lpvkit {}` wrote data to stdout on an input error:\n{}",
+                args.join(" "),
+                text(&out.stdout)
+            );
         }
     }
 }
@@ -78,9 +87,14 @@ fn scratch(name: &str) -> PathBuf {
 /// A copy of the shipped design with each `(from, to)` replaced once, in a
 /// temp dir, with the URDF path made absolute so that it resolves there.
 fn design_variant(dir: &Path, name: &str, edits: &[(&str, &str)]) -> PathBuf {
-    let mut t = std::fs::read_to_string(root().join("designs/tiago_head.toml")).expect("shipped design");
+    let mut t =
+        std::fs::read_to_string(root().join("designs/tiago_head.toml")).expect("shipped design");
     let urdf = root().join("models/tiago_head.urdf");
-    t = t.replacen("urdf = \"../models/tiago_head.urdf\"", &format!("urdf = {:?}", urdf.display().to_string()), 1);
+    t = t.replacen(
+        "urdf = \"../models/tiago_head.urdf\"",
+        &format!("urdf = {:?}", urdf.display().to_string()),
+        1,
+    );
     for (from, to) in edits {
         assert!(t.contains(from), "the shipped design has no `{from}`");
         t = t.replacen(from, to, 1);
@@ -120,8 +134,18 @@ fn top_level_help_lists_the_exit_codes() {
     let out = lpvkit(&["--help"]);
     expect_code(&out, 0, &["--help"]);
     let help = text(&out.stdout);
-    for want in ["Exit codes", "0 success", "2 usage or input error", "3 infeasible design", "4 solved but not certified", "1 anything else"] {
-        assert!(help.contains(want), "`lpvkit --help` does not say `{want}`:\n{help}");
+    for want in [
+        "Exit codes",
+        "0 success",
+        "2 usage or input error",
+        "3 infeasible design",
+        "4 solved but not certified",
+        "1 anything else",
+    ] {
+        assert!(
+            help.contains(want),
+            "`lpvkit --help` does not say `{want}`:\n{help}"
+        );
     }
     let v = lpvkit(&["--version"]);
     expect_code(&v, 0, &["--version"]);
@@ -131,7 +155,10 @@ fn top_level_help_lists_the_exit_codes() {
 #[test]
 fn every_subcommand_has_help_with_an_example() {
     let subs = subcommands();
-    assert!(subs.len() >= 4, "expected the subcommands in `lpvkit --help`, got {subs:?}");
+    assert!(
+        subs.len() >= 4,
+        "expected the subcommands in `lpvkit --help`, got {subs:?}"
+    );
     for s in &subs {
         let out = lpvkit(&[s, "--help"]);
         expect_code(&out, 0, &[s, "--help"]);
@@ -156,7 +183,13 @@ fn usage_errors_exit_2_with_a_message_on_stderr() {
         &["model", "--design", "designs/tiago_head.toml", "--bogus"],
         &["lmi-demo", "--ts", "abc"],
         &["lmi-demo", "--ts", "-1"],
-        &["dynamics", "--urdf", "models/tiago_head.urdf", "--q", "0.1,zz"],
+        &[
+            "dynamics",
+            "--urdf",
+            "models/tiago_head.urdf",
+            "--q",
+            "0.1,zz",
+        ],
     ] {
         let out = lpvkit(args);
         expect_code(&out, 2, args);
@@ -175,7 +208,11 @@ fn input_errors_exit_2_and_name_the_file() {
     let args = ["model", "--design", "designs/no_such_design.toml"];
     let out = lpvkit(&args);
     expect_code(&out, 2, &args);
-    assert!(text(&out.stderr).contains("no_such_design.toml"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("no_such_design.toml"),
+        "{}",
+        text(&out.stderr)
+    );
     // A TOML syntax error: file, line and column.
     let bad = dir.join("syntax.toml");
     std::fs::write(&bad, "[robot]\nurdf = \"x.urdf\"\n[model\n").unwrap();
@@ -186,21 +223,37 @@ fn input_errors_exit_2_and_name_the_file() {
     let msg = text(&out.stderr);
     assert!(msg.contains("syntax.toml:3:"), "{msg}");
     // A bad value: file and key.
-    let p = design_variant(&dir, "badkey.toml", &[("ts = \"10 ms\"", "ts = \"-10 ms\"")]);
+    let p = design_variant(
+        &dir,
+        "badkey.toml",
+        &[("ts = \"10 ms\"", "ts = \"-10 ms\"")],
+    );
     let ps = p.display().to_string();
     let args = ["model", "--design", ps.as_str()];
     let out = lpvkit(&args);
     expect_code(&out, 2, &args);
     let msg = text(&out.stderr);
-    assert!(msg.contains("badkey.toml") && msg.contains("model.ts"), "{msg}");
+    assert!(
+        msg.contains("badkey.toml") && msg.contains("model.ts"),
+        "{msg}"
+    );
     // A bad expression: file, key and column.
-    let p = design_variant(&dir, "badexpr.toml", &[("expr = \"C21 * qd1\"", "expr = \"C21 * * qd1\"")]);
+    let p = design_variant(
+        &dir,
+        "badexpr.toml",
+        &[("expr = \"C21 * qd1\"", "expr = \"C21 * * qd1\"")],
+    );
     let ps = p.display().to_string();
     let args = ["model", "--design", ps.as_str()];
     let out = lpvkit(&args);
     expect_code(&out, 2, &args);
     let msg = text(&out.stderr);
-    assert!(msg.contains("badexpr.toml") && msg.contains("scheduling.param[1].expr") && msg.contains("column"), "{msg}");
+    assert!(
+        msg.contains("badexpr.toml")
+            && msg.contains("scheduling.param[1].expr")
+            && msg.contains("column"),
+        "{msg}"
+    );
     // A broken URDF through `dynamics`.
     let urdf = dir.join("broken.urdf");
     std::fs::write(&urdf, "<robot name=\"r\"><link name=\"a\"></robot>").unwrap();
@@ -208,7 +261,11 @@ fn input_errors_exit_2_and_name_the_file() {
     let args = ["dynamics", "--urdf", u.as_str(), "--q", "0"];
     let out = lpvkit(&args);
     expect_code(&out, 2, &args);
-    assert!(text(&out.stderr).contains("broken.urdf"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("broken.urdf"),
+        "{}",
+        text(&out.stderr)
+    );
     // The same design errors through the design-reading subcommands that exist.
     let p = dir.join("badkey.toml").display().to_string();
     for s in subcommands() {
@@ -220,7 +277,11 @@ fn input_errors_exit_2_and_name_the_file() {
             }
             let out = lpvkit(&args);
             expect_code(&out, 2, &args);
-            assert!(text(&out.stderr).contains("model.ts"), "{}", text(&out.stderr));
+            assert!(
+                text(&out.stderr).contains("model.ts"),
+                "{}",
+                text(&out.stderr)
+            );
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -230,19 +291,36 @@ fn input_errors_exit_2_and_name_the_file() {
 fn json_outputs_are_one_document_on_stdout() {
     let mut cases: Vec<Vec<&str>> = vec![
         vec!["model", "--design", "designs/tiago_head.toml", "--json"],
-        vec!["dynamics", "--urdf", "models/tiago_head.urdf", "--q", "0.1,-0.2", "--qd", "0.3,0.1"],
+        vec![
+            "dynamics",
+            "--urdf",
+            "models/tiago_head.urdf",
+            "--q",
+            "0.1,-0.2",
+            "--qd",
+            "0.3,0.1",
+        ],
     ];
     let subs = subcommands();
     if subs.iter().any(|s| s == "inspect") {
-        cases.push(vec!["inspect", "--design", "designs/tiago_head.toml", "--json"]);
+        cases.push(vec![
+            "inspect",
+            "--design",
+            "designs/tiago_head.toml",
+            "--json",
+        ]);
     }
     for args in &cases {
         let out = lpvkit(args);
         expect_code(&out, 0, args);
         let s = text(&out.stdout);
         // `from_str` rejects trailing non-whitespace: exactly one document.
-        let v: serde_json::Value =
-            serde_json::from_str(&s).unwrap_or_else(|e| panic!("`lpvkit {}` stdout is not one JSON document: {e}\n{s}", args.join(" ")));
+        let v: serde_json::Value = serde_json::from_str(&s).unwrap_or_else(|e| {
+            panic!(
+                "`lpvkit {}` stdout is not one JSON document: {e}\n{s}",
+                args.join(" ")
+            )
+        });
         assert!(v.is_object() || v.is_array());
     }
 }
@@ -257,7 +335,11 @@ fn exit_1_on_an_unwritable_output() {
     let args = ["lmi-demo", "--sdpa", target.as_str()];
     let out = lpvkit(&args);
     expect_code(&out, 1, &args);
-    assert!(text(&out.stderr).contains("demo.dat-s"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("demo.dat-s"),
+        "{}",
+        text(&out.stderr)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -271,14 +353,28 @@ fn exit_1_when_stdout_cannot_be_written() {
     }
     let mut cases: Vec<Vec<&str>> = vec![
         vec!["model", "--design", "designs/tiago_head.toml", "--json"],
-        vec!["dynamics", "--urdf", "models/tiago_head.urdf", "--q", "0.1,-0.2"],
+        vec![
+            "dynamics",
+            "--urdf",
+            "models/tiago_head.urdf",
+            "--q",
+            "0.1,-0.2",
+        ],
         vec!["lmi-demo"],
     ];
     if subcommands().iter().any(|s| s == "inspect") {
-        cases.push(vec!["inspect", "--design", "designs/tiago_head.toml", "--json"]);
+        cases.push(vec![
+            "inspect",
+            "--design",
+            "designs/tiago_head.toml",
+            "--json",
+        ]);
     }
     for args in &cases {
-        let full = std::fs::OpenOptions::new().write(true).open("/dev/full").expect("/dev/full");
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .expect("/dev/full");
         let out = Command::new(env!("CARGO_BIN_EXE_lpvkit"))
             .args(args)
             .current_dir(root())
@@ -287,8 +383,19 @@ fn exit_1_when_stdout_cannot_be_written() {
             .stderr(Stdio::piped())
             .output()
             .expect("runs");
-        assert_eq!(code(&out), 1, "`lpvkit {}` > /dev/full: exit {}\nstderr:\n{}", args.join(" "), code(&out), text(&out.stderr));
-        assert!(!text(&out.stderr).contains("panicked"), "{}", text(&out.stderr));
+        assert_eq!(
+            code(&out),
+            1,
+            "`lpvkit {}` > /dev/full: exit {}\nstderr:\n{}",
+            args.join(" "),
+            code(&out),
+            text(&out.stderr)
+        );
+        assert!(
+            !text(&out.stderr).contains("panicked"),
+            "{}",
+            text(&out.stderr)
+        );
     }
 }
 
@@ -310,7 +417,10 @@ fn exit_3_on_an_infeasible_design() {
     let p = design_variant(
         &dir,
         "impossible_region.toml",
-        &[("# region = { center = 0.2990, radius = 0.2890 }", "region = { center = -0.6, radius = 0.05 }")],
+        &[(
+            "# region = { center = 0.2990, radius = 0.2890 }",
+            "region = { center = -0.6, radius = 0.05 }",
+        )],
     );
     let ps = p.display().to_string();
     let out_dir = dir.join("out").display().to_string();
@@ -318,7 +428,13 @@ fn exit_3_on_an_infeasible_design() {
     let out = lpvkit(&args);
     expect_code(&out, 3, &args);
     let msg = text(&out.stderr);
-    assert!(msg.contains("infeasible") && msg.contains("impossible_region.toml"), "{msg}");
-    assert!(!Path::new(&out_dir).join("gains.json").exists(), "gains written for an infeasible design");
+    assert!(
+        msg.contains("infeasible") && msg.contains("impossible_region.toml"),
+        "{msg}"
+    );
+    assert!(
+        !Path::new(&out_dir).join("gains.json").exists(),
+        "gains written for an infeasible design"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -17,7 +17,9 @@ fn design() -> String {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli_synth").join(name);
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("cli_synth")
+        .join(name);
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
@@ -25,16 +27,34 @@ fn tmp(name: &str) -> PathBuf {
 
 fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::{Digest, Sha256};
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 fn matrix(v: &Value) -> Vec<Vec<f64>> {
-    v.as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            r.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
+        .collect()
 }
 
 /// Reads `<key>`, `<key>_rows`, `<key>_cols` of a YAML map as a row-major matrix.
 fn yaml_matrix(map: &serde_yaml::Value, key: &str) -> Vec<Vec<f64>> {
-    let flat: Vec<f64> = map[key].as_sequence().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let flat: Vec<f64> = map[key]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     let rows = map[format!("{key}_rows").as_str()].as_u64().unwrap() as usize;
     let cols = map[format!("{key}_cols").as_str()].as_u64().unwrap() as usize;
     assert_eq!(flat.len(), rows * cols, "{key}");
@@ -53,15 +73,26 @@ fn synth_writes_certified_self_contained_gains() {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&res.stdout);
-    assert!(res.status.success(), "exit {:?}\nstdout {stdout}\nstderr {}", res.status, String::from_utf8_lossy(&res.stderr));
+    assert!(
+        res.status.success(),
+        "exit {:?}\nstdout {stdout}\nstderr {}",
+        res.status,
+        String::from_utf8_lossy(&res.stderr)
+    );
     assert!(stdout.contains("CERTIFIED"), "{stdout}");
 
     let text = std::fs::read_to_string(out.join("gains.json")).unwrap();
     let g: Value = serde_json::from_str(&text).unwrap();
     // provenance: version and the design file's SHA-256
     let bytes = std::fs::read(design()).unwrap();
-    assert_eq!(g["provenance"]["design_hash"].as_str().unwrap(), sha256_hex(&bytes));
-    assert_eq!(g["provenance"]["lpvkit_version"].as_str().unwrap(), env!("CARGO_PKG_VERSION"));
+    assert_eq!(
+        g["provenance"]["design_hash"].as_str().unwrap(),
+        sha256_hex(&bytes)
+    );
+    assert_eq!(
+        g["provenance"]["lpvkit_version"].as_str().unwrap(),
+        env!("CARGO_PKG_VERSION")
+    );
     // self-contained: plant, observer, controller, statics, certificates
     assert_eq!(g["plant"]["a"].as_array().unwrap().len(), 4);
     assert_eq!(g["observer"]["e"].as_array().unwrap().len(), 4);
@@ -76,27 +107,52 @@ fn synth_writes_certified_self_contained_gains() {
     assert_eq!(typed.controller.regions.len(), 4);
 
     // gains.yaml: a ROS 2 parameter file that parses back to the same numbers, bit for bit
-    let y: serde_yaml::Value = serde_yaml::from_str(&std::fs::read_to_string(out.join("gains.yaml")).unwrap()).unwrap();
+    let y: serde_yaml::Value =
+        serde_yaml::from_str(&std::fs::read_to_string(out.join("gains.yaml")).unwrap()).unwrap();
     let params = &y["lpvkit_controller"]["ros__parameters"];
     assert!(params.is_mapping(), "no <node>: ros__parameters: map");
     assert_eq!(params["design_hash"].as_str().unwrap(), sha256_hex(&bytes));
     for n in 0..4 {
-        assert_eq!(yaml_matrix(&params["plant"], &format!("A_{n}")), matrix(&g["plant"]["a"][n]));
-        assert_eq!(yaml_matrix(&params["observer"], &format!("E_{n}")), matrix(&g["observer"]["e"][n]));
-        assert_eq!(yaml_matrix(&params["observer"], &format!("L_{n}")), matrix(&g["observer"]["l"][n]));
+        assert_eq!(
+            yaml_matrix(&params["plant"], &format!("A_{n}")),
+            matrix(&g["plant"]["a"][n])
+        );
+        assert_eq!(
+            yaml_matrix(&params["observer"], &format!("E_{n}")),
+            matrix(&g["observer"]["e"][n])
+        );
+        assert_eq!(
+            yaml_matrix(&params["observer"], &format!("L_{n}")),
+            matrix(&g["observer"]["l"][n])
+        );
         for m in 0..4 {
-            assert_eq!(yaml_matrix(&params["controller"], &format!("K_{n}_{m}")), matrix(&g["controller"]["k"][n][m]));
-            assert_eq!(yaml_matrix(&params["controller"], &format!("S_{n}_{m}")), matrix(&g["controller"]["s"][n][m]));
+            assert_eq!(
+                yaml_matrix(&params["controller"], &format!("K_{n}_{m}")),
+                matrix(&g["controller"]["k"][n][m])
+            );
+            assert_eq!(
+                yaml_matrix(&params["controller"], &format!("S_{n}_{m}")),
+                matrix(&g["controller"]["s"][n][m])
+            );
         }
-        assert_eq!(yaml_matrix(&params["static_fast"], &format!("K_{n}")), matrix(&g["static_controllers"][0]["k"][n]));
+        assert_eq!(
+            yaml_matrix(&params["static_fast"], &format!("K_{n}")),
+            matrix(&g["static_controllers"][0]["k"][n])
+        );
     }
-    assert_eq!(params["observer"]["gamma"].as_f64().unwrap(), g["observer"]["gamma"].as_f64().unwrap());
+    assert_eq!(
+        params["observer"]["gamma"].as_f64().unwrap(),
+        g["observer"]["gamma"].as_f64().unwrap()
+    );
 
     // SDPA exports, one per problem, with the SDPA header lines
     for name in ["shifting", "static_fast", "static_slow", "ruio"] {
         let p = sdpa.join(format!("{name}.dat-s"));
         let s = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-        let data: Vec<&str> = s.lines().filter(|l| !l.starts_with('*') && !l.starts_with('"')).collect();
+        let data: Vec<&str> = s
+            .lines()
+            .filter(|l| !l.starts_with('*') && !l.starts_with('"'))
+            .collect();
         let m: usize = data[0].split_whitespace().next().unwrap().parse().unwrap();
         assert!(m > 10, "{name}: {m} variables");
     }
@@ -104,12 +160,22 @@ fn synth_writes_certified_self_contained_gains() {
 
 #[test]
 fn inspect_prints_counts_beside_tables_5_and_6() {
-    let res = lpvkit().args(["inspect", "--design", &design(), "--json"]).output().unwrap();
-    assert!(res.status.success(), "{}", String::from_utf8_lossy(&res.stderr));
+    let res = lpvkit()
+        .args(["inspect", "--design", &design(), "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
     let v: Value = serde_json::from_slice(&res.stdout).unwrap();
     let rows = v["tables"].as_array().unwrap();
     let find = |problem: &str, row: &str| {
-        rows.iter().find(|r| r["problem"] == problem && r["row"].as_str().unwrap().starts_with(row)).unwrap().clone()
+        rows.iter()
+            .find(|r| r["problem"] == problem && r["row"].as_str().unwrap().starts_with(row))
+            .unwrap()
+            .clone()
     };
     let ours = |r: &Value, k: &str| r["ours"][k].as_u64().unwrap();
     // controller, standard: 16 pairs of pole placement and main LMIs
@@ -127,34 +193,70 @@ fn inspect_prints_counts_beside_tables_5_and_6() {
     assert_eq!(ours(&r, "total"), 28);
     assert_eq!(r["paper"]["total"].as_u64().unwrap(), 28);
     let r = find("ruio", "Polya's (r=5)");
-    assert_eq!((ours(&r, "definition"), ours(&r, "pole_placement"), ours(&r, "main_lmi"), ours(&r, "equality")), (4, 4, 56, 4));
+    assert_eq!(
+        (
+            ours(&r, "definition"),
+            ours(&r, "pole_placement"),
+            ours(&r, "main_lmi"),
+            ours(&r, "equality")
+        ),
+        (4, 4, 56, 4)
+    );
 
     // text form, and a --polya-r override
-    let res = lpvkit().args(["inspect", "--design", &design(), "--polya-r", "4"]).output().unwrap();
+    let res = lpvkit()
+        .args(["inspect", "--design", &design(), "--polya-r", "4"])
+        .output()
+        .unwrap();
     assert!(res.status.success());
     let text = String::from_utf8_lossy(&res.stdout);
-    assert!(text.contains("Tables 5") && text.contains("paper"), "{text}");
+    assert!(
+        text.contains("Tables 5") && text.contains("paper"),
+        "{text}"
+    );
 }
 
 #[test]
 fn input_errors_exit_2_and_name_the_file() {
-    let res = lpvkit().args(["synth", "--design", "no/such/design.toml", "--out"]).arg(tmp("missing")).output().unwrap();
+    let res = lpvkit()
+        .args(["synth", "--design", "no/such/design.toml", "--out"])
+        .arg(tmp("missing"))
+        .output()
+        .unwrap();
     assert_eq!(res.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&res.stderr).contains("no/such/design.toml"));
-    let res = lpvkit().args(["inspect", "--design", &design(), "--polya-r", "1"]).output().unwrap();
+    let res = lpvkit()
+        .args(["inspect", "--design", &design(), "--polya-r", "1"])
+        .output()
+        .unwrap();
     assert_eq!(res.status.code(), Some(2));
 }
 
 #[test]
 fn single_e_is_infeasible_exit_3() {
     let res = lpvkit()
-        .args(["synth", "--design", &design(), "--formulation", "single-e", "--out"])
+        .args([
+            "synth",
+            "--design",
+            &design(),
+            "--formulation",
+            "single-e",
+            "--out",
+        ])
         .arg(tmp("single_e"))
         .output()
         .unwrap();
-    assert_eq!(res.status.code(), Some(3), "stderr: {}", String::from_utf8_lossy(&res.stderr));
+    assert_eq!(
+        res.status.code(),
+        Some(3),
+        "stderr: {}",
+        String::from_utf8_lossy(&res.stderr)
+    );
     let err = String::from_utf8_lossy(&res.stderr);
-    assert!(err.contains("ruio") && err.contains("single_e") && err.contains("rank"), "{err}");
+    assert!(
+        err.contains("ruio") && err.contains("single_e") && err.contains("rank"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -165,13 +267,28 @@ fn impossible_regions_are_infeasible_exit_3() {
     let urdf = format!("{}/models/tiago_head.urdf", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(design())
         .unwrap()
-        .replace("settling_time = [\"0.5 s\", \"20 s\"]    # closed-loop", "settling_time = [\"0.05 s\", \"0.051 s\"]    # closed-loop")
-        .replace("urdf = \"../models/tiago_head.urdf\"", &format!("urdf = {urdf:?}"));
-    assert!(text.contains("0.051 s") && text.contains(&urdf), "the design file's lines changed; update this test");
+        .replace(
+            "settling_time = [\"0.5 s\", \"20 s\"]    # closed-loop",
+            "settling_time = [\"0.05 s\", \"0.051 s\"]    # closed-loop",
+        )
+        .replace(
+            "urdf = \"../models/tiago_head.urdf\"",
+            &format!("urdf = {urdf:?}"),
+        );
+    assert!(
+        text.contains("0.051 s") && text.contains(&urdf),
+        "the design file's lines changed; update this test"
+    );
     let dir = tmp("impossible");
     let path = dir.join("impossible.toml");
     std::fs::write(&path, text).unwrap();
-    let res = lpvkit().args(["synth", "--design"]).arg(&path).arg("--out").arg(dir.join("out")).output().unwrap();
+    let res = lpvkit()
+        .args(["synth", "--design"])
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&res.stderr);
     assert_eq!(res.status.code(), Some(3), "stderr: {err}");
     assert!(err.contains("shifting") && err.contains("relax"), "{err}");

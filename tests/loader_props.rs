@@ -32,7 +32,9 @@ fn design_mutant_path() -> PathBuf {
 
 fn design_text() -> &'static str {
     static T: OnceLock<String> = OnceLock::new();
-    T.get_or_init(|| std::fs::read_to_string(root().join("designs/tiago_head.toml")).expect("shipped design"))
+    T.get_or_init(|| {
+        std::fs::read_to_string(root().join("designs/tiago_head.toml")).expect("shipped design")
+    })
 }
 
 fn scenario_texts() -> &'static [String] {
@@ -45,7 +47,10 @@ fn scenario_texts() -> &'static [String] {
             .collect();
         names.sort();
         assert!(names.len() >= 5, "expected the shipped scenarios");
-        names.iter().map(|p| std::fs::read_to_string(p).expect("scenario")).collect()
+        names
+            .iter()
+            .map(|p| std::fs::read_to_string(p).expect("scenario"))
+            .collect()
     })
 }
 
@@ -53,7 +58,8 @@ fn scenario_texts() -> &'static [String] {
 fn tiago_box() -> &'static JointBox {
     static B: OnceLock<JointBox> = OnceLock::new();
     B.get_or_init(|| {
-        let d = Design::from_file(root().join("designs/tiago_head.toml")).expect("shipped design loads");
+        let d = Design::from_file(root().join("designs/tiago_head.toml"))
+            .expect("shipped design loads");
         lpv_control::sim::joint_box(&d)
     })
 }
@@ -106,9 +112,44 @@ const VALUES: &[&str] = &[
 
 /// Text inserted at a random place (TOML structure and expression pieces).
 const SNIPPETS: &[&str] = &[
-    "[", "]", "\"", "=", "#", "{", "}", ",", "'''", "\n", "\n[model]\n", "\n[robot]\nurdf = \"x\"\n", "x = 1\n", "\u{0}",
-    "é", "+", "*", "(", ")", "zz", "q9", "qd0", "^", "/0", "sin(", "math::", "1e999", "==", "&&", ";", "a b", "deg",
-    "M99", "phi9", "t_on", "-", "..", "\\",
+    "[",
+    "]",
+    "\"",
+    "=",
+    "#",
+    "{",
+    "}",
+    ",",
+    "'''",
+    "\n",
+    "\n[model]\n",
+    "\n[robot]\nurdf = \"x\"\n",
+    "x = 1\n",
+    "\u{0}",
+    "é",
+    "+",
+    "*",
+    "(",
+    ")",
+    "zz",
+    "q9",
+    "qd0",
+    "^",
+    "/0",
+    "sin(",
+    "math::",
+    "1e999",
+    "==",
+    "&&",
+    ";",
+    "a b",
+    "deg",
+    "M99",
+    "phi9",
+    "t_on",
+    "-",
+    "..",
+    "\\",
 ];
 
 #[derive(Debug, Clone)]
@@ -157,7 +198,9 @@ fn assignment_lines(lines: &[&str]) -> Vec<usize> {
             let key = t[..eq].trim();
             let value = t[eq + 1..].trim();
             !key.is_empty()
-                && key.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.')
+                && key
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.')
                 && !value.is_empty()
                 && value.matches('[').count() == value.matches(']').count()
                 && value.matches('{').count() == value.matches('}').count()
@@ -275,11 +318,17 @@ fn apply(text: &str, muts: &[Mutation]) -> String {
 
 fn check_design_error(e: &lpv_model::Error, text: &str) {
     let msg = e.to_string();
-    assert!(msg.contains(MUTANT), "the error does not name the file: {msg}");
+    assert!(
+        msg.contains(MUTANT),
+        "the error does not name the file: {msg}"
+    );
     let n_lines = text.split('\n').count();
     match e {
         lpv_model::Error::Syntax { line, column, .. } => {
-            assert!(*line >= 1 && *line <= n_lines + 1, "syntax error line {line} outside the file ({n_lines} lines): {msg}");
+            assert!(
+                *line >= 1 && *line <= n_lines + 1,
+                "syntax error line {line} outside the file ({n_lines} lines): {msg}"
+            );
             assert!(*column >= 1, "{msg}");
             assert!(msg.contains(&format!(":{line}:{column}")), "{msg}");
         }
@@ -288,21 +337,40 @@ fn check_design_error(e: &lpv_model::Error, text: &str) {
             assert!(msg.contains(&format!("key `{key}`")), "{msg}");
             let section = key.split(['.', '[']).next().unwrap_or_default();
             assert!(
-                ["robot", "model", "scheduling", "observer", "controller", "baselines", "(file)"].contains(&section)
+                [
+                    "robot",
+                    "model",
+                    "scheduling",
+                    "observer",
+                    "controller",
+                    "baselines",
+                    "(file)"
+                ]
+                .contains(&section)
                     || !section.is_empty(),
                 "key path `{key}` does not start with a section: {msg}"
             );
             if let Some(l) = line {
-                assert!(*l >= 1 && *l <= n_lines + 1, "key line {l} outside the file: {msg}");
+                assert!(
+                    *l >= 1 && *l <= n_lines + 1,
+                    "key line {l} outside the file: {msg}"
+                );
             }
         }
-        lpv_model::Error::Expr { key, expr, column, .. } => {
+        lpv_model::Error::Expr {
+            key, expr, column, ..
+        } => {
             assert!(!key.is_empty(), "{msg}");
             let len = expr.chars().count();
-            assert!(*column >= 1 && *column <= len + 1, "column {column} outside `{expr}` (length {len}): {msg}");
+            assert!(
+                *column >= 1 && *column <= len + 1,
+                "column {column} outside `{expr}` (length {len}): {msg}"
+            );
         }
         lpv_model::Error::Robot { .. } => assert!(msg.contains("robot.urdf"), "{msg}"),
-        other => panic!("the design loader returned an error that names no key or position: {other:?} ({msg})"),
+        other => panic!(
+            "the design loader returned an error that names no key or position: {other:?} ({msg})"
+        ),
     }
 }
 
@@ -332,9 +400,17 @@ fn check_scenario(text: &str) -> Result<(), TestCaseError> {
                 lpv_control::Error::Scenario { file, key, .. } => {
                     prop_assert_eq!(file, &name);
                     prop_assert!(!key.is_empty(), "{}", msg);
-                    prop_assert!(msg.contains(&name) && msg.contains(&format!("key `{key}`")), "{}", msg);
+                    prop_assert!(
+                        msg.contains(&name) && msg.contains(&format!("key `{key}`")),
+                        "{}",
+                        msg
+                    );
                 }
-                other => prop_assert!(false, "the scenario loader returned an error that names no key: {:?}", other),
+                other => prop_assert!(
+                    false,
+                    "the scenario loader returned an error that names no key: {:?}",
+                    other
+                ),
             }
         }
         Ok(s) => {
@@ -372,10 +448,19 @@ proptest! {
 /// Every expression of the shipped files: the design's parameters and
 /// matrix entries, the scenarios' references and forces.
 fn shipped_design_exprs() -> Vec<String> {
-    ["M11", "C21 * qd1", "2*phi2/phi1", "-phi2/M22", "1/phi1", "1/M22", "math::sin(q2)^2 + qd1*q1", "min(q1, q2, 0.5)"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect()
+    [
+        "M11",
+        "C21 * qd1",
+        "2*phi2/phi1",
+        "-phi2/M22",
+        "1/phi1",
+        "1/M22",
+        "math::sin(q2)^2 + qd1*q1",
+        "min(q1, q2, 0.5)",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
 }
 
 fn shipped_time_exprs() -> Vec<String> {
@@ -389,15 +474,23 @@ fn shipped_time_exprs() -> Vec<String> {
             }
         }
     }
-    assert!(out.len() >= 8, "expected the scenarios' expressions, got {out:?}");
+    assert!(
+        out.len() >= 8,
+        "expected the scenarios' expressions, got {out:?}"
+    );
     out
 }
 
-const DESIGN_NAMES: [&str; 9] = ["q1", "q2", "qd1", "qd2", "M11", "M22", "C21", "phi1", "phi2"];
+const DESIGN_NAMES: [&str; 9] = [
+    "q1", "q2", "qd1", "qd2", "M11", "M22", "C21", "phi1", "phi2",
+];
 
 fn compile_design_expr(src: &str) -> Result<Expr, lpv_model::expr::ExprError> {
     let mut resolve = |name: &str| -> Result<usize, String> {
-        DESIGN_NAMES.iter().position(|n| *n == name).ok_or_else(|| format!("unknown name `{name}`"))
+        DESIGN_NAMES
+            .iter()
+            .position(|n| *n == name)
+            .ok_or_else(|| format!("unknown name `{name}`"))
     };
     Expr::compile(src, &mut resolve)
 }
@@ -410,7 +503,9 @@ fn time_constant(name: &str) -> Option<f64> {
         "q2_max" => Some(0.785),
         "q1_min" => Some(-1.309),
         "q2_min" => Some(-1.047),
-        "t_on" | "t_off" | "rise" | "mass" | "g" | "a" | "w" | "period" | "amp" | "t0" | "t1" => Some(1.0),
+        "t_on" | "t_off" | "rise" | "mass" | "g" | "a" | "w" | "period" | "amp" | "t0" | "t1" => {
+            Some(1.0)
+        }
         _ => None,
     }
 }
@@ -509,7 +604,12 @@ proptest! {
 /// smaller than a main thread's 8 MiB), so that a recursion that grows with
 /// the input shows as a test failure here rather than in the field.
 fn on_small_stack<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> T {
-    std::thread::Builder::new().stack_size(2 << 20).spawn(f).expect("spawn").join().expect("no panic")
+    std::thread::Builder::new()
+        .stack_size(2 << 20)
+        .spawn(f)
+        .expect("spawn")
+        .join()
+        .expect("no panic")
 }
 
 /// Deeply nested and very long inputs: rejected or accepted, without a panic
@@ -534,8 +634,16 @@ fn deep_and_long_inputs() {
         });
     }
     // A design whose value is a deeply nested array, and one with a huge expression.
-    let deep_array = design_text().replacen("delta_r = [0.9, 0.9]", &format!("delta_r = {}0.9{}", "[".repeat(3000), "]".repeat(3000)), 1);
-    let huge_expr = design_text().replacen("expr = \"M11\"", &format!("expr = \"{}\"", vec!["M11"; 5000].join("+")), 1);
+    let deep_array = design_text().replacen(
+        "delta_r = [0.9, 0.9]",
+        &format!("delta_r = {}0.9{}", "[".repeat(3000), "]".repeat(3000)),
+        1,
+    );
+    let huge_expr = design_text().replacen(
+        "expr = \"M11\"",
+        &format!("expr = \"{}\"", vec!["M11"; 5000].join("+")),
+        1,
+    );
     for text in [deep_array, huge_expr] {
         on_small_stack(move || check_design(&text).expect("property holds"));
     }

@@ -5,14 +5,21 @@
 //! - `complete_step`: one complete control step (RUIO, disturbance observer,
 //!   shifting law, compensation, saturation, RUIO update) on the TIAGo head,
 //!   cycling over a set of synthetic measurements (target ≤ 2 µs).
-//! - `scenario_60s`: a 60 s T.2 × F.2 scenario at a 1 kHz plant rate with the
-//!   complete scheme (target ≤ 50 ms).
+//! - `scenario_60s_complete_1khz`: the 60 s T.2 × F.2 scenario at a 1 kHz
+//!   plant rate (RK4) with the complete scheme (target ≤ 50 ms).
 //!
-//! The gains are the closed-form reference set (the cost of a step does not
-//! depend on the values of the gains, only on their sizes).
+//! Group `tiago_runtime` measures wall time (criterion's default); on Linux
+//! `tiago_runtime_cpu` measures the same in thread CPU time
+//! (`CLOCK_THREAD_CPUTIME_ID`), which stays meaningful when the shared
+//! machine deschedules the benchmark thread.
+//!
+//! The gains are the closed-form reference set (the cost of a step depends
+//! on the sizes of the gains, not on their values).
 #![allow(missing_docs)]
 
+use criterion::measurement::Measurement;
 use criterion::{criterion_group, criterion_main, Criterion};
+use lpv_control::gains::GainSet;
 use lpv_control::runtime::reference_gains::{reference_gains, ReferenceOptions};
 use lpv_control::runtime::{self, ControlLaw, RuntimeData, RuntimeModel};
 use lpv_control::scenario::Scenario;
@@ -20,7 +27,7 @@ use lpv_control::sim::{joint_box, simulate, ControllerKind, Setup, SimOptions};
 use lpv_model::{Design, LpvModel};
 use std::hint::black_box;
 
-fn setup() -> (Design, LpvModel, lpv_control::gains::GainSet) {
+fn setup() -> (Design, LpvModel, GainSet) {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
     let design = Design::from_file(format!("{root}/designs/tiago_head.toml")).expect("design");
     let lpv = LpvModel::from_design(&design).expect("lpv model");
@@ -28,11 +35,10 @@ fn setup() -> (Design, LpvModel, lpv_control::gains::GainSet) {
     (design, lpv, gains)
 }
 
-fn bench(c: &mut Criterion) {
+fn bench_all<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
     let (design, lpv, gains) = setup();
     let model = RuntimeModel::from_lpv(&gains, &lpv, ControlLaw::Shifting).expect("runtime model");
     let mut data = RuntimeData::new(&model);
-    // A small cycle of plausible measurements y = [qd2, q1, q2] and references.
     let ys: Vec<[f64; 3]> = (0..64)
         .map(|k| {
             let t = k as f64 * 0.01;
@@ -45,7 +51,8 @@ fn bench(c: &mut Criterion) {
         .collect();
     let qr = [0.6, 0.3];
     let mut k = 0usize;
-    c.bench_function("complete_step", |b| {
+    let mut g = c.benchmark_group(group);
+    g.bench_function("complete_step", |b| {
         b.iter(|| {
             let y = &ys[k & 63];
             k += 1;
@@ -64,7 +71,6 @@ fn bench(c: &mut Criterion) {
         lpv: &lpv,
         gains: &gains,
     };
-    let mut g = c.benchmark_group("scenario");
     g.sample_size(10);
     g.bench_function("scenario_60s_complete_1khz", |b| {
         b.iter(|| {
@@ -81,5 +87,92 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+fn wall(c: &mut Criterion) {
+    bench_all(c, "tiago_runtime");
+}
+
+#[cfg(target_os = "linux")]
+mod cpu {
+    use criterion::measurement::{Measurement, ValueFormatter};
+    use criterion::Throughput;
+
+    /// Thread CPU time, ns.
+    pub struct ThreadCpuTime;
+
+    fn thread_cpu_ns() -> u64 {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `ts` is a valid timespec to write; the clock id is a Linux constant.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        if rc != 0 {
+            return 0;
+        }
+        ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+    }
+
+    struct Fmt;
+    impl ValueFormatter for Fmt {
+        fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
+            let (scale, unit) = match typical {
+                t if t < 1e3 => (1.0, "ns"),
+                t if t < 1e6 => (1e-3, "µs"),
+                _ => (1e-6, "ms"),
+            };
+            for v in values.iter_mut() {
+                *v *= scale;
+            }
+            unit
+        }
+        fn scale_throughputs(&self, _: f64, _: &Throughput, values: &mut [f64]) -> &'static str {
+            for v in values.iter_mut() {
+                *v = 1e9 / *v;
+            }
+            "1/s"
+        }
+        fn scale_for_machines(&self, _: &mut [f64]) -> &'static str {
+            "ns"
+        }
+    }
+
+    impl Measurement for ThreadCpuTime {
+        type Intermediate = u64;
+        type Value = u64;
+        fn start(&self) -> u64 {
+            thread_cpu_ns()
+        }
+        fn end(&self, start: u64) -> u64 {
+            thread_cpu_ns().saturating_sub(start)
+        }
+        fn add(&self, a: &u64, b: &u64) -> u64 {
+            a + b
+        }
+        fn zero(&self) -> u64 {
+            0
+        }
+        fn to_f64(&self, v: &u64) -> f64 {
+            *v as f64
+        }
+        fn formatter(&self) -> &dyn ValueFormatter {
+            &Fmt
+        }
+    }
+}
+
+#[cfg(target_os = "linux")]
+fn cpu_time(c: &mut Criterion<cpu::ThreadCpuTime>) {
+    bench_all(c, "tiago_runtime_cpu");
+}
+
+criterion_group!(wall_benches, wall);
+#[cfg(target_os = "linux")]
+criterion_group! {
+    name = cpu_benches;
+    config = Criterion::default().with_measurement(cpu::ThreadCpuTime);
+    targets = cpu_time
+}
+#[cfg(target_os = "linux")]
+criterion_main!(wall_benches, cpu_benches);
+#[cfg(not(target_os = "linux"))]
+criterion_main!(wall_benches);

@@ -518,3 +518,20 @@ pub fn ekf_step(model: &EkfModel, data: &mut EkfData, y: &[f64], u_prev: &[f64])
     }
     true
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The register mapping by hand: one tick = 2π/4096 rad, one PWM unit =
+    /// 6/1023 N·m, K_p = P/8 (PWM per tick), K_d = 4D/1000 (PWM per tick/s).
+    #[test]
+    fn mx64_register_scales() {
+        let (p, d) = mx64_scales(6.0);
+        let tick = 2.0 * std::f64::consts::PI / 4096.0;
+        let pwm = 6.0 / 1023.0;
+        assert!((p - pwm / tick / 8.0).abs() < 1e-12);
+        assert!((d - pwm / tick * 0.004).abs() < 1e-12);
+        assert!((p - 0.47793).abs() < 1e-4 && (d - 0.015294).abs() < 1e-5);
+    }
+}

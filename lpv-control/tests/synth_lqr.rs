@@ -10,7 +10,8 @@
 
 use lmi_core::{SolverSettings, VerifyTolerances};
 use lpv_control::synth::{
-    synthesize_controller, ControllerScaling, ControllerSpec, CostBound, Performance, PlantData, Relaxation,
+    synthesize_controller, ControllerScaling, ControllerSpec, CostBound, Performance, PlantData,
+    Relaxation,
 };
 use nalgebra::DMatrix;
 use rand::{RngExt, SeedableRng};
@@ -62,7 +63,12 @@ fn random_system(
     (a, b, q, r)
 }
 
-fn spec(q: DMatrix<f64>, r: DMatrix<f64>, bound: CostBound, scaling: ControllerScaling) -> ControllerSpec {
+fn spec(
+    q: DMatrix<f64>,
+    r: DMatrix<f64>,
+    bound: CostBound,
+    scaling: ControllerScaling,
+) -> ControllerSpec {
     ControllerSpec {
         name: "lqr".into(),
         q_c: q,
@@ -82,10 +88,20 @@ fn lmi_gain_equals_riccati_gain() {
         let (a, b, q, r) = random_system(seed, nx, nu);
         let (p_star, k_star) = dare(&a, &b, &q, &r);
         let c_r = DMatrix::from_fn(nu, nx, |i, j| if i == j { 1.0 } else { 0.0 });
-        let plant = PlantData { a: vec![a.clone()], b: vec![b.clone()], c: c_r.clone(), c_r };
+        let plant = PlantData {
+            a: vec![a.clone()],
+            b: vec![b.clone()],
+            c: c_r.clone(),
+            c_r,
+        };
         // The trace bound has a unique minimiser, solved to 1e-12; the λmax bound is
         // degenerate (many optimal P), solved to the usual tight 1e-10.
-        let very_tight = SolverSettings { tol_gap_abs: 1e-12, tol_gap_rel: 1e-12, tol_feas: 1e-12, ..SolverSettings::tight() };
+        let very_tight = SolverSettings {
+            tol_gap_abs: 1e-12,
+            tol_gap_rel: 1e-12,
+            tol_feas: 1e-12,
+            ..SolverSettings::tight()
+        };
         let settings = SolverSettings::tight();
         let tol = VerifyTolerances::default();
         for scaling in [ControllerScaling::None, ControllerScaling::Auto] {
@@ -96,14 +112,23 @@ fn lmi_gain_equals_riccati_gain() {
             let rel = (k - &k_star).norm() / k_star.norm();
             assert!(rel < 1e-6, "seed {seed}, {scaling:?}: LMI gain {k} vs Riccati {k_star}: relative error {rel:e}");
             let rel_tr = (tr.gamma - p_star.trace()).abs() / p_star.trace();
-            assert!(rel_tr < 1e-6, "seed {seed}, {scaling:?}: tr Γ = {} vs tr P* = {}", tr.gamma, p_star.trace());
+            assert!(
+                rel_tr < 1e-6,
+                "seed {seed}, {scaling:?}: tr Γ = {} vs tr P* = {}",
+                tr.gamma,
+                p_star.trace()
+            );
 
             let sp = spec(q.clone(), r.clone(), CostBound::LambdaMax, scaling);
             let lm = synthesize_controller(&plant, &sp, 0.01, &settings, &tol).unwrap();
             lm.require_certified().unwrap();
             let lmax = p_star.symmetric_eigenvalues().max();
             let rel_g = (lm.gamma - lmax).abs() / lmax;
-            assert!(rel_g < 1e-6, "seed {seed}, {scaling:?}: γ_c = {} vs λmax(P*) = {lmax}", lm.gamma);
+            assert!(
+                rel_g < 1e-6,
+                "seed {seed}, {scaling:?}: γ_c = {} vs λmax(P*) = {lmax}",
+                lm.gamma
+            );
         }
     }
 }

@@ -10,8 +10,8 @@
 use lmi_core::{SolverSettings, VerifyTolerances};
 use lpv_control::gains::Disc;
 use lpv_control::synth::{
-    synthesize_controller, synthesize_ruio, ControllerScaling, ControllerSpec, CostBound, Decoupling, Performance,
-    PlantData, Relaxation, RuioScaling, RuioSpec, SynthError,
+    synthesize_controller, synthesize_ruio, ControllerScaling, ControllerSpec, CostBound,
+    Decoupling, Performance, PlantData, Relaxation, RuioScaling, RuioSpec, SynthError,
 };
 use lpv_model::design::ObserverFormulation;
 use nalgebra::DMatrix;

@@ -895,6 +895,13 @@ pub fn write_report(
     let p = out.join("tables.json");
     write_file(&p, js.as_bytes())?;
     w.files.push(p);
+    let gj = serde_json::to_string_pretty(&cs.synth.gains).map_err(|source| ReportError::Json {
+        what: "gains.json".into(),
+        source,
+    })?;
+    let p = out.join("gains.json");
+    write_file(&p, gj.as_bytes())?;
+    w.files.push(p);
     let p = out.join("README-section.md");
     write_file(
         &p,

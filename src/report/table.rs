@@ -113,7 +113,7 @@ impl Table {
         match v {
             Some(x) if x.is_finite() => {
                 let a = x.abs();
-                let s = if a != 0.0 && (a < 10f64.powi(-(self.decimals as i32)) || a >= 1e6) {
+                let s = if a != 0.0 && (a < 10f64.powi(-(self.decimals as i32)) || a >= 1e5) {
                     format!("{x:.2e}")
                 } else {
                     format!("{x:.*}", self.decimals)

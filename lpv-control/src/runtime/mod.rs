@@ -848,3 +848,24 @@ pub fn set_estimate(
 pub fn update_shifting_weights(model: &RuntimeModel, data: &mut RuntimeData) {
     shifting_weights(model, data);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::StepFlags;
+
+    #[test]
+    fn flags_are_independent_bits() {
+        let mut f = StepFlags::EMPTY;
+        assert!(!f.fault() && !f.any_saturated());
+        f.insert(StepFlags::FAULT);
+        f.insert(StepFlags::saturated_joint(1));
+        assert!(f.fault() && f.saturated(1) && !f.saturated(0) && f.any_saturated());
+        assert!(!f.contains(StepFlags::PHI_CLAMPED));
+        f.insert(StepFlags::saturated_joint(31));
+        assert!(f.saturated(31));
+        assert_eq!(StepFlags::saturated_joint(32), StepFlags::EMPTY);
+        assert_eq!(StepFlags::from_bits(f.bits()), f);
+        f.clear();
+        assert_eq!(f, StepFlags::EMPTY);
+    }
+}

@@ -21,15 +21,24 @@
 //!   (or `fast` = [0.5, 1] s and `slow` = [0.5, 20] s if none), the same
 //!   construction with `α = −ln κ / T_max` of its settling range.
 //! - **Observer**: an unknown-input observer in the RUIO structure (Eq. 16)
-//!   per vertex: `E_n = −B_n (C B_n)⁺`, which decouples exactly,
-//!   `(I + E_n C) B_n = 0`; `N_n = (I + E_n C) A_n − K_n C` with `K_n` the
-//!   steady-state Kalman gain of the pair `((I + E_n C) A_n, C)` for the
-//!   design's `Q_o`, `R_o`; `G_n = (I + E_n C) B_n` (= 0) and
-//!   `L_n = K_n − N_n E_n` (Eq. 20d). If that pair is not detectable at some
-//!   vertex (the invariant zero of the pan channel, see `paper-notes.md`),
-//!   the Kalman iteration does not converge and the function fails with a
-//!   [`Error::Numerical`] naming the vertex.
-//!
+//!   per vertex, with *partial* decoupling:
+//!   `E_n = −B_n ((C B_n)ᵀ C B_n + ε I)⁻¹ (C B_n)ᵀ`, `N_n = (I + E_n C) A_n − K_n C`
+//!   with `K_n` the steady-state Kalman gain of the pair
+//!   `((I + E_n C) A_n, C)` for the design's `Q_o`, `R_o`,
+//!   `G_n = (I + E_n C) B_n` and `L_n = K_n − N_n E_n` (Eq. 20d). With `ε = 0`
+//!   the decoupling is exact, `(I + E_n C) B_n = 0`, but then the invariant
+//!   zero of the pan channel (the ZOH sampling zero near z = −1, see
+//!   `paper-notes.md`, "RUIO") is an unobservable mode of that pair: the
+//!   error dynamics keep an eigenvalue at |z| ≈ 0.999, the noise random-walks
+//!   in the q̇₁ estimate and the closed loop diverges (measured). So `ε` is
+//!   chosen so that the weakest input direction of `C B_n` (singular value
+//!   `σ_min`) is decoupled to the fraction `s` ([`ReferenceOptions::decoupling`],
+//!   default ½): `ε = σ_min² (1 − s)/s`; the strong directions (the tilt,
+//!   whose velocity is measured) stay decoupled to ~1e-5. The price is a bias
+//!   of the q̇₁ estimate proportional to the pan torque of the unknown input
+//!   (about 0.4 rad/s per N·m for the head); the disturbance observer, which
+//!   differences consecutive estimates, is insensitive to a slowly varying
+//!   bias. This is a stand-in for the LMI design, not the paper's observer.
 //! The controller `Disc`s record the enforced bound as the disc centred at 0
 //! of radius `r` (`sigma = 0`, `rho = r`); the observer's records its largest
 //! spectral radius the same way. The single certificate says `certified: false`.
@@ -335,4 +344,62 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
             certified: false,
         }],
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spectral(m: &DMatrix<f64>) -> f64 {
+        spectral_radius(m)
+    }
+
+    /// The LQR gain satisfies the optimality condition of the DARE
+    /// (checked with an independent residual), and the prescribed degree of
+    /// stability holds.
+    #[test]
+    fn dlqr_solves_the_riccati_equation() {
+        let ts = 0.01;
+        let a = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, ts, 1.0]);
+        let b = DMatrix::from_row_slice(2, 1, &[ts / 0.01, ts * ts / 0.02]);
+        let q = DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&[0.1, 0.01]));
+        let r = DMatrix::from_element(1, 1, 0.025);
+        let opt = ReferenceOptions::default();
+        let k = dlqr(&a, &b, &q, &r, &opt).unwrap();
+        // P from the closed loop by the Lyapunov sum P = Σ (A−BK)ᵀᵏ (Q + KᵀRK) (A−BK)ᵏ.
+        let acl = &a - &b * &k;
+        let w = &q + k.transpose() * &r * &k;
+        let mut p = DMatrix::zeros(2, 2);
+        let mut term = w.clone();
+        for _ in 0..200_000 {
+            p += &term;
+            term = acl.transpose() * &term * &acl;
+            if term.amax() < 1e-18 {
+                break;
+            }
+        }
+        // Optimality: K = (R + BᵀPB)⁻¹ BᵀPA.
+        let k2 = (&r + b.transpose() * &p * &b).try_inverse().unwrap() * b.transpose() * &p * &a;
+        assert!((&k - &k2).amax() < 1e-8 * k.amax(), "{k} vs {k2}");
+        assert!(spectral(&acl) < 1.0);
+        let kd = dlqr_degree(&a, &b, &q, &r, 0.95, &opt).unwrap();
+        assert!(spectral(&(&a - &b * &kd)) < 0.95);
+    }
+
+    /// Eq. (23): the feedforward makes the steady state track the reference.
+    #[test]
+    fn feedforward_gives_unit_dc_gain() {
+        let a = DMatrix::from_row_slice(2, 2, &[0.99, 0.0, 0.01, 1.0]);
+        let b = DMatrix::from_row_slice(2, 1, &[0.5, 0.0025]);
+        let k = DMatrix::from_row_slice(1, 2, &[0.8, 0.3]);
+        let c_r = DMatrix::from_row_slice(1, 2, &[0.0, 1.0]);
+        let s = feedforward(&a, &b, &k, &c_r).unwrap();
+        // Iterate x⁺ = A x + B(−K x + S r) to steady state.
+        let mut x = DMatrix::zeros(2, 1);
+        let rr = DMatrix::from_element(1, 1, 0.7);
+        for _ in 0..20_000 {
+            x = &a * &x + &b * (-(&k * &x) + &s * &rr);
+        }
+        assert!(((&c_r * &x)[0] - 0.7).abs() < 1e-9);
+    }
 }

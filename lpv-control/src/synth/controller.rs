@@ -103,8 +103,16 @@ pub fn cost_scale(plant: &PlantData, spec: &ControllerSpec) -> f64 {
         ControllerScaling::Cost(_) => 1.0,
         ControllerScaling::Auto => {
             let h = plant.a.len() as f64;
-            let a = plant.a.iter().fold(DMatrix::zeros(plant.nx(), plant.nx()), |s, m| s + m) / h;
-            let b = plant.b.iter().fold(DMatrix::zeros(plant.nx(), plant.nu()), |s, m| s + m) / h;
+            let a = plant
+                .a
+                .iter()
+                .fold(DMatrix::zeros(plant.nx(), plant.nx()), |s, m| s + m)
+                / h;
+            let b = plant
+                .b
+                .iter()
+                .fold(DMatrix::zeros(plant.nx(), plant.nu()), |s, m| s + m)
+                / h;
             match linalg::dare(&a, &b, &spec.q_c, &spec.r_c, 200) {
                 Some(p) => {
                     let l = linalg::sym_max_eig(&p);

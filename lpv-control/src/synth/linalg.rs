@@ -111,7 +111,13 @@ pub fn box_weights(t: &[f64]) -> Vec<f64> {
 /// `P = AᵀPA − AᵀPB(R + BᵀPB)⁻¹BᵀPA + Q` by the structure-preserving
 /// doubling algorithm (quadratic convergence); `None` if it does not
 /// converge in `max_iter` doublings (e.g. (A, B) not stabilisable).
-pub fn dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, max_iter: usize) -> Option<DMatrix<f64>> {
+pub fn dare(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    max_iter: usize,
+) -> Option<DMatrix<f64>> {
     let n = a.nrows();
     let eye = DMatrix::<f64>::identity(n, n);
     let mut ak = a.clone();
@@ -158,7 +164,10 @@ mod tests {
         let r = DMatrix::from_element(1, 1, 0.1);
         let p = dare(&a, &b, &q, &r, 100).unwrap();
         let s = &r + b.transpose() * &p * &b;
-        let res = a.transpose() * &p * &a - a.transpose() * &p * &b * s.try_inverse().unwrap() * b.transpose() * &p * &a + &q - &p;
+        let res = a.transpose() * &p * &a
+            - a.transpose() * &p * &b * s.try_inverse().unwrap() * b.transpose() * &p * &a
+            + &q
+            - &p;
         assert!(res.amax() < 1e-9 * p.amax(), "{res}");
     }
 

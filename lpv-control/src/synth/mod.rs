@@ -34,8 +34,8 @@ pub mod ruio;
 
 pub use common::{Measurement, Performance, PlantData, Relaxation, SolveInfo};
 pub use controller::{
-    ControllerScaling,
-    build_controller, synthesize_controller, ControllerDesign, ControllerSpec, CostBound,
+    build_controller, synthesize_controller, ControllerDesign, ControllerScaling, ControllerSpec,
+    CostBound,
 };
 pub use error::SynthError;
 pub use regions::{DecayRegion, SettlingRange, ShiftingRegionSpec};
