@@ -25,10 +25,12 @@ pub type Limits = [(f64, f64); 2];
 /// observer error dynamics (RUIO, blue) with their LMI discs inside the unit
 /// circle (a), and a zoom on the shifting regions (b).
 ///
-/// `controller_poles[k]` are the poles certified in region `k`.
+/// `controller_poles[k]` are the poles certified in region `k`, whose
+/// legend label is `region_labels[k]` (default `region k+1`).
 pub fn fig4(
     controller_poles: &[Vec<(f64, f64)>],
     controller_regions: &[Disc],
+    region_labels: &[String],
     observer_poles: &[(f64, f64)],
     observer_region: Disc,
 ) -> Figure {
@@ -104,9 +106,18 @@ pub fn fig4(
     for (k, r) in controller_regions.iter().enumerate() {
         let c = Color::palette(k + 3);
         b = b.circle(
-            Circle::new(format!("region {}", k + 1), r.sigma, 0.0, r.rho, c)
-                .fill(c, 0.06)
-                .dash(dashes[k % 4]),
+            Circle::new(
+                region_labels
+                    .get(k)
+                    .cloned()
+                    .unwrap_or_else(|| format!("region {}", k + 1)),
+                r.sigma,
+                0.0,
+                r.rho,
+                c,
+            )
+            .fill(c, 0.06)
+            .dash(dashes[k % 4]),
         );
     }
     for (k, p) in controller_poles.iter().enumerate() {
@@ -425,6 +436,7 @@ mod tests {
                     vec![(0.97, 0.0)],
                 ],
                 &regions,
+                &[],
                 &[(0.3, 0.1), (0.3, -0.1)],
                 Disc {
                     sigma: 0.299,

@@ -437,6 +437,35 @@ fn eig(m: &DMatrix<f64>) -> Vec<(f64, f64)> {
     }
 }
 
+/// Legend labels of the controller regions in shifting-vertex order: the
+/// weight ν_m of the vertex and the Table 3 region(s) k with the same disc.
+fn region_labels(cs: &CaseStudy) -> Vec<String> {
+    let t3 = lpv_control::synth::regions::shifting_regions_table3(&cs.problems.region_spec)
+        .unwrap_or_default();
+    cs.synth
+        .gains
+        .controller
+        .regions
+        .iter()
+        .enumerate()
+        .map(|(m, d)| {
+            let ks: Vec<String> = t3
+                .iter()
+                .enumerate()
+                .filter(|(_, r)| {
+                    (r.disc.sigma - d.sigma).abs() < 1e-12 && (r.disc.rho - d.rho).abs() < 1e-12
+                })
+                .map(|(k, _)| (k + 1).to_string())
+                .collect();
+            if ks.is_empty() {
+                format!("ν_{{{}}} region", m + 1)
+            } else {
+                format!("ν_{{{}}} region (Table 3 k = {})", m + 1, ks.join(", "))
+            }
+        })
+        .collect()
+}
+
 /// Points of the complex plane, `(re, im)`.
 pub type Points = Vec<(f64, f64)>;
 
@@ -493,6 +522,7 @@ pub fn figures(cs: &CaseStudy) -> Vec<(&'static str, Figure)> {
         figures::fig4(
             &cp,
             &cs.synth.gains.controller.regions,
+            &region_labels(cs),
             &op,
             cs.synth.gains.observer.region,
         ),

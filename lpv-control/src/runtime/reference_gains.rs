@@ -39,6 +39,7 @@
 //!   (about 0.4 rad/s per N·m for the head); the disturbance observer, which
 //!   differences consecutive estimates, is insensitive to a slowly varying
 //!   bias. This is a stand-in for the LMI design, not the paper's observer.
+//!
 //! The controller `Disc`s record the enforced bound as the disc centred at 0
 //! of radius `r` (`sigma = 0`, `rho = r`); the observer's records its largest
 //! spectral radius the same way. The single certificate says `certified: false`.
