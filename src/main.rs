@@ -32,6 +32,10 @@ enum Command {
     Reproduce(cmd::reproduce::Args),
     /// One closed-loop run of a scenario with one controller: trace.csv and metrics.json.
     Simulate(cmd::simulate::Args),
+    /// LMI synthesis of the RUIO and the shifting controller, verified: gains.json and a ROS 2 gains.yaml.
+    Synth(cmd::synth::Args),
+    /// Constraint counts of every synthesis problem, without solving, beside the paper's Tables 5 and 6.
+    Inspect(cmd::inspect::Args),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +53,8 @@ fn main() -> ExitCode {
         Command::LmiDemo(args) => cmd::lmi_demo::run(&args),
         Command::Reproduce(args) => cmd::reproduce::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Synth(args) => cmd::synth::run(args),
+        Command::Inspect(args) => cmd::inspect::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

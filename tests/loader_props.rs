@@ -429,7 +429,7 @@ fn check_scenario(text: &str) -> Result<(), TestCaseError> {
 // ---------------------------------------------------------------------------
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 192, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, ..ProptestConfig::default() })]
 
     /// Mutated design files: no panic; rejections name the file and key/position.
     #[test]
@@ -616,12 +616,18 @@ fn on_small_stack<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> 
 /// or a stack overflow.
 #[test]
 fn deep_and_long_inputs() {
-    let deep_parens = format!("{}q1{}", "(".repeat(5000), ")".repeat(5000));
-    let deep_neg = format!("{}1", "-".repeat(5000));
-    let long_sum = vec!["q1"; 20000].join("+");
-    let deep_pow = vec!["q1"; 2000].join("^");
-    let deep_calls = format!("{}q1{}", "sin(".repeat(3000), ")".repeat(3000));
-    for src in [deep_parens, deep_neg, long_sum, deep_pow, deep_calls] {
+    // Each shape just under the 4096-character limit of both compilers (the
+    // deepest trees they accept), and far over it (rejected before parsing).
+    let shapes = |n: usize| {
+        vec![
+            format!("{}q1{}", "(".repeat(n / 2), ")".repeat(n / 2)),
+            format!("{}1", "-".repeat(n)),
+            vec!["q1"; n / 3].join("+"),
+            vec!["q1"; n / 3].join("^"),
+            format!("{}q1{}", "sin(".repeat(n / 5), ")".repeat(n / 5)),
+        ]
+    };
+    for src in shapes(4090).into_iter().chain(shapes(100_000)) {
         let s = src.clone();
         on_small_stack(move || {
             if let Err(e) = compile_design_expr(&s) {
@@ -661,5 +667,26 @@ fn shipped_files_load() {
     Design::from_toml_str(design_text(), &design_mutant_path()).expect("shipped design");
     for t in scenario_texts() {
         Scenario::from_toml_str(t, "s", tiago_box()).expect("shipped scenario");
+    }
+}
+
+/// Sampling budgets far beyond what fits in memory are rejected at load time,
+/// naming the key (they would otherwise abort on allocation or run for ever).
+#[test]
+fn absurd_budgets_are_rejected() {
+    for (from, to, key) in [
+        ("samples = 20000", "samples = 100000000000000", "scheduling.bounds.samples"),
+        ("starts = 4", "starts = 9223372036854775807", "scheduling.bounds.starts"),
+        ("samples = 200 ", "samples = 9223372036854775807 ", "scheduling.exactness.samples"),
+    ] {
+        let text = design_text().replacen(from, to, 1);
+        assert_ne!(text, design_text(), "the shipped design has no `{from}`");
+        match Design::from_toml_str(&text, &design_mutant_path()) {
+            Ok(_) => panic!("`{to}` accepted"),
+            Err(e) => {
+                let msg = e.to_string();
+                assert!(msg.contains(MUTANT) && msg.contains(key), "{msg}");
+            }
+        }
     }
 }

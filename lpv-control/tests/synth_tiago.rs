@@ -258,7 +258,7 @@ fn ruio_gamma_is_invariant_under_scaling() {
     // A different, deliberately skewed, exact transformation.
     let mut spec = dp.ruio.clone();
     spec.scaling = RuioScaling::Manual {
-        cost: 2.5e3,
+        cost: 0.5,
         state: vec![30.0, 6.0e-4, 2.5e-4, 1.5e-4],
         output: vec![6.0e-4, 2.0e-4, 1.7e-4],
     };
@@ -336,20 +336,38 @@ fn impossible_region_is_a_typed_infeasibility() {
     }
 }
 
+/// Polya's relaxation is what makes the shifting design feasible (Sec. 5.3):
+/// the standard pairwise form with four regions is infeasible, Polya r = 3
+/// is certified; for the RUIO both are feasible and Polya's γ_o is not larger.
 #[test]
-fn pairwise_and_polya_agree_on_feasibility_for_the_controller() {
+fn polya_is_less_conservative_on_the_tiago() {
     let (d, m) = load();
     let mut opts = SynthOptions::default();
     opts.controller_relaxation = Some(Relaxation::Pairwise);
+    opts.ruio_relaxation = Some(Relaxation::Pairwise);
     let dp = synth::design_problems(d, m, &opts).unwrap();
-    let std = synthesize_controller(&dp.plant, &dp.controller, m.ts, &opts.settings, &opts.tol);
-    let polya = &output().controller;
-    if let Ok(std) = std {
-        assert!(
-            polya.gamma <= std.gamma * (1.0 + 1e-6),
-            "Polya γ {} > standard γ {}",
-            polya.gamma,
-            std.gamma
-        );
+    match synthesize_controller(&dp.plant, &dp.controller, m.ts, &opts.settings, &opts.tol) {
+        Err(SynthError::Infeasible {
+            problem,
+            formulation,
+            ..
+        }) => {
+            assert_eq!(problem, "shifting");
+            assert!(formulation.contains("pairwise"), "{formulation}");
+        }
+        Err(e) => panic!("unexpected error {e}"),
+        Ok(c) => {
+            // If a future model makes it feasible, Polya must still not be worse.
+            assert!(output().controller.gamma <= c.gamma * (1.0 + 1e-6));
+        }
     }
+    let std = synthesize_ruio(&dp.plant, &dp.ruio, &opts.settings, &opts.tol).unwrap();
+    std.require_certified().unwrap();
+    let polya = &output().ruio;
+    assert!(
+        polya.gamma <= std.gamma * (1.0 + 1e-5),
+        "Polya γ_o {} > standard γ_o {}",
+        polya.gamma,
+        std.gamma
+    );
 }

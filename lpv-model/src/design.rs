@@ -1340,10 +1340,22 @@ impl Design {
                 format!("must be at least 2, got {bound_samples}"),
             ));
         }
+        // Budgets are stored and looped over: bounded so that a typo
+        // (`samples = 2000000000000`) is an error, not an out-of-memory abort.
+        const MAX_BUDGET: usize = 10_000_000;
         let (ex_samples, ex_seed) = rs
             .exactness
             .as_ref()
             .map_or((None, None), |e| (e.samples, e.seed));
+        for (key, v) in [
+            ("scheduling.bounds.samples", Some(bound_samples)),
+            ("scheduling.bounds.starts", bound_starts),
+            ("scheduling.exactness.samples", ex_samples),
+        ] {
+            if let Some(v) = v.filter(|v| *v > MAX_BUDGET) {
+                return Err(ctx.err(key, format!("at most {MAX_BUDGET} is supported, got {v}")));
+            }
+        }
         let mode = match rs.mode {
             RawMode::Auto => {
                 for (k, present) in [

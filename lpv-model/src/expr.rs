@@ -27,6 +27,11 @@ use std::fmt;
 /// Deepest evaluation stack an expression may need.
 pub const MAX_STACK: usize = 64;
 
+/// Longest expression accepted, in characters. Parsing and lowering recurse
+/// over the operator tree, whose depth grows with the length (`q1+q1+…`), so
+/// the length is bounded to keep the recursion far from any thread's stack.
+pub const MAX_LEN: usize = 4096;
+
 /// Why an expression was rejected; `column` is 1-based, in characters.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExprError {
@@ -166,6 +171,12 @@ impl Expr {
         source: &str,
         resolve: &mut dyn FnMut(&str) -> Result<usize, String>,
     ) -> Result<Expr, ExprError> {
+        if source.chars().count() > MAX_LEN {
+            return Err(ExprError {
+                column: MAX_LEN + 1,
+                message: format!("expression longer than {MAX_LEN} characters"),
+            });
+        }
         let tokens = tokenize(source)?;
         check_syntax(source, &tokens)?;
         let tree = evalexpr::build_operator_tree::<DefaultNumericTypes>(source).map_err(|e| {

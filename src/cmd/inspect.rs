@@ -27,7 +27,9 @@ pub struct Args {
 pub fn run(args: Args) -> Result<(), CliError> {
     if let Some(r) = args.polya_r {
         if r < 2 {
-            return Err(CliError::input(format!("--polya-r {r}: the Polya degree must be at least 2")));
+            return Err(CliError::input(format!(
+                "--polya-r {r}: the Polya degree must be at least 2"
+            )));
         }
     }
     let (design, model) = load(&args.design)?;
@@ -39,15 +41,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
         serde_json::to_string_pretty(&serde_json::json!({ "tables": tables, "design": own }))
             .map_err(|e| CliError::other(e.to_string()))?
     } else {
-        let mut s = String::from("Tables 5 (controller) and 6 (RUIO): our counts beside the paper's\n");
+        let mut s =
+            String::from("Tables 5 (controller) and 6 (RUIO): our counts beside the paper's\n");
         s.push_str(&counts::format_table(&tables));
         s.push_str("\n\nThe problems of this design\n");
         s.push_str(&counts::format_table(&own));
         s
     };
-    #[allow(clippy::print_stdout)]
-    {
-        println!("{text}");
-    }
-    Ok(())
+    crate::cmd::print_stdout(&text)
 }

@@ -52,9 +52,18 @@ fn fmt_mat(m: &DMatrix<f64>) -> String {
     format!("[{}]", rows.join("; "))
 }
 
-/// Writes to stdout (a closed pipe is not an error of the demo).
-fn emit(text: &str) {
-    let _ = std::io::Write::write_all(&mut std::io::stdout().lock(), text.as_bytes());
+/// Writes to stdout (a closed pipe is not an error of the demo; any other
+/// write error, e.g. a full disk, is exit code 1).
+fn emit(text: &str) -> Result<(), CliError> {
+    let mut o = std::io::stdout().lock();
+    match std::io::Write::write_all(&mut o, text.as_bytes())
+        .and_then(|()| std::io::Write::flush(&mut o))
+    {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(CliError::other(format!("cannot write to stdout: {e}")))
+        }
+        _ => Ok(()),
+    }
 }
 
 fn lmi_err(e: lmi_core::Error) -> CliError {
@@ -144,14 +153,14 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let sol = match res {
         SolveResult::Solved(sol) => sol,
         SolveResult::PrimalInfeasible(_) => {
-            emit(&out);
+            let _ = emit(&out);
             return Err(CliError::infeasible(format!(
                 "lmi-demo: the LMIs are infeasible (no gain puts the poles in the disc of centre {} and radius {})",
                 args.center, args.radius
             )));
         }
         other => {
-            emit(&out);
+            let _ = emit(&out);
             return Err(CliError::not_certified(format!(
                 "lmi-demo: no certified solution: {other}"
             )));
@@ -196,7 +205,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             if inside { "inside" } else { "OUTSIDE" }
         );
     }
-    emit(&out);
+    emit(&out)?;
     if !rep.passed() {
         let worst: Vec<String> = rep.failures().map(|c| c.label.clone()).collect();
         return Err(CliError::not_certified(format!(
@@ -209,6 +218,5 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             "lmi-demo: a closed-loop pole lies outside the disc",
         ));
     }
-    emit("certified: every constraint verified, every closed-loop pole inside the disc\n");
-    Ok(())
+    emit("certified: every constraint verified, every closed-loop pole inside the disc\n")
 }

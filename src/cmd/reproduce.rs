@@ -103,10 +103,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if !args.quiet {
         let claims = output::claims(&cs);
         let held = claims.iter().filter(|c| c.holds).count();
-        #[allow(clippy::print_stdout)]
         {
             let t = &cs.timings;
-            println!(
+            let mut text = format!(
                 "wrote {} files to {} ({} runs, {held}/{} claims hold) in {:.2} s \
                  (model {:.2} s, syntheses {:.2} s, runs {:.2} s, figures and report {:.2} s)",
                 written.files.len(),
@@ -120,13 +119,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 written.render_s
             );
             for c in &claims {
-                println!(
-                    "  claim {}: {} — {}",
+                text.push_str(&format!(
+                    "\n  claim {}: {} — {}",
                     c.id,
                     if c.holds { "holds" } else { "DOES NOT HOLD" },
                     c.evidence
-                );
+                ));
             }
+            crate::cmd::print_stdout(&text)?;
         }
     }
     Ok(())

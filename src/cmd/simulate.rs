@@ -234,9 +234,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
     std::fs::write(&metrics_path, json + "\n")
         .map_err(|e| CliError::other(format!("cannot write {}: {e}", metrics_path.display())))?;
     let m = &result.metrics;
-    #[allow(clippy::print_stdout)]
     {
-        println!(
+        let line = format!(
             "{} on {} ({:.1} s, seed {}): RMSE {} deg; saturated {} s; wrote {} and {}",
             kind.name(),
             scenario.name,
@@ -255,6 +254,6 @@ pub fn run(args: Args) -> Result<(), CliError> {
             trace_path.display(),
             metrics_path.display()
         );
+        crate::cmd::print_stdout(&line)
     }
-    Ok(())
 }

@@ -67,14 +67,17 @@ pub fn synth_error(design: &Path, e: SynthError) -> CliError {
 pub fn load(path: &Path) -> Result<(Design, LpvModel), CliError> {
     let design = Design::from_file(path).map_err(|e| CliError::input(e.to_string()))?;
     let model = LpvModel::from_design(&design).map_err(|e| match e {
-        lpv_model::Error::Key { .. } | lpv_model::Error::Expr { .. } => CliError::input(e.to_string()),
+        lpv_model::Error::Key { .. } | lpv_model::Error::Expr { .. } => {
+            CliError::input(e.to_string())
+        }
         other => CliError::other(format!("{}: {other}", path.display())),
     })?;
     Ok((design, model))
 }
 
 fn write(path: &Path, text: &str) -> Result<(), CliError> {
-    std::fs::write(path, text).map_err(|e| CliError::other(format!("cannot write {}: {e}", path.display())))
+    std::fs::write(path, text)
+        .map_err(|e| CliError::other(format!("cannot write {}: {e}", path.display())))
 }
 
 /// SHA-256 of a file's bytes, hex.
@@ -87,18 +90,26 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
     s
 }
 
-fn write_sdpa(dir: &Path, dp: &synth::DesignProblems, design: &Path) -> Result<Vec<PathBuf>, CliError> {
-    std::fs::create_dir_all(dir).map_err(|e| CliError::other(format!("cannot create {}: {e}", dir.display())))?;
+fn write_sdpa(
+    dir: &Path,
+    dp: &synth::DesignProblems,
+    design: &Path,
+) -> Result<Vec<PathBuf>, CliError> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| CliError::other(format!("cannot create {}: {e}", dir.display())))?;
     let mut written = vec![];
     let mut put = |name: &str, p: &lmi_core::Problem| -> Result<(), CliError> {
         let path = dir.join(format!("{name}.dat-s"));
         let mut buf = Vec::new();
-        p.write_sdpa(&mut buf).map_err(|e| CliError::other(format!("SDPA export of {name}: {e}")))?;
-        std::fs::write(&path, buf).map_err(|e| CliError::other(format!("cannot write {}: {e}", path.display())))?;
+        p.write_sdpa(&mut buf)
+            .map_err(|e| CliError::other(format!("SDPA export of {name}: {e}")))?;
+        std::fs::write(&path, buf)
+            .map_err(|e| CliError::other(format!("cannot write {}: {e}", path.display())))?;
         written.push(path);
         Ok(())
     };
-    let cp = synth::build_controller(&dp.plant, &dp.controller).map_err(|e| synth_error(design, e))?;
+    let cp =
+        synth::build_controller(&dp.plant, &dp.controller).map_err(|e| synth_error(design, e))?;
     put(&dp.controller.name, &cp.problem)?;
     for s in &dp.statics {
         let cp = synth::build_controller(&dp.plant, s).map_err(|e| synth_error(design, e))?;
@@ -122,14 +133,30 @@ fn summary(out: &synth::SynthOutput, files: &[PathBuf]) -> String {
         "RUIO ({}): γ_o = {:.6e}, disc σ_o = {:.4}, ρ_o = {:.4}",
         out.ruio.formulation, g.observer.gamma, g.observer.region.sigma, g.observer.region.rho
     );
-    let _ = writeln!(s, "shifting controller ({}): γ_c = {:.6e}", out.controller.formulation, g.controller.gamma);
+    let _ = writeln!(
+        s,
+        "shifting controller ({}): γ_c = {:.6e}",
+        out.controller.formulation, g.controller.gamma
+    );
     for (m, d) in g.controller.regions.iter().enumerate() {
-        let _ = writeln!(s, "  shifting vertex {m}: region σ = {:.4}, ρ = {:.4}", d.sigma, d.rho);
+        let _ = writeln!(
+            s,
+            "  shifting vertex {m}: region σ = {:.4}, ρ = {:.4}",
+            d.sigma, d.rho
+        );
     }
     for sc in &g.static_controllers {
-        let _ = writeln!(s, "static controller {}: γ = {:.6e}, region σ = {:.4}, ρ = {:.4}", sc.name, sc.gamma, sc.region.sigma, sc.region.rho);
+        let _ = writeln!(
+            s,
+            "static controller {}: γ = {:.6e}, region σ = {:.4}, ρ = {:.4}",
+            sc.name, sc.gamma, sc.region.sigma, sc.region.rho
+        );
     }
-    let _ = writeln!(s, "observer/controller speed ratio: {:.2} (Sec. 6.1 asks for ≥ 10)", out.speed_ratio);
+    let _ = writeln!(
+        s,
+        "observer/controller speed ratio: {:.2} (Sec. 6.1 asks for ≥ 10)",
+        out.speed_ratio
+    );
     for c in &g.certificates {
         let _ = writeln!(
             s,
@@ -141,7 +168,12 @@ fn summary(out: &synth::SynthOutput, files: &[PathBuf]) -> String {
             c.margins.len()
         );
     }
-    for m in out.ruio.diagnostics.iter().filter(|m| m.label.starts_with("decoupling")) {
+    for m in out
+        .ruio
+        .diagnostics
+        .iter()
+        .filter(|m| m.label.starts_with("decoupling"))
+    {
         let _ = writeln!(s, "  {}: {:.3e}", m.label, m.values[0]);
     }
     for f in files {
@@ -152,12 +184,19 @@ fn summary(out: &synth::SynthOutput, files: &[PathBuf]) -> String {
 
 /// Runs `lpvkit synth`.
 pub fn run(args: Args) -> Result<(), CliError> {
-    let bytes = std::fs::read(&args.design)
-        .map_err(|e| CliError::input(format!("cannot read design file {}: {e}", args.design.display())))?;
+    let bytes = std::fs::read(&args.design).map_err(|e| {
+        CliError::input(format!(
+            "cannot read design file {}: {e}",
+            args.design.display()
+        ))
+    })?;
     let (design, model) = load(&args.design)?;
     let mut opts = SynthOptions::default();
     if !(args.min_margin.is_finite() && args.min_margin >= 0.0) {
-        return Err(CliError::input(format!("--min-margin {}: must be a finite number ≥ 0", args.min_margin)));
+        return Err(CliError::input(format!(
+            "--min-margin {}: must be a finite number ≥ 0",
+            args.min_margin
+        )));
     }
     opts.tol.min_margin = args.min_margin;
     opts.observer_formulation = args.formulation.map(|f| match f {
@@ -166,7 +205,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
     });
     let mut files = vec![];
     if let Some(dir) = &args.sdpa {
-        let dp = synth::design_problems(&design, &model, &opts).map_err(|e| synth_error(&args.design, e))?;
+        let dp = synth::design_problems(&design, &model, &opts)
+            .map_err(|e| synth_error(&args.design, e))?;
         files.extend(write_sdpa(dir, &dp, &args.design)?);
     }
     let provenance = Provenance {
@@ -174,25 +214,30 @@ pub fn run(args: Args) -> Result<(), CliError> {
         design_hash: sha256_hex(&bytes),
         design_file: args.design.display().to_string(),
     };
-    let out = synth::synthesize(&design, &model, provenance, &opts).map_err(|e| synth_error(&args.design, e))?;
+    let out = synth::synthesize(&design, &model, provenance, &opts)
+        .map_err(|e| synth_error(&args.design, e))?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError::other(format!("cannot create {}: {e}", args.out.display())))?;
-    let json = serde_json::to_string_pretty(&out.gains).map_err(|e| CliError::other(e.to_string()))?;
+    let json =
+        serde_json::to_string_pretty(&out.gains).map_err(|e| CliError::other(e.to_string()))?;
     if let Err(e) = out.require_certified() {
         let path = args.out.join("gains.uncertified.json");
         write(&path, &json)?;
         let err = synth_error(&args.design, e);
-        return Err(CliError::not_certified(format!("{} (gains written to {} for inspection only)", err.message, path.display())));
+        return Err(CliError::not_certified(format!(
+            "{} (gains written to {} for inspection only)",
+            err.message,
+            path.display()
+        )));
     }
     let jpath = args.out.join("gains.json");
     write(&jpath, &json)?;
     let ypath = args.out.join("gains.yaml");
-    write(&ypath, &synth::ros2::to_ros2_yaml(&out.gains, &args.ros_node))?;
+    write(
+        &ypath,
+        &synth::ros2::to_ros2_yaml(&out.gains, &args.ros_node),
+    )?;
     files.push(jpath);
     files.push(ypath);
-    #[allow(clippy::print_stdout)]
-    {
-        println!("{}", summary(&out, &files));
-    }
-    Ok(())
+    crate::cmd::print_stdout(&summary(&out, &files))
 }

@@ -162,7 +162,9 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
         if let Err(e) = &cs.counts {
             t.note(format!("Counting failed: {e}"));
         }
-        t.note("The paper prints \"-\" for the equalities of the controller problem; it is compared as 0.");
+        if problem == "controller" {
+            t.note("The paper prints \"-\" for the equalities of the controller problem; it is compared as 0.");
+        }
         t.note(
             "Our counts follow one rule each (see `lpvkit inspect` and the synthesis docs): a standard form has one LMI per \
              ordered vertex pair, a Polya form one per multi-index of I⁺(r, h), times the number of regions; the bound is one \
@@ -224,7 +226,7 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
     let ruio = cs.run_kind(ScenarioId::T2Variant, K::Complete);
     let ekf = cs.run_kind(ScenarioId::T2Variant, K::Ekf);
     for (i, key) in ["qd1", "tau_f1", "tau_f2"].iter().enumerate() {
-        let var = format!("{} [{}]", paper::T9_VARIABLES[i], paper::T9_UNITS[i]);
+        let var = paper::T9_VARIABLES[i].to_string();
         t9.push(
             &[&var, "RUIO"],
             est(ruio, key),
@@ -674,7 +676,10 @@ fn pretty(v: Variant) -> String {
     }
 }
 
-/// The figures whose PNGs `--docs` copies for the README.
+/// PNG resolution of the `--docs` copies, pixels per SVG unit.
+pub const DOCS_PNG_SCALE: f32 = 1.0;
+
+/// The figures whose PNGs `--docs` writes for the README.
 pub const DOCS_FIGURES: [&str; 6] = ["fig4", "fig6", "fig7", "fig8", "fig9", "fig10"];
 
 /// What [`write_report`] wrote.
@@ -939,17 +944,25 @@ pub fn write_report(
     )?;
     w.files.push(p);
     if let Some(d) = docs {
-        for stem in DOCS_FIGURES {
-            let src = out.join(format!("{stem}.png"));
-            if src.exists() {
-                let dst = d.join(format!("{stem}.png"));
-                let bytes = std::fs::read(&src).map_err(|source| ReportError::Io {
-                    path: src.clone(),
-                    source,
-                })?;
-                write_file(&dst, &bytes)?;
-                w.files.push(dst);
-            }
+        // Re-rendered at one pixel per SVG unit (about half the bytes of the
+        // report's PNGs): these are committed and shown by the README.
+        let docs_figs: Vec<&(&str, Figure)> = figs
+            .iter()
+            .filter(|(stem, _)| DOCS_FIGURES.contains(stem))
+            .collect();
+        let pngs: Vec<Result<(PathBuf, Vec<u8>), ReportError>> = docs_figs
+            .par_iter()
+            .map(|(stem, fig)| {
+                Ok((
+                    d.join(format!("{stem}.png")),
+                    super::raster::svg_to_png(&fig.to_svg(), DOCS_PNG_SCALE)?,
+                ))
+            })
+            .collect();
+        for r in pngs {
+            let (path, bytes) = r?;
+            write_file(&path, &bytes)?;
+            w.files.push(path);
         }
     }
     w.render_s = t0.elapsed().as_secs_f64();

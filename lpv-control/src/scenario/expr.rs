@@ -21,6 +21,10 @@ use evalexpr::{DefaultNumericTypes, Node, Operator, Value};
 /// Deepest evaluation stack an expression may use.
 const MAX_STACK: usize = 64;
 
+/// Longest expression accepted, in characters: parsing and lowering recurse
+/// over the operator tree, whose depth grows with the length (`t+t+…`).
+const MAX_LEN: usize = 4096;
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum F1 {
     Sin,
@@ -163,6 +167,11 @@ impl TimeExpr {
     ) -> Result<TimeExpr, String> {
         if source.trim().is_empty() {
             return Err("the expression is empty".into());
+        }
+        if source.chars().count() > MAX_LEN {
+            return Err(format!(
+                "the expression is longer than {MAX_LEN} characters"
+            ));
         }
         let tree = evalexpr::build_operator_tree::<DefaultNumericTypes>(source)
             .map_err(|e| format!("cannot parse `{source}`: {e}"))?;
