@@ -79,9 +79,6 @@ impl Bad {
             Bad::Jump(d) => truth + d,
         }
     }
-    fn non_finite(self) -> bool {
-        matches!(self, Bad::Nan | Bad::PosInf | Bad::NegInf)
-    }
 }
 
 fn bad() -> impl Strategy<Value = Bad> {
@@ -114,7 +111,6 @@ proptest! {
     /// Open loop: 3000 steps per case of a smooth measured trajectory with
     /// random bad samples and bad references.
     #[test]
-#[ignore = "finding (session 1): a huge but finite measurement (1e300) is not flagged as a fault by the runtime step; fix in lpv-control runtime, then un-ignore"]
     fn step_torque_is_finite_and_bounded(
         events in prop::collection::vec((0usize..3000, 0usize..3, bad(), 1usize..40), 1..30),
         bad_refs in prop::collection::vec((0usize..3000, prop::sample::select(vec![f64::NAN, f64::INFINITY, -1e308])), 0..5),
@@ -127,18 +123,25 @@ proptest! {
         let ny = model.ny;
         let mut y = vec![0.0; ny];
         let mut seen_fault = false;
+        // Plausibility intervals of y = [qd2, q1, q2] (selection rows of C).
+        let (lo, hi) = (&f.lpv.state_min, &f.lpv.state_max);
+        let widen = |j: usize| (lo[j] - 0.5 * (hi[j] - lo[j]), hi[j] + 0.5 * (hi[j] - lo[j]));
+        let plaus = [widen(1), widen(2), widen(3)];
         for k in 0..3000 {
             let t = k as f64 * model.ts;
             // y = [qd2, q1, q2] of a smooth trajectory inside the box.
             let truth = [0.3 * (0.7 * t).cos(), 0.5 * (0.4 * t).sin(), 0.3 * (0.7 * t).sin()];
             y.copy_from_slice(&truth[..ny]);
-            let mut non_finite = false;
             for &(start, out, b, len) in &events {
                 if k >= start && k < start + len {
                     y[out % ny] = b.value(truth[out % ny]);
-                    non_finite |= b.non_finite();
                 }
             }
+            // A measurement is bad when it is non-finite or outside the
+            // plausibility box (the design's state box widened by half its
+            // width on each side, `RuntimeModel::set_state_box`); judged on
+            // the value finally written (events may overlap).
+            let non_finite = y.iter().zip(&plaus).any(|(v, (lo, hi))| !(v.is_finite() && v >= lo && v <= hi));
             let mut q_r = [0.4 * (0.1 * t).sin(), 0.2];
             let mut bad_ref = false;
             for &(at, v) in &bad_refs {
@@ -225,7 +228,6 @@ proptest! {
     /// Closed loop on the nonlinear plant with windows of bad measurements
     /// (1200 control steps per case).
     #[test]
-#[ignore = "finding (session 1): after bad measurements stop, tracking does not re-converge (0.56 rad vs 0.007 rad fault-free); fix in lpv-control runtime, then un-ignore"]
     fn closed_loop_survives_bad_measurements_and_reconverges(
         windows in prop::collection::vec((0.2f64..LAST_FAULT_END, 0.01f64..1.0, 0usize..3, bad()), 1..6),
     ) {

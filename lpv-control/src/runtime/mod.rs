@@ -37,7 +37,10 @@
 //!    the applied `u(k)`.
 //!
 //! # Bad data
-//! A measurement vector with a NaN or an infinity (or of the wrong length)
+//! A measurement vector with a NaN or an infinity (or of the wrong length),
+//! or with a value no state in the plausibility box can produce (the design's
+//! state box widened by half its width on each side, see
+//! [`RuntimeModel::set_state_box`]: e.g. 10 rad or 1e300 for a joint angle),
 //! raises [`StepFlags::FAULT`]: the last estimate `x̂`, `τ̂_F` and μ are held,
 //! `z` is frozen, the law runs on the held estimate (so the torque is finite
 //! and within its limits), and the disturbance observer is paused. On the
@@ -48,6 +51,11 @@
 //! when it again has two consecutive estimates. A non-finite reference holds
 //! the last good one (and flags a fault). Φ or Ψ outside its box is clamped
 //! to the box by the weights ([`StepFlags::PHI_CLAMPED`], [`StepFlags::PSI_CLAMPED`]).
+//! An estimate outside the plausibility box (a plausible but wrong
+//! measurement, e.g. a glitch, can push it there through the large gains of
+//! an unknown-input observer) is projected onto the box and `z` is moved
+//! with it ([`StepFlags::ESTIMATE_CLAMPED`]), so a glitch can never leave the
+//! observer a state error larger than the box to forget.
 
 pub(crate) mod linalg;
 pub mod reference_gains;
@@ -77,6 +85,8 @@ impl StepFlags {
     pub const RECOVERED: StepFlags = StepFlags(1 << 3);
     /// (Simulator) a joint hit its position limit during the period.
     pub const HARD_STOP: StepFlags = StepFlags(1 << 4);
+    /// The state estimate left the plausibility box and was projected back onto it.
+    pub const ESTIMATE_CLAMPED: StepFlags = StepFlags(1 << 5);
     const SAT_SHIFT: u32 = 32;
     /// Most joints whose saturation bits fit.
     pub const MAX_JOINTS: usize = 32;
@@ -169,6 +179,10 @@ pub struct RuntimeModel {
     pub(crate) phi_poly: Polytope,
     pub(crate) psi_poly: Polytope,
     pub(crate) scheduler: Scheduler,
+    pub(crate) x_lo: Vec<f64>,
+    pub(crate) x_hi: Vec<f64>,
+    pub(crate) y_lo: Vec<f64>,
+    pub(crate) y_hi: Vec<f64>,
 }
 
 fn flatten(what: &str, m: &Rows, rows: usize, cols: usize, out: &mut Vec<f64>) -> Result<()> {
@@ -392,12 +406,63 @@ impl RuntimeModel {
             phi_poly,
             psi_poly,
             scheduler,
+            x_lo: vec![f64::NEG_INFINITY; nx],
+            x_hi: vec![f64::INFINITY; nx],
+            y_lo: vec![f64::NEG_INFINITY; ny],
+            y_hi: vec![f64::INFINITY; ny],
         })
     }
 
-    /// [`RuntimeModel::new`] with the scheduler of `lpv`.
+    /// Sets the plausibility box from the design's state box `[min, max]`
+    /// (`n_x` entries, Eq. 3 order): the box is widened by half its width on
+    /// each side; a measurement whose value is outside the image of the
+    /// widened box under `C` is treated as a bad measurement
+    /// ([`StepFlags::FAULT`]), and an estimate outside the widened box is
+    /// projected back onto it ([`StepFlags::ESTIMATE_CLAMPED`]). Without a box
+    /// (after [`RuntimeModel::new`]) only non-finite measurements are faults.
+    pub fn set_state_box(&mut self, min: &[f64], max: &[f64]) -> Result<()> {
+        let nx = self.nx;
+        if min.len() != nx || max.len() != nx {
+            return Err(Error::Dimension {
+                what: "state box".into(),
+                expected: nx,
+                got: min.len().min(max.len()),
+            });
+        }
+        for j in 0..nx {
+            if !(min[j].is_finite() && max[j].is_finite() && min[j] <= max[j]) {
+                return Err(Error::Invalid {
+                    what: "state box".into(),
+                    message: format!(
+                        "state {j}: [{}, {}] is not a finite interval",
+                        min[j], max[j]
+                    ),
+                });
+            }
+            let half = 0.5 * (max[j] - min[j]).max(1e-9);
+            self.x_lo[j] = min[j] - half;
+            self.x_hi[j] = max[j] + half;
+        }
+        for r in 0..self.ny {
+            let (mut lo, mut hi) = (0.0, 0.0);
+            for j in 0..nx {
+                let c = self.c[r * nx + j];
+                let (a, b) = (c * self.x_lo[j], c * self.x_hi[j]);
+                lo += a.min(b);
+                hi += a.max(b);
+            }
+            self.y_lo[r] = lo;
+            self.y_hi[r] = hi;
+        }
+        Ok(())
+    }
+
+    /// [`RuntimeModel::new`] with the scheduler of `lpv`, and the
+    /// plausibility box of [`RuntimeModel::set_state_box`] from its state box.
     pub fn from_lpv(gains: &GainSet, lpv: &LpvModel, law: ControlLaw) -> Result<RuntimeModel> {
-        Self::new(gains, lpv.scheduler(), law)
+        let mut m = Self::new(gains, lpv.scheduler(), law)?;
+        m.set_state_box(&lpv.state_min, &lpv.state_max)?;
+        Ok(m)
     }
 
     /// The measured-output matrix `C` (row-major, `n_y × n_x`).
@@ -539,6 +604,21 @@ fn weights_at(
     }
 }
 
+/// Projects `x` onto the plausibility box; returns whether it moved.
+fn clamp_to_box(model: &RuntimeModel, x: &mut [f64]) -> bool {
+    let mut moved = false;
+    for ((v, lo), hi) in x.iter_mut().zip(&model.x_lo).zip(&model.x_hi) {
+        if *v < *lo {
+            *v = *lo;
+            moved = true;
+        } else if *v > *hi {
+            *v = *hi;
+            moved = true;
+        }
+    }
+    moved
+}
+
 /// Gravity torque `G(q)` at the position part of `x` into `g`; on failure
 /// (cannot happen for a consistent model) `g` is left unchanged.
 fn gravity_at(model: &RuntimeModel, sched: &mut Scheduler, x: &[f64], g: &mut [f64]) {
@@ -596,7 +676,11 @@ pub fn reset(model: &RuntimeModel, data: &mut RuntimeData, x0: &[f64]) {
 pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
     let (nx, ny, nu) = (model.nx, model.ny, model.nu);
     data.flags.clear();
-    if y.len() != ny || !all_finite(y) {
+    let plausible = y.len() == ny
+        && y.iter()
+            .zip(model.y_lo.iter().zip(&model.y_hi))
+            .all(|(v, (lo, hi))| v.is_finite() && *v >= *lo && *v <= *hi);
+    if !plausible {
         data.flags.insert(StepFlags::FAULT);
         data.faulted = true;
         data.valid_prev = false;
@@ -609,6 +693,9 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
             *r += yi;
         }
         gemv(&mut data.x_hat, 1.0, &model.c_pinv, nx, ny, &data.v_y, 1.0);
+        if clamp_to_box(model, &mut data.x_hat) {
+            data.flags.insert(StepFlags::ESTIMATE_CLAMPED);
+        }
         if weights_at(
             model,
             &mut data.scheduler,
@@ -642,6 +729,12 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         gemv(&mut data.v_x, -1.0, &data.m_xy, nx, ny, y, 1.0);
         if all_finite(&data.v_x) {
             data.x_hat.copy_from_slice(&data.v_x);
+            if clamp_to_box(model, &mut data.x_hat) {
+                // Keep the observer consistent with the projected estimate.
+                data.flags.insert(StepFlags::ESTIMATE_CLAMPED);
+                data.z.copy_from_slice(&data.x_hat);
+                gemv(&mut data.z, 1.0, &data.m_xy, nx, ny, y, 1.0);
+            }
         } else {
             // Defensive: an observer blow-up is treated like a bad measurement.
             data.flags.insert(StepFlags::FAULT);
@@ -824,6 +917,9 @@ pub fn set_estimate(
     }
     if x_hat.len() == model.nx && all_finite(x_hat) {
         data.x_hat.copy_from_slice(x_hat);
+        if clamp_to_box(model, &mut data.x_hat) {
+            data.flags.insert(StepFlags::ESTIMATE_CLAMPED);
+        }
     }
     if tau_f_hat.len() == model.nu && all_finite(tau_f_hat) {
         data.tau_f_hat.copy_from_slice(tau_f_hat);
