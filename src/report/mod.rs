@@ -75,7 +75,7 @@ pub fn write_file(path: &Path, contents: &[u8]) -> Result<(), ReportError> {
 }
 
 /// PNG resolution: pixels per SVG user unit.
-pub const PNG_SCALE: f32 = 1.5;
+pub const PNG_SCALE: f32 = 1.0;
 
 /// Write `fig` as `dir/name.svg` and `dir/name.png`; returns both paths.
 pub fn write_figure(

@@ -147,7 +147,13 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
         };
         for (i, p) in prows.iter().enumerate() {
             let label = format!("{}, {}", p.0, p.1);
-            let o = ours.get(i).map(|r| r.ours);
+            // Our row with the same performance label (synth's rows are named
+            // after the paper's), else the one at the same position.
+            let o = ours
+                .iter()
+                .find(|r| r.row.ends_with(p.1))
+                .or_else(|| ours.get(i))
+                .map(|r| r.ours);
             let vals = [
                 (o.map(|c| c.definition as f64), Some(p.2 as f64)),
                 (o.map(|c| c.pole_placement as f64), Some(p.3 as f64)),
@@ -156,7 +162,7 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
                 (o.map(|c| c.total as f64), Some(p.6 as f64)),
             ];
             for (c, (ov, pv)) in cols.iter().zip(vals) {
-                t.push(&[&label, c], ov, pv, "constraints");
+                t.push(&[&label, c], ov, pv, "");
             }
         }
         if let Err(e) = &cs.counts {
@@ -315,8 +321,20 @@ fn lt(a: Option<f64>, b: Option<f64>) -> bool {
     matches!((a, b), (Some(a), Some(b)) if a < b)
 }
 
+/// `d` decimals, or three significant digits in exponent form when the
+/// value is too large or too small for fixed point to read well.
 fn f(v: Option<f64>, d: usize) -> String {
-    v.map_or("—".into(), |x| format!("{x:.d$}"))
+    match v {
+        None => "—".into(),
+        Some(x)
+            if x.is_finite()
+                && x != 0.0
+                && (x.abs() >= 1e4 || x.abs() < 10f64.powi(-(d as i32))) =>
+        {
+            format!("{x:.2e}")
+        }
+        Some(x) => format!("{x:.d$}"),
+    }
 }
 
 /// The four claims of the issue (Sec. 6.2), evaluated on the case study.
@@ -676,10 +694,7 @@ fn pretty(v: Variant) -> String {
     }
 }
 
-/// PNG resolution of the `--docs` copies, pixels per SVG unit.
-pub const DOCS_PNG_SCALE: f32 = 1.0;
-
-/// The figures whose PNGs `--docs` writes for the README.
+/// The figures whose PNGs `--docs` copies for the README.
 pub const DOCS_FIGURES: [&str; 6] = ["fig4", "fig6", "fig7", "fig8", "fig9", "fig10"];
 
 /// What [`write_report`] wrote.
@@ -819,7 +834,7 @@ pub fn readme_section(cs: &CaseStudy, tables: &[Table], claims: &[Claim], fig_di
     let _ = writeln!(
         s,
         "Produced by `lpvkit reproduce --docs` (design `{}`, seed {}, {} runs, every number below from that run; \
-         the paper's values in parentheses with Δ = ours − paper). Case study {:.1} s wall.\n",
+         the paper's values in parentheses with Δ = ours − paper). Syntheses and runs took {:.1} s wall.\n",
         cs.options.design.display(),
         cs.options.seed,
         cs.runs.len(),
@@ -944,25 +959,17 @@ pub fn write_report(
     )?;
     w.files.push(p);
     if let Some(d) = docs {
-        // Re-rendered at one pixel per SVG unit (about half the bytes of the
-        // report's PNGs): these are committed and shown by the README.
-        let docs_figs: Vec<&(&str, Figure)> = figs
-            .iter()
-            .filter(|(stem, _)| DOCS_FIGURES.contains(stem))
-            .collect();
-        let pngs: Vec<Result<(PathBuf, Vec<u8>), ReportError>> = docs_figs
-            .par_iter()
-            .map(|(stem, fig)| {
-                Ok((
-                    d.join(format!("{stem}.png")),
-                    super::raster::svg_to_png(&fig.to_svg(), DOCS_PNG_SCALE)?,
-                ))
-            })
-            .collect();
-        for r in pngs {
-            let (path, bytes) = r?;
-            write_file(&path, &bytes)?;
-            w.files.push(path);
+        for stem in DOCS_FIGURES {
+            let src = out.join(format!("{stem}.png"));
+            if src.exists() {
+                let dst = d.join(format!("{stem}.png"));
+                let bytes = std::fs::read(&src).map_err(|source| ReportError::Io {
+                    path: src.clone(),
+                    source,
+                })?;
+                write_file(&dst, &bytes)?;
+                w.files.push(dst);
+            }
         }
     }
     w.render_s = t0.elapsed().as_secs_f64();

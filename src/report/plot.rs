@@ -981,18 +981,36 @@ fn draw_item(s: &mut String, it: &Item, m: &Map) {
             let (fill, op) = c
                 .fill
                 .map_or(("none".to_string(), 1.0), |(col, o)| (col.hex(), o));
-            let _ = writeln!(
-                s,
-                "<ellipse cx=\"{}\" cy=\"{}\" rx=\"{}\" ry=\"{}\" fill=\"{fill}\" fill-opacity=\"{}\" stroke=\"{}\" stroke-width=\"{}\"{}/>",
-                fmt(m.x(c.cx)),
-                fmt(m.y(c.cy)),
-                fmt((c.r * m.sx()).abs()),
-                fmt((c.r * m.sy()).abs()),
-                fmt(op),
-                c.stroke.hex(),
-                fmt(c.width),
-                c.dash.attr(c.width)
-            );
+            let (rx, ry) = ((c.r * m.sx()).abs(), (c.r * m.sy()).abs());
+            let big = rx.max(ry) > 4.0 * (m.px1 - m.px0).abs().max((m.py1 - m.py0).abs());
+            if big && c.fill.is_none() {
+                // A circle far larger than the panel (the unit circle in a
+                // zoom): only the visible arc, as a polyline, which keeps
+                // the rasteriser from flattening a huge curve.
+                let d = arc_path(c, m);
+                if !d.is_empty() {
+                    let _ = writeln!(
+                        s,
+                        "<path d=\"{d}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{}\"{}/>",
+                        c.stroke.hex(),
+                        fmt(c.width),
+                        c.dash.attr(c.width)
+                    );
+                }
+            } else {
+                let _ = writeln!(
+                    s,
+                    "<ellipse cx=\"{}\" cy=\"{}\" rx=\"{}\" ry=\"{}\" fill=\"{fill}\" fill-opacity=\"{}\" stroke=\"{}\" stroke-width=\"{}\"{}/>",
+                    fmt(m.x(c.cx)),
+                    fmt(m.y(c.cy)),
+                    fmt(rx),
+                    fmt(ry),
+                    fmt(op),
+                    c.stroke.hex(),
+                    fmt(c.width),
+                    c.dash.attr(c.width)
+                );
+            }
         }
         Item::Rect(r) => {
             let (xa, xb) = (m.cx(m.x(r.x0)), m.cx(m.x(r.x1)));
@@ -1023,6 +1041,32 @@ fn draw_item(s: &mut String, it: &Item, m: &Map) {
             );
         }
     }
+}
+
+/// The part of circle `c` inside the panel (with a margin), sampled finely
+/// enough for sub-pixel accuracy, as SVG path data (empty if none is visible).
+fn arc_path(c: &Circle, m: &Map) -> String {
+    let rpx = (c.r * m.sx()).abs().max((c.r * m.sy()).abs()).max(1.0);
+    // Chord error r(1 − cos(Δθ/2)) ≤ 0.1 px.
+    let dtheta = (8.0 * 0.1 / rpx).sqrt().min(0.05);
+    let n = ((2.0 * std::f64::consts::PI) / dtheta).ceil() as usize;
+    let (mx, my) = (0.05 * (m.x1 - m.x0), 0.05 * (m.y1 - m.y0));
+    let inside =
+        |x: f64, y: f64| x >= m.x0 - mx && x <= m.x1 + mx && y >= m.y0 - my && y <= m.y1 + my;
+    let mut pen = PathPen {
+        d: String::new(),
+        down: false,
+    };
+    for i in 0..=n {
+        let th = i as f64 * dtheta;
+        let (x, y) = (c.cx + c.r * th.cos(), c.cy + c.r * th.sin());
+        if inside(x, y) {
+            pen.to((m.x(x), m.y(y)));
+        } else {
+            pen.down = false;
+        }
+    }
+    pen.d
 }
 
 /// The points of one pixel column of a dense line: first, lowest, highest
@@ -1561,5 +1605,49 @@ mod tests {
         let d = line_path(&l, &m);
         assert_eq!(d.matches('M').count(), 2, "{d}");
         assert!(!d.contains("NaN"));
+    }
+
+    #[test]
+    fn a_huge_circle_becomes_its_visible_arc_on_the_circle() {
+        // The unit circle seen through a small window near z = 1.
+        let m = Map {
+            px0: 0.0,
+            px1: 500.0,
+            py0: 0.0,
+            py1: 500.0,
+            x0: 0.95,
+            x1: 1.01,
+            y0: -0.03,
+            y1: 0.03,
+        };
+        let c = Circle::new("", 0.0, 0.0, 1.0, Color::BLACK);
+        let d = arc_path(&c, &m);
+        assert!(!d.is_empty());
+        let nums: Vec<f64> = d
+            .split(['M', 'L', ' '])
+            .filter(|t| !t.is_empty())
+            .map(|t| t.parse().unwrap())
+            .collect();
+        assert!(nums.len() >= 10, "{} coordinates", nums.len());
+        for p in nums.chunks(2) {
+            // Back to data coordinates: on the unit circle to within a pixel.
+            let x = m.x0 + p[0] / 500.0 * (m.x1 - m.x0);
+            let y = m.y0 + (500.0 - p[1]) / 500.0 * (m.y1 - m.y0);
+            assert!(
+                ((x * x + y * y).sqrt() - 1.0).abs() < 2.0 * (m.x1 - m.x0) / 500.0,
+                "({x}, {y})"
+            );
+            assert!(y.abs() <= 0.03 * 1.1 + 1e-9);
+        }
+        // And the SVG uses a path, not a 10 000-px ellipse.
+        let svg = Figure::new(600.0, 600.0, 1, 1)
+            .panel(
+                Panel::new("Re", "Im")
+                    .x_range(0.95, 1.01)
+                    .y_range(-0.03, 0.03)
+                    .circle(c),
+            )
+            .to_svg();
+        assert!(!svg.contains("<ellipse"), "huge circle drawn as an ellipse");
     }
 }

@@ -69,11 +69,34 @@ pub fn rasterize_with(
 }
 
 /// Rasterise an SVG document to PNG bytes at `scale`, text in the embedded
-/// DejaVu Sans.
+/// DejaVu Sans. The pixmap is opaque (white background), so it is written
+/// as 8-bit RGB with adaptive filtering and the strongest deflate level:
+/// about half the bytes of an RGBA PNG at default settings.
 pub fn svg_to_png(svg: &str, scale: f32) -> Result<Vec<u8>, ReportError> {
     let pix = rasterize_with(svg, scale, Fonts::Embedded)?;
-    pix.encode_png()
-        .map_err(|e| ReportError::Render(format!("PNG encoding failed: {e}")))
+    encode_rgb_png(&pix)
+}
+
+/// PNG bytes of an opaque pixmap as 8-bit RGB (alpha dropped: premultiplied
+/// colour equals colour where alpha is 255, which the white fill ensures).
+pub fn encode_rgb_png(pix: &tiny_skia::Pixmap) -> Result<Vec<u8>, ReportError> {
+    let rgb: Vec<u8> = pix
+        .pixels()
+        .iter()
+        .flat_map(|p| [p.red(), p.green(), p.blue()])
+        .collect();
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, pix.width(), pix.height());
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Best);
+        enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+        let err = |e: png::EncodingError| ReportError::Render(format!("PNG encoding failed: {e}"));
+        let mut w = enc.write_header().map_err(err)?;
+        w.write_image_data(&rgb).map_err(err)?;
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
