@@ -275,6 +275,15 @@ fn input_errors_exit_2_and_name_the_file() {
             if s != "inspect" {
                 args.extend(["--out", out_dir.as_str()]);
             }
+            if s == "simulate" {
+                args.extend([
+                    "--scenario",
+                    "scenarios/t2_curves.toml",
+                    "--controller",
+                    "complete",
+                    "--reference-gains",
+                ]);
+            }
             let out = lpvkit(&args);
             expect_code(&out, 2, &args);
             assert!(
@@ -370,6 +379,29 @@ fn exit_1_when_stdout_cannot_be_written() {
             "--json",
         ]);
     }
+    let sim_dir = scratch("full-sim");
+    let sim_out = sim_dir.display().to_string();
+    cases.push(vec![
+        "simulate",
+        "--design",
+        "designs/tiago_head.toml",
+        "--scenario",
+        "scenarios/t2_curves.toml",
+        "--controller",
+        "pd",
+        "--duration",
+        "0.5",
+        "--out",
+        sim_out.as_str(),
+    ]);
+    let synth_out = sim_dir.join("gains").display().to_string();
+    cases.push(vec![
+        "synth",
+        "--design",
+        "designs/tiago_head.toml",
+        "--out",
+        synth_out.as_str(),
+    ]);
     for args in &cases {
         let full = std::fs::OpenOptions::new()
             .write(true)
@@ -406,20 +438,18 @@ fn lmi_demo_succeeds_with_data_on_stdout() {
     assert!(text(&out.stdout).contains("certified"));
 }
 
-/// Exit 3: a design whose observer region (a disc on the negative real axis)
-/// no observer of a sampled mechanical system can meet.
+/// Exit 3: a design whose regions cannot be met — the static `fast`
+/// controller asked to settle within 20–21 ms (two sampling periods) with
+/// its torques bounded by the LQR weights: its LMIs are infeasible.
 #[test]
 fn exit_3_on_an_infeasible_design() {
-    if !subcommands().iter().any(|s| s == "synth") {
-        panic!("`lpvkit synth` is not wired into the CLI yet: exit code 3 cannot be asserted on a design");
-    }
     let dir = scratch("exit3");
     let p = design_variant(
         &dir,
         "impossible_region.toml",
         &[(
-            "# region = { center = 0.2990, radius = 0.2890 }",
-            "region = { center = -0.6, radius = 0.05 }",
+            "settling_time = [\"0.5 s\", \"1 s\"]",
+            "settling_time = [\"0.02 s\", \"0.021 s\"]",
         )],
     );
     let ps = p.display().to_string();
@@ -436,5 +466,61 @@ fn exit_3_on_an_infeasible_design() {
         !Path::new(&out_dir).join("gains.json").exists(),
         "gains written for an infeasible design"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Exit 4: the shipped design solves, but a certificate that demands an LMI
+/// margin of 1e-3 (`synth --min-margin`; the LMIs are solved with a margin of
+/// about 1e-6) fails: solved, not certified. The gains go to
+/// `gains.uncertified.json` only.
+#[test]
+fn exit_4_when_solved_but_not_certified() {
+    let dir = scratch("exit4");
+    let out_dir = dir.join("out");
+    let o = out_dir.display().to_string();
+    let args = [
+        "synth",
+        "--design",
+        "designs/tiago_head.toml",
+        "--out",
+        o.as_str(),
+        "--min-margin",
+        "1e-3",
+    ];
+    let out = lpvkit(&args);
+    expect_code(&out, 4, &args);
+    let msg = text(&out.stderr);
+    assert!(
+        msg.contains("not certified") && msg.contains("tiago_head.toml"),
+        "{msg}"
+    );
+    assert!(out_dir.join("gains.uncertified.json").exists());
+    assert!(
+        !out_dir.join("gains.json").exists() && !out_dir.join("gains.yaml").exists(),
+        "uncertified gains exported as certified"
+    );
+    // The default certificate passes: exit 0, gains on disk, summary on stdout.
+    let args = [
+        "synth",
+        "--design",
+        "designs/tiago_head.toml",
+        "--out",
+        o.as_str(),
+    ];
+    let out = lpvkit(&args);
+    expect_code(&out, 0, &args);
+    assert!(out_dir.join("gains.json").exists() && out_dir.join("gains.yaml").exists());
+    assert!(text(&out.stdout).contains("CERTIFIED"));
+    // A negative or non-finite margin is an input error.
+    let args = [
+        "synth",
+        "--design",
+        "designs/tiago_head.toml",
+        "--out",
+        o.as_str(),
+        "--min-margin",
+        "-1",
+    ];
+    expect_code(&lpvkit(&args), 2, &args);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -271,12 +271,19 @@ fn impossible_regions_are_infeasible_exit_3() {
             "settling_time = [\"0.5 s\", \"20 s\"]    # closed-loop",
             "settling_time = [\"0.05 s\", \"0.051 s\"]    # closed-loop",
         )
+        // The observer disc follows the controller's by `speed_factor`; so fast a
+        // controller would push it below its left edge (an input error, exit 2), so
+        // the observer keeps Table 3's disc and only the controller is impossible.
+        .replace(
+            "# region = { center = 0.2990, radius = 0.2890 }",
+            "region = { center = 0.2990, radius = 0.2890 }",
+        )
         .replace(
             "urdf = \"../models/tiago_head.urdf\"",
             &format!("urdf = {urdf:?}"),
         );
     assert!(
-        text.contains("0.051 s") && text.contains(&urdf),
+        text.contains("0.051 s") && text.contains(&urdf) && text.contains("\nregion = {"),
         "the design file's lines changed; update this test"
     );
     let dir = tmp("impossible");

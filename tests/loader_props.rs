@@ -335,21 +335,6 @@ fn check_design_error(e: &lpv_model::Error, text: &str) {
         lpv_model::Error::Key { key, line, .. } => {
             assert!(!key.is_empty(), "empty key path: {msg}");
             assert!(msg.contains(&format!("key `{key}`")), "{msg}");
-            let section = key.split(['.', '[']).next().unwrap_or_default();
-            assert!(
-                [
-                    "robot",
-                    "model",
-                    "scheduling",
-                    "observer",
-                    "controller",
-                    "baselines",
-                    "(file)"
-                ]
-                .contains(&section)
-                    || !section.is_empty(),
-                "key path `{key}` does not start with a section: {msg}"
-            );
             if let Some(l) = line {
                 assert!(
                     *l >= 1 && *l <= n_lines + 1,
@@ -675,9 +660,21 @@ fn shipped_files_load() {
 #[test]
 fn absurd_budgets_are_rejected() {
     for (from, to, key) in [
-        ("samples = 20000", "samples = 100000000000000", "scheduling.bounds.samples"),
-        ("starts = 4", "starts = 9223372036854775807", "scheduling.bounds.starts"),
-        ("samples = 200 ", "samples = 9223372036854775807 ", "scheduling.exactness.samples"),
+        (
+            "samples = 20000",
+            "samples = 100000000000000",
+            "scheduling.bounds.samples",
+        ),
+        (
+            "starts = 4",
+            "starts = 9223372036854775807",
+            "scheduling.bounds.starts",
+        ),
+        (
+            "samples = 200 ",
+            "samples = 9223372036854775807 ",
+            "scheduling.exactness.samples",
+        ),
     ] {
         let text = design_text().replacen(from, to, 1);
         assert_ne!(text, design_text(), "the shipped design has no `{from}`");

@@ -10,8 +10,13 @@ use lpv_control::scenario::{JointBox, Scenario};
 const NAME: &str = "fuzz-input.toml";
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else { return };
-    let limits = JointBox { lower: vec![-1.309, -1.047], upper: vec![1.309, 0.785] };
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let limits = JointBox {
+        lower: vec![-1.309, -1.047],
+        upper: vec![1.309, 0.785],
+    };
     match Scenario::from_toml_str(text, NAME, &limits) {
         Err(e) => {
             let msg = e.to_string();

@@ -5,12 +5,16 @@
 
 use libfuzzer_sys::fuzz_target;
 use robot_urdf::nalgebra::Vector3;
-use robot_urdf::{crba, forward_dynamics, forward_kinematics, gravity, nonlinear_effects, Data, Model};
+use robot_urdf::{
+    crba, forward_dynamics, forward_kinematics, gravity, nonlinear_effects, Data, Model,
+};
 
 const NAME: &str = "fuzz-input.urdf";
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else { return };
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
     match Model::from_urdf_str_named(text, NAME, None, None) {
         Err(e) => {
             let msg = e.to_string();
@@ -33,7 +37,14 @@ fuzz_target!(|data: &[u8]| {
             let _ = nonlinear_effects(&model, &mut d, &q, &qd);
             let _ = forward_dynamics(&model, &mut d, &q, &qd, &tau, None);
             let _ = forward_kinematics(&model, &mut d, &q);
-            let _ = robot_urdf::external_force_torques(&model, &mut d, &q, n, &Vector3::zeros(), &Vector3::new(0.0, 0.0, -1.0));
+            let _ = robot_urdf::external_force_torques(
+                &model,
+                &mut d,
+                &q,
+                n,
+                &Vector3::zeros(),
+                &Vector3::new(0.0, 0.0, -1.0),
+            );
         }
     }
 });

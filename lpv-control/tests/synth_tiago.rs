@@ -371,3 +371,71 @@ fn polya_is_less_conservative_on_the_tiago() {
         std.gamma
     );
 }
+
+/// gains.yaml is a ROS 2 parameter file (`<node>: ros__parameters: …`, each
+/// matrix a flat row-major double array with `_rows`/`_cols`) that parses
+/// back to the gain set's numbers bit for bit.
+#[test]
+fn ros2_yaml_parses_back_bit_for_bit() {
+    let g = &output().gains;
+    let text = synth::ros2::to_ros2_yaml(g, "head_controller");
+    let y: serde_yaml::Value = serde_yaml::from_str(&text).expect("valid YAML");
+    let p = &y["head_controller"]["ros__parameters"];
+    assert!(p.is_mapping());
+    let mat = |map: &serde_yaml::Value, key: &str| -> Vec<Vec<f64>> {
+        let flat: Vec<f64> = map[key]
+            .as_sequence()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let rows = map[format!("{key}_rows").as_str()].as_u64().unwrap() as usize;
+        let cols = map[format!("{key}_cols").as_str()].as_u64().unwrap() as usize;
+        assert_eq!(flat.len(), rows * cols);
+        flat.chunks(cols).map(<[f64]>::to_vec).collect()
+    };
+    assert_eq!(p["plant"]["ts"].as_f64().unwrap(), g.plant.ts);
+    assert_eq!(mat(&p["plant"], "C"), g.plant.c);
+    for n in 0..4 {
+        assert_eq!(mat(&p["plant"], &format!("B_{n}")), g.plant.b[n]);
+        assert_eq!(mat(&p["observer"], &format!("N_{n}")), g.observer.n[n]);
+        assert_eq!(mat(&p["observer"], &format!("G_{n}")), g.observer.g[n]);
+        for m in 0..4 {
+            assert_eq!(
+                mat(&p["controller"], &format!("K_{n}_{m}")),
+                g.controller.k[n][m]
+            );
+        }
+        assert_eq!(
+            mat(&p["static_slow"], &format!("S_{n}")),
+            g.static_controllers[1].s[n]
+        );
+    }
+    let sig: Vec<f64> = p["controller"]["region_sigma"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(
+        sig,
+        g.controller
+            .regions
+            .iter()
+            .map(|d| d.sigma)
+            .collect::<Vec<_>>()
+    );
+    // every number of a double array is written with a decimal point (ROS 2 would read "1" as an integer)
+    for line in text
+        .lines()
+        .filter(|l| l.contains(": [") && !l.contains('"'))
+    {
+        let inner = &line[line.find('[').unwrap() + 1..line.rfind(']').unwrap()];
+        for tok in inner.split(", ").filter(|t| !t.is_empty()) {
+            assert!(
+                tok.contains('.'),
+                "`{tok}` in `{line}` has no decimal point"
+            );
+        }
+    }
+}
