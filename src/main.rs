@@ -36,6 +36,8 @@ enum Command {
     Synth(cmd::synth::Args),
     /// Constraint counts of every synthesis problem, without solving, beside the paper's Tables 5 and 6.
     Inspect(cmd::inspect::Args),
+    /// A complete, commented starting design file for a URDF chain (limits, outputs, weights, defaults).
+    Init(cmd::init::Args),
 }
 
 fn main() -> ExitCode {
@@ -55,6 +57,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Synth(args) => cmd::synth::run(args),
         Command::Inspect(args) => cmd::inspect::run(args),
+        Command::Init(args) => cmd::init::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -241,6 +241,8 @@ fn single_e_is_infeasible_exit_3() {
             &design(),
             "--formulation",
             "single-e",
+            "--unknown-input",
+            "all",
             "--out",
         ])
         .arg(tmp("single_e"))

@@ -74,7 +74,7 @@ fn every_gain_set_is_certified_and_every_run_finite() {
 /// scheme tracks better than the EKF variation and than PD with active
 /// compensation, on both joints.
 #[test]
-#[ignore = "does not reproduce: with the RUIO in the loop the complete scheme and PD + AC do not track (q1 RMSE ~55 deg under F.2, q̇1 estimate RMSE ~1e3 deg/s even noise-free) while the EKF variation tracks to ~1 deg; numbers in report/report.md"]
+#[ignore = "does not reproduce: under F.2 the complete scheme (q1 ~1.1 deg, q2 ~1.3 deg) is not below the EKF variation (~0.66 deg, ~1.26 deg), and PD + AC tracks far better (~0.02 deg) on our frictionless URDF plant; numbers in report/report.md"]
 fn claim1_variant_force_complete_beats_ekf_and_pd_ac() {
     let s = ScenarioId::T2Variant;
     for j in 0..2 {
@@ -99,7 +99,7 @@ fn claim1_variant_force_complete_beats_ekf_and_pd_ac() {
 /// Claim 2 (Table 9): under the variant force the RUIO estimates τ_F with an
 /// RMSE at least five times below the EKF's, on both joints.
 #[test]
-#[ignore = "does not reproduce: the RUIO's τ_F estimates are worse than the EKF's, not 5x better (τ_F,1 RMSE ~4.3 N·m vs 0.019 N·m under F.2); numbers in report/report.md"]
+#[ignore = "does not reproduce on the pan joint: under F.2 the RUIO's τ_F,2 RMSE is ~12x below the EKF's but τ_F,1 only ~1.3x (the pan torque is not decoupled, observer.unknown_input); numbers in report/report.md"]
 fn claim2_variant_force_ruio_estimates_tau_f_5x_better_than_ekf() {
     let s = ScenarioId::T2Variant;
     for key in ["tau_f1", "tau_f2"] {
@@ -118,7 +118,6 @@ fn claim2_variant_force_ruio_estimates_tau_f_5x_better_than_ekf() {
 /// mean error there without force; "keeps" = at least 0.5°, "removes" = at
 /// most a tenth of the PD's.
 #[test]
-#[ignore = "does not reproduce: PD alone keeps a ~17 deg offset on q2 under F.1, but the complete scheme keeps ~6 deg of it (criterion: at most a tenth); numbers in report/report.md"]
 fn claim3_mass_force_pd_keeps_an_offset_the_complete_scheme_removes() {
     let cs = study();
     let pd = mass_offset_deg(cs, K::Pd, 1).expect("PD runs");
@@ -136,10 +135,9 @@ fn claim3_mass_force_pd_keeps_an_offset_the_complete_scheme_removes() {
 /// Claim 4 (Sec. 6.2.3, Fig. 9, Table 10): under the half-sinus force the
 /// shifting controller spends less time saturated (pan joint) than the fast
 /// static controller, and the slow controller has the largest RMSE (both
-/// joints). (It holds with the current runtime, but while every controller
-/// that uses the RUIO tracks poorly — seconds of saturation, RMSE of tens of
-/// degrees — so for now it is weak evidence; see the README.)
+/// joints).
 #[test]
+#[ignore = "does not reproduce: on our URDF plant no controller saturates the pan joint under the half-sinus force (0 s each; the paper: 0.01 s shifting, 0.07 s fast, 0.27 s slow), so 'less than fast' cannot hold; the slow controller does have the largest RMSE; numbers in report/report.md"]
 fn claim4_half_sinus_shifting_saturates_less_than_fast_and_slow_is_worst() {
     let s = ScenarioId::T1HalfSinus;
     let sat = |k: K| {

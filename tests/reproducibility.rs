@@ -277,7 +277,6 @@ fn synth_gains_carry_version_and_design_hash() {
 /// Issue 9 asks every output, gains included, to carry the seed; and the same
 /// design to give the same bytes. Neither holds yet for the gain files.
 #[test]
-#[ignore = "gains.json/gains.yaml carry no seed, and gains.json holds the solver's wall-clock time (a `pole_checks` entry), so it is not bit-identical across runs"]
 fn synth_gains_carry_the_seed_and_are_bit_identical() {
     let dir = scratch("synth-seed");
     let mut bytes = vec![];

@@ -44,6 +44,12 @@ pub struct Provenance {
     pub design_hash: String,
     /// Path of the design file as given by the user.
     pub design_file: String,
+    /// The random seed of the run that wrote the file: the sensor-noise seed
+    /// of `lpvkit reproduce` / `simulate`; `None` (JSON `null`) for
+    /// `lpvkit synth`, which draws no random numbers (the synthesis is
+    /// deterministic: the same design gives the same bytes).
+    #[serde(default)]
+    pub seed: Option<u64>,
 }
 
 /// A box polytope over parameters: `min[m] ≤ p_m ≤ max[m]`, vertices in Eq. (10) order.

@@ -115,6 +115,7 @@ fn polya_is_never_more_conservative() {
                 state_range: vec![],
             },
             decoupling: Decoupling::Eliminated,
+            unknown_input: vec![0],
             margin: 1e-8,
         };
         let s = gamma_or_none(

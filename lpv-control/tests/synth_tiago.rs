@@ -32,6 +32,7 @@ fn provenance() -> Provenance {
         lpvkit_version: "test".into(),
         design_hash: "0".repeat(64),
         design_file: design_path(),
+        seed: None,
     }
 }
 
@@ -224,16 +225,27 @@ fn observer_checks_hold_independently() {
     let (_, m) = load();
     let c = &m.c;
     let nx = 4;
+    // The shipped design decouples the tilt torque only (observer.unknown_input =
+    // "measured_velocity": q̇₂ is measured, q̇₁ is not): R_n is column 2 of B_n.
+    assert!(
+        out.ruio.formulation.contains("R_n = columns [2] of B_n"),
+        "{}",
+        out.ruio.formulation
+    );
     for n in 0..4 {
         let e = to_dmatrix(&g.observer.e[n]).unwrap();
         let nn = to_dmatrix(&g.observer.n[n]).unwrap();
         let l = to_dmatrix(&g.observer.l[n]).unwrap();
         let gg = to_dmatrix(&g.observer.g[n]).unwrap();
         let p = DMatrix::<f64>::identity(nx, nx) + &e * c;
-        // decoupling (19b) at the vertex, relative to ‖B_n‖
-        let res = (&p * &m.b[n]).norm() / m.b[n].norm();
+        // decoupling (19b) at the vertex, relative to ‖R_n‖
+        let r = m.b[n].column(1).clone_owned();
+        let res = (&p * &r).norm() / r.norm();
         assert!(res < 1e-6, "vertex {n}: decoupling residual {res}");
-        assert!(gg.norm() / m.b[n].norm() < 1e-6);
+        // G_n = P_n B_n (Eq. 20): zero on the decoupled column, the known pan torque enters.
+        assert!((&gg - &p * &m.b[n]).norm() <= 1e-9 * m.b[n].norm());
+        assert!(gg.column(1).norm() / r.norm() < 1e-6);
+        assert!(gg.column(0).norm() / m.b[n].column(0).norm() > 0.1);
         // N_n in the observer disc, and the structure of Eq. (20)
         assert!(
             in_disc(&nn, g.observer.region) < 0.0,
@@ -248,6 +260,71 @@ fn observer_checks_hold_independently() {
     assert!((g.observer.region.rho - 0.2890).abs() <= 0.5e-4);
 }
 
+/// `(I + E(μ) C) R(μ)` relative to `‖R(μ)‖` at the polytope centre (μ_n = 1/h), with
+/// R the columns `cols` of B: computed here from the gains, not by the synthesis.
+fn centre_residual(
+    e: &[DMatrix<f64>],
+    b: &[DMatrix<f64>],
+    c: &DMatrix<f64>,
+    cols: &[usize],
+) -> f64 {
+    let h = e.len() as f64;
+    let e_mu = e
+        .iter()
+        .fold(DMatrix::zeros(e[0].nrows(), e[0].ncols()), |a, m| a + m / h);
+    let b_mu = b
+        .iter()
+        .fold(DMatrix::zeros(b[0].nrows(), b[0].ncols()), |a, m| a + m / h);
+    let r = b_mu.select_columns(cols);
+    let p = DMatrix::<f64>::identity(e_mu.nrows(), e_mu.nrows()) + e_mu * c;
+    (p * &r).norm() / r.norm()
+}
+
+/// The finding behind `observer.unknown_input` (README, "The RUIO's unknown input"):
+/// decoupling both torques, as the paper does (R_n = B_n), is certified at the vertices
+/// but decouples nothing inside the polytope (the E_n rely on the sign of φ₂), with
+/// gains ~1e4 and more; decoupling only the tilt torque holds inside to ~1e-6 with
+/// modest gains.
+#[test]
+fn paper_unknown_input_decouples_only_at_the_vertices() {
+    let (d, m) = load();
+    let opts = SynthOptions::default();
+    let mut dp = synth::design_problems(d, m, &opts).unwrap();
+    let ours = output();
+    let e_ours: Vec<DMatrix<f64>> = ours
+        .gains
+        .observer
+        .e
+        .iter()
+        .map(|r| to_dmatrix(r).unwrap())
+        .collect();
+    let res_ours = centre_residual(&e_ours, &m.b, &m.c, &[1]);
+    assert!(
+        res_ours < 1e-5,
+        "tilt-only decoupling residual at the centre {res_ours}"
+    );
+    let big = |e: &[DMatrix<f64>]| e.iter().map(|m| m.amax()).fold(0.0, f64::max);
+    assert!(big(&e_ours) < 1e3, "largest |E_n| entry {}", big(&e_ours));
+
+    dp.ruio.unknown_input = vec![0, 1];
+    let all = synthesize_ruio(&dp.plant, &dp.ruio, &opts.settings, &opts.tol).unwrap();
+    all.require_certified().unwrap();
+    for n in 0..4 {
+        let p = DMatrix::<f64>::identity(4, 4) + &all.e[n] * &m.c;
+        let res = (&p * &m.b[n]).norm() / m.b[n].norm();
+        assert!(res < 1e-6, "vertex {n}: residual {res}");
+    }
+    let res_all = centre_residual(&all.e, &m.b, &m.c, &[0, 1]);
+    assert!(
+        res_all > 0.1,
+        "R_n = B_n decouples at the centre too ({res_all}): the finding changed"
+    );
+    assert!(big(&all.e) > 1e4, "largest |E_n| entry {}", big(&all.e));
+}
+
+/// The optimum does not depend on the first guess of the scaling (paper-notes,
+/// "Numerics"): two first guesses 300× apart for the unmeasured q̇₁ agree after
+/// self-scaling, and a fixed (manual) scaling never beats them.
 #[test]
 fn ruio_gamma_is_invariant_under_scaling() {
     let (d, m) = load();
@@ -255,20 +332,31 @@ fn ruio_gamma_is_invariant_under_scaling() {
     let opts = SynthOptions::default();
     let auto = synthesize_ruio(&dp.plant, &dp.ruio, &opts.settings, &opts.tol).unwrap();
     auto.require_certified().unwrap();
-    // A different, deliberately skewed, exact transformation.
     let mut spec = dp.ruio.clone();
+    spec.scaling = RuioScaling::Auto {
+        state_range: vec![0.01, 3.0, 1.31, 1.05],
+    };
+    let other = synthesize_ruio(&dp.plant, &spec, &opts.settings, &opts.tol).unwrap();
+    other.require_certified().unwrap();
+    let rel = (auto.gamma - other.gamma).abs() / auto.gamma;
+    assert!(
+        rel < 1e-3,
+        "γ_o = {} vs {} from another first guess: relative difference {rel}",
+        auto.gamma,
+        other.gamma
+    );
     spec.scaling = RuioScaling::Manual {
         cost: 0.5,
         state: vec![30.0, 6.0e-4, 2.5e-4, 1.5e-4],
         output: vec![6.0e-4, 2.0e-4, 1.7e-4],
     };
-    let other = synthesize_ruio(&dp.plant, &spec, &opts.settings, &opts.tol).unwrap();
-    let rel = (auto.gamma - other.gamma).abs() / auto.gamma;
+    let fixed = synthesize_ruio(&dp.plant, &spec, &opts.settings, &opts.tol).unwrap();
+    fixed.require_certified().unwrap();
     assert!(
-        rel < 1e-4,
-        "γ_o = {} (auto) vs {} (manual): relative difference {rel}",
-        auto.gamma,
-        other.gamma
+        fixed.gamma >= auto.gamma * (1.0 - 1e-3),
+        "a fixed scaling reached γ_o = {} below the self-scaled {}",
+        fixed.gamma,
+        auto.gamma
     );
 }
 
@@ -276,7 +364,8 @@ fn ruio_gamma_is_invariant_under_scaling() {
 fn single_e_is_reported_infeasible_with_the_rank_condition() {
     let (d, m) = load();
     let dp = synth::design_problems(d, m, &SynthOptions::default()).unwrap();
-    let (rcr, rr) = ruio::single_e_ranks(&dp.plant);
+    // The paper's R_n = B_n (both torques).
+    let (rcr, rr) = ruio::single_e_ranks(&dp.plant, &[0, 1]);
     assert_eq!(
         (rcr, rr),
         (3, 4),
@@ -284,6 +373,7 @@ fn single_e_is_reported_infeasible_with_the_rank_condition() {
     );
     let mut spec = dp.ruio.clone();
     spec.formulation = ObserverFormulation::SingleE;
+    spec.unknown_input = vec![0, 1];
     let opts = SynthOptions::default();
     match synthesize_ruio(&dp.plant, &spec, &opts.settings, &opts.tol) {
         Err(SynthError::Infeasible {

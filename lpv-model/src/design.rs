@@ -41,6 +41,11 @@
 //! [scheduling.exactness]              # optional
 //! samples = 200
 //! seed = 1
+//! [scheduling.reduce]                 # optional, mode = "auto" only (crate::reduce)
+//! keep = 3                            # parameters kept: 2^keep vertices
+//! method = "rank"                     # or "pca" (principal components)
+//! samples = 4000                      # states to rank/fit on, and fresh ones to measure the error
+//! seed = 2
 //!
 //! [observer]                          # read by the synthesis (issue 5)
 //! [controller]                        # read by the synthesis (issue 5)
@@ -194,6 +199,23 @@ struct RawScheduling {
     max_vertices: Option<usize>,
     bounds: Option<RawBounds>,
     exactness: Option<RawExactness>,
+    reduce: Option<RawReduce>,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+enum RawReduceMethod {
+    Rank,
+    Pca,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawReduce {
+    keep: usize,
+    method: Option<RawReduceMethod>,
+    samples: Option<usize>,
+    seed: Option<u64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -225,6 +247,13 @@ enum RawFormulation {
     SingleE,
 }
 
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+enum RawUnknownInput {
+    All,
+    MeasuredVelocity,
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawObserver {
@@ -236,6 +265,7 @@ struct RawObserver {
     process_noise_q: Option<PerJoint>,
     polya_r: usize,
     formulation: RawFormulation,
+    unknown_input: Option<RawUnknownInput>,
     speed_factor: f64,
     region: Option<RawRegion>,
 }
@@ -471,6 +501,36 @@ pub struct SchedulingSection {
     pub exactness_samples: usize,
     /// `exactness.seed`: seed of those states (default 1).
     pub exactness_seed: u64,
+    /// `reduce`: optional reduction of the automatic parameters (auto mode only).
+    pub reduce: Option<ReduceSpec>,
+}
+
+/// `[scheduling] reduce = { method = "rank" | "pca" }`: how the automatic
+/// parameters are reduced (see [`crate::reduce`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReduceMethod {
+    /// `"rank"` (default): keep the `keep` parameters of largest influence on
+    /// q̈ over the state box, freeze the others at their mid-range value.
+    Rank,
+    /// `"pca"`: principal components of the influence-weighted parameter
+    /// samples (Kwiatkowski & Werner's PCA reduction); the new parameters are
+    /// the projections on the `keep` leading directions.
+    Pca,
+}
+
+/// `[scheduling] reduce = { keep = 3, method = "rank", samples = 4000, seed = 2 }`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReduceSpec {
+    /// `keep`: number of parameters of the reduced model (1 ≤ keep ≤ 16).
+    pub keep: usize,
+    /// `method` (default `"rank"`).
+    pub method: ReduceMethod,
+    /// `samples`: random states (and torques) of the state box used to rank
+    /// or to compute the principal directions, and again (fresh ones) to
+    /// measure the reduction error (default 4000).
+    pub samples: usize,
+    /// `seed`: seed of those samples (default 2).
+    pub seed: u64,
 }
 
 /// `[observer] formulation`.
@@ -480,6 +540,27 @@ pub enum ObserverFormulation {
     PerVertex,
     /// `"single_e"`: one E for all vertices (Eq. 16b as printed).
     SingleE,
+}
+
+/// `[observer] unknown_input`: which joint torques the RUIO decouples, i.e.
+/// which columns of `B_n` form its unknown-input matrix `R_n` (Eq. 15).
+///
+/// Exact decoupling of the torque of a joint whose velocity is not measured
+/// (the TIAGo pan: only `q₁` is measured) makes the observer differentiate
+/// that joint's position twice over one sample: every decoupling `E` leaves
+/// the ZOH sampling zero of that channel (`z ≈ −1`) in the error dynamics,
+/// outside every right-half-plane disc, and the LMI can only move it through
+/// weak model couplings with very large gains (measured in the README).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UnknownInput {
+    /// `"all"`: `R_n = B_n`, every joint torque (the paper's choice, Sec. 4).
+    All,
+    /// `"measured_velocity"` (default): the torques of the joints whose
+    /// velocity is measured. The other torques reach the estimate as
+    /// unmodelled inputs (weighted by `Q_o`), and the disturbance observer
+    /// (Eq. 13) still recovers them from consecutive estimates. Equals `All`
+    /// when every velocity is measured.
+    MeasuredVelocity,
 }
 
 /// A disc of the discrete complex plane, centre on the real axis.
@@ -508,6 +589,8 @@ pub struct ObserverSection {
     pub polya_r: usize,
     /// `formulation`.
     pub formulation: ObserverFormulation,
+    /// `unknown_input` (default `"measured_velocity"`).
+    pub unknown_input: UnknownInput,
     /// `speed_factor`: the observer's disc edge is this many times faster than
     /// the fastest controller pole (Sec. 6.1: 10).
     pub speed_factor: f64,
@@ -1139,6 +1222,10 @@ impl Design {
                 RawFormulation::PerVertex => ObserverFormulation::PerVertex,
                 RawFormulation::SingleE => ObserverFormulation::SingleE,
             },
+            unknown_input: match ro.unknown_input {
+                Some(RawUnknownInput::All) => UnknownInput::All,
+                Some(RawUnknownInput::MeasuredVelocity) | None => UnknownInput::MeasuredVelocity,
+            },
             speed_factor: ro.speed_factor,
             region,
         };
@@ -1351,6 +1438,10 @@ impl Design {
             ("scheduling.bounds.samples", Some(bound_samples)),
             ("scheduling.bounds.starts", bound_starts),
             ("scheduling.exactness.samples", ex_samples),
+            (
+                "scheduling.reduce.samples",
+                rs.reduce.as_ref().and_then(|r| r.samples),
+            ),
         ] {
             if let Some(v) = v.filter(|v| *v > MAX_BUDGET) {
                 return Err(ctx.err(key, format!("at most {MAX_BUDGET} is supported, got {v}")));
@@ -1486,6 +1577,43 @@ impl Design {
                 SchedulingMode::User(UserScheduling { params, a, b })
             }
         };
+        let reduce = match &rs.reduce {
+            None => None,
+            Some(r) => {
+                if !matches!(mode, SchedulingMode::Auto) {
+                    return Err(ctx.err(
+                        "scheduling.reduce",
+                        "only allowed with mode = \"auto\" (a user embedding chooses its own parameters)",
+                    ));
+                }
+                if !(1..=crate::polytope::MAX_PARAMS.min(16)).contains(&r.keep) {
+                    return Err(ctx.err(
+                        "scheduling.reduce.keep",
+                        format!(
+                            "must be in 1..={} (2^keep polytope vertices), got {}",
+                            crate::polytope::MAX_PARAMS.min(16),
+                            r.keep
+                        ),
+                    ));
+                }
+                let samples = r.samples.unwrap_or(4000);
+                if samples < 16 {
+                    return Err(ctx.err(
+                        "scheduling.reduce.samples",
+                        format!("must be at least 16, got {samples}"),
+                    ));
+                }
+                Some(ReduceSpec {
+                    keep: r.keep,
+                    method: match r.method {
+                        Some(RawReduceMethod::Pca) => ReduceMethod::Pca,
+                        Some(RawReduceMethod::Rank) | None => ReduceMethod::Rank,
+                    },
+                    samples,
+                    seed: r.seed.unwrap_or(2),
+                })
+            }
+        };
         Ok(SchedulingSection {
             mode,
             constant_tol,
@@ -1494,6 +1622,7 @@ impl Design {
             bound_starts: bound_starts.unwrap_or(4),
             exactness_samples: ex_samples.unwrap_or(200),
             exactness_seed: ex_seed.unwrap_or(1),
+            reduce,
         })
     }
 

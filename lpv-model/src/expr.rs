@@ -223,6 +223,23 @@ impl Expr {
         }
     }
 
+    /// The affine combination `c0 + Σ cᵢ·eᵢ` of compiled expressions over the
+    /// same slots, labelled `source` (used by the parameter reduction). The
+    /// stack need is one more than the deepest term's.
+    pub(crate) fn affine(c0: f64, terms: &[(f64, &Expr)], source: String) -> Expr {
+        let mut code = vec![Instr::Const(c0)];
+        for (c, e) in terms {
+            code.extend_from_slice(&e.code);
+            code.push(Instr::Const(*c));
+            code.push(Instr::Call2(F2::Mul));
+            code.push(Instr::Call2(F2::Add));
+        }
+        Expr {
+            source,
+            code: fold_constants(code),
+        }
+    }
+
     /// The expression as written.
     pub fn source(&self) -> &str {
         &self.source

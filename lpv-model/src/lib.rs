@@ -38,6 +38,14 @@
 //! head against 4 here), and the count grows as O(N²), so the report warns when
 //! `2^nΦ` exceeds `scheduling.max_vertices`.
 //!
+//! ## Parameter reduction
+//! `[scheduling] reduce = { keep = k, method = "rank" | "pca" }` (auto mode)
+//! replaces the automatic parameters by `k` of them (the most influential,
+//! the others frozen at mid-range) or by `k` principal components; the
+//! reduced A(ρ), B(ρ) stay affine. The error it introduces over the state box
+//! is measured against the exact embedding and the forward dynamics, in
+//! [`ModelReport::reduction`] ([`ReductionReport`]); see [`reduce`].
+//!
 //! ## Bounds
 //! See [`bounds`]: dense sampling of the state box plus compass-search
 //! refinement, with the state where each extreme is attained.
@@ -48,6 +56,7 @@ mod error;
 pub mod expr;
 mod model;
 pub mod polytope;
+pub mod reduce;
 pub mod scheduling;
 pub mod units;
 pub mod vars;
@@ -59,5 +68,6 @@ pub use model::{EmbeddingKind, ExactnessReport, LpvModel, ModelReport, Schedulin
 /// nalgebra's dynamic matrix, the type of the vertex matrices (re-exported for users).
 pub use nalgebra::DMatrix;
 pub use polytope::{ClampFlags, Polytope};
+pub use reduce::{ParamScore, ReductionReport};
 pub use scheduling::Scheduler;
 pub use zoh::zoh;

@@ -5,6 +5,7 @@ use crate::design::{Design, SchedulingMode, UserScheduling};
 use crate::error::{Error, Result};
 use crate::expr::Expr;
 use crate::polytope::Polytope;
+use crate::reduce::ReductionReport;
 use crate::scheduling::{ModelEval, Needs, Scheduler};
 use crate::vars::{Block, VarLayout};
 use crate::zoh::zoh;
@@ -64,6 +65,9 @@ pub struct ModelReport {
     pub non_affine_entries: Vec<String>,
     /// Warnings (too many vertices, degenerate parameters, …). Not printed by the library.
     pub warnings: Vec<String>,
+    /// The parameter reduction (`[scheduling] reduce`) and its measured error
+    /// over the state box; `None` without reduction.
+    pub reduction: Option<ReductionReport>,
 }
 
 /// Comparison of the polytopic model with the true nonlinear dynamics at
@@ -232,6 +236,26 @@ impl LpvModel {
                 EmbeddingKind::Auto,
                 Self::auto_scheduling(design, &mut eval, &lo, &hi)?,
             ),
+        };
+        // Optional reduction of the automatic parameters (crate::reduce).
+        let (user, reduction) = match (&sched.reduce, kind) {
+            (Some(spec), EmbeddingKind::Auto) => {
+                let (red, mut rep) =
+                    crate::reduce::reduce(&user, spec, &mut eval, &lo, &hi, &design.model.tau_max)?;
+                crate::reduce::measure(
+                    &user,
+                    &red,
+                    spec,
+                    &mut eval,
+                    &lo,
+                    &hi,
+                    &design.model.tau_max,
+                    sched.bound_starts,
+                    &mut rep,
+                )?;
+                (red, Some(rep))
+            }
+            _ => (user, None),
         };
         let np = user.params.len();
 
@@ -411,6 +435,17 @@ impl LpvModel {
                 warnings.push(format!("parameter `{}` is constant over the state box ({:e}); it only doubles the vertices", p.name, p.min));
             }
         }
+        if let Some(r) = &reduction {
+            if r.qdd_rel_rms > 0.1 {
+                warnings.push(format!(
+                    "the reduction to {} of {} parameters changes q̈ by {:.1} % RMS (max {:.1} %) over the state box: raise scheduling.reduce.keep or try method = \"pca\"",
+                    r.kept,
+                    r.full_params,
+                    100.0 * r.qdd_rel_rms,
+                    100.0 * r.qdd_rel_max
+                ));
+            }
+        }
         let non_affine = non_affine_entries(&entries, &polytope, &user);
         let report = ModelReport {
             kind,
@@ -421,6 +456,7 @@ impl LpvModel {
             bound_refine_evals: stats.refine_evals,
             non_affine_entries: non_affine,
             warnings,
+            reduction,
         };
         let scheduler = Scheduler::new(robot, param_exprs);
         let mut model = LpvModel {

@@ -29,9 +29,14 @@ fn shipped_design_holds_the_papers_values() {
     let o = &d.observer;
     assert_eq!((o.sigma_p, o.sigma_v), (1e-4, 3e-4));
     assert_eq!(o.r_o, vec![9e-8, 1e-8, 1e-8]);
-    for (q, want) in o.q_o.iter().zip([9e-8, 9e-8, 1e-8, 1e-8]) {
-        assert!((q - want).abs() < 1e-22);
+    // Q_o: the pan velocity's process noise stands for its undecoupled torque (1e-2 rad/s).
+    for (q, want) in o.q_o.iter().zip([1e-4, 9e-8, 1e-8, 1e-8]) {
+        assert!((q - want).abs() < 1e-12 * want, "{q} vs {want}");
     }
+    assert_eq!(
+        o.unknown_input,
+        lpv_model::design::UnknownInput::MeasuredVelocity
+    );
     assert_eq!(
         (o.polya_r, o.formulation, o.speed_factor),
         (5, ObserverFormulation::PerVertex, 10.0)

@@ -1,5 +1,6 @@
 //! One module per subcommand; each exposes an `Args` struct (clap) and `run`.
 pub mod dynamics;
+pub mod init;
 pub mod inspect;
 pub mod lmi_demo;
 pub mod model;

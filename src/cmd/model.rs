@@ -156,6 +156,51 @@ pub fn summary(design: &Design, model: &LpvModel) -> String {
             r.non_affine_entries.join("; ")
         );
     }
+    if let Some(red) = &r.reduction {
+        let _ = writeln!(
+            s,
+            "reduction ({}): {} of {} automatic parameters kept ({:.1} % of the influence energy)",
+            red.method,
+            red.kept,
+            red.full_params,
+            100.0 * red.energy_kept
+        );
+        for p in &red.scores {
+            let _ = writeln!(
+                s,
+                "  {:<6} influence {:.3e} rad/s²  ∈ [{:.4e}, {:.4e}]  {}",
+                p.name,
+                p.influence,
+                p.min,
+                p.max,
+                if p.kept {
+                    "kept".to_string()
+                } else if red.method == "rank" {
+                    format!("frozen at {:.4e}", p.nominal)
+                } else {
+                    format!("centred at {:.4e}", p.nominal)
+                }
+            );
+        }
+        let _ = writeln!(
+            s,
+            "  error over the state box ({} fresh states and torques, seed {}):",
+            red.samples, red.seed
+        );
+        let _ = writeln!(
+            s,
+            "    ‖A_red − A‖/‖A‖: max {:.3e}, RMS {:.3e};  ‖B_red − B‖/‖B‖: max {:.3e}, RMS {:.3e}",
+            red.a_rel_max, red.a_rel_rms, red.b_rel_max, red.b_rel_rms
+        );
+        let _ = writeln!(
+            s,
+            "    ‖q̈_red − q̈‖/‖q̈‖: max {:.3e}, RMS {:.3e}; max |q̈_red − q̈| {:.3e} rad/s² (worst at {})",
+            red.qdd_rel_max,
+            red.qdd_rel_rms,
+            red.qdd_abs_max,
+            fmt_state(&red.worst_state, n)
+        );
+    }
     for w in &r.warnings {
         let _ = writeln!(s, "warning: {w}");
     }

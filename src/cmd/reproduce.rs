@@ -38,6 +38,10 @@ pub struct Args {
     /// Also copy the key figures' PNGs into DIR (the README shows them).
     #[arg(long, value_name = "DIR", num_args = 0..=1, default_missing_value = "docs/figures")]
     pub docs: Option<PathBuf>,
+    /// Override the design's `observer.unknown_input` (which torques the RUIO decouples;
+    /// `all` is the paper's R_n = B_n).
+    #[arg(long, value_enum)]
+    pub unknown_input: Option<crate::cmd::synth::UnknownInputArg>,
     /// No progress bar and no summary.
     #[arg(long)]
     pub quiet: bool,
@@ -92,6 +96,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
         scenarios_dir: args.scenarios.clone(),
         horizon: args.horizon,
         seed: args.seed,
+        unknown_input: args
+            .unknown_input
+            .map(crate::cmd::synth::UnknownInputArg::lower),
     };
     let cs = case::run_case_study(&opts, &bar).map_err(|e| {
         bar.0.finish_and_clear();

@@ -174,6 +174,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             lpvkit_version: version.clone(),
             design_hash: design_hash.clone(),
             design_file: args.design.display().to_string(),
+            seed: Some(args.seed),
         };
         let out = synth::synthesize(&design, &lpv, provenance, &SynthOptions::default())
             .map_err(|e| synth_error(&args.design, e))?;

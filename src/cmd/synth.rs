@@ -26,6 +26,25 @@ pub enum Formulation {
     SingleE,
 }
 
+/// Which joint torques the RUIO decouples, on the command line.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum UnknownInputArg {
+    /// Every joint torque, R_n = B_n (the paper).
+    All,
+    /// The torques of the joints whose velocity is measured (the default).
+    MeasuredVelocity,
+}
+
+impl UnknownInputArg {
+    /// The design-file value this flag stands for.
+    pub fn lower(self) -> lpv_model::design::UnknownInput {
+        match self {
+            UnknownInputArg::All => lpv_model::design::UnknownInput::All,
+            UnknownInputArg::MeasuredVelocity => lpv_model::design::UnknownInput::MeasuredVelocity,
+        }
+    }
+}
+
 /// Arguments of `lpvkit synth`.
 #[derive(ClapArgs, Debug)]
 #[command(after_help = "Example:\n  lpvkit synth --design designs/tiago_head.toml --out out/gains")]
@@ -45,6 +64,9 @@ pub struct Args {
     /// Override the design's observer formulation.
     #[arg(long, value_enum)]
     pub formulation: Option<Formulation>,
+    /// Override the design's `observer.unknown_input` (which torques the RUIO decouples).
+    #[arg(long, value_enum)]
+    pub unknown_input: Option<UnknownInputArg>,
     /// Margin every LMI must keep beyond the verifier's noise floor for the gains to count as certified
     /// (largest eigenvalue of each `F ≺ 0` at the solution ≤ −M; default 0). A solved design whose margin
     /// is smaller exits with code 4.
@@ -116,7 +138,7 @@ fn write_sdpa(
         put(&s.name, &cp.problem)?;
     }
     if dp.ruio.formulation == ObserverFormulation::PerVertex || {
-        let (a, b) = synth::ruio::single_e_ranks(&dp.plant);
+        let (a, b) = synth::ruio::single_e_ranks(&dp.plant, &dp.ruio.unknown_input);
         a == b
     } {
         let rp = synth::build_ruio(&dp.plant, &dp.ruio).map_err(|e| synth_error(design, e))?;
@@ -199,6 +221,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         )));
     }
     opts.tol.min_margin = args.min_margin;
+    opts.unknown_input = args.unknown_input.map(UnknownInputArg::lower);
     opts.observer_formulation = args.formulation.map(|f| match f {
         Formulation::PerVertex => ObserverFormulation::PerVertex,
         Formulation::SingleE => ObserverFormulation::SingleE,
@@ -213,6 +236,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         lpvkit_version: env!("CARGO_PKG_VERSION").to_string(),
         design_hash: sha256_hex(&bytes),
         design_file: args.design.display().to_string(),
+        seed: None,
     };
     let out = synth::synthesize(&design, &model, provenance, &opts)
         .map_err(|e| synth_error(&args.design, e))?;

@@ -144,6 +144,8 @@ pub struct Options {
     pub horizon: Option<f64>,
     /// Sensor-noise seed, the same for every run.
     pub seed: u64,
+    /// Override of the design's `observer.unknown_input` (`None`: the design's).
+    pub unknown_input: Option<lpv_model::design::UnknownInput>,
 }
 
 impl Options {
@@ -154,6 +156,7 @@ impl Options {
             scenarios_dir: None,
             horizon: None,
             seed: 1,
+            unknown_input: None,
         }
     }
 }
@@ -309,7 +312,10 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
     progress.step("LPV model");
 
     let t1 = Instant::now();
-    let sopts = SynthOptions::default();
+    let sopts = SynthOptions {
+        unknown_input: opts.unknown_input,
+        ..SynthOptions::default()
+    };
     let problems =
         synth::design_problems(&design, &lpv, &sopts).map_err(|source| ReportError::Synthesis {
             design: opts.design.display().to_string(),
@@ -319,6 +325,7 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
         lpvkit_version: env!("CARGO_PKG_VERSION").to_string(),
         design_hash: design_hash.clone(),
         design_file: opts.design.display().to_string(),
+        seed: Some(opts.seed),
     };
     let std_spec = RuioSpec {
         performance: Performance::Stability,

@@ -9,11 +9,19 @@
 //!
 //! One complete step, [`step`] (Fig. 3 of the paper):
 //!
-//! 1. **RUIO** (Eq. 16): `x̂(k) = z(k) − E(μ) y(k)` with `E(μ) = Σ μ_n E_n`
-//!    (per-vertex `E_n`, see `paper-notes.md`, "RUIO"). The weights μ come
-//!    from Φ at the *estimated* state: a first estimate with the previous
-//!    weights, `x̂⁰ = z − E(μ(k−1)) y`, gives `Φ(x̂⁰)` and `μ(k)`, and
-//!    `x̂(k) = z − E(μ(k)) y` (one evaluation of Φ per step).
+//! 1. **RUIO** (Eq. 16): `x̂(k) = z(k) − E(μ(k−1)) y(k)` with
+//!    `E(μ) = Σ μ_n E_n` (per-vertex `E_n`, see `paper-notes.md`, "RUIO"),
+//!    the E of the weights `z(k)` was propagated with; then `μ(k)` from Φ at
+//!    this *estimated* state, and `z(k)` is re-based on the new weights,
+//!    `z(k) ← x̂(k) + E(μ(k)) y(k)`, before it is propagated with
+//!    `N(μ(k)), G(μ(k)), L(μ(k))`. Eq. (16) is derived for a frozen vertex,
+//!    where `z = x̂ + E y` with one E; forming `x̂` with the new `E(μ(k))`
+//!    from a `z` built on the old one would add `(E(μ(k−1)) − E(μ(k))) C x`
+//!    to the error at every step (a term in the state, not in the error,
+//!    and large where the `E_n` differ much), whereas the re-based form
+//!    keeps the frozen-vertex error recursion
+//!    `e(k+1) = N(μ(k)) (e(k) − E(μ(k)) v(k)) − L(μ(k)) v(k) + E(μ(k)) v(k+1)`
+//!    (noise `v`, model mismatch aside) step by step.
 //! 2. **Gravity**: `G(q̂(k))` from `robot-urdf` (through the scheduler's model
 //!    workspace). We store the paper's `ĝ` of Eq. (27) as the gravity *effect*
 //!    on the joints, `ĝ = −G(q̂)` (the `𝔤` of Eq. 3 expressed as a torque),
@@ -711,30 +719,28 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         data.faulted = false;
         data.flags.insert(StepFlags::RECOVERED);
     } else {
-        // x̂⁰ = z − E(μ(k−1)) y  →  μ(Φ(x̂⁰))  →  x̂ = z − E(μ(k)) y.
-        blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
-        data.v_x.copy_from_slice(&data.z);
-        gemv(&mut data.v_x, -1.0, &data.m_xy, nx, ny, y, 1.0);
-        if weights_at(
-            model,
-            &mut data.scheduler,
-            &mut data.phi,
-            &mut data.mu,
-            &data.v_x,
-        ) {
-            data.flags.insert(StepFlags::PHI_CLAMPED);
-        }
+        // x̂ = z − E(μ(k−1)) y  →  μ(k) = μ(Φ(x̂))  →  z ← x̂ + E(μ(k)) y.
         blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
         data.v_x.copy_from_slice(&data.z);
         gemv(&mut data.v_x, -1.0, &data.m_xy, nx, ny, y, 1.0);
         if all_finite(&data.v_x) {
             data.x_hat.copy_from_slice(&data.v_x);
             if clamp_to_box(model, &mut data.x_hat) {
-                // Keep the observer consistent with the projected estimate.
                 data.flags.insert(StepFlags::ESTIMATE_CLAMPED);
-                data.z.copy_from_slice(&data.x_hat);
-                gemv(&mut data.z, 1.0, &data.m_xy, nx, ny, y, 1.0);
             }
+            if weights_at(
+                model,
+                &mut data.scheduler,
+                &mut data.phi,
+                &mut data.mu,
+                &data.x_hat,
+            ) {
+                data.flags.insert(StepFlags::PHI_CLAMPED);
+            }
+            // Re-base z on the new weights (and on the projected estimate).
+            blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
+            data.z.copy_from_slice(&data.x_hat);
+            gemv(&mut data.z, 1.0, &data.m_xy, nx, ny, y, 1.0);
         } else {
             // Defensive: an observer blow-up is treated like a bad measurement.
             data.flags.insert(StepFlags::FAULT);

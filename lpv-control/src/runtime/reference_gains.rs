@@ -291,6 +291,7 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
             lpvkit_version: env!("CARGO_PKG_VERSION").to_string(),
             design_hash: String::new(),
             design_file: design.path.display().to_string(),
+            seed: None,
         },
         plant: PlantSpec {
             ts: lpv.ts,

@@ -277,16 +277,15 @@ pub(crate) fn cert_from_report(
     if let Some(i) = info {
         pole_checks.push(Margin {
             label: format!(
-                "measured: solver {}{} after {} iterations (value: Clarabel time, s)",
+                "measured: solver {}{} (value: interior-point iterations)",
                 i.status,
                 if i.reduced_accuracy {
                     " (reduced accuracy)"
                 } else {
                     ""
                 },
-                i.iterations
             ),
-            value: i.clarabel_time,
+            value: f64::from(i.iterations),
             ok: true,
         });
     }

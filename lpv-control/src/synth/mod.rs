@@ -46,7 +46,7 @@ use crate::gains::{
     PolytopeSpec, Provenance, StaticControllerGains,
 };
 use lmi_core::{SolverSettings, VerifyTolerances};
-use lpv_model::design::ObserverFormulation;
+use lpv_model::design::{ObserverFormulation, UnknownInput};
 use lpv_model::{Design, LpvModel};
 use nalgebra::DMatrix;
 
@@ -76,6 +76,8 @@ pub struct SynthOptions {
     pub ruio_margin: f64,
     /// How the RUIO's decoupling (19b) enters the problem.
     pub ruio_decoupling: Decoupling,
+    /// Override of the design's `observer.unknown_input`.
+    pub unknown_input: Option<UnknownInput>,
 }
 
 impl Default for SynthOptions {
@@ -93,6 +95,7 @@ impl Default for SynthOptions {
             controller_margin: 1e-6,
             ruio_margin: 1e-6,
             ruio_decoupling: Decoupling::Eliminated,
+            unknown_input: None,
         }
     }
 }
@@ -272,6 +275,10 @@ pub fn design_problems(
             other => other.clone(),
         },
         decoupling: opts.ruio_decoupling,
+        unknown_input: unknown_input_columns(
+            &plant,
+            opts.unknown_input.unwrap_or(obs.unknown_input),
+        ),
         margin: opts.ruio_margin,
     };
     Ok(DesignProblems {
@@ -283,6 +290,19 @@ pub fn design_problems(
         ruio,
         region_spec,
     })
+}
+
+/// The columns of `B_n` the RUIO decouples (its `R_n`, Eq. 15) for a
+/// choice of [`UnknownInput`]: every joint, or the joints whose velocity
+/// (state `j` of `x = [q̇; q]`) some row of `C` sees.
+pub fn unknown_input_columns(plant: &PlantData, choice: UnknownInput) -> Vec<usize> {
+    let nu = plant.nu();
+    match choice {
+        UnknownInput::All => (0..nu).collect(),
+        UnknownInput::MeasuredVelocity => (0..nu)
+            .filter(|&j| j < plant.c.ncols() && plant.c.column(j).iter().any(|&v| v != 0.0))
+            .collect(),
+    }
 }
 
 fn rows(ms: &[DMatrix<f64>]) -> Vec<crate::gains::Rows> {

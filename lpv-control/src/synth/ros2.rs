@@ -6,7 +6,8 @@
 //! Nested maps become dotted parameter names (`observer.E_0`,
 //! `controller.K_2_3`, …). The layout, under `<node>: ros__parameters:`:
 //!
-//! * `lpvkit_version`, `design_hash` (SHA-256), `design_file`, `certified`;
+//! * `lpvkit_version`, `design_hash` (SHA-256), `design_file`, `seed` (−1: none,
+//!   as for `lpvkit synth`), `certified`;
 //! * `plant`: `ts` (s), `n_states`, `n_inputs`, `n_outputs`, `n_vertices`,
 //!   `scheduling_names`, `scheduling_min`, `scheduling_max`, `torque_limits`
 //!   (N·m), `A_<n>`, `B_<n>` (discrete, vertex `n` 0-based in Eq. (10) order),
@@ -125,6 +126,14 @@ pub fn to_ros2_yaml(gains: &GainSet, node: &str) -> String {
     w.string("lpvkit_version", &gains.provenance.lpvkit_version);
     w.string("design_hash", &gains.provenance.design_hash);
     w.string("design_file", &gains.provenance.design_file);
+    // ROS 2 parameters have no null: -1 stands for "no seed" (a synthesis is deterministic).
+    w.line(
+        "seed",
+        &gains
+            .provenance
+            .seed
+            .map_or_else(|| "-1".to_string(), |s| s.to_string()),
+    );
     w.line(
         "certified",
         if gains.certificates.iter().all(|c| c.certified) {

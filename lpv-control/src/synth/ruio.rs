@@ -73,10 +73,11 @@ pub enum RuioScaling {
     /// Noise-normalised: `D = diag(√R_o,jj)`, `c = 1`; a state measured
     /// directly by output `j` (a row of C that selects it) gets `T_i = D_j`,
     /// the others (unmeasured) `T_i = state_range[i]` — their estimation
-    /// error is not known before solving, and for the TIAGo head (q̇₁
-    /// unmeasured, its decoupled estimate needs gains ~1e5) the state's
-    /// admissible range is the right order; `T_i = √Q_o,ii` there (the noise
-    /// scale) leaves the SDP unsolvable. An empty `state_range` uses 1.
+    /// error is not known before solving, and the admissible range is a safe
+    /// first guess (for the head with both torques decoupled, `T_i = √Q_o,ii`
+    /// leaves the SDP unsolvable). An empty `state_range` uses 1. This is
+    /// the first solve's scaling; [`synthesize_ruio`] then re-solves in
+    /// self-scaled coordinates from its solution.
     Auto {
         /// Half-range of each state (e.g. 3 rad/s, 1.31 rad), used for unmeasured states.
         state_range: Vec<f64>,
@@ -113,6 +114,12 @@ pub struct RuioSpec {
     pub scaling: RuioScaling,
     /// Decoupling (19b) as equalities (as printed) or eliminated (default).
     pub decoupling: Decoupling,
+    /// The columns of `B_n` that form the unknown-input matrix `R_n` of
+    /// Eq. (15) and are decoupled by (19b), in increasing order: every column
+    /// is the paper's `R_n = B_n`; see [`lpv_model::design::UnknownInput`]
+    /// for why a design may decouple fewer. The known input enters through
+    /// `G_n = (I + E_n C) B_n`, which is zero only on the decoupled columns.
+    pub unknown_input: Vec<usize>,
     /// Strictness margin ε of the `≺ 0` / `≻ 0` constraints (`F ≼ −εI`),
     /// applied in the coordinates the problem is solved in.
     pub margin: f64,
@@ -141,6 +148,13 @@ pub fn decoupling_basis(
     r: &DMatrix<f64>,
     c: &DMatrix<f64>,
 ) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
+    if r.ncols() == 0 {
+        // Nothing to decouple: E₀ = 0 and every E is free.
+        return Some((
+            DMatrix::zeros(r.nrows(), c.nrows()),
+            DMatrix::identity(c.nrows(), c.nrows()),
+        ));
+    }
     let cr = c * r;
     let rank_cr = linalg::rank(&cr, 1e-9);
     if rank_cr < linalg::rank(r, 1e-9) {
@@ -163,6 +177,11 @@ pub fn decoupling_basis(
         null.set_column(j, &u.column(k));
     }
     Some((e0, null))
+}
+
+/// The columns `cols` of `b` (the unknown-input matrix `R_n` of Eq. 15).
+pub fn unknown_input_matrix(b: &DMatrix<f64>, cols: &[usize]) -> DMatrix<f64> {
+    DMatrix::from_fn(b.nrows(), cols.len(), |i, j| b[(i, cols[j])])
 }
 
 /// The observer LMI problem, built but not solved.
@@ -307,6 +326,15 @@ fn check_spec(plant: &PlantData, spec: &RuioSpec) -> Result<(), SynthError> {
             "observer Q_o must be symmetric positive semidefinite".into(),
         ));
     }
+    let nu = plant.nu();
+    if spec.unknown_input.iter().any(|&j| j >= nu)
+        || spec.unknown_input.windows(2).any(|w| w[0] >= w[1])
+    {
+        return Err(SynthError::Input(format!(
+            "observer unknown-input columns {:?} must be increasing and below n_u = {nu}",
+            spec.unknown_input
+        )));
+    }
     if let Some(d) = spec.region {
         if !(d.rho > 0.0 && d.sigma.is_finite()) {
             return Err(SynthError::Input(format!(
@@ -328,17 +356,29 @@ pub fn formulation_label(spec: &RuioSpec) -> String {
         Performance::Optimal => "Kalman-optimal",
         Performance::Stability => "stability only",
     };
-    format!("{f}, {}, {p}", spec.relaxation.label())
+    let r = if spec.unknown_input.is_empty() {
+        "no torque decoupled".to_string()
+    } else {
+        let cols: Vec<String> = spec
+            .unknown_input
+            .iter()
+            .map(|j| (j + 1).to_string())
+            .collect();
+        format!("R_n = columns [{}] of B_n", cols.join(", "))
+    };
+    format!("{f}, {}, {p}, {r}", spec.relaxation.label())
 }
 
 /// Ranks of the single-E existence condition: `(rank(C R), rank(R))` with
-/// `R = [B₁ … B_h]`. A single E with `(I + E C) B_n = 0` for all n exists iff they are equal.
-pub fn single_e_ranks(plant: &PlantData) -> (usize, usize) {
-    let nu = plant.b[0].ncols();
+/// `R = [R₁ … R_h]`, `R_n` the columns `cols` of `B_n`. A single E with
+/// `(I + E C) R_n = 0` for all n exists iff they are equal.
+pub fn single_e_ranks(plant: &PlantData, cols: &[usize]) -> (usize, usize) {
+    let nu = cols.len();
     let h = plant.b.len();
     let mut r = DMatrix::zeros(plant.nx(), nu * h);
     for (n, b) in plant.b.iter().enumerate() {
-        r.view_mut((0, n * nu), (plant.nx(), nu)).copy_from(b);
+        r.view_mut((0, n * nu), (plant.nx(), nu))
+            .copy_from(&unknown_input_matrix(b, cols));
     }
     (linalg::rank(&(&plant.c * &r), 1e-9), linalg::rank(&r, 1e-9))
 }
@@ -368,6 +408,10 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
             }
             bs
         })
+        .collect();
+    let ui_s: Vec<DMatrix<f64>> = b_s
+        .iter()
+        .map(|b| unknown_input_matrix(b, &spec.unknown_input))
         .collect();
     let c_s = &dinv * &plant.c * &tm;
     let q_s = (&tinv * &spec.q_o * &tinv) * cost;
@@ -413,11 +457,11 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
             };
             let mut s_all = vec![Expr::zeros(nx, ny); h];
             let mut xa_all = vec![Expr::zeros(nx, nx); h];
-            let nu = b_s[0].ncols();
+            let nu = ui_s[0].ncols();
             for (gi, g) in groups.iter().enumerate() {
                 let mut r = DMatrix::zeros(nx, nu * g.len());
                 for (j, &n) in g.iter().enumerate() {
-                    r.view_mut((0, j * nu), (nx, nu)).copy_from(&b_s[n]);
+                    r.view_mut((0, j * nu), (nx, nu)).copy_from(&ui_s[n]);
                 }
                 let (e0, null) = decoupling_basis(&r, &c_s).ok_or_else(|| SynthError::Infeasible {
                     problem: "ruio".into(),
@@ -496,7 +540,7 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
     // eliminated form satisfies it by construction.
     if spec.decoupling == Decoupling::Equality {
         for n in 0..h {
-            let eq = (&x[n] + &s[n] * &c_s) * &b_s[n];
+            let eq = (&x[n] + &s[n] * &c_s) * &ui_s[n];
             let label = format!("(19b) decoupling vertex {}", n + 1);
             p.add(eq.eq0(), label, Category::Equality).map_err(e)?;
         }
@@ -547,10 +591,89 @@ const RUIO_RELAX: &str =
     "raise observer.polya_r, widen the observer disc (observer.region or a smaller \
                           observer.speed_factor), or use formulation = \"per_vertex\"";
 
+/// Most re-scaled solves after the first one ([`RuioScaling::Auto`]).
+const MAX_RESCALES: usize = 4;
+
 /// Builds, solves, maps back, and certifies the RUIO. An infeasible problem
 /// is an error; a solved one is returned with its certificate, which may
 /// have failed ([`RuioDesign::require_certified`]).
+///
+/// With [`RuioScaling::Auto`] the problem is solved again in self-scaled
+/// coordinates: the state scaling becomes `T_i = √(max_n P_n,ii)` of the
+/// previous solution (`P_n = X_n⁻¹`, the bound on the estimation-error
+/// covariance), so that the scaled Lyapunov matrices are near the identity,
+/// until γ_o stops improving by 0.1 % (at most four more solves). Every solve
+/// is exact in its own coordinates and certified; the best certified one is
+/// returned. Without it the optimum a solver reaches depends on the first
+/// guess of the unmeasured states' scale (for the TIAGo head with the tilt
+/// torque decoupled: γ_o from 2.0e-5 to 3.8e-4 for q̇₁ scales from 1e-3 to
+/// 3 rad/s); with it different first guesses agree.
 pub fn synthesize_ruio(
+    plant: &PlantData,
+    spec: &RuioSpec,
+    settings: &SolverSettings,
+    tol: &VerifyTolerances,
+) -> Result<RuioDesign, SynthError> {
+    let mut best = synthesize_ruio_once(plant, spec, settings, tol)?;
+    if !matches!(spec.scaling, RuioScaling::Auto { .. }) {
+        return Ok(best);
+    }
+    let (_, _, d) = scaling_factors(spec, &plant.c)?;
+    let nx = plant.nx();
+    let mut passes = 1;
+    for _ in 0..MAX_RESCALES {
+        let mut t = vec![0.0f64; nx];
+        for x in &best.x {
+            let Some(p) = linalg::inverse(x) else {
+                break;
+            };
+            for (i, ti) in t.iter_mut().enumerate() {
+                *ti = ti.max(p[(i, i)]);
+            }
+        }
+        if !t.iter().all(|v| v.is_finite() && *v > 0.0) {
+            break;
+        }
+        // Cost c = 1/γ_o makes γ̃ = 1; T_i = √(c P_ii) and D_j = √c D_j make the
+        // scaled X̃_n, R̃_o near the identity.
+        let c = 1.0 / best.gamma;
+        if !(c.is_finite() && c > 0.0) {
+            break;
+        }
+        let trial = RuioSpec {
+            scaling: RuioScaling::Manual {
+                cost: c,
+                state: t.iter().map(|v| (v * c).sqrt()).collect(),
+                output: d.iter().map(|v| v * c.sqrt()).collect(),
+            },
+            ..spec.clone()
+        };
+        let Ok(next) = synthesize_ruio_once(plant, &trial, settings, tol) else {
+            break;
+        };
+        passes += 1;
+        let better =
+            next.certificate.certified && (!best.certificate.certified || next.gamma < best.gamma);
+        let improved = next.gamma < best.gamma * (1.0 - 1e-3);
+        if better {
+            best = next;
+        }
+        if !(better && improved) {
+            break;
+        }
+    }
+    let m = Measurement::new(
+        "RUIO solves (first scaling, then self-scaled)",
+        passes as f64,
+        "the best certified solve is kept",
+    );
+    best.certificate.pole_checks.extend(m.to_margins());
+    best.diagnostics.push(m);
+    Ok(best)
+}
+
+/// One solve of the RUIO in the coordinates of `spec.scaling`.
+fn synthesize_ruio_once(
     plant: &PlantData,
     spec: &RuioSpec,
     settings: &SolverSettings,
@@ -559,7 +682,7 @@ pub fn synthesize_ruio(
     let formulation = formulation_label(spec);
     if spec.formulation == ObserverFormulation::SingleE {
         plant.check()?;
-        let (rcr, rr) = single_e_ranks(plant);
+        let (rcr, rr) = single_e_ranks(plant, &spec.unknown_input);
         if rcr < rr {
             return Err(SynthError::Infeasible {
                 problem: "ruio".into(),
@@ -669,12 +792,24 @@ fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign) {
     let nx = plant.nx();
     let eye = DMatrix::<f64>::identity(nx, nx);
     let cert = &mut d.certificate;
-    // Decoupling at every vertex (Eq. 19b in original coordinates), relative to ‖B_n‖.
+    let r: Vec<DMatrix<f64>> = plant
+        .b
+        .iter()
+        .map(|b| unknown_input_matrix(b, &spec.unknown_input))
+        .collect();
+    let rel = |m: &DMatrix<f64>, of: &DMatrix<f64>| {
+        if of.ncols() == 0 {
+            0.0
+        } else {
+            linalg::norm2(m) / linalg::norm2(of).max(f64::MIN_POSITIVE)
+        }
+    };
+    // Decoupling at every vertex (Eq. 19b in original coordinates), relative to ‖R_n‖.
     for n in 0..h {
-        let res = linalg::norm2(&(&d.g[n])) / linalg::norm2(&plant.b[n]).max(f64::MIN_POSITIVE);
+        let res = rel(&((&eye + &d.e[n] * &plant.c) * &r[n]), &r[n]);
         cert.pole_checks.push(Margin {
             label: format!(
-                "decoupling ‖(I + E_{0} C) B_{0}‖/‖B_{0}‖ at vertex {0}",
+                "decoupling ‖(I + E_{0} C) R_{0}‖/‖R_{0}‖ at vertex {0}",
                 n + 1
             ),
             value: res,
@@ -711,9 +846,9 @@ fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign) {
     for t in interior_points(np) {
         let mu = linalg::box_weights(&t);
         let e_mu = linalg::combine(&mu, &d.e);
-        let b_mu = linalg::combine(&mu, &plant.b);
+        let r_mu = linalg::combine(&mu, &r);
         let n_mu = linalg::combine(&mu, &d.n);
-        let res = linalg::norm2(&((&eye + e_mu * &plant.c) * &b_mu)) / linalg::norm2(&b_mu);
+        let res = rel(&((&eye + e_mu * &plant.c) * &r_mu), &r_mu);
         if res > worst_dec {
             worst_dec = res;
             worst_dec_at = t.clone();
@@ -730,17 +865,19 @@ fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign) {
     }
     let centre = vec![0.5; np];
     let mu_c = linalg::box_weights(&centre);
-    let res_c = linalg::norm2(
-        &((&eye + linalg::combine(&mu_c, &d.e) * &plant.c) * linalg::combine(&mu_c, &plant.b)),
-    ) / linalg::norm2(&linalg::combine(&mu_c, &plant.b));
+    let r_c = linalg::combine(&mu_c, &r);
+    let res_c = rel(
+        &((&eye + linalg::combine(&mu_c, &d.e) * &plant.c) * &r_c),
+        &r_c,
+    );
     let mut diag = vec![
         Measurement::new(
-            "decoupling residual ‖(I + E(μ)C)B(μ)‖/‖B(μ)‖ at the polytope centre",
+            "decoupling residual ‖(I + E(μ)C)R(μ)‖/‖R(μ)‖ at the polytope centre",
             res_c,
             "relative; 0 at the vertices",
         ),
         Measurement::new(
-            "decoupling residual ‖(I + E(μ)C)B(μ)‖/‖B(μ)‖, worst on the interior grid",
+            "decoupling residual ‖(I + E(μ)C)R(μ)‖/‖R(μ)‖, worst on the interior grid",
             worst_dec,
             &format!("relative; at normalised Φ = {worst_dec_at:?}"),
         ),
