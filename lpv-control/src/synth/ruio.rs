@@ -606,8 +606,9 @@ const MAX_RESCALES: usize = 4;
 /// is exact in its own coordinates and certified; the best certified one is
 /// returned. Without it the optimum a solver reaches depends on the first
 /// guess of the unmeasured states' scale (for the TIAGo head with the tilt
-/// torque decoupled: γ_o from 2.0e-5 to 3.8e-4 for q̇₁ scales from 1e-3 to
-/// 3 rad/s); with it different first guesses agree.
+/// torque decoupled, fixed q̇₁ scales from 1e-3 to 3 rad/s gave γ_o over more
+/// than a decade, all certified); with it different first guesses agree
+/// (`lpv-control/tests/synth_tiago.rs`, `ruio_gamma_is_invariant_under_scaling`).
 pub fn synthesize_ruio(
     plant: &PlantData,
     spec: &RuioSpec,
