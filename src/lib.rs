@@ -3,3 +3,8 @@
 //! the case study).
 
 pub mod report;
+
+/// The README's Rust snippets, compiled and run as doctests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
