@@ -38,13 +38,40 @@ fn scenario(text: &str) -> Scenario {
     Scenario::from_toml_str(text, "<test>", &joint_box(&f.design)).unwrap()
 }
 
+/// The LMI-synthesised, certified gain set of the shipped design.
+fn synthesized_gains() -> &'static GainSet {
+    static G: OnceLock<GainSet> = OnceLock::new();
+    G.get_or_init(|| {
+        let f = fixture();
+        let prov = lpv_control::gains::Provenance {
+            lpvkit_version: "test".into(),
+            design_hash: String::new(),
+            design_file: "designs/tiago_head.toml".into(),
+            seed: None,
+        };
+        let out = lpv_control::synth::synthesize(
+            &f.design,
+            &f.lpv,
+            prov,
+            &lpv_control::synth::SynthOptions::default(),
+        )
+        .unwrap();
+        out.require_certified().unwrap();
+        out.gains
+    })
+}
+
 fn run(s: &Scenario, kind: ControllerKind, opt: &SimOptions) -> SimResult {
+    run_with(&fixture().gains, s, kind, opt)
+}
+
+fn run_with(gains: &GainSet, s: &Scenario, kind: ControllerKind, opt: &SimOptions) -> SimResult {
     let f = fixture();
     simulate(
         Setup {
             design: &f.design,
             lpv: &f.lpv,
-            gains: &f.gains,
+            gains,
         },
         s,
         kind,
@@ -240,6 +267,17 @@ fn mass_force_pd_offset_complete_removes_it() {
 /// to the pan torque of the force; an exactly decoupled RUIO would not have it.
 #[test]
 fn ruio_pan_velocity_converges_with_force() {
+    pan_velocity_converges_with_force(&fixture().gains);
+}
+
+/// The same with the LMI-synthesised RUIO (tilt torque decoupled, pan torque
+/// left to Q_o and the disturbance observer; README, "The RUIO's unknown input").
+#[test]
+fn synthesized_ruio_pan_velocity_converges_with_force() {
+    pan_velocity_converges_with_force(synthesized_gains());
+}
+
+fn pan_velocity_converges_with_force(gains: &GainSet) {
     let s = scenario(
         r#"
         duration = 10.0
@@ -255,8 +293,8 @@ fn ruio_pan_velocity_converges_with_force() {
         initial_estimate: Some(vec![1.0, 0.0, 0.0, 0.0]),
         ..SimOptions::default()
     };
-    let a = run(&s, ControllerKind::Complete, &wrong);
-    let b = run(&s, ControllerKind::Complete, &SimOptions::default());
+    let a = run_with(gains, &s, ControllerKind::Complete, &wrong);
+    let b = run_with(gains, &s, ControllerKind::Complete, &SimOptions::default());
     assert!(
         (a.trace.at(0, "qd_hat1").unwrap() - 1.0).abs() < 0.1,
         "the run starts from the wrong estimate"

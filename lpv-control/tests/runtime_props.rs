@@ -12,13 +12,11 @@
 //!    a non-finite window, and once good measurements return the estimate
 //!    and the tracking re-converge to those of the fault-free run.
 //!
-//! The gains are the runtime's reference gain set (discrete LQR/Kalman
-//! designs per vertex, no LMI solve) so the test stays fast; the step itself
-//! does not depend on how the gains were found. Allocation-freedom of the
-//! step is asserted in `tests/alloc.rs`.
+//! The gains are the LMI-synthesised, certified gain set of the shipped
+//! design (one synthesis per test binary, a few seconds in release).
+//! Allocation-freedom of the step is asserted in `tests/alloc.rs`.
 
 use lpv_control::gains::GainSet;
-use lpv_control::runtime::reference_gains::{reference_gains, ReferenceOptions};
 use lpv_control::runtime::{self, ControlLaw, RuntimeData, RuntimeModel, StepFlags};
 use lpv_control::scenario::Scenario;
 use lpv_control::sim::{self, ControllerKind, MeasurementFault, SimOptions, SimResult};
@@ -39,8 +37,22 @@ fn fixture() -> &'static Fixture {
         let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
         let design = Design::from_file(format!("{root}/designs/tiago_head.toml")).expect("design");
         let lpv = LpvModel::from_design(&design).expect("model");
-        let gains =
-            reference_gains(&design, &lpv, &ReferenceOptions::default()).expect("reference gains");
+        // The LMI-synthesised, certified gains of the shipped design.
+        let provenance = lpv_control::gains::Provenance {
+            lpvkit_version: "test".into(),
+            design_hash: String::new(),
+            design_file: "designs/tiago_head.toml".into(),
+            seed: None,
+        };
+        let out = lpv_control::synth::synthesize(
+            &design,
+            &lpv,
+            provenance,
+            &lpv_control::synth::SynthOptions::default(),
+        )
+        .expect("synthesis");
+        out.require_certified().expect("certified gains");
+        let gains = out.gains;
         let scenario = Scenario::from_file(
             format!("{root}/scenarios/t2_curves.toml"),
             &sim::joint_box(&design),

@@ -42,7 +42,16 @@
 //! 5. **Active compensation** `τ = u_c − (τ̂_F + ĝ)` (Eq. 27) and saturation
 //!    `|τ_i| ≤ ū_i` (Eq. 29), flagged per joint.
 //! 6. **RUIO update** `z(k+1) = Σ μ_n [N_n z + G_n u + L_n y]` (Eq. 16a) with
-//!    the applied `u(k)`.
+//!    `u = τ(k) + τ̂_F(k) + ĝ(k)`: the applied torque plus the disturbance
+//!    observer's estimate of the torques the LPV model leaves out. On a
+//!    decoupled joint (`observer.unknown_input`) the column of `G_n` is zero
+//!    and this changes nothing (the paper's `R_n = B_n`: Eq. 16a exactly). On a
+//!    joint whose torque is not decoupled (the TIAGo pan) the observer's model
+//!    `x(k+1) = A x + B u` would otherwise miss the disturbance and gravity
+//!    torques and carry a bias `(I − N)⁻¹ P B τ_F` in its estimate for as long
+//!    as they act (measured: about 1.4 rad/s per N·m of pan torque); with the
+//!    estimate fed back the two observers form a disturbance-augmented
+//!    observer whose residual is `B (τ_F − τ̂_F)`.
 //!
 //! # Bad data
 //! A measurement vector with a NaN or an infinity (or of the wrong length),
@@ -865,16 +874,21 @@ pub fn compensate_and_saturate(model: &RuntimeModel, data: &mut RuntimeData) {
     }
 }
 
-/// Step 6: `z(k+1) = Σ μ_n [N_n z + G_n u + L_n y]` with the applied torque
-/// `data.tau`, and the bookkeeping for the next step's disturbance observer.
+/// Step 6: `z(k+1) = Σ μ_n [N_n z + G_n u + L_n y]` with
+/// `u = data.tau + data.tau_f_hat + data.g_hat` (module docs), and the bookkeeping for the next step's disturbance observer.
 /// During a fault `z` is frozen.
 pub fn propagate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
     let (nx, ny, nu) = (model.nx, model.ny, model.nu);
     if !data.faulted && y.len() == ny {
         blend(&mut data.m_xx, &model.n_obs, &data.mu, nx * nx);
         gemv(&mut data.v_x, 1.0, &data.m_xx, nx, nx, &data.z, 0.0);
+        // Known input of Eq. (16a): the applied torque plus the disturbance
+        // observer's estimate of the rest, u + τ̂_F + ĝ (see the module docs).
+        for i in 0..nu {
+            data.v_u[i] = data.tau[i] + data.tau_f_hat[i] + data.g_hat[i];
+        }
         blend(&mut data.m_xu, &model.g_obs, &data.mu, nx * nu);
-        gemv(&mut data.v_x, 1.0, &data.m_xu, nx, nu, &data.tau, 1.0);
+        gemv(&mut data.v_x, 1.0, &data.m_xu, nx, nu, &data.v_u, 1.0);
         blend(&mut data.m_xy, &model.l_obs, &data.mu, nx * ny);
         gemv(&mut data.v_x, 1.0, &data.m_xy, nx, ny, y, 1.0);
         if all_finite(&data.v_x) {
