@@ -74,7 +74,7 @@ fn every_gain_set_is_certified_and_every_run_finite() {
 /// scheme tracks better than the EKF variation and than PD with active
 /// compensation, on both joints.
 #[test]
-#[ignore = "does not reproduce: under F.2 the complete scheme (q1 ~1.1 deg, q2 ~1.3 deg) is not below the EKF variation (~0.66 deg, ~1.26 deg), and PD + AC tracks far better (~0.02 deg) on our frictionless URDF plant; numbers in report/report.md"]
+#[ignore = "does not reproduce: under F.2 the complete scheme and the EKF variation are within 1 % (q1 0.656 vs 0.659 deg, q2 1.276 vs 1.264 deg), and PD + AC tracks far better (~0.01 deg) on our frictionless URDF plant; numbers in report/report.md"]
 fn claim1_variant_force_complete_beats_ekf_and_pd_ac() {
     let s = ScenarioId::T2Variant;
     for j in 0..2 {
@@ -99,7 +99,7 @@ fn claim1_variant_force_complete_beats_ekf_and_pd_ac() {
 /// Claim 2 (Table 9): under the variant force the RUIO estimates τ_F with an
 /// RMSE at least five times below the EKF's, on both joints.
 #[test]
-#[ignore = "does not reproduce on the pan joint: under F.2 the RUIO's τ_F,2 RMSE is ~12x below the EKF's but τ_F,1 only ~1.3x (the pan torque is not decoupled, observer.unknown_input); numbers in report/report.md"]
+#[ignore = "does not reproduce on the pan joint: under F.2 the RUIO's τ_F,2 RMSE is ~12x below the EKF's but τ_F,1 only ~2.1x (the pan torque is not decoupled, observer.unknown_input); numbers in report/report.md"]
 fn claim2_variant_force_ruio_estimates_tau_f_5x_better_than_ekf() {
     let s = ScenarioId::T2Variant;
     for key in ["tau_f1", "tau_f2"] {
