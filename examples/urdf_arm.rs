@@ -21,13 +21,15 @@ use std::path::Path;
 use std::process::ExitCode;
 
 /// Hold q = (0.3, 0.5, -0.8) rad; from t = 2 s a 1 kg mass (9.81 N down)
-/// hangs at the tool, ramped in over 0.5 s.
+/// hangs at the tool, ramped in over 0.5 s; the arm starts at rest there.
 const SCENARIO: &str = r#"
 name = "arm3 hold under a tip mass"
 duration = 8.0
 [params]
 mass = 1.0
 g = 9.81
+[initial]
+q = [0.3, 0.5, -0.8]
 [reference]
 q = ["0.3", "0.5", "-0.8"]
 [force]
@@ -118,15 +120,17 @@ fn run() -> Result<bool, Box<dyn std::error::Error>> {
     let mut errs = vec![];
     for kind in [ControllerKind::Complete, ControllerKind::Pd] {
         let res = sim::simulate(setup, &scenario, kind, &SimOptions::default())?;
-        let e = steady_error(&res.trace, &q_ref);
+        let before = pose_error(&res.trace, &q_ref, 1.0, 2.0);
+        let after = pose_error(&res.trace, &q_ref, 7.0, 8.0);
         println!(
-            "{:<9} steady pose error (last second): {:.4} deg (max over joints)",
+            "{:<9} pose error (max over joints): {:.4} deg before the mass, {:.4} deg with it (last second)",
             kind.name(),
-            e.to_degrees()
+            before.to_degrees(),
+            after.to_degrees()
         );
-        errs.push(e);
+        errs.push(after);
     }
-    let holds = errs[0] < 0.5f64.to_radians() && errs[1] > 5.0 * errs[0];
+    let holds = errs[0] < 0.2f64.to_radians() && errs[1] > 20.0 * errs[0];
     println!(
         "complete scheme holds the pose and PD does not: {}",
         if holds { "yes" } else { "NO" }
@@ -134,18 +138,19 @@ fn run() -> Result<bool, Box<dyn std::error::Error>> {
     Ok(ok && holds)
 }
 
-/// Max over joints of the mean |q_i − q_ref,i| over the last second, rad.
-fn steady_error(trace: &sim::Trace, q_ref: &[f64]) -> f64 {
+/// Max over joints of the mean |q_i − q_ref,i| over `t ∈ [t0, t1)`, rad.
+fn pose_error(trace: &sim::Trace, q_ref: &[f64], t0: f64, t1: f64) -> f64 {
     let t = trace.column("t").unwrap_or_default();
-    let t_end = t.last().copied().unwrap_or(0.0);
     let mut worst: f64 = 0.0;
     for (i, qr) in q_ref.iter().enumerate() {
         let q = trace.column(&format!("q{}", i + 1)).unwrap_or_default();
         let (s, k) = t
             .iter()
             .zip(&q)
-            .filter(|(ti, _)| **ti >= t_end - 1.0)
-            .fold((0.0, 0usize), |(s, k), (_, qi)| (s + (qi - qr).abs(), k + 1));
+            .filter(|(ti, _)| **ti >= t0 && **ti < t1)
+            .fold((0.0, 0usize), |(s, k), (_, qi)| {
+                (s + (qi - qr).abs(), k + 1)
+            });
         worst = worst.max(if k > 0 { s / k as f64 } else { f64::INFINITY });
     }
     worst

@@ -109,6 +109,9 @@ pub struct ReductionReport {
     pub worst_state: Vec<f64>,
 }
 
+/// The affine coefficients `(A_p, B_p)` of one parameter.
+type Coef = (DMatrix<f64>, DMatrix<f64>);
+
 /// Small deterministic generator (SplitMix64).
 struct Rng(u64);
 
@@ -190,7 +193,7 @@ pub(crate) fn reduce(
     // Affine coefficients A_p, B_p.
     let zeros = vec![0.0; np];
     let (a0, b0) = eval_ab(full, &zeros);
-    let mut coef: Vec<(DMatrix<f64>, DMatrix<f64>)> = Vec::with_capacity(np);
+    let mut coef: Vec<Coef> = Vec::with_capacity(np);
     for p in 0..np {
         let mut e = zeros.clone();
         e[p] = 1.0;
@@ -341,7 +344,7 @@ pub(crate) fn reduce(
         .enumerate()
         .map(|(j, nm)| Expr::slot(j, nm))
         .collect();
-    let entry = |pick: &dyn Fn(&(DMatrix<f64>, DMatrix<f64>)) -> f64, base: f64| -> Expr {
+    let entry = |pick: &dyn Fn(&Coef) -> f64, base: f64| -> Expr {
         let e0 = base + coef.iter().zip(&c).map(|(m, cp)| cp * pick(m)).sum::<f64>();
         let ej: Vec<f64> = (0..keep)
             .map(|j| {

@@ -22,6 +22,10 @@
 //!   `N P_{j₂} Nᵀ − P_{j₁} + Q_o + K R_o Kᵀ ≺ 0` with `P = X⁻¹`;
 //! * decoupling (19b) per vertex `(X_n + S_n C) B_n = 0`;
 //! * bound (19c) per vertex `[[γ_o I, I], [I, X_n]] ≻ 0` (i.e. `P_n ≺ γ_o I`);
+//!   without the optimality criterion ([`Performance::Stability`], the
+//!   "standard" RUIO) the main LMI is homogeneous and minimising γ_o is
+//!   unbounded (γ_o → 0 as `X_n` grows), so that problem is normalised by
+//!   `I ≼ X̃_n ≼ γ I` instead (one constraint per vertex, as Table 6 counts);
 //! * D-region (35) per vertex in the Lyapunov form
 //!   `L_o ⊗ X_n + M_o ⊗ (X_n N_n) + M_oᵀ ⊗ (X_n N_n)ᵀ ≺ 0` with
 //!   `X_n N_n = X_n A_n + S_n C A_n − W_n C` (linear), disc centred at `+σ_o`;
@@ -214,7 +218,10 @@ pub struct RuioDesign {
     pub k: Vec<DMatrix<f64>>,
     /// `X_n` in original coordinates (Lyapunov matrices; `P_n = X_n⁻¹`).
     pub x: Vec<DMatrix<f64>>,
-    /// γ_o in original coordinates.
+    /// γ_o in original coordinates: the bound `P_n ≺ γ_o I` of (19c) on the
+    /// estimation-error covariance. For [`Performance::Stability`], which has
+    /// no covariance, the bound on the condition number of the scaled
+    /// Lyapunov matrices (`I ≼ X̃_n ≼ γ I`) instead.
     pub gamma: f64,
     /// The region imposed (if any).
     pub region: Option<Disc>,
@@ -545,9 +552,21 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
             p.add(eq.eq0(), label, Category::Equality).map_err(e)?;
         }
     }
-    // (19c) bound, per Lyapunov matrix: [[γ̃ I, T], [T, X̃]] ≻ 0.
+    // (19c) bound, per Lyapunov matrix: [[γ̃ I, T], [T, X̃]] ≻ 0. Without the
+    // optimality criterion the main LMI is homogeneous in the variables and
+    // γ_o → 0 as X grows without bound; the stability-only problem is then
+    // normalised instead, I ≼ X̃_n ≼ γ̃ I (γ̃ bounds the condition number).
     for n in 0..n_x_vars {
-        let m = sym_block![[gamma.times_identity(nx), &tm], [STAR, &x[n]]].map_err(e)?;
+        let m = match spec.performance {
+            Performance::Optimal => {
+                sym_block![[gamma.times_identity(nx), &tm], [STAR, &x[n]]].map_err(e)?
+            }
+            Performance::Stability => sym_block![
+                [&x[n] - DMatrix::<f64>::identity(nx, nx), 0],
+                [STAR, gamma.times_identity(nx) - &x[n]],
+            ]
+            .map_err(e)?,
+        };
         let label = if single {
             "(19c) bound".to_string()
         } else {
@@ -616,7 +635,10 @@ pub fn synthesize_ruio(
     tol: &VerifyTolerances,
 ) -> Result<RuioDesign, SynthError> {
     let mut best = synthesize_ruio_once(plant, spec, settings, tol)?;
-    if !matches!(spec.scaling, RuioScaling::Auto { .. }) {
+    // Self-scaling needs the covariance bound of the optimal problem.
+    if !matches!(spec.scaling, RuioScaling::Auto { .. })
+        || spec.performance == Performance::Stability
+    {
         return Ok(best);
     }
     let (_, _, d) = scaling_factors(spec, &plant.c)?;
@@ -707,7 +729,11 @@ fn synthesize_ruio_once(
     let tm = linalg::diag(&rp.t);
     let tinv = linalg::diag(&rp.t.iter().map(|v| 1.0 / v).collect::<Vec<_>>());
     let dinv = linalg::diag(&rp.d.iter().map(|v| 1.0 / v).collect::<Vec<_>>());
-    let gamma = sol.scalar(&rp.gamma).map_err(|e| lmi_err("ruio", e))? / rp.cost;
+    let gamma = match spec.performance {
+        Performance::Optimal => sol.scalar(&rp.gamma).map_err(|e| lmi_err("ruio", e))? / rp.cost,
+        // the condition-number bound of the scaled X̃_n (see `build_ruio`)
+        Performance::Stability => sol.scalar(&rp.gamma).map_err(|e| lmi_err("ruio", e))?,
+    };
     let eye = DMatrix::<f64>::identity(nx, nx);
     let mut out = RuioDesign {
         e: vec![],
