@@ -275,7 +275,8 @@ fn synth_gains_carry_version_and_design_hash() {
 }
 
 /// Issue 9 asks every output, gains included, to carry the seed; and the same
-/// design to give the same bytes. Neither holds yet for the gain files.
+/// design to give the same bytes. A synthesis draws no random numbers, so its
+/// seed is `null`; the certificate records iteration counts, not times.
 #[test]
 fn synth_gains_carry_the_seed_and_are_bit_identical() {
     let dir = scratch("synth-seed");

@@ -46,7 +46,10 @@ struct PeakAlloc;
 static LIVE: AtomicUsize = AtomicUsize::new(0);
 static PEAK: AtomicUsize = AtomicUsize::new(0);
 
+static BIGGEST: AtomicUsize = AtomicUsize::new(0);
+
 fn grow(by: usize) {
+    BIGGEST.fetch_max(by, Ordering::Relaxed);
     let now = LIVE.fetch_add(by, Ordering::Relaxed) + by;
     PEAK.fetch_max(now, Ordering::Relaxed);
 }
@@ -95,6 +98,20 @@ fn reset_peak() -> usize {
     let now = LIVE.load(Ordering::Relaxed);
     PEAK.store(now, Ordering::Relaxed);
     now
+}
+
+/// Resets the kernel's peak resident set (`VmHWM`) to the current one
+/// (Linux: `5` into `/proc/self/clear_refs`); false where unsupported.
+fn reset_rss_peak() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
+/// Peak resident set `VmHWM` in bytes (Linux), if readable.
+fn rss_peak() -> Option<usize> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: usize = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }
 
 // ---------------------------------------------------------------- plants
@@ -251,6 +268,7 @@ struct Row {
     verify: f64,
     total: f64,
     peak_mib: f64,
+    rss_mib: Option<f64>,
     status: String,
 }
 
@@ -262,6 +280,7 @@ fn run(case: Case, settings: &SolverSettings, tol: &VerifyTolerances) -> Row {
     );
     let (nx, nu) = (plant.nx(), plant.nu());
     let relaxation = Relaxation::Polya(case.r);
+    let rss_ok = reset_rss_peak();
     let base = reset_peak();
     let t0 = Instant::now();
     let problem: Problem = match case.kind {
@@ -277,7 +296,15 @@ fn run(case: Case, settings: &SolverSettings, tol: &VerifyTolerances) -> Row {
         }
     };
     let build = t0.elapsed().as_secs_f64();
+    let peak_build = PEAK.load(Ordering::Relaxed).saturating_sub(base);
     let res = problem.solve(settings).expect("solve");
+    let peak_solve = PEAK.load(Ordering::Relaxed).saturating_sub(base);
+    if std::env::var_os("SCALING_PHASES").is_some() {
+        println!(
+            "  [peak after build {peak_build} B, after solve {peak_solve} B, biggest single allocation {} B]",
+            BIGGEST.swap(0, Ordering::Relaxed)
+        );
+    }
     let stats = res.stats().clone();
     let (verify, status) = match &res {
         SolveResult::Solved(sol) => {
@@ -295,6 +322,7 @@ fn run(case: Case, settings: &SolverSettings, tol: &VerifyTolerances) -> Row {
     };
     let total = t0.elapsed().as_secs_f64();
     let peak = PEAK.load(Ordering::Relaxed).saturating_sub(base);
+    let rss = if rss_ok { rss_peak() } else { None };
     let constraints = problem.counts().total();
     let unknowns = problem.n_scalars();
     drop(res);
@@ -310,6 +338,7 @@ fn run(case: Case, settings: &SolverSettings, tol: &VerifyTolerances) -> Row {
         verify,
         total,
         peak_mib: peak as f64 / (1024.0 * 1024.0),
+        rss_mib: rss.map(|v| v as f64 / (1024.0 * 1024.0)),
         status,
     }
 }
@@ -337,6 +366,14 @@ fn fit(xs: &[f64], ys: &[f64]) -> Option<(f64, f64)> {
 const MAX_CONSTRAINTS: usize = 20_000;
 const MAX_PREDICTED_S: f64 = 60.0;
 
+/// The time budget per case, s (`SCALING_BUDGET_S` overrides it).
+fn budget_s() -> f64 {
+    std::env::var("SCALING_BUDGET_S")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(MAX_PREDICTED_S)
+}
+
 struct Sweep {
     name: &'static str,
     param: &'static str,
@@ -345,7 +382,7 @@ struct Sweep {
 
 fn header() {
     println!(
-        "{:<26} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}  status",
+        "{:<26} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}  status",
         "case",
         "constr",
         "unknowns",
@@ -356,13 +393,14 @@ fn header() {
         "verify s",
         "total s",
         "build %",
-        "peak MiB"
+        "peak MiB",
+        "RSS MiB"
     );
 }
 
 fn print_row(r: &Row) {
     println!(
-        "{:<26} {:>7} {:>8} {:>8} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.1} {:>8.1}  {}",
+        "{:<26} {:>7} {:>8} {:>8} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.1} {:>8.1} {:>8}  {}",
         r.case.label(),
         r.constraints,
         r.unknowns,
@@ -374,6 +412,7 @@ fn print_row(r: &Row) {
         r.total,
         100.0 * r.build / r.total,
         r.peak_mib,
+        r.rss_mib.map_or("n/a".to_string(), |v| format!("{v:.1}")),
         r.status
     );
 }
@@ -483,6 +522,26 @@ fn main() {
                 .collect(),
         });
     }
+    // Warm-up: the first matrix product on a thread makes faer's gemm
+    // (private-gemm-x86) reserve a thread-local page cache of ~960 MiB of
+    // capacity, kept for the process' life (mostly never touched, so far
+    // less resident). One tiny solve takes it before the cases are measured.
+    let warm = run(
+        Case {
+            kind: Kind::Ruio,
+            joints: 2,
+            h: 4,
+            r: 2,
+        },
+        &settings,
+        &tol,
+    );
+    println!(
+        "warm-up solve (not in the table): peak live heap {:.1} MiB, peak RSS {} MiB — the one-time thread-local gemm cache",
+        warm.peak_mib,
+        warm.rss_mib.map_or("n/a".to_string(), |v| format!("{v:.1}"))
+    );
+    println!("peak MiB = peak live heap bytes above those live before the case (counting allocator); RSS MiB = kernel VmHWM after resetting it (whole process)");
     let t_all = Instant::now();
     for sw in &sweeps {
         if let Some(f) = &only {
@@ -506,7 +565,7 @@ fn main() {
             let ts: Vec<f64> = done.iter().map(|(_, r)| r.total).collect();
             if let Some((a, c)) = fit(&xs, &ts) {
                 let pred = c * x.powf(a);
-                if pred > MAX_PREDICTED_S {
+                if pred > budget_s() {
                     println!(
                         "{:<26} skipped: {pc} constraints, predicted {pred:.0} s > budget",
                         case.label()
@@ -537,12 +596,30 @@ fn main() {
         }
         one_minute("unknowns", fit(&us, &ts));
         one_minute("cone rows", fit(&rs, &ts));
+        if let (Some((a, c)), Some(&(_, last))) = (fit(&cs, &ts), sw.cases.last()) {
+            // the first parameter value whose constraint count (the builders'
+            // formula) predicts more than a minute by the constraints fit
+            let at = |v: usize| match sw.param {
+                "h" => Case { h: v, ..last },
+                _ => Case { r: v, ..last },
+            };
+            if a > 0.0 && sw.param != "N" {
+                if let Some(v) = (2usize..=4096)
+                    .find(|&v| c * (at(v).predicted_constraints() as f64).powf(a) > MAX_PREDICTED_S)
+                {
+                    println!(
+                        "  by the constraints fit, the first {} > 1 min is {} = {v} ({} constraints, {:.0} s predicted)",
+                        sw.param,
+                        sw.param,
+                        at(v).predicted_constraints(),
+                        c * (at(v).predicted_constraints() as f64).powf(a)
+                    );
+                }
+            }
+        }
         if let Some((a, _)) = fit(&xs, &ms) {
             println!("  peak heap ∝ {}^{a:.2}", sw.param);
         }
     }
-    println!(
-        "\nwhole bench: {:.1} s",
-        t_all.elapsed().as_secs_f64()
-    );
+    println!("\nwhole bench: {:.1} s", t_all.elapsed().as_secs_f64());
 }

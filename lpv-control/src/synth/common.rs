@@ -193,6 +193,20 @@ pub struct SolveInfo {
     pub reduced_accuracy: bool,
 }
 
+impl SolveInfo {
+    /// Adds the timings and iterations of another solve of the same problem
+    /// (the RUIO's self-scaling passes); status and sizes stay this one's.
+    pub fn accumulate(&mut self, other: &SolveInfo) {
+        self.iterations += other.iterations;
+        self.build_time += other.build_time;
+        self.model_time += other.model_time;
+        self.setup_time += other.setup_time;
+        self.solve_time += other.solve_time;
+        self.clarabel_time += other.clarabel_time;
+        self.verify_time += other.verify_time;
+    }
+}
+
 pub(crate) fn lmi_err(problem: &str, source: lmi_core::Error) -> SynthError {
     SynthError::Lmi {
         problem: problem.into(),

@@ -644,6 +644,7 @@ pub fn synthesize_ruio(
     let (_, _, d) = scaling_factors(spec, &plant.c)?;
     let nx = plant.nx();
     let mut passes = 1;
+    let mut total = best.solve.clone();
     for _ in 0..MAX_RESCALES {
         let mut t = vec![0.0f64; nx];
         for x in &best.x {
@@ -675,6 +676,7 @@ pub fn synthesize_ruio(
             break;
         };
         passes += 1;
+        total.accumulate(&next.solve);
         let better =
             next.certificate.certified && (!best.certificate.certified || next.gamma < best.gamma);
         let improved = next.gamma < best.gamma * (1.0 - 1e-3);
@@ -692,6 +694,13 @@ pub fn synthesize_ruio(
     );
     best.certificate.pole_checks.extend(m.to_margins());
     best.diagnostics.push(m);
+    // Timings and iterations summed over every pass (status: the kept solve's).
+    let status = std::mem::take(&mut best.solve.status);
+    best.solve = SolveInfo {
+        status,
+        reduced_accuracy: best.solve.reduced_accuracy,
+        ..total
+    };
     Ok(best)
 }
 
