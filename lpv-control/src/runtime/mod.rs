@@ -687,6 +687,28 @@ pub fn reset(model: &RuntimeModel, data: &mut RuntimeData, x0: &[f64]) {
     data.flags = StepFlags::EMPTY;
 }
 
+/// Projects `data.x_hat` onto the plausibility box, computes μ(k) = μ(Φ(x̂))
+/// and re-bases the observer on it, `z = x̂ + E(μ(k)) y` (module docs, step 1),
+/// with the clamp flags.
+fn settle_estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
+    let (nx, ny) = (model.nx, model.ny);
+    if clamp_to_box(model, &mut data.x_hat) {
+        data.flags.insert(StepFlags::ESTIMATE_CLAMPED);
+    }
+    if weights_at(
+        model,
+        &mut data.scheduler,
+        &mut data.phi,
+        &mut data.mu,
+        &data.x_hat,
+    ) {
+        data.flags.insert(StepFlags::PHI_CLAMPED);
+    }
+    blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
+    data.z.copy_from_slice(&data.x_hat);
+    gemv(&mut data.z, 1.0, &data.m_xy, nx, ny, y, 1.0);
+}
+
 /// Steps 1–3: RUIO output, weights μ, gravity and the disturbance observer,
 /// for the measurement `y(k)`. Sets `data.x_hat`, `mu`, `phi`, `g_hat`,
 /// `tau_f_hat` and the fault/clamp flags (the flags are cleared first).
@@ -710,21 +732,7 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
             *r += yi;
         }
         gemv(&mut data.x_hat, 1.0, &model.c_pinv, nx, ny, &data.v_y, 1.0);
-        if clamp_to_box(model, &mut data.x_hat) {
-            data.flags.insert(StepFlags::ESTIMATE_CLAMPED);
-        }
-        if weights_at(
-            model,
-            &mut data.scheduler,
-            &mut data.phi,
-            &mut data.mu,
-            &data.x_hat,
-        ) {
-            data.flags.insert(StepFlags::PHI_CLAMPED);
-        }
-        blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
-        data.z.copy_from_slice(&data.x_hat);
-        gemv(&mut data.z, 1.0, &data.m_xy, nx, ny, y, 1.0);
+        settle_estimate(model, data, y);
         data.faulted = false;
         data.flags.insert(StepFlags::RECOVERED);
     } else {
@@ -734,22 +742,7 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         gemv(&mut data.v_x, -1.0, &data.m_xy, nx, ny, y, 1.0);
         if all_finite(&data.v_x) {
             data.x_hat.copy_from_slice(&data.v_x);
-            if clamp_to_box(model, &mut data.x_hat) {
-                data.flags.insert(StepFlags::ESTIMATE_CLAMPED);
-            }
-            if weights_at(
-                model,
-                &mut data.scheduler,
-                &mut data.phi,
-                &mut data.mu,
-                &data.x_hat,
-            ) {
-                data.flags.insert(StepFlags::PHI_CLAMPED);
-            }
-            // Re-base z on the new weights (and on the projected estimate).
-            blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
-            data.z.copy_from_slice(&data.x_hat);
-            gemv(&mut data.z, 1.0, &data.m_xy, nx, ny, y, 1.0);
+            settle_estimate(model, data, y);
         } else {
             // Defensive: an observer blow-up is treated like a bad measurement.
             data.flags.insert(StepFlags::FAULT);
