@@ -483,3 +483,63 @@ fn same_seed_is_bit_identical() {
         assert_ne!(a.metrics.rmse_deg, c.metrics.rmse_deg);
     }
 }
+
+/// A design without shifting (`controller.shifting = false`: one region, one
+/// gain per scheduling vertex) runs in the complete scheme and settles on steps
+/// (its one region spans the whole 0.5–20 s settling range, so it is given 40 s).
+#[test]
+fn non_shifting_design_runs_the_complete_scheme() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../designs/tiago_head.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let line = "shifting = true ";
+    assert!(
+        text.contains(line),
+        "the shipped design changed; update this test"
+    );
+    let design = Design::from_toml_str(
+        &text.replacen(line, "shifting = false ", 1),
+        std::path::Path::new(path),
+    )
+    .unwrap();
+    let lpv = LpvModel::from_design(&design).unwrap();
+    let prov = lpv_control::gains::Provenance {
+        lpvkit_version: "test".into(),
+        design_hash: String::new(),
+        design_file: path.into(),
+        seed: None,
+    };
+    let out = lpv_control::synth::synthesize(
+        &design,
+        &lpv,
+        prov,
+        &lpv_control::synth::SynthOptions::default(),
+    )
+    .unwrap();
+    out.require_certified().unwrap();
+    assert!(out.gains.controller.shifting.names.is_empty());
+    let s = Scenario::from_toml_str(
+        r#"
+        duration = 40.0
+        [reference]
+        q = ["if(t < 1, 0, 0.3)", "if(t < 1, 0, -0.2)"]
+        "#,
+        "<test>",
+        &joint_box(&design),
+    )
+    .unwrap();
+    let r = simulate(
+        Setup {
+            design: &design,
+            lpv: &lpv,
+            gains: &out.gains,
+        },
+        &s,
+        ControllerKind::Complete,
+        &SimOptions::default(),
+    )
+    .unwrap();
+    for (j, want) in [(1, 0.3), (2, -0.2)] {
+        let q = mean(&r, &format!("q{j}"), 35.0, 40.0);
+        assert!((q - want).abs() < 0.01, "q{j} settles at {q}, not {want}");
+    }
+}

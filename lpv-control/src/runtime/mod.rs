@@ -335,13 +335,20 @@ impl RuntimeModel {
             ControlLaw::Shifting => {
                 let cg = &gains.controller;
                 let n_psi = cg.shifting.names.len();
-                if n_psi != n {
+                if n_psi != n && n_psi != 0 {
                     return Err(Error::GainSet {
-                        what: format!("controller.shifting has {n_psi} parameters, expected one per joint ({n}, Eq. 30)"),
+                        what: format!("controller.shifting has {n_psi} parameters, expected one per joint ({n}, Eq. 30), or none (shifting = false)"),
                     });
                 }
-                let psi_poly = Polytope::new(cg.shifting.min.clone(), cg.shifting.max.clone())?;
-                let n_shift = psi_poly.n_vertices();
+                // Without shifting (`controller.shifting = false`) there is one
+                // region: ψ is still computed and logged on the unit box, ν = [1].
+                let (psi_poly, n_shift) = if n_psi == 0 {
+                    (Polytope::unit(n)?, 1)
+                } else {
+                    let poly = Polytope::new(cg.shifting.min.clone(), cg.shifting.max.clone())?;
+                    let count = poly.n_vertices();
+                    (poly, count)
+                };
                 count("controller.k", cg.k.len())?;
                 count("controller.s", cg.s.len())?;
                 let (mut k, mut s) = (Vec::new(), Vec::new());
