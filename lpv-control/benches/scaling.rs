@@ -21,7 +21,9 @@
 //! Not a criterion bench: one run per case (the solves are seconds long and
 //! the sweep has to fit in minutes); it prints a table.
 //!
-//! Run: `cargo bench -p lpv-control --bench scaling`.
+//! Run: `cargo bench -p lpv-control --bench scaling [-- <sweep-name filter>]`;
+//! `SCALING_BUDGET_S=<s>` changes the 60 s time budget per case,
+//! `SCALING_PHASES=1` prints the peak heap after build and after solve.
 
 #![allow(clippy::print_stdout)]
 
@@ -103,6 +105,13 @@ fn reset_peak() -> usize {
 /// Resets the kernel's peak resident set (`VmHWM`) to the current one
 /// (Linux: `5` into `/proc/self/clear_refs`); false where unsupported.
 fn reset_rss_peak() -> bool {
+    // hand the memory freed by earlier cases back to the kernel first, so
+    // that the peak starts from what is live
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: glibc's malloc_trim has no preconditions.
+    unsafe {
+        libc::malloc_trim(0);
+    }
     std::fs::write("/proc/self/clear_refs", "5").is_ok()
 }
 
@@ -262,9 +271,11 @@ struct Row {
     constraints: usize,
     unknowns: usize,
     rows: usize,
+    iterations: u32,
     build: f64,
     lower: f64,
     clarabel: f64,
+    setup: f64,
     verify: f64,
     total: f64,
     peak_mib: f64,
@@ -332,9 +343,11 @@ fn run(case: Case, settings: &SolverSettings, tol: &VerifyTolerances) -> Row {
         constraints,
         unknowns,
         rows: stats.rows,
+        iterations: stats.iterations,
         build,
         lower: stats.model_time,
         clarabel: stats.setup_time + stats.solve_time,
+        setup: stats.setup_time,
         verify,
         total,
         peak_mib: peak as f64 / (1024.0 * 1024.0),
@@ -362,6 +375,41 @@ fn fit(xs: &[f64], ys: &[f64]) -> Option<(f64, f64)> {
     Some((a, (my - a * mx).exp()))
 }
 
+/// Theil–Sen fit of `ln y = ln c + a ln x` (median of the pairwise slopes,
+/// median intercept): robust to one slow outlier, which the least squares
+/// fit is not. `(a, c)`.
+fn fit_robust(xs: &[f64], ys: &[f64]) -> Option<(f64, f64)> {
+    let lx: Vec<f64> = xs.iter().map(|v| v.ln()).collect();
+    let ly: Vec<f64> = ys.iter().map(|v| v.max(1e-6).ln()).collect();
+    let mut slopes = vec![];
+    for i in 0..lx.len() {
+        for j in i + 1..lx.len() {
+            if lx[j] != lx[i] {
+                slopes.push((ly[j] - ly[i]) / (lx[j] - lx[i]));
+            }
+        }
+    }
+    let a = median(&mut slopes)?;
+    let mut icpt: Vec<f64> = lx.iter().zip(&ly).map(|(x, y)| y - a * x).collect();
+    Some((a, median(&mut icpt)?.exp()))
+}
+
+fn median(v: &mut [f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    })
+}
+
+/// Cases always run before a time prediction may skip one.
+const MIN_POINTS: usize = 3;
+
 /// Budget per case.
 const MAX_CONSTRAINTS: usize = 20_000;
 const MAX_PREDICTED_S: f64 = 60.0;
@@ -382,13 +430,15 @@ struct Sweep {
 
 fn header() {
     println!(
-        "{:<26} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}  status",
+        "{:<26} {:>7} {:>8} {:>8} {:>4} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}  status",
         "case",
         "constr",
         "unknowns",
         "rows",
+        "it",
         "build s",
         "lower s",
+        "setup s",
         "solve s",
         "verify s",
         "total s",
@@ -400,13 +450,15 @@ fn header() {
 
 fn print_row(r: &Row) {
     println!(
-        "{:<26} {:>7} {:>8} {:>8} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.1} {:>8.1} {:>8}  {}",
+        "{:<26} {:>7} {:>8} {:>8} {:>4} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.1} {:>8.1} {:>8}  {}",
         r.case.label(),
         r.constraints,
         r.unknowns,
         r.rows,
+        r.iterations,
         r.build,
         r.lower,
+        r.setup,
         r.clarabel,
         r.verify,
         r.total,
@@ -451,7 +503,7 @@ fn main() {
         RUIO_REGION.sigma,
         RUIO_REGION.rho
     );
-    println!("solve s = Clarabel setup + iterations; lower s = lmi-core's lowering to Clarabel's form; total = build + lower + solve + verify");
+    println!("setup s = Clarabel's setup (in solve s); solve s = Clarabel setup + iterations; it = interior-point iterations; lower s = lmi-core's lowering to Clarabel's form; total = build + lower + solve + verify");
     let mut sweeps = vec![];
     for kind in [Kind::Controller, Kind::Ruio] {
         sweeps.push(Sweep {
@@ -563,11 +615,16 @@ fn main() {
             }
             let xs: Vec<f64> = done.iter().map(|(x, _)| *x).collect();
             let ts: Vec<f64> = done.iter().map(|(_, r)| r.total).collect();
-            if let Some((a, c)) = fit(&xs, &ts) {
+            let robust = if xs.len() >= MIN_POINTS {
+                fit_robust(&xs, &ts)
+            } else {
+                None
+            };
+            if let Some((a, c)) = robust {
                 let pred = c * x.powf(a);
                 if pred > budget_s() {
                     println!(
-                        "{:<26} skipped: {pc} constraints, predicted {pred:.0} s > budget",
+                        "{:<26} skipped: {pc} constraints, predicted {pred:.0} s (Theil–Sen fit of the cases above) > budget",
                         case.label()
                     );
                     continue;
@@ -591,28 +648,35 @@ fn main() {
             if tt > 0.0 { 100.0 * bs / tt } else { 0.0 }
         );
         one_minute(sw.param, fit(&xs, &ts));
+        print!("  robust (Theil–Sen):");
+        one_minute(sw.param, fit_robust(&xs, &ts));
         if sw.param != "N" {
             one_minute("constraints", fit(&cs, &ts));
         }
         one_minute("unknowns", fit(&us, &ts));
         one_minute("cone rows", fit(&rs, &ts));
-        if let (Some((a, c)), Some(&(_, last))) = (fit(&cs, &ts), sw.cases.last()) {
+        for (how, f) in [
+            ("least-squares", fit(&cs, &ts)),
+            ("Theil–Sen", fit_robust(&cs, &ts)),
+        ] {
+            let (Some((a, c)), Some(&(_, last))) = (f, sw.cases.last()) else {
+                continue;
+            };
             // the first parameter value whose constraint count (the builders'
             // formula) predicts more than a minute by the constraints fit
             let at = |v: usize| match sw.param {
                 "h" => Case { h: v, ..last },
                 _ => Case { r: v, ..last },
             };
+            let pred = |v: usize| c * (at(v).predicted_constraints() as f64).powf(a);
             if a > 0.0 && sw.param != "N" {
-                if let Some(v) = (2usize..=4096)
-                    .find(|&v| c * (at(v).predicted_constraints() as f64).powf(a) > MAX_PREDICTED_S)
-                {
+                if let Some(v) = (2usize..=4096).find(|&v| pred(v) > MAX_PREDICTED_S) {
                     println!(
-                        "  by the constraints fit, the first {} > 1 min is {} = {v} ({} constraints, {:.0} s predicted)",
+                        "  by the {how} constraints fit, the first {} over a minute is {} = {v} ({} constraints, {:.0} s predicted)",
                         sw.param,
                         sw.param,
                         at(v).predicted_constraints(),
-                        c * (at(v).predicted_constraints() as f64).powf(a)
+                        pred(v)
                     );
                 }
             }
