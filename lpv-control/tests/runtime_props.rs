@@ -262,9 +262,17 @@ proptest! {
         let taus = [r.trace.column("tau1").expect("tau1"), r.trace.column("tau2").expect("tau2")];
         for k in 0..t.len() {
             assert_torque_ok(&[taus[0][k], taus[1][k]], u_max, k);
-            for w in &faults {
-                if t[k] >= w.start && t[k] < w.end && !w.value.is_finite() {
-                    prop_assert!(fault[k] > 0.5, "t = {}: non-finite y[{}] not flagged", t[k], w.output);
+            // The simulator applies the windows in order, so where windows on one
+            // output overlap the last one decides the measured value.
+            for out in 0..3 {
+                let applied = faults
+                    .iter()
+                    .filter(|w| w.output == out && t[k] >= w.start && t[k] < w.end)
+                    .last();
+                if let Some(w) = applied {
+                    if !w.value.is_finite() {
+                        prop_assert!(fault[k] > 0.5, "t = {}: non-finite y[{}] not flagged", t[k], w.output);
+                    }
                 }
             }
         }
