@@ -92,73 +92,8 @@ fn wall(c: &mut Criterion) {
 }
 
 #[cfg(target_os = "linux")]
-mod cpu {
-    use criterion::measurement::{Measurement, ValueFormatter};
-    use criterion::Throughput;
-
-    /// Thread CPU time, ns.
-    pub struct ThreadCpuTime;
-
-    fn thread_cpu_ns() -> u64 {
-        let mut ts = libc::timespec {
-            tv_sec: 0,
-            tv_nsec: 0,
-        };
-        // SAFETY: `ts` is a valid timespec to write; the clock id is a Linux constant.
-        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-        if rc != 0 {
-            return 0;
-        }
-        ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-    }
-
-    struct Fmt;
-    impl ValueFormatter for Fmt {
-        fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
-            let (scale, unit) = match typical {
-                t if t < 1e3 => (1.0, "ns"),
-                t if t < 1e6 => (1e-3, "µs"),
-                _ => (1e-6, "ms"),
-            };
-            for v in values.iter_mut() {
-                *v *= scale;
-            }
-            unit
-        }
-        fn scale_throughputs(&self, _: f64, _: &Throughput, values: &mut [f64]) -> &'static str {
-            for v in values.iter_mut() {
-                *v = 1e9 / *v;
-            }
-            "1/s"
-        }
-        fn scale_for_machines(&self, _: &mut [f64]) -> &'static str {
-            "ns"
-        }
-    }
-
-    impl Measurement for ThreadCpuTime {
-        type Intermediate = u64;
-        type Value = u64;
-        fn start(&self) -> u64 {
-            thread_cpu_ns()
-        }
-        fn end(&self, start: u64) -> u64 {
-            thread_cpu_ns().saturating_sub(start)
-        }
-        fn add(&self, a: &u64, b: &u64) -> u64 {
-            a + b
-        }
-        fn zero(&self) -> u64 {
-            0
-        }
-        fn to_f64(&self, v: &u64) -> f64 {
-            *v as f64
-        }
-        fn formatter(&self) -> &dyn ValueFormatter {
-            &Fmt
-        }
-    }
-}
+#[path = "../../bench-support/thread_cpu_time.rs"]
+mod cpu;
 
 #[cfg(target_os = "linux")]
 fn cpu_time(c: &mut Criterion<cpu::ThreadCpuTime>) {
