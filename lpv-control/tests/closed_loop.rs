@@ -5,6 +5,8 @@
 //! ([`lpv_control::runtime::reference_gains`]); the runtime and simulator do
 //! not depend on how the gains were obtained.
 
+mod common;
+
 use lpv_control::baselines::PdGains;
 use lpv_control::gains::GainSet;
 use lpv_control::runtime::reference_gains::{reference_gains, ReferenceOptions};
@@ -43,21 +45,7 @@ fn synthesized_gains() -> &'static GainSet {
     static G: OnceLock<GainSet> = OnceLock::new();
     G.get_or_init(|| {
         let f = fixture();
-        let prov = lpv_control::gains::Provenance {
-            lpvkit_version: "test".into(),
-            design_hash: String::new(),
-            design_file: "designs/tiago_head.toml".into(),
-            seed: None,
-        };
-        let out = lpv_control::synth::synthesize(
-            &f.design,
-            &f.lpv,
-            prov,
-            &lpv_control::synth::SynthOptions::default(),
-        )
-        .unwrap();
-        out.require_certified().unwrap();
-        out.gains
+        common::certified_gains(&f.design, &f.lpv)
     })
 }
 
@@ -502,21 +490,8 @@ fn non_shifting_design_runs_the_complete_scheme() {
     )
     .unwrap();
     let lpv = LpvModel::from_design(&design).unwrap();
-    let prov = lpv_control::gains::Provenance {
-        lpvkit_version: "test".into(),
-        design_hash: String::new(),
-        design_file: path.into(),
-        seed: None,
-    };
-    let out = lpv_control::synth::synthesize(
-        &design,
-        &lpv,
-        prov,
-        &lpv_control::synth::SynthOptions::default(),
-    )
-    .unwrap();
-    out.require_certified().unwrap();
-    assert!(out.gains.controller.shifting.names.is_empty());
+    let gains = common::certified_gains(&design, &lpv);
+    assert!(gains.controller.shifting.names.is_empty());
     let s = Scenario::from_toml_str(
         r#"
         duration = 40.0
@@ -531,7 +506,7 @@ fn non_shifting_design_runs_the_complete_scheme() {
         Setup {
             design: &design,
             lpv: &lpv,
-            gains: &out.gains,
+            gains: &gains,
         },
         &s,
         ControllerKind::Complete,

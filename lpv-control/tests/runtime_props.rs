@@ -16,6 +16,8 @@
 //! design (one synthesis per test binary, a few seconds in release).
 //! Allocation-freedom of the step is asserted in `tests/alloc.rs`.
 
+mod common;
+
 use lpv_control::gains::GainSet;
 use lpv_control::runtime::{self, ControlLaw, RuntimeData, RuntimeModel, StepFlags};
 use lpv_control::scenario::Scenario;
@@ -38,21 +40,7 @@ fn fixture() -> &'static Fixture {
         let design = Design::from_file(format!("{root}/designs/tiago_head.toml")).expect("design");
         let lpv = LpvModel::from_design(&design).expect("model");
         // The LMI-synthesised, certified gains of the shipped design.
-        let provenance = lpv_control::gains::Provenance {
-            lpvkit_version: "test".into(),
-            design_hash: String::new(),
-            design_file: "designs/tiago_head.toml".into(),
-            seed: None,
-        };
-        let out = lpv_control::synth::synthesize(
-            &design,
-            &lpv,
-            provenance,
-            &lpv_control::synth::SynthOptions::default(),
-        )
-        .expect("synthesis");
-        out.require_certified().expect("certified gains");
-        let gains = out.gains;
+        let gains = common::certified_gains(&design, &lpv);
         let scenario = Scenario::from_file(
             format!("{root}/scenarios/t2_curves.toml"),
             &sim::joint_box(&design),
