@@ -289,8 +289,16 @@ struct RawController {
     overlap_p: f64,
     polya_r: usize,
     shifting: bool,
+    coordinates: Option<RawCoordinates>,
     #[serde(default, rename = "static")]
     statics: BTreeMap<String, RawStatic>,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+enum RawCoordinates {
+    Plant,
+    Balanced,
 }
 
 #[derive(Debug, Deserialize)]
@@ -608,6 +616,22 @@ pub struct StaticController {
     pub polya_r: usize,
 }
 
+/// `[controller] coordinates`: the coordinates the controller LMIs are
+/// written in. Both give the same γ_c and gains up to the solver's accuracy
+/// and its strictness margin (the change of coordinates is exact); they
+/// differ in conditioning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControllerCoordinates {
+    /// `"plant"` (default): `x = [q̇; q]` in rad/s and rad, torques in N·m,
+    /// with a cost scaling only (the TIAGo head's Table 3 values).
+    Plant,
+    /// `"balanced"`: diagonal state scaling from the Riccati solution of the
+    /// averaged plant and Bryson-normalised torques (`R̃ = I`); for arms
+    /// whose joints differ by orders of magnitude in inertia and torque
+    /// limit (a 6-DoF arm's shoulder against its wrist).
+    Balanced,
+}
+
 /// `[controller]`: shifting LQR synthesis settings (issue 5).
 #[derive(Debug, Clone)]
 pub struct ControllerSection {
@@ -631,6 +655,9 @@ pub struct ControllerSection {
     pub polya_r: usize,
     /// `shifting`: use the shifting parameters Ψ (Eq. 28).
     pub shifting: bool,
+    /// `coordinates`: the coordinates the controller LMIs are solved in
+    /// (default `"plant"`).
+    pub coordinates: ControllerCoordinates,
     /// `[controller.static.NAME]`: static comparison controllers (Sec. 6.2.3).
     pub statics: BTreeMap<String, StaticController>,
 }
@@ -1314,6 +1341,10 @@ impl Design {
             overlap_p: rc.overlap_p,
             polya_r: rc.polya_r,
             shifting: rc.shifting,
+            coordinates: match rc.coordinates {
+                Some(RawCoordinates::Balanced) => ControllerCoordinates::Balanced,
+                Some(RawCoordinates::Plant) | None => ControllerCoordinates::Plant,
+            },
             statics,
         };
 

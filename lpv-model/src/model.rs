@@ -68,6 +68,15 @@ pub struct ModelReport {
     /// The parameter reduction (`[scheduling] reduce`) and its measured error
     /// over the state box; `None` without reduction.
     pub reduction: Option<ReductionReport>,
+    /// Smallest eigenvalue, over the vertices, of the symmetric part of the
+    /// continuous input matrix's velocity block (`M⁻¹` at the vertex),
+    /// 1/(kg·m²). `B(μ)` is affine in μ, so a positive value means every
+    /// model of the polytope accelerates each joint the way its torque
+    /// pushes; a value ≤ 0 (possible after a reduction, whose polytope
+    /// corners extrapolate beyond the arm's configurations) means some
+    /// vertex model does not, and a controller robust over the polytope
+    /// may not exist (warned).
+    pub vertex_input_min_eig: f64,
 }
 
 /// Comparison of the polytopic model with the true nonlinear dynamics at
@@ -436,6 +445,12 @@ impl LpvModel {
             }
         }
         if let Some(r) = &reduction {
+            if r.do_loop_max >= 1.0 || r.do_loop_max.is_nan() {
+                warnings.push(format!(
+                    "the reduced model's M⁻¹ is off by so much that the disturbance observer's compensation loop diverges somewhere in the state box (ρ(I − M_red M⁻¹) up to {:.2}, needs < 1): narrow the state box or raise scheduling.reduce.keep",
+                    r.do_loop_max
+                ));
+            }
             if r.qdd_rel_rms > 0.1 {
                 warnings.push(format!(
                     "the reduction to {} of {} parameters changes q̈ by {:.1} % RMS (max {:.1} %) over the state box: raise scheduling.reduce.keep or try method = \"pca\"",
@@ -445,6 +460,23 @@ impl LpvModel {
                     100.0 * r.qdd_rel_max
                 ));
             }
+        }
+        let mut vertex_input_min_eig = f64::INFINITY;
+        let mut worst_vertex = 0;
+        for (j, bc_n) in bc.iter().enumerate() {
+            let v = bc_n.rows(0, n).into_owned();
+            let sym = (&v + v.transpose()) * 0.5;
+            let l = sym.symmetric_eigenvalues().min();
+            if l < vertex_input_min_eig {
+                vertex_input_min_eig = l;
+                worst_vertex = j;
+            }
+        }
+        if vertex_input_min_eig <= 0.0 {
+            warnings.push(format!(
+                "at vertex {} the velocity block of B (M⁻¹ there) is not positive definite (smallest eigenvalue of its symmetric part {vertex_input_min_eig:.3e}): the polytope contains models a torque accelerates backwards, and a controller robust over it may not exist; narrow the state box, raise scheduling.reduce.keep, or try reduce weighting = \"per_joint\"",
+                worst_vertex + 1
+            ));
         }
         let non_affine = non_affine_entries(&entries, &polytope, &user);
         let report = ModelReport {
@@ -457,6 +489,7 @@ impl LpvModel {
             non_affine_entries: non_affine,
             warnings,
             reduction,
+            vertex_input_min_eig,
         };
         let scheduler = Scheduler::new(robot, param_exprs);
         let mut model = LpvModel {

@@ -107,6 +107,14 @@ pub struct ReductionReport {
     pub qdd_abs_max: f64,
     /// The state `[q̇; q]` of the largest q̈ relative error.
     pub worst_state: Vec<f64>,
+    /// Max over the samples of the spectral radius of `I − M_red M⁻¹`
+    /// (`M_red⁻¹` the reduced model's velocity block of `B`, `M⁻¹` the
+    /// exact one; `∞` where `M_red⁻¹` is singular). The disturbance
+    /// observer (Eq. 13) inverts the model's `B`, so with the active
+    /// compensation (Eq. 27) a torque it misjudges returns as
+    /// `−(I − M_red M⁻¹)` times itself at the next step: below 1 the
+    /// compensation loop converges, above 1 it diverges, alternating sign.
+    pub do_loop_max: f64,
 }
 
 /// The affine coefficients `(A_p, B_p)` of one parameter.
@@ -406,8 +414,27 @@ pub(crate) fn reduce(
         qdd_rel_rms: 0.0,
         qdd_abs_max: 0.0,
         worst_state: vec![0.0; nx],
+        do_loop_max: 0.0,
     };
     Ok((UserScheduling { params, a, b }, report))
+}
+
+/// `ρ(I − M_red M⁻¹)` from the velocity blocks of the exact `B` (`M⁻¹`) and
+/// the reduced one (`M_red⁻¹`); `∞` if `M_red⁻¹` is singular.
+fn do_loop_factor(b_full: &DMatrix<f64>, b_red: &DMatrix<f64>, n: usize) -> f64 {
+    let bf = b_full.view((0, 0), (n, n)).into_owned();
+    let br = b_red.view((0, 0), (n, n)).into_owned();
+    match br.lu().solve(&bf) {
+        // M_red M⁻¹ = (M_red⁻¹)⁻¹ M⁻¹
+        Some(x) => {
+            let m = DMatrix::<f64>::identity(n, n) - x;
+            m.complex_eigenvalues()
+                .iter()
+                .map(|z| z.norm())
+                .fold(0.0, f64::max)
+        }
+        None => f64::INFINITY,
+    }
 }
 
 /// Measures the error of a reduced scheduling against the full one at
@@ -472,6 +499,7 @@ pub(crate) fn measure(
         eval.forward_dynamics(q, qd, u, &mut qdd)?;
         let qn = qdd.iter().map(|v| v * v).sum::<f64>().sqrt();
         let q_rel = dq.norm() / qn.max(f64::MIN_POSITIVE);
+        rep.do_loop_max = rep.do_loop_max.max(do_loop_factor(&bf, &br, n));
         rep.a_rel_max = rep.a_rel_max.max(ar_rel);
         rep.b_rel_max = rep.b_rel_max.max(br_rel);
         rep.qdd_abs_max = rep.qdd_abs_max.max(dq.amax());

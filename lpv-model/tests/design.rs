@@ -56,6 +56,10 @@ fn shipped_design_holds_the_papers_values() {
     assert_eq!(c.settling_time, [0.5, 20.0]);
     assert!((c.kappa - 0.02).abs() < 1e-16);
     assert_eq!((c.overlap_p, c.polya_r, c.shifting), (-1.3, 3, true));
+    assert_eq!(
+        c.coordinates,
+        lpv_model::design::ControllerCoordinates::Plant
+    );
     assert_eq!(c.statics["fast"].settling_time, [0.5, 1.0]);
     assert_eq!(c.statics["slow"].settling_time, [0.5, 20.0]);
     let pd = d.baselines.pd.as_ref().unwrap();
@@ -64,6 +68,20 @@ fn shipped_design_holds_the_papers_values() {
         (vec![1.0, 5.0], vec![32.0, 34.0])
     );
     assert_eq!((pd.p_scale, pd.d_scale), (None, None));
+}
+
+#[test]
+fn controller_coordinates_key() {
+    let t = head_text().replacen(
+        "shifting = true",
+        "shifting = true\ncoordinates = \"balanced\"",
+        1,
+    );
+    let d = head_variant(&t).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        d.controller.coordinates,
+        lpv_model::design::ControllerCoordinates::Balanced
+    );
 }
 
 #[test]
@@ -113,6 +131,11 @@ fn assert_names(msg: &str, parts: &[&str]) {
 #[test]
 fn errors_name_the_file_and_key() {
     let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "shifting = true",
+            "shifting = true\ncoordinates = \"diagonal\"",
+            &["controller.coordinates", "unknown variant", "balanced"],
+        ),
         (
             "ts = \"10 ms\"",
             "ts = \"10 ms\"\nfoo = 1",

@@ -53,6 +53,16 @@ struct Fresh {
     b_rel_rms: f64,
     qdd_rel_rms: f64,
     rho_in_bounds: bool,
+    /// Max of ρ(I − M_red M⁻¹), M⁻¹ from robot-urdf's CRBA.
+    do_loop_max: f64,
+}
+
+/// Spectral radius of a square matrix.
+fn spectral_radius(m: &DMatrix<f64>) -> f64 {
+    m.complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max)
 }
 
 /// The reduction error measured here, at `count` fresh states and torques.
@@ -70,6 +80,7 @@ fn fresh_errors(d: &Design, lpv: &LpvModel, count: usize, seed: u64) -> Fresh {
         b_rel_rms: 0.0,
         qdd_rel_rms: 0.0,
         rho_in_bounds: true,
+        do_loop_max: 0.0,
     };
     for _ in 0..count {
         let x: Vec<f64> = (0..2 * n)
@@ -93,6 +104,12 @@ fn fresh_errors(d: &Design, lpv: &LpvModel, count: usize, seed: u64) -> Fresh {
         f.b_rel_max = f.b_rel_max.max(eb);
         f.a_rel_rms += ea * ea;
         f.b_rel_rms += eb * eb;
+        // M_red M⁻¹ = (M_red⁻¹)⁻¹ M⁻¹, the velocity blocks of B.
+        let bv_red = br.view((0, 0), (n, n)).into_owned();
+        let bv = b.view((0, 0), (n, n)).into_owned();
+        let x_red = bv_red.lu().solve(&bv).expect("M_red⁻¹ invertible");
+        let loop_m = DMatrix::<f64>::identity(n, n) - x_red;
+        f.do_loop_max = f.do_loop_max.max(spectral_radius(&loop_m));
         let (qd, q) = x.split_at(n);
         let qdd = robot_urdf::forward_dynamics(robot, &mut data, q, qd, &u, None)
             .expect("fd")
@@ -124,6 +141,11 @@ fn keeping_every_parameter_reproduces_the_exact_embedding() {
             lpv.exactness
         );
         assert!(red.qdd_rel_max < 1e-10, "{method}: {red:?}");
+        // An exact M⁻¹: the disturbance observer's loop factor vanishes.
+        // (M⁻¹ need not be positive definite at every vertex: the box over
+        // its entries as independent parameters has corners no
+        // configuration reaches.)
+        assert!(red.do_loop_max < 1e-8, "{method}: {}", red.do_loop_max);
         // … and against the exact A(x), B(x) computed here.
         let f = fresh_errors(&d, &lpv, 200, 99);
         assert!(f.a_rel_max < 1e-10 && f.b_rel_max < 1e-10, "{method}");
@@ -189,6 +211,17 @@ fn the_reported_error_holds_on_fresh_samples() {
                 "{spec}: {what} RMS fresh {fresh:e} vs reported {rep:e}"
             );
         }
+        // The disturbance observer's loop factor, recomputed here from the
+        // CRBA: the reported (sampled) max is of the same size.
+        // (Zero to rounding when the reduction keeps every M⁻¹ entry.)
+        let exact = red.do_loop_max < 1e-9 && f.do_loop_max < 1e-9;
+        assert!(
+            exact
+                || (f.do_loop_max < 1.5 * red.do_loop_max && f.do_loop_max > 0.5 * red.do_loop_max),
+            "{spec}: loop factor fresh {} vs reported {}",
+            f.do_loop_max,
+            red.do_loop_max
+        );
         // The bounds of the kept parameters contain every sampled value.
         assert!(f.rho_in_bounds, "{spec}");
         // The exactness report (vs the forward dynamics) sees the same error.
@@ -251,4 +284,66 @@ fn reduce_keys_are_checked() {
         .expect_err("user mode")
         .to_string();
     assert!(e.contains("scheduling.reduce") && e.contains("auto"), "{e}");
+}
+
+/// The 6-DoF arm's design with its working box widened and 2 principal
+/// components: a polytope corner extrapolates to an M⁻¹ that is not
+/// positive definite, and the model says so.
+#[test]
+fn a_vertex_where_a_torque_acts_backwards_is_reported() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../designs/arm6.toml");
+    let text = std::fs::read_to_string(&p).expect("designs/arm6.toml");
+    let mut out = String::new();
+    for line in text.lines() {
+        let l = if line.starts_with("q_min = ") {
+            "q_min = [\"-180 deg\", \"-45 deg\", \"-60 deg\", \"-90 deg\", \"-90 deg\", \"-180 deg\"]"
+                .to_string()
+        } else if line.starts_with("q_max = ") {
+            "q_max = [\"180 deg\", \"45 deg\", \"60 deg\", \"90 deg\", \"90 deg\", \"180 deg\"]"
+                .to_string()
+        } else if line.starts_with("reduce = ") {
+            "reduce = { keep = 2, method = \"pca\", samples = 4000, seed = 2 }".to_string()
+        } else {
+            line.to_string()
+        };
+        out.push_str(&l);
+        out.push('\n');
+    }
+    let d = Design::from_toml_str(&out, &p).unwrap_or_else(|e| panic!("{e}"));
+    let lpv = common::build(&d);
+    let n = lpv.n_joints;
+    // Recomputed here from the vertex matrices.
+    let min_eig = lpv
+        .bc
+        .iter()
+        .map(|b| {
+            let v = b.view((0, 0), (n, n)).into_owned();
+            ((&v + v.transpose()) * 0.5).symmetric_eigenvalues().min()
+        })
+        .fold(f64::INFINITY, f64::min);
+    assert!(min_eig < 0.0, "{min_eig}");
+    let rep = lpv.report.vertex_input_min_eig;
+    assert!(
+        (rep - min_eig).abs() <= 1e-9 * min_eig.abs(),
+        "{rep} vs {min_eig}"
+    );
+    assert!(
+        lpv.report
+            .warnings
+            .iter()
+            .any(|w| w.contains("not positive definite")),
+        "{:?}",
+        lpv.report.warnings
+    );
+    // The observer's compensation loop diverges somewhere, and is warned.
+    let red = lpv.report.reduction.as_ref().expect("reduction");
+    assert!(red.do_loop_max > 1.0, "{}", red.do_loop_max);
+    assert!(
+        lpv.report
+            .warnings
+            .iter()
+            .any(|w| w.contains("compensation loop diverges")),
+        "{:?}",
+        lpv.report.warnings
+    );
 }

@@ -497,6 +497,12 @@ fn design_text(model: &Model, urdf_given: &Path, urdf_path: &str, urdf_note: &st
             "true: one shifting parameter per joint (Eqs. 28, 30), 2^N regions; off for N > 2"
         },
     );
+    line(
+        &mut s,
+        "coordinates",
+        if shifting { "\"plant\"" } else { "\"balanced\"" },
+        "coordinates of the controller LMIs: \"plant\" (rad, N*m) or \"balanced\" (an exact rescaling that conditions arms whose joints differ much in inertia and torque)",
+    );
     let _ = writeln!(
         s,
         "\n# Static comparison controllers (Sec. 6.2.3), one LMI region each, for example:\n\

@@ -200,7 +200,17 @@ pub fn summary(design: &Design, model: &LpvModel) -> String {
             red.qdd_abs_max,
             fmt_state(&red.worst_state, n)
         );
+        let _ = writeln!(
+            s,
+            "    disturbance-observer loop factor ρ(I − M_red M⁻¹): max {:.3} (< 1 needed for the compensation loop to converge)",
+            red.do_loop_max
+        );
     }
+    let _ = writeln!(
+        s,
+        "input matrix: smallest eigenvalue of sym(M⁻¹) over the vertices {:.3e} 1/(kg·m²) (must be > 0)",
+        r.vertex_input_min_eig
+    );
     for w in &r.warnings {
         let _ = writeln!(s, "warning: {w}");
     }

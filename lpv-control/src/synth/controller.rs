@@ -84,35 +84,59 @@ pub struct ControllerSpec {
 /// regions and feasibility unchanged; it only moves the problem to a scale
 /// where the strictness margin ε is negligible against the LMI entries
 /// (the region LMIs scale with `ρ_k Y`, ρ_k ≈ 0.024 for the head).
+///
+/// [`ControllerScaling::Balanced`] adds an exact diagonal change of
+/// coordinates `x = T x̃`, `u = S ũ`: `Ã_n = T⁻¹A_nT`, `B̃_n = T⁻¹B_nS`,
+/// `Q̃ = TQ_cT`, `R̃ = SR_cS`, `Ỹ = T⁻¹YT⁻¹`, `W̃ = S⁻¹WT⁻¹`. The main and
+/// pole-placement LMIs are congruent to the unscaled ones (similarity
+/// leaves the poles where they are) and the bound (32b) is written as
+/// `[[γ T², I], [I, Ỹ]] ≻ 0` (`P ≺ γI ⇔ P̃ ≺ γT²`), so γ_c and the set of
+/// feasible gains are unchanged; only the conditioning of the SDP is.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ControllerScaling {
     /// `c = 1/λmax(P*)` with `P*` the Riccati (LQR) solution of the
     /// vertex-averaged plant, so that the scaled γ is of order 1.
     Auto,
+    /// [`ControllerScaling::Auto`] in balanced coordinates:
+    /// `T_i = 1/√P*_ii` (unit diagonal of the scaled Riccati matrix) and
+    /// `S_j = 1/√R_c,jj` (`R̃ = I` for a diagonal `R_c`: the Bryson-normalised
+    /// torques, so the `−R_c⁻¹` block of (32a) is `−I`). For arms whose
+    /// joints differ by orders of magnitude in inertia and torque limit (a
+    /// 6-DoF arm's shoulder against its wrist), where the unscaled `R_c⁻¹`
+    /// reaches 1e4 and the strictness margin drowns in the verifier's noise
+    /// floor.
+    Balanced,
     /// `c = 1`.
     None,
     /// An explicit `c > 0`.
     Cost(f64),
 }
 
-/// The cost scaling `c` of a spec (see [`ControllerScaling`]).
+/// The vertex-averaged `(Ā, B̄)` of a plant.
+fn averaged(plant: &PlantData) -> (DMatrix<f64>, DMatrix<f64>) {
+    let h = plant.a.len() as f64;
+    let a = plant
+        .a
+        .iter()
+        .fold(DMatrix::zeros(plant.nx(), plant.nx()), |s, m| s + m)
+        / h;
+    let b = plant
+        .b
+        .iter()
+        .fold(DMatrix::zeros(plant.nx(), plant.nu()), |s, m| s + m)
+        / h;
+    (a, b)
+}
+
+/// The cost scaling `c` of a spec (see [`ControllerScaling`]), in the
+/// coordinates of the plant and spec given.
 pub fn cost_scale(plant: &PlantData, spec: &ControllerSpec) -> f64 {
     match spec.scaling {
         ControllerScaling::None => 1.0,
         ControllerScaling::Cost(c) if c.is_finite() && c > 0.0 => c,
         ControllerScaling::Cost(_) => 1.0,
-        ControllerScaling::Auto => {
-            let h = plant.a.len() as f64;
-            let a = plant
-                .a
-                .iter()
-                .fold(DMatrix::zeros(plant.nx(), plant.nx()), |s, m| s + m)
-                / h;
-            let b = plant
-                .b
-                .iter()
-                .fold(DMatrix::zeros(plant.nx(), plant.nu()), |s, m| s + m)
-                / h;
+        ControllerScaling::Auto | ControllerScaling::Balanced => {
+            let (a, b) = averaged(plant);
             match linalg::dare(&a, &b, &spec.q_c, &spec.r_c, 200) {
                 Some(p) => {
                     let l = linalg::sym_max_eig(&p);
@@ -128,6 +152,34 @@ pub fn cost_scale(plant: &PlantData, spec: &ControllerSpec) -> f64 {
     }
 }
 
+/// The diagonal coordinates `(T, S)` of a spec (`x = T x̃`, `u = S ũ`; see
+/// [`ControllerScaling::Balanced`]); all ones unless balanced. Falls back
+/// to `T = I` if the averaged plant has no Riccati solution.
+pub fn coordinates(plant: &PlantData, spec: &ControllerSpec) -> (Vec<f64>, Vec<f64>) {
+    let (nx, nu) = (plant.nx(), plant.nu());
+    if spec.scaling != ControllerScaling::Balanced {
+        return (vec![1.0; nx], vec![1.0; nu]);
+    }
+    let inv_sqrt = |v: f64| {
+        if v > 0.0 && v.is_finite() {
+            1.0 / v.sqrt()
+        } else {
+            1.0
+        }
+    };
+    let (a, b) = averaged(plant);
+    match linalg::dare(&a, &b, &spec.q_c, &spec.r_c, 200) {
+        Some(p) => (
+            (0..nx).map(|i| inv_sqrt(p[(i, i)])).collect(),
+            (0..nu).map(|j| inv_sqrt(spec.r_c[(j, j)])).collect(),
+        ),
+        None => (
+            vec![1.0; nx],
+            (0..nu).map(|j| inv_sqrt(spec.r_c[(j, j)])).collect(),
+        ),
+    }
+}
+
 /// The controller LMI problem, built but not solved.
 pub struct ControllerProblem {
     /// The lmi-core problem.
@@ -136,6 +188,10 @@ pub struct ControllerProblem {
     pub formulation: String,
     /// The cost scaling `c` the problem is written in.
     pub cost: f64,
+    /// The state coordinates `T` (`x = T x̃`, diagonal; ones unless balanced).
+    pub state_scale: Vec<f64>,
+    /// The input coordinates `S` (`u = S ũ`, diagonal; ones unless balanced).
+    pub input_scale: Vec<f64>,
     y: Expr,
     w: Vec<Vec<Expr>>,
     objective: Expr,
@@ -238,6 +294,23 @@ pub fn build_controller(
     let (nx, nu, h, nk) = (plant.nx(), plant.nu(), plant.a.len(), spec.regions.len());
     let name = spec.name.as_str();
     let e = |e: lmi_core::Error| lmi_err(name, e);
+    // Balanced coordinates (identity unless ControllerScaling::Balanced).
+    let (ts, ss) = coordinates(plant, spec);
+    let t_m = linalg::diag(&ts);
+    let t_inv = linalg::diag(&ts.iter().map(|v| 1.0 / v).collect::<Vec<_>>());
+    let s_m = linalg::diag(&ss);
+    let scaled_plant = PlantData {
+        a: plant.a.iter().map(|a| &t_inv * a * &t_m).collect(),
+        b: plant.b.iter().map(|b| &t_inv * b * &s_m).collect(),
+        c: plant.c.clone(),
+        c_r: plant.c_r.clone(),
+    };
+    let scaled_spec = ControllerSpec {
+        q_c: &t_m * &spec.q_c * &t_m,
+        r_c: &s_m * &spec.r_c * &s_m,
+        ..spec.clone()
+    };
+    let (plant, spec) = (&scaled_plant, &scaled_spec);
     let cost = cost_scale(plant, spec);
     let h_c = {
         let s = (&spec.q_c + spec.q_c.transpose()) * (0.5 * cost);
@@ -264,17 +337,21 @@ pub fn build_controller(
     let objective = match spec.bound {
         CostBound::LambdaMax => {
             let g = p.scalar("gamma_c");
-            let m = sym_block![[g.times_identity(nx), eye(1.0)], [STAR, &y]].map_err(e)?;
+            // P ≺ γI  ⇔  P̃ ≺ γT² (T = I unless balanced).
+            let t2 = linalg::diag(&ts.iter().map(|v| v * v).collect::<Vec<_>>());
+            let m = sym_block![[g.rkron(&t2), eye(1.0)], [STAR, &y]].map_err(e)?;
             p.add(m.posdef(), "(32b) bound", Category::Definition)
                 .map_err(e)?;
             g
         }
         CostBound::Trace => {
+            // P ≺ Γ  ⇔  P̃ ≺ Γ̃ = TΓT, tr Γ = tr(Γ̃ T⁻²).
             let g = p.sym("Gamma_c", nx);
             let m = sym_block![[&g, eye(1.0)], [STAR, &y]].map_err(e)?;
             p.add(m.posdef(), "(32b') trace bound", Category::Definition)
                 .map_err(e)?;
-            g.trace()
+            let t_inv2 = linalg::diag(&ts.iter().map(|v| 1.0 / (v * v)).collect::<Vec<_>>());
+            (&g * &t_inv2).trace()
         }
     };
     let yh = &y * h_c.transpose();
@@ -354,6 +431,8 @@ pub fn build_controller(
     p.minimize(&objective).map_err(e)?;
     Ok(ControllerProblem {
         cost,
+        state_scale: ts,
+        input_scale: ss,
         problem: p,
         formulation: formulation_label(spec),
         y,
@@ -408,9 +487,11 @@ pub fn synthesize_controller(
     )?;
     info.build_time = build_time;
     let ev = |ex: &Expr| sol.value(ex).map_err(|e| lmi_err(&name, e));
-    // back from the scaled problem: Y = c Ỹ, W = c W̃ (K = W̃ Ỹ⁻¹ unchanged), γ = γ̃ / c
+    // back from the scaled problem: Y = c T Ỹ T, W = c S W̃ T (K = S W̃ Ỹ⁻¹ T⁻¹), γ = γ̃ / c
+    let t_m = linalg::diag(&cp.state_scale);
+    let s_m = linalg::diag(&cp.input_scale);
     let y = ev(&cp.y)?;
-    let y = (&y + y.transpose()) * (0.5 * cp.cost);
+    let y = &t_m * (&y + y.transpose()) * &t_m * (0.5 * cp.cost);
     let gamma = sol.scalar(&cp.objective).map_err(|e| lmi_err(&name, e))? / cp.cost;
     let (h, nk) = (plant.a.len(), spec.regions.len());
     let mut k_all = vec![];
@@ -419,7 +500,7 @@ pub fn synthesize_controller(
         let mut kr = vec![];
         let mut sr = vec![];
         for k in 0..nk {
-            let w = ev(&cp.w[n][k])? * cp.cost;
+            let w = &s_m * ev(&cp.w[n][k])? * &t_m * cp.cost;
             // K = W Y⁻¹  ⇔  Y Kᵀ = Wᵀ (Y symmetric)
             let kt = linalg::solve(&y, &w.transpose()).ok_or_else(|| SynthError::NotCertified {
                 problem: name.clone(),

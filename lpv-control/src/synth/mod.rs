@@ -46,7 +46,7 @@ use crate::gains::{
     PolytopeSpec, Provenance, StaticControllerGains,
 };
 use lmi_core::{SolverSettings, VerifyTolerances};
-use lpv_model::design::{ObserverFormulation, UnknownInput};
+use lpv_model::design::{ControllerCoordinates, ObserverFormulation, UnknownInput};
 use lpv_model::{Design, LpvModel};
 use nalgebra::DMatrix;
 
@@ -192,6 +192,10 @@ pub fn design_problems(
             model.ts,
         )?]
     };
+    let scaling = match ctl.coordinates {
+        ControllerCoordinates::Plant => ControllerScaling::Auto,
+        ControllerCoordinates::Balanced => ControllerScaling::Balanced,
+    };
     let q_c = diag(&ctl.q_c());
     let r_c = diag(&ctl.r_c());
     let relax_c = opts
@@ -206,7 +210,7 @@ pub fn design_problems(
         performance: Performance::Optimal,
         bound: CostBound::LambdaMax,
         margin: opts.controller_margin,
-        scaling: ControllerScaling::Auto,
+        scaling,
     };
     let mut statics = vec![];
     for (name, sc) in &ctl.statics {
@@ -229,7 +233,7 @@ pub fn design_problems(
             performance: Performance::Optimal,
             bound: CostBound::LambdaMax,
             margin: opts.controller_margin,
-            scaling: ControllerScaling::Auto,
+            scaling,
         });
     }
     let obs = &design.observer;
