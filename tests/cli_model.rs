@@ -114,6 +114,36 @@ fn human_summary_names_parameters_and_exactness() {
     }
 }
 
+/// A reduced design prints the reduction's error and the two quantities the
+/// closed loop relies on (vertex M⁻¹ definiteness, the disturbance
+/// observer's loop factor), with the values the README quotes in range.
+#[test]
+fn reduced_design_reports_the_loop_factor_and_vertex_definiteness() {
+    let out = lpvkit(&["model", "--design", "designs/arm6.toml"]);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = String::from_utf8(out.stdout).unwrap();
+    let value_after = |key: &str| -> f64 {
+        let i = s
+            .find(key)
+            .unwrap_or_else(|| panic!("`{key}` missing from:\n{s}"));
+        s[i + key.len()..]
+            .split_whitespace()
+            .next()
+            .and_then(|w| w.trim_end_matches(',').parse().ok())
+            .unwrap_or_else(|| panic!("no number after `{key}`"))
+    };
+    let loop_factor = value_after("ρ(I − M_red M⁻¹): max");
+    assert!(loop_factor > 0.0 && loop_factor < 1.0, "{loop_factor}");
+    let min_eig = value_after("smallest eigenvalue of sym(M⁻¹) over the vertices");
+    assert!(min_eig > 0.0, "{min_eig}");
+    assert!(s.contains("reduction (pca): 1 of 57"), "{s}");
+    assert!(!s.contains("warning:"), "{s}");
+}
+
 #[test]
 fn bad_design_is_an_input_error_naming_the_key() {
     let p = variant(

@@ -44,6 +44,12 @@ fn scenario_texts() -> &'static [String] {
             .expect("scenarios/")
             .map(|e| e.expect("entry").path())
             .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            // The TIAGo scenarios (`arm*.toml` belong to other arms' designs).
+            .filter(|p| {
+                !p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with("arm"))
+            })
             .collect();
         names.sort();
         assert!(names.len() >= 5, "expected the shipped scenarios");

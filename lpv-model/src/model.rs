@@ -72,10 +72,12 @@ pub struct ModelReport {
     /// continuous input matrix's velocity block (`M⁻¹` at the vertex),
     /// 1/(kg·m²). `B(μ)` is affine in μ, so a positive value means every
     /// model of the polytope accelerates each joint the way its torque
-    /// pushes; a value ≤ 0 (possible after a reduction, whose polytope
-    /// corners extrapolate beyond the arm's configurations) means some
-    /// vertex model does not, and a controller robust over the polytope
-    /// may not exist (warned).
+    /// pushes; a value ≤ 0 means some vertex model does not, and a
+    /// controller robust over the polytope may not exist (warned). It
+    /// happens where the polytope's corners combine parameter extremes no
+    /// configuration reaches: after a reduction (its box over the principal
+    /// components), and even for the exact automatic embedding of a 3-DoF
+    /// arm over its full limits (each entry of M⁻¹ a parameter of its own).
     pub vertex_input_min_eig: f64,
 }
 
@@ -474,7 +476,7 @@ impl LpvModel {
         }
         if vertex_input_min_eig <= 0.0 {
             warnings.push(format!(
-                "at vertex {} the velocity block of B (M⁻¹ there) is not positive definite (smallest eigenvalue of its symmetric part {vertex_input_min_eig:.3e}): the polytope contains models a torque accelerates backwards, and a controller robust over it may not exist; narrow the state box, raise scheduling.reduce.keep, or try reduce weighting = \"per_joint\"",
+                "at vertex {} the velocity block of B (M⁻¹ there) is not positive definite (smallest eigenvalue of its symmetric part {vertex_input_min_eig:.3e}): the polytope contains models a torque accelerates backwards, and a controller robust over it may not exist; narrow the state box (with a reduction: or raise scheduling.reduce.keep)",
                 worst_vertex + 1
             ));
         }

@@ -489,14 +489,20 @@ mod tests {
         );
     }
 
-    /// Every shipped scenario file parses against the TIAGo box.
+    /// Every shipped TIAGo scenario file parses against the TIAGo box (the
+    /// `arm*.toml` scenarios belong to other arms' designs and are run by
+    /// their tests, `tests/urdf_arm*.rs`).
     #[test]
     fn shipped_scenarios_parse() {
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios");
         let mut count = 0;
         for entry in std::fs::read_dir(dir).unwrap() {
             let p = entry.unwrap().path();
-            if p.extension().is_some_and(|e| e == "toml") {
+            let other_arm = p
+                .file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("arm"));
+            if p.extension().is_some_and(|e| e == "toml") && !other_arm {
                 let s = Scenario::from_file(&p, &tiago_box()).unwrap_or_else(|e| panic!("{e}"));
                 let mut r = [0.0; 2];
                 for k in 0..=(s.duration as usize) {

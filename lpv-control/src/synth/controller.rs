@@ -168,16 +168,11 @@ pub fn coordinates(plant: &PlantData, spec: &ControllerSpec) -> (Vec<f64>, Vec<f
         }
     };
     let (a, b) = averaged(plant);
-    match linalg::dare(&a, &b, &spec.q_c, &spec.r_c, 200) {
-        Some(p) => (
-            (0..nx).map(|i| inv_sqrt(p[(i, i)])).collect(),
-            (0..nu).map(|j| inv_sqrt(spec.r_c[(j, j)])).collect(),
-        ),
-        None => (
-            vec![1.0; nx],
-            (0..nu).map(|j| inv_sqrt(spec.r_c[(j, j)])).collect(),
-        ),
-    }
+    let t = match linalg::dare(&a, &b, &spec.q_c, &spec.r_c, 200) {
+        Some(p) => (0..nx).map(|i| inv_sqrt(p[(i, i)])).collect(),
+        None => vec![1.0; nx],
+    };
+    (t, (0..nu).map(|j| inv_sqrt(spec.r_c[(j, j)])).collect())
 }
 
 /// The controller LMI problem, built but not solved.
