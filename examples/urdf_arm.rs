@@ -20,26 +20,6 @@ use lpv_model::{Design, LpvModel};
 use std::path::Path;
 use std::process::ExitCode;
 
-/// Hold q = (0.3, 0.5, -0.8) rad; from t = 2 s a 1 kg mass (9.81 N down)
-/// hangs at the tool, ramped in over 0.5 s; the arm starts at rest there.
-const SCENARIO: &str = r#"
-name = "arm3 hold under a tip mass"
-duration = 8.0
-[params]
-mass = 1.0
-g = 9.81
-[initial]
-q = [0.3, 0.5, -0.8]
-[reference]
-q = ["0.3", "0.5", "-0.8"]
-[force]
-link = "tool"
-point = "com"
-magnitude = "mass*g*clamp((t - 2)/0.5, 0, 1)"
-angle_deg = "0"
-plane_axis = [1.0, 0.0, 0.0]
-"#;
-
 fn main() -> ExitCode {
     match run() {
         Ok(true) => ExitCode::SUCCESS,
@@ -110,7 +90,12 @@ fn run() -> Result<bool, Box<dyn std::error::Error>> {
     }
 
     // 3. Hold a pose under a tip mass: complete scheme vs joint PD.
-    let scenario = Scenario::from_toml_str(SCENARIO, "urdf_arm hold", &sim::joint_box(&design))?;
+    // Hold q = (0.3, 0.5, -0.8) rad; from t = 2 s a 1 kg mass (9.81 N down)
+    // hangs at the tool, ramped in over 0.5 s; the arm starts at rest there.
+    let scenario = Scenario::from_file(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/arm3_hold.toml"),
+        &sim::joint_box(&design),
+    )?;
     let setup = Setup {
         design: &design,
         lpv: &model,

@@ -15,26 +15,6 @@ use std::path::Path;
 
 const Q_REF: [f64; 3] = [0.3, 0.5, -0.8];
 
-/// Hold `Q_REF`; from t = 2 s a 1 kg mass hangs at the tool (ramp 0.5 s);
-/// the arm starts at rest at the pose.
-const SCENARIO: &str = r#"
-name = "arm3 hold under a tip mass"
-duration = 8.0
-[params]
-mass = 1.0
-g = 9.81
-[initial]
-q = [0.3, 0.5, -0.8]
-[reference]
-q = ["0.3", "0.5", "-0.8"]
-[force]
-link = "tool"
-point = "com"
-magnitude = "mass*g*clamp((t - 2)/0.5, 0, 1)"
-angle_deg = "0"
-plane_axis = [1.0, 0.0, 0.0]
-"#;
-
 #[test]
 fn arm3_is_certified_and_holds_a_pose_under_a_tip_mass_that_pd_cannot() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("designs/arm3.toml");
@@ -44,8 +24,13 @@ fn arm3_is_certified_and_holds_a_pose_under_a_tip_mass_that_pd_cannot() {
     let red = model.report.reduction.as_ref().expect("the design reduces");
     assert!(red.full_params > model.report.n_params);
 
-    let scenario = Scenario::from_toml_str(SCENARIO, "arm3 hold", &sim::joint_box(&design))
-        .unwrap_or_else(|e| panic!("{e}"));
+    // Hold `Q_REF`; from t = 2 s a 1 kg mass hangs at the tool (ramp 0.5 s);
+    // the arm starts at rest at the pose.
+    let scenario = Scenario::from_file(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/arm3_hold.toml"),
+        &sim::joint_box(&design),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
     let (_, complete, pd) =
         common::hold::certified_runs(&design, &model, "designs/arm3.toml", &scenario);
     let h = common::hold::assert_holds(&complete, &pd, &Q_REF);
