@@ -3,7 +3,7 @@
 use crate::error::CliError;
 use clap::Args as ClapArgs;
 use robot_urdf::nalgebra::{DMatrix, Vector3};
-use robot_urdf::{Data, Model};
+use robot_urdf::Data;
 use serde_json::{json, Value};
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -18,15 +18,9 @@ use std::path::PathBuf;
     (0-based). SI units: rad, rad/s, rad/s^2, N m.\n\nExample:\n  lpvkit dynamics --urdf models/tiago_head.urdf --q 0.1,-0.2 --qd 0.3,0"
 )]
 pub struct Args {
-    /// The URDF file (plain URDF; run xacro first).
-    #[arg(long)]
-    pub urdf: PathBuf,
-    /// Base link of the chain (default: the root link).
-    #[arg(long)]
-    pub base: Option<String>,
-    /// Tip link of the chain (default: the end of the chain, if it is unique).
-    #[arg(long)]
-    pub tip: Option<String>,
+    /// The URDF chain.
+    #[command(flatten)]
+    pub chain: super::ChainArgs,
     /// A JSON file with an array of states {"q": [...], "qd": [...], "qdd": [...]}
     /// (qd and qdd default to zeros).
     #[arg(long, conflicts_with_all = ["q", "qd", "qdd"])]
@@ -128,7 +122,9 @@ fn read_states(path: &PathBuf, n: usize) -> Result<Vec<State>, CliError> {
 
 /// Runs `lpvkit dynamics`.
 pub fn run(args: Args) -> Result<(), CliError> {
-    let mut model = Model::from_urdf_file(&args.urdf, args.base.as_deref(), args.tip.as_deref())
+    let mut model = args
+        .chain
+        .load()
         .map_err(|e| CliError::input(e.to_string()))?;
     let n = model.nv();
     if let Some(g) = &args.gravity {
@@ -200,7 +196,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .flat_map(|j| (j + 1..n).map(move |k| [j, k]))
         .collect();
     let doc = json!({
-        "urdf": args.urdf.display().to_string(),
+        "urdf": args.chain.urdf.display().to_string(),
         "joints": model.joint_names(),
         "gravity": model.gravity().as_slice(),
         "b_pairs": pairs,

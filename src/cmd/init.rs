@@ -31,15 +31,9 @@ use std::path::{Component, Path, PathBuf};
     to the current directory: save the file there (design files resolve `urdf` against their own \
     directory). With --out FILE the path is written relative to FILE's directory.")]
 pub struct Args {
-    /// The URDF file (plain URDF; run xacro first), e.g. models/tiago_head.urdf.
-    #[arg(long)]
-    pub urdf: PathBuf,
-    /// Base link of the chain (default: the URDF's root link).
-    #[arg(long)]
-    pub base: Option<String>,
-    /// Tip link of the chain (default: the end of the chain, if it is unique).
-    #[arg(long)]
-    pub tip: Option<String>,
+    /// The URDF chain.
+    #[command(flatten)]
+    pub chain: super::ChainArgs,
     /// Write the design to FILE (its directory is created if missing) instead of stdout;
     /// the `urdf` path is then written relative to FILE's directory.
     #[arg(long, value_name = "FILE")]
@@ -521,21 +515,20 @@ fn robot_error(e: robot_urdf::Error) -> CliError {
 
 /// Runs `lpvkit init`.
 pub fn run(args: Args) -> Result<(), CliError> {
-    let model = Model::from_urdf_file(&args.urdf, args.base.as_deref(), args.tip.as_deref())
-        .map_err(robot_error)?;
+    let model = args.chain.load().map_err(robot_error)?;
     let n = model.nv();
     if n == 0 {
         return Err(CliError::input(format!(
             "init: the chain {} -> {} of {} has no revolute joint",
             model.base_link(),
             model.tip_link(),
-            args.urdf.display()
+            args.chain.urdf.display()
         )));
     }
     let (urdf_path, note) = match &args.out {
         None => (
-            args.urdf.display().to_string(),
-            if args.urdf.is_absolute() {
+            args.chain.urdf.display().to_string(),
+            if args.chain.urdf.is_absolute() {
                 "`urdf` is the absolute path given to `lpvkit init`.".to_string()
             } else {
                 "`urdf` is written as given to `lpvkit init`, i.e. relative to the directory it ran in;\n\
@@ -556,7 +549,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     CliError::input(format!("init: cannot resolve {}: {e}", p.display()))
                 })
             };
-            let urdf_abs = canon(&args.urdf)?;
+            let urdf_abs = canon(&args.chain.urdf)?;
             let dir_abs = canon(dir)?;
             match relative_to(&urdf_abs, &dir_abs) {
                 Some(rel) => (
@@ -570,11 +563,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
             }
         }
     };
-    let text = design_text(&model, &args.urdf, &urdf_path, &note);
+    let text = design_text(&model, &args.chain.urdf, &urdf_path, &note);
     let mut msg = format!(
         "init: {n} joints ({}) from {}, chain {} -> {}",
         model.joint_names().join(", "),
-        args.urdf.display(),
+        args.chain.urdf.display(),
         model.base_link(),
         model.tip_link()
     );
@@ -605,7 +598,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             Ok(())
         }
         None => {
-            if args.urdf.is_relative() {
+            if args.chain.urdf.is_relative() {
                 let _ = write!(
                     msg,
                     "\nnote: urdf = {urdf_path:?} is relative to the current directory; save the design here, or use --out FILE"

@@ -8,6 +8,29 @@ pub mod reproduce;
 pub mod simulate;
 pub mod synth;
 
+use std::path::PathBuf;
+
+/// The URDF chain a subcommand works on (`--urdf`, `--base`, `--tip`).
+#[derive(clap::Args, Debug)]
+pub struct ChainArgs {
+    /// The URDF file (plain URDF; run xacro first), e.g. models/tiago_head.urdf.
+    #[arg(long)]
+    pub urdf: PathBuf,
+    /// Base link of the chain (default: the URDF's root link).
+    #[arg(long)]
+    pub base: Option<String>,
+    /// Tip link of the chain (default: the end of the chain, if it is unique).
+    #[arg(long)]
+    pub tip: Option<String>,
+}
+
+impl ChainArgs {
+    /// Loads the chain `base → tip` of the URDF.
+    pub fn load(&self) -> robot_urdf::Result<robot_urdf::Model> {
+        robot_urdf::Model::from_urdf_file(&self.urdf, self.base.as_deref(), self.tip.as_deref())
+    }
+}
+
 /// Writes `text` and a newline to stdout. A closed pipe (`lpvkit … | head`)
 /// is not an error; any other write error (e.g. a full disk) is exit code 1,
 /// never a panic.

@@ -609,20 +609,19 @@ impl RuntimeData {
     }
 }
 
-/// Computes μ(Φ(x)) into `mu`; returns whether Φ was clamped. On a scheduler
-/// error (cannot happen for a consistent model) the weights are left as they
-/// were and the step is flagged as clamped.
-fn weights_at(
-    model: &RuntimeModel,
-    sched: &mut Scheduler,
-    phi: &mut [f64],
-    mu: &mut [f64],
-    x: &[f64],
-) -> bool {
-    if sched.scheduling_state(x, phi).is_err() {
+/// Computes μ(Φ(x̂)) at the current estimate into `data.mu` (Φ into
+/// `data.phi`); returns whether Φ was clamped. On a scheduler error (cannot
+/// happen for a consistent model) the weights are left as they were and the
+/// step is flagged as clamped.
+fn weights_at_estimate(model: &RuntimeModel, data: &mut RuntimeData) -> bool {
+    if data
+        .scheduler
+        .scheduling_state(&data.x_hat, &mut data.phi)
+        .is_err()
+    {
         return true;
     }
-    match model.phi_poly.weights(phi, mu) {
+    match model.phi_poly.weights(&data.phi, &mut data.mu) {
         Ok(f) => !f.is_clean(),
         Err(_) => true,
     }
@@ -663,13 +662,7 @@ pub fn reset(model: &RuntimeModel, data: &mut RuntimeData, x0: &[f64]) {
         data.x_hat.fill(0.0);
     }
     data.x_hat_prev.copy_from_slice(&data.x_hat);
-    let clamped = weights_at(
-        model,
-        &mut data.scheduler,
-        &mut data.phi,
-        &mut data.mu,
-        &data.x_hat,
-    );
+    let clamped = weights_at_estimate(model, data);
     if clamped && data.mu.iter().sum::<f64>() == 0.0 {
         data.mu.fill(1.0 / model.n_vert as f64);
     }
@@ -702,13 +695,7 @@ fn settle_estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
     if clamp_to_box(model, &mut data.x_hat) {
         data.flags.insert(StepFlags::ESTIMATE_CLAMPED);
     }
-    if weights_at(
-        model,
-        &mut data.scheduler,
-        &mut data.phi,
-        &mut data.mu,
-        &data.x_hat,
-    ) {
+    if weights_at_estimate(model, data) {
         data.flags.insert(StepFlags::PHI_CLAMPED);
     }
     blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
@@ -944,13 +931,7 @@ pub fn set_estimate(
     if tau_f_hat.len() == model.nu && all_finite(tau_f_hat) {
         data.tau_f_hat.copy_from_slice(tau_f_hat);
     }
-    if weights_at(
-        model,
-        &mut data.scheduler,
-        &mut data.phi,
-        &mut data.mu,
-        &data.x_hat,
-    ) {
+    if weights_at_estimate(model, data) {
         data.flags.insert(StepFlags::PHI_CLAMPED);
     }
     gravity_at(model, &mut data.scheduler, &data.x_hat, &mut data.grav);
