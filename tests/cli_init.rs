@@ -1,6 +1,10 @@
 //! `lpvkit init`: the written design loads unchanged, its values are the
-//! URDF's limits (read independently with robot-urdf), `lpvkit model` runs on
-//! it, and bad input exits with code 2.
+//! URDF's limits (read independently with robot-urdf) or, where the URDF has
+//! none usable (continuous joints, ranges beyond a turn, absent velocity and
+//! effort), the documented choices; its PD baseline's sampled loop is stable
+//! (recomputed with an independent ZOH, a matrix exponential) at random poses
+//! of the box; `lpvkit model` and `lpvkit simulate --controller pd-g |
+//! computed-torque` run on it, and bad input exits with code 2.
 
 use lpv_model::design::StateRef;
 use lpv_model::{Design, LpvModel};
@@ -40,7 +44,22 @@ fn init_stdout(urdf: &str) -> (String, Design) {
     (text, design)
 }
 
-/// The design's box, limits, outputs and weights against the URDF, read on its own.
+/// The box init writes for a URDF joint: its limits when finite and at most
+/// one turn apart, else one turn around their centre (0 if continuous).
+fn expected_box(l: &robot_urdf::JointLimits) -> (f64, f64) {
+    let pi = std::f64::consts::PI;
+    if l.lower.is_finite() && l.upper.is_finite() && l.upper - l.lower <= 2.0 * pi {
+        (l.lower, l.upper)
+    } else if l.lower.is_finite() && l.upper.is_finite() {
+        let c = 0.5 * (l.lower + l.upper);
+        (c - pi, c + pi)
+    } else {
+        (-pi, pi)
+    }
+}
+
+/// The design's box, limits, outputs and weights against the URDF, read on
+/// its own (velocity and effort only where the URDF gives them).
 fn check_against_urdf(design: &Design, urdf: &Path) {
     let chain = robot_urdf::Model::from_urdf_file(urdf, None, None).unwrap();
     let n = chain.nv();
@@ -49,28 +68,22 @@ fn check_against_urdf(design: &Design, urdf: &Path) {
     let m = &design.model;
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1.0);
     for (i, l) in chain.joint_limits().iter().enumerate() {
-        assert!(
-            close(m.q_min[i], l.lower),
-            "q_min[{i}] {} vs {}",
-            m.q_min[i],
-            l.lower
-        );
-        assert!(
-            close(m.q_max[i], l.upper),
-            "q_max[{i}] {} vs {}",
-            m.q_max[i],
-            l.upper
-        );
-        assert!(close(m.qd_max[i], l.velocity), "qd_max[{i}]");
-        assert!(close(m.qd_min[i], -l.velocity), "qd_min[{i}]");
-        assert!(close(m.tau_max[i], l.effort), "tau_max[{i}]");
+        let (lo, hi) = expected_box(l);
+        assert!(close(m.q_min[i], lo), "q_min[{i}] {} vs {lo}", m.q_min[i]);
+        assert!(close(m.q_max[i], hi), "q_max[{i}] {} vs {hi}", m.q_max[i]);
+        let vel = if l.velocity.is_finite() { l.velocity } else { 3.0 };
+        assert!(close(m.qd_max[i], vel), "qd_max[{i}]");
+        assert!(close(m.qd_min[i], -vel), "qd_min[{i}]");
+        if l.effort.is_finite() {
+            assert!(close(m.tau_max[i], l.effort), "tau_max[{i}]");
+        }
         // Bryson's maximum admissible values (Eq. 26) are the limits.
         let c = &design.controller;
-        assert!(close(c.d_q[i], l.velocity));
-        assert!(close(c.d_q[n + i], l.lower.abs().max(l.upper.abs())));
-        assert!(close(c.d_r[i], l.effort));
+        assert!(close(c.d_q[i], vel));
+        assert!(close(c.d_q[n + i], lo.abs().max(hi.abs())));
+        assert!(close(c.d_r[i], m.tau_max[i]));
         let qc = c.q_c();
-        assert!(close(qc[i], 0.99 / (l.velocity * l.velocity)));
+        assert!(close(qc[i], 0.99 / (vel * vel)));
     }
     // Every velocity and position measured, the positions regulated.
     let want: Vec<StateRef> = (0..n)
@@ -141,13 +154,237 @@ fn tiago_design_loads_builds_a_model_and_runs_lpvkit_model() {
 #[test]
 fn arm3_and_arm6_designs_load_with_the_urdf_limits() {
     for urdf in ["models/arm3.urdf", "models/arm6.urdf"] {
-        let (_, design) = init_stdout(urdf);
+        let (text, design) = init_stdout(urdf);
         check_against_urdf(&design, &root().join(urdf));
         assert!(
             !design.controller.shifting,
             "{urdf}: shifting off for N > 2"
         );
+        assert!(!text.contains("EDIT"), "{urdf}: a placeholder is left");
     }
+}
+
+/// The sampled PD loop at pose `q`, linearised at rest with gravity
+/// compensated, by an independent route: the ZOH of `ẋ = F x + G τ`
+/// (`x = [q̇; q]`, `F = [[0, 0], [I, 0]]`, `G = [M⁻¹; 0]`) from the matrix
+/// exponential of `[[F, G], [0, 0]] Ts`, closed with `τ = −K_d q̇ − K_p q`.
+fn pd_radius(design: &Design, q: &[f64], kp: &[f64], kd: &[f64]) -> f64 {
+    use nalgebra::DMatrix;
+    let robot = &design.robot.model;
+    let n = robot.nv();
+    let mut data = robot_urdf::Data::new(robot);
+    let minv = robot_urdf::crba(robot, &mut data, q)
+        .unwrap()
+        .clone()
+        .try_inverse()
+        .unwrap();
+    let ts = design.model.ts;
+    let mut aug = DMatrix::<f64>::zeros(3 * n, 3 * n);
+    for i in 0..n {
+        aug[(n + i, i)] = ts;
+        for j in 0..n {
+            aug[(i, 2 * n + j)] = minv[(i, j)] * ts;
+        }
+    }
+    let e = aug.exp();
+    let phi = e.view((0, 0), (2 * n, 2 * n)).clone_owned();
+    let gam = e.view((0, 2 * n), (2 * n, n)).clone_owned();
+    let mut k = DMatrix::<f64>::zeros(n, 2 * n);
+    for i in 0..n {
+        k[(i, i)] = kd[i];
+        k[(i, n + i)] = kp[i];
+    }
+    (phi - gam * k)
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max)
+}
+
+/// Uniform pseudo-random poses of the design's box (a fixed LCG: no crate).
+fn random_poses(design: &Design, count: usize) -> Vec<Vec<f64>> {
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let m = &design.model;
+    (0..count)
+        .map(|_| {
+            (0..m.q_min.len())
+                .map(|i| m.q_min[i] + next() * (m.q_max[i] - m.q_min[i]))
+                .collect()
+        })
+        .collect()
+}
+
+/// The PD baseline init writes: critically damped on `1/(M⁻¹)_ii` at the
+/// box centre (to the 3 digits written), and its sampled loop stable at
+/// random poses of the box (recomputed by a matrix exponential).
+fn check_pd_baseline(design: &Design, name: &str) {
+    let pd = design.baselines.pd.as_ref().expect("[baselines.pd]");
+    assert_eq!((pd.p_scale, pd.d_scale), (Some(1.0), Some(1.0)));
+    let (kp, kd) = (&pd.p_register, &pd.d_register);
+    let robot = &design.robot.model;
+    let n = robot.nv();
+    let m = &design.model;
+    let centre: Vec<f64> = (0..n).map(|i| 0.5 * (m.q_min[i] + m.q_max[i])).collect();
+    let mut data = robot_urdf::Data::new(robot);
+    let minv = robot_urdf::crba(robot, &mut data, &centre)
+        .unwrap()
+        .clone()
+        .try_inverse()
+        .unwrap();
+    let mut hz = Vec::new();
+    for i in 0..n {
+        let inertia = 1.0 / minv[(i, i)];
+        // Critically damped: K_d² = 4 m K_p (each rounded to 3 digits).
+        let zeta = kd[i] / (2.0 * (inertia * kp[i]).sqrt());
+        assert!((zeta - 1.0).abs() < 0.01, "{name} joint {i}: damping ratio {zeta}");
+        hz.push((kp[i] / inertia).sqrt() / (2.0 * std::f64::consts::PI));
+    }
+    // One bandwidth for every joint, at most the 2 Hz start.
+    for f in &hz {
+        assert!((f / hz[0] - 1.0).abs() < 0.01 && *f <= 2.0 * 1.005, "{name}: {hz:?}");
+    }
+    let worst = random_poses(design, 60)
+        .iter()
+        .chain(std::iter::once(&centre))
+        .map(|q| pd_radius(design, q, kp, kd))
+        .fold(0.0, f64::max);
+    eprintln!("{name}: PD at {:.3} Hz, sampled-loop radius at 61 random poses <= {worst:.4}", hz[0]);
+    assert!(worst < 1.0, "{name}: the PD's sampled loop is unstable somewhere ({worst})");
+}
+
+#[test]
+fn pd_baselines_are_stable_sampled_loops() {
+    for urdf in [
+        "models/tiago_head.urdf",
+        "models/arm3.urdf",
+        "models/arm6.urdf",
+        "tests/data/arm4_unlimited.urdf",
+    ] {
+        let (_, design) = init_stdout(urdf);
+        check_pd_baseline(&design, urdf);
+        let ct = design
+            .baselines
+            .computed_torque
+            .as_ref()
+            .expect("[baselines.computed_torque]");
+        assert!(ct.bandwidth_hz.iter().all(|f| *f == 2.0) && ct.damping.iter().all(|z| *z == 1.0));
+        assert_eq!(ct.velocity_cutoff_hz, 10.0);
+    }
+}
+
+/// A URDF with no usable limits for most joints: continuous joints and a
+/// ±2π range get one turn, absent velocities 3 rad/s, absent efforts
+/// `2 max|G| + 10 rad/s² · max M_ii` over the box rounded up to 2 digits
+/// (bounded below by its value at the box centre, which init samples, and
+/// above by a dense independent sample plus the rounding); the comments and
+/// stderr say so, no `EDIT` is left, and the baselines simulate on it.
+#[test]
+fn limits_the_urdf_lacks_are_chosen_and_documented() {
+    let urdf = "tests/data/arm4_unlimited.urdf";
+    let out = lpvkit(&["init", "--urdf", urdf]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    let (text, design) = init_stdout(urdf);
+    assert!(!text.contains("EDIT"), "{text}");
+    check_against_urdf(&design, &root().join(urdf));
+    let chain = robot_urdf::Model::from_urdf_file(root().join(urdf), None, None).unwrap();
+    for (j, what) in [
+        ("joint1", "position limits"),
+        ("joint1", "velocity limit"),
+        ("joint1", "effort limit"),
+        ("joint2", "position limits"),
+        ("joint2", "velocity limit"),
+        ("joint2", "effort limit"),
+        ("joint3", "effort limit"),
+        ("joint4", "position limits"),
+        ("joint4", "effort limit"),
+    ] {
+        let phrase = format!("`{j}` has no usable {what}");
+        assert!(text.contains(&phrase), "the design does not say {phrase}");
+        assert!(err.contains(&phrase), "stderr does not say {phrase}: {err}");
+    }
+    assert!(!text.contains("`joint3` has no usable position") && !text.contains("`joint4` has no usable velocity"));
+    // Effort limits.
+    let m = &design.model;
+    let robot = &design.robot.model;
+    let mut data = robot_urdf::Data::new(robot);
+    let effort = |q: &[f64], data: &mut robot_urdf::Data| -> Vec<f64> {
+        let g = robot_urdf::gravity(robot, data, q).unwrap().clone();
+        let mm = robot_urdf::crba(robot, data, q).unwrap().clone();
+        (0..4).map(|i| (g[i].abs(), mm[(i, i)])).map(|(g, mi)| 2.0 * g + 10.0 * mi).collect()
+    };
+    let centre: Vec<f64> = (0..4).map(|i| 0.5 * (m.q_min[i] + m.q_max[i])).collect();
+    let at_centre = effort(&centre, &mut data);
+    let (mut gmax, mut mmax) = ([0.0f64; 4], [0.0f64; 4]);
+    for q in random_poses(&design, 4000) {
+        let g = robot_urdf::gravity(robot, &mut data, &q).unwrap().clone();
+        let mm = robot_urdf::crba(robot, &mut data, &q).unwrap().clone();
+        for i in 0..4 {
+            gmax[i] = gmax[i].max(g[i].abs());
+            mmax[i] = mmax[i].max(mm[(i, i)]);
+        }
+    }
+    for i in 0..4 {
+        let upper = (2.0 * gmax[i] + 10.0 * mmax[i]) * 1.1 + 1e-12;
+        assert!(
+            m.tau_max[i] >= at_centre[i] && m.tau_max[i] <= upper,
+            "tau_max[{i}] = {} not in [{}, {upper}]",
+            m.tau_max[i],
+            at_centre[i]
+        );
+        let l = chain.joint_limits()[i];
+        assert!(!l.effort.is_finite(), "the fixture's joint {i} has an effort limit");
+    }
+    // The baselines run on it (no gain set, no LPV model needed).
+    let dir = tmp_dir("unlimited");
+    let file = dir.join("arm4.toml");
+    let out = lpvkit(&["init", "--urdf", urdf, "--out", file.to_str().unwrap()]);
+    assert!(out.status.success());
+    let scen = dir.join("hold.toml");
+    std::fs::write(
+        &scen,
+        "duration = 1.0
+[initial]
+q = [0.1, 0.4, -0.6, 0.2]
+[reference]
+q = ["0.1 + 0.2*sin(t)", "0.4", "-0.6", "0.2"]
+",
+    )
+    .unwrap();
+    for ctl in ["pd-g", "computed-torque", "pd"] {
+        let run_dir = dir.join(ctl);
+        let out = lpvkit(&[
+            "simulate",
+            "--design",
+            file.to_str().unwrap(),
+            "--scenario",
+            scen.to_str().unwrap(),
+            "--controller",
+            ctl,
+            "--out",
+            run_dir.to_str().unwrap(),
+        ]);
+        assert!(out.status.success(), "{ctl}: {}", String::from_utf8_lossy(&out.stderr));
+        let metrics: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run_dir.join("metrics.json")).unwrap()).unwrap();
+        assert_eq!(metrics["controller"], ctl);
+        let rmse: Vec<f64> = metrics["rmse_deg"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        if ctl != "pd" {
+            assert!(rmse.iter().all(|e| *e < 1.0), "{ctl}: {rmse:?}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -30,6 +30,18 @@ pub enum Error {
         /// What is wrong, one sentence.
         message: String,
     },
+    /// A CSV trajectory file is unreadable or malformed (a missing file,
+    /// wrong column count, an unparsable or non-finite number, times that do
+    /// not increase, fewer than 2 rows).
+    #[error("{}", csv_message(file, *line, message))]
+    Csv {
+        /// The CSV file.
+        file: String,
+        /// The 1-based line at fault; 0 for the whole file.
+        line: usize,
+        /// What is wrong, one sentence.
+        message: String,
+    },
     /// A gain set is inconsistent with itself or with the robot / LPV model it
     /// is used with (wrong matrix shape, vertex count, non-finite entry...).
     #[error("gain set: {what}")]
@@ -70,6 +82,14 @@ pub enum Error {
         /// What happened.
         message: String,
     },
+}
+
+fn csv_message(file: &str, line: usize, message: &str) -> String {
+    if line == 0 {
+        format!("trajectory `{file}`: {message}")
+    } else {
+        format!("trajectory `{file}`, line {line}: {message}")
+    }
 }
 
 /// Result alias of the crate.

@@ -32,7 +32,17 @@
 //! flags `sat*`, and `fault`, `recovered`, `phi_clamped`, `psi_clamped`,
 //! `hard_stop` (a stop was hit during the period *ending* at `t_k`) and the
 //! raw [`StepFlags`] bits. Quantities a controller does not have (the PD's
-//! estimates) are NaN (empty fields in the CSV).
+//! estimates) are NaN (empty fields in the CSV). `pd-g` logs `−G(q)` as
+//! `g_hat` and its PD part as `u_c`; `computed-torque` logs the positions
+//! and velocities it used (measured, or filtered where the velocity is not
+//! measured) as `q_hat`, `qd_hat`.
+//!
+//! # References
+//! The PD baselines (`pd`, `pd-ac`, `pd-g`) differentiate the reference as
+//! the servo does, `(q_r(k) − q_r(k−1))/Ts` (0 at k = 0); computed torque
+//! takes `q̇_r`, `q̈_r` from the scenario
+//! ([`Scenario::reference_derivatives_into`]: the spline's derivatives for a
+//! CSV trajectory, central differences of the expressions otherwise).
 //!
 //! # Metrics
 //! - `rmse_deg`: per joint, `sqrt(mean_k (q_i(t_k) − q_r,i(t_k))²)` over every
@@ -44,13 +54,18 @@
 //!   (`q̇(t_k)` and `Jᵀ(q(t_k)) F(t_k)`), as Table 9: the reference of the
 //!   comparison carries no measurement noise, so the RMSE measures the
 //!   estimator (including the noise it lets through), not the sensor.
-//!   `null` for the PD, which estimates nothing.
+//!   `null` for `pd` and `pd-g`, which estimate nothing; for
+//!   `computed-torque` the velocities only (its filtered differences).
 //! - `saturation_s`: per joint, the time during which the commanded torque was
 //!   clipped by Eq. (29) (number of saturated control periods × Ts; Fig. 9).
 
 #![allow(clippy::needless_range_loop)] // index loops over small dense arrays read like the maths
 
-use crate::baselines::{ekf_reset, ekf_step, EkfData, EkfModel, EkfTuning, PdGains};
+use crate::baselines::{
+    computed_torque_reset, computed_torque_step, ekf_reset, ekf_step, output_matrix,
+    pd_gravity_step, saturate, ComputedTorqueData, ComputedTorqueModel, EkfData, EkfModel,
+    EkfTuning, PdGains, PdGravityData, PdGravityModel,
+};
 use crate::error::{Error, Result};
 use crate::gains::GainSet;
 use crate::runtime::{self, ControlLaw, RuntimeData, RuntimeModel, StepFlags};
@@ -78,20 +93,29 @@ pub enum ControllerKind {
     Fast,
     /// The static slow controller (Sec. 6.2.3) with RUIO + DO compensation.
     Slow,
+    /// The joint PD plus gravity compensation `G(q)` at the measured position
+    /// ([`crate::baselines`], `pd-g`). No observer, no gain set.
+    PdG,
+    /// Computed torque: PD on the URDF model's inverse dynamics, no observer
+    /// ([`crate::baselines`], `computed-torque`). No gain set.
+    ComputedTorque,
 }
 
 impl ControllerKind {
     /// All kinds, in the CLI's order.
-    pub const ALL: [ControllerKind; 6] = [
+    pub const ALL: [ControllerKind; 8] = [
         ControllerKind::Complete,
         ControllerKind::Ekf,
         ControllerKind::Pd,
         ControllerKind::PdAc,
         ControllerKind::Fast,
         ControllerKind::Slow,
+        ControllerKind::PdG,
+        ControllerKind::ComputedTorque,
     ];
 
-    /// The CLI name (`complete`, `ekf`, `pd`, `pd-ac`, `fast`, `slow`).
+    /// The CLI name (`complete`, `ekf`, `pd`, `pd-ac`, `fast`, `slow`,
+    /// `pd-g`, `computed-torque`).
     pub fn name(self) -> &'static str {
         match self {
             ControllerKind::Complete => "complete",
@@ -100,7 +124,19 @@ impl ControllerKind {
             ControllerKind::PdAc => "pd-ac",
             ControllerKind::Fast => "fast",
             ControllerKind::Slow => "slow",
+            ControllerKind::PdG => "pd-g",
+            ControllerKind::ComputedTorque => "computed-torque",
         }
+    }
+
+    /// Whether the controller runs on a synthesised (or reference) gain set
+    /// and the LPV model; `pd`, `pd-g` and `computed-torque` need neither
+    /// ([`simulate_baseline`]).
+    pub fn needs_gains(self) -> bool {
+        !matches!(
+            self,
+            ControllerKind::Pd | ControllerKind::PdG | ControllerKind::ComputedTorque
+        )
     }
 }
 
@@ -113,7 +149,10 @@ impl std::str::FromStr for ControllerKind {
             .find(|k| k.name() == s)
             .ok_or_else(|| Error::Invalid {
                 what: "controller".into(),
-                message: format!("`{s}` is not one of complete, ekf, pd, pd-ac, fast, slow"),
+                message: format!(
+                    "`{s}` is not one of {}",
+                    ControllerKind::ALL.map(ControllerKind::name).join(", ")
+                ),
             })
     }
 }
@@ -387,6 +426,14 @@ enum Ctl {
         em: EkfModel,
         ed: EkfData,
     },
+    PdG {
+        m: PdGravityModel,
+        d: PdGravityData,
+    },
+    Ct {
+        m: ComputedTorqueModel,
+        d: ComputedTorqueData,
+    },
 }
 
 /// Column layout of a [`Trace`].
@@ -626,8 +673,39 @@ pub fn simulate(
     kind: ControllerKind,
     opt: &SimOptions,
 ) -> Result<SimResult> {
-    let design = setup.design;
-    let lpv = setup.lpv;
+    run(setup.design, Some(setup), scenario, kind, opt)
+}
+
+/// Runs `scenario` in closed loop with a controller that needs no gain set
+/// nor LPV model (`pd`, `pd-g`, `computed-torque`:
+/// [`ControllerKind::needs_gains`] is false), for any design, even one whose
+/// LPV model cannot be built. The outputs `y` and Ts come from the design's
+/// `[model]`. Same results as [`simulate`] for these kinds.
+pub fn simulate_baseline(
+    design: &Design,
+    scenario: &Scenario,
+    kind: ControllerKind,
+    opt: &SimOptions,
+) -> Result<SimResult> {
+    if kind.needs_gains() {
+        return Err(Error::Invalid {
+            what: "controller".into(),
+            message: format!(
+                "`{}` needs a gain set and the LPV model: use `simulate`",
+                kind.name()
+            ),
+        });
+    }
+    run(design, None, scenario, kind, opt)
+}
+
+fn run(
+    design: &Design,
+    setup: Option<Setup<'_>>,
+    scenario: &Scenario,
+    kind: ControllerKind,
+    opt: &SimOptions,
+) -> Result<SimResult> {
     let robot = &design.robot.model;
     let n = robot.nv();
     if scenario.n_joints() != n {
@@ -638,7 +716,7 @@ pub fn simulate(
         });
     }
     let nx = 2 * n;
-    let ts = lpv.ts;
+    let ts = setup.map_or(design.model.ts, |s| s.lpv.ts);
     if !(opt.plant_rate_hz.is_finite() && opt.plant_rate_hz > 0.0) {
         return Err(Error::Invalid {
             what: "plant rate".into(),
@@ -652,12 +730,14 @@ pub fn simulate(
     let sigma_v = scenario.sigma_velocity.unwrap_or(design.observer.sigma_v) * opt.noise_scale;
 
     // Controller.
-    let mut ctl = build_controller(setup, kind)?;
+    let mut ctl = build_controller(design, setup, kind)?;
     let (n_nu, n_mu, c, ny) = match &ctl {
         Ctl::Lpv { m, .. } | Ctl::PdAc { m, .. } | Ctl::Ekf { m, .. } => {
             (m.n_nu(), m.n_vert, m.c().to_vec(), m.ny)
         }
-        Ctl::Pd { .. } => (0, 0, lpv.c.transpose().as_slice().to_vec(), lpv.c.nrows()),
+        Ctl::Pd { .. } | Ctl::PdG { .. } | Ctl::Ct { .. } => {
+            (0, 0, output_matrix(design), design.model.measured.len())
+        }
     };
     let x_true0: Vec<f64> = scenario
         .initial_qd
@@ -682,7 +762,8 @@ pub fn simulate(
             runtime::reset(m, d, &x_hat0);
             ekf_reset(em, ed, &x_hat0);
         }
-        Ctl::Pd { .. } => {}
+        Ctl::Ct { m, d } => computed_torque_reset(m, d, &x_hat0),
+        Ctl::Pd { .. } | Ctl::PdG { .. } => {}
     }
 
     let mut plant = Plant::new(robot, scenario, &design.model.q_min, &design.model.q_max)?;
@@ -693,6 +774,8 @@ pub fn simulate(
     let mut row = vec![f64::NAN; nc];
     let (mut x_meas, mut y) = (vec![0.0; nx], vec![0.0; ny]);
     let (mut q_r, mut q_r_prev, mut qd_r) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    // The scenario's reference derivatives (computed torque only).
+    let (mut ct_q, mut ct_qd, mut ct_qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     scenario.reference_into(0.0, &mut q_r_prev);
     let mut hard_prev = false;
     let mut pd_out = vec![0.0; n];
@@ -746,18 +829,20 @@ pub fn simulate(
             Ctl::Pd { pd, tau, flags } => {
                 flags.clear();
                 pd.law(&q_r, &qd_r, &x_meas[n..], &x_meas[..n], tau);
-                for i in 0..n {
-                    let lim = pd.u_max[i];
-                    if tau[i] > lim {
-                        tau[i] = lim;
-                        flags.insert(StepFlags::saturated_joint(i));
-                    } else if tau[i] < -lim {
-                        tau[i] = -lim;
-                        flags.insert(StepFlags::saturated_joint(i));
-                    }
-                }
+                saturate(tau, &pd.u_max, flags);
                 tau_cmd.copy_from_slice(tau);
                 *flags
+            }
+            Ctl::PdG { m, d } => {
+                pd_gravity_step(m, d, &q_r, &qd_r, &x_meas[n..], &x_meas[..n]);
+                tau_cmd.copy_from_slice(&d.tau);
+                d.flags
+            }
+            Ctl::Ct { m, d } => {
+                scenario.reference_derivatives_into(t, &mut ct_q, &mut ct_qd, &mut ct_qdd);
+                computed_torque_step(m, d, &y, &ct_q, &ct_qd, &ct_qdd);
+                tau_cmd.copy_from_slice(&d.tau);
+                d.flags
             }
             Ctl::Ekf { m, d, em, ed } => {
                 let good = ekf_step(em, ed, &y, &d.u_prev);
@@ -804,6 +889,31 @@ pub fn simulate(
                 put(&mut row, &tau_cmd, &mut j);
                 j += n + n_nu + n_mu;
             }
+            Ctl::PdG { d, .. } => {
+                // ĝ is the gravity effect −G(q) (the runtime's convention);
+                // u_c the PD part.
+                j += 2 * n;
+                put(&mut row, &plant.tau_ext, &mut j);
+                j += n;
+                for i in 0..n {
+                    row[j + i] = -d.gravity[i];
+                }
+                j += n;
+                put(&mut row, &tau_cmd, &mut j);
+                put(&mut row, &d.u_pd, &mut j);
+                j += n + n_nu + n_mu;
+            }
+            Ctl::Ct { d, .. } => {
+                // The positions and velocities it used (velocity filtered
+                // where not measured) as its estimates.
+                put(&mut row, &d.q, &mut j);
+                put(&mut row, &d.qd, &mut j);
+                put(&mut row, &plant.tau_ext, &mut j);
+                j += 2 * n;
+                put(&mut row, &tau_cmd, &mut j);
+                put(&mut row, &tau_cmd, &mut j);
+                j += n + n_nu + n_mu;
+            }
         }
         let mut fl = flags;
         if hard_prev {
@@ -836,26 +946,53 @@ pub fn simulate(
         values,
         rows: steps,
     };
-    let metrics = compute_metrics(&trace, n, &c, ny, ts, !matches!(kind, ControllerKind::Pd));
+    let estimates = match kind {
+        ControllerKind::Pd | ControllerKind::PdG => Estimates::None,
+        ControllerKind::ComputedTorque => Estimates::Velocities,
+        _ => Estimates::All,
+    };
+    let metrics = compute_metrics(&trace, n, &c, ny, ts, estimates);
     Ok(SimResult { trace, metrics })
 }
 
-fn build_controller(setup: Setup<'_>, kind: ControllerKind) -> Result<Ctl> {
-    let (design, lpv, gains) = (setup.design, setup.lpv, setup.gains);
+/// What a controller estimates, for the metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Estimates {
+    /// Nothing (`pd`, `pd-g`).
+    None,
+    /// The unmeasured velocities only (`computed-torque`'s filtered differences).
+    Velocities,
+    /// Velocities and τ_F (the observers).
+    All,
+}
+
+fn build_controller(
+    design: &Design,
+    setup: Option<Setup<'_>>,
+    kind: ControllerKind,
+) -> Result<Ctl> {
     let law = match kind {
         ControllerKind::Fast => ControlLaw::Static("fast".into()),
         ControllerKind::Slow => ControlLaw::Static("slow".into()),
         _ => ControlLaw::Shifting,
     };
+    // The runtime of the gain set, for the kinds that need one.
+    let runtime = || -> Result<(RuntimeModel, RuntimeData)> {
+        let setup = setup.ok_or_else(|| Error::Invalid {
+            what: "controller".into(),
+            message: format!("`{}` needs a gain set and the LPV model", kind.name()),
+        })?;
+        let m = RuntimeModel::from_lpv(setup.gains, setup.lpv, law.clone())?;
+        let d = RuntimeData::new(&m);
+        Ok((m, d))
+    };
     Ok(match kind {
         ControllerKind::Complete | ControllerKind::Fast | ControllerKind::Slow => {
-            let m = RuntimeModel::from_lpv(gains, lpv, law)?;
-            let d = RuntimeData::new(&m);
+            let (m, d) = runtime()?;
             Ctl::Lpv { m, d }
         }
         ControllerKind::PdAc => {
-            let m = RuntimeModel::from_lpv(gains, lpv, law)?;
-            let d = RuntimeData::new(&m);
+            let (m, d) = runtime()?;
             Ctl::PdAc {
                 m,
                 d,
@@ -871,9 +1008,18 @@ fn build_controller(setup: Setup<'_>, kind: ControllerKind) -> Result<Ctl> {
                 flags: StepFlags::EMPTY,
             }
         }
+        ControllerKind::PdG => {
+            let m = PdGravityModel::from_design(design)?;
+            let d = PdGravityData::new(&m);
+            Ctl::PdG { m, d }
+        }
+        ControllerKind::ComputedTorque => {
+            let m = ComputedTorqueModel::from_design(design)?;
+            let d = ComputedTorqueData::new(&m);
+            Ctl::Ct { m, d }
+        }
         ControllerKind::Ekf => {
-            let m = RuntimeModel::from_lpv(gains, lpv, law)?;
-            let d = RuntimeData::new(&m);
+            let (m, d) = runtime()?;
             let tuning = EkfTuning::from_design(design)?;
             let em = EkfModel::new(&design.robot.model, m.c(), m.ny, m.ts, &tuning)?;
             let ed = EkfData::new(&em);
@@ -901,7 +1047,7 @@ fn compute_metrics(
     c: &[f64],
     ny: usize,
     ts: f64,
-    has_estimates: bool,
+    estimates: Estimates,
 ) -> Metrics {
     let nx = 2 * n;
     let col = |name: String| trace.column(&name).unwrap_or_default();
@@ -912,7 +1058,7 @@ fn compute_metrics(
         rmse_deg.push(rms(q.iter().zip(&r).map(|(a, b)| (a - b).to_degrees())));
         saturation_s.push(col(format!("sat{i}")).iter().filter(|v| **v > 0.5).count() as f64 * ts);
     }
-    let estimate_rmse = has_estimates.then(|| {
+    let estimate_rmse = (estimates != Estimates::None).then(|| {
         let mut velocities = Vec::new();
         for i in 0..n {
             let measured = (0..ny).any(|r| c[r * nx + i] != 0.0);
@@ -925,7 +1071,7 @@ fn compute_metrics(
             }
         }
         let mut tau_f = Vec::new();
-        for i in 1..=n {
+        for i in (1..=n).filter(|_| estimates == Estimates::All) {
             let (a, b) = (col(format!("tau_f_hat{i}")), col(format!("tau_f{i}")));
             tau_f.push((
                 format!("tau_f{i}"),

@@ -50,6 +50,10 @@
 //! [observer]                          # read by the synthesis (issue 5)
 //! [controller]                        # read by the synthesis (issue 5)
 //! [baselines]                         # optional, read by the closed loop (issue 6)
+//! [baselines.computed_torque]         # optional (lpv_control::baselines), defaults shown
+//! bandwidth = "2 Hz"                  # per joint: natural frequency of the error dynamics
+//! damping = 1                         # per joint: damping ratio
+//! velocity_cutoff = "10 Hz"           # filter of the velocity estimate of unmeasured joints
 //! ```
 //!
 //! Parameter expressions: see [`crate::vars`] for the names they may read and
@@ -313,6 +317,15 @@ struct RawStatic {
 struct RawBaselines {
     pd: Option<RawPd>,
     ekf: Option<RawEkf>,
+    computed_torque: Option<RawComputedTorque>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawComputedTorque {
+    bandwidth: Option<PerJoint>,
+    damping: Option<PerJoint>,
+    velocity_cutoff: Option<RawQty>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -709,6 +722,44 @@ pub struct EkfBaseline {
     pub process_noise_q: Option<Vec<f64>>,
 }
 
+/// `[baselines.computed_torque]`: the computed-torque baseline, a PD on the
+/// URDF model's inverse dynamics (`lpv_control::baselines`). Every key is
+/// optional; absent keys take the defaults below, which are also what a
+/// design without the section gets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ComputedTorqueBaseline {
+    /// `bandwidth`: natural frequency `f_n` of each joint's error dynamics
+    /// `ë + 2ζω_n ė + ω_n² e = 0`, Hz (`ω_n = 2π f_n`), per joint. Default
+    /// [`ComputedTorqueBaseline::DEFAULT_BANDWIDTH_HZ`].
+    pub bandwidth_hz: Vec<f64>,
+    /// `damping`: damping ratio ζ of that error dynamics, per joint (1 =
+    /// critically damped, the default).
+    pub damping: Vec<f64>,
+    /// `velocity_cutoff`: cut-off frequency, Hz, of the first-order filter on
+    /// the backward difference of the measured position, for the joints
+    /// whose velocity is not measured. Default
+    /// [`ComputedTorqueBaseline::DEFAULT_VELOCITY_CUTOFF_HZ`].
+    pub velocity_cutoff_hz: f64,
+}
+
+impl ComputedTorqueBaseline {
+    /// Default bandwidth, Hz: 2 Hz, i.e. `ω_n Ts ≈ 0.13` at the paper's 10 ms.
+    pub const DEFAULT_BANDWIDTH_HZ: f64 = 2.0;
+    /// Default damping ratio: critically damped.
+    pub const DEFAULT_DAMPING: f64 = 1.0;
+    /// Default velocity-filter cut-off, Hz.
+    pub const DEFAULT_VELOCITY_CUTOFF_HZ: f64 = 10.0;
+
+    /// The defaults for `n` joints.
+    pub fn defaults(n: usize) -> ComputedTorqueBaseline {
+        ComputedTorqueBaseline {
+            bandwidth_hz: vec![Self::DEFAULT_BANDWIDTH_HZ; n],
+            damping: vec![Self::DEFAULT_DAMPING; n],
+            velocity_cutoff_hz: Self::DEFAULT_VELOCITY_CUTOFF_HZ,
+        }
+    }
+}
+
 /// `[baselines]`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct BaselinesSection {
@@ -716,6 +767,9 @@ pub struct BaselinesSection {
     pub pd: Option<PdBaseline>,
     /// `[baselines.ekf]`.
     pub ekf: Option<EkfBaseline>,
+    /// `[baselines.computed_torque]` (`None`: the section is absent, the
+    /// defaults of [`ComputedTorqueBaseline::defaults`] apply).
+    pub computed_torque: Option<ComputedTorqueBaseline>,
 }
 
 // ---------------------------------------------------------------------------
@@ -1416,6 +1470,28 @@ impl Design {
                         Dimension::Angle,
                     )?,
                 });
+            }
+            if let Some(ct) = &rb.computed_torque {
+                let mut c = ComputedTorqueBaseline::defaults(n);
+                if let Some(r) = &ct.bandwidth {
+                    let key = "baselines.computed_torque.bandwidth";
+                    c.bandwidth_hz = ctx.per_joint(r, key, Dimension::Frequency, &joints)?;
+                    ctx.positive(&c.bandwidth_hz, key)?;
+                }
+                if let Some(r) = &ct.damping {
+                    let key = "baselines.computed_torque.damping";
+                    c.damping = ctx.per_joint(r, key, Dimension::Dimensionless, &joints)?;
+                    ctx.positive(&c.damping, key)?;
+                }
+                if let Some(r) = &ct.velocity_cutoff {
+                    let key = "baselines.computed_torque.velocity_cutoff";
+                    let f = ctx.qty(r, key, Dimension::Frequency)?;
+                    if f.is_nan() || f <= 0.0 {
+                        return Err(ctx.err(key, format!("must be positive, got {f}")));
+                    }
+                    c.velocity_cutoff_hz = f;
+                }
+                baselines.computed_torque = Some(c);
             }
         }
 

@@ -27,6 +27,9 @@ pub enum Dimension {
     Stiffness,
     /// A rotational damping (derivative gain), SI unit N·m·s/rad.
     Damping,
+    /// A frequency, SI unit Hz (cycles per second); also `kHz`, `mHz`. A
+    /// bandwidth `f` in Hz is the angular frequency `ω = 2π f` rad/s.
+    Frequency,
 }
 
 impl Dimension {
@@ -41,6 +44,7 @@ impl Dimension {
             Dimension::Acceleration => "an acceleration (m/s^2)",
             Dimension::Stiffness => "a stiffness (N*m/rad)",
             Dimension::Damping => "a damping (N*m*s/rad)",
+            Dimension::Frequency => "a frequency (Hz, kHz, mHz)",
         }
     }
 }
@@ -129,6 +133,9 @@ const UNITS: &[(&str, Dimension, f64)] = &[
     ("Nm/rad", Dimension::Stiffness, 1.0),
     ("N*m*s/rad", Dimension::Damping, 1.0),
     ("Nms/rad", Dimension::Damping, 1.0),
+    ("Hz", Dimension::Frequency, 1.0),
+    ("kHz", Dimension::Frequency, 1e3),
+    ("mHz", Dimension::Frequency, 1e-3),
 ];
 
 /// Normalises a unit spelling: `·`/`⋅`/space between factors become `*`,
@@ -252,6 +259,15 @@ mod tests {
             Ok(-9.81)
         );
         assert_eq!(parse_quantity("2 %", Dimension::Dimensionless), Ok(0.02));
+        assert_eq!(parse_quantity("2 Hz", Dimension::Frequency), Ok(2.0));
+        assert_eq!(parse_quantity("0.5 kHz", Dimension::Frequency), Ok(500.0));
+        assert!(matches!(
+            parse_quantity("2 Hz", Dimension::AngularVelocity),
+            Err(UnitError::WrongDimension {
+                found: Dimension::Frequency,
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -13,8 +13,33 @@
 //! design file resolves its `urdf` path against its own directory: on
 //! stdout the path is written as given (relative to the directory `init`
 //! ran in); with `--out` it is written relative to FILE's directory.
-//! A URDF joint without a finite limit gets a placeholder value marked
-//! `EDIT` in the file and a warning on stderr.
+//!
+//! The written design synthesises as it stands: where the URDF has no usable
+//! limit, `init` chooses one and says so in the file's comments (and in a
+//! note on stderr):
+//!
+//! - **position box**: a `continuous` joint, or one whose URDF range is wider
+//!   than a turn (e.g. ±2π), gets a box of one turn, ±180° around the centre
+//!   of its URDF range (0 for a continuous joint). The dynamics are
+//!   2π-periodic in each joint angle, so one turn covers every configuration;
+//!   a wider box would only dilute the Bryson weight of that position (and
+//!   the simulator's hard stops sit at the box).
+//! - **velocity limit** (absent, or 0, in the URDF): 3 rad/s, Table 2's.
+//! - **effort limit** (absent, or 0): `2 max|G_i| + 10 rad/s² · max M_ii`
+//!   over the poses below (twice the largest gravity torque, plus the torque
+//!   that accelerates the joint's own inertia at 10 rad/s²), rounded up to 2
+//!   significant digits.
+//!
+//! It also writes the baselines' gains (`[baselines.pd]`, used by `lpvkit
+//! simulate --controller pd | pd-g`, and `[baselines.computed_torque]`),
+//! tuned from the inertias: a joint PD critically damped on each joint's
+//! effective inertia `1/(M⁻¹)_ii` at the centre of the box, all joints at
+//! one bandwidth, starting at [`PD_START_HZ`] and backed off by
+//! [`PD_BACKOFF`] until the spectral radius of the linearised sampled PD loop
+//! ([`lpv_control::baselines::pd_sampled_loop_radius`]) is below
+//! [`PD_MAX_RADIUS`] at the centre and at every one of [`POSES`] sampled poses
+//! of the box (a Halton sequence): joint-by-joint gains can make the sampled
+//! loop unstable through the inertial coupling.
 
 use crate::error::CliError;
 use clap::Args as ClapArgs;
@@ -111,67 +136,285 @@ fn relative_to(to: &Path, from: &Path) -> Option<PathBuf> {
     Some(p)
 }
 
-/// The per-joint limits used in the design, with the joints whose URDF
-/// limits were missing.
+/// The per-joint limits used in the design, with the choices `init` made
+/// where the URDF's were unusable.
 struct Limits {
     q_min: Vec<f64>,
     q_max: Vec<f64>,
     qd_max: Vec<f64>,
     tau_max: Vec<f64>,
-    /// `(joint, what)` of every placeholder.
-    placeholders: Vec<(String, &'static str)>,
+    /// `(joint, what, chosen)` of every limit chosen by `init`.
+    chosen: Vec<(String, &'static str, String)>,
 }
 
-/// Placeholder position box of a continuous joint, rad (one turn).
-const CONTINUOUS_Q: f64 = std::f64::consts::PI;
-/// Placeholder velocity bound without a URDF velocity limit, rad/s (Table 2's).
+/// Half-width of the position box of a continuous joint, or of one whose
+/// URDF range exceeds a turn, rad (one turn in all).
+const TURN_HALF: f64 = std::f64::consts::PI;
+/// Velocity bound without a URDF velocity limit, rad/s (Table 2's).
 const DEFAULT_QD: f64 = 3.0;
-/// Placeholder torque bound without a URDF effort limit, N·m.
-const DEFAULT_TAU: f64 = 10.0;
+/// Acceleration of a joint's own inertia in the effort limit chosen without
+/// a URDF effort limit, rad/s².
+const EFFORT_ACCEL: f64 = 10.0;
+/// Sampled poses of the box (besides its centre) at which the effort limits
+/// and the PD loop are evaluated.
+pub const POSES: usize = 32;
+/// Bandwidth the PD baseline's tuning starts at, Hz.
+pub const PD_START_HZ: f64 = 2.0;
+/// Factor of each back-off step of the PD bandwidth.
+pub const PD_BACKOFF: f64 = 0.8;
+/// Largest spectral radius of the sampled PD loop accepted (below 1 with a
+/// margin: an error mode at 0.98 per 10 ms step halves in 0.35 s).
+pub const PD_MAX_RADIUS: f64 = 0.98;
+/// Computed-torque bandwidth and damping written by `init` (the library's
+/// defaults).
+const CT_HZ: f64 = lpv_model::design::ComputedTorqueBaseline::DEFAULT_BANDWIDTH_HZ;
+const CT_DAMPING: f64 = lpv_model::design::ComputedTorqueBaseline::DEFAULT_DAMPING;
+const CT_CUTOFF_HZ: f64 = lpv_model::design::ComputedTorqueBaseline::DEFAULT_VELOCITY_CUTOFF_HZ;
+/// Sampling time written by `init`, s.
+const TS: f64 = 0.01;
 
-fn limits(model: &Model) -> Limits {
+/// The first `n` primes (Halton bases).
+fn primes(n: usize) -> Vec<u32> {
+    let mut p = Vec::with_capacity(n);
+    let mut c = 2u32;
+    while p.len() < n {
+        if p.iter().all(|q| c % q != 0) {
+            p.push(c);
+        }
+        c += 1;
+    }
+    p
+}
+
+/// The radical inverse of `i` in base `b` (the Halton sequence), in [0, 1).
+fn radical_inverse(mut i: u64, b: u32) -> f64 {
+    let (mut f, mut r) = (1.0, 0.0);
+    let b = u64::from(b);
+    while i > 0 {
+        f /= b as f64;
+        r += f * (i % b) as f64;
+        i /= b;
+    }
+    r
+}
+
+/// The centre of the box and `POSES` Halton points in it (deterministic).
+fn sample_poses(q_min: &[f64], q_max: &[f64]) -> Vec<Vec<f64>> {
+    let n = q_min.len();
+    let bases = primes(n);
+    let mut out = vec![q_min
+        .iter()
+        .zip(q_max)
+        .map(|(a, b)| 0.5 * (a + b))
+        .collect()];
+    for k in 1..=POSES as u64 {
+        out.push(
+            (0..n)
+                .map(|i| q_min[i] + radical_inverse(k, bases[i]) * (q_max[i] - q_min[i]))
+                .collect(),
+        );
+    }
+    out
+}
+
+/// `x` rounded up to `digits` significant digits, as the nearest double of
+/// a short decimal (so that it prints short).
+fn round_up_sig(x: f64, digits: i32) -> f64 {
+    if !(x.is_finite() && x > 0.0) {
+        return x;
+    }
+    let p = digits - 1 - x.log10().floor() as i32;
+    let k = (x * 10f64.powi(p) * (1.0 - 1e-12)).ceil();
+    if p >= 0 {
+        k / 10f64.powi(p)
+    } else {
+        k * 10f64.powi(-p)
+    }
+}
+
+/// `x` rounded to `digits` significant digits (see [`round_up_sig`]).
+fn round_sig(x: f64, digits: i32) -> f64 {
+    if !(x.is_finite() && x > 0.0) {
+        return x;
+    }
+    let p = digits - 1 - x.log10().floor() as i32;
+    let k = (x * 10f64.powi(p)).round();
+    if p >= 0 {
+        k / 10f64.powi(p)
+    } else {
+        k * 10f64.powi(-p)
+    }
+}
+
+fn limits(model: &Model) -> Result<Limits, CliError> {
     let mut l = Limits {
         q_min: vec![],
         q_max: vec![],
         qd_max: vec![],
         tau_max: vec![],
-        placeholders: vec![],
+        chosen: vec![],
     };
+    let turn = 2.0 * TURN_HALF;
     for (j, lim) in model.joint_names().iter().zip(model.joint_limits()) {
-        if lim.lower.is_finite() && lim.upper.is_finite() && lim.lower <= lim.upper {
+        if lim.lower.is_finite() && lim.upper.is_finite() && lim.upper - lim.lower <= turn {
             l.q_min.push(lim.lower);
             l.q_max.push(lim.upper);
         } else {
-            l.q_min.push(-CONTINUOUS_Q);
-            l.q_max.push(CONTINUOUS_Q);
-            l.placeholders.push((j.clone(), "position limits"));
+            let (c, why) = if lim.lower.is_finite() && lim.upper.is_finite() {
+                (
+                    0.5 * (lim.lower + lim.upper),
+                    format!(
+                        "the URDF range [{:.4}, {:.4}] rad exceeds one turn",
+                        lim.lower, lim.upper
+                    ),
+                )
+            } else {
+                (0.0, "continuous joint".to_string())
+            };
+            l.q_min.push(c - TURN_HALF);
+            l.q_max.push(c + TURN_HALF);
+            l.chosen.push((
+                j.clone(),
+                "position limits",
+                format!(
+                    "{why}: one turn, [{}, {}] (the dynamics are 2*pi-periodic in q)",
+                    angle(c - TURN_HALF).trim_matches('"'),
+                    angle(c + TURN_HALF).trim_matches('"')
+                ),
+            ));
         }
         if lim.velocity.is_finite() && lim.velocity > 0.0 {
             l.qd_max.push(lim.velocity);
         } else {
             l.qd_max.push(DEFAULT_QD);
-            l.placeholders.push((j.clone(), "velocity limit"));
+            l.chosen.push((
+                j.clone(),
+                "velocity limit",
+                format!("{DEFAULT_QD} rad/s (Table 2's)"),
+            ));
         }
-        if lim.effort.is_finite() && lim.effort > 0.0 {
-            l.tau_max.push(lim.effort);
-        } else {
-            l.tau_max.push(DEFAULT_TAU);
-            l.placeholders.push((j.clone(), "effort limit"));
+        l.tau_max.push(lim.effort);
+    }
+    // Effort limits the URDF lacks, from gravity and inertia over the box.
+    if l.tau_max.iter().any(|e| !(e.is_finite() && *e > 0.0)) {
+        let n = model.nv();
+        let mut data = robot_urdf::Data::new(model);
+        let (mut gmax, mut mmax) = (vec![0.0f64; n], vec![0.0f64; n]);
+        for q in sample_poses(&l.q_min, &l.q_max) {
+            let g = robot_urdf::gravity(model, &mut data, &q).map_err(robot_error)?;
+            for i in 0..n {
+                gmax[i] = gmax[i].max(g[i].abs());
+            }
+            let m = robot_urdf::crba(model, &mut data, &q).map_err(robot_error)?;
+            for i in 0..n {
+                mmax[i] = mmax[i].max(m[(i, i)]);
+            }
+        }
+        for (i, j) in model.joint_names().iter().enumerate() {
+            if !(l.tau_max[i].is_finite() && l.tau_max[i] > 0.0) {
+                let t = round_up_sig(2.0 * gmax[i] + EFFORT_ACCEL * mmax[i], 2);
+                l.tau_max[i] = t;
+                l.chosen.push((
+                    j.clone(),
+                    "effort limit",
+                    format!(
+                        "{t} N*m = 2 max|G| + {EFFORT_ACCEL} rad/s^2 * max M_ii over the box ({:.3} N*m, {:.4} kg*m^2), rounded up",
+                        gmax[i], mmax[i]
+                    ),
+                ));
+            }
         }
     }
-    l
+    Ok(l)
 }
 
-fn has_placeholder(l: &Limits, joint: &str, what: &str) -> bool {
-    l.placeholders.iter().any(|(j, w)| j == joint && *w == what)
+fn has_choice(l: &Limits, what: &str) -> bool {
+    l.chosen.iter().any(|(_, w, _)| *w == what)
+}
+
+/// The PD baseline's gains (module docs) and how they were found.
+struct PdTuning {
+    kp: Vec<f64>,
+    kd: Vec<f64>,
+    /// Effective inertias `1/(M⁻¹)_ii` at the box centre, kg·m².
+    inertia: Vec<f64>,
+    /// The bandwidth written, Hz.
+    hz: f64,
+    /// Back-off steps taken.
+    steps: usize,
+    /// Largest spectral radius over the poses with the written gains.
+    radius: f64,
+}
+
+fn tune_pd(model: &Model, l: &Limits) -> Result<PdTuning, CliError> {
+    let n = model.nv();
+    let mut data = robot_urdf::Data::new(model);
+    let poses = sample_poses(&l.q_min, &l.q_max);
+    let mut masses = Vec::with_capacity(poses.len());
+    for q in &poses {
+        masses.push(
+            robot_urdf::crba(model, &mut data, q)
+                .map_err(robot_error)?
+                .clone(),
+        );
+    }
+    let centre_inv = masses[0]
+        .clone()
+        .cholesky()
+        .ok_or_else(|| {
+            CliError::input(
+                "init: the mass matrix at the box centre is not positive definite".to_string(),
+            )
+        })?
+        .inverse();
+    let inertia: Vec<f64> = (0..n).map(|i| 1.0 / centre_inv[(i, i)]).collect();
+    let gains = |hz: f64| {
+        let w = 2.0 * std::f64::consts::PI * hz;
+        let kp: Vec<f64> = inertia.iter().map(|m| round_sig(m * w * w, 3)).collect();
+        let kd: Vec<f64> = inertia.iter().map(|m| round_sig(2.0 * m * w, 3)).collect();
+        (kp, kd)
+    };
+    let radius = |kp: &[f64], kd: &[f64]| {
+        masses
+            .iter()
+            .map(|m| {
+                lpv_control::baselines::pd_sampled_loop_radius(m, kp, kd, TS)
+                    .unwrap_or(f64::INFINITY)
+            })
+            .fold(0.0, f64::max)
+    };
+    let mut hz = PD_START_HZ;
+    let mut steps = 0;
+    loop {
+        let (kp, kd) = gains(hz);
+        let r = radius(&kp, &kd);
+        if r < PD_MAX_RADIUS || steps >= 40 {
+            return Ok(PdTuning {
+                kp,
+                kd,
+                inertia,
+                hz,
+                steps,
+                radius: r,
+            });
+        }
+        hz *= PD_BACKOFF;
+        steps += 1;
+    }
 }
 
 /// The design text for `model`, with `urdf` written as `urdf_path` and
 /// `urdf_note` explaining what that path is relative to.
-fn design_text(model: &Model, urdf_given: &Path, urdf_path: &str, urdf_note: &str) -> String {
+fn design_text(
+    model: &Model,
+    lim: &Limits,
+    pd: &PdTuning,
+    urdf_given: &Path,
+    urdf_path: &str,
+    urdf_note: &str,
+) -> String {
     let names = model.joint_names();
     let n = names.len();
-    let lim = limits(model);
     let vel: Vec<String> = (1..=n).map(|i| format!("qd{i}")).collect();
     let pos: Vec<String> = (1..=n).map(|i| format!("q{i}")).collect();
     let quoted = |v: &[String]| -> Vec<String> { v.iter().map(|s| toml_str(s)).collect() };
@@ -199,10 +442,10 @@ fn design_text(model: &Model, urdf_given: &Path, urdf_path: &str, urdf_note: &st
             .collect::<Vec<_>>()
             .join(", ")
     );
-    for (j, what) in &lim.placeholders {
+    for (j, what, chosen) in &lim.chosen {
         let _ = writeln!(
             s,
-            "# EDIT: joint `{j}` has no finite {what} in the URDF; a placeholder is written below."
+            "# Joint `{j}` has no usable {what} in the URDF; init chose {chosen}."
         );
     }
 
@@ -243,15 +486,9 @@ fn design_text(model: &Model, urdf_given: &Path, urdf_path: &str, urdf_note: &st
         "sampling time Ts of the discrete model and the controller (Sec. 6.1)",
     );
     let ang = |v: &[f64]| list(&v.iter().map(|x| angle(*x)).collect::<Vec<_>>());
-    let box_note = if lim
-        .placeholders
-        .iter()
-        .any(|(_, w)| *w == "position limits")
-    {
-        format!(
-            "URDF lower limits; EDIT: continuous joints get -{} deg",
-            CONTINUOUS_Q.to_degrees()
-        )
+    let box_note = if has_choice(lim, "position limits") {
+        "URDF lower limits; one turn for continuous joints and ranges beyond a turn (see the top)"
+            .to_string()
     } else {
         "URDF lower position limits (state box, Table 2 style)".to_string()
     };
@@ -262,11 +499,10 @@ fn design_text(model: &Model, urdf_given: &Path, urdf_path: &str, urdf_note: &st
         &ang(&lim.q_max),
         "URDF upper position limits; narrow the box to the working range for a tighter polytope",
     );
-    let vel_note = if names
-        .iter()
-        .any(|j| has_placeholder(&lim, j, "velocity limit"))
-    {
-        format!("URDF velocity limits, |qd_i| <= qd_max; EDIT: {DEFAULT_QD} rad/s where the URDF has none")
+    let vel_note = if has_choice(lim, "velocity limit") {
+        format!(
+            "URDF velocity limits, |qd_i| <= qd_max; {DEFAULT_QD} rad/s where the URDF has none"
+        )
     } else {
         "URDF velocity limits: |qd_i| <= qd_max (qd_min defaults to -qd_max)".to_string()
     };
@@ -281,11 +517,8 @@ fn design_text(model: &Model, urdf_given: &Path, urdf_path: &str, urdf_note: &st
         ),
         &vel_note,
     );
-    let tau_note = if names
-        .iter()
-        .any(|j| has_placeholder(&lim, j, "effort limit"))
-    {
-        format!("URDF effort limits, the saturation of Eq. (29); EDIT: {DEFAULT_TAU} N*m where the URDF has none")
+    let tau_note = if has_choice(lim, "effort limit") {
+        "URDF effort limits, the saturation of Eq. (29); chosen from G and M where the URDF has none (see the top)".to_string()
     } else {
         "URDF effort limits: |tau_i| <= tau_max, the saturation of Eq. (29)".to_string()
     };
@@ -501,10 +734,98 @@ fn design_text(model: &Model, urdf_given: &Path, urdf_path: &str, urdf_note: &st
         s,
         "\n# Static comparison controllers (Sec. 6.2.3), one LMI region each, for example:\n\
          # [controller.static.fast]\n\
-         # settling_time = [\"0.5 s\", \"1 s\"]\n\
-         #\n\
-         # [baselines.pd] (the servo PD of Table 7) is needed only by `lpvkit simulate --controller pd`;\n\
-         # see designs/tiago_head.toml."
+         # settling_time = [\"0.5 s\", \"1 s\"]"
+    );
+
+    // [baselines.pd]
+    let _ = writeln!(s, "\n[baselines.pd]");
+    let centre: Vec<String> = lim
+        .q_min
+        .iter()
+        .zip(&lim.q_max)
+        .map(|(a, b)| format!("{:.3}", 0.5 * (a + b)))
+        .collect();
+    let inertia: Vec<String> = pd.inertia.iter().map(|m| format!("{m:.3e}")).collect();
+    let backoff = if pd.steps == 0 {
+        format!("no back-off was needed from {PD_START_HZ} Hz")
+    } else {
+        format!(
+            "started at {PD_START_HZ} Hz and backed off {} times by {PD_BACKOFF}x",
+            pd.steps
+        )
+    };
+    let _ = writeln!(
+        s,
+        "# The joint PD of `lpvkit simulate --controller pd` (alone) and `pd-g` (plus gravity\n\
+         # compensation G(q)), in SI units: K_p = p_register * p_scale, K_d = d_register * d_scale.\n\
+         # Critically damped on each joint's effective inertia 1/(M^-1)_ii at the box centre\n\
+         # q = ({}) rad: {} kg*m^2,\n\
+         # every joint at {} Hz: init {backoff} until the spectral radius of the linearised\n\
+         # sampled loop (10 ms ZOH, gravity compensated) was below {PD_MAX_RADIUS} at the centre and at\n\
+         # {POSES} sampled poses of the box: {:.4} at most. Through the inertial coupling, joint-by-joint\n\
+         # gains at a higher bandwidth can make the sampled loop unstable.",
+        centre.join(", "),
+        inertia.join(", "),
+        round_sig(pd.hz, 3),
+        pd.radius
+    );
+    if pd.radius >= PD_MAX_RADIUS {
+        let _ = writeln!(
+            s,
+            "# WARNING: no bandwidth tried gave a radius below {PD_MAX_RADIUS}; these gains are the last tried."
+        );
+    }
+    let num = |v: &[f64]| list(&v.iter().map(|x| format!("{x}")).collect::<Vec<_>>());
+    line(
+        &mut s,
+        "p_register",
+        &num(&pd.kp),
+        "K_p per joint, N*m/rad (with p_scale = 1)",
+    );
+    line(
+        &mut s,
+        "d_register",
+        &num(&pd.kd),
+        "K_d per joint, N*m*s/rad (with d_scale = 1)",
+    );
+    line(
+        &mut s,
+        "p_scale",
+        "\"1 N*m/rad\"",
+        "SI gains (the TIAGo head's servo registers need the MX-64 scales)",
+    );
+    line(&mut s, "d_scale", "\"1 N*m*s/rad\"", "SI gains");
+
+    // [baselines.computed_torque]
+    let _ = writeln!(s, "\n[baselines.computed_torque]");
+    let w = 2.0 * std::f64::consts::PI * CT_HZ;
+    let one = nalgebra::DMatrix::<f64>::identity(1, 1);
+    let ct_radius =
+        lpv_control::baselines::pd_sampled_loop_radius(&one, &[w * w], &[2.0 * CT_DAMPING * w], TS)
+            .unwrap_or(f64::NAN);
+    let _ = writeln!(
+        s,
+        "# `lpvkit simulate --controller computed-torque`: tau = M(q) v + n(q, qd) from the URDF model, with\n\
+         # v = qdd_r + K_d (qd_r - qd) + K_p (q_r - q), K_p = (2 pi f)^2, K_d = 2 zeta (2 pi f). On an exact\n\
+         # model each joint's error is a sampled double integrator: spectral radius {ct_radius:.4} at 10 ms."
+    );
+    line(
+        &mut s,
+        "bandwidth",
+        &qty(CT_HZ, "Hz"),
+        "f: natural frequency of every joint's error dynamics",
+    );
+    line(
+        &mut s,
+        "damping",
+        &format!("{CT_DAMPING}"),
+        "zeta: damping ratio (1 = critically damped)",
+    );
+    line(
+        &mut s,
+        "velocity_cutoff",
+        &qty(CT_CUTOFF_HZ, "Hz"),
+        "filter of the position difference that estimates an unmeasured velocity",
     );
     s
 }
@@ -563,7 +884,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
             }
         }
     };
-    let text = design_text(&model, &args.chain.urdf, &urdf_path, &note);
+    let lim = limits(&model)?;
+    let pd = tune_pd(&model, &lim)?;
+    let text = design_text(&model, &lim, &pd, &args.chain.urdf, &urdf_path, &note);
     let mut msg = format!(
         "init: {n} joints ({}) from {}, chain {} -> {}",
         model.joint_names().join(", "),
@@ -571,10 +894,23 @@ pub fn run(args: Args) -> Result<(), CliError> {
         model.base_link(),
         model.tip_link()
     );
-    for (j, what) in limits(&model).placeholders {
+    for (j, what, chosen) in &lim.chosen {
         let _ = write!(
             msg,
-            "\nwarning: joint `{j}` has no finite {what} in the URDF; wrote a placeholder marked EDIT"
+            "\nnote: joint `{j}` has no usable {what} in the URDF; chose {chosen}"
+        );
+    }
+    let _ = write!(
+        msg,
+        "\nnote: PD baseline at {} Hz (sampled-loop spectral radius {:.4} over {} poses)",
+        round_sig(pd.hz, 3),
+        pd.radius,
+        POSES + 1
+    );
+    if pd.radius >= PD_MAX_RADIUS {
+        let _ = write!(
+            msg,
+            "\nwarning: the PD baseline's sampled loop is not below radius {PD_MAX_RADIUS} at any bandwidth tried"
         );
     }
     if n > 2 {

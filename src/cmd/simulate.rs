@@ -13,8 +13,12 @@
 //! exit code 3 if infeasible, 4 if not certified). `--reference-gains` uses
 //! instead the closed-form Riccati gain set of
 //! `lpv_control::runtime::reference_gains` (uncertified; for exercising the
-//! loop when the LMI design is not available). The servo PD (`--controller
-//! pd`) needs no gains.
+//! loop when the LMI design is not available). The baselines that have no
+//! observer — the servo PD (`--controller pd`), the PD with gravity
+//! compensation (`pd-g`) and computed torque (`computed-torque`) — need no
+//! gains and no LPV model, so they run on any design that loads
+//! (`lpv_control::sim::simulate_baseline`); `--gains` and
+//! `--reference-gains` are ignored for them.
 
 use crate::error::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
@@ -43,6 +47,11 @@ pub enum Controller {
     Fast,
     /// The static slow state-feedback controller (with compensation).
     Slow,
+    /// The joint PD plus gravity compensation G(q) at the measured position (no observer).
+    PdG,
+    /// Computed torque: PD on the URDF model's inverse dynamics, no observer
+    /// (gains: [baselines.computed_torque], default 2 Hz, damping 1).
+    ComputedTorque,
 }
 
 impl Controller {
@@ -54,6 +63,8 @@ impl Controller {
             Controller::PdAc => ControllerKind::PdAc,
             Controller::Fast => ControllerKind::Fast,
             Controller::Slow => ControllerKind::Slow,
+            Controller::PdG => ControllerKind::PdG,
+            Controller::ComputedTorque => ControllerKind::ComputedTorque,
         }
     }
 }
@@ -144,73 +155,79 @@ pub fn run(args: Args) -> Result<(), CliError> {
     })?;
     let design_hash = sha256_hex(&bytes);
     let design = Design::from_file(&args.design).map_err(|e| CliError::input(e.to_string()))?;
-    let lpv = LpvModel::from_design(&design).map_err(|e| match e {
-        lpv_model::Error::Key { .. } | lpv_model::Error::Expr { .. } => {
-            CliError::input(e.to_string())
-        }
-        other => CliError::other(format!("{}: {other}", args.design.display())),
-    })?;
     let scenario = Scenario::from_file(&args.scenario, &sim::joint_box(&design))
         .map_err(|e| CliError::input(e.to_string()))?;
     let kind = args.controller.kind();
     let version = env!("CARGO_PKG_VERSION").to_string();
-    let reference = || {
-        reference_gains(&design, &lpv, &ReferenceOptions::default()).map_err(|e| {
-            CliError::other(format!("{}: reference gains: {e}", args.design.display()))
-        })
-    };
-    let (gains, source) = if let Some(path) = &args.gains {
-        (load_gains(path, &design_hash)?, path.display().to_string())
-    } else if args.reference_gains {
-        (
-            reference()?,
-            "reference (closed-form Riccati, uncertified)".to_string(),
-        )
-    } else if kind == ControllerKind::Pd {
-        // The servo PD uses no gain set; the reference set only fills the slot.
-        (reference()?, "none (servo PD)".to_string())
-    } else {
-        let provenance = Provenance {
-            lpvkit_version: version.clone(),
-            design_hash: design_hash.clone(),
-            design_file: args.design.display().to_string(),
-            seed: Some(args.seed),
-        };
-        let out = synth::synthesize(&design, &lpv, provenance, &SynthOptions::default())
-            .map_err(|e| synth_error(&args.design, e))?;
-        if !synth::all_certified(&out.gains.certificates) {
-            return Err(CliError::not_certified(format!(
-                "{}: the synthesised gains did not pass certification; run `lpvkit synth` for the margins",
-                args.design.display()
-            )));
-        }
-        (out.gains, "synthesised (LMI, certified)".to_string())
-    };
     let opt = SimOptions {
         seed: args.seed,
         plant_rate_hz: args.plant_rate,
         duration: args.duration,
         ..SimOptions::default()
     };
-    let result = sim::simulate(
-        Setup {
-            design: &design,
-            lpv: &lpv,
-            gains: &gains,
-        },
-        &scenario,
-        kind,
-        &opt,
-    )
-    .map_err(|e| match e {
+    let sim_error = |e: lpv_control::Error| match e {
         lpv_control::Error::Scenario { .. }
         | lpv_control::Error::GainSet { .. }
         | lpv_control::Error::Dimension { .. } => CliError::input(e.to_string()),
+        // A design that lacks what the controller needs (e.g. [baselines.pd]).
+        lpv_control::Error::Invalid { .. } => {
+            CliError::input(format!("{}: {e}", args.design.display()))
+        }
         other => CliError::other(format!(
             "simulation of {}: {other}",
             args.scenario.display()
         )),
-    })?;
+    };
+    let (result, source) = if kind.needs_gains() {
+        let lpv = LpvModel::from_design(&design).map_err(|e| match e {
+            lpv_model::Error::Key { .. } | lpv_model::Error::Expr { .. } => {
+                CliError::input(e.to_string())
+            }
+            other => CliError::other(format!("{}: {other}", args.design.display())),
+        })?;
+        let (gains, source) = if let Some(path) = &args.gains {
+            (load_gains(path, &design_hash)?, path.display().to_string())
+        } else if args.reference_gains {
+            let g = reference_gains(&design, &lpv, &ReferenceOptions::default()).map_err(|e| {
+                CliError::other(format!("{}: reference gains: {e}", args.design.display()))
+            })?;
+            (
+                g,
+                "reference (closed-form Riccati, uncertified)".to_string(),
+            )
+        } else {
+            let provenance = Provenance {
+                lpvkit_version: version.clone(),
+                design_hash: design_hash.clone(),
+                design_file: args.design.display().to_string(),
+                seed: Some(args.seed),
+            };
+            let out = synth::synthesize(&design, &lpv, provenance, &SynthOptions::default())
+                .map_err(|e| synth_error(&args.design, e))?;
+            if !synth::all_certified(&out.gains.certificates) {
+                return Err(CliError::not_certified(format!(
+                    "{}: the synthesised gains did not pass certification; run `lpvkit synth` for the margins",
+                    args.design.display()
+                )));
+            }
+            (out.gains, "synthesised (LMI, certified)".to_string())
+        };
+        let setup = Setup {
+            design: &design,
+            lpv: &lpv,
+            gains: &gains,
+        };
+        let result = sim::simulate(setup, &scenario, kind, &opt).map_err(sim_error)?;
+        (result, source)
+    } else {
+        // No observer, no gain set: the design's [model] and [baselines] suffice.
+        let source = match kind {
+            ControllerKind::Pd => "none (servo PD)".to_string(),
+            other => format!("none ({})", other.name()),
+        };
+        let result = sim::simulate_baseline(&design, &scenario, kind, &opt).map_err(sim_error)?;
+        (result, source)
+    };
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError::other(format!("cannot create {}: {e}", args.out.display())))?;
     let meta = RunMeta {

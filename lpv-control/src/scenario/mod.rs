@@ -1,6 +1,6 @@
-//! Simulation scenarios: joint references and an exogenous force as
-//! expressions of time, read from TOML (the paper's Appendix D ships in
-//! `scenarios/`).
+//! Simulation scenarios: joint references (expressions of time, or a CSV
+//! trajectory) and an exogenous force as expressions of time, read from TOML
+//! (the paper's Appendix D ships in `scenarios/`).
 //!
 //! # File format
 //!
@@ -14,6 +14,9 @@
 //!
 //! [reference]                     # one expression per joint, rad
 //! q = ["0.7*q1_max*sin(0.04*t)", "0.7*q2_max*sin(0.08*t - 26e-4*t^2)"]
+//! # or, instead of q, a trajectory file (see below):
+//! # csv = "trajectory.csv"        # relative to this scenario file
+//! # spline = "not-a-knot"         # optional, or "clamped"
 //!
 //! [force]                         # optional: an exogenous force on one link
 //! link = "head_2_link"            # optional, default: the tip link of the chain
@@ -36,6 +39,27 @@
 //! limits `q1_min`, `q1_max`, `q2_min`, … (rad, from the design's state box),
 //! and every key of `[params]`.
 //!
+//! # The reference and its derivatives
+//!
+//! `reference.q` gives one expression per joint (rad). `reference.csv`
+//! names instead a CSV trajectory, columns `t, q1..qN` with a header row,
+//! `t` in s and the positions in rad, resolved against the scenario file's
+//! directory ([`Scenario::from_file`]; against the current directory for
+//! [`Scenario::from_toml_str`]); it is interpolated by a cubic spline
+//! (not-a-knot ends by default, `spline = "clamped"` for zero end
+//! velocities) and held at its ends ([`Trajectory`]). A malformed file is an
+//! error naming the scenario, the key `reference.csv`, the CSV file and its
+//! line. Without `[initial] q`, a CSV scenario starts at rest at the
+//! trajectory's position at t = 0 (an expression scenario at q = 0).
+//!
+//! The controllers that need the reference's derivatives (computed torque)
+//! get them from [`Scenario::reference_derivatives_into`]: for a CSV
+//! trajectory the spline's own derivatives; for expressions central
+//! differences with step [`DERIVATIVE_STEP`] (1e-4 s: truncation and
+//! rounding errors both about 1e-8 relative for the smooth references of
+//! `scenarios/`). A discontinuous expression (a step) gives a velocity and
+//! acceleration spike over that ±1e-4 s, i.e. at one control instant.
+//!
 //! # Force orientation
 //!
 //! The force direction is `d(φ) = cos φ · ĝ + sin φ · ĥ`, where `ĝ` is the unit
@@ -49,12 +73,43 @@
 //! plane.
 
 mod expr;
+mod trajectory;
 
 pub use expr::TimeExpr;
+pub use trajectory::{SplineEnds, Trajectory};
 
 use crate::error::{Error, Result};
 use serde::Deserialize;
 use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Step of the central differences that give the derivatives of an
+/// expression reference, s (module docs).
+pub const DERIVATIVE_STEP: f64 = 1e-4;
+
+/// The joint reference of a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Reference {
+    /// One compiled expression of time per joint, rad (`reference.q`).
+    Expressions(Vec<TimeExpr>),
+    /// A CSV trajectory, splined (`reference.csv`).
+    Csv(Trajectory),
+}
+
+impl Reference {
+    /// Number of joints.
+    pub fn len(&self) -> usize {
+        match self {
+            Reference::Expressions(e) => e.len(),
+            Reference::Csv(t) => t.n_joints(),
+        }
+    }
+
+    /// Whether it has no joint.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
 
 /// Where on the link the force acts.
 #[derive(Debug, Clone, PartialEq)]
@@ -91,8 +146,8 @@ pub struct Scenario {
     pub source: String,
     /// Duration, s.
     pub duration: f64,
-    /// One reference expression per joint, rad.
-    pub reference: Vec<TimeExpr>,
+    /// The joint reference (expressions or a CSV trajectory), rad.
+    pub reference: Reference,
     /// The exogenous force, if any.
     pub force: Option<ForceSpec>,
     /// Initial joint positions, rad.
@@ -122,7 +177,9 @@ struct RawScenario {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawReference {
-    q: Vec<String>,
+    q: Option<Vec<String>>,
+    csv: Option<String>,
+    spline: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -159,7 +216,8 @@ pub struct JointBox {
 }
 
 impl Scenario {
-    /// Reads and compiles a scenario file for a robot whose joint limits are `limits`.
+    /// Reads and compiles a scenario file for a robot whose joint limits are
+    /// `limits`. A `reference.csv` path is resolved against the file's directory.
     pub fn from_file(path: impl AsRef<std::path::Path>, limits: &JointBox) -> Result<Scenario> {
         let path = path.as_ref();
         let name = path.display().to_string();
@@ -167,11 +225,28 @@ impl Scenario {
             path: name.clone(),
             source,
         })?;
-        Self::from_toml_str(&text, &name, limits)
+        let dir = path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        Self::from_toml_str_in(&text, &name, dir, limits)
     }
 
-    /// Parses and compiles a scenario from TOML text; `source` names it in errors.
+    /// Parses and compiles a scenario from TOML text; `source` names it in
+    /// errors. A relative `reference.csv` path is resolved against the
+    /// current directory.
     pub fn from_toml_str(text: &str, source: &str, limits: &JointBox) -> Result<Scenario> {
+        Self::from_toml_str_in(text, source, Path::new("."), limits)
+    }
+
+    /// As [`Scenario::from_toml_str`], with a relative `reference.csv` path
+    /// resolved against `dir`.
+    pub fn from_toml_str_in(
+        text: &str,
+        source: &str,
+        dir: &Path,
+        limits: &JointBox,
+    ) -> Result<Scenario> {
         let err = |key: &str, message: String| Error::Scenario {
             file: source.to_string(),
             key: key.to_string(),
@@ -243,22 +318,71 @@ impl Scenario {
             }
             Some(if is_max { upper[i - 1] } else { lower[i - 1] })
         };
-        if raw.reference.q.len() != n {
-            return Err(err(
-                "reference.q",
-                format!(
-                    "needs one expression per joint ({n}), got {}",
-                    raw.reference.q.len()
-                ),
-            ));
-        }
-        let mut reference = Vec::with_capacity(n);
-        for (i, s) in raw.reference.q.iter().enumerate() {
-            reference.push(
-                TimeExpr::compile(s, &constant)
-                    .map_err(|m| err(&format!("reference.q[{i}]"), m))?,
-            );
-        }
+        let reference = match (&raw.reference.q, &raw.reference.csv) {
+            (Some(_), Some(_)) => {
+                return Err(err(
+                    "reference",
+                    "has both `q` (expressions) and `csv` (a trajectory file); give one".into(),
+                ))
+            }
+            (None, None) => {
+                return Err(err(
+                    "reference",
+                    format!(
+                        "needs `q` (one expression per joint, {n}) or `csv` (a trajectory file)"
+                    ),
+                ))
+            }
+            (Some(q), None) => {
+                if raw.reference.spline.is_some() {
+                    return Err(err(
+                        "reference.spline",
+                        "applies to a `reference.csv` trajectory only".into(),
+                    ));
+                }
+                if q.len() != n {
+                    return Err(err(
+                        "reference.q",
+                        format!("needs one expression per joint ({n}), got {}", q.len()),
+                    ));
+                }
+                let mut exprs = Vec::with_capacity(n);
+                for (i, s) in q.iter().enumerate() {
+                    exprs.push(
+                        TimeExpr::compile(s, &constant)
+                            .map_err(|m| err(&format!("reference.q[{i}]"), m))?,
+                    );
+                }
+                Reference::Expressions(exprs)
+            }
+            (None, Some(file)) => {
+                let ends = match raw.reference.spline.as_deref() {
+                    None | Some("not-a-knot") => SplineEnds::NotAKnot,
+                    Some("clamped") => SplineEnds::Clamped,
+                    Some(other) => {
+                        return Err(err(
+                            "reference.spline",
+                            format!("`{other}` is not one of \"not-a-knot\", \"clamped\""),
+                        ))
+                    }
+                };
+                let path = dir.join(file);
+                // Only regular files: a device or a directory would not end.
+                let is_file = std::fs::metadata(&path).is_ok_and(|m| m.is_file());
+                if !is_file {
+                    return Err(err(
+                        "reference.csv",
+                        format!(
+                            "trajectory `{}` (from `{file}`, relative to the scenario's directory) is not a readable file",
+                            path.display()
+                        ),
+                    ));
+                }
+                let traj = Trajectory::from_csv_file(&path, n, ends)
+                    .map_err(|e| err("reference.csv", e.to_string()))?;
+                Reference::Csv(traj)
+            }
+        };
         let force = match raw.force {
             None => None,
             Some(f) => {
@@ -314,6 +438,9 @@ impl Scenario {
             }
         };
         let (mut initial_q, mut initial_qd) = (vec![0.0; n], vec![0.0; n]);
+        if let Reference::Csv(traj) = &reference {
+            traj.positions(0.0, &mut initial_q);
+        }
         if let Some(init) = raw.initial {
             if let Some(q) = init.q {
                 if q.len() != n || q.iter().any(|x| !x.is_finite()) {
@@ -376,8 +503,43 @@ impl Scenario {
 
     /// Writes the joint references `q_r(t)` (rad) into `out`. No allocation.
     pub fn reference_into(&self, t: f64, out: &mut [f64]) {
-        for (o, e) in out.iter_mut().zip(&self.reference) {
-            *o = e.eval(t);
+        match &self.reference {
+            Reference::Expressions(exprs) => {
+                for (o, e) in out.iter_mut().zip(exprs) {
+                    *o = e.eval(t);
+                }
+            }
+            Reference::Csv(traj) => traj.positions(t, out),
+        }
+    }
+
+    /// Writes `q_r(t)` (rad), `q̇_r(t)` (rad/s) and `q̈_r(t)` (rad/s²) (module
+    /// docs: the spline's derivatives, or central differences of the
+    /// expressions with step [`DERIVATIVE_STEP`]). No allocation.
+    pub fn reference_derivatives_into(
+        &self,
+        t: f64,
+        q: &mut [f64],
+        qd: &mut [f64],
+        qdd: &mut [f64],
+    ) {
+        match &self.reference {
+            Reference::Expressions(exprs) => {
+                let h = DERIVATIVE_STEP;
+                for (i, e) in exprs.iter().enumerate() {
+                    let (a, b, c) = (e.eval(t - h), e.eval(t), e.eval(t + h));
+                    if let Some(o) = q.get_mut(i) {
+                        *o = b;
+                    }
+                    if let Some(o) = qd.get_mut(i) {
+                        *o = (c - a) / (2.0 * h);
+                    }
+                    if let Some(o) = qdd.get_mut(i) {
+                        *o = (c - 2.0 * b + a) / (h * h);
+                    }
+                }
+            }
+            Reference::Csv(traj) => traj.eval(t, q, qd, qdd),
         }
     }
 
