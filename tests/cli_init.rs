@@ -71,7 +71,11 @@ fn check_against_urdf(design: &Design, urdf: &Path) {
         let (lo, hi) = expected_box(l);
         assert!(close(m.q_min[i], lo), "q_min[{i}] {} vs {lo}", m.q_min[i]);
         assert!(close(m.q_max[i], hi), "q_max[{i}] {} vs {hi}", m.q_max[i]);
-        let vel = if l.velocity.is_finite() { l.velocity } else { 3.0 };
+        let vel = if l.velocity.is_finite() {
+            l.velocity
+        } else {
+            3.0
+        };
         assert!(close(m.qd_max[i], vel), "qd_max[{i}]");
         assert!(close(m.qd_min[i], -vel), "qd_min[{i}]");
         if l.effort.is_finite() {
@@ -242,20 +246,32 @@ fn check_pd_baseline(design: &Design, name: &str) {
         let inertia = 1.0 / minv[(i, i)];
         // Critically damped: K_d² = 4 m K_p (each rounded to 3 digits).
         let zeta = kd[i] / (2.0 * (inertia * kp[i]).sqrt());
-        assert!((zeta - 1.0).abs() < 0.01, "{name} joint {i}: damping ratio {zeta}");
+        assert!(
+            (zeta - 1.0).abs() < 0.01,
+            "{name} joint {i}: damping ratio {zeta}"
+        );
         hz.push((kp[i] / inertia).sqrt() / (2.0 * std::f64::consts::PI));
     }
     // One bandwidth for every joint, at most the 2 Hz start.
     for f in &hz {
-        assert!((f / hz[0] - 1.0).abs() < 0.01 && *f <= 2.0 * 1.005, "{name}: {hz:?}");
+        assert!(
+            (f / hz[0] - 1.0).abs() < 0.01 && *f <= 2.0 * 1.005,
+            "{name}: {hz:?}"
+        );
     }
     let worst = random_poses(design, 60)
         .iter()
         .chain(std::iter::once(&centre))
         .map(|q| pd_radius(design, q, kp, kd))
         .fold(0.0, f64::max);
-    eprintln!("{name}: PD at {:.3} Hz, sampled-loop radius at 61 random poses <= {worst:.4}", hz[0]);
-    assert!(worst < 1.0, "{name}: the PD's sampled loop is unstable somewhere ({worst})");
+    eprintln!(
+        "{name}: PD at {:.3} Hz, sampled-loop radius at 61 random poses <= {worst:.4}",
+        hz[0]
+    );
+    assert!(
+        worst < 1.0,
+        "{name}: the PD's sampled loop is unstable somewhere ({worst})"
+    );
 }
 
 #[test]
@@ -288,7 +304,11 @@ fn pd_baselines_are_stable_sampled_loops() {
 fn limits_the_urdf_lacks_are_chosen_and_documented() {
     let urdf = "tests/data/arm4_unlimited.urdf";
     let out = lpvkit(&["init", "--urdf", urdf]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let err = String::from_utf8_lossy(&out.stderr).to_string();
     let (text, design) = init_stdout(urdf);
     assert!(!text.contains("EDIT"), "{text}");
@@ -309,7 +329,10 @@ fn limits_the_urdf_lacks_are_chosen_and_documented() {
         assert!(text.contains(&phrase), "the design does not say {phrase}");
         assert!(err.contains(&phrase), "stderr does not say {phrase}: {err}");
     }
-    assert!(!text.contains("`joint3` has no usable position") && !text.contains("`joint4` has no usable velocity"));
+    assert!(
+        !text.contains("`joint3` has no usable position")
+            && !text.contains("`joint4` has no usable velocity")
+    );
     // Effort limits.
     let m = &design.model;
     let robot = &design.robot.model;
@@ -317,7 +340,10 @@ fn limits_the_urdf_lacks_are_chosen_and_documented() {
     let effort = |q: &[f64], data: &mut robot_urdf::Data| -> Vec<f64> {
         let g = robot_urdf::gravity(robot, data, q).unwrap().clone();
         let mm = robot_urdf::crba(robot, data, q).unwrap().clone();
-        (0..4).map(|i| (g[i].abs(), mm[(i, i)])).map(|(g, mi)| 2.0 * g + 10.0 * mi).collect()
+        (0..4)
+            .map(|i| (g[i].abs(), mm[(i, i)]))
+            .map(|(g, mi)| 2.0 * g + 10.0 * mi)
+            .collect()
     };
     let centre: Vec<f64> = (0..4).map(|i| 0.5 * (m.q_min[i] + m.q_max[i])).collect();
     let at_centre = effort(&centre, &mut data);
@@ -339,7 +365,10 @@ fn limits_the_urdf_lacks_are_chosen_and_documented() {
             at_centre[i]
         );
         let l = chain.joint_limits()[i];
-        assert!(!l.effort.is_finite(), "the fixture's joint {i} has an effort limit");
+        assert!(
+            !l.effort.is_finite(),
+            "the fixture's joint {i} has an effort limit"
+        );
     }
     // The baselines run on it (no gain set, no LPV model needed).
     let dir = tmp_dir("unlimited");
@@ -349,12 +378,7 @@ fn limits_the_urdf_lacks_are_chosen_and_documented() {
     let scen = dir.join("hold.toml");
     std::fs::write(
         &scen,
-        "duration = 1.0
-[initial]
-q = [0.1, 0.4, -0.6, 0.2]
-[reference]
-q = ["0.1 + 0.2*sin(t)", "0.4", "-0.6", "0.2"]
-",
+        "duration = 1.0\n[initial]\nq = [0.1, 0.4, -0.6, 0.2]\n[reference]\nq = [\"0.1 + 0.2*sin(t)\", \"0.4\", \"-0.6\", \"0.2\"]\n",
     )
     .unwrap();
     for ctl in ["pd-g", "computed-torque", "pd"] {
@@ -370,9 +394,14 @@ q = ["0.1 + 0.2*sin(t)", "0.4", "-0.6", "0.2"]
             "--out",
             run_dir.to_str().unwrap(),
         ]);
-        assert!(out.status.success(), "{ctl}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{ctl}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let metrics: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(run_dir.join("metrics.json")).unwrap()).unwrap();
+            serde_json::from_str(&std::fs::read_to_string(run_dir.join("metrics.json")).unwrap())
+                .unwrap();
         assert_eq!(metrics["controller"], ctl);
         let rmse: Vec<f64> = metrics["rmse_deg"]
             .as_array()
