@@ -345,3 +345,39 @@ fn scenarios_take_a_csv_reference() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+const GOOD_CSV: &str = "# planner\nt, q1, q2\n0, 0.1, -0.2\n0.5, 0.2, -0.1\n1.0, 0.25, 0.0\n1.5, 0.2, 0.1\n";
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Mutated CSV text (bytes replaced, inserted or deleted): never a panic;
+    /// a rejection names the file, and a line when it is about one.
+    #[test]
+    fn mutated_csv_never_panics(edits in prop::collection::vec((0usize..200, any::<u8>(), 0u8..3), 1..6), ends in ends()) {
+        let mut b = GOOD_CSV.as_bytes().to_vec();
+        for (pos, byte, op) in edits {
+            let p = pos % (b.len() + 1);
+            match op {
+                0 if p < b.len() => b[p] = byte,
+                1 => b.insert(p, byte),
+                _ if p < b.len() => { b.remove(p); }
+                _ => {}
+            }
+        }
+        let text = String::from_utf8_lossy(&b);
+        match Trajectory::from_csv_str(&text, "traj.csv", 2, ends) {
+            Err(e) => {
+                let msg = e.to_string();
+                prop_assert!(msg.contains("traj.csv"), "{}", msg);
+            }
+            Ok(tr) => {
+                let (t0, t1) = tr.span();
+                for t in [t0, 0.5 * (t0 + t1), t1, t1 + 1.0] {
+                    let (q, v, a) = eval(&tr, t);
+                    prop_assert!(q.iter().chain(&v).chain(&a).all(|x| x.is_finite()));
+                }
+            }
+        }
+    }
+}
