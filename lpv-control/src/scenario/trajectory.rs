@@ -222,13 +222,12 @@ impl Trajectory {
         if t.iter().chain(&q).any(|v| !v.is_finite()) {
             return Err("a knot is not finite".into());
         }
-        if let Some(k) = t.windows(2).position(|w| !(w[1] > w[0])) {
+        if let Some(k) = t.windows(2).position(|w| w[1] <= w[0]) {
             return Err(format!(
                 "knot {} is not after knot {k}: times must increase strictly",
                 k + 1
             ));
         }
-        // Also reject spans so small that the divided differences overflow.
         let mut coef = vec![0.0; (m - 1) * n * 4];
         let mut y = vec![0.0; m];
         let mut s = vec![0.0; m];
