@@ -194,6 +194,25 @@ fn usage_errors_exit_2_with_a_message_on_stderr() {
         let out = lpvkit(args);
         expect_code(&out, 2, args);
     }
+    // A --ros-node that ROS 2 would refuse is rejected before any synthesis, naming the rule.
+    for (node, why) in [("9lives", "digit"), ("my-node", "`-`"), ("", "empty")] {
+        let args = [
+            "synth",
+            "--design",
+            "designs/tiago_head.toml",
+            "--out",
+            "target/never-written",
+            "--ros-node",
+            node,
+        ];
+        let out = lpvkit(&args);
+        expect_code(&out, 2, &args);
+        let err = text(&out.stderr);
+        assert!(
+            err.contains("--ros-node") && err.contains(why),
+            "{node}: {err}"
+        );
+    }
     // Every subcommand rejects an unknown flag with 2.
     for s in subcommands() {
         let args = [s.as_str(), "--definitely-not-a-flag"];

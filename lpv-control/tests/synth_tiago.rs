@@ -529,3 +529,124 @@ fn ros2_yaml_parses_back_bit_for_bit() {
         }
     }
 }
+
+/// ROS 2's parameter rules, checked independently of serde's typing: every
+/// leaf under `ros__parameters` is a scalar (bool, integer, double, string) or a
+/// non-empty array of one such type; names are `[A-Za-z_][A-Za-z0-9_]*`;
+/// every double token is a YAML 1.1 float (as PyYAML and ROS 2 read it: a point,
+/// and a signed exponent if any). Checked on the head's gains and on the same
+/// gains with no shifting (the case that wrote `shifting_names: []`).
+#[test]
+fn ros2_yaml_follows_ros2_parameter_rules() {
+    #[derive(Debug, PartialEq, Clone, Copy)]
+    enum Kind {
+        Bool,
+        Int,
+        Double,
+        Str,
+    }
+    fn scalar_kind(v: &serde_yaml::Value) -> Option<Kind> {
+        match v {
+            serde_yaml::Value::Bool(_) => Some(Kind::Bool),
+            serde_yaml::Value::Number(n) if n.is_f64() => Some(Kind::Double),
+            serde_yaml::Value::Number(_) => Some(Kind::Int),
+            serde_yaml::Value::String(_) => Some(Kind::Str),
+            _ => None,
+        }
+    }
+    fn check(path: &str, v: &serde_yaml::Value, leaves: &mut usize) {
+        match v {
+            serde_yaml::Value::Mapping(m) => {
+                for (k, v) in m {
+                    let k = k.as_str().expect("string keys");
+                    let ok = k.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
+                        && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+                    assert!(ok, "{path}.{k}: not a ROS 2 parameter name");
+                    check(&format!("{path}.{k}"), v, leaves);
+                }
+            }
+            serde_yaml::Value::Sequence(items) => {
+                assert!(!items.is_empty(), "{path}: empty array (ROS 2 refuses it)");
+                let kinds: Vec<Option<Kind>> = items.iter().map(scalar_kind).collect();
+                assert!(kinds[0].is_some(), "{path}: array of non-scalars");
+                assert!(
+                    kinds.iter().all(|k| *k == kinds[0]),
+                    "{path}: mixed array {kinds:?}"
+                );
+                *leaves += 1;
+            }
+            other => {
+                assert!(
+                    scalar_kind(other).is_some(),
+                    "{path}: {other:?} is not a ROS 2 parameter value"
+                );
+                *leaves += 1;
+            }
+        }
+    }
+    let yaml11_float = |t: &str| -> bool {
+        let t = t.strip_prefix(['-', '+']).unwrap_or(t);
+        if matches!(t, ".nan" | ".inf") {
+            return true;
+        }
+        let (mant, exp) = match t.find(['e', 'E']) {
+            Some(p) => (&t[..p], Some(&t[p + 1..])),
+            None => (t, None),
+        };
+        let mant_ok = mant.contains('.')
+            && mant.chars().all(|c| c.is_ascii_digit() || c == '.')
+            && mant.chars().any(|c| c.is_ascii_digit());
+        let exp_ok = exp.is_none_or(|e| {
+            e.len() > 1 && e.starts_with(['+', '-']) && e[1..].chars().all(|c| c.is_ascii_digit())
+        });
+        mant_ok && exp_ok
+    };
+
+    let mut unshifted = output().gains.clone();
+    unshifted.controller.shifting.names.clear();
+    unshifted.controller.shifting.min.clear();
+    unshifted.controller.shifting.max.clear();
+    for (what, g) in [("head", &output().gains), ("no shifting", &unshifted)] {
+        let text = synth::ros2::to_ros2_yaml(g, "head_controller");
+        let y: serde_yaml::Value = serde_yaml::from_str(&text).expect("valid YAML");
+        let p = &y["head_controller"]["ros__parameters"];
+        let mut leaves = 0;
+        check("ros__parameters", p, &mut leaves);
+        assert!(leaves > 50, "{what}: only {leaves} parameters");
+        assert_eq!(
+            p["controller"]["n_shifting"].as_u64(),
+            Some(g.controller.shifting.names.len() as u64),
+            "{what}"
+        );
+        assert_eq!(
+            p["controller"].get("shifting_names").is_some(),
+            !g.controller.shifting.names.is_empty(),
+            "{what}: shifting_names present iff non-empty"
+        );
+        // every number token of a double array or a double scalar reads as a YAML 1.1 float
+        for line in text
+            .lines()
+            .filter(|l| !l.contains('"') && !l.trim_start().starts_with('#'))
+        {
+            let Some((key, value)) = line.split_once(": ") else {
+                continue;
+            };
+            let key = key.trim();
+            let is_int_key = key.starts_with("n_")
+                || key.ends_with("_rows")
+                || key.ends_with("_cols")
+                || key == "seed";
+            let tokens: Vec<&str> = match value.strip_prefix('[') {
+                Some(inner) => inner.trim_end_matches(']').split(", ").collect(),
+                None if value == "true" || value == "false" || is_int_key => continue,
+                None => vec![value],
+            };
+            for t in tokens {
+                assert!(
+                    yaml11_float(t),
+                    "{what}: `{t}` in `{line}` is not a YAML 1.1 float"
+                );
+            }
+        }
+    }
+}

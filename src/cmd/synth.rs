@@ -58,7 +58,8 @@ pub struct Args {
     /// Also write each LMI problem in SDPA sparse format (`<problem>.dat-s`) into this directory.
     #[arg(long)]
     pub sdpa: Option<PathBuf>,
-    /// Node name under which gains.yaml puts its `ros__parameters`.
+    /// Node name under which gains.yaml puts its `ros__parameters` (ROS 2 rules: letters, digits
+    /// and `_`, not starting with a digit).
     #[arg(long, default_value = "lpvkit_controller")]
     pub ros_node: String,
     /// Override the design's observer formulation.
@@ -206,6 +207,8 @@ fn summary(out: &synth::SynthOutput, files: &[PathBuf]) -> String {
 
 /// Runs `lpvkit synth`.
 pub fn run(args: Args) -> Result<(), CliError> {
+    synth::ros2::validate_node_name(&args.ros_node)
+        .map_err(|e| CliError::input(format!("--ros-node: {e}")))?;
     let bytes = std::fs::read(&args.design).map_err(|e| {
         CliError::input(format!(
             "cannot read design file {}: {e}",

@@ -9,19 +9,25 @@
 //! * `lpvkit_version`, `design_hash` (SHA-256), `design_file`, `seed` (−1: none,
 //!   as for `lpvkit synth`), `certified`;
 //! * `plant`: `ts` (s), `n_states`, `n_inputs`, `n_outputs`, `n_vertices`,
-//!   `scheduling_names`, `scheduling_min`, `scheduling_max`, `torque_limits`
+//!   `n_scheduling`, `scheduling_names`, `scheduling_min`, `scheduling_max`, `torque_limits`
 //!   (N·m), `A_<n>`, `B_<n>` (discrete, vertex `n` 0-based in Eq. (10) order),
 //!   `C`, `C_r`;
 //! * `observer`: `formulation`, `gamma`, `region_sigma`, `region_rho`,
 //!   `E_<n>`, `N_<n>`, `G_<n>`, `L_<n>`;
-//! * `controller`: `gamma`, `n_shifting_vertices`, `shifting_names`,
+//! * `controller`: `gamma`, `n_shifting_vertices`, `n_shifting`, `shifting_names`,
 //!   `shifting_min`, `shifting_max`, `region_sigma`, `region_rho` (arrays
 //!   indexed by shifting vertex `m`), `K_<n>_<m>`, `S_<n>_<m>` (`u = −K x̂ + S q_r`);
 //! * `static_<name>`: `gamma`, `region_sigma`, `region_rho`, `K_<n>`, `S_<n>`.
 //!
 //! Doubles are written with the shortest representation that reads back to
 //! the same bits, always with a decimal point (so ROS 2 never takes them for
-//! integers).
+//! integers) and with a signed exponent where there is one (`1.0e+300`: a
+//! YAML 1.1 reader such as PyYAML takes `1.0e300` for a string).
+//!
+//! ROS 2 refuses an empty array parameter ("No parameter value set"), so an
+//! array with no element is left out; the count beside it says so
+//! (`plant.n_scheduling`, `controller.n_shifting`, a matrix's `_rows`/`_cols`).
+//! The node name must follow ROS 2's rules ([`validate_node_name`]).
 
 use crate::gains::{GainSet, Rows};
 use std::fmt::Write;
@@ -39,13 +45,51 @@ pub fn yaml_double(x: f64) -> String {
         };
     }
     let s = format!("{x:?}");
-    // `{:?}` gives e.g. "0.01", "1.0", "1e-8", "1.5e-8": add ".0" to a bare mantissa.
+    // `{:?}` gives e.g. "0.01", "1.0", "1e-8", "1.5e-8", "1e300": add ".0" to a
+    // bare mantissa and a sign to an unsigned exponent.
     match s.find(['e', 'E']) {
-        Some(pos) if !s[..pos].contains('.') => format!("{}.0{}", &s[..pos], &s[pos..]),
-        Some(_) => s,
+        Some(pos) => {
+            let (mantissa, exponent) = (&s[..pos], &s[pos + 1..]);
+            let point = if mantissa.contains('.') { "" } else { ".0" };
+            let sign = if exponent.starts_with(['-', '+']) {
+                ""
+            } else {
+                "+"
+            };
+            format!("{mantissa}{point}e{sign}{exponent}")
+        }
         None if s.contains('.') => s,
         None => format!("{s}.0"),
     }
+}
+
+/// Checks `name` against ROS 2's node-name rules (those of `rmw_validate_node_name`):
+/// not empty, at most 255 characters, only ASCII letters, digits and `_`, and not
+/// starting with a digit. The error says which rule is broken.
+pub fn validate_node_name(name: &str) -> Result<(), String> {
+    if name.is_empty() {
+        return Err("a ROS 2 node name must not be empty".into());
+    }
+    if name.len() > 255 {
+        return Err(format!(
+            "a ROS 2 node name has at most 255 characters; `{name}` has {}",
+            name.len()
+        ));
+    }
+    if let Some(c) = name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || *c == '_'))
+    {
+        return Err(format!(
+            "`{name}` is not a ROS 2 node name: `{c}` is not a letter, digit or `_`"
+        ));
+    }
+    if name.starts_with(|c: char| c.is_ascii_digit()) {
+        return Err(format!(
+            "`{name}` is not a ROS 2 node name: it must not start with a digit"
+        ));
+    }
+    Ok(())
 }
 
 fn yaml_string(s: &str) -> String {
@@ -90,11 +134,19 @@ impl Writer {
     fn string(&mut self, key: &str, s: &str) {
         self.line(key, &yaml_string(s));
     }
+    /// A double array; left out when empty (ROS 2 has no empty array parameter).
     fn doubles(&mut self, key: &str, xs: &[f64]) {
+        if xs.is_empty() {
+            return;
+        }
         let items: Vec<String> = xs.iter().map(|&x| yaml_double(x)).collect();
         self.line(key, &format!("[{}]", items.join(", ")));
     }
+    /// A string array; left out when empty.
     fn strings(&mut self, key: &str, xs: &[String]) {
+        if xs.is_empty() {
+            return;
+        }
         let items: Vec<String> = xs.iter().map(|x| yaml_string(x)).collect();
         self.line(key, &format!("[{}]", items.join(", ")));
     }
@@ -108,7 +160,8 @@ impl Writer {
     }
 }
 
-/// The ROS 2 parameter file of a gain set, for node `node` (see the module docs).
+/// The ROS 2 parameter file of a gain set, for node `node` (see the module docs;
+/// check the name first with [`validate_node_name`]).
 pub fn to_ros2_yaml(gains: &GainSet, node: &str) -> String {
     let mut w = Writer {
         out: String::new(),
@@ -154,6 +207,7 @@ pub fn to_ros2_yaml(gains: &GainSet, node: &str) -> String {
     w.int("n_outputs", p.c.len());
     w.int("n_vertices", p.a.len());
     w.strings("joints", &p.joints);
+    w.int("n_scheduling", p.scheduling.names.len());
     w.strings("scheduling_names", &p.scheduling.names);
     w.doubles("scheduling_min", &p.scheduling.min);
     w.doubles("scheduling_max", &p.scheduling.max);
@@ -185,6 +239,7 @@ pub fn to_ros2_yaml(gains: &GainSet, node: &str) -> String {
     w.open("controller");
     w.double("gamma", c.gamma);
     w.int("n_shifting_vertices", c.regions.len());
+    w.int("n_shifting", c.shifting.names.len());
     w.strings("shifting_names", &c.shifting.names);
     w.doubles("shifting_min", &c.shifting.min);
     w.doubles("shifting_max", &c.shifting.max);
@@ -259,6 +314,32 @@ mod tests {
             let s = yaml_double(x);
             assert!(s.contains('.'), "{s}");
             assert_eq!(s.parse::<f64>().unwrap().to_bits(), x.to_bits(), "{s}");
+            if let Some(pos) = s.find('e') {
+                assert!(
+                    s[pos + 1..].starts_with(['+', '-']),
+                    "{s}: unsigned exponent"
+                );
+            }
         }
+        assert_eq!(yaml_double(1e300), "1.0e+300");
+        assert_eq!(yaml_double(-1.5e-8), "-1.5e-8");
+    }
+
+    #[test]
+    fn node_names_follow_ros2_rules() {
+        for ok in ["lpvkit_controller", "head", "_x", "a1_b2"] {
+            assert_eq!(validate_node_name(ok), Ok(()), "{ok}");
+        }
+        for (bad, why) in [
+            ("", "empty"),
+            ("1head", "digit"),
+            ("head-controller", "`-`"),
+            ("ns/head", "`/`"),
+            ("head controller", "` `"),
+        ] {
+            let e = validate_node_name(bad).unwrap_err();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+        assert!(validate_node_name(&"a".repeat(256)).is_err());
     }
 }
