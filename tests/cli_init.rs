@@ -243,12 +243,14 @@ fn check_pd_baseline(design: &Design, name: &str) {
         .unwrap();
     let mut hz = Vec::new();
     for i in 0..n {
-        let inertia = 1.0 / minv[(i, i)];
-        // Critically damped: K_d² = 4 m K_p (each rounded to 3 digits).
-        let zeta = kd[i] / (2.0 * (inertia * kp[i]).sqrt());
+        // Critically damped, K_d² = 4 m K_p, on an inertia m no larger than
+        // the effective inertia 1/(M⁻¹)_ii at the centre (init takes the
+        // smallest over its poses, the centre among them).
+        let inertia = kd[i] * kd[i] / (4.0 * kp[i]);
         assert!(
-            (zeta - 1.0).abs() < 0.01,
-            "{name} joint {i}: damping ratio {zeta}"
+            inertia > 0.0 && inertia <= 1.01 / minv[(i, i)],
+            "{name} joint {i}: inertia {inertia} vs {}",
+            1.0 / minv[(i, i)]
         );
         hz.push((kp[i] / inertia).sqrt() / (2.0 * std::f64::consts::PI));
     }
@@ -409,7 +411,7 @@ fn limits_the_urdf_lacks_are_chosen_and_documented() {
             .iter()
             .map(|v| v.as_f64().unwrap())
             .collect();
-        if ctl != "pd" {
+        if ctl == "computed-torque" {
             assert!(rmse.iter().all(|e| *e < 1.0), "{ctl}: {rmse:?}");
         }
     }

@@ -346,7 +346,8 @@ fn scenarios_take_a_csv_reference() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-const GOOD_CSV: &str = "# planner\nt, q1, q2\n0, 0.1, -0.2\n0.5, 0.2, -0.1\n1.0, 0.25, 0.0\n1.5, 0.2, 0.1\n";
+const GOOD_CSV: &str =
+    "# planner\nt, q1, q2\n0, 0.1, -0.2\n0.5, 0.2, -0.1\n1.0, 0.25, 0.0\n1.5, 0.2, 0.1\n";
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, ..ProptestConfig::default() })]

@@ -33,7 +33,7 @@
 //! It also writes the baselines' gains (`[baselines.pd]`, used by `lpvkit
 //! simulate --controller pd | pd-g`, and `[baselines.computed_torque]`),
 //! tuned from the inertias: a joint PD critically damped on each joint's
-//! effective inertia `1/(M⁻¹)_ii` at the centre of the box, all joints at
+//! effective inertia (the smallest `1/(M⁻¹)_ii` over the poses below), all joints at
 //! one bandwidth, starting at [`PD_START_HZ`] and backed off by
 //! [`PD_BACKOFF`] until the spectral radius of the linearised sampled PD loop
 //! ([`lpv_control::baselines::pd_sampled_loop_radius`]) is below
@@ -157,14 +157,16 @@ const DEFAULT_QD: f64 = 3.0;
 const EFFORT_ACCEL: f64 = 10.0;
 /// Sampled poses of the box (besides its centre) at which the effort limits
 /// and the PD loop are evaluated.
-pub const POSES: usize = 32;
+pub const POSES: usize = 256;
 /// Bandwidth the PD baseline's tuning starts at, Hz.
 pub const PD_START_HZ: f64 = 2.0;
 /// Factor of each back-off step of the PD bandwidth.
 pub const PD_BACKOFF: f64 = 0.8;
-/// Largest spectral radius of the sampled PD loop accepted (below 1 with a
-/// margin: an error mode at 0.98 per 10 ms step halves in 0.35 s).
-pub const PD_MAX_RADIUS: f64 = 0.98;
+/// Largest spectral radius of the sampled PD loop accepted: below 1, the
+/// sampled loop is stable at every pose checked. (Not much lower: the
+/// inertial coupling leaves some modes of a joint-by-joint PD much slower
+/// than its bandwidth, so a lower bound is not reached by backing off.)
+pub const PD_MAX_RADIUS: f64 = 0.9995;
 /// Computed-torque bandwidth and damping written by `init` (the library's
 /// defaults).
 const CT_HZ: f64 = lpv_model::design::ComputedTorqueBaseline::DEFAULT_BANDWIDTH_HZ;
@@ -336,7 +338,7 @@ fn has_choice(l: &Limits, what: &str) -> bool {
 struct PdTuning {
     kp: Vec<f64>,
     kd: Vec<f64>,
-    /// Effective inertias `1/(M⁻¹)_ii` at the box centre, kg·m².
+    /// Effective inertias: the smallest `1/(M⁻¹)_ii` over the poses, kg·m².
     inertia: Vec<f64>,
     /// The bandwidth written, Hz.
     hz: f64,
@@ -358,16 +360,23 @@ fn tune_pd(model: &Model, l: &Limits) -> Result<PdTuning, CliError> {
                 .clone(),
         );
     }
-    let centre_inv = masses[0]
-        .clone()
-        .cholesky()
-        .ok_or_else(|| {
-            CliError::input(
-                "init: the mass matrix at the box centre is not positive definite".to_string(),
-            )
-        })?
-        .inverse();
-    let inertia: Vec<f64> = (0..n).map(|i| 1.0 / centre_inv[(i, i)]).collect();
+    // The smallest effective inertia over the poses: gains tuned on a larger
+    // one would be too stiff where the joint is lighter.
+    let mut inertia = vec![f64::INFINITY; n];
+    for m in &masses {
+        let inv = m
+            .clone()
+            .cholesky()
+            .ok_or_else(|| {
+                CliError::input(
+                    "init: a mass matrix of the box is not positive definite".to_string(),
+                )
+            })?
+            .inverse();
+        for i in 0..n {
+            inertia[i] = inertia[i].min(1.0 / inv[(i, i)]);
+        }
+    }
     let gains = |hz: f64| {
         let w = 2.0 * std::f64::consts::PI * hz;
         let kp: Vec<f64> = inertia.iter().map(|m| round_sig(m * w * w, 3)).collect();
@@ -758,8 +767,8 @@ fn design_text(
         s,
         "# The joint PD of `lpvkit simulate --controller pd` (alone) and `pd-g` (plus gravity\n\
          # compensation G(q)), in SI units: K_p = p_register * p_scale, K_d = d_register * d_scale.\n\
-         # Critically damped on each joint's effective inertia 1/(M^-1)_ii at the box centre\n\
-         # q = ({}) rad: {} kg*m^2,\n\
+         # Critically damped on each joint's effective inertia, the smallest 1/(M^-1)_ii over the\n\
+         # box centre q = ({}) rad and the sampled poses below: {} kg*m^2,\n\
          # every joint at {} Hz: init {backoff} until the spectral radius of the linearised\n\
          # sampled loop (10 ms ZOH, gravity compensated) was below {PD_MAX_RADIUS} at the centre and at\n\
          # {POSES} sampled poses of the box: {:.4} at most. Through the inertial coupling, joint-by-joint\n\

@@ -690,6 +690,8 @@ fn pretty(v: Variant) -> String {
         Variant::Kind(K::Pd) => "PD alone".into(),
         Variant::Kind(K::Fast) => "fast".into(),
         Variant::Kind(K::Slow) => "slow".into(),
+        Variant::Kind(K::PdG) => "PD + gravity".into(),
+        Variant::Kind(K::ComputedTorque) => "computed torque".into(),
         Variant::StandardRuio => "complete, standard RUIO".into(),
     }
 }

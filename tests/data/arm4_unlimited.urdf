@@ -2,9 +2,10 @@
 <!--
   A test fixture for `lpvkit init` (tests/cli_init.rs): a 4-DoF arm whose
   URDF gives no usable limits for most joints. joint1 is continuous with no
-  <limit> at all; joint2 is revolute over +-2*pi with velocity and effort
-  omitted (read as "no limit"); joint3 has position and velocity limits but
-  effort 0 (no limit); joint4 is continuous with only a velocity limit.
+  <limit> at all; joint2 is revolute over +-2*pi with velocity and effort 0
+  (urdf-rs requires both attributes; robot-urdf reads 0 as "no limit");
+  joint3 has position and velocity limits but effort 0; joint4 is
+  continuous with only a velocity limit.
   Geometry and inertias as models/arm3.urdf plus a small wrist roll.
 -->
 <robot name="arm4_unlimited">
@@ -36,7 +37,7 @@
     <child link="link2"/>
     <origin xyz="0 0 0.1" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-6.283185307179586" upper="6.283185307179586"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" velocity="0" effort="0"/>
   </joint>
 
   <link name="link2">
@@ -68,7 +69,7 @@
     <child link="link4"/>
     <origin xyz="0.25 0 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit velocity="4.0"/>
+    <limit velocity="4.0" effort="0"/>
   </joint>
 
   <link name="link4">
