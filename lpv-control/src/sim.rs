@@ -14,6 +14,51 @@
 //! are hard stops: after every sub-step a joint beyond a limit is put back on
 //! it and its velocity into the stop is zeroed ([`StepFlags::HARD_STOP`]).
 //!
+//! # A plant apart from the model (`[plant]`)
+//! With a scenario's `[plant]` section ([`crate::scenario::PlantSpec`]) the
+//! plant differs from the design's model; the controllers keep the design's.
+//! - `urdf`, `base`, `tip`: the plant's own robot (same joint names as the
+//!   design's, else an error naming `plant.urdf`), with the design's gravity;
+//!   its URDF's position limits are the hard stops. Fixed joints are lumped
+//!   into their parent body by robot-urdf (as Gazebo's URDF import does).
+//! - `joint_dynamics`: the URDF's `<dynamics damping friction>` (with the
+//!   per-joint overrides of `joints`). The viscous torque `−b q̇` enters every
+//!   RK4 stage. The Coulomb friction is **not smoothed**: after each RK4
+//!   sub-step it is applied as the impulse `p`, `|p_i| ≤ f_i h`, that removes
+//!   the most kinetic energy (maximal dissipation, the velocity-level model of
+//!   time-stepping simulators such as ODE, Gazebo's default engine; projected
+//!   Gauss–Seidel on `½ pᵀM⁻¹p + pᵀq̇`). A joint whose speed the friction
+//!   can cancel within the sub-step stops exactly (stiction), otherwise it
+//!   loses `f_i h` of momentum. Why not `f tanh(q̇/v_s)`: with RK4 at
+//!   h = 1 ms and the head's inertias (~6e-3 kg·m²) the smoothed law is
+//!   stable only for `v_s ≳ 2.8⁻¹ f h / I ≈ 0.06 rad/s`, a band wider than
+//!   the T.2 pan speeds (≤ 0.037 rad/s), where it would act as a 17 N·m·s/rad
+//!   viscous term instead of dry friction.
+//! - `delay`: `d = delay / Ts` periods (a multiple of Ts, else an error
+//!   naming `plant.delay`): the torque computed from the measurement at `t_k`
+//!   is applied from `t_{k+d}` to `t_{k+d+1}` (a FIFO; zero torque until the
+//!   first command arrives).
+//! - `effort_limits`: the plant clips the torque it receives (the sum of the
+//!   command and the servo's PD) at its own limits, per sub-step.
+//! - `[plant.servo]`: for the `pd` and `pd-ac` controllers, the servo PD of
+//!   [`crate::baselines::PdGains`] runs inside the plant, every
+//!   `period / h` sub-steps, on the servo's own encoder (the true angle, or
+//!   quantised to `2π/encoder_ticks` and differentiated over its period),
+//!   with the reference the controller sent `d` periods before. The
+//!   controller then commands only the active compensation (`pd-ac`) or
+//!   nothing (`pd`), and its observers know only what it commanded: the
+//!   servo's torque is, to them, part of the disturbance.
+//!
+//! The trace then has three more groups of columns: `tau_applied*` (the
+//! mean torque the actuators applied over the period starting at `t_k`),
+//! `tau_mis*` (the model-mismatch torque over the period ending at `t_k`,
+//! `M_d q̈ + n_d − τ_applied − τ_F` with the design's `M_d`, `n_d` along the
+//! true trajectory and the plant's mean sub-step acceleration: the camera's
+//! mass, the friction, everything the design's model does not explain) and
+//! `plant_sat*` (the plant clipped the torque during the period starting at
+//! `t_k`). Without `[plant]`, none of this runs and the trace is the ideal
+//! plant's, bit for bit.
+//!
 //! # Sensors
 //! At every control instant each state gets its own Gaussian sensor noise
 //! (σ_v on velocities, σ_p on positions; the design's `[observer]` values,
@@ -54,7 +99,7 @@ use crate::baselines::{ekf_reset, ekf_step, EkfData, EkfModel, EkfTuning, PdGain
 use crate::error::{Error, Result};
 use crate::gains::GainSet;
 use crate::runtime::{self, ControlLaw, RuntimeData, RuntimeModel, StepFlags};
-use crate::scenario::{ForcePoint, JointBox, Scenario};
+use crate::scenario::{EffortLimits, ForcePoint, JointBox, JointOverride, PlantSpec, Scenario};
 use lpv_model::{Design, LpvModel};
 use nalgebra::Vector3;
 use rand_chacha::rand_core::{Rng, SeedableRng};
@@ -213,6 +258,88 @@ struct Plant {
     kv: [Vec<f64>; 4],
     qs: Vec<f64>,
     qds: Vec<f64>,
+    /// The `[plant]` section's effects; `None`: the ideal plant.
+    extra: Option<PlantExtra>,
+}
+
+/// What a `[plant]` section adds to the ideal plant (see the module docs).
+#[derive(Debug, Clone)]
+struct PlantExtra {
+    /// Viscous damping per joint, N·m·s/rad (all 0 without `joint_dynamics`).
+    damping: Vec<f64>,
+    /// Coulomb friction per joint, N·m (all 0 without `joint_dynamics`).
+    friction: Vec<f64>,
+    /// The plant's effort limits, N·m (`None`: unlimited).
+    effort: Option<Vec<f64>>,
+    /// The servo loop (only for the `pd` and `pd-ac` controllers).
+    servo: Option<Servo>,
+    /// The design's robot model, for the model-mismatch torque.
+    design: Model,
+    design_data: Data,
+    /// Scratch: the actuator torque of the current sub-step, the state at
+    /// its start, the RK4 stage torque.
+    act: Vec<f64>,
+    q0: Vec<f64>,
+    qd0: Vec<f64>,
+    tau_stage: Vec<f64>,
+    /// Per period: mean actuator torque, mean mismatch torque, clipped flags.
+    applied_mean: Vec<f64>,
+    mismatch_mean: Vec<f64>,
+    clipped: Vec<bool>,
+}
+
+/// The servo's own PD loop (`[plant.servo]`).
+#[derive(Debug, Clone)]
+struct Servo {
+    pd: PdGains,
+    /// Run the PD every `every` plant sub-steps.
+    every: usize,
+    /// Encoder quantum, rad (`None`: the true angle).
+    quantum: Option<f64>,
+    /// Sub-steps since the start of the run.
+    tick: usize,
+    /// The reference it received (after the loop delay), rad and rad/s.
+    q_r: Vec<f64>,
+    qd_r: Vec<f64>,
+    /// Its encoder reading at its previous update, rad.
+    q_prev: Vec<f64>,
+    /// Its torque, held between updates, N·m.
+    tau: Vec<f64>,
+    /// Scratch for the measured velocity.
+    qd_meas: Vec<f64>,
+}
+
+/// A fixed-length FIFO of `d` vectors of length `n` (the loop delay): what
+/// goes in at step `k` comes out at step `k + d`; it starts filled with `init`.
+#[derive(Debug, Clone)]
+struct Fifo {
+    d: usize,
+    n: usize,
+    buf: Vec<f64>,
+    head: usize,
+}
+
+impl Fifo {
+    fn new(d: usize, init: &[f64]) -> Fifo {
+        let n = init.len();
+        let mut buf = Vec::with_capacity(d * n);
+        for _ in 0..d {
+            buf.extend_from_slice(init);
+        }
+        Fifo { d, n, buf, head: 0 }
+    }
+    /// Pushes `x` and writes the vector pushed `d` steps ago into `out`
+    /// (`x` itself when `d = 0`).
+    fn push(&mut self, x: &[f64], out: &mut [f64]) {
+        if self.d == 0 {
+            out.copy_from_slice(x);
+            return;
+        }
+        let slot = &mut self.buf[self.head * self.n..(self.head + 1) * self.n];
+        out.copy_from_slice(slot);
+        slot.copy_from_slice(x);
+        self.head = (self.head + 1) % self.d;
+    }
 }
 
 impl Plant {
@@ -265,6 +392,7 @@ impl Plant {
             kv: [z(), z(), z(), z()],
             qs: z(),
             qds: z(),
+            extra: None,
         })
     }
 
@@ -293,16 +421,89 @@ impl Plant {
     }
 
     fn accel(&mut self, stage: usize) -> Result<()> {
+        let tau: &[f64] = match &mut self.extra {
+            Some(x) if x.damping.iter().any(|b| *b != 0.0) => {
+                for i in 0..self.n {
+                    x.tau_stage[i] = self.tau_tot[i] - x.damping[i] * self.qds[i];
+                }
+                &x.tau_stage
+            }
+            _ => &self.tau_tot,
+        };
         let qdd = robot_urdf::forward_dynamics(
             &self.model,
             &mut self.data,
             &self.qs,
             &self.qds,
-            &self.tau_tot,
+            tau,
             None,
         )?;
         self.kv[stage].copy_from_slice(qdd.as_slice());
         self.kq[stage].copy_from_slice(&self.qds);
+        Ok(())
+    }
+
+    /// After an RK4 sub-step of length `h`: the Coulomb friction as a bounded
+    /// impulse (see the module docs), then the model-mismatch torque of the
+    /// sub-step, averaged into the period's mean (`n_sub` sub-steps).
+    fn coulomb_and_mismatch(&mut self, h: f64, n_sub: usize) -> Result<()> {
+        let n = self.n;
+        let Some(x) = &mut self.extra else {
+            return Ok(());
+        };
+        if x.friction.iter().any(|f| *f > 0.0) {
+            let m = robot_urdf::crba(&self.model, &mut self.data, &self.q)?.clone();
+            let w = m
+                .cholesky()
+                .map(|c| c.inverse())
+                .ok_or_else(|| Error::Numerical {
+                    what: "plant friction".into(),
+                    message: "the plant's mass matrix is not positive definite".into(),
+                })?;
+            // Maximal dissipation over the box |p_i| <= f_i h (projected
+            // Gauss–Seidel on ½ pᵀ W p + pᵀ q̇⁻, W = M⁻¹; exact for one joint).
+            let mut p = vec![0.0; n];
+            let qd_minus = self.qd.clone();
+            for _sweep in 0..50 {
+                let mut change = 0.0f64;
+                for i in 0..n {
+                    if x.friction[i] <= 0.0 {
+                        continue;
+                    }
+                    let mut v = qd_minus[i];
+                    for k in 0..n {
+                        v += w[(i, k)] * p[k];
+                    }
+                    let c = x.friction[i] * h;
+                    let pi = (p[i] - v / w[(i, i)]).clamp(-c, c);
+                    change = change.max((pi - p[i]).abs() / c);
+                    p[i] = pi;
+                }
+                if change < 1e-12 {
+                    break;
+                }
+            }
+            for i in 0..n {
+                let mut v = qd_minus[i];
+                for k in 0..n {
+                    v += w[(i, k)] * p[k];
+                }
+                self.qd[i] = v;
+                // The friction torque p/h acted over the whole sub-step:
+                // its share of the displacement, ½ h Δq̇ (so a stuck joint
+                // does not creep under a torque below its friction).
+                self.q[i] += 0.5 * h * (v - qd_minus[i]);
+            }
+        }
+        // τ_mis = [M_d q̈ + n_d](q₀, q̇₀, q̈) − τ_act − τ_F over the sub-step,
+        // with the plant's mean acceleration q̈ = Δq̇ / h.
+        for i in 0..n {
+            x.tau_stage[i] = (self.qd[i] - x.qd0[i]) / h;
+        }
+        let tau_d = robot_urdf::rnea(&x.design, &mut x.design_data, &x.q0, &x.qd0, &x.tau_stage)?;
+        for i in 0..n {
+            x.mismatch_mean[i] += (tau_d[i] - x.act[i] - self.tau_ext[i]) / n_sub as f64;
+        }
         Ok(())
     }
 
@@ -319,11 +520,29 @@ impl Plant {
         let n = self.n;
         let h = ts / n_sub as f64;
         let mut hit = false;
+        if let Some(x) = &mut self.extra {
+            x.applied_mean.fill(0.0);
+            x.mismatch_mean.fill(0.0);
+            x.clipped.fill(false);
+        }
         for j in 0..n_sub {
             let t = t0 + j as f64 * h;
             self.force_torques(scenario, t)?;
-            for i in 0..n {
-                self.tau_tot[i] = tau[i] + self.tau_ext[i];
+            match &mut self.extra {
+                None => {
+                    for i in 0..n {
+                        self.tau_tot[i] = tau[i] + self.tau_ext[i];
+                    }
+                }
+                Some(x) => {
+                    x.actuate(tau, &self.q, &self.qd, h);
+                    for i in 0..n {
+                        self.tau_tot[i] = x.act[i] + self.tau_ext[i];
+                        x.applied_mean[i] += x.act[i] / n_sub as f64;
+                    }
+                    x.q0.copy_from_slice(&self.q);
+                    x.qd0.copy_from_slice(&self.qd);
+                }
             }
             // RK4
             self.qs.copy_from_slice(&self.q);
@@ -341,6 +560,11 @@ impl Plant {
                     * (self.kq[0][i] + 2.0 * self.kq[1][i] + 2.0 * self.kq[2][i] + self.kq[3][i]);
                 self.qd[i] += h / 6.0
                     * (self.kv[0][i] + 2.0 * self.kv[1][i] + 2.0 * self.kv[2][i] + self.kv[3][i]);
+            }
+            if self.extra.is_some() {
+                self.coulomb_and_mismatch(h, n_sub)?;
+            }
+            for i in 0..n {
                 if self.q[i] < self.lower[i] {
                     self.q[i] = self.lower[i];
                     self.qd[i] = self.qd[i].max(0.0);
@@ -359,6 +583,55 @@ impl Plant {
             }
         }
         Ok(hit)
+    }
+}
+
+impl PlantExtra {
+    /// The actuator torque of one sub-step into `self.act`: the commanded
+    /// torque `tau` plus the servo's PD (updated at its own rate on its own
+    /// encoder), clipped at the plant's effort limits.
+    fn actuate(&mut self, tau: &[f64], q: &[f64], qd: &[f64], h: f64) {
+        let n = tau.len();
+        self.act.copy_from_slice(tau);
+        if let Some(s) = &mut self.servo {
+            if s.tick % s.every == 0 {
+                let period = s.every as f64 * h;
+                // The encoder reading (quantised if asked), into q_prev after use.
+                for i in 0..n {
+                    let qe = match s.quantum {
+                        Some(dq) => (q[i] / dq).round() * dq,
+                        None => q[i],
+                    };
+                    s.qd_meas[i] = match s.quantum {
+                        // The servo differentiates its own encoder.
+                        Some(_) if s.tick > 0 => (qe - s.q_prev[i]) / period,
+                        Some(_) => 0.0,
+                        None => qd[i],
+                    };
+                    s.q_prev[i] = qe;
+                }
+                s.pd.law(&s.q_r, &s.qd_r, &s.q_prev, &s.qd_meas, &mut s.tau);
+                for i in 0..n {
+                    let lim = s.pd.u_max[i];
+                    s.tau[i] = s.tau[i].clamp(-lim, lim);
+                }
+            }
+            s.tick += 1;
+            for i in 0..n {
+                self.act[i] += s.tau[i];
+            }
+        }
+        if let Some(lim) = &self.effort {
+            for i in 0..n {
+                if self.act[i] > lim[i] {
+                    self.act[i] = lim[i];
+                    self.clipped[i] = true;
+                } else if self.act[i] < -lim[i] {
+                    self.act[i] = -lim[i];
+                    self.clipped[i] = true;
+                }
+            }
+        }
     }
 }
 
@@ -397,7 +670,7 @@ pub struct Columns {
 }
 
 impl Columns {
-    fn new(n: usize, n_nu: usize, n_mu: usize) -> Columns {
+    fn new(n: usize, n_nu: usize, n_mu: usize, plant: bool) -> Columns {
         let mut names = vec!["t".to_string()];
         let mut per = |prefix: &str, count: usize| {
             for i in 1..=count {
@@ -429,6 +702,13 @@ impl Columns {
             ]
             .map(String::from),
         );
+        if plant {
+            for prefix in ["tau_applied", "tau_mis", "plant_sat"] {
+                for i in 1..=n {
+                    names.push(format!("{prefix}{i}"));
+                }
+            }
+        }
         Columns { names }
     }
     /// Index of a named column.
@@ -520,6 +800,11 @@ pub struct EstimateRmse {
     pub velocities: Vec<(String, f64)>,
     /// Per joint: key `tau_f<i>`, N·m.
     pub tau_f: Vec<(String, f64)>,
+    /// Per joint, with a `[plant]` section only (else empty): key `tau_f<i>`,
+    /// N·m, the RMSE against `τ_F + τ_mis`, the exogenous torque plus the
+    /// model-mismatch torque (the `tau_mis*` trace columns): what the
+    /// estimators, which use the design's model, see as disturbance.
+    pub tau_f_with_mismatch: Vec<(String, f64)>,
 }
 
 /// Run metrics (see the module docs).
@@ -531,6 +816,10 @@ pub struct Metrics {
     pub estimate_rmse: Option<EstimateRmse>,
     /// Time in saturation per joint, s.
     pub saturation_s: Vec<f64>,
+    /// Per joint, the time during which the plant clipped the torque it
+    /// received at its own effort limits, s (periods with a clipped sub-step
+    /// × Ts; all 0 without a `[plant]` section).
+    pub plant_saturation_s: Vec<f64>,
     /// Time during which some joint hit a hard stop, s.
     pub hard_stop_s: f64,
     /// Control steps with a measurement fault.
@@ -560,7 +849,7 @@ impl Metrics {
                 serde_json::Value::Object(m)
             }
         };
-        serde_json::json!({
+        let mut v = serde_json::json!({
             "lpvkit_version": meta.lpvkit_version,
             "design_hash": meta.design_hash,
             "seed": meta.seed,
@@ -582,7 +871,24 @@ impl Metrics {
                 "estimate_rmse.tau_f*": "N*m",
                 "saturation_s": "s",
             },
-        })
+        });
+        // Only with a `[plant]` section (the ideal plant's file is unchanged).
+        if let Some(e) = self
+            .estimate_rmse
+            .as_ref()
+            .filter(|e| !e.tau_f_with_mismatch.is_empty())
+        {
+            let m: serde_json::Map<_, _> = e
+                .tau_f_with_mismatch
+                .iter()
+                .map(|(k, x)| (k.clone(), json_num(*x)))
+                .collect();
+            v["estimate_rmse_with_mismatch"] = serde_json::Value::Object(m);
+        }
+        if self.plant_saturation_s.iter().any(|x| *x > 0.0) {
+            v["plant_saturation_s"] = serde_json::json!(self.plant_saturation_s);
+        }
+        v
     }
 }
 
@@ -685,9 +991,22 @@ pub fn simulate(
         Ctl::Pd { .. } => {}
     }
 
-    let mut plant = Plant::new(robot, scenario, &design.model.q_min, &design.model.q_max)?;
+    let servo_kind = matches!(kind, ControllerKind::Pd | ControllerKind::PdAc);
+    let (mut plant, delay) = match &scenario.plant {
+        None => (
+            Plant::new(robot, scenario, &design.model.q_min, &design.model.q_max)?,
+            0,
+        ),
+        Some(spec) => build_plant(design, scenario, spec, ts, n_sub, servo_kind)?,
+    };
+    let servo_on = plant.extra.as_ref().is_some_and(|x| x.servo.is_some());
+    let mut fifo_tau = Fifo::new(delay, &vec![0.0; n]);
+    let mut fifo_ref = Fifo::new(delay, &plant.q.clone());
+    let mut fifo_vref = Fifo::new(delay, &vec![0.0; n]);
+    let mut tau_plant = vec![0.0; n];
     let mut noise = Noise::new(opt.seed);
-    let cols = Columns::new(n, n_nu, n_mu);
+    let cols = Columns::new(n, n_nu, n_mu, plant.extra.is_some());
+    let extra_col = cols.index("tau_applied1");
     let nc = cols.names.len();
     let mut values = Vec::with_capacity(steps * nc);
     let mut row = vec![f64::NAN; nc];
@@ -735,7 +1054,13 @@ pub fn simulate(
             }
             Ctl::PdAc { m, d, pd } => {
                 runtime::estimate(m, d, &y);
-                pd.law(&q_r, &qd_r, &x_meas[n..], &x_meas[..n], &mut pd_out);
+                if servo_on {
+                    // The PD runs in the servo: the controller adds the
+                    // compensation only, and knows only that.
+                    pd_out.fill(0.0);
+                } else {
+                    pd.law(&q_r, &qd_r, &x_meas[n..], &x_meas[..n], &mut pd_out);
+                }
                 d.u_c.copy_from_slice(&pd_out);
                 runtime::update_shifting_weights(m, d);
                 runtime::compensate_and_saturate(m, d);
@@ -745,7 +1070,11 @@ pub fn simulate(
             }
             Ctl::Pd { pd, tau, flags } => {
                 flags.clear();
-                pd.law(&q_r, &qd_r, &x_meas[n..], &x_meas[..n], tau);
+                if servo_on {
+                    tau.fill(0.0);
+                } else {
+                    pd.law(&q_r, &qd_r, &x_meas[n..], &x_meas[..n], tau);
+                }
                 for i in 0..n {
                     let lim = pd.u_max[i];
                     if tau[i] > lim {
@@ -826,9 +1155,32 @@ pub fn simulate(
             row[j + o] = f64::from(u8::from(fl.contains(*f)));
         }
         row[j + 5] = fl.bits() as f64;
+        if let (Some(c0), Some(x)) = (extra_col, &plant.extra) {
+            // The mismatch of the period ending at t_k (0 at k = 0).
+            row[c0 + n..c0 + 2 * n].copy_from_slice(&x.mismatch_mean);
+        }
         values.extend_from_slice(&row);
-        // Plant.
-        hard_prev = plant.advance(scenario, &tau_cmd, t, ts, n_sub)?;
+        // Plant: the torque (and the servo's reference) of d periods ago.
+        match &mut plant.extra {
+            None => {
+                hard_prev = plant.advance(scenario, &tau_cmd, t, ts, n_sub)?;
+            }
+            Some(x) => {
+                fifo_tau.push(&tau_cmd, &mut tau_plant);
+                if let Some(sv) = &mut x.servo {
+                    fifo_ref.push(&q_r, &mut sv.q_r);
+                    fifo_vref.push(&qd_r, &mut sv.qd_r);
+                }
+                hard_prev = plant.advance(scenario, &tau_plant, t, ts, n_sub)?;
+                if let (Some(c0), Some(x)) = (extra_col, &plant.extra) {
+                    let r0 = k * nc;
+                    values[r0 + c0..r0 + c0 + n].copy_from_slice(&x.applied_mean);
+                    for i in 0..n {
+                        values[r0 + c0 + 2 * n + i] = f64::from(u8::from(x.clipped[i]));
+                    }
+                }
+            }
+        }
         q_r_prev.copy_from_slice(&q_r);
     }
     let trace = Trace {
@@ -838,6 +1190,160 @@ pub fn simulate(
     };
     let metrics = compute_metrics(&trace, n, &c, ny, ts, !matches!(kind, ControllerKind::Pd));
     Ok(SimResult { trace, metrics })
+}
+
+/// The plant of a scenario's `[plant]` section and the loop delay in
+/// periods, validated against the design (see the module docs).
+fn build_plant(
+    design: &Design,
+    scenario: &Scenario,
+    spec: &PlantSpec,
+    ts: f64,
+    n_sub: usize,
+    servo_kind: bool,
+) -> Result<(Plant, usize)> {
+    let file = scenario.source.as_str();
+    let err = |key: &str, message: String| Error::Scenario {
+        file: file.to_string(),
+        key: key.to_string(),
+        message,
+    };
+    let delay = spec.delay_steps(ts, file)?;
+    let robot = &design.robot.model;
+    let n = robot.nv();
+    let model = match &spec.urdf {
+        None => robot.clone(),
+        Some(path) => {
+            let base = spec.base.as_deref().unwrap_or(robot.base_link());
+            let tip = spec.tip.as_deref().unwrap_or(robot.tip_link());
+            let mut m = Model::from_urdf_file(path, Some(base), Some(tip)).map_err(|e| {
+                err(
+                    "plant.urdf",
+                    format!("cannot load `{}`: {e}", path.display()),
+                )
+            })?;
+            if m.joint_names() != robot.joint_names() {
+                return Err(err(
+                    "plant.urdf",
+                    format!(
+                        "the plant's joints ({}) differ from the design's ({})",
+                        m.joint_names().join(", "),
+                        robot.joint_names().join(", ")
+                    ),
+                ));
+            }
+            m.set_gravity(robot.gravity());
+            m
+        }
+    };
+    let names = model.joint_names();
+    let mut overrides = vec![JointOverride::default(); n];
+    for (name, o) in &spec.joints {
+        let i = names.iter().position(|j| j == name).ok_or_else(|| {
+            err(
+                &format!("plant.joints.{name}"),
+                format!(
+                    "no joint `{name}` in the plant (joints: {})",
+                    names.join(", ")
+                ),
+            )
+        })?;
+        overrides[i] = o.clone();
+    }
+    let (mut damping, mut friction) = (vec![0.0; n], vec![0.0; n]);
+    if spec.joint_dynamics {
+        for (i, jd) in model.joint_dynamics().iter().enumerate() {
+            damping[i] = overrides[i].damping.unwrap_or(jd.damping);
+            friction[i] = overrides[i].friction.unwrap_or(jd.friction);
+        }
+    }
+    let effort = match &spec.effort_limits {
+        EffortLimits::None => None,
+        EffortLimits::Urdf => Some(
+            model
+                .joint_limits()
+                .iter()
+                .zip(&overrides)
+                .map(|(l, o)| o.effort.unwrap_or(l.effort))
+                .collect::<Vec<_>>(),
+        ),
+        EffortLimits::Values(v) => {
+            if v.len() != n {
+                return Err(err(
+                    "plant.effort_limits",
+                    format!("needs one torque per joint ({n}), got {}", v.len()),
+                ));
+            }
+            Some(
+                v.iter()
+                    .zip(&overrides)
+                    .map(|(l, o)| o.effort.unwrap_or(*l))
+                    .collect(),
+            )
+        }
+    };
+    let h = ts / n_sub as f64;
+    let servo = match (&spec.servo, servo_kind) {
+        (Some(sv), true) => {
+            let every = match sv.period {
+                None => 1,
+                Some(p) => {
+                    let m = p / h;
+                    if (m - m.round()).abs() > 1e-6 || m.round() < 1.0 {
+                        return Err(err(
+                            "plant.servo.period",
+                            format!(
+                                "{} ms is not a multiple of the plant step {} ms",
+                                p * 1e3,
+                                h * 1e3
+                            ),
+                        ));
+                    }
+                    m.round() as usize
+                }
+            };
+            let z = || vec![0.0; n];
+            Some(Servo {
+                pd: PdGains::from_design(design)?,
+                every,
+                quantum: sv.encoder_ticks.map(|t| 2.0 * std::f64::consts::PI / t),
+                tick: 0,
+                q_r: scenario.initial_q.clone(),
+                qd_r: z(),
+                q_prev: z(),
+                tau: z(),
+                qd_meas: z(),
+            })
+        }
+        _ => None,
+    };
+    let (lower, upper): (Vec<f64>, Vec<f64>) = if spec.urdf.is_some() {
+        model
+            .joint_limits()
+            .iter()
+            .map(|l| (l.lower, l.upper))
+            .unzip()
+    } else {
+        (design.model.q_min.clone(), design.model.q_max.clone())
+    };
+    let mut plant = Plant::new(&model, scenario, &lower, &upper)?;
+    let z = || vec![0.0; n];
+    plant.extra = Some(PlantExtra {
+        damping,
+        friction,
+        effort,
+        servo,
+        design_data: Data::new(robot),
+        design: robot.clone(),
+        act: z(),
+        q0: z(),
+        qd0: z(),
+        tau_stage: z(),
+        applied_mean: z(),
+        mismatch_mean: z(),
+        clipped: vec![false; n],
+    });
+    Ok((plant, delay))
 }
 
 fn build_controller(setup: Setup<'_>, kind: ControllerKind) -> Result<Ctl> {
@@ -932,8 +1438,38 @@ fn compute_metrics(
                 rms(a.iter().zip(&b).map(|(x, y)| x - y)),
             ));
         }
-        EstimateRmse { velocities, tau_f }
+        let mut tau_f_with_mismatch = Vec::new();
+        if trace.columns.index("tau_mis1").is_some() {
+            for i in 1..=n {
+                let (a, b, m) = (
+                    col(format!("tau_f_hat{i}")),
+                    col(format!("tau_f{i}")),
+                    col(format!("tau_mis{i}")),
+                );
+                tau_f_with_mismatch.push((
+                    format!("tau_f{i}"),
+                    rms(a
+                        .iter()
+                        .zip(b.iter().zip(&m))
+                        .map(|(x, (y, z))| x - (y + z))),
+                ));
+            }
+        }
+        EstimateRmse {
+            velocities,
+            tau_f,
+            tau_f_with_mismatch,
+        }
     });
+    let plant_saturation_s = (1..=n)
+        .map(|i| {
+            col(format!("plant_sat{i}"))
+                .iter()
+                .filter(|v| **v > 0.5)
+                .count() as f64
+                * ts
+        })
+        .collect();
     let count = |name: &str| col(name.to_string()).iter().filter(|v| **v > 0.5).count();
     let mut max_abs_tau = 0.0f64;
     for i in 1..=n {
@@ -945,6 +1481,7 @@ fn compute_metrics(
         rmse_deg,
         estimate_rmse,
         saturation_s,
+        plant_saturation_s,
         hard_stop_s: count("hard_stop") as f64 * ts,
         fault_steps: count("fault"),
         phi_clamped_steps: count("phi_clamped"),

@@ -59,6 +59,6 @@ pub use algorithms::{
 };
 pub use data::Data;
 pub use error::{Error, ParseErrorKind, Result};
-pub use model::{JointLimits, Model, STANDARD_GRAVITY};
+pub use model::{JointDynamics, JointLimits, Model, STANDARD_GRAVITY};
 /// The linear-algebra crate of the API types (`DVector`, `DMatrix`, `Vector3`, …).
 pub use nalgebra;

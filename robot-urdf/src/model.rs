@@ -24,6 +24,20 @@ pub struct JointLimits {
     pub effort: f64,
 }
 
+/// The joint's `<dynamics damping friction>` (URDF), zero when absent.
+///
+/// The URDF convention (as Gazebo reads it): a viscous torque `−damping · q̇`
+/// (N·m·s/rad) and a Coulomb (dry) friction of magnitude `friction` (N·m)
+/// opposing the motion. robot-urdf only reads them; the dynamics algorithms
+/// do not apply them (a simulator does, see `lpv_control::sim`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct JointDynamics {
+    /// Viscous damping coefficient, N·m·s/rad (≥ 0).
+    pub damping: f64,
+    /// Coulomb friction torque magnitude, N·m (≥ 0).
+    pub friction: f64,
+}
+
 /// A signed permutation matrix: column `j` is `sign[j] · e_{idx[j]}`.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct SignedPerm {
@@ -78,6 +92,7 @@ pub struct Model {
     pub(crate) nv: usize,
     pub(crate) joint_names: Vec<String>,
     pub(crate) limits: Vec<JointLimits>,
+    pub(crate) dynamics: Vec<JointDynamics>,
     pub(crate) gravity: Vector3<f64>,
     /// `nv` joint placements.
     pub(crate) joints: Vec<JointModel>,
@@ -145,6 +160,12 @@ impl Model {
     /// Limits of the `N` joints (rad, rad/s, N·m), base to tip.
     pub fn joint_limits(&self) -> &[JointLimits] {
         &self.limits
+    }
+
+    /// The `<dynamics damping friction>` of the `N` joints, base to tip (zero
+    /// where the URDF has none).
+    pub fn joint_dynamics(&self) -> &[JointDynamics] {
+        &self.dynamics
     }
 
     /// Gravity acceleration in the base frame, m/s² (default `(0, 0, −9.81)`).

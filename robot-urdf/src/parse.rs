@@ -1,7 +1,9 @@
 //! URDF text → [`Model`]: chain selection, fixed-joint merging, validation.
 
 use crate::error::{Error, ParseErrorKind, Result};
-use crate::model::{BodyModel, JointLimits, JointModel, Model, SignedPerm, STANDARD_GRAVITY};
+use crate::model::{
+    BodyModel, JointDynamics, JointLimits, JointModel, Model, SignedPerm, STANDARD_GRAVITY,
+};
 use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, SymmetricEigen, Translation3, Vector3};
 use std::collections::HashMap;
 use urdf_rs::JointType;
@@ -627,6 +629,7 @@ fn build_inner(
     // Joints: axis, limits, placement (URDF frames).
     let mut axes = Vec::with_capacity(nv);
     let mut limits = Vec::with_capacity(nv);
+    let mut dynamics = Vec::with_capacity(nv);
     let mut chain_poses = Vec::with_capacity(nv);
     let mut joint_names = Vec::with_capacity(nv);
     for (k, &j) in moving.iter().enumerate() {
@@ -642,6 +645,7 @@ fn build_inner(
         }
         axes.push(av / norm);
         limits.push(joint_limits(joint)?);
+        dynamics.push(joint_dynamics(joint)?);
         let parent = g.joint_parent[j];
         let (b, member_pose) = link_map.get(g.link_name(parent)).copied().ok_or_else(|| {
             ParseErrorKind::Chain(format!(
@@ -747,6 +751,7 @@ fn build_inner(
         nv,
         joint_names,
         limits,
+        dynamics,
         gravity: Vector3::new(0.0, 0.0, -STANDARD_GRAVITY),
         joints,
         bodies,
@@ -755,6 +760,24 @@ fn build_inner(
         axes,
         tip_link: g.link_name(tip_idx).to_string(),
         source_name: source_name.to_string(),
+    })
+}
+
+fn joint_dynamics(joint: &urdf_rs::Joint) -> std::result::Result<JointDynamics, ParseErrorKind> {
+    let Some(d) = &joint.dynamics else {
+        return Ok(JointDynamics::default());
+    };
+    for (name, v) in [("damping", d.damping), ("friction", d.friction)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(ParseErrorKind::Value {
+                element: format!("joint '{}' <dynamics>", joint.name),
+                reason: format!("{name} = {v} must be a finite number >= 0"),
+            });
+        }
+    }
+    Ok(JointDynamics {
+        damping: d.damping,
+        friction: d.friction,
     })
 }
 
