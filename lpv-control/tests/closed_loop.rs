@@ -135,15 +135,16 @@ fn t1_steps_every_controller_tracks() {
         ..SimOptions::default()
     };
     let pd = PdGains::from_design(&f.design).unwrap();
-    // Each level is held 10 s; check each joint over the last 0.5 s of its
-    // full holds: (joint, window, level).
+    // Each level is held 5 s (a 10 s period), the tilt offset by 2.5 s;
+    // check each joint over the last 0.5 s of its full holds: (joint,
+    // window, level).
     let lvl1 = 0.5 * 75f64.to_radians();
     let lvl2 = 0.5 * 45f64.to_radians();
     let holds = [
-        (1, 9.5, 10.0, lvl1),
+        (1, 14.5, 15.0, lvl1),
         (1, 19.5, 20.0, -lvl1),
-        (2, 14.5, 15.0, lvl2),
-        (2, 24.5, 25.0, -lvl2),
+        (2, 17.0, 17.5, lvl2),
+        (2, 22.0, 22.5, -lvl2),
     ];
     for kind in ControllerKind::ALL {
         let r = run(&s, kind, &opt);
