@@ -1,7 +1,9 @@
 //! The paper's claims (Sec. 6.2), asserted on our reproduction of its case
 //! study: the shipped TIAGo head design, the shipped scenarios, the paper's
-//! parameters, the full 60 s horizon. One case study is run and shared by
-//! the four tests.
+//! parameters, the full 60 s horizon, in both worlds of `lpvkit reproduce`:
+//! the ideal plant (the design's model) and the paper-like plant (PAL's head,
+//! joint friction, one period of delay, the servo PD in the servo). One case
+//! study is run and shared by the tests; each claim has one test per world.
 //!
 //! A claim that does not reproduce stays here as an `#[ignore = "…"]` test
 //! with the reason — never weakened — and is reported in the README.
@@ -9,8 +11,8 @@
 //! Run with `cargo test --release --test paper_claims`.
 
 use lpv_control::sim::ControllerKind as K;
-use lpvkit::report::case::{run_case_study, CaseStudy, Options, ScenarioId, Silent};
-use lpvkit::report::output::{mass_offset_deg, MASS_WINDOW};
+use lpvkit::report::case::{run_case_study, CaseStudy, Options, ScenarioId, Silent, World};
+use lpvkit::report::output::{mass_offset_deg_in, MASS_WINDOW};
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
@@ -22,17 +24,24 @@ fn study() -> &'static CaseStudy {
     })
 }
 
-fn rmse(s: ScenarioId, k: K, joint: usize) -> f64 {
+const IDEAL: World = World::Ideal;
+const PAPER: World = World::PaperLike { delay: 1 };
+
+fn rmse(w: World, s: ScenarioId, k: K, joint: usize) -> f64 {
     study()
-        .run_kind(s, k)
+        .run_kind_in(w, s, k)
         .expect("run present")
         .result
         .metrics
         .rmse_deg[joint]
 }
 
-fn est(s: ScenarioId, k: K, key: &str) -> f64 {
-    let m = &study().run_kind(s, k).expect("run present").result.metrics;
+fn est(w: World, s: ScenarioId, k: K, key: &str) -> f64 {
+    let m = &study()
+        .run_kind_in(w, s, k)
+        .expect("run present")
+        .result
+        .metrics;
     let e = m.estimate_rmse.as_ref().expect("the controller estimates");
     e.velocities
         .iter()
@@ -61,7 +70,8 @@ fn every_gain_set_is_certified_and_every_run_finite() {
         for (j, v) in r.result.metrics.rmse_deg.iter().enumerate() {
             assert!(
                 v.is_finite(),
-                "{:?}/{:?}: RMSE q{} is {v}",
+                "{:?}/{:?}/{:?}: RMSE q{} is {v}",
+                r.world,
                 r.scenario,
                 r.variant,
                 j + 1
@@ -73,24 +83,22 @@ fn every_gain_set_is_certified_and_every_run_finite() {
 /// Claim 1 (Sec. 6.2.2, Table 8): under the variant force the complete
 /// scheme tracks better than the EKF variation and than PD with active
 /// compensation, on both joints.
-#[test]
-#[ignore = "does not reproduce: under F.2 the complete scheme and the EKF variation are within 1 % (q1 0.656 vs 0.659 deg, q2 1.276 vs 1.264 deg), and PD + AC tracks far better (~0.01 deg) on our frictionless URDF plant; numbers in report/report.md"]
-fn claim1_variant_force_complete_beats_ekf_and_pd_ac() {
+fn claim1(w: World) {
     let s = ScenarioId::T2Variant;
     for j in 0..2 {
         let (c, e, p) = (
-            rmse(s, K::Complete, j),
-            rmse(s, K::Ekf, j),
-            rmse(s, K::PdAc, j),
+            rmse(w, s, K::Complete, j),
+            rmse(w, s, K::Ekf, j),
+            rmse(w, s, K::PdAc, j),
         );
         assert!(
             c < e,
-            "q{}: complete {c:.4}° is not below EKF {e:.4}°",
+            "{w:?} q{}: complete {c:.4}° is not below EKF {e:.4}°",
             j + 1
         );
         assert!(
             c < p,
-            "q{}: complete {c:.4}° is not below PD+AC {p:.4}°",
+            "{w:?} q{}: complete {c:.4}° is not below PD+AC {p:.4}°",
             j + 1
         );
     }
@@ -98,15 +106,13 @@ fn claim1_variant_force_complete_beats_ekf_and_pd_ac() {
 
 /// Claim 2 (Table 9): under the variant force the RUIO estimates τ_F with an
 /// RMSE at least five times below the EKF's, on both joints.
-#[test]
-#[ignore = "does not reproduce on the pan joint: under F.2 the RUIO's τ_F,2 RMSE is ~12x below the EKF's but τ_F,1 only ~2.1x (the pan torque is not decoupled, observer.unknown_input); numbers in report/report.md"]
-fn claim2_variant_force_ruio_estimates_tau_f_5x_better_than_ekf() {
+fn claim2(w: World) {
     let s = ScenarioId::T2Variant;
     for key in ["tau_f1", "tau_f2"] {
-        let (r, e) = (est(s, K::Complete, key), est(s, K::Ekf, key));
+        let (r, e) = (est(w, s, K::Complete, key), est(w, s, K::Ekf, key));
         assert!(
             5.0 * r <= e,
-            "{key}: RUIO {r:.5} N·m is not 5× below EKF {e:.5} N·m (ratio {:.2})",
+            "{w:?} {key}: RUIO {r:.5} N·m is not 5× below EKF {e:.5} N·m (ratio {:.2})",
             e / r
         );
     }
@@ -117,32 +123,29 @@ fn claim2_variant_force_ruio_estimates_tau_f_5x_better_than_ekf() {
 /// the mean tracking error over the mass plateau minus the same controller's
 /// mean error there without force; "keeps" = at least 0.5°, "removes" = at
 /// most a tenth of the PD's.
-#[test]
-fn claim3_mass_force_pd_keeps_an_offset_the_complete_scheme_removes() {
+fn claim3(w: World) {
     let cs = study();
-    let pd = mass_offset_deg(cs, K::Pd, 1).expect("PD runs");
-    let complete = mass_offset_deg(cs, K::Complete, 1).expect("complete runs");
+    let pd = mass_offset_deg_in(cs, w, K::Pd, 1).expect("PD runs");
+    let complete = mass_offset_deg_in(cs, w, K::Complete, 1).expect("complete runs");
     assert!(
         pd.abs() >= 0.5,
-        "PD's q2 offset over {MASS_WINDOW:?} s is only {pd:.3}°"
+        "{w:?}: PD's q2 offset over {MASS_WINDOW:?} s is only {pd:.3}°"
     );
     assert!(
         complete.abs() <= 0.1 * pd.abs(),
-        "the complete scheme's q2 offset {complete:.3}° is not below a tenth of the PD's {pd:.3}°"
+        "{w:?}: the complete scheme's q2 offset {complete:.3}° is not below a tenth of the PD's {pd:.3}°"
     );
 }
 
 /// Claim 4 (Sec. 6.2.3, Fig. 9, Table 10): under the half-sinus force the
-/// shifting controller spends less time saturated (pan joint) than the fast
-/// static controller, and the slow controller has the largest RMSE (both
-/// joints).
-#[test]
-#[ignore = "does not reproduce: on our URDF plant no controller saturates the pan joint under the half-sinus force (0 s each; the paper: 0.01 s shifting, 0.07 s fast, 0.27 s slow), so 'less than fast' cannot hold; the slow controller does have the largest RMSE; numbers in report/report.md"]
-fn claim4_half_sinus_shifting_saturates_less_than_fast_and_slow_is_worst() {
+/// shifting controller spends less time saturated (pan joint, Eq. 29's
+/// flag) than the fast static controller, and the slow controller has the
+/// largest RMSE (both joints).
+fn claim4(w: World) {
     let s = ScenarioId::T1HalfSinus;
     let sat = |k: K| {
         study()
-            .run_kind(s, k)
+            .run_kind_in(w, s, k)
             .expect("run")
             .result
             .metrics
@@ -151,18 +154,63 @@ fn claim4_half_sinus_shifting_saturates_less_than_fast_and_slow_is_worst() {
     let (c, f) = (sat(K::Complete), sat(K::Fast));
     assert!(
         c < f,
-        "pan saturation: shifting {c:.3} s is not below fast {f:.3} s"
+        "{w:?} pan saturation: shifting {c:.3} s is not below fast {f:.3} s"
     );
     for j in 0..2 {
         let (c, f, sl) = (
-            rmse(s, K::Complete, j),
-            rmse(s, K::Fast, j),
-            rmse(s, K::Slow, j),
+            rmse(w, s, K::Complete, j),
+            rmse(w, s, K::Fast, j),
+            rmse(w, s, K::Slow, j),
         );
         assert!(
             sl > c && sl > f,
-            "q{}: slow {sl:.3}° is not the largest (shifting {c:.3}°, fast {f:.3}°)",
+            "{w:?} q{}: slow {sl:.3}° is not the largest (shifting {c:.3}°, fast {f:.3}°)",
             j + 1
         );
     }
+}
+
+#[test]
+#[ignore = "does not reproduce on the ideal plant: under F.2 PD + AC tracks to 0.081 / 0.102 deg, ten times better than the complete scheme (0.871 / 1.694 deg; EKF 1.000 / 1.698 deg): an ideal torque source with no friction or delay; lpvkit reproduce, claims"]
+fn claim1_ideal_plant() {
+    claim1(IDEAL);
+}
+
+#[test]
+fn claim1_paper_like_plant() {
+    claim1(PAPER);
+}
+
+#[test]
+#[ignore = "does not reproduce on the ideal plant: EKF/RUIO tau_F RMSE ratio 2.1 (pan, 0.0187 vs 0.0090 N m) and 1.4 (tilt, 0.0057 vs 0.0041 N m) under F.2 in radians; lpvkit reproduce, claims"]
+fn claim2_ideal_plant() {
+    claim2(IDEAL);
+}
+
+#[test]
+#[ignore = "does not reproduce on the paper-like plant: against tau_F both estimators err by ~0.93 N m (ratio 1.0), since both estimate tau_F plus the model mismatch (friction, camera); against tau_F + tau_mis the ratio is 1.7 (pan, 0.0162 vs 0.0095 N m) and 1.0 (tilt); lpvkit reproduce, Table 9 paper-like"]
+fn claim2_paper_like_plant() {
+    claim2(PAPER);
+}
+
+#[test]
+fn claim3_ideal_plant() {
+    claim3(IDEAL);
+}
+
+#[test]
+fn claim3_paper_like_plant() {
+    claim3(PAPER);
+}
+
+#[test]
+#[ignore = "does not reproduce on the ideal plant: no controller saturates the pan under the half-sinus force (0 s each; the paper 0.01 / 0.07 / 0.27 s); the slow controller does have the largest RMSE (34.9 / 21.8 deg); lpvkit reproduce, claims"]
+fn claim4_ideal_plant() {
+    claim4(IDEAL);
+}
+
+#[test]
+#[ignore = "does not reproduce on the paper-like plant: no saturation either (Eq. 29 flag and the plant effort limits, 0 s each, with one or two periods of delay); the slow controller has the largest RMSE (43.7 / 22.7 deg); lpvkit reproduce, saturation_paper and delay2 tables"]
+fn claim4_paper_like_plant() {
+    claim4(PAPER);
 }

@@ -129,7 +129,11 @@ fn a_default_plant_section_is_the_ideal_plant() {
             b.trace.column("tau1").unwrap(),
             b.trace.column("tau_applied1").unwrap(),
         );
-        assert!(c.iter().zip(&ap).all(|(x, y)| x.to_bits() == y.to_bits()));
+        // (Up to the rounding of the period's mean over its sub-steps.)
+        assert!(c
+            .iter()
+            .zip(&ap)
+            .all(|(x, y)| (x - y).abs() <= 1e-14 * x.abs().max(1e-3)));
     }
 }
 
@@ -146,10 +150,10 @@ fn the_delay_is_a_fifo_of_commanded_torques() {
             let ap = r.trace.column(&format!("tau_applied{i}")).unwrap();
             for k in 0..cmd.len() {
                 let want = if k < d { 0.0 } else { cmd[k - d] };
-                assert_eq!(
-                    ap[k].to_bits(),
-                    want.to_bits(),
-                    "d = {d}, joint {i}, step {k}"
+                assert!(
+                    (ap[k] - want).abs() <= 1e-14 * want.abs().max(1e-3),
+                    "d = {d}, joint {i}, step {k}: applied {} vs commanded {want}",
+                    ap[k]
                 );
             }
         }
@@ -404,7 +408,9 @@ joints = {{ head_1_joint = {{ damping = 0.0, friction = {fc} }}, head_2_joint = 
             oracle[k]
         );
     }
-    assert_eq!(*qd1.last().unwrap(), 0.0, "the pan should stick");
+    // Zero up to the rounding of the impulse through M⁻¹.
+    let v_end = qd1.last().unwrap().abs();
+    assert!(v_end < 1e-15, "the pan should stick: {v_end}");
     assert!(
         q2.iter().all(|x| x.abs() < 1e-6),
         "the tilt should not move"

@@ -42,6 +42,9 @@ pub struct Args {
     /// `all` is the paper's R_n = B_n).
     #[arg(long, value_enum)]
     pub unknown_input: Option<crate::cmd::synth::UnknownInputArg>,
+    /// The paper-like world's plant URDF (default: `tiago_head_pal.urdf` beside the design's URDF).
+    #[arg(long, value_name = "FILE")]
+    pub paper_urdf: Option<PathBuf>,
     /// No progress bar and no summary.
     #[arg(long)]
     pub quiet: bool,
@@ -99,6 +102,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         unknown_input: args
             .unknown_input
             .map(crate::cmd::synth::UnknownInputArg::lower),
+        paper_urdf: args.paper_urdf.clone(),
     };
     let cs = case::run_case_study(&opts, &bar).map_err(|e| {
         bar.0.finish_and_clear();
@@ -127,8 +131,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
             );
             for c in &claims {
                 text.push_str(&format!(
-                    "\n  claim {}: {} — {}",
+                    "\n  claim {} ({}): {} — {}",
                     c.id,
+                    c.world,
                     if c.holds { "holds" } else { "DOES NOT HOLD" },
                     c.evidence
                 ));

@@ -15,7 +15,7 @@
 
 use super::ReportError;
 use lpv_control::gains::GainSet;
-use lpv_control::scenario::Scenario;
+use lpv_control::scenario::{EffortLimits, PlantSpec, Scenario, ServoSpec};
 use lpv_control::sim::{self, ControllerKind, Setup, SimOptions, SimResult};
 use lpv_control::synth::counts::{self, CountRow};
 use lpv_control::synth::{
@@ -40,16 +40,20 @@ pub enum ScenarioId {
     T1None,
     /// T.1 × F.3 half-sinus force (Figs. 9, 10; Table 10).
     T1HalfSinus,
+    /// T.2 × F.2 with the other reading of F.2 before t = 20 s (the absolute
+    /// value of the formula instead of clipping it at 0).
+    T2VariantAbs,
 }
 
 impl ScenarioId {
     /// Every scenario, in report order.
-    pub const ALL: [ScenarioId; 5] = [
+    pub const ALL: [ScenarioId; 6] = [
         ScenarioId::T2None,
         ScenarioId::T2Mass,
         ScenarioId::T2Variant,
         ScenarioId::T1None,
         ScenarioId::T1HalfSinus,
+        ScenarioId::T2VariantAbs,
     ];
 
     /// The file name under `scenarios/`.
@@ -60,6 +64,7 @@ impl ScenarioId {
             ScenarioId::T2Variant => "t2_variant.toml",
             ScenarioId::T1None => "t1_steps.toml",
             ScenarioId::T1HalfSinus => "t1_half_sinus.toml",
+            ScenarioId::T2VariantAbs => "t2_variant_abs.toml",
         }
     }
 
@@ -72,6 +77,7 @@ impl ScenarioId {
             ScenarioId::T2Variant => include_str!("../../scenarios/t2_variant.toml"),
             ScenarioId::T1None => include_str!("../../scenarios/t1_steps.toml"),
             ScenarioId::T1HalfSinus => include_str!("../../scenarios/t1_half_sinus.toml"),
+            ScenarioId::T2VariantAbs => include_str!("../../scenarios/t2_variant_abs.toml"),
         }
     }
 
@@ -83,6 +89,7 @@ impl ScenarioId {
             ScenarioId::T2Variant => "T.2 × F.2 (variant)",
             ScenarioId::T1None => "T.1, no force",
             ScenarioId::T1HalfSinus => "T.1 × F.3 (half-sinus)",
+            ScenarioId::T2VariantAbs => "T.2 × F.2, |·| before 20 s",
         }
     }
 }
@@ -95,6 +102,70 @@ pub enum Variant {
     /// The complete scheme with the *standard* RUIO (no optimality
     /// criterion) in place of the optimal one (Fig. 6 (a, c)).
     StandardRuio,
+    /// The EKF variation with its τ_F random walk scaled by
+    /// [`EKF_NOISE_GRID`]`[i]` (the sensitivity the paper never states).
+    EkfNoise(usize),
+}
+
+/// The decade grid of the EKF sweep: factors on the default τ_F random-walk
+/// standard deviation per step (`ū·Ts / 1 s`, [`lpv_control::baselines`]).
+pub const EKF_NOISE_GRID: [f64; 5] = [0.01, 0.1, 1.0, 10.0, 100.0];
+
+/// The simulated world a run lives in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum World {
+    /// The ideal plant: the design's own model, ideal torque source, no
+    /// delay (the scenario files as shipped, no `[plant]` section).
+    Ideal,
+    /// The paper-like plant ([`paper_plant`]): PAL's head URDF, its joint
+    /// damping and Coulomb friction and effort limits, `delay` control periods
+    /// between measurement and torque, the servo's PD inside the servo.
+    PaperLike {
+        /// Loop delay, control periods.
+        delay: usize,
+    },
+}
+
+impl World {
+    /// The two worlds of the report: ideal, and paper-like with one period
+    /// of delay.
+    pub const MAIN: [World; 2] = [World::Ideal, World::PaperLike { delay: 1 }];
+
+    /// A short label.
+    pub fn label(self) -> String {
+        match self {
+            World::Ideal => "ideal plant".into(),
+            World::PaperLike { delay: 1 } => "paper-like plant".into(),
+            World::PaperLike { delay } => format!("paper-like plant, {delay} periods of delay"),
+        }
+    }
+
+    /// A file-name suffix (`""`, `"_paper"`, `"_paper_d2"`).
+    pub fn suffix(self) -> String {
+        match self {
+            World::Ideal => String::new(),
+            World::PaperLike { delay: 1 } => "_paper".into(),
+            World::PaperLike { delay } => format!("_paper_d{delay}"),
+        }
+    }
+}
+
+/// The `[plant]` of the paper-like world: the plant URDF `urdf` (PAL's head),
+/// its `<dynamics>` (damping 0.5 N·m·s/rad, Coulomb 1.0 N·m), its effort
+/// limits (5.197 / 2.77 N·m), `delay` control periods of `ts` s, and the
+/// servo PD inside the servo at the plant's 1 kHz on the true angle
+/// (Gazebo reports exact joint states).
+pub fn paper_plant(urdf: &Path, delay: usize, ts: f64) -> PlantSpec {
+    PlantSpec {
+        urdf: Some(urdf.to_path_buf()),
+        base: None,
+        tip: None,
+        joint_dynamics: true,
+        delay: delay as f64 * ts,
+        effort_limits: EffortLimits::Urdf,
+        joints: Default::default(),
+        servo: Some(ServoSpec::default()),
+    }
 }
 
 impl Variant {
@@ -103,15 +174,16 @@ impl Variant {
         match self {
             Variant::Kind(k) => k.name(),
             Variant::StandardRuio => "complete, standard RUIO",
+            Variant::EkfNoise(_) => "ekf (random-walk sweep)",
         }
     }
 }
 
-/// The runs of the case study: Table 8 (T.2 × {none, F.1, F.2} × {complete,
-/// EKF, PD + AC}, plus PD alone for the mass-force claim), Table 9 and Fig. 6
-/// (T.2 × F.2 with the standard RUIO), Table 10 (T.1 × {none, F.3} ×
-/// {complete, fast, slow}).
-pub fn jobs() -> Vec<(ScenarioId, Variant)> {
+/// The runs of one world's tables: Table 8 (T.2 × {none, F.1, F.2} ×
+/// {complete, EKF, PD + AC, PD alone}; PD alone for the mass-force claim),
+/// Table 9 and Fig. 6 (T.2 × F.2 with the standard RUIO), Table 10 (T.1 ×
+/// {none, F.3} × {complete, fast, slow}).
+pub fn table_jobs() -> Vec<(ScenarioId, Variant)> {
     use ControllerKind as K;
     let mut v = Vec::new();
     for s in [
@@ -132,6 +204,36 @@ pub fn jobs() -> Vec<(ScenarioId, Variant)> {
     v
 }
 
+/// Every run of the case study, with its world: [`table_jobs`] in both
+/// worlds of [`World::MAIN`]; in each, T.2 × F.2 read with the absolute
+/// value before 20 s (complete, EKF, PD + AC) and the EKF's random-walk
+/// sweep ([`EKF_NOISE_GRID`], T.2 × F.2); and in the paper-like world with
+/// two periods of delay, T.1 × F.3 (complete, fast, slow) and T.2 × F.2
+/// (complete, EKF, PD + AC).
+pub fn jobs() -> Vec<(World, ScenarioId, Variant)> {
+    use ControllerKind as K;
+    let mut v = Vec::new();
+    for w in World::MAIN {
+        for (s, k) in table_jobs() {
+            v.push((w, s, k));
+        }
+        for k in [K::Complete, K::Ekf, K::PdAc] {
+            v.push((w, ScenarioId::T2VariantAbs, Variant::Kind(k)));
+        }
+        for i in 0..EKF_NOISE_GRID.len() {
+            v.push((w, ScenarioId::T2Variant, Variant::EkfNoise(i)));
+        }
+    }
+    let w2 = World::PaperLike { delay: 2 };
+    for k in [K::Complete, K::Fast, K::Slow] {
+        v.push((w2, ScenarioId::T1HalfSinus, Variant::Kind(k)));
+    }
+    for k in [K::Complete, K::Ekf, K::PdAc] {
+        v.push((w2, ScenarioId::T2Variant, Variant::Kind(k)));
+    }
+    v
+}
+
 /// What to run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
@@ -146,6 +248,9 @@ pub struct Options {
     pub seed: u64,
     /// Override of the design's `observer.unknown_input` (`None`: the design's).
     pub unknown_input: Option<lpv_model::design::UnknownInput>,
+    /// The paper-like world's plant URDF (`None`: `tiago_head_pal.urdf`
+    /// beside the design's URDF).
+    pub paper_urdf: Option<PathBuf>,
 }
 
 impl Options {
@@ -157,6 +262,7 @@ impl Options {
             horizon: None,
             seed: 1,
             unknown_input: None,
+            paper_urdf: None,
         }
     }
 }
@@ -181,6 +287,8 @@ impl Progress for Silent {
 /// One simulated run.
 #[derive(Debug, Clone)]
 pub struct Run {
+    /// The world (plant) it ran in.
+    pub world: World,
     /// The scenario.
     pub scenario: ScenarioId,
     /// The controller.
@@ -225,8 +333,10 @@ pub struct CaseStudy {
     pub standard_ruio: Result<RuioDesign, String>,
     /// Constraint counts beside Tables 5 and 6, or why counting failed.
     pub counts: Result<Vec<CountRow>, String>,
-    /// The compiled scenarios.
+    /// The compiled scenarios (as shipped: the ideal world's).
     pub scenarios: Vec<(ScenarioId, Scenario)>,
+    /// The paper-like world's plant URDF.
+    pub paper_urdf: PathBuf,
     /// The runs, in [`jobs`] order.
     pub runs: Vec<Run>,
     /// Phase timings.
@@ -234,15 +344,28 @@ pub struct CaseStudy {
 }
 
 impl CaseStudy {
-    /// The run of `variant` on `scenario`, if it was part of the study.
+    /// The ideal-plant run of `variant` on `scenario`, if it was part of the study.
     pub fn run(&self, scenario: ScenarioId, variant: Variant) -> Option<&Run> {
+        self.run_in(World::Ideal, scenario, variant)
+    }
+    /// The run of `variant` on `scenario` in `world`, if it was part of the study.
+    pub fn run_in(&self, world: World, scenario: ScenarioId, variant: Variant) -> Option<&Run> {
         self.runs
             .iter()
-            .find(|r| r.scenario == scenario && r.variant == variant)
+            .find(|r| r.world == world && r.scenario == scenario && r.variant == variant)
     }
     /// Shorthand for [`CaseStudy::run`] with a simulator controller.
     pub fn run_kind(&self, scenario: ScenarioId, kind: ControllerKind) -> Option<&Run> {
         self.run(scenario, Variant::Kind(kind))
+    }
+    /// Shorthand for [`CaseStudy::run_in`] with a simulator controller.
+    pub fn run_kind_in(
+        &self,
+        world: World,
+        scenario: ScenarioId,
+        kind: ControllerKind,
+    ) -> Option<&Run> {
+        self.run_in(world, scenario, Variant::Kind(kind))
     }
     /// The compiled scenario.
     pub fn scenario(&self, id: ScenarioId) -> Option<&Scenario> {
@@ -362,6 +485,38 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
         .ok()
         .map(|r| with_observer(&synth_out.gains, r));
 
+    let paper_urdf = match &opts.paper_urdf {
+        Some(p) => p.clone(),
+        None => design.robot.urdf.parent().map_or_else(
+            || PathBuf::from("tiago_head_pal.urdf"),
+            |d| d.join("tiago_head_pal.urdf"),
+        ),
+    };
+    if !paper_urdf.is_file() {
+        return Err(ReportError::Input(format!(
+            "the paper-like plant's URDF {} does not exist (give it with --paper-urdf)",
+            paper_urdf.display()
+        )));
+    }
+    // The EKF sweep's designs: the default random walk times each factor.
+    let ekf_designs: Vec<Design> = EKF_NOISE_GRID
+        .iter()
+        .map(|f| {
+            let mut d = design.clone();
+            let mut ekf = d.baselines.ekf.clone().unwrap_or_default();
+            let base = ekf.disturbance_noise.clone().unwrap_or_else(|| {
+                d.model
+                    .tau_max
+                    .iter()
+                    .map(|u| u * d.model.ts / 1.0)
+                    .collect()
+            });
+            ekf.disturbance_noise = Some(base.iter().map(|s| s * f).collect());
+            d.baselines.ekf = Some(ekf);
+            d
+        })
+        .collect();
+
     let t2 = Instant::now();
     let sim_opts = SimOptions {
         seed: opts.seed,
@@ -370,19 +525,30 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
     };
     let results: Vec<Result<Option<Run>, ReportError>> = jobs
         .par_iter()
-        .map(|&(sid, variant)| {
+        .map(|&(world, sid, variant)| {
             let start = Instant::now();
-            let scenario = &scenarios
+            let base = &scenarios
                 .iter()
                 .find(|(i, _)| *i == sid)
                 .map(|(_, s)| s)
                 .ok_or_else(|| {
                     ReportError::Simulation(format!("scenario {} was not loaded", sid.file()))
                 })?;
-            let (gains, kind) = match variant {
-                Variant::Kind(k) => (&synth_out.gains, k),
+            let paper;
+            let scenario = match world {
+                World::Ideal => *base,
+                World::PaperLike { delay } => {
+                    let mut s = (*base).clone();
+                    s.plant = Some(paper_plant(&paper_urdf, delay, lpv.ts));
+                    paper = s;
+                    &paper
+                }
+            };
+            let (gains, kind, d) = match variant {
+                Variant::Kind(k) => (&synth_out.gains, k, &design),
+                Variant::EkfNoise(i) => (&synth_out.gains, ControllerKind::Ekf, &ekf_designs[i]),
                 Variant::StandardRuio => match &std_gains {
-                    Some(g) => (g, ControllerKind::Complete),
+                    Some(g) => (g, ControllerKind::Complete, &design),
                     None => {
                         progress.step(variant.label());
                         return Ok(None);
@@ -390,19 +556,26 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
                 },
             };
             let setup = Setup {
-                design: &design,
+                design: d,
                 lpv: &lpv,
                 gains,
             };
             let result = sim::simulate(setup, scenario, kind, &sim_opts).map_err(|e| {
                 ReportError::Simulation(format!(
-                    "simulation of {} with {}: {e}",
+                    "simulation of {} with {} ({}): {e}",
                     sid.file(),
-                    variant.label()
+                    variant.label(),
+                    world.label()
                 ))
             })?;
-            progress.step(&format!("{} · {}", sid.label(), variant.label()));
+            progress.step(&format!(
+                "{} · {} · {}",
+                world.label(),
+                sid.label(),
+                variant.label()
+            ));
             Ok(Some(Run {
+                world,
                 scenario: sid,
                 variant,
                 result,
@@ -429,6 +602,7 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
         standard_ruio,
         counts,
         scenarios,
+        paper_urdf,
         runs,
         timings: Timings {
             model_s,
@@ -476,7 +650,17 @@ mod tests {
     #[test]
     fn the_jobs_cover_tables_8_9_10_and_fig_6() {
         use ControllerKind as K;
-        let j = jobs();
+        let j = table_jobs();
+        let all = jobs();
+        for w in World::MAIN {
+            for job in &j {
+                assert!(all.contains(&(w, job.0, job.1)), "{w:?} {job:?}");
+            }
+        }
+        let mut u = all.clone();
+        u.sort_by_key(|x| format!("{x:?}"));
+        u.dedup();
+        assert_eq!(u.len(), all.len(), "no job twice");
         for s in [
             ScenarioId::T2None,
             ScenarioId::T2Mass,

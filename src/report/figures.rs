@@ -390,6 +390,66 @@ pub fn fig10(t: &[f64], torques: &[Curve<'_>], psi: &[Curve<'_>], nu: &[Curve<'_
     .title("Fig. 10 — shifting strategy under the half-sinus force")
 }
 
+/// One series of the EKF sweep figure: label, values over the grid, whether
+/// it belongs to the paper-like world (dashed) or the ideal one (solid), and
+/// the paper's value (a dotted horizontal line; `None`: none).
+#[derive(Debug, Clone, Copy)]
+pub struct SweepSeries<'a> {
+    /// Legend label.
+    pub label: &'a str,
+    /// One value per grid point.
+    pub y: &'a [f64],
+    /// Paper-like world (dashed) rather than ideal (solid).
+    pub paper_world: bool,
+    /// Palette index (same index in both worlds).
+    pub color: usize,
+}
+
+/// The EKF's random-walk sweep: (a) Table 8's tracking RMSE (deg) and
+/// (b) Table 9's estimate RMSEs (log₁₀ of deg/s and N·m) against log₁₀ of
+/// the factor on the default random walk; ideal plant solid, paper-like
+/// dashed, markers at the grid points.
+pub fn fig_ekf_sweep(
+    log_factor: &[f64],
+    table8: &[SweepSeries<'_>],
+    table9: &[SweepSeries<'_>],
+) -> Figure {
+    let mk = |title: &str, ylab: &str, ser: &[SweepSeries<'_>], log_y: bool| {
+        let mut p = Panel::new("log₁₀ (random walk / default)", ylab)
+            .title(title)
+            .legend(LegendPos::TopRight);
+        for sr in ser {
+            let y: Vec<f64> =
+                sr.y.iter()
+                    .map(|v| if log_y { v.log10() } else { *v })
+                    .collect();
+            let c = Color::palette(sr.color);
+            let pts: Vec<(f64, f64)> = log_factor.iter().copied().zip(y.iter().copied()).collect();
+            p = p
+                .line(
+                    Line::new(sr.label, log_factor.to_vec(), y, c)
+                        .width(1.4)
+                        .dash(if sr.paper_world {
+                            Dash::Dashed
+                        } else {
+                            Dash::Solid
+                        }),
+                )
+                .markers(Markers::new("", pts, c));
+        }
+        p
+    };
+    Figure::new(1100.0, 480.0, 1, 2)
+        .title("EKF variation: sensitivity of Tables 8 and 9 to the τ_F random walk (T.2 × F.2)")
+        .panel(mk("(a) tracking RMSE [deg]", "RMSE [deg]", table8, false))
+        .panel(mk(
+            "(b) estimate RMSE, log₁₀ [deg/s], [N·m]",
+            "log₁₀ RMSE",
+            table9,
+            true,
+        ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,7 +6,7 @@
 //! Units as the paper prints them: RMSE in degrees (Tables 8, 10), q̇₁ in
 //! deg/s and τ_F in N·m (Table 9), saturation time in s.
 
-use super::case::{CaseStudy, Run, ScenarioId, Variant};
+use super::case::{CaseStudy, Run, ScenarioId, Variant, World, EKF_NOISE_GRID};
 use super::figures::{self, Curve, EstimateRun};
 use super::plot::Figure;
 use super::table::Table;
@@ -19,8 +19,8 @@ use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-fn rmse(cs: &CaseStudy, s: ScenarioId, v: Variant, joint: usize) -> Option<f64> {
-    cs.run(s, v)
+fn rmse_in(cs: &CaseStudy, w: World, s: ScenarioId, v: Variant, joint: usize) -> Option<f64> {
+    cs.run_in(w, s, v)
         .and_then(|r| r.result.metrics.rmse_deg.get(joint).copied())
 }
 
@@ -33,9 +33,24 @@ fn est(run: Option<&Run>, key: &str) -> Option<f64> {
         .map(|(_, v)| *v)
 }
 
-fn sat(cs: &CaseStudy, s: ScenarioId, v: Variant, joint: usize) -> Option<f64> {
-    cs.run(s, v)
+/// The τ_F estimate RMSE against `τ_F + τ_mis` (the second truth of Table 9;
+/// `None` on the ideal plant, which has no mismatch).
+fn est_mis(run: Option<&Run>, key: &str) -> Option<f64> {
+    let e = run?.result.metrics.estimate_rmse.as_ref()?;
+    e.tau_f_with_mismatch
+        .iter()
+        .find(|(k, _)| k == key)
+        .map(|(_, v)| *v)
+}
+
+fn sat_in(cs: &CaseStudy, w: World, s: ScenarioId, v: Variant, joint: usize) -> Option<f64> {
+    cs.run_in(w, s, v)
         .and_then(|r| r.result.metrics.saturation_s.get(joint).copied())
+}
+
+fn plant_sat_in(cs: &CaseStudy, w: World, s: ScenarioId, v: Variant, joint: usize) -> Option<f64> {
+    cs.run_in(w, s, v)
+        .and_then(|r| r.result.metrics.plant_saturation_s.get(joint).copied())
 }
 
 /// Mean of `q_j − q_ref,j` (degrees) over `t ∈ [t0, t1]` of a run's trace
@@ -65,10 +80,34 @@ pub const MASS_WINDOW: (f64, f64) = (27.0, 34.0);
 /// mean tracking error over [`MASS_WINDOW`] under F.1 minus the same under no
 /// force (so the controller's own tracking lag on the T.2 curve cancels), deg.
 pub fn mass_offset_deg(cs: &CaseStudy, kind: K, joint: usize) -> Option<f64> {
+    mass_offset_deg_in(cs, World::Ideal, kind, joint)
+}
+
+/// [`mass_offset_deg`] in `world`.
+pub fn mass_offset_deg_in(cs: &CaseStudy, world: World, kind: K, joint: usize) -> Option<f64> {
     let (a, b) = MASS_WINDOW;
-    let with = mean_error_deg(cs.run_kind(ScenarioId::T2Mass, kind), joint, a, b)?;
-    let without = mean_error_deg(cs.run_kind(ScenarioId::T2None, kind), joint, a, b)?;
+    let with = mean_error_deg(cs.run_kind_in(world, ScenarioId::T2Mass, kind), joint, a, b)?;
+    let without = mean_error_deg(cs.run_kind_in(world, ScenarioId::T2None, kind), joint, a, b)?;
     Some(with - without)
+}
+
+/// The torque's ringing on joint `joint` of a run: the RMS of the second
+/// difference of the applied torque, `τ(k) − 2τ(k−1) + τ(k−2)`, N·m (a
+/// smooth torque gives ~0, a period-2 oscillation of amplitude a gives 4a).
+pub fn torque_ringing(run: Option<&Run>, joint: usize) -> Option<f64> {
+    let tr = &run?.result.trace;
+    let tau = tr
+        .column(&format!("tau_applied{}", joint + 1))
+        .or_else(|| tr.column(&format!("tau{}", joint + 1)))?;
+    if tau.len() < 3 {
+        return None;
+    }
+    let mut s = 0.0;
+    for k in 2..tau.len() {
+        let d = tau[k] - 2.0 * tau[k - 1] + tau[k - 2];
+        s += d * d;
+    }
+    Some((s / (tau.len() - 2) as f64).sqrt())
 }
 
 /// The paper's tables with our values beside them, in paper order (3, 5, 6,
@@ -180,10 +219,239 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
         out.push(t);
     }
 
+    for w in World::MAIN {
+        out.extend(world_tables(cs, w));
+    }
+    out.extend(extra_tables(cs));
+    out
+}
+
+/// What the paper never states, measured: the two readings of F.2 before
+/// 20 s, the EKF's random-walk sweep, a second period of delay, and how
+/// the paper-like plant moves the errors.
+pub fn extra_tables(cs: &CaseStudy) -> Vec<Table> {
+    let mut out = Vec::new();
+
+    // F.2 before t = 20 s: clipped at 0 (shipped) vs absolute value.
+    let mut t = Table::new(
+        "f2_reading",
+        "F.2 before t = 20 s: clipped at 0 (shipped) vs absolute value — T.2 × F.2",
+        &["world", "quantity", "reading"],
+        4,
+    )
+    .pivot(2);
+    for w in World::MAIN {
+        for (sid, reading) in [
+            (ScenarioId::T2Variant, "clipped at 0"),
+            (ScenarioId::T2VariantAbs, "absolute value"),
+        ] {
+            let wl = w.label();
+            for (k, name) in [
+                (K::Complete, "complete"),
+                (K::Ekf, "EKF"),
+                (K::PdAc, "PD+AC"),
+            ] {
+                for j in 0..2 {
+                    t.push(
+                        &[&wl, &format!("{name}: q{} RMSE [deg]", j + 1), reading],
+                        rmse_in(cs, w, sid, Variant::Kind(k), j),
+                        None,
+                        "",
+                    );
+                }
+            }
+            for (k, name) in [(K::Complete, "RUIO"), (K::Ekf, "EKF")] {
+                for key in ["qd1", "tau_f1", "tau_f2"] {
+                    let unit = if key == "qd1" { "deg/s" } else { "N·m" };
+                    t.push(
+                        &[
+                            &wl,
+                            &format!("{name}: {key} estimate RMSE [{unit}]"),
+                            reading,
+                        ],
+                        est(cs.run_kind_in(w, sid, k), key),
+                        None,
+                        "",
+                    );
+                }
+            }
+        }
+    }
+    t.note(
+        "`scenarios/t2_variant.toml` (clipped, no force before t ≈ 17.3 s) against `scenarios/t2_variant_abs.toml` \
+         (|·|: about 3 N from t = 0, dipping to 0 at 17.3 s). Same seed, same gains.",
+    );
+    out.push(t);
+
+    // The EKF's random walk.
+    let mut t = Table::new(
+        "ekf_sweep",
+        "The EKF's τ_F random walk (never stated by the paper): Tables 8 and 9 under T.2 × F.2",
+        &["world", "factor", "quantity"],
+        4,
+    )
+    .pivot(2);
+    for w in World::MAIN {
+        let wl = w.label();
+        for (i, f) in EKF_NOISE_GRID.iter().enumerate() {
+            let run = cs.run_in(w, ScenarioId::T2Variant, Variant::EkfNoise(i));
+            let fl = format!("{f} × default");
+            for j in 0..2 {
+                t.push(
+                    &[&wl, &fl, &format!("q{} RMSE [deg]", j + 1)],
+                    run.and_then(|r| r.result.metrics.rmse_deg.get(j).copied()),
+                    Some(paper::T8[2][j][1]),
+                    "",
+                );
+            }
+            for (ki, key) in ["qd1", "tau_f1", "tau_f2"].iter().enumerate() {
+                t.push(
+                    &[
+                        &wl,
+                        &fl,
+                        &format!("{key} est. RMSE [{}]", paper::T9_UNITS[ki]),
+                    ],
+                    est(run, key),
+                    Some(paper::T9[ki][1]),
+                    "",
+                );
+            }
+        }
+    }
+    t.note(
+        "The default random walk is ū·Ts / 1 s = 0.06 N·m per step (a torque that may sweep its range in one \
+         second). The paper's values (EKF columns of Tables 8 and 9) in parentheses; the grid is not a fit to them.",
+    );
+    out.push(t);
+
+    // A second period of delay.
+    let (w1, w2) = (World::PaperLike { delay: 1 }, World::PaperLike { delay: 2 });
+    let mut t = Table::new(
+        "delay2",
+        "One vs two periods of delay on the paper-like plant (claim 4 and the compensated loops)",
+        &["scenario", "controller", "quantity", "delay"],
+        3,
+    )
+    .pivot(3);
+    let rows: [(ScenarioId, &[(K, &str)]); 2] = [
+        (
+            ScenarioId::T1HalfSinus,
+            &[
+                (K::Complete, "complete (shifting)"),
+                (K::Fast, "fast"),
+                (K::Slow, "slow"),
+            ],
+        ),
+        (
+            ScenarioId::T2Variant,
+            &[
+                (K::Complete, "complete"),
+                (K::Ekf, "EKF variation"),
+                (K::PdAc, "PD+AC"),
+            ],
+        ),
+    ];
+    for (sid, ks) in rows {
+        for (k, name) in ks {
+            for (w, dl) in [(w1, "1 period"), (w2, "2 periods")] {
+                let run = cs.run_kind_in(w, sid, *k);
+                let m = run.map(|r| &r.result.metrics);
+                for j in 0..2 {
+                    t.push(
+                        &[sid.label(), name, &format!("q{} RMSE [deg]", j + 1), dl],
+                        m.and_then(|m| m.rmse_deg.get(j).copied()),
+                        None,
+                        "",
+                    );
+                }
+                t.push(
+                    &[sid.label(), name, "q1 saturated, Eq. (29) [s]", dl],
+                    m.and_then(|m| m.saturation_s.first().copied()),
+                    None,
+                    "",
+                );
+                t.push(
+                    &[sid.label(), name, "q1 clipped by the plant [s]", dl],
+                    m.and_then(|m| m.plant_saturation_s.first().copied()),
+                    None,
+                    "",
+                );
+                for j in 0..2 {
+                    t.push(
+                        &[sid.label(), name, &format!("τ{} ringing [N·m]", j + 1), dl],
+                        torque_ringing(run, j),
+                        None,
+                        "",
+                    );
+                }
+            }
+        }
+    }
+    t.note(
+        "Ringing: RMS of the applied torque's second difference τ(k) − 2τ(k−1) + τ(k−2) (~0 for a smooth torque, 4a for \
+         a period-2 oscillation of amplitude a). The runtime is the current one, which takes u(k−1) as the torque the \
+         plant received (issue 14 makes it delay-aware).",
+    );
+    out.push(t);
+
+    // How the paper-like plant moves the errors.
+    let mut t = Table::new(
+        "plant_effect",
+        "How the paper-like plant moves the tracking errors (T.2, RMSE)",
+        &["scenario", "joint", "controller", "world"],
+        4,
+    )
+    .pivot(3);
+    for (si, sid) in [
+        ScenarioId::T2None,
+        ScenarioId::T2Mass,
+        ScenarioId::T2Variant,
+    ]
+    .iter()
+    .enumerate()
+    {
+        for j in 0..2 {
+            let jn = format!("q{}", j + 1);
+            for (k, name) in [
+                (K::Complete, "complete"),
+                (K::Ekf, "EKF"),
+                (K::PdAc, "PD+AC"),
+                (K::Pd, "PD alone"),
+            ] {
+                for w in World::MAIN {
+                    let paper_v = match k {
+                        K::Complete => Some(paper::T8[si][j][0]),
+                        K::Ekf => Some(paper::T8[si][j][1]),
+                        K::PdAc => Some(paper::T8[si][j][2]),
+                        _ => None,
+                    };
+                    t.push(
+                        &[paper::T8_SCENARIOS[si], &jn, name, &w.label()],
+                        rmse_in(cs, w, *sid, Variant::Kind(k), j),
+                        paper_v,
+                        "deg",
+                    );
+                }
+            }
+        }
+    }
+    out.push(t);
+    out
+}
+
+/// Tables 8, 9, 10 and the saturation table of one world (ids suffixed
+/// with [`World::suffix`]).
+pub fn world_tables(cs: &CaseStudy, w: World) -> Vec<Table> {
+    let mut out = Vec::new();
+    let sfx = w.suffix();
+    let title = match w {
+        World::Ideal => String::new(),
+        _ => format!(" — {}", w.label()),
+    };
     // Table 8.
     let mut t8 = Table::new(
-        "table8",
-        "Table 8 — tracking RMSE under T.2 curve references",
+        &format!("table8{sfx}"),
+        &format!("Table 8 — tracking RMSE under T.2 curve references{title}"),
         &["scenario", "joint", "controller"],
         4,
     )
@@ -201,36 +469,40 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
             for (ci, k) in k8.iter().enumerate() {
                 t8.push(
                     &[paper::T8_SCENARIOS[si], &jn, paper::T8_CONTROLLERS[ci]],
-                    rmse(cs, *s, Variant::Kind(*k), j),
+                    rmse_in(cs, w, *s, Variant::Kind(*k), j),
                     Some(paper::T8[si][j][ci]),
                     "deg",
                 );
             }
             t8.push(
                 &[paper::T8_SCENARIOS[si], &jn, "PD alone"],
-                rmse(cs, *s, Variant::Kind(K::Pd), j),
+                rmse_in(cs, w, *s, Variant::Kind(K::Pd), j),
                 None,
                 "deg",
             );
         }
     }
-    t8.note(
-        "Our plant is the URDF's Newton–Euler dynamics, the paper's was Gazebo: absolute numbers differ; the claims \
-         compare controllers. \"PD alone\" is the servo PD without compensation (not in the paper's table; it carries \
-         the mass-force claim).",
-    );
+    t8.note(if w == World::Ideal {
+        "Ideal plant: the design's own model (Table 1's head), an ideal torque source, no delay. The paper's was \
+         Gazebo: absolute numbers differ; the claims compare controllers. \"PD alone\" is the servo PD without \
+         compensation (not in the paper's table; it carries the mass-force claim)."
+    } else {
+        "Paper-like plant: PAL's head URDF (0.22 kg camera), joint damping 0.5 N·m·s/rad and Coulomb friction \
+         1.0 N·m, effort limits 5.197 / 2.77 N·m, the torque applied one period after its measurement, the servo PD \
+         inside the servo at 1 kHz (its torque unknown to the observers). The controllers keep the design's model."
+    });
     out.push(t8);
 
     // Table 9.
     let mut t9 = Table::new(
-        "table9",
-        "Table 9 — estimate RMSE under T.2 × F.2 (RUIO vs EKF, same control law)",
+        &format!("table9{sfx}"),
+        &format!("Table 9 — estimate RMSE under T.2 × F.2 (RUIO vs EKF, same control law){title}"),
         &["variable", "estimator"],
         4,
     )
     .pivot(1);
-    let ruio = cs.run_kind(ScenarioId::T2Variant, K::Complete);
-    let ekf = cs.run_kind(ScenarioId::T2Variant, K::Ekf);
+    let ruio = cs.run_kind_in(w, ScenarioId::T2Variant, K::Complete);
+    let ekf = cs.run_kind_in(w, ScenarioId::T2Variant, K::Ekf);
     for (i, key) in ["qd1", "tau_f1", "tau_f2"].iter().enumerate() {
         let var = paper::T9_VARIABLES[i].to_string();
         t9.push(
@@ -245,6 +517,28 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
             Some(paper::T9[i][1]),
             paper::T9_UNITS[i],
         );
+        if i > 0 && w != World::Ideal {
+            t9.push(
+                &[&var, "RUIO vs τ_F + τ_mis"],
+                est_mis(ruio, key),
+                Some(paper::T9[i][0]),
+                paper::T9_UNITS[i],
+            );
+            t9.push(
+                &[&var, "EKF vs τ_F + τ_mis"],
+                est_mis(ekf, key),
+                Some(paper::T9[i][1]),
+                paper::T9_UNITS[i],
+            );
+        }
+    }
+    if w != World::Ideal {
+        t9.note(
+            "Two truths on the paper-like plant: τ_F (the exogenous force's torque) and τ_F + τ_mis, where τ_mis = \
+             M_d q̈ + n_d − τ_applied − τ_F is what the design's model does not explain along the true trajectory (the \
+             camera's mass, PAL's inertials, the joint friction). The estimators use the design's model, so they \
+             estimate the second; the first is the paper's wording.",
+        );
     }
     t9.note(
         "Against the simulator's noise-free ground truth at the same instants (the paper: \"excluding measurement noise \
@@ -254,8 +548,8 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
 
     // Table 10.
     let mut t10 = Table::new(
-        "table10",
-        "Table 10 — tracking RMSE under T.1 step references",
+        &format!("table10{sfx}"),
+        &format!("Table 10 — tracking RMSE under T.1 step references{title}"),
         &["scenario", "joint", "controller"],
         4,
     )
@@ -268,7 +562,7 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
             for (ci, k) in k10.iter().enumerate() {
                 t10.push(
                     &[paper::T10_SCENARIOS[si], &jn, paper::T10_CONTROLLERS[ci]],
-                    rmse(cs, *s, Variant::Kind(*k), j),
+                    rmse_in(cs, w, *s, Variant::Kind(*k), j),
                     Some(paper::T10[si][j][ci]),
                     "deg",
                 );
@@ -279,8 +573,8 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
 
     // Saturation times (Sec. 6.2.3, Fig. 9).
     let mut ts = Table::new(
-        "saturation",
-        "Time in actuator saturation under T.1 (Sec. 6.2.3, Fig. 9)",
+        &format!("saturation{sfx}"),
+        &format!("Time in actuator saturation under T.1 (Sec. 6.2.3, Fig. 9){title}"),
         &["scenario", "joint", "controller"],
         2,
     )
@@ -292,10 +586,22 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
                 let p = (si == 1 && j == 0).then(|| paper::SATURATION_PAN_S[ci]);
                 ts.push(
                     &[paper::T10_SCENARIOS[si], &jn, paper::T10_CONTROLLERS[ci]],
-                    sat(cs, *s, Variant::Kind(*k), j),
+                    sat_in(cs, w, *s, Variant::Kind(*k), j),
                     p,
                     "s",
                 );
+                if w != World::Ideal {
+                    ts.push(
+                        &[
+                            paper::T10_SCENARIOS[si],
+                            &format!("{jn}, plant's effort limit"),
+                            paper::T10_CONTROLLERS[ci],
+                        ],
+                        plant_sat_in(cs, w, *s, Variant::Kind(*k), j),
+                        None,
+                        "s",
+                    );
+                }
             }
         }
     }
@@ -309,6 +615,8 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
 pub struct Claim {
     /// 1–4, as in the issue.
     pub id: u8,
+    /// The world it was evaluated in ([`World::label`]).
+    pub world: String,
     /// The claim.
     pub statement: String,
     /// Whether our runs satisfy it (`false` also when a number is missing).
@@ -340,7 +648,14 @@ fn f(v: Option<f64>, d: usize) -> String {
 /// The four claims of the issue (Sec. 6.2), evaluated on the case study.
 /// `tests/paper_claims.rs` asserts the same comparisons on its own.
 pub fn claims(cs: &CaseStudy) -> Vec<Claim> {
+    World::MAIN.iter().flat_map(|w| claims_in(cs, *w)).collect()
+}
+
+/// The four claims evaluated on the runs of `world`.
+pub fn claims_in(cs: &CaseStudy, w: World) -> Vec<Claim> {
     let v = ScenarioId::T2Variant;
+    let rmse = |cs: &CaseStudy, s: ScenarioId, v: Variant, j: usize| rmse_in(cs, w, s, v, j);
+    let sat = |cs: &CaseStudy, s: ScenarioId, v: Variant, j: usize| sat_in(cs, w, s, v, j);
     let r = |k: K, j: usize| rmse(cs, v, Variant::Kind(k), j);
     let c1 =
         (0..2).all(|j| lt(r(K::Complete, j), r(K::Ekf, j)) && lt(r(K::Complete, j), r(K::PdAc, j)));
@@ -357,7 +672,10 @@ pub fn claims(cs: &CaseStudy) -> Vec<Claim> {
         .collect::<Vec<_>>()
         .join("; ");
 
-    let (ru, ek) = (cs.run_kind(v, K::Complete), cs.run_kind(v, K::Ekf));
+    let (ru, ek) = (
+        cs.run_kind_in(w, v, K::Complete),
+        cs.run_kind_in(w, v, K::Ekf),
+    );
     let keys = ["tau_f1", "tau_f2"];
     let c2 = keys
         .iter()
@@ -381,8 +699,8 @@ pub fn claims(cs: &CaseStudy) -> Vec<Claim> {
         .join("; ");
 
     let (opd, oc) = (
-        mass_offset_deg(cs, K::Pd, 1),
-        mass_offset_deg(cs, K::Complete, 1),
+        mass_offset_deg_in(cs, w, K::Pd, 1),
+        mass_offset_deg_in(cs, w, K::Complete, 1),
     );
     let c3 = matches!((opd, oc), (Some(p), Some(c)) if p.abs() >= 0.5 && c.abs() <= 0.1 * p.abs());
     let ev3 = format!(
@@ -415,6 +733,7 @@ pub fn claims(cs: &CaseStudy) -> Vec<Claim> {
     vec![
         Claim {
             id: 1,
+            world: w.label(),
             statement: "Variant force: the complete scheme's RMSE is below the EKF variation's and below PD + AC's, on both joints"
                 .into(),
             holds: c1,
@@ -422,18 +741,21 @@ pub fn claims(cs: &CaseStudy) -> Vec<Claim> {
         },
         Claim {
             id: 2,
+            world: w.label(),
             statement: "Variant force: the RUIO's τ_F estimation RMSE is at least 5× below the EKF's, on both joints".into(),
             holds: c2,
             evidence: ev2,
         },
         Claim {
             id: 3,
+            world: w.label(),
             statement: "Mass force: PD alone keeps an offset on q₂ that the complete scheme removes".into(),
             holds: c3,
             evidence: ev3,
         },
         Claim {
             id: 4,
+            world: w.label(),
             statement: "Half-sinus force: the shifting controller spends less time saturated than the fast static one, \
                         and the slow controller has the largest RMSE"
                 .into(),
@@ -676,6 +998,68 @@ pub fn figures(cs: &CaseStudy) -> Vec<(&'static str, Figure)> {
         }
         out.push(("fig10", figures::fig10(&t, &c(&tq), &c(&psi), &c(&nu))));
     }
+    // The EKF's random-walk sweep.
+    {
+        let lf: Vec<f64> = EKF_NOISE_GRID.iter().map(|f| f.log10()).collect();
+        let series = |w: World, what: &dyn Fn(&Run) -> Option<f64>| -> Vec<f64> {
+            (0..EKF_NOISE_GRID.len())
+                .map(|i| {
+                    cs.run_in(w, ScenarioId::T2Variant, Variant::EkfNoise(i))
+                        .and_then(what)
+                        .unwrap_or(f64::NAN)
+                })
+                .collect()
+        };
+        let mut d8: Vec<(String, Vec<f64>, bool, usize)> = Vec::new();
+        let mut d9: Vec<(String, Vec<f64>, bool, usize)> = Vec::new();
+        for w in World::MAIN {
+            let pw = w != World::Ideal;
+            let tag = if pw { "paper-like" } else { "ideal" };
+            for j in 0..2 {
+                d8.push((
+                    format!("q_{{{}}}, {tag}", j + 1),
+                    series(w, &|r| r.result.metrics.rmse_deg.get(j).copied()),
+                    pw,
+                    j,
+                ));
+            }
+            for (c, key, lab) in [
+                (2, "qd1", "q̇_{1}"),
+                (3, "tau_f1", "τ_{F,1}"),
+                (4, "tau_f2", "τ_{F,2}"),
+            ] {
+                d9.push((
+                    format!("{lab}, {tag}"),
+                    series(w, &|r| est(Some(r), key)),
+                    pw,
+                    c,
+                ));
+            }
+        }
+        let conv = |d: &[(String, Vec<f64>, bool, usize)]| -> Vec<(String, Vec<f64>, bool, usize)> {
+            d.to_vec()
+        };
+        let (a, b) = (conv(&d8), conv(&d9));
+        let sa: Vec<figures::SweepSeries<'_>> = a
+            .iter()
+            .map(|(l, y, p, c)| figures::SweepSeries {
+                label: l,
+                y,
+                paper_world: *p,
+                color: *c,
+            })
+            .collect();
+        let sb: Vec<figures::SweepSeries<'_>> = b
+            .iter()
+            .map(|(l, y, p, c)| figures::SweepSeries {
+                label: l,
+                y,
+                paper_world: *p,
+                color: *c,
+            })
+            .collect();
+        out.push(("fig_ekf_sweep", figures::fig_ekf_sweep(&lf, &sa, &sb)));
+    }
     out
 }
 
@@ -691,11 +1075,20 @@ fn pretty(v: Variant) -> String {
         Variant::Kind(K::Fast) => "fast".into(),
         Variant::Kind(K::Slow) => "slow".into(),
         Variant::StandardRuio => "complete, standard RUIO".into(),
+        Variant::EkfNoise(i) => format!("EKF, random walk × {}", EKF_NOISE_GRID[i]),
     }
 }
 
 /// The figures whose PNGs `--docs` copies for the README.
-pub const DOCS_FIGURES: [&str; 6] = ["fig4", "fig6", "fig7", "fig8", "fig9", "fig10"];
+pub const DOCS_FIGURES: [&str; 7] = [
+    "fig4",
+    "fig6",
+    "fig7",
+    "fig8",
+    "fig9",
+    "fig10",
+    "fig_ekf_sweep",
+];
 
 /// What [`write_report`] wrote.
 #[derive(Debug, Clone, Default)]
@@ -795,13 +1188,14 @@ pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str
     let _ = writeln!(s, "## The paper's claims\n");
     let _ = writeln!(
         s,
-        "| # | claim | holds | evidence |\n| --- | --- | --- | --- |"
+        "| # | world | claim | holds | evidence |\n| --- | --- | --- | --- | --- |"
     );
     for c in claims {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} |",
             c.id,
+            c.world,
             c.statement,
             if c.holds { "yes" } else { "**no**" },
             c.evidence
@@ -842,13 +1236,14 @@ pub fn readme_section(cs: &CaseStudy, tables: &[Table], claims: &[Claim], fig_di
     );
     let _ = writeln!(
         s,
-        "| # | the paper's claim | ours | evidence |\n| --- | --- | --- | --- |"
+        "| # | world | the paper's claim | ours | evidence |\n| --- | --- | --- | --- | --- |"
     );
     for c in claims {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} |",
             c.id,
+            c.world,
             c.statement,
             if c.holds {
                 "holds"
@@ -998,6 +1393,7 @@ mod tests {
             rmse_deg: vec![0.0, 0.0],
             estimate_rmse: None,
             saturation_s: vec![0.0, 0.0],
+            plant_saturation_s: vec![0.0, 0.0],
             hard_stop_s: 0.0,
             fault_steps: 0,
             phi_clamped_steps: 0,

@@ -1,0 +1,107 @@
+//! The ideal plant is unchanged by the `[plant]` work: `lpvkit simulate` on
+//! a scenario without a `[plant]` section writes the trace it wrote before
+//! the section existed. The hashes below are SHA-256 of `trace.csv` without
+//! its `# key: value` provenance lines, taken with the `lpvkit` binary of
+//! `main` at commit 153669f (before the `[plant]` section) on
+//! `tests/data/ideal_plant.toml`, with the same flags.
+//!
+//! Also: a shipped paper-like scenario (`scenarios/pal_*.toml`) runs
+//! through the CLI and its trace carries the plant's columns.
+
+use sha2::{Digest, Sha256};
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lpvkit-plant-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+fn simulate(scenario: &str, controller: &str, out: &PathBuf) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_lpvkit"))
+        .args([
+            "simulate",
+            "--design",
+            "designs/tiago_head.toml",
+            "--scenario",
+            scenario,
+            "--controller",
+            controller,
+            "--seed",
+            "3",
+            "--reference-gains",
+            "--out",
+        ])
+        .arg(out)
+        .current_dir(root())
+        .stdin(Stdio::null())
+        .output()
+        .expect("lpvkit runs");
+    assert!(
+        o.status.success(),
+        "{controller}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    std::fs::read_to_string(out.join("trace.csv")).expect("trace.csv")
+}
+
+fn data_hash(csv: &str) -> String {
+    let mut h = Sha256::new();
+    for line in csv.lines().filter(|l| !l.starts_with('#')) {
+        h.update(line.as_bytes());
+        h.update(b"\n");
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+#[test]
+fn no_plant_section_gives_the_trace_of_before() {
+    let before = [
+        (
+            "complete",
+            "1a00e1c45da95eab3a2b70b9bdd673cc8b5cfa73493c7e7ddcf76eded608643c",
+        ),
+        (
+            "ekf",
+            "c04a7a99912ae7799c52268f3da37ceca32fad2c23d899b1878bece70519cef1",
+        ),
+        (
+            "pd-ac",
+            "3684968ff422474f4084ff0f2380c6d511cee94c1a17c98fb8c60094bfe0903d",
+        ),
+        (
+            "pd",
+            "eb0f9d39e2a9454add5dc862771b7b2b9bfb83a8416d987477a49b37cdcad01e",
+        ),
+    ];
+    let dir = scratch("ideal");
+    for (c, want) in before {
+        let csv = simulate("tests/data/ideal_plant.toml", c, &dir.join(c));
+        assert_eq!(
+            data_hash(&csv),
+            want,
+            "{c}: the ideal plant's trace changed"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_shipped_paper_like_scenario_runs_with_the_plant_columns() {
+    let dir = scratch("pal");
+    let csv = simulate("scenarios/pal_t2_variant.toml", "pd-ac", &dir);
+    let header = csv.lines().find(|l| !l.starts_with('#')).expect("header");
+    for c in ["tau_applied1", "tau_mis2", "plant_sat1"] {
+        assert!(
+            header.split(',').any(|h| h == c),
+            "no column {c} in {header}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
