@@ -12,8 +12,13 @@
 //! arrays of rows (`Vec<Vec<f64>>`); [`to_dmatrix`] converts. Vertex indices
 //! are 0-based in Eq. (10) order (the paper's n = index + 1).
 
+pub use lpv_model::design::{Feedforward, InputScheme};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
+
+fn is_false(b: &bool) -> bool {
+    !*b
+}
 
 /// A matrix as an array of rows (row-major), the JSON form.
 pub type Rows = Vec<Vec<f64>>;
@@ -82,6 +87,16 @@ pub struct PlantSpec {
     pub c_r: Rows,
     /// Symmetric torque limits `ū_i`, N·m (Eq. 29).
     pub torque_limits: Vec<f64>,
+    /// The model's input (`[model] input`): `"torque"` (the paper's `u = τ`;
+    /// omitted from the JSON) or `"inertia_normalised"` (the model's input
+    /// is the joint acceleration `v`, rad/s², and the runtime maps it to
+    /// `τ = M(q̂) v + G(q̂) [+ n(q̂, q̂̇)] − τ̂_F` with the URDF model).
+    #[serde(default, skip_serializing_if = "InputScheme::is_torque")]
+    pub input: InputScheme,
+    /// With `input = "inertia_normalised"`: whether the runtime adds the
+    /// Coriolis/centrifugal torques `n(q̂, q̂̇)` (omitted when false).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub nle_compensation: bool,
 }
 
 /// A circular LMI region: centre `sigma` on the real axis, radius `rho` (Eq. 31, Table 3).
@@ -125,6 +140,10 @@ pub struct ControllerGains {
     pub regions: Vec<Disc>,
     /// Optimal bound γ_c.
     pub gamma: f64,
+    /// The reference feedforward the law adds (`[controller] feedforward`;
+    /// `"none"`, the paper's Eq. 24, is omitted from the JSON).
+    #[serde(default, skip_serializing_if = "Feedforward::is_none")]
+    pub feedforward: Feedforward,
 }
 
 /// A static (non-shifting) state-feedback controller of Sec. 6.2.3.
@@ -185,4 +204,48 @@ pub struct GainSet {
     pub static_controllers: Vec<StaticControllerGains>,
     /// Certificates of every problem.
     pub certificates: Vec<Certificate>,
+    /// The a-posteriori check of the sampled closed loop on the nonlinear
+    /// URDF model (what the LMI certificate, which covers the LPV model
+    /// over its box, does not); `None` (omitted) when not run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nonlinear_check: Option<NonlinearCheck>,
+}
+
+/// One sampled state of the [`NonlinearCheck`].
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct NonlinearSample {
+    /// The plant state `x = [q̇; q]` linearised about (rad/s, rad).
+    pub state: Vec<f64>,
+    /// Whether it is an equilibrium (`q̇ = 0`, reference `q_r = q`).
+    pub equilibrium: bool,
+    /// Spectral radius of the Jacobian of the one-period closed-loop map.
+    pub spectral_radius: f64,
+}
+
+/// The a-posteriori nonlinear check of a gain set: the coupled sampled
+/// closed loop (URDF plant integrated over Ts by RK4 with the runtime's
+/// torque held, the complete runtime step: RUIO, disturbance observer,
+/// shifting law, compensation) linearised numerically about sampled states
+/// of the design's box; the spectral radius of each one-period Jacobian.
+/// At an equilibrium `< 1` means the nonlinear loop is locally
+/// asymptotically stable there; at a moving state it is the local growth
+/// rate of perturbations over one period (an indicator, not a proof).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct NonlinearCheck {
+    /// Samples (equilibria + moving states).
+    pub samples: usize,
+    /// Largest spectral radius over the equilibria.
+    pub max_spectral_radius_equilibria: f64,
+    /// Largest spectral radius over the moving states.
+    pub max_spectral_radius_moving: f64,
+    /// The sample of the largest spectral radius.
+    pub worst: NonlinearSample,
+    /// Samples whose spectral radius is ≥ 1 (at most 10 listed).
+    pub failures: Vec<NonlinearSample>,
+    /// Number of samples with spectral radius ≥ 1.
+    pub n_failures: usize,
+    /// Seed of the sampled states.
+    pub seed: u64,
+    /// Whether every equilibrium sample has spectral radius < 1.
+    pub ok: bool,
 }

@@ -3,6 +3,7 @@
 //! closed-loop simulator.
 
 pub mod baselines;
+pub mod check;
 pub mod error;
 pub mod gains;
 pub mod runtime;

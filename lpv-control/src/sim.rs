@@ -697,6 +697,8 @@ pub fn simulate(
     let mut hard_prev = false;
     let mut pd_out = vec![0.0; n];
     let mut tau_cmd = vec![0.0; n];
+    let (mut ff_prev, mut ff_next, mut ff_qd, mut ff_qdd) =
+        (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     for k in 0..steps {
         let t = k as f64 * ts;
         // Sensors.
@@ -729,6 +731,17 @@ pub fn simulate(
         // Control.
         let flags = match &mut ctl {
             Ctl::Lpv { m, d } => {
+                if !m.ff_joint.is_empty() {
+                    // The trajectory feedforward's q̇_r, q̈_r: central
+                    // differences of the (known in advance) reference.
+                    scenario.reference_into(t - ts, &mut ff_prev);
+                    scenario.reference_into(t + ts, &mut ff_next);
+                    for i in 0..n {
+                        ff_qd[i] = (ff_next[i] - ff_prev[i]) / (2.0 * ts);
+                        ff_qdd[i] = (ff_next[i] - 2.0 * q_r[i] + ff_prev[i]) / (ts * ts);
+                    }
+                    runtime::set_reference_derivatives(m, d, &ff_qd, &ff_qdd);
+                }
                 runtime::step(m, d, &y, &q_r);
                 tau_cmd.copy_from_slice(&d.tau);
                 d.flags
@@ -738,7 +751,7 @@ pub fn simulate(
                 pd.law(&q_r, &qd_r, &x_meas[n..], &x_meas[..n], &mut pd_out);
                 d.u_c.copy_from_slice(&pd_out);
                 runtime::update_shifting_weights(m, d);
-                runtime::compensate_and_saturate(m, d);
+                runtime::compensate_and_saturate_torque(m, d);
                 runtime::propagate(m, d, &y);
                 tau_cmd.copy_from_slice(&d.tau);
                 d.flags
@@ -872,6 +885,15 @@ fn build_controller(setup: Setup<'_>, kind: ControllerKind) -> Result<Ctl> {
             }
         }
         ControllerKind::Ekf => {
+            if !gains.plant.input.is_torque() {
+                return Err(Error::Invalid {
+                    what: "controller".into(),
+                    message: format!(
+                        "the EKF variation works on the torque model; this gain set's input is `{}` (use complete, pd-ac, fast, slow or pd)",
+                        gains.plant.input.name()
+                    ),
+                });
+            }
             let m = RuntimeModel::from_lpv(gains, lpv, law)?;
             let d = RuntimeData::new(&m);
             let tuning = EkfTuning::from_design(design)?;

@@ -24,6 +24,11 @@
 //! tau_max = "6 N*m"                   # optional: |τ| bound, default URDF effort limits
 //! measured = ["qd2", "q1", "q2"]      # y = C x (Eq. 14)
 //! regulated = ["q1", "q2"]            # C_r (Eq. 23)
+//! input = "torque"                    # optional: "torque" (default, u = τ, Eq. 3) or
+//!                                     # "inertia_normalised" (u = v, τ = M(q̂) v + G + n − τ̂_F;
+//!                                     # the model is N double integrators: InputScheme)
+//! # nle_compensation = true           # inertia_normalised only (default true): add the
+//!                                     # Coriolis/centrifugal n(q̂, q̂̇); false leaves them to the DO
 //!
 //! [scheduling]
 //! mode = "user"                       # or "auto"
@@ -61,7 +66,7 @@ use crate::units::{parse_quantity, Dimension};
 use crate::vars::{Block, VarLayout};
 use nalgebra::DMatrix;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
 use std::ops::Range;
@@ -178,6 +183,8 @@ struct RawModel {
     tau_max: Option<PerJoint>,
     measured: Vec<String>,
     regulated: Vec<String>,
+    input: Option<InputScheme>,
+    nle_compensation: Option<bool>,
 }
 
 #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
@@ -290,6 +297,7 @@ struct RawController {
     polya_r: usize,
     shifting: bool,
     coordinates: Option<RawCoordinates>,
+    feedforward: Option<Feedforward>,
     #[serde(default, rename = "static")]
     statics: BTreeMap<String, RawStatic>,
 }
@@ -401,6 +409,40 @@ impl StateRef {
     }
 }
 
+/// `[model] input`: what the LPV model's input is, and so what the
+/// controller's `u` of Eq. (24) means.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InputScheme {
+    /// `"torque"` (default): the paper's `u = τ` (Eq. 3), N·m; the model is
+    /// scheduled on `M⁻¹(q)` and `−M⁻¹C(q, q̇)` (Sec. 2.3).
+    #[default]
+    Torque,
+    /// `"inertia_normalised"`: the model's input is a joint acceleration `v`,
+    /// rad/s², and the runtime applies
+    /// `τ = M(q̂) v + G(q̂) [+ n(q̂, q̂̇)] − τ̂_F` with `M` by CRBA from the
+    /// URDF. Up to the estimation error the model in `v` is N decoupled
+    /// double integrators, `A^c = [[0, 0], [I, 0]]`, `B^c = [I; 0]` in
+    /// `x = [q̇; q]`: constant, so one vertex whatever N, and one RUIO `E`
+    /// decouples the unknown inputs of every joint whose velocity is
+    /// measured. For arms beyond 2 joints (issue 13, option (a)).
+    InertiaNormalised,
+}
+
+impl InputScheme {
+    /// Whether this is the paper's torque input.
+    pub fn is_torque(&self) -> bool {
+        *self == InputScheme::Torque
+    }
+    /// The design-file spelling.
+    pub fn name(&self) -> &'static str {
+        match self {
+            InputScheme::Torque => "torque",
+            InputScheme::InertiaNormalised => "inertia_normalised",
+        }
+    }
+}
+
 /// `[model]`: sampling time, state box, torque limits, outputs.
 #[derive(Debug, Clone)]
 pub struct ModelSection {
@@ -420,6 +462,19 @@ pub struct ModelSection {
     pub measured: Vec<StateRef>,
     /// `regulated`: the outputs `C_r x` tracked by the controller (Eq. 23).
     pub regulated: Vec<StateRef>,
+    /// `input`: the model's input (default `"torque"`, the paper's `u = τ`).
+    pub input: InputScheme,
+    /// `nle_compensation` (only with `input = "inertia_normalised"`,
+    /// default true): the runtime adds `n(q̂, q̂̇)`, the Coriolis and
+    /// centrifugal torques from robot-urdf at the estimate, to the torque.
+    /// With `false` those torques are left to the disturbance observer (they
+    /// enter the model in `v` as an unknown input `−M⁻¹ n`, which the
+    /// exactness report measures); the model stays the double integrators.
+    pub nle_compensation: bool,
+    /// `max_box M_ii` over the position box (kg·m², sampled with CRBA) for
+    /// an inertia-normalised design; empty for a torque design. Gives the
+    /// default admissible accelerations `d_r = τ_max,i / max M_ii`.
+    pub inertia_max: Vec<f64>,
 }
 
 impl ModelSection {
@@ -632,6 +687,31 @@ pub enum ControllerCoordinates {
     Balanced,
 }
 
+/// `[controller] feedforward`: a reference feedforward beside Eq. (24).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Feedforward {
+    /// `"none"` (default): the paper's `u = −K x̂ + S q_r` (Eq. 24, Remark 6).
+    #[default]
+    None,
+    /// `"trajectory"` (only with `[model] input = "inertia_normalised"`,
+    /// every regulated output a joint position): the law tracks the whole
+    /// reference trajectory, `u = −K x̂ + S q_r + K_q̇ q̇_r + q̈_r`, where
+    /// `K_q̇` are the velocity columns of K of the regulated joints and q̇_r,
+    /// q̈_r the reference's velocity and acceleration (rad/s, rad/s²). For
+    /// the double integrators `S = K_q`, so this is `u = −K (x̂ − x_r) + q̈_r`
+    /// with `x_r = [q̇_r; q_r]`: the tracking error then obeys the
+    /// closed loop alone, whatever the reference's frequency.
+    Trajectory,
+}
+
+impl Feedforward {
+    /// Whether this is the paper's law (no feedforward).
+    pub fn is_none(&self) -> bool {
+        *self == Feedforward::None
+    }
+}
+
 /// `[controller]`: shifting LQR synthesis settings (issue 5).
 #[derive(Debug, Clone)]
 pub struct ControllerSection {
@@ -643,7 +723,11 @@ pub struct ControllerSection {
     pub d_q: Vec<f64>,
     /// `delta_r`: Bryson weights Δ_Rc, one per joint (Table 4: 0.9, 0.9).
     pub delta_r: Vec<f64>,
-    /// `d_r`: maximum admissible torques, N·m (default `tau_max`; Table 4: 6).
+    /// `d_r`: maximum admissible inputs D̄_Rc of Eq. (26). With `input =
+    /// "torque"`: torques, N·m (default `tau_max`; Table 4: 6). With `input =
+    /// "inertia_normalised"`: accelerations, rad/s² (default
+    /// `τ_max,i / max_box M_ii`, the acceleration the full torque gives joint
+    /// i alone at its heaviest configuration of the box).
     pub d_r: Vec<f64>,
     /// `settling_time`: [fastest, slowest] closed-loop settling time, s (Sec. 6.1: [0.5, 20]).
     pub settling_time: [f64; 2],
@@ -658,6 +742,9 @@ pub struct ControllerSection {
     /// `coordinates`: the coordinates the controller LMIs are solved in
     /// (default `"plant"`).
     pub coordinates: ControllerCoordinates,
+    /// `feedforward`: what the law adds to Eq. (24)'s `u = −K x̂ + S q_r`
+    /// (default `"none"`, the paper's law).
+    pub feedforward: Feedforward,
     /// `[controller.static.NAME]`: static comparison controllers (Sec. 6.2.3).
     pub statics: BTreeMap<String, StaticController>,
 }
@@ -973,6 +1060,56 @@ fn serde_error(ctx: &Ctx<'_>, e: toml::de::Error) -> Error {
     }
 }
 
+/// `max M_ii` over the position box `[q_min, q_max]` (kg·m²): CRBA at the
+/// box centre, at every corner (up to 12 joints) and at 4096 deterministic
+/// pseudo-random points.
+fn max_inertia_diag(
+    model: &robot_urdf::Model,
+    q_min: &[f64],
+    q_max: &[f64],
+) -> std::result::Result<Vec<f64>, robot_urdf::Error> {
+    let n = q_min.len();
+    let mut data = robot_urdf::Data::new(model);
+    let mut best = vec![0.0f64; n];
+    let mut q = vec![0.0; n];
+    let mut visit =
+        |q: &[f64], data: &mut robot_urdf::Data| -> std::result::Result<(), robot_urdf::Error> {
+            let m = robot_urdf::crba(model, data, q)?;
+            for (i, b) in best.iter_mut().enumerate() {
+                *b = b.max(m[(i, i)]);
+            }
+            Ok(())
+        };
+    for (i, v) in q.iter_mut().enumerate() {
+        *v = 0.5 * (q_min[i] + q_max[i]);
+    }
+    visit(&q, &mut data)?;
+    if n <= 12 {
+        for c in 0..(1usize << n) {
+            for (i, v) in q.iter_mut().enumerate() {
+                *v = if (c >> i) & 1 == 1 {
+                    q_max[i]
+                } else {
+                    q_min[i]
+                };
+            }
+            visit(&q, &mut data)?;
+        }
+    }
+    let mut state = 0x2545_F491_4F6C_DD1Du64;
+    for _ in 0..4096 {
+        for (i, v) in q.iter_mut().enumerate() {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            *v = q_min[i] + u * (q_max[i] - q_min[i]);
+        }
+        visit(&q, &mut data)?;
+    }
+    Ok(best)
+}
+
 fn parse_state_ref(s: &str, n: usize) -> Option<StateRef> {
     let (vel, idx) = if let Some(r) = s.strip_prefix("qd") {
         (true, r)
@@ -1139,6 +1276,26 @@ impl Design {
         };
         let measured = refs(&rm.measured, "model.measured")?;
         let regulated = refs(&rm.regulated, "model.regulated")?;
+        let input = rm.input.unwrap_or_default();
+        let nle_compensation = match (input, rm.nle_compensation) {
+            (InputScheme::Torque, Some(_)) => {
+                return Err(ctx.err(
+                    "model.nle_compensation",
+                    "applies only to `input = \"inertia_normalised\"` (with `input = \"torque\"` the LPV model carries the Coriolis terms itself)",
+                ))
+            }
+            (InputScheme::Torque, None) => false,
+            (InputScheme::InertiaNormalised, v) => v.unwrap_or(true),
+        };
+        let inertia_max = match input {
+            InputScheme::Torque => vec![],
+            InputScheme::InertiaNormalised => {
+                max_inertia_diag(&model, &q_min, &q_max).map_err(|source| Error::Robot {
+                    file: file.to_path_buf(),
+                    source,
+                })?
+            }
+        };
         let model_section = ModelSection {
             ts,
             q_min,
@@ -1148,10 +1305,27 @@ impl Design {
             tau_max,
             measured,
             regulated,
+            input,
+            nle_compensation,
+            inertia_max,
         };
 
         // [scheduling]
         let scheduling = Self::scheduling(&ctx, &raw.scheduling, n)?;
+        if input == InputScheme::InertiaNormalised {
+            if matches!(scheduling.mode, SchedulingMode::User(_)) {
+                return Err(ctx.err(
+                    "scheduling.mode",
+                    "must be \"auto\" with `model.input = \"inertia_normalised\"`: the model in the normalised input is constant (double integrators), there is nothing to write A(Φ), B(Φ) for",
+                ));
+            }
+            if scheduling.reduce.is_some() {
+                return Err(ctx.err(
+                    "scheduling.reduce",
+                    "does not apply with `model.input = \"inertia_normalised\"` (the model has no scheduling parameter to reduce)",
+                ));
+            }
+        }
 
         // [observer]
         let ro = &raw.observer;
@@ -1290,9 +1464,23 @@ impl Design {
         ctx.positive(&d_q, "controller.d_q")?;
         let delta_r = ctx.numbers(&rc.delta_r, "controller.delta_r", n, "one weight per joint")?;
         ctx.positive(&delta_r, "controller.delta_r")?;
-        let d_r = match &rc.d_r {
-            Some(r) => ctx.per_joint(r, "controller.d_r", Dimension::Torque, &joints)?,
-            None => model_section.tau_max.clone(),
+        let d_r = match (&rc.d_r, input) {
+            (Some(r), InputScheme::Torque) => {
+                ctx.per_joint(r, "controller.d_r", Dimension::Torque, &joints)?
+            }
+            (Some(r), InputScheme::InertiaNormalised) => {
+                ctx.per_joint(r, "controller.d_r", Dimension::AngularAcceleration, &joints)?
+            }
+            (None, InputScheme::Torque) => model_section.tau_max.clone(),
+            // The admissible acceleration of joint i: its torque limit over
+            // its largest inertia over the box (the acceleration a full
+            // torque gives the joint alone at its heaviest configuration).
+            (None, InputScheme::InertiaNormalised) => model_section
+                .tau_max
+                .iter()
+                .zip(&model_section.inertia_max)
+                .map(|(t, m)| t / m)
+                .collect(),
         };
         ctx.positive(&d_r, "controller.d_r")?;
         let settling_time = ctx.settling(&rc.settling_time, "controller.settling_time")?;
@@ -1344,6 +1532,28 @@ impl Design {
             coordinates: match rc.coordinates {
                 Some(RawCoordinates::Balanced) => ControllerCoordinates::Balanced,
                 Some(RawCoordinates::Plant) | None => ControllerCoordinates::Plant,
+            },
+            feedforward: {
+                let ff = rc.feedforward.unwrap_or_default();
+                if ff == Feedforward::Trajectory {
+                    if input != InputScheme::InertiaNormalised {
+                        return Err(ctx.err(
+                            "controller.feedforward",
+                            "\"trajectory\" needs `model.input = \"inertia_normalised\"` (its acceleration feedforward is in the model's input units)",
+                        ));
+                    }
+                    if model_section
+                        .regulated
+                        .iter()
+                        .any(|r| matches!(r, StateRef::Velocity(_)))
+                    {
+                        return Err(ctx.err(
+                            "controller.feedforward",
+                            "\"trajectory\" needs every regulated output to be a joint position (q1..qN)",
+                        ));
+                    }
+                }
+                ff
             },
             statics,
         };

@@ -23,6 +23,9 @@ pub enum Dimension {
     Time,
     /// An acceleration, SI unit m/s²; also written `m/s^2`.
     Acceleration,
+    /// An angular acceleration, SI unit rad/s²; also `deg/s^2` (the input
+    /// `v` of an inertia-normalised design, `[model] input`).
+    AngularAcceleration,
     /// A rotational stiffness (proportional gain), SI unit N·m/rad.
     Stiffness,
     /// A rotational damping (derivative gain), SI unit N·m·s/rad.
@@ -39,6 +42,7 @@ impl Dimension {
             Dimension::Torque => "a torque (N*m, mN*m)",
             Dimension::Time => "a duration (s, ms, us)",
             Dimension::Acceleration => "an acceleration (m/s^2)",
+            Dimension::AngularAcceleration => "an angular acceleration (rad/s^2, deg/s^2)",
             Dimension::Stiffness => "a stiffness (N*m/rad)",
             Dimension::Damping => "a damping (N*m*s/rad)",
         }
@@ -125,6 +129,12 @@ const UNITS: &[(&str, Dimension, f64)] = &[
     ("µs", Dimension::Time, 1e-6),
     ("min", Dimension::Time, 60.0),
     ("m/s^2", Dimension::Acceleration, 1.0),
+    ("rad/s^2", Dimension::AngularAcceleration, 1.0),
+    (
+        "deg/s^2",
+        Dimension::AngularAcceleration,
+        std::f64::consts::PI / 180.0,
+    ),
     ("N*m/rad", Dimension::Stiffness, 1.0),
     ("Nm/rad", Dimension::Stiffness, 1.0),
     ("N*m*s/rad", Dimension::Damping, 1.0),

@@ -314,6 +314,30 @@ fn design_text(model: &Model, urdf_given: &Path, urdf_path: &str, urdf_note: &st
         &list(&quoted(&pos)),
         "C_r: the joint positions track the reference q_r (Eq. 23)",
     );
+    // Beyond 2 joints the torque model's automatic embedding has O(N^2)
+    // parameters (2^O(N^2) vertices): the inertia-normalised input instead.
+    let normalised = n > 2;
+    if normalised {
+        let _ = writeln!(
+            s,
+            "# The controller's input is a joint acceleration v (rad/s^2), mapped to torque at the\n\
+             # estimate by tau = M(q) v + G(q) + n(q, qd) - tau_F from the URDF: the model in v is N\n\
+             # decoupled double integrators, one polytope vertex whatever N. \"torque\" is the paper's\n\
+             # u = tau, scheduled on M^-1 and the Coriolis terms (2^O(N^2) vertices for N > 2)."
+        );
+        line(
+            &mut s,
+            "input",
+            "\"inertia_normalised\"",
+            "or \"torque\" (the paper's u = tau, Eq. 3)",
+        );
+        line(
+            &mut s,
+            "nle_compensation",
+            "true",
+            "add the Coriolis/centrifugal torques n(q, qd); false leaves them to the disturbance observer",
+        );
+    }
 
     // [scheduling]
     let _ = writeln!(s, "\n[scheduling]");
@@ -445,17 +469,30 @@ fn design_text(model: &Model, urdf_given: &Path, urdf_path: &str, urdf_note: &st
         &list(&vec!["0.9".to_string(); n]),
         "weights per joint torque (Table 4: 0.9)",
     );
-    line(
-        &mut s,
-        "d_r",
-        &list(
-            &lim.tau_max
-                .iter()
-                .map(|v| qty(*v, "N*m"))
-                .collect::<Vec<_>>(),
-        ),
-        "max |tau_i| = tau_max",
-    );
+    if normalised {
+        let _ = writeln!(
+            s,
+            "# d_r (admissible accelerations, rad/s^2) defaults to tau_max_i / max M_ii over the box"
+        );
+        line(
+            &mut s,
+            "feedforward",
+            "\"trajectory\"",
+            "add K_qd qd_r + qdd_r to u = -K x + S q_r (Eq. 24) to track moving references; \"none\": the paper's law",
+        );
+    } else {
+        line(
+            &mut s,
+            "d_r",
+            &list(
+                &lim.tau_max
+                    .iter()
+                    .map(|v| qty(*v, "N*m"))
+                    .collect::<Vec<_>>(),
+            ),
+            "max |tau_i| = tau_max",
+        );
+    }
     line(
         &mut s,
         "settling_time",
@@ -580,8 +617,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if n > 2 {
         let _ = write!(
             msg,
-            "\nnote: the automatic embedding of a {n}-joint arm has many scheduling parameters (2^nPhi vertices); \
-             check them with `lpvkit model` before synthesising"
+            "\nnote: {n} joints: wrote input = \"inertia_normalised\" (one polytope vertex); \
+             with input = \"torque\" the automatic embedding has many scheduling parameters (2^nPhi vertices)"
         );
     }
     match &args.out {

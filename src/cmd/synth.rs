@@ -198,6 +198,25 @@ fn summary(out: &synth::SynthOutput, files: &[PathBuf]) -> String {
     {
         let _ = writeln!(s, "  {}: {:.3e}", m.label, m.values[0]);
     }
+    if let Some(nc) = &g.nonlinear_check {
+        let _ = writeln!(
+            s,
+            "nonlinear check (URDF plant, sampled loop linearised at {} states of the box): largest spectral radius {:.4} at equilibria, {:.4} at moving states{}",
+            nc.samples,
+            nc.max_spectral_radius_equilibria,
+            nc.max_spectral_radius_moving,
+            if nc.n_failures == 0 { String::new() } else { format!(", {} samples ≥ 1", nc.n_failures) }
+        );
+        for f in &nc.failures {
+            let _ = writeln!(
+                s,
+                "warning: the nonlinear sampled loop is not contracting at {} x = [{}] (spectral radius {:.4}): the LMI certificate covers the LPV model, not this state of the robot",
+                if f.equilibrium { "the equilibrium" } else { "the moving state" },
+                f.state.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>().join(", "),
+                f.spectral_radius
+            );
+        }
+    }
     for f in files {
         let _ = writeln!(s, "wrote {}", f.display());
     }

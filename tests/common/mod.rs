@@ -1,3 +1,4 @@
 //! Helpers shared by the root integration tests.
 
+pub mod arms;
 pub mod hold;

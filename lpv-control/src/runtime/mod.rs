@@ -53,6 +53,24 @@
 //!    estimate fed back the two observers form a disturbance-augmented
 //!    observer whose residual is `B (τ_F − τ̂_F)`.
 //!
+//! # Inertia-normalised input (`[model] input = "inertia_normalised"`)
+//! The model's input is then the joint acceleration `v` (rad/s²), its
+//! model N decoupled double integrators (one vertex, μ = [1]), and the
+//! robot-urdf model of the gain set's chain (constant data here, its
+//! workspace in [`RuntimeData`]) maps it to torque at the estimate:
+//! `M̂ = M(q̂)` by CRBA, `Ĝ = G(q̂)` and, with `nle_compensation`,
+//! `n̂ = n(q̂, q̂̇)` (Coriolis and centrifugal torques). Step 3 estimates the
+//! disturbance in acceleration units, `ŵ(k−1) = B† [x̂(k) − A x̂(k−1) − B v(k−1)]`
+//! (no gravity term: the torque map compensates it), and reports the torque
+//! `τ̂_F = M̂ ŵ`. Step 5 applies `τ = sat(M̂ u_c − (τ̂_F + ĝ − n̂))`, i.e.
+//! `τ = M̂ (u_c − ŵ) + Ĝ + n̂` before saturation, which stays in torque
+//! (Eq. 29). The model input the disturbance observer sees at the next step,
+//! [`RuntimeData::u_model`], is the acceleration the *applied* torque gives
+//! the model, `v = M̂⁻¹ (τ − Ĝ − n̂)` (equal to `u_c − ŵ` unless saturated);
+//! Step 6 feeds the RUIO `v + ŵ`. Eq. (30)'s ψ_i uses the torque the
+//! compensation takes, `[τ̂_F + ĝ − n̂]_i`. With the paper's torque input
+//! `n̂ = 0`, `u_model = τ`, and every formula above is the paper's.
+//!
 //! # Bad data
 //! A measurement vector with a NaN or an infinity (or of the wrong length),
 //! or with a value no state in the plausibility box can produce (the design's
@@ -78,7 +96,7 @@ pub(crate) mod linalg;
 pub mod reference_gains;
 
 use crate::error::{Error, Result};
-use crate::gains::{GainSet, Rows};
+use crate::gains::{GainSet, InputScheme, Rows};
 use linalg::*;
 use lpv_model::{LpvModel, Polytope, Scheduler};
 
@@ -183,6 +201,18 @@ pub struct RuntimeModel {
     pub u_max: Vec<f64>,
     /// The active law.
     pub law: ControlLaw,
+    /// The model's input (gain set's `plant.input`): torque, or the
+    /// inertia-normalised acceleration (module docs).
+    pub input: InputScheme,
+    /// Inertia-normalised input: add `n(q̂, q̂̇)` to the torque.
+    pub nle_compensation: bool,
+    /// With `controller.feedforward = "trajectory"` (shifting law only): the
+    /// joint of each regulated output; the law adds `K_q̇ q̇_r + q̈_r`
+    /// ([`set_reference_derivatives`]). Empty: the paper's Eq. (24).
+    pub(crate) ff_joint: Vec<usize>,
+    /// The robot's chain (constant data of the torque map; also what the
+    /// scheduler's gravity uses).
+    pub(crate) robot: robot_urdf::Model,
     pub(crate) a: Vec<f64>,
     pub(crate) b: Vec<f64>,
     pub(crate) c: Vec<f64>,
@@ -232,6 +262,8 @@ impl RuntimeModel {
     /// and finiteness; the scheduler must have as many parameters as the gain
     /// set's scheduling polytope.
     pub fn new(gains: &GainSet, scheduler: Scheduler, law: ControlLaw) -> Result<RuntimeModel> {
+        let mut scheduler = scheduler;
+        let robot = scheduler.model_eval().model().clone();
         let p = &gains.plant;
         let n = scheduler.n_joints();
         let nx = 2 * n;
@@ -406,6 +438,32 @@ impl RuntimeModel {
                 (k, s, 1, Polytope::unit(n)?)
             }
         };
+        let ff_joint = if gains.controller.feedforward.is_none()
+            || !matches!(law, ControlLaw::Shifting)
+        {
+            vec![]
+        } else {
+            if p.input != InputScheme::InertiaNormalised {
+                return Err(Error::GainSet {
+                    what: "controller.feedforward = \"trajectory\" needs plant.input = \"inertia_normalised\"".into(),
+                });
+            }
+            // Each regulated output must be one joint position.
+            let mut joints = Vec::with_capacity(nr);
+            for r in 0..nr {
+                let row = &c_r[r * nx..(r + 1) * nx];
+                let nz: Vec<usize> = (0..nx).filter(|&j| row[j] != 0.0).collect();
+                match nz.as_slice() {
+                    [j] if *j >= n && row[*j] == 1.0 => joints.push(*j - n),
+                    _ => {
+                        return Err(Error::GainSet {
+                            what: format!("controller.feedforward = \"trajectory\": regulated output {r} is not a joint position"),
+                        })
+                    }
+                }
+            }
+            joints
+        };
         Ok(RuntimeModel {
             n_joints: n,
             nx,
@@ -417,6 +475,10 @@ impl RuntimeModel {
             ts: p.ts,
             u_max: p.torque_limits.clone(),
             law,
+            input: p.input,
+            nle_compensation: p.nle_compensation && p.input == InputScheme::InertiaNormalised,
+            ff_joint,
+            robot,
             a,
             b,
             c,
@@ -518,8 +580,21 @@ pub struct RuntimeData {
     pub x_hat: Vec<f64>,
     /// Previous estimate `x̂(k−1)`.
     pub x_hat_prev: Vec<f64>,
-    /// Previous applied torque `u(k−1)`, N·m.
+    /// Previous model input `u(k−1)` the disturbance observer sees: the
+    /// applied torque, N·m (torque input), or the acceleration
+    /// `M̂⁻¹(τ − Ĝ − n̂)` it gave the model, rad/s² (inertia-normalised).
     pub u_prev: Vec<f64>,
+    /// This step's model input (what becomes `u_prev`): see
+    /// [`RuntimeData::u_prev`]; set by [`compensate_and_saturate`].
+    pub u_model: Vec<f64>,
+    /// Inertia-normalised input: the disturbance estimate in acceleration
+    /// units `ŵ`, rad/s² (`τ̂_F = M̂ ŵ`); zero for a torque input.
+    pub w_hat: Vec<f64>,
+    /// Inertia-normalised input with `nle_compensation`: `n(q̂, q̂̇)`, the
+    /// Coriolis and centrifugal torques at the estimate, N·m; else zero.
+    pub nle_hat: Vec<f64>,
+    /// Inertia-normalised input: `M(q̂)` (row-major, N×N), kg·m².
+    pub m_hat: Vec<f64>,
     /// Scheduling parameters Φ at the estimate.
     pub phi: Vec<f64>,
     /// Polytopic weights μ(Φ(k)).
@@ -542,8 +617,15 @@ pub struct RuntimeData {
     pub flags: StepFlags,
     /// Last good reference.
     pub q_r_last: Vec<f64>,
+    /// Reference velocity q̇_r (rad/s, `n_r`) for the trajectory feedforward.
+    pub qd_r: Vec<f64>,
+    /// Reference acceleration q̈_r (rad/s², `n_r`) for the trajectory feedforward.
+    pub qdd_r: Vec<f64>,
     grav_prev: Vec<f64>,
     grav: Vec<f64>,
+    robot_data: robot_urdf::Data,
+    m_chol: Vec<f64>,
+    m_ok: bool,
     valid_prev: bool,
     faulted: bool,
     // scratch
@@ -571,6 +653,10 @@ impl RuntimeData {
             x_hat: vec![0.0; nx],
             x_hat_prev: vec![0.0; nx],
             u_prev: vec![0.0; nu],
+            u_model: vec![0.0; nu],
+            w_hat: vec![0.0; nu],
+            nle_hat: vec![0.0; nu],
+            m_hat: vec![0.0; nu * nu],
             phi: vec![0.0; model.phi_poly.n_params()],
             mu: vec![0.0; model.n_vert],
             mu_prev: vec![0.0; model.n_vert],
@@ -582,8 +668,13 @@ impl RuntimeData {
             tau: vec![0.0; nu],
             flags: StepFlags::EMPTY,
             q_r_last: vec![0.0; nr],
+            qd_r: vec![0.0; nr],
+            qdd_r: vec![0.0; nr],
             grav_prev: vec![0.0; nu],
             grav: vec![0.0; nu],
+            robot_data: robot_urdf::Data::new(&model.robot),
+            m_chol: vec![0.0; nu * nu],
+            m_ok: false,
             valid_prev: false,
             faulted: false,
             m_xy: vec![0.0; nx * ny],
@@ -649,6 +740,60 @@ fn gravity_at(model: &RuntimeModel, sched: &mut Scheduler, x: &[f64], g: &mut [f
     let _ = sched.model_eval().gravity_torque(&x[n..2 * n], g);
 }
 
+/// Inertia-normalised input: `M̂ = M(q̂)` (CRBA) and its Cholesky factor,
+/// and `n̂ = n(q̂, q̂̇) − G(q̂)` with `nle_compensation` (else 0), at the
+/// current estimate (`data.grav` must hold `G(q̂)`). Does nothing for a
+/// torque input. On failure (cannot happen for a consistent model) the last
+/// good values are kept.
+fn dynamics_at_estimate(model: &RuntimeModel, data: &mut RuntimeData) {
+    if model.input != InputScheme::InertiaNormalised {
+        return;
+    }
+    let n = model.n_joints;
+    let (qd, q) = data.x_hat.split_at(n);
+    if let Ok(m) = robot_urdf::crba(&model.robot, &mut data.robot_data, q) {
+        for i in 0..n {
+            for j in 0..n {
+                data.m_chol[i * n + j] = m[(i, j)];
+            }
+        }
+        if cholesky(&mut data.m_chol, n) {
+            for i in 0..n {
+                for j in 0..n {
+                    data.m_hat[i * n + j] = m[(i, j)];
+                }
+            }
+            data.m_ok = true;
+        } else if data.m_ok {
+            // Restore the last good factor from the last good M̂.
+            data.m_chol.copy_from_slice(&data.m_hat);
+            let _ = cholesky(&mut data.m_chol, n);
+        }
+    }
+    if model.nle_compensation {
+        if let Ok(h) = robot_urdf::nonlinear_effects(&model.robot, &mut data.robot_data, q, qd) {
+            for i in 0..n {
+                data.nle_hat[i] = h[i] - data.grav[i];
+            }
+        }
+    }
+}
+
+/// The reported disturbance torque of an inertia-normalised input,
+/// `τ̂_F = M̂ ŵ`.
+fn torque_of_w(model: &RuntimeModel, data: &mut RuntimeData) {
+    let n = model.n_joints;
+    gemv(
+        &mut data.tau_f_hat,
+        1.0,
+        &data.m_hat,
+        n,
+        n,
+        &data.w_hat,
+        0.0,
+    );
+}
+
 /// Re-initialises the estimator at the estimate `x0` (`n_x` entries; a
 /// wrong-length or non-finite `x0` is replaced by zero): `x̂ = x0`,
 /// `z = x0 + E(μ(x0)) C x0` (consistent with a measurement `y = C x0`),
@@ -672,11 +817,15 @@ pub fn reset(model: &RuntimeModel, data: &mut RuntimeData, x0: &[f64]) {
     data.z.copy_from_slice(&data.x_hat);
     gemv(&mut data.z, 1.0, &data.m_xy, nx, ny, &data.v_y, 1.0);
     data.u_prev.fill(0.0);
+    data.u_model.fill(0.0);
+    data.w_hat.fill(0.0);
+    data.nle_hat.fill(0.0);
     data.tau.fill(0.0);
     data.u_c.fill(0.0);
     data.tau_f_hat.fill(0.0);
     gravity_at(model, &mut data.scheduler, &data.x_hat, &mut data.grav);
     data.grav_prev.copy_from_slice(&data.grav);
+    dynamics_at_estimate(model, data);
     for (g, v) in data.g_hat.iter_mut().zip(&data.grav) {
         *g = -v;
     }
@@ -746,11 +895,12 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
             return;
         }
     }
-    // Gravity at the new estimate.
+    // Gravity at the new estimate (and M̂, n̂ for a normalised input).
     gravity_at(model, &mut data.scheduler, &data.x_hat, &mut data.grav);
     for (g, v) in data.g_hat.iter_mut().zip(&data.grav) {
         *g = -v;
     }
+    dynamics_at_estimate(model, data);
     // Disturbance observer (Eq. 13), needs x̂(k−1), u(k−1) of a good step.
     if data.valid_prev {
         // r = x̂(k) − A(μ(k−1)) x̂(k−1) − B(μ(k−1)) u(k−1)
@@ -773,11 +923,21 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         if cholesky(&mut data.m_uu, nu) {
             cholesky_solve(&data.m_uu, nu, &mut data.v_u);
             if all_finite(&data.v_u) {
-                for i in 0..nu {
-                    data.tau_f_hat[i] = data.v_u[i] + data.grav_prev[i];
+                match model.input {
+                    InputScheme::Torque => {
+                        for i in 0..nu {
+                            data.tau_f_hat[i] = data.v_u[i] + data.grav_prev[i];
+                        }
+                    }
+                    // ŵ(k−1) = B† r in rad/s²: the torque map compensates
+                    // gravity, so no G term (module docs).
+                    InputScheme::InertiaNormalised => data.w_hat.copy_from_slice(&data.v_u),
                 }
             }
         }
+    }
+    if model.input == InputScheme::InertiaNormalised {
+        torque_of_w(model, data);
     }
 }
 
@@ -802,7 +962,35 @@ pub fn shifting_law(model: &RuntimeModel, data: &mut RuntimeData, q_r: &[f64]) {
     blend(&mut data.m_ur, &model.s, &data.w_mn, nu * nr);
     gemv(&mut data.u_c, -1.0, &data.m_ux, nu, nx, &data.x_hat, 0.0);
     gemv(&mut data.u_c, 1.0, &data.m_ur, nu, nr, &data.q_r_last, 1.0);
+    // Trajectory feedforward: u_c += K_q̇ q̇_r + q̈_r (regulated joint j).
+    for (r, &j) in model.ff_joint.iter().enumerate() {
+        for i in 0..nu {
+            data.u_c[i] += data.m_ux[i * nx + j] * data.qd_r[r];
+        }
+        data.u_c[j] += data.qdd_r[r];
+    }
     compensate_and_saturate(model, data);
+}
+
+/// Sets the reference velocity q̇_r (rad/s) and acceleration q̈_r (rad/s²)
+/// of the next steps (`n_r` each, in regulated-output order), read by the
+/// trajectory feedforward (`controller.feedforward = "trajectory"`) and
+/// ignored otherwise. A wrong length or a non-finite entry sets both to 0.
+/// Does not allocate.
+pub fn set_reference_derivatives(
+    model: &RuntimeModel,
+    data: &mut RuntimeData,
+    qd_r: &[f64],
+    qdd_r: &[f64],
+) {
+    let nr = model.nr;
+    if qd_r.len() == nr && qdd_r.len() == nr && all_finite(qd_r) && all_finite(qdd_r) {
+        data.qd_r.copy_from_slice(qd_r);
+        data.qdd_r.copy_from_slice(qdd_r);
+    } else {
+        data.qd_r.fill(0.0);
+        data.qdd_r.fill(0.0);
+    }
 }
 
 /// ψ (Eq. 30) and ν; for a static law ν = [1].
@@ -810,7 +998,10 @@ fn shifting_weights(model: &RuntimeModel, data: &mut RuntimeData) {
     let mut clamped = false;
     for i in 0..model.n_psi() {
         let u2 = model.u_max[i] * model.u_max[i];
-        let comp = data.tau_f_hat[i] + data.g_hat[i];
+        let comp = match model.input {
+            InputScheme::Torque => data.tau_f_hat[i] + data.g_hat[i],
+            InputScheme::InertiaNormalised => data.tau_f_hat[i] + data.g_hat[i] - data.nle_hat[i],
+        };
         let raw = (u2 - comp * comp) / u2;
         let v = if raw.is_nan() {
             0.0
@@ -839,12 +1030,36 @@ fn shifting_weights(model: &RuntimeModel, data: &mut RuntimeData) {
 }
 
 /// Eq. (27) and (29): `τ = sat(u_c − (τ̂_F + ĝ))` from `data.u_c`, with the
-/// per-joint saturation flags. A non-finite entry (cannot happen with finite
-/// gains) is replaced by 0 and flagged as a fault. Also computes ψ/ν when the
-/// caller did not (PD with active compensation logs them too).
+/// per-joint saturation flags; for an inertia-normalised input `u_c` is an
+/// acceleration and `τ = sat(M̂ u_c − (τ̂_F + ĝ − n̂))` (module docs). Sets
+/// the model input [`RuntimeData::u_model`]. A non-finite entry (cannot
+/// happen with finite gains) is replaced by 0 and flagged as a fault.
 pub fn compensate_and_saturate(model: &RuntimeModel, data: &mut RuntimeData) {
+    compensate(model, data, false);
+}
+
+/// [`compensate_and_saturate`] for a feedback `data.u_c` given in torque
+/// whatever the model's input (the PD with active compensation):
+/// `τ = sat(u_c − (τ̂_F + ĝ − n̂))`. The same function for a torque input.
+pub fn compensate_and_saturate_torque(model: &RuntimeModel, data: &mut RuntimeData) {
+    compensate(model, data, true);
+}
+
+fn compensate(model: &RuntimeModel, data: &mut RuntimeData, u_c_is_torque: bool) {
+    let normalised = model.input == InputScheme::InertiaNormalised;
+    let n = model.nu;
+    if normalised && !u_c_is_torque {
+        gemv(&mut data.v_u, 1.0, &data.m_hat, n, n, &data.u_c, 0.0);
+    } else {
+        data.v_u.copy_from_slice(&data.u_c);
+    }
     for i in 0..model.nu {
-        let mut t = data.u_c[i] - (data.tau_f_hat[i] + data.g_hat[i]);
+        let comp = if normalised {
+            data.tau_f_hat[i] + data.g_hat[i] - data.nle_hat[i]
+        } else {
+            data.tau_f_hat[i] + data.g_hat[i]
+        };
+        let mut t = data.v_u[i] - comp;
         if !t.is_finite() {
             t = 0.0;
             data.flags.insert(StepFlags::FAULT);
@@ -859,6 +1074,24 @@ pub fn compensate_and_saturate(model: &RuntimeModel, data: &mut RuntimeData) {
         }
         data.tau[i] = t;
     }
+    model_input(model, data);
+}
+
+/// The model input of this step, the one place that says what the
+/// disturbance observer (Eq. 13) and the RUIO's known input see:
+/// `u_model = τ` for a torque input; `u_model = M̂⁻¹ (τ − Ĝ − n̂)` for an
+/// inertia-normalised one (the acceleration the applied, saturated torque
+/// gives the double integrators).
+fn model_input(model: &RuntimeModel, data: &mut RuntimeData) {
+    match model.input {
+        InputScheme::Torque => data.u_model.copy_from_slice(&data.tau),
+        InputScheme::InertiaNormalised => {
+            for i in 0..model.nu {
+                data.u_model[i] = data.tau[i] + data.g_hat[i] - data.nle_hat[i];
+            }
+            cholesky_solve(&data.m_chol, model.nu, &mut data.u_model);
+        }
+    }
 }
 
 /// Step 6: `z(k+1) = Σ μ_n [N_n z + G_n u + L_n y]` with
@@ -871,8 +1104,18 @@ pub fn propagate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         gemv(&mut data.v_x, 1.0, &data.m_xx, nx, nx, &data.z, 0.0);
         // Known input of Eq. (16a): the applied torque plus the disturbance
         // observer's estimate of the rest, u + τ̂_F + ĝ (see the module docs).
-        for i in 0..nu {
-            data.v_u[i] = data.tau[i] + data.tau_f_hat[i] + data.g_hat[i];
+        match model.input {
+            InputScheme::Torque => {
+                for i in 0..nu {
+                    data.v_u[i] = data.tau[i] + data.tau_f_hat[i] + data.g_hat[i];
+                }
+            }
+            // The normalised model's input plus the disturbance in its units.
+            InputScheme::InertiaNormalised => {
+                for i in 0..nu {
+                    data.v_u[i] = data.u_model[i] + data.w_hat[i];
+                }
+            }
         }
         blend(&mut data.m_xu, &model.g_obs, &data.mu, nx * nu);
         gemv(&mut data.v_x, 1.0, &data.m_xu, nx, nu, &data.v_u, 1.0);
@@ -887,7 +1130,10 @@ pub fn propagate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         }
     }
     data.x_hat_prev.copy_from_slice(&data.x_hat);
-    data.u_prev.copy_from_slice(&data.tau);
+    match model.input {
+        InputScheme::Torque => data.u_prev.copy_from_slice(&data.tau),
+        InputScheme::InertiaNormalised => data.u_prev.copy_from_slice(&data.u_model),
+    }
     data.mu_prev.copy_from_slice(&data.mu);
     data.grav_prev.copy_from_slice(&data.grav);
 }
@@ -938,6 +1184,38 @@ pub fn set_estimate(
     for (g, v) in data.g_hat.iter_mut().zip(&data.grav) {
         *g = -v;
     }
+    dynamics_at_estimate(model, data);
+    if model.input == InputScheme::InertiaNormalised && data.m_ok {
+        // The external estimator gives torques: ŵ = M̂⁻¹ τ̂_F.
+        data.w_hat.copy_from_slice(&data.tau_f_hat);
+        cholesky_solve(&data.m_chol, model.nu, &mut data.w_hat);
+    }
+}
+
+/// Sets the loop state the next [`step`] starts from, as if the previous
+/// step had been good: the RUIO state `z(k)`, the previous estimate
+/// `x̂(k−1)` (with μ(k−1) and `G(q̂(k−1))` from it) and the previous model
+/// input `u(k−1)` ([`RuntimeData::u_prev`]). For the a-posteriori check
+/// ([`crate::check`]), which linearises the one-period map of the loop in
+/// these variables. Lengths must match (`n_x`, `n_x`, `n_u`).
+pub(crate) fn set_loop_state(
+    model: &RuntimeModel,
+    data: &mut RuntimeData,
+    z: &[f64],
+    x_hat_prev: &[f64],
+    u_prev: &[f64],
+) {
+    data.x_hat.copy_from_slice(x_hat_prev);
+    data.x_hat_prev.copy_from_slice(x_hat_prev);
+    weights_at_estimate(model, data);
+    data.mu_prev.copy_from_slice(&data.mu);
+    gravity_at(model, &mut data.scheduler, &data.x_hat, &mut data.grav);
+    data.grav_prev.copy_from_slice(&data.grav);
+    data.z.copy_from_slice(z);
+    data.u_prev.copy_from_slice(u_prev);
+    data.valid_prev = true;
+    data.faulted = false;
+    data.flags = StepFlags::EMPTY;
 }
 
 /// ψ and ν for logging when a law other than the shifting one runs (PD with

@@ -306,6 +306,8 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
             c: from_dmatrix(c),
             c_r: from_dmatrix(&lpv.c_r),
             torque_limits: lpv.tau_max.clone(),
+            input: lpv.input,
+            nle_compensation: lpv.nle_compensation,
         },
         observer: ObserverGains {
             formulation: "reference_kalman_uio".into(),
@@ -327,6 +329,7 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
             },
             k: k_all,
             s: s_all,
+            feedforward: design.controller.feedforward,
             regions: regions
                 .iter()
                 .map(|&a| Disc {
@@ -345,6 +348,7 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
             pole_checks: Vec::new(),
             certified: false,
         }],
+        nonlinear_check: None,
     })
 }
 

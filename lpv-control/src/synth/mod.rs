@@ -78,6 +78,10 @@ pub struct SynthOptions {
     pub ruio_decoupling: Decoupling,
     /// Override of the design's `observer.unknown_input`.
     pub unknown_input: Option<UnknownInput>,
+    /// Run the a-posteriori nonlinear check ([`crate::check`]) of the
+    /// shifting controller with the RUIO on the design's URDF model and put
+    /// it in `gains.nonlinear_check` (default true).
+    pub nonlinear_check: bool,
 }
 
 impl Default for SynthOptions {
@@ -96,6 +100,7 @@ impl Default for SynthOptions {
             ruio_margin: 1e-6,
             ruio_decoupling: Decoupling::Eliminated,
             unknown_input: None,
+            nonlinear_check: true,
         }
     }
 }
@@ -398,6 +403,8 @@ pub fn synthesize(
             c: from_dmatrix(&model.c),
             c_r: from_dmatrix(&model.c_r),
             torque_limits: model.tau_max.clone(),
+            input: model.input,
+            nle_compensation: model.nle_compensation,
         },
         observer: ObserverGains {
             formulation: match dp.ruio.formulation {
@@ -420,6 +427,7 @@ pub fn synthesize(
             s: controller.s.iter().map(|r| rows(r)).collect(),
             regions: dp.controller_regions.iter().map(|r| r.disc).collect(),
             gamma: controller.gamma,
+            feedforward: design.controller.feedforward,
         },
         static_controllers: statics
             .iter()
@@ -439,7 +447,21 @@ pub fn synthesize(
             .chain(statics.iter().map(|s| &s.certificate))
             .cloned()
             .collect(),
+        nonlinear_check: None,
     };
+    let mut gains = gains;
+    if opts.nonlinear_check {
+        gains.nonlinear_check = Some(
+            crate::check::nonlinear_check(
+                design,
+                model,
+                &gains,
+                crate::runtime::ControlLaw::Shifting,
+                &crate::check::CheckOptions::default(),
+            )
+            .map_err(|e| SynthError::Input(format!("a-posteriori nonlinear check: {e}")))?,
+        );
+    }
     Ok(SynthOutput {
         gains,
         ruio,

@@ -1,0 +1,146 @@
+//! Issue 13: a 6-DoF and a 7-DoF URDF (`models/arm6.urdf`,
+//! `models/arm7.urdf`) to certified gains and a working closed loop, from
+//! `lpvkit init`'s design with no hand edits. Beyond 2 joints `init`
+//! writes `[model] input = "inertia_normalised"`: the LPV model in the
+//! acceleration input `v` is N double integrators (one vertex), the runtime
+//! maps `v` to torque with the URDF's `M(q̂)`, `G(q̂)`, `n(q̂, q̂̇)`.
+//!
+//! The plant is robot-urdf's full nonlinear dynamics (RK4 at 1 kHz), with
+//! sensor noise. Asserted for each arm:
+//! - every LMI certificate, and the a-posteriori nonlinear check (the
+//!   sampled loop linearised on the URDF model) contracting at every
+//!   sampled equilibrium;
+//! - a 1.5 kg payload at the tip, ramped in over 0.5 s: the complete scheme
+//!   holds the pose to < 0.5° on every joint over the last second;
+//! - sinusoids of ±0.35 rad at 0.10–0.25 Hz on every joint: RMSE < 2° per
+//!   joint (over 10 s here, 20 s in the scenario file / README);
+//! - no torque chatter at its limit: no step saturated at the opposite
+//!   limit from the step before, at most 2 saturation episodes per joint.
+//!
+//! `-- --nocapture` prints the measured numbers.
+#![allow(clippy::print_stderr)]
+
+mod common;
+
+use common::arms::{self, deg};
+use lpv_control::sim::ControllerKind;
+use lpv_model::design::{Feedforward, InputScheme};
+
+fn arm(urdf: &str, payload: &str, track: &str, track_seconds: f64) {
+    let (text, design, model) = arms::init_design(urdf);
+    let n = model.n_joints;
+    assert!(n > 2);
+    // init chose the scheme that scales: one vertex, whatever N.
+    assert_eq!(design.model.input, InputScheme::InertiaNormalised, "{text}");
+    assert!(design.model.nle_compensation);
+    assert_eq!(design.controller.feedforward, Feedforward::Trajectory);
+    assert!(!text.contains("EDIT"), "init wrote a placeholder:\n{text}");
+    assert_eq!(model.report.n_vertices, 1);
+    assert!(
+        model.report.warnings.is_empty(),
+        "{:?}",
+        model.report.warnings
+    );
+    // With n(q, q̇) compensated the double integrators are exact in the
+    // continuous model (rounding only).
+    assert!(
+        model.exactness.continuous_max_abs < 1e-6,
+        "{:?}",
+        model.exactness
+    );
+
+    let out = arms::certified(&design, &model);
+    let nc = out
+        .gains
+        .nonlinear_check
+        .as_ref()
+        .expect("synthesize runs the nonlinear check");
+    assert!(nc.ok, "{nc:?}");
+    assert!(nc.max_spectral_radius_equilibria < 1.0, "{nc:?}");
+    eprintln!(
+        "{urdf}: γ_o = {:.3e}, γ_c = {:.3e}, speed ratio {:.1}; nonlinear check: ρ ≤ {:.4} at {} equilibria, ≤ {:.4} at moving states",
+        out.gains.observer.gamma,
+        out.gains.controller.gamma,
+        out.speed_ratio,
+        nc.max_spectral_radius_equilibria,
+        nc.samples,
+        nc.max_spectral_radius_moving
+    );
+
+    // Payload hold.
+    let sc = arms::scenario(&design, payload);
+    let dur = sc.duration;
+    let tr = arms::run(&design, &model, &out, &sc, ControllerKind::Complete, None);
+    let err = arms::max_error_after(&tr, n, dur - 1.0);
+    eprintln!(
+        "{urdf} payload, last second, max |q − q_ref| per joint (deg): {:?}",
+        deg(&err)
+    );
+    for (i, e) in err.iter().enumerate() {
+        assert!(
+            e.to_degrees() < 0.5,
+            "joint {}: {} deg",
+            i + 1,
+            e.to_degrees()
+        );
+    }
+    for (i, (ep, rev)) in arms::chatter(&tr, n).into_iter().enumerate() {
+        assert!(
+            ep <= 2 && rev == 0,
+            "payload, joint {}: {ep} saturation episodes, {rev} reversals",
+            i + 1
+        );
+    }
+
+    // Sinusoid tracking.
+    let sc = arms::scenario(&design, track);
+    let tr = arms::run(
+        &design,
+        &model,
+        &out,
+        &sc,
+        ControllerKind::Complete,
+        Some(track_seconds),
+    );
+    let rmse = arms::rmse(&tr, n);
+    eprintln!(
+        "{urdf} tracking over {track_seconds} s, RMSE per joint (deg): {:?}",
+        deg(&rmse)
+    );
+    for (i, e) in rmse.iter().enumerate() {
+        assert!(
+            e.to_degrees() < 2.0,
+            "joint {}: RMSE {} deg",
+            i + 1,
+            e.to_degrees()
+        );
+    }
+    let ch = arms::chatter(&tr, n);
+    for (i, (ep, rev)) in ch.iter().enumerate() {
+        assert!(
+            *ep <= 2 && *rev == 0,
+            "tracking, joint {}: {ep} saturation episodes, {rev} reversals",
+            i + 1
+        );
+    }
+}
+
+#[test]
+fn arm6_from_init_is_certified_holds_a_payload_and_tracks() {
+    arm(
+        "models/arm6.urdf",
+        "arm6_payload.toml",
+        "arm6_track.toml",
+        10.0,
+    );
+}
+
+#[test]
+fn arm7_from_init_is_certified_holds_a_payload_and_tracks() {
+    arm(
+        "models/arm7.urdf",
+        "arm7_payload.toml",
+        "arm7_track.toml",
+        10.0,
+    );
+}
