@@ -493,12 +493,25 @@ fn design_text(model: &Model, urdf_given: &Path, urdf_path: &str, urdf_note: &st
             "max |tau_i| = tau_max",
         );
     }
-    line(
-        &mut s,
-        "settling_time",
-        "[\"0.5 s\", \"20 s\"]",
-        "closed-loop settling-time range [fastest, slowest] (Sec. 6.1)",
-    );
+    if normalised {
+        // Table 4's weights make the position pole slow (sqrt(Q_q/Q_qd) ≈
+        // 0.05 rad/s over a ±2π box): the slow edge of the region sets the
+        // position bandwidth instead (measured: 20 s lets a tip payload
+        // deflect a wrist by 3.7° and the pose come back over 10 s).
+        line(
+            &mut s,
+            "settling_time",
+            "[\"0.1 s\", \"2 s\"]",
+            "closed-loop settling-time range [fastest, slowest]; the paper's 0.5-20 s holds an arm's pose too softly",
+        );
+    } else {
+        line(
+            &mut s,
+            "settling_time",
+            "[\"0.5 s\", \"20 s\"]",
+            "closed-loop settling-time range [fastest, slowest] (Sec. 6.1)",
+        );
+    }
     line(
         &mut s,
         "kappa",

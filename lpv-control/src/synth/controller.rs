@@ -553,7 +553,7 @@ fn pole_stats(m: &DMatrix<f64>, disc: Option<Disc>) -> (f64, f64, f64) {
     let exc = disc.map_or(f64::NEG_INFINITY, |d| {
         ev.iter()
             .map(|&z| linalg::disc_excess(z, d.sigma, d.rho))
-            .fold(f64::NEG_INFINITY, f64::max)
+            .fold(f64::NEG_INFINITY, linalg::nan_max)
     });
     (exc, rho, min_mod)
 }

@@ -860,7 +860,7 @@ fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign) {
             let exc = ev
                 .iter()
                 .map(|&z| linalg::disc_excess(z, disc.sigma, disc.rho))
-                .fold(f64::NEG_INFINITY, f64::max);
+                .fold(f64::NEG_INFINITY, linalg::nan_max);
             cert.pole_checks.push(Margin {
                 label: format!("eig(N_{}) in observer disc (max |z − σ_o| − ρ_o)", n + 1),
                 value: exc,
@@ -895,7 +895,7 @@ fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign) {
             worst_exc = worst_exc.max(
                 ev.iter()
                     .map(|&z| linalg::disc_excess(z, disc.sigma, disc.rho))
-                    .fold(f64::NEG_INFINITY, f64::max),
+                    .fold(f64::NEG_INFINITY, linalg::nan_max),
             );
         }
     }
