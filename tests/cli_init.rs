@@ -68,7 +68,17 @@ fn check_against_urdf(design: &Design, urdf: &Path) {
         let c = &design.controller;
         assert!(close(c.d_q[i], l.velocity));
         assert!(close(c.d_q[n + i], l.lower.abs().max(l.upper.abs())));
-        assert!(close(c.d_r[i], l.effort));
+        if m.input.is_torque() {
+            assert!(close(c.d_r[i], l.effort));
+        } else {
+            // Inertia-normalised (N > 2): admissible accelerations
+            // τ_max,i / max_box M_ii, the max at least M_ii at the box centre.
+            assert!(close(c.d_r[i] * m.inertia_max[i], l.effort), "d_r[{i}]");
+            let centre: Vec<f64> = (0..n).map(|j| 0.5 * (m.q_min[j] + m.q_max[j])).collect();
+            let mut data = robot_urdf::Data::new(&chain);
+            let mm = robot_urdf::crba(&chain, &mut data, &centre).unwrap();
+            assert!(m.inertia_max[i] >= mm[(i, i)] * (1.0 - 1e-12), "inertia_max[{i}]");
+        }
         let qc = c.q_c();
         assert!(close(qc[i], 0.99 / (l.velocity * l.velocity)));
     }
@@ -146,6 +156,11 @@ fn arm3_and_arm6_designs_load_with_the_urdf_limits() {
         assert!(
             !design.controller.shifting,
             "{urdf}: shifting off for N > 2"
+        );
+        assert_eq!(
+            design.model.input,
+            lpv_model::design::InputScheme::InertiaNormalised,
+            "{urdf}: the inertia-normalised input for N > 2"
         );
     }
 }

@@ -345,3 +345,28 @@ fn syntax_errors_have_a_line() {
     assert!(matches!(e, Error::Syntax { line, .. } if line > 1), "{e}");
     assert!(e.to_string().contains("tiago_head.toml"));
 }
+
+#[test]
+fn model_input_keys() {
+    let reg = "regulated = [\"q1\", \"q2\"]";
+    // Unknown value: the key is named.
+    let msg = error_of(reg, &format!("{reg}\ninput = \"accel\""));
+    assert_names(&msg, &["model.input", "accel"]);
+    // nle_compensation belongs to the normalised input only.
+    let msg = error_of(reg, &format!("{reg}\nnle_compensation = true"));
+    assert_names(&msg, &["model.nle_compensation", "inertia_normalised"]);
+    // The normalised model has nothing for user-mode A/B.
+    let msg = error_of(reg, &format!("{reg}\ninput = \"inertia_normalised\""));
+    assert_names(&msg, &["scheduling.mode"]);
+    // The trajectory feedforward needs the normalised input.
+    let msg = error_of(
+        "shifting = true",
+        "shifting = true\nfeedforward = \"trajectory\"",
+    );
+    assert_names(&msg, &["controller.feedforward", "inertia_normalised"]);
+    // Default: the paper's torque input, no feedforward.
+    let d = head_variant(&head_text()).unwrap();
+    assert!(d.model.input.is_torque());
+    assert!(!d.model.nle_compensation);
+    assert!(d.controller.feedforward.is_none());
+}
