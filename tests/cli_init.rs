@@ -77,7 +77,10 @@ fn check_against_urdf(design: &Design, urdf: &Path) {
             let centre: Vec<f64> = (0..n).map(|j| 0.5 * (m.q_min[j] + m.q_max[j])).collect();
             let mut data = robot_urdf::Data::new(&chain);
             let mm = robot_urdf::crba(&chain, &mut data, &centre).unwrap();
-            assert!(m.inertia_max[i] >= mm[(i, i)] * (1.0 - 1e-12), "inertia_max[{i}]");
+            assert!(
+                m.inertia_max[i] >= mm[(i, i)] * (1.0 - 1e-12),
+                "inertia_max[{i}]"
+            );
         }
         let qc = c.q_c();
         assert!(close(qc[i], 0.99 / (l.velocity * l.velocity)));

@@ -61,8 +61,22 @@ shifting = false
     (d, m)
 }
 
+/// The reference gains with one region: the shifting vertex of every ψ at
+/// 1 (nothing to compensate), as a non-shifting gain set.
 fn gains(d: &Design, m: &LpvModel) -> GainSet {
-    reference_gains(d, m, &ReferenceOptions::default()).unwrap_or_else(|e| panic!("{e}"))
+    let mut g =
+        reference_gains(d, m, &ReferenceOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+    let c = &mut g.controller;
+    for v in 0..c.k.len() {
+        let (k, s) = (c.k[v].pop().unwrap(), c.s[v].pop().unwrap());
+        c.k[v] = vec![k];
+        c.s[v] = vec![s];
+    }
+    c.regions = vec![*c.regions.last().unwrap()];
+    c.shifting.names.clear();
+    c.shifting.min.clear();
+    c.shifting.max.clear();
+    g
 }
 
 fn mat(rows: &lpv_control::gains::Rows) -> DMatrix<f64> {
