@@ -20,6 +20,7 @@
 //! `-- --nocapture` prints the measured numbers.
 #![allow(clippy::print_stderr)]
 
+#[allow(dead_code)] // the pose-hold helpers of tests/common/hold.rs serve other tests
 mod common;
 
 use common::arms::{self, deg};
@@ -58,12 +59,12 @@ fn arm(urdf: &str, payload: &str, track: &str, track_seconds: f64) {
     assert!(nc.ok, "{nc:?}");
     assert!(nc.max_spectral_radius_equilibria < 1.0, "{nc:?}");
     eprintln!(
-        "{urdf}: γ_o = {:.3e}, γ_c = {:.3e}, speed ratio {:.1}; nonlinear check: ρ ≤ {:.4} at {} equilibria, ≤ {:.4} at moving states",
+        "{urdf}: γ_o = {:.3e}, γ_c = {:.3e}, speed ratio {:.1}; nonlinear check over {} samples: ρ ≤ {:.4} at equilibria, ≤ {:.4} at moving states",
         out.gains.observer.gamma,
         out.gains.controller.gamma,
         out.speed_ratio,
-        nc.max_spectral_radius_equilibria,
         nc.samples,
+        nc.max_spectral_radius_equilibria,
         nc.max_spectral_radius_moving
     );
 
