@@ -1032,16 +1032,16 @@ fn build_controller(
             Ctl::Ct { m, d }
         }
         ControllerKind::Ekf => {
-            if !gains.plant.input.is_torque() {
+            let (m, d) = runtime()?;
+            if !m.input.is_torque() {
                 return Err(Error::Invalid {
                     what: "controller".into(),
                     message: format!(
                         "the EKF variation works on the torque model; this gain set's input is `{}` (use complete, pd-ac, fast, slow, pd, pd-g or computed-torque)",
-                        gains.plant.input.name()
+                        m.input.name()
                     ),
                 });
             }
-            let (m, d) = runtime()?;
             let tuning = EkfTuning::from_design(design)?;
             let em = EkfModel::new(&design.robot.model, m.c(), m.ny, m.ts, &tuning)?;
             let ed = EkfData::new(&em);
