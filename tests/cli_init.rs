@@ -85,7 +85,20 @@ fn check_against_urdf(design: &Design, urdf: &Path) {
         let c = &design.controller;
         assert!(close(c.d_q[i], vel));
         assert!(close(c.d_q[n + i], lo.abs().max(hi.abs())));
-        assert!(close(c.d_r[i], m.tau_max[i]));
+        if m.input.is_torque() {
+            assert!(close(c.d_r[i], m.tau_max[i]));
+        } else {
+            // Inertia-normalised (N > 2): admissible accelerations
+            // τ_max,i / max_box M_ii, the max at least M_ii at the box centre.
+            assert!(close(c.d_r[i] * m.inertia_max[i], m.tau_max[i]), "d_r[{i}]");
+            let centre: Vec<f64> = (0..n).map(|j| 0.5 * (m.q_min[j] + m.q_max[j])).collect();
+            let mut data = robot_urdf::Data::new(&chain);
+            let mm = robot_urdf::crba(&chain, &mut data, &centre).unwrap();
+            assert!(
+                m.inertia_max[i] >= mm[(i, i)] * (1.0 - 1e-12),
+                "inertia_max[{i}]"
+            );
+        }
         let qc = c.q_c();
         assert!(close(qc[i], 0.99 / (vel * vel)));
     }
@@ -163,6 +176,11 @@ fn arm3_and_arm6_designs_load_with_the_urdf_limits() {
         assert!(
             !design.controller.shifting,
             "{urdf}: shifting off for N > 2"
+        );
+        assert_eq!(
+            design.model.input,
+            lpv_model::design::InputScheme::InertiaNormalised,
+            "{urdf}: the inertia-normalised input for N > 2"
         );
         assert!(!text.contains("EDIT"), "{urdf}: a placeholder is left");
     }
