@@ -17,6 +17,7 @@
 //!
 //! [model]
 //! ts = "10 ms"                        # sampling time (Sec. 6.1)
+//! delay = "10 ms"                     # optional: measurement-to-torque delay, a multiple of ts (default 0)
 //! q_min = ["-75 deg", "-60 deg"]      # optional: state box, default URDF limits (Table 2)
 //! q_max = ["75 deg", "45 deg"]
 //! qd_max = "3 rad/s"                  # optional: |q̇| bound, default URDF velocity limits
@@ -171,6 +172,7 @@ struct RawRobot {
 #[serde(deny_unknown_fields)]
 struct RawModel {
     ts: RawQty,
+    delay: Option<RawQty>,
     q_min: Option<PerJoint>,
     q_max: Option<PerJoint>,
     qd_min: Option<PerJoint>,
@@ -401,11 +403,19 @@ impl StateRef {
     }
 }
 
+/// Most control periods of loop delay a design may state (`model.delay`).
+pub const MAX_DELAY_PERIODS: usize = 16;
+
 /// `[model]`: sampling time, state box, torque limits, outputs.
 #[derive(Debug, Clone)]
 pub struct ModelSection {
     /// `ts`: sampling time, s (Sec. 6.1: 10 ms).
     pub ts: f64,
+    /// `delay`: the loop delay in whole control periods `d` (default 0): the
+    /// torque computed from the measurement at `t_k` acts on the plant over
+    /// `[t_{k+d}, t_{k+d+1})`. The file gives it as a time, a multiple of `ts`
+    /// (`"10 ms"` with `ts = "10 ms"` is `d = 1`).
+    pub delay_periods: usize,
     /// `q_min`: lower position bounds, rad (Table 2).
     pub q_min: Vec<f64>,
     /// `q_max`: upper position bounds, rad (Table 2).
@@ -1060,6 +1070,37 @@ impl Design {
         if ts.is_nan() || ts <= 0.0 {
             return Err(ctx.err("model.ts", format!("must be positive, got {ts} s")));
         }
+        let delay_periods = match &rm.delay {
+            None => 0,
+            Some(r) => {
+                let delay = ctx.qty(r, "model.delay", Dimension::Time)?;
+                let periods = delay / ts;
+                let whole = periods.round();
+                if !(delay.is_finite() && delay >= 0.0) {
+                    return Err(ctx.err(
+                        "model.delay",
+                        format!("must be a non-negative time, got {delay} s"),
+                    ));
+                }
+                if (periods - whole).abs() > 1e-6 * periods.max(1.0) {
+                    return Err(ctx.err(
+                        "model.delay",
+                        format!(
+                            "{delay} s is not a whole number of sampling periods (ts = {ts} s: {periods:.4} periods); give a multiple of ts"
+                        ),
+                    ));
+                }
+                if whole > MAX_DELAY_PERIODS as f64 {
+                    return Err(ctx.err(
+                        "model.delay",
+                        format!(
+                            "{delay} s is {whole} periods; at most {MAX_DELAY_PERIODS} periods are supported"
+                        ),
+                    ));
+                }
+                whole as usize
+            }
+        };
         let from_urdf = |key: &str,
                          what: &str,
                          f: &dyn Fn(&robot_urdf::JointLimits) -> f64|
@@ -1141,6 +1182,7 @@ impl Design {
         let regulated = refs(&rm.regulated, "model.regulated")?;
         let model_section = ModelSection {
             ts,
+            delay_periods,
             q_min,
             q_max,
             qd_min,

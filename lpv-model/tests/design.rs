@@ -345,3 +345,53 @@ fn syntax_errors_have_a_line() {
     assert!(matches!(e, Error::Syntax { line, .. } if line > 1), "{e}");
     assert!(e.to_string().contains("tiago_head.toml"));
 }
+
+/// `model.delay`: a multiple of Ts in whole periods (default 0); anything
+/// else is an error naming the file, the key and the value.
+#[test]
+fn loop_delay_is_whole_periods_of_ts() {
+    let text = head_text();
+    assert!(text.contains("delay = \"0 ms\""));
+    let shipped = head_variant(&text).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(shipped.model.delay_periods, 0);
+    let without = head_variant(&text.replace("delay = \"0 ms\"\n", "")).unwrap();
+    assert_eq!(without.model.delay_periods, 0);
+    for (value, periods) in [("\"10 ms\"", 1), ("\"20 ms\"", 2), ("0.03", 3)] {
+        let d = head_variant(&text.replace("delay = \"0 ms\"", &format!("delay = {value}")))
+            .unwrap_or_else(|e| panic!("{value}: {e}"));
+        assert_eq!(d.model.delay_periods, periods, "{value}");
+    }
+    let cases: &[(&str, &[&str])] = &[
+        (
+            "\"15 ms\"",
+            &["model.delay", "0.015", "whole number", "1.5000"],
+        ),
+        ("\"-10 ms\"", &["model.delay", "non-negative"]),
+        ("\"10 N*m\"", &["model.delay", "duration"]),
+        ("\"1 s\"", &["model.delay", "100 periods", "at most"]),
+    ];
+    for (value, parts) in cases {
+        let err = head_variant(&text.replace("delay = \"0 ms\"", &format!("delay = {value}")))
+            .expect_err(value)
+            .to_string();
+        assert_names(&err, parts);
+    }
+}
+
+/// The one-period variant of the head design differs from the shipped one in
+/// its delay and its header comment only.
+#[test]
+fn head_d1_variant_is_the_head_design_with_one_period() {
+    let d1_path = head_design_path().with_file_name("tiago_head_d1.toml");
+    let d1 = std::fs::read_to_string(&d1_path).expect("designs/tiago_head_d1.toml");
+    let body = |t: &str| -> String {
+        t.lines()
+            .skip_while(|l| l.starts_with('#'))
+            .filter(|l| !l.starts_with("delay = "))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    assert_eq!(body(&d1), body(&head_text()));
+    let d = lpv_model::Design::from_file(&d1_path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(d.model.delay_periods, 1);
+}

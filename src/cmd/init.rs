@@ -242,6 +242,12 @@ fn design_text(model: &Model, urdf_given: &Path, urdf_path: &str, urdf_note: &st
         "\"10 ms\"",
         "sampling time Ts of the discrete model and the controller (Sec. 6.1)",
     );
+    line(
+        &mut s,
+        "delay",
+        "\"0 ms\"",
+        "measurement-to-torque delay, a multiple of Ts: \"10 ms\" if the torque computed from y(k) acts one period later (a ROS control loop)",
+    );
     let ang = |v: &[f64]| list(&v.iter().map(|x| angle(*x)).collect::<Vec<_>>());
     let box_note = if lim
         .placeholders
