@@ -82,6 +82,34 @@ pub struct PlantSpec {
     pub c_r: Rows,
     /// Symmetric torque limits `ū_i`, N·m (Eq. 29).
     pub torque_limits: Vec<f64>,
+    /// The loop delay the runtime is built for, whole periods `d` (design key
+    /// `model.delay`): the torque computed at `t_k` acts over
+    /// `[t_{k+d}, t_{k+d+1})`. Absent from the file when 0, so a delay-free
+    /// gain set keeps its bytes.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub delay_periods: usize,
+}
+
+fn is_zero(v: &usize) -> bool {
+    *v == 0
+}
+
+/// The delay sweep of a gain set (`lpvkit synth`): the spectral radius of the
+/// linear closed loop plant + RUIO + disturbance observer (Eq. 13) +
+/// compensation (Eq. 27) + shifting law, frozen at every scheduling vertex and
+/// every shifting vertex, when the plant receives the torque `p` periods
+/// after the measurement it was computed from, for `p = 0, 1, …`
+/// ([`crate::delay::delay_sweep`]).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct DelayMargin {
+    /// The delay the runtime assumes (the design's `model.delay`), periods.
+    pub design_delay_periods: usize,
+    /// Largest plant delay `p` (periods) such that every frozen closed loop
+    /// of `0..=p` has spectral radius < 1; `None` (JSON `null`) if even the
+    /// delay-free loop is not stable.
+    pub max_tolerated_periods: Option<usize>,
+    /// `spectral_radius[p]`: the worst spectral radius over the vertices at plant delay `p`.
+    pub spectral_radius: Vec<f64>,
 }
 
 /// A circular LMI region: centre `sigma` on the real axis, radius `rho` (Eq. 31, Table 3).
@@ -185,4 +213,8 @@ pub struct GainSet {
     pub static_controllers: Vec<StaticControllerGains>,
     /// Certificates of every problem.
     pub certificates: Vec<Certificate>,
+    /// The measured delay tolerance of the complete loop (`lpvkit synth`
+    /// records it; older files and hand-made gain sets have none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay_margin: Option<DelayMargin>,
 }

@@ -3,6 +3,7 @@
 //! closed-loop simulator.
 
 pub mod baselines;
+pub mod delay;
 pub mod error;
 pub mod gains;
 pub mod runtime;

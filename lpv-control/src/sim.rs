@@ -148,6 +148,11 @@ pub struct SimOptions {
     pub duration: Option<f64>,
     /// Scales the sensor noise (1 = as specified, 0 = noise-free).
     pub noise_scale: f64,
+    /// Plant input delay, whole control periods: the torque computed from
+    /// the measurement at `t_k` is applied over `[t_{k+p}, t_{k+p+1})` (a
+    /// FIFO; zero torque before the first command arrives). Independent of
+    /// the design's `model.delay`, so a mismatch is a robustness test.
+    pub plant_delay: usize,
 }
 
 impl Default for SimOptions {
@@ -159,6 +164,7 @@ impl Default for SimOptions {
             faults: Vec::new(),
             duration: None,
             noise_scale: 1.0,
+            plant_delay: 0,
         }
     }
 }
@@ -697,6 +703,10 @@ pub fn simulate(
     let mut hard_prev = false;
     let mut pd_out = vec![0.0; n];
     let mut tau_cmd = vec![0.0; n];
+    // FIFO of the commands in flight to the plant (oldest first).
+    let mut in_flight: std::collections::VecDeque<Vec<f64>> =
+        (0..opt.plant_delay).map(|_| vec![0.0; n]).collect();
+    let mut tau_applied = vec![0.0; n];
     for k in 0..steps {
         let t = k as f64 * ts;
         // Sensors.
@@ -765,7 +775,7 @@ pub fn simulate(
                 let (xs, tf) = ed.xi.split_at(nx);
                 runtime::set_estimate(m, d, xs, tf, bad_y || !good);
                 runtime::shifting_law(m, d, &q_r);
-                d.u_prev.copy_from_slice(&d.tau);
+                runtime::record_input(m, d);
                 tau_cmd.copy_from_slice(&d.tau);
                 d.flags
             }
@@ -828,7 +838,14 @@ pub fn simulate(
         row[j + 5] = fl.bits() as f64;
         values.extend_from_slice(&row);
         // Plant.
-        hard_prev = plant.advance(scenario, &tau_cmd, t, ts, n_sub)?;
+        if let Some(mut oldest) = in_flight.pop_front() {
+            tau_applied.copy_from_slice(&oldest);
+            oldest.copy_from_slice(&tau_cmd);
+            in_flight.push_back(oldest);
+        } else {
+            tau_applied.copy_from_slice(&tau_cmd);
+        }
+        hard_prev = plant.advance(scenario, &tau_applied, t, ts, n_sub)?;
         q_r_prev.copy_from_slice(&q_r);
     }
     let trace = Trace {

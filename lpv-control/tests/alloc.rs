@@ -80,6 +80,34 @@ fn control_step_does_not_allocate() {
         assert!(seen.contains(StepFlags::FAULT) && seen.contains(StepFlags::RECOVERED));
         assert!(seen.any_saturated());
     }
+    // With two periods of loop delay (ring buffer + predictor) and timed
+    // steps (one late), nothing allocates either.
+    let mut delayed = gains.clone();
+    delayed.plant.delay_periods = 2;
+    let model = RuntimeModel::from_lpv(&delayed, &lpv, ControlLaw::Shifting).unwrap();
+    let mut data = RuntimeData::new(&model);
+    let ys: Vec<[f64; 3]> = (0..200)
+        .map(|k| {
+            let t = k as f64 * 0.01;
+            [0.3 * (2.0 * t).cos(), 0.5 * (0.7 * t).sin(), 0.2 * t.sin()]
+        })
+        .collect();
+    let qr = [0.6, 0.3];
+    runtime::step_at(&model, &mut data, &ys[0], &qr, 0.0);
+    let mut seen = StepFlags::EMPTY;
+    let before = ALLOCS.load(Ordering::SeqCst);
+    for (k, y) in ys.iter().enumerate().skip(1) {
+        let t = k as f64 * 0.01 + if k >= 100 { 0.005 } else { 0.0 };
+        let tau = runtime::step_at(&model, &mut data, y, &qr, t);
+        assert!(tau.iter().all(|t| t.is_finite()));
+        seen.insert(data.flags);
+    }
+    assert_eq!(
+        ALLOCS.load(Ordering::SeqCst) - before,
+        0,
+        "the delayed, timed control step allocated"
+    );
+    assert!(seen.contains(StepFlags::TIMING));
     // The EKF cycle of the EKF variation.
     let tuning = EkfTuning::from_design(&design).unwrap();
     let c: Vec<f64> = (0..lpv.c.nrows())

@@ -198,10 +198,47 @@ fn summary(out: &synth::SynthOutput, files: &[PathBuf]) -> String {
     {
         let _ = writeln!(s, "  {}: {:.3e}", m.label, m.values[0]);
     }
+    if let Some(dm) = &g.delay_margin {
+        let _ = write!(s, "{}", delay_summary(dm, g.plant.ts));
+    }
     for f in files {
         let _ = writeln!(s, "wrote {}", f.display());
     }
     s.trim_end().to_string()
+}
+
+/// The delay sweep's lines of the summary (and its warning): the largest
+/// plant delay the complete loop tolerates, measured on the LPV model.
+pub fn delay_summary(dm: &lpv_control::gains::DelayMargin, ts: f64) -> String {
+    let mut s = String::new();
+    let radii: Vec<String> = dm
+        .spectral_radius
+        .iter()
+        .enumerate()
+        .map(|(p, r)| format!("{p}: {r:.4}"))
+        .collect();
+    let _ = writeln!(
+        s,
+        "loop delay: the runtime assumes {} period(s); the complete loop (plant + RUIO + DO + compensation + law, frozen at every vertex) tolerates {} (spectral radius by plant delay in periods: {})",
+        dm.design_delay_periods,
+        match dm.max_tolerated_periods {
+            Some(p) => format!("{p} period(s) = {:.1} ms", p as f64 * ts * 1e3),
+            None => "no delay: even the delay-free loop is not stable".to_string(),
+        },
+        radii.join(", ")
+    );
+    if dm
+        .max_tolerated_periods
+        .is_none_or(|p| p <= dm.design_delay_periods)
+    {
+        let _ = writeln!(
+            s,
+            "warning: one period of delay more than the design assumes ({} → {}) breaks the loop; if the torque reaches the motor later than the design's `model.delay`, state the real delay there",
+            dm.design_delay_periods,
+            dm.design_delay_periods + 1
+        );
+    }
+    s
 }
 
 /// Runs `lpvkit synth`.

@@ -33,16 +33,20 @@
 //!    `B (τ_F − G)`; adding `G(q̂(k−1))` back keeps gravity out of `τ̂_F`
 //!    (otherwise Eq. 27 would compensate it twice). `B†` is the
 //!    least-squares pseudo-inverse `(BᵀB)⁻¹Bᵀ`; `u(k−1)` is the torque that
-//!    was actually applied (after saturation). One-step predictor:
+//!    was actually applied (after saturation) over the last period: with a
+//!    loop delay of `d` periods (`RuntimeModel::delay`) that is the command
+//!    `u(k−1−d)`, kept in a ring buffer ([`crate::delay`]). One-step predictor:
 //!    `τ̂_F(k) = τ̂_F(k−1)`.
-//! 4. **Shifting law**: `ψ_i = (ū_i² − [τ̂_F + ĝ]_i²)/ū_i²` (Eq. 30), clamped
+//! 4. **Shifting law** (on the estimate forwarded by `d` periods when the
+//!    design states a delay, [`crate::delay`]): `ψ_i = (ū_i² − [τ̂_F + ĝ]_i²)/ū_i²` (Eq. 30), clamped
 //!    to `[0, 1]` (flagged when clamped), weights ν over the Ψ box (Eq. 10
 //!    order), `u_c = −Σ_n μ_n Σ_m ν_m K_{n,m} x̂ + Σ_n μ_n Σ_m ν_m S_{n,m} q_r`
 //!    (Eqs. 23, 24, 28, Remark 6).
 //! 5. **Active compensation** `τ = u_c − (τ̂_F + ĝ)` (Eq. 27) and saturation
 //!    `|τ_i| ≤ ū_i` (Eq. 29), flagged per joint.
 //! 6. **RUIO update** `z(k+1) = Σ μ_n [N_n z + G_n u + L_n y]` (Eq. 16a) with
-//!    `u = τ(k) + τ̂_F(k) + ĝ(k)`: the applied torque plus the disturbance
+//!    `u = τ(k−d) + τ̂_F(k) + ĝ(k)`: the torque the plant receives over the
+//!    coming period (`τ(k)` without delay) plus the disturbance
 //!    observer's estimate of the torques the LPV model leaves out. On a
 //!    decoupled joint (`observer.unknown_input`) the column of `G_n` is zero
 //!    and this changes nothing (the paper's `R_n = B_n`: Eq. 16a exactly). On a
@@ -52,6 +56,20 @@
 //!    as they act (measured: about 1.4 rad/s per N·m of pan torque); with the
 //!    estimate fed back the two observers form a disturbance-augmented
 //!    observer whose residual is `B (τ_F − τ̂_F)`.
+//!
+//! # What the runtime cannot handle, flagged
+//! - **Timing** ([`StepFlags::TIMING`]): the gains and the delay model assume
+//!   one step every Ts. [`step_at`] takes the measurement's timestamp and
+//!   flags a step whose period since the previous one differs from Ts by more
+//!   than `timing_tolerance · Ts` (default 20 %), or whose timestamp is not
+//!   finite or not increasing.
+//! - **Ringing** ([`StepFlags::RINGING`]): the disturbance estimate τ̂_F of
+//!   Eq. (13) swinging back and forth, faster than a quarter second and above
+//!   2 % of ū, without decaying, for three cycles
+//!   ([`crate::delay::RingingDetector`], parameters in
+//!   [`RuntimeModel::ringing`]). This is how a loop delay the design does not
+//!   know shows itself (the disturbance-observer/compensation loop of
+//!   [`crate::delay`]).
 //!
 //! # Bad data
 //! A measurement vector with a NaN or an infinity (or of the wrong length),
@@ -77,6 +95,7 @@
 pub(crate) mod linalg;
 pub mod reference_gains;
 
+use crate::delay::{InputHistory, RingingDetector, RingingSpec};
 use crate::error::{Error, Result};
 use crate::gains::{GainSet, Rows};
 use linalg::*;
@@ -104,6 +123,15 @@ impl StepFlags {
     pub const HARD_STOP: StepFlags = StepFlags(1 << 4);
     /// The state estimate left the plausibility box and was projected back onto it.
     pub const ESTIMATE_CLAMPED: StepFlags = StepFlags(1 << 5);
+    /// (Timed steps, [`step_at`]) the measured period since the last step
+    /// differs from Ts by more than [`RuntimeModel::timing_tolerance`]·Ts, or
+    /// the timestamp is not finite or not increasing.
+    pub const TIMING: StepFlags = StepFlags(1 << 6);
+    /// The disturbance estimate τ̂_F is ringing: alternating swings that do
+    /// not decay, faster than a quarter second, above 2 % of ū, for three
+    /// cycles ([`crate::delay::RingingDetector`]); the sign of a loop whose
+    /// delay the design does not know.
+    pub const RINGING: StepFlags = StepFlags(1 << 7);
     const SAT_SHIFT: u32 = 32;
     /// Most joints whose saturation bits fit.
     pub const MAX_JOINTS: usize = 32;
@@ -183,6 +211,16 @@ pub struct RuntimeModel {
     pub u_max: Vec<f64>,
     /// The active law.
     pub law: ControlLaw,
+    /// Loop delay `d` in periods (the gain set's `plant.delay_periods`): the
+    /// torque computed at `t_k` acts over `[t_{k+d}, t_{k+d+1})`
+    /// ([`crate::delay`]).
+    pub delay: usize,
+    /// Tolerance of the timing check of [`step_at`], as a fraction of Ts
+    /// (default 0.2: a step 2 ms early or late at Ts = 10 ms is flagged
+    /// [`StepFlags::TIMING`]).
+    pub timing_tolerance: f64,
+    /// The ringing detector's parameters ([`StepFlags::RINGING`]).
+    pub ringing: RingingSpec,
     pub(crate) a: Vec<f64>,
     pub(crate) b: Vec<f64>,
     pub(crate) c: Vec<f64>,
@@ -417,6 +455,9 @@ impl RuntimeModel {
             ts: p.ts,
             u_max: p.torque_limits.clone(),
             law,
+            delay: p.delay_periods,
+            timing_tolerance: 0.2,
+            ringing: RingingSpec::default(),
             a,
             b,
             c,
@@ -518,8 +559,18 @@ pub struct RuntimeData {
     pub x_hat: Vec<f64>,
     /// Previous estimate `x̂(k−1)`.
     pub x_hat_prev: Vec<f64>,
-    /// Previous applied torque `u(k−1)`, N·m.
+    /// The torque the plant received over the last period, `u(k−1−d)`, N·m
+    /// (`u(k−1)` without delay): the input of Eq. (13) and of the EKF.
     pub u_prev: Vec<f64>,
+    /// The last `d + 1` commanded model inputs (τ for torque designs),
+    /// newest first ([`crate::delay::InputHistory`]).
+    pub inputs: InputHistory,
+    /// The estimate forwarded by `d` periods, `x̂(k+d|k)`, that the law acts
+    /// on (equal to `x̂` without delay; [`crate::delay`]).
+    pub x_pred: Vec<f64>,
+    /// Timestamp of the last timed step ([`step_at`]), s; NaN before the first.
+    pub t_prev: f64,
+    ringing: RingingDetector,
     /// Scheduling parameters Φ at the estimate.
     pub phi: Vec<f64>,
     /// Polytopic weights μ(Φ(k)).
@@ -571,6 +622,10 @@ impl RuntimeData {
             x_hat: vec![0.0; nx],
             x_hat_prev: vec![0.0; nx],
             u_prev: vec![0.0; nu],
+            inputs: InputHistory::new(nu, model.delay),
+            x_pred: vec![0.0; nx],
+            t_prev: f64::NAN,
+            ringing: RingingDetector::new(model.ringing, &model.u_max),
             phi: vec![0.0; model.phi_poly.n_params()],
             mu: vec![0.0; model.n_vert],
             mu_prev: vec![0.0; model.n_vert],
@@ -672,6 +727,10 @@ pub fn reset(model: &RuntimeModel, data: &mut RuntimeData, x0: &[f64]) {
     data.z.copy_from_slice(&data.x_hat);
     gemv(&mut data.z, 1.0, &data.m_xy, nx, ny, &data.v_y, 1.0);
     data.u_prev.fill(0.0);
+    data.inputs.clear();
+    data.x_pred.copy_from_slice(&data.x_hat);
+    data.t_prev = f64::NAN;
+    data.ringing.reset();
     data.tau.fill(0.0);
     data.u_c.fill(0.0);
     data.tau_f_hat.fill(0.0);
@@ -778,6 +837,9 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
                 }
             }
         }
+        if data.ringing.update(&data.tau_f_hat) {
+            data.flags.insert(StepFlags::RINGING);
+        }
     }
 }
 
@@ -800,9 +862,37 @@ pub fn shifting_law(model: &RuntimeModel, data: &mut RuntimeData, q_r: &[f64]) {
     }
     blend(&mut data.m_ux, &model.k, &data.w_mn, nu * nx);
     blend(&mut data.m_ur, &model.s, &data.w_mn, nu * nr);
-    gemv(&mut data.u_c, -1.0, &data.m_ux, nu, nx, &data.x_hat, 0.0);
+    if model.delay == 0 {
+        gemv(&mut data.u_c, -1.0, &data.m_ux, nu, nx, &data.x_hat, 0.0);
+    } else {
+        predict(model, data);
+        gemv(&mut data.u_c, -1.0, &data.m_ux, nu, nx, &data.x_pred, 0.0);
+    }
     gemv(&mut data.u_c, 1.0, &data.m_ur, nu, nr, &data.q_r_last, 1.0);
     compensate_and_saturate(model, data);
+}
+
+/// The estimate forwarded by `d` periods into `data.x_pred` ([`crate::delay`]):
+/// `x ← A(μ) x + B(μ) (u(k−j) + τ̂_F + ĝ)` for `j = d, …, 1`, from `x̂(k)`,
+/// with the weights μ(k) and the inputs in flight. Does not allocate.
+fn predict(model: &RuntimeModel, data: &mut RuntimeData) {
+    let (nx, nu) = (model.nx, model.nu);
+    blend(&mut data.m_xx, &model.a, &data.mu, nx * nx);
+    blend(&mut data.m_xu, &model.b, &data.mu, nx * nu);
+    data.x_pred.copy_from_slice(&data.x_hat);
+    for j in (1..=model.delay).rev() {
+        let u = data.inputs.ago(j);
+        for i in 0..nu {
+            data.v_u[i] = u[i] + data.tau_f_hat[i] + data.g_hat[i];
+        }
+        gemv(&mut data.v_x2, 1.0, &data.m_xx, nx, nx, &data.x_pred, 0.0);
+        gemv(&mut data.v_x2, 1.0, &data.m_xu, nx, nu, &data.v_u, 1.0);
+        if !all_finite(&data.v_x2) {
+            data.x_pred.copy_from_slice(&data.x_hat);
+            return;
+        }
+        data.x_pred.copy_from_slice(&data.v_x2);
+    }
 }
 
 /// ψ (Eq. 30) and ν; for a static law ν = [1].
@@ -871,8 +961,14 @@ pub fn propagate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         gemv(&mut data.v_x, 1.0, &data.m_xx, nx, nx, &data.z, 0.0);
         // Known input of Eq. (16a): the applied torque plus the disturbance
         // observer's estimate of the rest, u + τ̂_F + ĝ (see the module docs).
+        // With a delay the plant receives u(k−d) over this period, not τ(k).
+        let received = if model.delay == 0 {
+            &data.tau
+        } else {
+            data.inputs.ago(model.delay)
+        };
         for i in 0..nu {
-            data.v_u[i] = data.tau[i] + data.tau_f_hat[i] + data.g_hat[i];
+            data.v_u[i] = received[i] + data.tau_f_hat[i] + data.g_hat[i];
         }
         blend(&mut data.m_xu, &model.g_obs, &data.mu, nx * nu);
         gemv(&mut data.v_x, 1.0, &data.m_xu, nx, nu, &data.v_u, 1.0);
@@ -887,9 +983,24 @@ pub fn propagate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         }
     }
     data.x_hat_prev.copy_from_slice(&data.x_hat);
-    data.u_prev.copy_from_slice(&data.tau);
     data.mu_prev.copy_from_slice(&data.mu);
     data.grav_prev.copy_from_slice(&data.grav);
+    record_input(model, data);
+}
+
+/// Stores the commanded torque `data.tau` as the newest input in flight and
+/// sets `data.u_prev` to the torque the plant receives over the coming
+/// period, `u(k−d)` (the next step's `u(k−1−d)`). [`propagate`] calls it; an
+/// external estimator (the EKF variation) that skips [`propagate`] calls it
+/// after the law. Does not allocate.
+pub fn record_input(model: &RuntimeModel, data: &mut RuntimeData) {
+    data.inputs.push(&data.tau);
+    let received = data.inputs.ago(model.delay + 1);
+    if model.delay == 0 {
+        data.u_prev.copy_from_slice(&data.tau);
+    } else {
+        data.u_prev.copy_from_slice(received);
+    }
 }
 
 /// One complete control step (RUIO + DO + shifting law + compensation +
@@ -906,6 +1017,41 @@ pub fn step<'d>(
     shifting_law(model, data, q_r);
     propagate(model, data, y);
     &data.tau
+}
+
+/// [`step`] with the caller's timestamp `t` (s, any origin) of the
+/// measurement: flags [`StepFlags::TIMING`] when the period since the last
+/// timed step differs from Ts by more than `timing_tolerance · Ts`, or `t`
+/// is not finite or not after the last one (the step itself runs as
+/// [`step`]: the gains assume Ts, and the flag tells the caller they were
+/// applied off-period). The first timed step after [`reset`] is not checked.
+pub fn step_at<'d>(
+    model: &RuntimeModel,
+    data: &'d mut RuntimeData,
+    y: &[f64],
+    q_r: &[f64],
+    t: f64,
+) -> &'d [f64] {
+    estimate(model, data, y);
+    check_timing(model, data, t);
+    shifting_law(model, data, q_r);
+    propagate(model, data, y);
+    &data.tau
+}
+
+/// The timing check of [`step_at`] on `data.t_prev`; sets the flag.
+fn check_timing(model: &RuntimeModel, data: &mut RuntimeData, t: f64) {
+    if !t.is_finite() {
+        data.flags.insert(StepFlags::TIMING);
+        return;
+    }
+    if data.t_prev.is_finite() {
+        let dt = t - data.t_prev;
+        if !(dt > 0.0) || (dt - model.ts).abs() > model.timing_tolerance * model.ts {
+            data.flags.insert(StepFlags::TIMING);
+        }
+    }
+    data.t_prev = t;
 }
 
 /// Sets the estimate from an external estimator (the EKF variation): copies
@@ -930,6 +1076,9 @@ pub fn set_estimate(
     }
     if tau_f_hat.len() == model.nu && all_finite(tau_f_hat) {
         data.tau_f_hat.copy_from_slice(tau_f_hat);
+        if data.ringing.update(&data.tau_f_hat) {
+            data.flags.insert(StepFlags::RINGING);
+        }
     }
     if weights_at_estimate(model, data) {
         data.flags.insert(StepFlags::PHI_CLAMPED);

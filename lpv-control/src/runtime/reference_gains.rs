@@ -306,6 +306,7 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
             c: from_dmatrix(c),
             c_r: from_dmatrix(&lpv.c_r),
             torque_limits: lpv.tau_max.clone(),
+            delay_periods: design.model.delay_periods,
         },
         observer: ObserverGains {
             formulation: "reference_kalman_uio".into(),
@@ -345,6 +346,7 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
             pole_checks: Vec::new(),
             certified: false,
         }],
+        delay_margin: None,
     })
 }
 

@@ -50,6 +50,10 @@ use lpv_model::design::{ControllerCoordinates, ObserverFormulation, UnknownInput
 use lpv_model::{Design, LpvModel};
 use nalgebra::DMatrix;
 
+/// Largest plant delay (periods) the synthesis' delay sweep tries
+/// ([`crate::delay::delay_sweep`]).
+pub const DELAY_SWEEP_MAX: usize = 8;
+
 /// Choices of the synthesis that are not in the design file.
 #[derive(Debug, Clone)]
 pub struct SynthOptions {
@@ -398,6 +402,7 @@ pub fn synthesize(
             c: from_dmatrix(&model.c),
             c_r: from_dmatrix(&model.c_r),
             torque_limits: model.tau_max.clone(),
+            delay_periods: design.model.delay_periods,
         },
         observer: ObserverGains {
             formulation: match dp.ruio.formulation {
@@ -439,7 +444,13 @@ pub fn synthesize(
             .chain(statics.iter().map(|s| &s.certificate))
             .cloned()
             .collect(),
+        delay_margin: None,
     };
+    let mut gains = gains;
+    gains.delay_margin = Some(
+        crate::delay::delay_sweep(&gains, DELAY_SWEEP_MAX)
+            .map_err(|e| SynthError::Input(format!("delay sweep: {e}")))?,
+    );
     Ok(SynthOutput {
         gains,
         ruio,

@@ -1,0 +1,188 @@
+//! Loop delay on the TIAGo head (issue 14): the delay sweep of the certified
+//! gains, the runtime's timing and ringing flags, and the closed-loop
+//! robustness of designs for 0, 1, 2 periods against plants with 0, 1, 2
+//! periods of input delay (T.2 × F.2 and T.1 × F.3, seed 1; the simulator's
+//! plant is the URDF dynamics, `SimOptions::plant_delay` the FIFO).
+
+mod common;
+
+use lpv_control::delay::{delay_sweep, loop_spectral_radius};
+use lpv_control::gains::GainSet;
+use lpv_control::runtime::{self, ControlLaw, RuntimeData, RuntimeModel, StepFlags};
+use lpv_control::scenario::Scenario;
+use lpv_control::sim::{joint_box, simulate, ControllerKind, Setup, SimOptions, SimResult};
+use lpv_control::synth::DELAY_SWEEP_MAX;
+use lpv_model::{Design, LpvModel};
+use std::sync::OnceLock;
+
+struct Fixture {
+    design: Design,
+    lpv: LpvModel,
+    gains: GainSet,
+}
+
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+        let design = Design::from_file(format!("{root}/designs/tiago_head.toml")).unwrap();
+        let lpv = LpvModel::from_design(&design).unwrap();
+        let gains = common::certified_gains(&design, &lpv);
+        Fixture { design, lpv, gains }
+    })
+}
+
+fn with_delay(d: usize) -> GainSet {
+    let mut g = fixture().gains.clone();
+    g.plant.delay_periods = d;
+    g
+}
+
+fn scenario(file: &str) -> Scenario {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    Scenario::from_file(format!("{root}/{file}"), &joint_box(&fixture().design)).unwrap()
+}
+
+fn run(s: &Scenario, kind: ControllerKind, design_delay: usize, plant_delay: usize) -> SimResult {
+    let f = fixture();
+    let g = with_delay(design_delay);
+    simulate(
+        Setup {
+            design: &f.design,
+            lpv: &f.lpv,
+            gains: &g,
+        },
+        s,
+        kind,
+        &SimOptions {
+            seed: 1,
+            plant_delay,
+            ..SimOptions::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn ringing_steps(r: &SimResult) -> usize {
+    r.trace
+        .column("flags")
+        .unwrap()
+        .iter()
+        .filter(|b| StepFlags::from_bits(**b as u64).contains(StepFlags::RINGING))
+        .count()
+}
+
+fn worst(r: &SimResult) -> f64 {
+    r.metrics.rmse_deg.iter().copied().fold(0.0, f64::max)
+}
+
+/// The synthesis records the sweep; the delay-free design does not survive
+/// one period; a runtime that knows the delay puts the loop back where the
+/// delay-free one was (predictor oracle: the delayed loop's spectrum is the
+/// delay-free one plus poles at 0, so the spectral radius is the same).
+#[test]
+fn delay_sweep_of_the_certified_head() {
+    let g = &fixture().gains;
+    let recorded = g.delay_margin.as_ref().expect("synth records the sweep");
+    assert_eq!(recorded, &delay_sweep(g, DELAY_SWEEP_MAX).unwrap());
+    assert_eq!(recorded.design_delay_periods, 0);
+    let rho0 = recorded.spectral_radius[0];
+    assert!(rho0 < 1.0, "delay-free loop: {rho0}");
+    assert_eq!(
+        recorded.max_tolerated_periods,
+        Some(0),
+        "the delay-free design tolerates no period: {:?}",
+        recorded.spectral_radius
+    );
+    assert!(recorded.spectral_radius[1] >= 1.0);
+    for d in 1..=2 {
+        let rho = loop_spectral_radius(g, d, d).unwrap();
+        assert!(
+            (rho - rho0).abs() < 1e-6,
+            "d = p = {d}: {rho} vs delay-free {rho0}"
+        );
+        let m = delay_sweep(&with_delay(d), 4).unwrap();
+        assert!(
+            m.max_tolerated_periods.is_some_and(|p| p >= d),
+            "design d = {d}: {m:?}"
+        );
+    }
+}
+
+/// Timing flag: exact periods and 10 % jitter pass; a step 30 % late or
+/// early, a repeated or non-finite timestamp is flagged; untimed steps never are.
+#[test]
+fn timing_flag_on_measured_periods() {
+    let f = fixture();
+    let m = RuntimeModel::from_lpv(&f.gains, &f.lpv, ControlLaw::Shifting).unwrap();
+    let mut d = RuntimeData::new(&m);
+    let y = [0.0, 0.1, 0.05];
+    let qr = [0.1, 0.05];
+    let ts = m.ts;
+    let mut t = 0.0;
+    let mut step = |t: f64, d: &mut RuntimeData| {
+        runtime::step_at(&m, d, &y, &qr, t);
+        d.flags.contains(StepFlags::TIMING)
+    };
+    assert!(!step(t, &mut d), "first step is not checked");
+    for k in 1..50 {
+        t += ts * if k % 2 == 0 { 1.1 } else { 0.9 };
+        assert!(!step(t, &mut d), "jitter of 10 % at step {k}");
+    }
+    t += 1.3 * ts;
+    assert!(step(t, &mut d), "30 % late");
+    t += 0.7 * ts;
+    assert!(step(t, &mut d), "30 % early");
+    assert!(step(t, &mut d), "same timestamp");
+    assert!(step(f64::NAN, &mut d), "NaN timestamp");
+    t += ts;
+    assert!(!step(t, &mut d), "back on period");
+    let mut d2 = RuntimeData::new(&m);
+    for _ in 0..20 {
+        runtime::step(&m, &mut d2, &y, &qr);
+        assert!(!d2.flags.contains(StepFlags::TIMING));
+    }
+}
+
+/// Robustness (README, "Loop delay"): for the complete scheme, the EKF
+/// variation and PD + AC on T.2 × F.2 and T.1 × F.3, a design that knows the
+/// delay stays within 2× of its delay-free RMSE and below 3° at one period
+/// and bounded (below 10°) at two, without ringing; the delay-free design
+/// on a one-period plant is flagged: the sweep (above) and the runtime's
+/// RINGING bit, which never fires on the matched loops.
+#[test]
+fn designs_that_know_the_delay_hold_and_the_delay_free_one_is_flagged() {
+    for file in ["scenarios/t2_variant.toml", "scenarios/t1_half_sinus.toml"] {
+        let s = scenario(file);
+        for kind in [
+            ControllerKind::Complete,
+            ControllerKind::Ekf,
+            ControllerKind::PdAc,
+        ] {
+            let base = run(&s, kind, 0, 0);
+            let one = run(&s, kind, 1, 1);
+            let two = run(&s, kind, 2, 2);
+            let blind = run(&s, kind, 0, 1);
+            let tag = format!("{file} {}", kind.name());
+            eprintln!(
+                "{tag}: d=p=0 {:?}, d=p=1 {:?}, d=p=2 {:?}, d=0 p=1 {:?} ringing {}",
+                base.metrics.rmse_deg,
+                one.metrics.rmse_deg,
+                two.metrics.rmse_deg,
+                blind.metrics.rmse_deg,
+                ringing_steps(&blind)
+            );
+            for (b, o) in base.metrics.rmse_deg.iter().zip(&one.metrics.rmse_deg) {
+                assert!(*o <= 2.0 * b && *o < 3.0, "{tag}: one period {o} vs {b}");
+            }
+            assert!(worst(&two) < 10.0, "{tag}: two periods {:?}", two.metrics);
+            for r in [&base, &one, &two] {
+                assert_eq!(ringing_steps(r), 0, "{tag}: a matched loop rings");
+            }
+            assert!(
+                ringing_steps(&blind) > 0 || worst(&blind) > 3.0,
+                "{tag}: the delay-free design on a delayed plant is neither flagged nor visibly off"
+            );
+        }
+    }
+}
