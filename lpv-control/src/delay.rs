@@ -376,17 +376,20 @@ pub fn loop_spectral_radius(
 
 /// The delay sweep recorded in `gains.json` and printed by `lpvkit synth`:
 /// [`loop_spectral_radius`] with the runtime built for the gain set's
-/// `plant.delay_periods`, for plant delays `0 ..= max_periods`; the largest
-/// tolerated delay is the largest `p` such that every delay up to `p` gives
-/// a spectral radius below 1 (the sweep stops at the first failure).
+/// `plant.delay_periods = d`, for every plant delay `p = 0 ..= max_periods`.
+/// The largest tolerated delay is the largest `p ≥ d` such that every plant
+/// delay in `d ..= p` gives a spectral radius below 1 (`None` if the loop is
+/// not stable even at `p = d`). A plant *faster* than the design (`p < d`)
+/// is reported in the radii, not in the margin.
 pub fn delay_sweep(gains: &GainSet, max_periods: usize) -> Result<DelayMargin> {
     let d = gains.plant.delay_periods;
     let mut spectral_radius = Vec::new();
+    for p in 0..=max_periods.max(d) {
+        spectral_radius.push(loop_spectral_radius(gains, d, p)?);
+    }
     let mut max_tolerated = None;
-    for p in 0..=max_periods {
-        let rho = loop_spectral_radius(gains, d, p)?;
-        spectral_radius.push(rho);
-        if rho < 1.0 {
+    for (p, rho) in spectral_radius.iter().enumerate().skip(d) {
+        if *rho < 1.0 {
             max_tolerated = Some(p);
         } else {
             break;

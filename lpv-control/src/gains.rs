@@ -104,11 +104,14 @@ fn is_zero(v: &usize) -> bool {
 pub struct DelayMargin {
     /// The delay the runtime assumes (the design's `model.delay`), periods.
     pub design_delay_periods: usize,
-    /// Largest plant delay `p` (periods) such that every frozen closed loop
-    /// of `0..=p` has spectral radius < 1; `None` (JSON `null`) if even the
-    /// delay-free loop is not stable.
+    /// Largest plant delay `p ≥ design_delay_periods` (periods) such that
+    /// every frozen closed loop with a plant delay in
+    /// `design_delay_periods ..= p` has spectral radius < 1; `None` (JSON
+    /// `null`) if the loop is not stable even at the design's delay.
     pub max_tolerated_periods: Option<usize>,
-    /// `spectral_radius[p]`: the worst spectral radius over the vertices at plant delay `p`.
+    /// `spectral_radius[p]`: the worst spectral radius over the vertices at
+    /// plant delay `p`, for `p = 0 ..= 8` (a plant faster than the design,
+    /// `p < design_delay_periods`, included).
     pub spectral_radius: Vec<f64>,
 }
 
