@@ -222,3 +222,61 @@ fn pd_ac_at_two_periods() {
         );
     }
 }
+
+/// The 3-DoF arm (`designs/arm3.toml`, hold under a 1 kg tip mass): the
+/// sweep flags its delay-free design; the one-period design holds the pose
+/// against a one-period plant as the delay-free design does without delay
+/// (measured 0.016° vs 0.005° worst over the last second), and the
+/// delay-free design against a one-period plant rings and is flagged.
+#[test]
+fn arm3_design_that_knows_the_delay_holds() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let design = Design::from_file(format!("{root}/designs/arm3.toml")).unwrap();
+    let lpv = LpvModel::from_design(&design).unwrap();
+    let gains = common::certified_gains(&design, &lpv);
+    let m = gains.delay_margin.as_ref().expect("sweep recorded");
+    assert_eq!(m.max_tolerated_periods, Some(0), "{m:?}");
+    let s = Scenario::from_file(
+        format!("{root}/scenarios/arm3_hold.toml"),
+        &joint_box(&design),
+    )
+    .unwrap();
+    let hold = |d: usize, p: usize| {
+        let mut g = gains.clone();
+        g.plant.delay_periods = d;
+        assert!(delay_sweep(&g, 3).unwrap().max_tolerated_periods >= Some(d));
+        let r = simulate(
+            Setup {
+                design: &design,
+                lpv: &lpv,
+                gains: &g,
+            },
+            &s,
+            ControllerKind::Complete,
+            &SimOptions {
+                plant_delay: p,
+                ..SimOptions::default()
+            },
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let t = r.trace.column("t").unwrap();
+        let t_end = *t.last().unwrap();
+        let mut worst = 0.0f64;
+        for (i, q_ref) in s.initial_q.iter().enumerate() {
+            let q = r.trace.column(&format!("q{}", i + 1)).unwrap();
+            for (k, v) in q.iter().enumerate() {
+                if t[k] >= t_end - 1.0 {
+                    worst = worst.max((v - q_ref).abs().to_degrees());
+                }
+            }
+        }
+        (worst, ringing_steps(&r))
+    };
+    let (base, ring0) = hold(0, 0);
+    let (one, ring1) = hold(1, 1);
+    let (blind, ring_blind) = hold(0, 1);
+    eprintln!("arm3: d = p = 0 {base:.4}°, d = p = 1 {one:.4}°, d = 0 p = 1 {blind:.3}° ({ring_blind} ringing steps)");
+    assert!(base < 0.2 && one < 0.2, "{base}° / {one}°");
+    assert_eq!((ring0, ring1), (0, 0));
+    assert!(ring_blind > 100 && blind > 1.0, "{blind}°, {ring_blind}");
+}
