@@ -280,3 +280,31 @@ fn arm3_design_that_knows_the_delay_holds() {
     assert_eq!((ring0, ring1), (0, 0));
     assert!(ring_blind > 100 && blind > 1.0, "{blind}°, {ring_blind}");
 }
+
+/// The delay-free path is unchanged: a d = 0 gain set serialises without a
+/// `plant.delay_periods` key, and synthesising the same design with
+/// `model.delay = 1` gives byte-identical plant, observer and controllers (the
+/// gains do not depend on d; only `plant.delay_periods` and the sweep differ).
+#[test]
+fn synthesis_does_not_depend_on_the_delay() {
+    let f = fixture();
+    let json0 = serde_json::to_value(&f.gains).unwrap();
+    assert!(json0["plant"].get("delay_periods").is_none());
+    let mut design1 = f.design.clone();
+    design1.model.delay_periods = 1;
+    let g1 = common::certified_gains(&design1, &f.lpv);
+    assert_eq!(g1.plant.delay_periods, 1);
+    let m1 = g1.delay_margin.clone().unwrap();
+    assert_eq!(
+        (m1.design_delay_periods, m1.max_tolerated_periods),
+        (1, Some(1))
+    );
+    // The certificates carry the solver's wall time: compare everything else.
+    let strip = |g: &GainSet| {
+        let mut v = serde_json::to_value(g).unwrap();
+        v["plant"].as_object_mut().unwrap().remove("delay_periods");
+        ["plant", "observer", "controller", "static_controllers"]
+            .map(|k| serde_json::to_string(&v[k]).unwrap())
+    };
+    assert_eq!(strip(&f.gains), strip(&g1));
+}
