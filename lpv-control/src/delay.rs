@@ -192,6 +192,7 @@ impl RingingDetector {
     }
     /// Feeds one sample per entry; returns whether some entry is ringing.
     /// A non-finite sample resets that entry.
+    #[allow(clippy::needless_range_loop)] // one index over seven parallel per-joint arrays
     pub fn update(&mut self, v: &[f64]) -> bool {
         if v.len() != self.last.len() {
             return false;

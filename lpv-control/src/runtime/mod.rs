@@ -882,8 +882,14 @@ fn predict(model: &RuntimeModel, data: &mut RuntimeData) {
     data.x_pred.copy_from_slice(&data.x_hat);
     for j in (1..=model.delay).rev() {
         let u = data.inputs.ago(j);
-        for i in 0..nu {
-            data.v_u[i] = u[i] + data.tau_f_hat[i] + data.g_hat[i];
+        for (((v, u), t), g) in data
+            .v_u
+            .iter_mut()
+            .zip(u)
+            .zip(&data.tau_f_hat)
+            .zip(&data.g_hat)
+        {
+            *v = u + t + g;
         }
         gemv(&mut data.v_x2, 1.0, &data.m_xx, nx, nx, &data.x_pred, 0.0);
         gemv(&mut data.v_x2, 1.0, &data.m_xu, nx, nu, &data.v_u, 1.0);
@@ -967,8 +973,14 @@ pub fn propagate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         } else {
             data.inputs.ago(model.delay)
         };
-        for i in 0..nu {
-            data.v_u[i] = received[i] + data.tau_f_hat[i] + data.g_hat[i];
+        for (((v, u), t), g) in data
+            .v_u
+            .iter_mut()
+            .zip(received)
+            .zip(&data.tau_f_hat)
+            .zip(&data.g_hat)
+        {
+            *v = u + t + g;
         }
         blend(&mut data.m_xu, &model.g_obs, &data.mu, nx * nu);
         gemv(&mut data.v_x, 1.0, &data.m_xu, nx, nu, &data.v_u, 1.0);
@@ -1047,7 +1059,7 @@ fn check_timing(model: &RuntimeModel, data: &mut RuntimeData, t: f64) {
     }
     if data.t_prev.is_finite() {
         let dt = t - data.t_prev;
-        if !(dt > 0.0) || (dt - model.ts).abs() > model.timing_tolerance * model.ts {
+        if dt <= 0.0 || (dt - model.ts).abs() > model.timing_tolerance * model.ts {
             data.flags.insert(StepFlags::TIMING);
         }
     }
