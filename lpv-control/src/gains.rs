@@ -97,6 +97,37 @@ pub struct PlantSpec {
     /// Coriolis/centrifugal torques `n(q̂, q̂̇)` (omitted when false).
     #[serde(default, skip_serializing_if = "is_false")]
     pub nle_compensation: bool,
+    /// The loop delay the runtime is built for, whole periods `d` (design key
+    /// `model.delay`): the torque computed at `t_k` acts over
+    /// `[t_{k+d}, t_{k+d+1})`. Absent from the file when 0, so a delay-free
+    /// gain set keeps its bytes.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub delay_periods: usize,
+}
+
+fn is_zero(v: &usize) -> bool {
+    *v == 0
+}
+
+/// The delay sweep of a gain set (`lpvkit synth`): the spectral radius of the
+/// linear closed loop plant + RUIO + disturbance observer (Eq. 13) +
+/// compensation (Eq. 27) + shifting law, frozen at every scheduling vertex and
+/// every shifting vertex, when the plant receives the torque `p` periods
+/// after the measurement it was computed from, for `p = 0, 1, …`
+/// ([`crate::delay::delay_sweep`]).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct DelayMargin {
+    /// The delay the runtime assumes (the design's `model.delay`), periods.
+    pub design_delay_periods: usize,
+    /// Largest plant delay `p ≥ design_delay_periods` (periods) such that
+    /// every frozen closed loop with a plant delay in
+    /// `design_delay_periods ..= p` has spectral radius < 1; `None` (JSON
+    /// `null`) if the loop is not stable even at the design's delay.
+    pub max_tolerated_periods: Option<usize>,
+    /// `spectral_radius[p]`: the worst spectral radius over the vertices at
+    /// plant delay `p`, for `p = 0 ..= 8` (a plant faster than the design,
+    /// `p < design_delay_periods`, included).
+    pub spectral_radius: Vec<f64>,
 }
 
 /// A circular LMI region: centre `sigma` on the real axis, radius `rho` (Eq. 31, Table 3).
@@ -204,6 +235,10 @@ pub struct GainSet {
     pub static_controllers: Vec<StaticControllerGains>,
     /// Certificates of every problem.
     pub certificates: Vec<Certificate>,
+    /// The measured delay tolerance of the complete loop (`lpvkit synth`
+    /// records it; older files and hand-made gain sets have none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay_margin: Option<DelayMargin>,
     /// The a-posteriori check of the sampled closed loop on the nonlinear
     /// URDF model (what the LMI certificate, which covers the LPV model
     /// over its box, does not); `None` (omitted) when not run.

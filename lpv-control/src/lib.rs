@@ -4,6 +4,7 @@
 
 pub mod baselines;
 pub mod check;
+pub mod delay;
 pub mod error;
 pub mod gains;
 pub mod runtime;

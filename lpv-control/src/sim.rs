@@ -232,6 +232,12 @@ pub struct SimOptions {
     pub duration: Option<f64>,
     /// Scales the sensor noise (1 = as specified, 0 = noise-free).
     pub noise_scale: f64,
+    /// Extra plant input delay, whole control periods, added to the
+    /// scenario's `[plant] delay`: the torque computed from the measurement
+    /// at `t_k` is applied over `[t_{k+p}, t_{k+p+1})` (a FIFO; zero torque
+    /// before the first command arrives). Independent of the design's
+    /// `model.delay`, so a mismatch is a robustness test.
+    pub plant_delay: usize,
 }
 
 impl Default for SimOptions {
@@ -243,6 +249,7 @@ impl Default for SimOptions {
             faults: Vec::new(),
             duration: None,
             noise_scale: 1.0,
+            plant_delay: 0,
         }
     }
 }
@@ -1080,6 +1087,8 @@ fn run(
         ),
         Some(spec) => build_plant(design, scenario, spec, ts, n_sub, servo_kind)?,
     };
+    // The scenario's `[plant] delay` plus the run's extra periods.
+    let delay = delay + opt.plant_delay;
     let servo_on = plant.extra.as_ref().is_some_and(|x| x.servo.is_some());
     let mut fifo_tau = Fifo::new(delay, &vec![0.0; n]);
     let mut fifo_ref = Fifo::new(delay, &plant.q.clone());
@@ -1192,7 +1201,7 @@ fn run(
                 let (xs, tf) = ed.xi.split_at(nx);
                 runtime::set_estimate(m, d, xs, tf, bad_y || !good);
                 runtime::shifting_law(m, d, &q_r);
-                d.u_prev.copy_from_slice(&d.tau);
+                runtime::record_input(m, d);
                 tau_cmd.copy_from_slice(&d.tau);
                 d.flags
             }
@@ -1286,7 +1295,8 @@ fn run(
         // Plant: the torque (and the servo's reference) of d periods ago.
         match &mut plant.extra {
             None => {
-                hard_prev = plant.advance(scenario, &tau_cmd, t, ts, n_sub)?;
+                fifo_tau.push(&tau_cmd, &mut tau_plant);
+                hard_prev = plant.advance(scenario, &tau_plant, t, ts, n_sub)?;
             }
             Some(x) => {
                 fifo_tau.push(&tau_cmd, &mut tau_plant);

@@ -494,6 +494,12 @@ fn design_text(
         "\"10 ms\"",
         "sampling time Ts of the discrete model and the controller (Sec. 6.1)",
     );
+    line(
+        &mut s,
+        "delay",
+        "\"0 ms\"",
+        "measurement-to-torque delay, a multiple of Ts: \"10 ms\" if the torque computed from y(k) acts one period later (a ROS control loop)",
+    );
     let ang = |v: &[f64]| list(&v.iter().map(|x| angle(*x)).collect::<Vec<_>>());
     let box_note = if has_choice(lim, "position limits") {
         "URDF lower limits; one turn for continuous joints and ranges beyond a turn (see the top)"

@@ -33,16 +33,20 @@
 //!    `B (τ_F − G)`; adding `G(q̂(k−1))` back keeps gravity out of `τ̂_F`
 //!    (otherwise Eq. 27 would compensate it twice). `B†` is the
 //!    least-squares pseudo-inverse `(BᵀB)⁻¹Bᵀ`; `u(k−1)` is the torque that
-//!    was actually applied (after saturation). One-step predictor:
+//!    was actually applied (after saturation) over the last period: with a
+//!    loop delay of `d` periods (`RuntimeModel::delay`) that is the command
+//!    `u(k−1−d)`, kept in a ring buffer ([`crate::delay`]). One-step predictor:
 //!    `τ̂_F(k) = τ̂_F(k−1)`.
-//! 4. **Shifting law**: `ψ_i = (ū_i² − [τ̂_F + ĝ]_i²)/ū_i²` (Eq. 30), clamped
+//! 4. **Shifting law** (on the estimate forwarded by `d` periods when the
+//!    design states a delay, [`crate::delay`]): `ψ_i = (ū_i² − [τ̂_F + ĝ]_i²)/ū_i²` (Eq. 30), clamped
 //!    to `[0, 1]` (flagged when clamped), weights ν over the Ψ box (Eq. 10
 //!    order), `u_c = −Σ_n μ_n Σ_m ν_m K_{n,m} x̂ + Σ_n μ_n Σ_m ν_m S_{n,m} q_r`
 //!    (Eqs. 23, 24, 28, Remark 6).
 //! 5. **Active compensation** `τ = u_c − (τ̂_F + ĝ)` (Eq. 27) and saturation
 //!    `|τ_i| ≤ ū_i` (Eq. 29), flagged per joint.
 //! 6. **RUIO update** `z(k+1) = Σ μ_n [N_n z + G_n u + L_n y]` (Eq. 16a) with
-//!    `u = τ(k) + τ̂_F(k) + ĝ(k)`: the applied torque plus the disturbance
+//!    `u = τ(k−d) + τ̂_F(k) + ĝ(k)`: the torque the plant receives over the
+//!    coming period (`τ(k)` without delay) plus the disturbance
 //!    observer's estimate of the torques the LPV model leaves out. On a
 //!    decoupled joint (`observer.unknown_input`) the column of `G_n` is zero
 //!    and this changes nothing (the paper's `R_n = B_n`: Eq. 16a exactly). On a
@@ -70,6 +74,19 @@
 //! Step 6 feeds the RUIO `v + ŵ`. Eq. (30)'s ψ_i uses the torque the
 //! compensation takes, `[τ̂_F + ĝ − n̂]_i`. With the paper's torque input
 //! `n̂ = 0`, `u_model = τ`, and every formula above is the paper's.
+//! # What the runtime cannot handle, flagged
+//! - **Timing** ([`StepFlags::TIMING`]): the gains and the delay model assume
+//!   one step every Ts. [`step_at`] takes the measurement's timestamp and
+//!   flags a step whose period since the previous one differs from Ts by more
+//!   than `timing_tolerance · Ts` (default 20 %), or whose timestamp is not
+//!   finite or not increasing.
+//! - **Ringing** ([`StepFlags::RINGING`]): the disturbance estimate τ̂_F of
+//!   Eq. (13) swinging back and forth, faster than a quarter second and above
+//!   2 % of ū, without decaying, for three cycles
+//!   ([`crate::delay::RingingDetector`], parameters in
+//!   [`RuntimeModel::ringing`]). This is how a loop delay the design does not
+//!   know shows itself (the disturbance-observer/compensation loop of
+//!   [`crate::delay`]).
 //!
 //! # Bad data
 //! A measurement vector with a NaN or an infinity (or of the wrong length),
@@ -95,6 +112,7 @@
 pub(crate) mod linalg;
 pub mod reference_gains;
 
+use crate::delay::{InputHistory, RingingDetector, RingingSpec};
 use crate::error::{Error, Result};
 use crate::gains::{GainSet, InputScheme, Rows};
 use linalg::*;
@@ -122,6 +140,15 @@ impl StepFlags {
     pub const HARD_STOP: StepFlags = StepFlags(1 << 4);
     /// The state estimate left the plausibility box and was projected back onto it.
     pub const ESTIMATE_CLAMPED: StepFlags = StepFlags(1 << 5);
+    /// (Timed steps, [`step_at`]) the measured period since the last step
+    /// differs from Ts by more than [`RuntimeModel::timing_tolerance`]·Ts, or
+    /// the timestamp is not finite or not increasing.
+    pub const TIMING: StepFlags = StepFlags(1 << 6);
+    /// The disturbance estimate τ̂_F is ringing: alternating swings that do
+    /// not decay, faster than a quarter second, above 2 % of ū, for three
+    /// cycles ([`crate::delay::RingingDetector`]); the sign of a loop whose
+    /// delay the design does not know.
+    pub const RINGING: StepFlags = StepFlags(1 << 7);
     const SAT_SHIFT: u32 = 32;
     /// Most joints whose saturation bits fit.
     pub const MAX_JOINTS: usize = 32;
@@ -213,6 +240,16 @@ pub struct RuntimeModel {
     /// The robot's chain (constant data of the torque map; also what the
     /// scheduler's gravity uses).
     pub(crate) robot: robot_urdf::Model,
+    /// Loop delay `d` in periods (the gain set's `plant.delay_periods`): the
+    /// torque computed at `t_k` acts over `[t_{k+d}, t_{k+d+1})`
+    /// ([`crate::delay`]).
+    pub delay: usize,
+    /// Tolerance of the timing check of [`step_at`], as a fraction of Ts
+    /// (default 0.2: a step 2 ms early or late at Ts = 10 ms is flagged
+    /// [`StepFlags::TIMING`]).
+    pub timing_tolerance: f64,
+    /// The ringing detector's parameters ([`StepFlags::RINGING`]).
+    pub ringing: RingingSpec,
     pub(crate) a: Vec<f64>,
     pub(crate) b: Vec<f64>,
     pub(crate) c: Vec<f64>,
@@ -265,6 +302,15 @@ impl RuntimeModel {
         let mut scheduler = scheduler;
         let robot = scheduler.model_eval().model().clone();
         let p = &gains.plant;
+        if p.input == InputScheme::InertiaNormalised && p.delay_periods > 0 {
+            return Err(Error::GainSet {
+                what: format!(
+                    "plant.delay_periods = {}: the inertia-normalised input has no delay-aware runtime yet \
+                     (its predictor and disturbance observer are written for the torque input)",
+                    p.delay_periods
+                ),
+            });
+        }
         let n = scheduler.n_joints();
         let nx = 2 * n;
         let nu = p.b.first().and_then(|b| b.first()).map_or(0, Vec::len);
@@ -479,6 +525,9 @@ impl RuntimeModel {
             nle_compensation: p.nle_compensation && p.input == InputScheme::InertiaNormalised,
             ff_joint,
             robot,
+            delay: p.delay_periods,
+            timing_tolerance: 0.2,
+            ringing: RingingSpec::default(),
             a,
             b,
             c,
@@ -580,9 +629,11 @@ pub struct RuntimeData {
     pub x_hat: Vec<f64>,
     /// Previous estimate `x̂(k−1)`.
     pub x_hat_prev: Vec<f64>,
-    /// Previous model input `u(k−1)` the disturbance observer sees: the
-    /// applied torque, N·m (torque input), or the acceleration
-    /// `M̂⁻¹(τ − Ĝ − n̂)` it gave the model, rad/s² (inertia-normalised).
+    /// Previous model input the disturbance observer sees, the input the
+    /// plant received over the last period `u(k−1−d)` (`u(k−1)` without
+    /// delay): the applied torque, N·m (torque input, the input of Eq. (13)
+    /// and of the EKF), or the acceleration `M̂⁻¹(τ − Ĝ − n̂)` it gave the
+    /// model, rad/s² (inertia-normalised).
     pub u_prev: Vec<f64>,
     /// This step's model input (what becomes `u_prev`): see
     /// [`RuntimeData::u_prev`]; set by [`compensate_and_saturate`].
@@ -595,6 +646,15 @@ pub struct RuntimeData {
     pub nle_hat: Vec<f64>,
     /// Inertia-normalised input: `M(q̂)` (row-major, N×N), kg·m².
     pub m_hat: Vec<f64>,
+    /// The last `d + 1` commanded model inputs (τ for torque designs),
+    /// newest first ([`crate::delay::InputHistory`]).
+    pub inputs: InputHistory,
+    /// The estimate forwarded by `d` periods, `x̂(k+d|k)`, that the law acts
+    /// on (equal to `x̂` without delay; [`crate::delay`]).
+    pub x_pred: Vec<f64>,
+    /// Timestamp of the last timed step ([`step_at`]), s; NaN before the first.
+    pub t_prev: f64,
+    ringing: RingingDetector,
     /// Scheduling parameters Φ at the estimate.
     pub phi: Vec<f64>,
     /// Polytopic weights μ(Φ(k)).
@@ -657,6 +717,10 @@ impl RuntimeData {
             w_hat: vec![0.0; nu],
             nle_hat: vec![0.0; nu],
             m_hat: vec![0.0; nu * nu],
+            inputs: InputHistory::new(nu, model.delay),
+            x_pred: vec![0.0; nx],
+            t_prev: f64::NAN,
+            ringing: RingingDetector::new(model.ringing, &model.u_max),
             phi: vec![0.0; model.phi_poly.n_params()],
             mu: vec![0.0; model.n_vert],
             mu_prev: vec![0.0; model.n_vert],
@@ -820,6 +884,10 @@ pub fn reset(model: &RuntimeModel, data: &mut RuntimeData, x0: &[f64]) {
     data.u_model.fill(0.0);
     data.w_hat.fill(0.0);
     data.nle_hat.fill(0.0);
+    data.inputs.clear();
+    data.x_pred.copy_from_slice(&data.x_hat);
+    data.t_prev = f64::NAN;
+    data.ringing.reset();
     data.tau.fill(0.0);
     data.u_c.fill(0.0);
     data.tau_f_hat.fill(0.0);
@@ -935,6 +1003,9 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
                 }
             }
         }
+        if data.ringing.update(&data.tau_f_hat) {
+            data.flags.insert(StepFlags::RINGING);
+        }
     }
     if model.input == InputScheme::InertiaNormalised {
         torque_of_w(model, data);
@@ -960,7 +1031,12 @@ pub fn shifting_law(model: &RuntimeModel, data: &mut RuntimeData, q_r: &[f64]) {
     }
     blend(&mut data.m_ux, &model.k, &data.w_mn, nu * nx);
     blend(&mut data.m_ur, &model.s, &data.w_mn, nu * nr);
-    gemv(&mut data.u_c, -1.0, &data.m_ux, nu, nx, &data.x_hat, 0.0);
+    if model.delay == 0 {
+        gemv(&mut data.u_c, -1.0, &data.m_ux, nu, nx, &data.x_hat, 0.0);
+    } else {
+        predict(model, data);
+        gemv(&mut data.u_c, -1.0, &data.m_ux, nu, nx, &data.x_pred, 0.0);
+    }
     gemv(&mut data.u_c, 1.0, &data.m_ur, nu, nr, &data.q_r_last, 1.0);
     // Trajectory feedforward: u_c += K_q̇ q̇_r + q̈_r (regulated joint j).
     for (r, &j) in model.ff_joint.iter().enumerate() {
@@ -990,6 +1066,35 @@ pub fn set_reference_derivatives(
     } else {
         data.qd_r.fill(0.0);
         data.qdd_r.fill(0.0);
+    }
+}
+
+/// The estimate forwarded by `d` periods into `data.x_pred` ([`crate::delay`]):
+/// `x ← A(μ) x + B(μ) (u(k−j) + τ̂_F + ĝ)` for `j = d, …, 1`, from `x̂(k)`,
+/// with the weights μ(k) and the inputs in flight. Does not allocate.
+fn predict(model: &RuntimeModel, data: &mut RuntimeData) {
+    let (nx, nu) = (model.nx, model.nu);
+    blend(&mut data.m_xx, &model.a, &data.mu, nx * nx);
+    blend(&mut data.m_xu, &model.b, &data.mu, nx * nu);
+    data.x_pred.copy_from_slice(&data.x_hat);
+    for j in (1..=model.delay).rev() {
+        let u = data.inputs.ago(j);
+        for (((v, u), t), g) in data
+            .v_u
+            .iter_mut()
+            .zip(u)
+            .zip(&data.tau_f_hat)
+            .zip(&data.g_hat)
+        {
+            *v = u + t + g;
+        }
+        gemv(&mut data.v_x2, 1.0, &data.m_xx, nx, nx, &data.x_pred, 0.0);
+        gemv(&mut data.v_x2, 1.0, &data.m_xu, nx, nu, &data.v_u, 1.0);
+        if !all_finite(&data.v_x2) {
+            data.x_pred.copy_from_slice(&data.x_hat);
+            return;
+        }
+        data.x_pred.copy_from_slice(&data.v_x2);
     }
 }
 
@@ -1106,8 +1211,20 @@ pub fn propagate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         // observer's estimate of the rest, u + τ̂_F + ĝ (see the module docs).
         match model.input {
             InputScheme::Torque => {
-                for i in 0..nu {
-                    data.v_u[i] = data.tau[i] + data.tau_f_hat[i] + data.g_hat[i];
+                // With a delay the plant receives u(k−d) over this period, not τ(k).
+                let received = if model.delay == 0 {
+                    &data.tau
+                } else {
+                    data.inputs.ago(model.delay)
+                };
+                for (((v, u), t), g) in data
+                    .v_u
+                    .iter_mut()
+                    .zip(received)
+                    .zip(&data.tau_f_hat)
+                    .zip(&data.g_hat)
+                {
+                    *v = u + t + g;
                 }
             }
             // The normalised model's input plus the disturbance in its units.
@@ -1130,12 +1247,31 @@ pub fn propagate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         }
     }
     data.x_hat_prev.copy_from_slice(&data.x_hat);
-    match model.input {
-        InputScheme::Torque => data.u_prev.copy_from_slice(&data.tau),
-        InputScheme::InertiaNormalised => data.u_prev.copy_from_slice(&data.u_model),
-    }
     data.mu_prev.copy_from_slice(&data.mu);
     data.grav_prev.copy_from_slice(&data.grav);
+    record_input(model, data);
+}
+
+/// Stores the commanded model input (the torque `data.tau`; for the
+/// inertia-normalised input `data.u_model`) as the newest input in flight and
+/// sets `data.u_prev` to the input the plant receives over the coming
+/// period, `u(k−d)` (the next step's `u(k−1−d)`). [`propagate`] calls it; an
+/// external estimator (the EKF variation) that skips [`propagate`] calls it
+/// after the law. Does not allocate.
+pub fn record_input(model: &RuntimeModel, data: &mut RuntimeData) {
+    // The model input: the torque, or the acceleration it gives the
+    // inertia-normalised model (whose designs have no delay).
+    let u = match model.input {
+        InputScheme::Torque => &data.tau,
+        InputScheme::InertiaNormalised => &data.u_model,
+    };
+    data.inputs.push(u);
+    if model.delay == 0 {
+        data.u_prev.copy_from_slice(u);
+    } else {
+        let received = data.inputs.ago(model.delay + 1);
+        data.u_prev.copy_from_slice(received);
+    }
 }
 
 /// One complete control step (RUIO + DO + shifting law + compensation +
@@ -1152,6 +1288,41 @@ pub fn step<'d>(
     shifting_law(model, data, q_r);
     propagate(model, data, y);
     &data.tau
+}
+
+/// [`step`] with the caller's timestamp `t` (s, any origin) of the
+/// measurement: flags [`StepFlags::TIMING`] when the period since the last
+/// timed step differs from Ts by more than `timing_tolerance · Ts`, or `t`
+/// is not finite or not after the last one (the step itself runs as
+/// [`step`]: the gains assume Ts, and the flag tells the caller they were
+/// applied off-period). The first timed step after [`reset`] is not checked.
+pub fn step_at<'d>(
+    model: &RuntimeModel,
+    data: &'d mut RuntimeData,
+    y: &[f64],
+    q_r: &[f64],
+    t: f64,
+) -> &'d [f64] {
+    estimate(model, data, y);
+    check_timing(model, data, t);
+    shifting_law(model, data, q_r);
+    propagate(model, data, y);
+    &data.tau
+}
+
+/// The timing check of [`step_at`] on `data.t_prev`; sets the flag.
+fn check_timing(model: &RuntimeModel, data: &mut RuntimeData, t: f64) {
+    if !t.is_finite() {
+        data.flags.insert(StepFlags::TIMING);
+        return;
+    }
+    if data.t_prev.is_finite() {
+        let dt = t - data.t_prev;
+        if dt <= 0.0 || (dt - model.ts).abs() > model.timing_tolerance * model.ts {
+            data.flags.insert(StepFlags::TIMING);
+        }
+    }
+    data.t_prev = t;
 }
 
 /// Sets the estimate from an external estimator (the EKF variation): copies
@@ -1176,6 +1347,9 @@ pub fn set_estimate(
     }
     if tau_f_hat.len() == model.nu && all_finite(tau_f_hat) {
         data.tau_f_hat.copy_from_slice(tau_f_hat);
+        if data.ringing.update(&data.tau_f_hat) {
+            data.flags.insert(StepFlags::RINGING);
+        }
     }
     if weights_at_estimate(model, data) {
         data.flags.insert(StepFlags::PHI_CLAMPED);

@@ -308,6 +308,7 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
             torque_limits: lpv.tau_max.clone(),
             input: lpv.input,
             nle_compensation: lpv.nle_compensation,
+            delay_periods: design.model.delay_periods,
         },
         observer: ObserverGains {
             formulation: "reference_kalman_uio".into(),
@@ -349,6 +350,7 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
             certified: false,
         }],
         nonlinear_check: None,
+        delay_margin: None,
     })
 }
 

@@ -50,6 +50,10 @@ use lpv_model::design::{ControllerCoordinates, ObserverFormulation, UnknownInput
 use lpv_model::{Design, LpvModel};
 use nalgebra::DMatrix;
 
+/// Largest plant delay (periods) the synthesis' delay sweep tries
+/// ([`crate::delay::delay_sweep`]).
+pub const DELAY_SWEEP_MAX: usize = 8;
+
 /// Choices of the synthesis that are not in the design file.
 #[derive(Debug, Clone)]
 pub struct SynthOptions {
@@ -405,6 +409,7 @@ pub fn synthesize(
             torque_limits: model.tau_max.clone(),
             input: model.input,
             nle_compensation: model.nle_compensation,
+            delay_periods: design.model.delay_periods,
         },
         observer: ObserverGains {
             formulation: match dp.ruio.formulation {
@@ -448,6 +453,7 @@ pub fn synthesize(
             .cloned()
             .collect(),
         nonlinear_check: None,
+        delay_margin: None,
     };
     let mut gains = gains;
     if opts.nonlinear_check {
@@ -460,6 +466,14 @@ pub fn synthesize(
                 &crate::check::CheckOptions::default(),
             )
             .map_err(|e| SynthError::Input(format!("a-posteriori nonlinear check: {e}")))?,
+        );
+    }
+    // The sweep's loop (Eq. 13's residual, the compensation of Eq. 27) is the
+    // torque input's; the inertia-normalised input reports none.
+    if model.input.is_torque() {
+        gains.delay_margin = Some(
+            crate::delay::delay_sweep(&gains, DELAY_SWEEP_MAX)
+                .map_err(|e| SynthError::Input(format!("delay sweep: {e}")))?,
         );
     }
     Ok(SynthOutput {
