@@ -61,6 +61,46 @@ fn yaml_matrix(map: &serde_yaml::Value, key: &str) -> Vec<Vec<f64>> {
     flat.chunks(cols).map(<[f64]>::to_vec).collect()
 }
 
+/// stderr is not a terminal here: `lpvkit synth` writes one line per solve,
+/// `synth: <problem>: <outcome>, <k> iterations, <t> s (<m> rows)`, no
+/// escape sequence, nothing else; every problem of the design appears, and
+/// the RUIO's scaling solve before the RUIO.
+fn progress_lines_are_one_summary_per_solve(stderr: &str) {
+    assert!(
+        !stderr.contains('\x1b'),
+        "escape sequence on stderr:\n{stderr}"
+    );
+    let mut names = vec![];
+    for line in stderr.lines() {
+        let rest = line
+            .strip_prefix("synth: ")
+            .unwrap_or_else(|| panic!("unexpected stderr line {line:?}"));
+        let (name, rest) = rest.split_once(": ").unwrap();
+        let (outcome, rest) = rest.split_once(", ").unwrap();
+        assert!(outcome.starts_with("solved"), "{line}");
+        let (iters, rest) = rest.split_once(" iterations, ").unwrap();
+        let iters: u32 = iters.parse().unwrap_or_else(|_| panic!("{line}"));
+        assert!((1..200).contains(&iters), "{line}");
+        let (secs, rows) = rest.split_once(" s (").unwrap();
+        let secs: f64 = secs.parse().unwrap_or_else(|_| panic!("{line}"));
+        assert!(secs > 0.0 && secs.is_finite(), "{line}");
+        let rows: usize = rows
+            .strip_suffix(" rows)")
+            .and_then(|r| r.parse().ok())
+            .unwrap_or_else(|| panic!("{line}"));
+        assert!(rows > 0, "{line}");
+        names.push(name.to_string());
+    }
+    for want in ["ruio", "shifting", "static_fast", "static_slow"] {
+        assert!(
+            names.iter().any(|n| n == want),
+            "no summary of {want}:\n{stderr}"
+        );
+    }
+    let first = |n: &str| names.iter().position(|x| x == n).unwrap();
+    assert!(first("ruio (scaling)") < first("ruio"), "{stderr}");
+}
+
 #[test]
 fn synth_writes_certified_self_contained_gains() {
     let out = tmp("tiago");
@@ -80,6 +120,7 @@ fn synth_writes_certified_self_contained_gains() {
         String::from_utf8_lossy(&res.stderr)
     );
     assert!(stdout.contains("CERTIFIED"), "{stdout}");
+    progress_lines_are_one_summary_per_solve(&String::from_utf8_lossy(&res.stderr));
 
     let text = std::fs::read_to_string(out.join("gains.json")).unwrap();
     let g: Value = serde_json::from_str(&text).unwrap();

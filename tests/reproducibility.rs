@@ -277,11 +277,13 @@ fn synth_gains_carry_version_and_design_hash() {
 /// Issue 9 asks every output, gains included, to carry the seed; and the same
 /// design to give the same bytes. A synthesis draws no random numbers, so its
 /// seed is `null`; the certificate records iteration counts, not times.
+/// The four syntheses run concurrently (issue 17): two runs on two rayon
+/// threads and one serial run on one thread give the same bytes.
 #[test]
 fn synth_gains_carry_the_seed_and_are_bit_identical() {
     let dir = scratch("synth-seed");
     let mut bytes = vec![];
-    for k in 0..2 {
+    for (k, threads) in ["2", "2", "1"].into_iter().enumerate() {
         let d = dir.join(format!("r{k}")).display().to_string();
         let args = [
             "synth",
@@ -290,7 +292,7 @@ fn synth_gains_carry_the_seed_and_are_bit_identical() {
             "--out",
             d.as_str(),
         ];
-        ok(&lpvkit(&args, "2"), "lpvkit synth");
+        ok(&lpvkit(&args, threads), "lpvkit synth");
         bytes
             .push(std::fs::read(dir.join(format!("r{k}")).join("gains.json")).expect("gains.json"));
     }
@@ -302,6 +304,10 @@ fn synth_gains_carry_the_seed_and_are_bit_identical() {
     assert!(
         bytes[0] == bytes[1],
         "gains.json differs between two runs of the same design"
+    );
+    assert!(
+        bytes[0] == bytes[2],
+        "gains.json differs between the parallel (2 threads) and the serial (1 thread) synthesis"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -72,5 +72,8 @@ pub use problem::{
     Inspection, Problem, Sense, VarInfo, VarKind,
 };
 pub use region::Region;
-pub use solve::{Solution, SolveResult, SolveStats, SolverSettings};
+pub use solve::{
+    DirectSolveMethod, Iteration, Observer, Solution, SolveObserver, SolveResult, SolveStats,
+    SolverSettings,
+};
 pub use verify::{ConstraintCheck, VerifyReport, VerifyTolerances};

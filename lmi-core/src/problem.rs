@@ -357,6 +357,7 @@ impl fmt::Display for Inspection {
 #[derive(Clone, Debug)]
 pub struct Problem {
     pub(crate) id: u64,
+    pub(crate) name: String,
     pub(crate) vars: Vec<VarInfo>,
     pub(crate) n: usize,
     pub(crate) constraints: Vec<ConstraintData>,
@@ -387,12 +388,31 @@ impl Problem {
     pub fn new() -> Problem {
         Problem {
             id: NEXT_PROBLEM_ID.fetch_add(1, Ordering::Relaxed),
+            name: "lmi".to_string(),
             vars: Vec::new(),
             n: 0,
             constraints: Vec::new(),
             objective: None,
             margin: DEFAULT_MARGIN,
         }
+    }
+
+    /// An empty problem with a name (see [`Problem::name`]).
+    pub fn named(name: impl Into<String>) -> Problem {
+        let mut p = Problem::new();
+        p.name = name.into();
+        p
+    }
+
+    /// The problem's name, as passed to a
+    /// [`SolveObserver`](crate::SolveObserver) (default `"lmi"`).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Renames the problem.
+    pub fn set_name(&mut self, name: impl Into<String>) {
+        self.name = name.into();
     }
 
     /// Sets the strictness margin ε of the `≺ 0` / `≻ 0` constraints added

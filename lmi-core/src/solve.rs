@@ -16,13 +16,59 @@ use crate::expr::Expr;
 use crate::problem::{ConeKind, Problem};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+    DefaultInfo, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use nalgebra::DMatrix;
 use std::fmt;
+use std::sync::Arc;
 use std::time::Instant;
 
+/// The sparse LDLᵀ factorisation Clarabel uses for its KKT systems
+/// (Clarabel's `direct_solve_method`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum DirectSolveMethod {
+    /// Clarabel's choice: with the `faer-sparse` feature, faer's supernodal
+    /// LDLᵀ when the KKT factor's flops per non-zero reach 40 (dense PSD
+    /// blocks), else QDLDL; without the feature, QDLDL.
+    #[default]
+    Auto,
+    /// QDLDL: simplicial LDLᵀ, always available.
+    Qdldl,
+    /// faer's supernodal sparse LDLᵀ (lmi-core feature `faer-sparse`;
+    /// without it, [`Problem::solve`] returns [`Error::Solver`]).
+    Faer,
+}
+
+impl DirectSolveMethod {
+    /// Clarabel's name of the method.
+    pub fn clarabel_name(self) -> &'static str {
+        match self {
+            DirectSolveMethod::Auto => "auto",
+            DirectSolveMethod::Qdldl => "qdldl",
+            DirectSolveMethod::Faer => "faer",
+        }
+    }
+
+    /// True if this build of lmi-core can use the method.
+    pub fn available(self) -> bool {
+        match self {
+            DirectSolveMethod::Faer => cfg!(feature = "faer-sparse"),
+            DirectSolveMethod::Auto | DirectSolveMethod::Qdldl => true,
+        }
+    }
+}
+
+impl fmt::Display for DirectSolveMethod {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.clarabel_name())
+    }
+}
+
 /// Solver settings (a subset of Clarabel's, with `verbose = false`).
+///
+/// The defaults are Clarabel's, except where a measurement on this crate's
+/// problems chose otherwise (each such field says so); the README's
+/// "Performance" section records the measurements.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolverSettings {
     /// Maximum number of interior-point iterations.
@@ -43,19 +89,38 @@ pub struct SolverSettings {
     pub tol_ktratio: f64,
     /// Clarabel's Ruiz equilibration of the problem data.
     pub equilibrate: bool,
+    /// Most Ruiz equilibration passes (Clarabel: 10).
+    pub equilibrate_max_iter: u32,
+    /// Smallest and largest scaling factor equilibration may apply
+    /// (Clarabel: 1e-4, 1e4).
+    pub equilibrate_bounds: (f64, f64),
     /// Clarabel's presolve.
     pub presolve: bool,
     /// Clarabel's chordal decomposition of sparse PSD cones.
     pub chordal_decomposition: bool,
     /// Iterative refinement of the KKT solves.
     pub iterative_refinement: bool,
+    /// Static regularisation of the KKT matrix: `Some(δ)` adds `δ` (plus a
+    /// tiny multiple of the largest diagonal entry) to its diagonal with the
+    /// signs of the quasidefinite form; `None` disables it (Clarabel: 1e-8).
+    pub static_regularization: Option<f64>,
+    /// The sparse LDLᵀ of the KKT systems.
+    pub direct_solve_method: DirectSolveMethod,
+    /// Threads of the faer factorisation (1: sequential, 0: the rayon pool's
+    /// size). Default 1: lmi-core's callers parallelise across problems,
+    /// and a sequential factorisation gives the same bits on any machine.
+    pub max_threads: u32,
     /// Print Clarabel's iteration log (to stdout; off by default — library
     /// users normally want silence).
     pub verbose: bool,
+    /// Called at every interior-point iteration and at the end of the solve
+    /// (see [`SolveObserver`]); `None` for none.
+    pub observer: Option<Observer>,
 }
 
 impl Default for SolverSettings {
-    /// Clarabel's defaults (tolerances 1e-8, 200 iterations), silent.
+    /// Clarabel's defaults (tolerances 1e-8, 200 iterations), silent,
+    /// sequential.
     fn default() -> Self {
         SolverSettings {
             max_iter: 200,
@@ -67,10 +132,16 @@ impl Default for SolverSettings {
             tol_infeas_rel: 1e-8,
             tol_ktratio: 1e-6,
             equilibrate: true,
+            equilibrate_max_iter: 10,
+            equilibrate_bounds: (1e-4, 1e4),
             presolve: true,
             chordal_decomposition: true,
             iterative_refinement: true,
+            static_regularization: Some(1e-8),
+            direct_solve_method: DirectSolveMethod::Auto,
+            max_threads: 1,
             verbose: false,
+            observer: None,
         }
     }
 }
@@ -88,6 +159,72 @@ impl SolverSettings {
             tol_ktratio: 1e-8,
             ..Self::default()
         }
+    }
+
+    /// These settings with an observer of the iterations.
+    pub fn with_observer(mut self, observer: Observer) -> Self {
+        self.observer = Some(observer);
+        self
+    }
+}
+
+/// One interior-point iteration as Clarabel reports it (its scaled
+/// problem's quantities; costs without the objective's constant).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Iteration {
+    /// Iteration number (0 is the initial point).
+    pub iteration: u32,
+    /// Primal cost.
+    pub cost_primal: f64,
+    /// Dual cost.
+    pub cost_dual: f64,
+    /// Relative duality gap.
+    pub gap_rel: f64,
+    /// Primal residual.
+    pub res_primal: f64,
+    /// Dual residual.
+    pub res_dual: f64,
+    /// Step length of the last step.
+    pub step_length: f64,
+    /// Seconds since the start of [`Problem::solve`] (lowering included).
+    pub elapsed: f64,
+}
+
+/// Receives the progress of [`Problem::solve`]: one call per interior-point
+/// iteration, then one when the solve ends. Both run on the solving thread
+/// (several problems may be solved at once: implementations must be
+/// `Send + Sync`); they must not block for long. lmi-core itself never
+/// prints.
+pub trait SolveObserver: Send + Sync {
+    /// After each iteration of the problem named `problem` ([`Problem::name`]).
+    fn iteration(&self, problem: &str, it: &Iteration);
+    /// When the solve of `problem` has ended, whatever its outcome.
+    fn finished(&self, problem: &str, outcome: &SolveResult) {
+        let _ = (problem, outcome);
+    }
+}
+
+/// A shared [`SolveObserver`], as carried by [`SolverSettings::observer`].
+/// Two observers compare equal when they are the same object.
+#[derive(Clone)]
+pub struct Observer(pub Arc<dyn SolveObserver>);
+
+impl Observer {
+    /// Wraps an observer.
+    pub fn new(o: impl SolveObserver + 'static) -> Self {
+        Observer(Arc::new(o))
+    }
+}
+
+impl fmt::Debug for Observer {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("Observer(..)")
+    }
+}
+
+impl PartialEq for Observer {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
     }
 }
 
@@ -321,21 +458,56 @@ impl Problem {
             .tol_infeas_rel(settings.tol_infeas_rel)
             .tol_ktratio(settings.tol_ktratio)
             .equilibrate_enable(settings.equilibrate)
+            .equilibrate_max_iter(settings.equilibrate_max_iter)
+            .equilibrate_min_scaling(settings.equilibrate_bounds.0)
+            .equilibrate_max_scaling(settings.equilibrate_bounds.1)
             .presolve_enable(settings.presolve)
             .chordal_decomposition_enable(settings.chordal_decomposition)
             .iterative_refinement_enable(settings.iterative_refinement)
+            .static_regularization_enable(settings.static_regularization.is_some())
+            .static_regularization_constant(settings.static_regularization.unwrap_or(1e-8))
+            .direct_solve_method(settings.direct_solve_method.clarabel_name().to_string())
+            .max_threads(settings.max_threads)
             .verbose(settings.verbose)
             .build()
             .map_err(|e| Error::Solver {
                 message: e.to_string(),
             })?;
 
+        if !settings.direct_solve_method.available() {
+            return Err(Error::Solver {
+                message: format!(
+                    "direct_solve_method = {}: this build of lmi-core lacks the `faer-sparse` feature",
+                    settings.direct_solve_method
+                ),
+            });
+        }
         let t1 = Instant::now();
         let mut solver = DefaultSolver::new(&p, &conic.c, &data.a, &data.b, &data.cones, cs)
             .map_err(|e| Error::Solver {
                 message: e.to_string(),
             })?;
         let setup_time = t1.elapsed().as_secs_f64();
+        if let Some(obs) = &settings.observer {
+            let obs = Arc::clone(&obs.0);
+            let name = self.name.clone();
+            solver.set_termination_callback(move |info: &DefaultInfo<f64>| {
+                obs.iteration(
+                    &name,
+                    &Iteration {
+                        iteration: info.iterations,
+                        cost_primal: info.cost_primal,
+                        cost_dual: info.cost_dual,
+                        gap_rel: info.gap_rel,
+                        res_primal: info.res_primal,
+                        res_dual: info.res_dual,
+                        step_length: info.step_length,
+                        elapsed: t0.elapsed().as_secs_f64(),
+                    },
+                );
+                false
+            });
+        }
         let t2 = Instant::now();
         solver.solve();
         let solve_time = t2.elapsed().as_secs_f64();
@@ -355,7 +527,7 @@ impl Problem {
             rows: conic.m,
             nnz: data.a.nnz(),
         };
-        Ok(match sol.status {
+        let result = match sol.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => SolveResult::Solved(Solution {
                 problem_id: self.id,
                 objective: conic.c.iter().zip(&sol.x).map(|(c, x)| c * x).sum::<f64>() + conic.c0,
@@ -370,6 +542,10 @@ impl Problem {
                 SolveResult::DualInfeasible(stats)
             }
             _ => SolveResult::NumericalTrouble(stats),
-        })
+        };
+        if let Some(obs) = &settings.observer {
+            obs.0.finished(&self.name, &result);
+        }
+        Ok(result)
     }
 }

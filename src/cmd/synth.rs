@@ -9,13 +9,18 @@
 
 use crate::error::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use lmi_core::{Iteration, Observer, SolveObserver, SolveResult};
 use lpv_control::gains::Provenance;
 use lpv_control::synth::{self, SynthError, SynthOptions};
 use lpv_model::design::ObserverFormulation;
 use lpv_model::{Design, LpvModel};
 use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 /// The observer formulation on the command line.
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -72,6 +77,92 @@ pub struct Args {
     /// is smaller exits with code 4.
     #[arg(long, value_name = "M", default_value_t = 0.0)]
     pub min_margin: f64,
+    /// No progress on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Progress of the solves on stderr: on a terminal one indicatif spinner per
+/// problem (its name, the interior-point iteration, the elapsed time);
+/// otherwise one line per solve when it ends,
+/// `synth: <problem>: <outcome>, <k> iterations, <t> s`.
+pub struct Progress {
+    bars: Option<(MultiProgress, Mutex<BTreeMap<String, ProgressBar>>)>,
+}
+
+impl Progress {
+    /// Spinners if stderr is a terminal, else summary lines.
+    pub fn new() -> Progress {
+        let bars = std::io::stderr().is_terminal().then(|| {
+            (
+                MultiProgress::with_draw_target(ProgressDrawTarget::stderr()),
+                Mutex::new(BTreeMap::new()),
+            )
+        });
+        Progress { bars }
+    }
+
+    fn bar(&self, problem: &str) -> Option<ProgressBar> {
+        let (multi, bars) = self.bars.as_ref()?;
+        let mut bars = bars.lock().unwrap_or_else(|p| p.into_inner());
+        let pb = bars.entry(problem.to_string()).or_insert_with(|| {
+            let pb = multi.add(ProgressBar::new_spinner());
+            pb.set_style(
+                ProgressStyle::with_template("{spinner} {wide_msg}")
+                    .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+            );
+            pb
+        });
+        Some(pb.clone())
+    }
+}
+
+impl Default for Progress {
+    fn default() -> Self {
+        Progress::new()
+    }
+}
+
+/// The summary line of one finished solve (without the `synth: ` prefix).
+pub fn summary_line(problem: &str, outcome: &SolveResult) -> String {
+    let s = outcome.stats();
+    format!(
+        "{problem}: {}, {} iterations, {:.3} s ({} rows)",
+        match outcome {
+            SolveResult::Solved(sol) if sol.reduced_accuracy() => "solved (reduced accuracy)",
+            SolveResult::Solved(_) => "solved",
+            SolveResult::PrimalInfeasible(_) => "primal infeasible",
+            SolveResult::DualInfeasible(_) => "dual infeasible",
+            SolveResult::NumericalTrouble(_) => "numerical trouble",
+        },
+        s.iterations,
+        s.model_time + s.setup_time + s.solve_time,
+        s.rows
+    )
+}
+
+impl SolveObserver for Progress {
+    fn iteration(&self, problem: &str, it: &Iteration) {
+        if let Some(pb) = self.bar(problem) {
+            pb.set_message(format!(
+                "{problem}: iteration {}, gap {:.1e}, {:.2} s",
+                it.iteration, it.gap_rel, it.elapsed
+            ));
+            pb.tick();
+        }
+    }
+
+    fn finished(&self, problem: &str, outcome: &SolveResult) {
+        let line = summary_line(problem, outcome);
+        match self.bar(problem) {
+            Some(pb) => pb.finish_with_message(line),
+            None => {
+                use std::io::Write as _;
+                // a closed or full stderr must not stop the synthesis
+                let _ = writeln!(std::io::stderr().lock(), "synth: {line}");
+            }
+        }
+    }
 }
 
 /// Maps a synthesis error to the CLI's exit codes.
@@ -226,6 +317,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
         Formulation::PerVertex => ObserverFormulation::PerVertex,
         Formulation::SingleE => ObserverFormulation::SingleE,
     });
+    let progress = (!args.quiet).then(|| std::sync::Arc::new(Progress::new()));
+    if let Some(p) = &progress {
+        opts.settings.observer = Some(Observer(p.clone()));
+    }
     let mut files = vec![];
     if let Some(dir) = &args.sdpa {
         let dp = synth::design_problems(&design, &model, &opts)

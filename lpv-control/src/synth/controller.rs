@@ -319,7 +319,7 @@ pub fn build_controller(
     let at: Vec<DMatrix<f64>> = plant.a.iter().map(|a| a.transpose()).collect();
     let bt: Vec<DMatrix<f64>> = plant.b.iter().map(|b| b.transpose()).collect();
 
-    let mut p = Problem::new();
+    let mut p = Problem::named(name);
     p.set_margin(spec.margin).map_err(|e| lmi_err(name, e))?;
     let y = p.sym("Y", nx);
     let w: Vec<Vec<Expr>> = (0..h)

@@ -49,6 +49,7 @@ use lmi_core::{SolverSettings, VerifyTolerances};
 use lpv_model::design::{ControllerCoordinates, ObserverFormulation, UnknownInput};
 use lpv_model::{Design, LpvModel};
 use nalgebra::DMatrix;
+use rayon::prelude::*;
 
 /// Choices of the synthesis that are not in the design file.
 #[derive(Debug, Clone)]
@@ -314,7 +315,9 @@ fn rows(ms: &[DMatrix<f64>]) -> Vec<crate::gains::Rows> {
 }
 
 /// Runs every synthesis of a design (shifting controller, static
-/// controllers, RUIO), certifies each, and assembles the [`GainSet`]. An
+/// controllers, RUIO) concurrently on rayon's current pool, certifies each,
+/// and assembles the [`GainSet`]; the result does not depend on the pool's
+/// size (the gains are the same bits with one thread or many). An
 /// infeasible problem is an error; check [`SynthOutput::require_certified`]
 /// before using the gains.
 /// `provenance` is copied into the gain set (the CLI fills in the version
@@ -326,19 +329,37 @@ pub fn synthesize(
     opts: &SynthOptions,
 ) -> Result<SynthOutput, SynthError> {
     let dp = design_problems(design, model, opts)?;
-    let controller =
-        synthesize_controller(&dp.plant, &dp.controller, dp.ts, &opts.settings, &opts.tol)?;
-    let mut statics = vec![];
-    for s in &dp.statics {
-        statics.push(synthesize_controller(
-            &dp.plant,
-            s,
-            dp.ts,
-            &opts.settings,
-            &opts.tol,
-        )?);
-    }
-    let mut ruio = synthesize_ruio(&dp.plant, &dp.ruio, &opts.settings, &opts.tol)?;
+    // The syntheses are independent: run them concurrently on rayon's pool
+    // (the RUIO, the longest, first). Each is deterministic on its own
+    // thread, so the gains do not depend on the pool's size; errors are
+    // reported in the serial order (shifting, statics, RUIO).
+    let (ruio, (controller, statics)) = rayon::join(
+        || synthesize_ruio(&dp.plant, &dp.ruio, &opts.settings, &opts.tol),
+        || {
+            rayon::join(
+                || {
+                    synthesize_controller(
+                        &dp.plant,
+                        &dp.controller,
+                        dp.ts,
+                        &opts.settings,
+                        &opts.tol,
+                    )
+                },
+                || {
+                    dp.statics
+                        .par_iter()
+                        .map(|s| {
+                            synthesize_controller(&dp.plant, s, dp.ts, &opts.settings, &opts.tol)
+                        })
+                        .collect::<Vec<_>>()
+                },
+            )
+        },
+    );
+    let controller = controller?;
+    let statics = statics.into_iter().collect::<Result<Vec<_>, _>>()?;
+    let mut ruio = ruio?;
 
     // Observer against controller speed (Sec. 6.1): slowest observer pole
     // (largest |z| over the N_n) against the fastest controller pole.

@@ -429,7 +429,7 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
     let r_inv = (&r_inv + r_inv.transpose()) * 0.5;
 
     let formulation = formulation_label(spec);
-    let mut p = Problem::new();
+    let mut p = Problem::named("ruio");
     p.set_margin(spec.margin).map_err(|e| lmi_err("ruio", e))?;
     let single = spec.formulation == ObserverFormulation::SingleE;
     let e = |e: lmi_core::Error| lmi_err("ruio", e);
@@ -610,87 +610,151 @@ const RUIO_RELAX: &str =
     "raise observer.polya_r, widen the observer disc (observer.region or a smaller \
                           observer.speed_factor), or use formulation = \"per_vertex\"";
 
-/// Most re-scaled solves after the first one ([`RuioScaling::Auto`]).
-const MAX_RESCALES: usize = 4;
+/// Most self-scaled solves after the first one ([`RuioScaling::Auto`]).
+const MAX_RESCALES: usize = 3;
+
+/// Self-scaling has converged when no factor of the next coordinates
+/// (`c`, `T_i`) differs from those solved in by more than this ratio.
+const SCALE_RATIO_TOL: f64 = 1.5;
+
+/// The self-scaled coordinates of a solved RUIO: cost `c = 1/γ_o` (so
+/// `γ̃ ≈ 1`), `T_i = √(c max_n P_n,ii)` with `P_n = X_n⁻¹` (so the scaled
+/// Lyapunov matrices are near the identity) and `D_j = √c D⁰_j` for the
+/// first-guess output scaling `D⁰` (so `R̃_o` keeps its unit diagonal).
+/// `None` if the solution gives no positive finite scale.
+fn self_scaling(design: &RuioDesign, d0: &[f64]) -> Option<(f64, Vec<f64>, Vec<f64>)> {
+    let nx = design.x.first()?.nrows();
+    let mut t = vec![0.0f64; nx];
+    for x in &design.x {
+        let p = linalg::inverse(x)?;
+        for (i, ti) in t.iter_mut().enumerate() {
+            *ti = ti.max(p[(i, i)]);
+        }
+    }
+    let c = 1.0 / design.gamma;
+    if !(c.is_finite() && c > 0.0) || !t.iter().all(|v| v.is_finite() && *v > 0.0) {
+        return None;
+    }
+    Some((
+        c,
+        t.iter().map(|v| (v * c).sqrt()).collect(),
+        d0.iter().map(|v| v * c.sqrt()).collect(),
+    ))
+}
+
+/// Largest ratio (≥ 1) between corresponding factors of two scalings.
+fn scale_ratio(a: &(f64, Vec<f64>, Vec<f64>), b: &(f64, Vec<f64>, Vec<f64>)) -> f64 {
+    std::iter::once((a.0, b.0))
+        .chain(a.1.iter().copied().zip(b.1.iter().copied()))
+        .map(|(x, y)| (x / y).max(y / x))
+        .fold(1.0, f64::max)
+}
 
 /// Builds, solves, maps back, and certifies the RUIO. An infeasible problem
 /// is an error; a solved one is returned with its certificate, which may
 /// have failed ([`RuioDesign::require_certified`]).
 ///
-/// With [`RuioScaling::Auto`] the problem is solved again in self-scaled
-/// coordinates: the state scaling becomes `T_i = √(max_n P_n,ii)` of the
-/// previous solution (`P_n = X_n⁻¹`, the bound on the estimation-error
-/// covariance), so that the scaled Lyapunov matrices are near the identity,
-/// until γ_o stops improving by 0.1 % (at most four more solves). Every solve
-/// is exact in its own coordinates and certified; the best certified one is
-/// returned. Without it the optimum a solver reaches depends on the first
-/// guess of the unmeasured states' scale (for the TIAGo head with the tilt
-/// torque decoupled, fixed q̇₁ scales from 1e-3 to 3 rad/s gave γ_o over more
-/// than a decade, all certified); with it different first guesses agree
-/// (`lpv-control/tests/synth_tiago.rs`, `ruio_gamma_is_invariant_under_scaling`).
+/// With [`RuioScaling::Auto`] (and the optimal criterion) the problem is
+/// solved in self-scaled coordinates (see `self_scaling`: the scaled
+/// Lyapunov matrices and γ̃ near one). The scaling comes from a cheap first
+/// solve: the pairwise relaxation (Eq. 19a, `h²` LMIs instead of Polya's
+/// `C(h + r − 1, r)`) in the first-guess coordinates of
+/// [`RuioScaling::Auto`]; then the requested problem is solved in the
+/// coordinates that solution gives, and solved again from its own solution
+/// only while those coordinates still move by more than a factor 1.5 (at
+/// most three self-scaled solves). Every solve is exact in its own
+/// coordinates and certified; the best certified solve of the requested
+/// relaxation is returned. Without self-scaling the optimum a solver
+/// reaches depends on the first guess of the unmeasured states' scale (for
+/// the TIAGo head with the tilt torque decoupled, fixed q̇₁ scales from
+/// 1e-3 to 3 rad/s gave γ_o over more than a decade, all certified); with it
+/// different first guesses agree (`lpv-control/tests/synth_tiago.rs`,
+/// `ruio_gamma_is_invariant_under_scaling`).
 pub fn synthesize_ruio(
     plant: &PlantData,
     spec: &RuioSpec,
     settings: &SolverSettings,
     tol: &VerifyTolerances,
 ) -> Result<RuioDesign, SynthError> {
-    let mut best = synthesize_ruio_once(plant, spec, settings, tol)?;
     // Self-scaling needs the covariance bound of the optimal problem.
     if !matches!(spec.scaling, RuioScaling::Auto { .. })
         || spec.performance == Performance::Stability
     {
-        return Ok(best);
+        return synthesize_ruio_once(plant, spec, settings, tol, "ruio");
     }
-    let (_, _, d) = scaling_factors(spec, &plant.c)?;
-    let nx = plant.nx();
-    let mut passes = 1;
-    let mut total = best.solve.clone();
-    for _ in 0..MAX_RESCALES {
-        let mut t = vec![0.0f64; nx];
-        for x in &best.x {
-            let Some(p) = linalg::inverse(x) else {
-                break;
+    let (_, _, d0) = scaling_factors(spec, &plant.c)?;
+    // 1. The cheap first solve, for the scaling only.
+    let (first, first_is_final) = match spec.relaxation {
+        Relaxation::Polya(_) => {
+            let pairwise = RuioSpec {
+                relaxation: Relaxation::Pairwise,
+                ..spec.clone()
             };
-            for (i, ti) in t.iter_mut().enumerate() {
-                *ti = ti.max(p[(i, i)]);
+            match synthesize_ruio_once(plant, &pairwise, settings, tol, "ruio (scaling)") {
+                Ok(d) => (d, false),
+                // Polya is less conservative: the pairwise form may be infeasible.
+                Err(_) => (
+                    synthesize_ruio_once(plant, spec, settings, tol, "ruio")?,
+                    true,
+                ),
             }
         }
-        if !t.iter().all(|v| v.is_finite() && *v > 0.0) {
+        Relaxation::Pairwise => (
+            synthesize_ruio_once(plant, spec, settings, tol, "ruio")?,
+            true,
+        ),
+    };
+    let mut passes = 1;
+    let mut total = first.solve.clone();
+    let mut from = first;
+    let mut best = first_is_final.then(|| from.clone());
+    // 2. The requested problem in self-scaled coordinates.
+    for _ in 0..MAX_RESCALES {
+        let Some(scale) = self_scaling(&from, &d0) else {
             break;
-        }
-        // Cost c = 1/γ_o makes γ̃ = 1; T_i = √(c P_ii) and D_j = √c D_j make the
-        // scaled X̃_n, R̃_o near the identity.
-        let c = 1.0 / best.gamma;
-        if !(c.is_finite() && c > 0.0) {
-            break;
-        }
+        };
         let trial = RuioSpec {
             scaling: RuioScaling::Manual {
-                cost: c,
-                state: t.iter().map(|v| (v * c).sqrt()).collect(),
-                output: d.iter().map(|v| v * c.sqrt()).collect(),
+                cost: scale.0,
+                state: scale.1.clone(),
+                output: scale.2.clone(),
             },
             ..spec.clone()
         };
-        let Ok(next) = synthesize_ruio_once(plant, &trial, settings, tol) else {
-            break;
+        let next = match synthesize_ruio_once(plant, &trial, settings, tol, "ruio") {
+            Ok(n) => n,
+            Err(e) if best.is_none() => return Err(e),
+            Err(_) => break,
         };
         passes += 1;
         total.accumulate(&next.solve);
-        let better =
-            next.certificate.certified && (!best.certificate.certified || next.gamma < best.gamma);
-        let improved = next.gamma < best.gamma * (1.0 - 1e-3);
+        let converged =
+            self_scaling(&next, &d0).is_some_and(|s| scale_ratio(&s, &scale) <= SCALE_RATIO_TOL);
+        let better = match &best {
+            None => true,
+            Some(b) => {
+                next.certificate.certified && (!b.certificate.certified || next.gamma < b.gamma)
+            }
+        };
         if better {
-            best = next;
+            best = Some(next.clone());
         }
-        if !(better && improved) {
+        from = next;
+        if converged {
             break;
         }
     }
+    let Some(mut best) = best else {
+        return Err(SynthError::NotCertified {
+            problem: "ruio".into(),
+            formulation: formulation_label(spec),
+            detail: "the first solve gave no positive finite self-scaling".into(),
+        });
+    };
     let m = Measurement::new(
-        "RUIO solves (first scaling, then self-scaled)",
+        "RUIO solves (pairwise first solve for the scaling, then self-scaled)",
         passes as f64,
-        "the best certified solve is kept",
+        "the best certified solve of the requested relaxation is kept",
     );
     best.certificate.pole_checks.extend(m.to_margins());
     best.diagnostics.push(m);
@@ -710,6 +774,7 @@ fn synthesize_ruio_once(
     spec: &RuioSpec,
     settings: &SolverSettings,
     tol: &VerifyTolerances,
+    name: &str,
 ) -> Result<RuioDesign, SynthError> {
     let formulation = formulation_label(spec);
     if spec.formulation == ObserverFormulation::SingleE {
@@ -728,7 +793,8 @@ fn synthesize_ruio_once(
         }
     }
     let t0 = std::time::Instant::now();
-    let rp = build_ruio(plant, spec)?;
+    let mut rp = build_ruio(plant, spec)?;
+    rp.problem.set_name(name);
     let build_time = t0.elapsed().as_secs_f64();
     let (sol, report, mut info) =
         solve_problem(&rp.problem, "ruio", &formulation, settings, tol, RUIO_RELAX)?;
