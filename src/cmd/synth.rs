@@ -31,6 +31,17 @@ pub enum Formulation {
     SingleE,
 }
 
+/// The KKT factorisation Clarabel uses, on the command line.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum KktArg {
+    /// Clarabel's choice by the factor's flops per non-zero (faer for dense PSD blocks).
+    Auto,
+    /// QDLDL (simplicial).
+    Qdldl,
+    /// faer's supernodal LDLᵀ.
+    Faer,
+}
+
 /// Which joint torques the RUIO decouples, on the command line.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum UnknownInputArg {
@@ -80,6 +91,9 @@ pub struct Args {
     /// No progress on stderr.
     #[arg(long)]
     pub quiet: bool,
+    /// The sparse LDLᵀ of Clarabel's KKT systems (default: lmi-core's `SolverSettings` default).
+    #[arg(long, value_enum)]
+    pub kkt: Option<KktArg>,
 }
 
 /// Progress of the solves on stderr: on a terminal one indicatif spinner per
@@ -317,6 +331,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
         Formulation::PerVertex => ObserverFormulation::PerVertex,
         Formulation::SingleE => ObserverFormulation::SingleE,
     });
+    if let Some(k) = args.kkt {
+        opts.settings.direct_solve_method = match k {
+            KktArg::Auto => lmi_core::DirectSolveMethod::Auto,
+            KktArg::Qdldl => lmi_core::DirectSolveMethod::Qdldl,
+            KktArg::Faer => lmi_core::DirectSolveMethod::Faer,
+        };
+    }
     let progress = (!args.quiet).then(|| std::sync::Arc::new(Progress::new()));
     if let Some(p) = &progress {
         opts.settings.observer = Some(Observer(p.clone()));
