@@ -8,8 +8,12 @@ Clarabel (the solver lpvkit uses):
 * the optimal RUIO, Polya r = 5 over the 4 vertices (Eq. 21: 56 LMIs), the
   decoupling equalities (19b) per vertex (per-vertex E_n, R_n = the tilt
   column of B_n as in the shipped design), the bounds (19c) and the observer
-  disc (35); in the first-guess coordinates of lpvkit's `RuioScaling::Auto`
-  (noise-normalised outputs, unmeasured q̇₁ scaled by its 3 rad/s range);
+  disc (35); solved as lpvkit solves it: once in the first-guess coordinates
+  of lpvkit's `RuioScaling::Auto` (noise-normalised outputs, unmeasured q̇₁
+  scaled by its 3 rad/s range), then again in the self-scaled coordinates of
+  that solution (c = 1/γ_o, T_i = √(c max_n P_n,ii)); without the second
+  solve the first-guess optimum is 35× above the self-scaled one (the
+  README's "Numerics"). Its time counts both solves;
 * the shifting LQR controller, Polya r = 3 with 4 regions (Eqs. 34a, 34b:
   80 + 80 LMIs) and the bound (32b), with lpvkit's cost scaling
   (`ControllerScaling::Auto`: c = 1/λmax of the averaged plant's Riccati
@@ -114,7 +118,7 @@ def dare(a, b, q, r, iters=2000):
     return p
 
 
-def ruio_problem(g, design, r=5):
+def ruio_problem(g, design, r=5, scale=None):
     a = [np.array(m) for m in g["plant"]["a"]]
     b = [np.array(m) for m in g["plant"]["b"]]
     c = np.array(g["plant"]["c"])
@@ -133,6 +137,9 @@ def ruio_problem(g, design, r=5):
     for i in range(nx):
         sel = [j for j in range(ny) if c[j, i] != 0 and all(c[j, k] == 0 for k in range(nx) if k != i)]
         t[i] = d[sel[0]] / abs(c[sel[0], i]) if sel else rng[i]
+    cost = 1.0
+    if scale is not None:  # self-scaled coordinates from a previous solution
+        cost, t, d = scale
     tm, ti, di = np.diag(t), np.diag(1 / t), np.diag(1 / d)
     a_s = [ti @ m @ tm for m in a]
     b_s = []
@@ -142,8 +149,8 @@ def ruio_problem(g, design, r=5):
         b_s.append(bs)
     unknown = [j for j in range(n) if np.any(c[:, j] != 0)]  # "measured_velocity"
     c_s = di @ c @ tm
-    q_s = ti @ q_o @ ti
-    r_s = di @ r_o @ di
+    q_s = cost * (ti @ q_o @ ti)
+    r_s = cost * (di @ r_o @ di)
     h_s = np.diag(np.sqrt(np.diag(q_s)))
     r_inv = np.linalg.inv(r_s)
 
@@ -169,7 +176,29 @@ def ruio_problem(g, design, r=5):
         cons.append((x[k] + s[k] @ c_s) @ b_s[k][:, unknown] == 0)  # (19b)
         cons.append(posdef(cp.bmat([[gamma * np.eye(nx), tm], [tm, x[k]]])))  # (19c)
         cons.append(negdef(disc_lmi(x[k], xn[k], disc["sigma"], disc["rho"])))  # (35)
-    return cp.Problem(cp.Minimize(gamma), cons), gamma, 1.0
+    d0 = d / np.sqrt(cost)
+
+    def next_scale():
+        """lpvkit's self-scaling: c = 1/γ_o, T_i = √(c max_n P_n,ii), D = √c D⁰ (P_n = X_n⁻¹, original coordinates)."""
+        g_o = gamma.value / cost
+        c_new = 1.0 / g_o
+        p_max = np.zeros(nx)
+        for k in range(h):
+            x_orig = ti @ x[k].value @ ti * cost
+            p_max = np.maximum(p_max, np.diag(np.linalg.inv(x_orig)))
+        return c_new, np.sqrt(p_max * c_new), d0 * np.sqrt(c_new)
+
+    return cp.Problem(cp.Minimize(gamma), cons), gamma, cost, next_scale
+
+
+def ruio_self_scaled(g, design):
+    """The RUIO as lpvkit solves it: a first solve in the first-guess coordinates,
+    then the same Polya problem in the self-scaled coordinates of that solution."""
+    prob, gamma, cost, next_scale = ruio_problem(g, design)
+    prob.solve(solver=cp.CLARABEL)
+    first = (prob.solver_stats.solve_time, prob.solver_stats.num_iters)
+    prob2, gamma2, cost2, _ = ruio_problem(g, design, scale=next_scale())
+    return prob2, gamma2, cost2, first
 
 
 def g_state_min(design, n):
@@ -223,25 +252,26 @@ def controller_problem(g, design, r=3):
 
         cons += [negdef(m) for m in polya_pair_sums(r, h, main)]  # (34a)
         cons += [negdef(m) for m in polya_pair_sums(r, h, pole)]  # (34b)
-    return cp.Problem(cp.Minimize(gamma), cons), gamma, cost
+    return cp.Problem(cp.Minimize(gamma), cons), gamma, cost, None
 
 
 def cvxpy_run(build, g, design):
     w0, c0 = time.perf_counter(), time.process_time()
-    prob, gamma, cost = build(g, design)
+    prob, gamma, cost, first = build(g, design)
     w1, c1 = time.perf_counter(), time.process_time()
     prob.solve(solver=cp.CLARABEL)
     w2, c2 = time.perf_counter(), time.process_time()
     if prob.status not in ("optimal", "optimal_inaccurate"):
         sys.exit(f"CVXPY: {build.__name__} {prob.status}")
+    extra_t, extra_it = first if isinstance(first, tuple) else (0.0, 0)
     return {
         "gamma": gamma.value / cost,
         "build_wall": w1 - w0,
         "build_cpu": c1 - c0,
         "wall": w2 - w0,
         "cpu": c2 - c0,
-        "clarabel": prob.solver_stats.solve_time,
-        "iterations": prob.solver_stats.num_iters,
+        "clarabel": prob.solver_stats.solve_time + extra_t,
+        "iterations": prob.solver_stats.num_iters + extra_it,
         "constraints": len(prob.constraints),
     }
 
@@ -278,7 +308,7 @@ def main():
         with open(os.path.join(tmp, "gains.json")) as f:
             g = json.load(f)
     theirs = {
-        "ruio": [cvxpy_run(ruio_problem, g, design) for _ in range(args.runs)],
+        "ruio": [cvxpy_run(ruio_self_scaled, g, design) for _ in range(args.runs)],
         "shifting": [cvxpy_run(controller_problem, g, design) for _ in range(args.runs)],
     }
 

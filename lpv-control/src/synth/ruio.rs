@@ -657,9 +657,10 @@ fn scale_ratio(a: &(f64, Vec<f64>, Vec<f64>), b: &(f64, Vec<f64>, Vec<f64>)) -> 
 /// With [`RuioScaling::Auto`] (and the optimal criterion) the problem is
 /// solved in self-scaled coordinates (see `self_scaling`: the scaled
 /// Lyapunov matrices and γ̃ near one). The scaling comes from a cheap first
-/// solve: the pairwise relaxation (Eq. 19a, `h²` LMIs instead of Polya's
-/// `C(h + r − 1, r)`) in the first-guess coordinates of
-/// [`RuioScaling::Auto`]; then the requested problem is solved in the
+/// solve in the first-guess coordinates of [`RuioScaling::Auto`]: the
+/// pairwise relaxation (Eq. 19a, `h²` LMIs) when it has fewer LMIs than
+/// Polya's `C(h + r − 1, r)` (the TIAGo head: 16 against 56), else the
+/// requested problem itself; then the requested problem is solved in the
 /// coordinates that solution gives, and solved again from its own solution
 /// only while those coordinates still move by more than a factor 1.5 (at
 /// most three self-scaled solves). Every solve is exact in its own
@@ -684,8 +685,14 @@ pub fn synthesize_ruio(
     }
     let (_, _, d0) = scaling_factors(spec, &plant.c)?;
     // 1. The cheap first solve, for the scaling only.
+    // Pairwise has h² main LMIs, Polya C(h + r − 1, r): the cheaper first.
+    let h = plant.a.len();
+    let pairwise_is_cheaper = match spec.relaxation {
+        Relaxation::Polya(r) => h * h < lmi_core::polya_multi_indices(r, h).len(),
+        Relaxation::Pairwise => false,
+    };
     let (first, first_is_final) = match spec.relaxation {
-        Relaxation::Polya(_) => {
+        Relaxation::Polya(_) if pairwise_is_cheaper => {
             let pairwise = RuioSpec {
                 relaxation: Relaxation::Pairwise,
                 ..spec.clone()
@@ -699,7 +706,7 @@ pub fn synthesize_ruio(
                 ),
             }
         }
-        Relaxation::Pairwise => (
+        _ => (
             synthesize_ruio_once(plant, spec, settings, tol, "ruio")?,
             true,
         ),
