@@ -27,9 +27,11 @@ use std::time::Instant;
 /// (Clarabel's `direct_solve_method`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum DirectSolveMethod {
-    /// Clarabel's choice: with the `faer-sparse` feature, faer's supernodal
-    /// LDLᵀ when the KKT factor's flops per non-zero reach 40 (dense PSD
-    /// blocks), else QDLDL; without the feature, QDLDL.
+    /// By problem size: faer when this build has the `faer-sparse` feature
+    /// and the largest PSD cone is at least [`FAER_MIN_PSD_DIM`] wide, else
+    /// QDLDL. Measured (README, "Synthesis speed"): on the TIAGo head's
+    /// problems (PSD cones up to 15 × 15) faer gains nothing; on the 6-DoF
+    /// arm's RUIO (cones about 45 × 45) it is 4–5× faster per solve.
     #[default]
     Auto,
     /// QDLDL: simplicial LDLᵀ, always available.
@@ -39,7 +41,26 @@ pub enum DirectSolveMethod {
     Faer,
 }
 
+/// The smallest PSD cone dimension for which [`DirectSolveMethod::Auto`]
+/// chooses faer (between the 15 × 15 cones where it measured no gain and
+/// the 45 × 45 ones where it measured 4–5×).
+pub const FAER_MIN_PSD_DIM: usize = 24;
+
 impl DirectSolveMethod {
+    /// The method [`DirectSolveMethod::Auto`] resolves to for a problem whose
+    /// largest PSD cone is `max_psd_dim` wide; the others are themselves.
+    pub fn resolve(self, max_psd_dim: usize) -> DirectSolveMethod {
+        match self {
+            DirectSolveMethod::Auto
+                if DirectSolveMethod::Faer.available() && max_psd_dim >= FAER_MIN_PSD_DIM =>
+            {
+                DirectSolveMethod::Faer
+            }
+            DirectSolveMethod::Auto => DirectSolveMethod::Qdldl,
+            other => other,
+        }
+    }
+
     /// Clarabel's name of the method.
     pub fn clarabel_name(self) -> &'static str {
         match self {
@@ -257,6 +278,8 @@ pub struct SolveStats {
     pub rows: usize,
     /// Non-zeros of the constraint matrix.
     pub nnz: usize,
+    /// The KKT factorisation used ([`DirectSolveMethod::Auto`] resolved).
+    pub direct_solve_method: DirectSolveMethod,
 }
 
 /// A solved problem's values. Only [`SolveResult::Solved`] carries one.
@@ -447,6 +470,16 @@ impl Problem {
         let data = clarabel_data(&conic);
         let p = CscMatrix::zeros((conic.n, conic.n));
         let model_time = t0.elapsed().as_secs_f64();
+        let max_psd = conic
+            .cones
+            .iter()
+            .map(|c| match c.kind {
+                ConeKind::Psd(d) => d,
+                ConeKind::Zero(_) => 0,
+            })
+            .max()
+            .unwrap_or(0);
+        let method = settings.direct_solve_method.resolve(max_psd);
 
         let cs = DefaultSettingsBuilder::default()
             .max_iter(settings.max_iter)
@@ -466,7 +499,7 @@ impl Problem {
             .iterative_refinement_enable(settings.iterative_refinement)
             .static_regularization_enable(settings.static_regularization.is_some())
             .static_regularization_constant(settings.static_regularization.unwrap_or(1e-8))
-            .direct_solve_method(settings.direct_solve_method.clarabel_name().to_string())
+            .direct_solve_method(method.clarabel_name().to_string())
             .max_threads(settings.max_threads)
             .verbose(settings.verbose)
             .build()
@@ -474,11 +507,10 @@ impl Problem {
                 message: e.to_string(),
             })?;
 
-        if !settings.direct_solve_method.available() {
+        if !method.available() {
             return Err(Error::Solver {
                 message: format!(
-                    "direct_solve_method = {}: this build of lmi-core lacks the `faer-sparse` feature",
-                    settings.direct_solve_method
+                    "direct_solve_method = {method}: this build of lmi-core lacks the `faer-sparse` feature"
                 ),
             });
         }
@@ -526,6 +558,7 @@ impl Problem {
             clarabel_time: sol.solve_time,
             rows: conic.m,
             nnz: data.a.nnz(),
+            direct_solve_method: method,
         };
         let result = match sol.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => SolveResult::Solved(Solution {

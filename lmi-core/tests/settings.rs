@@ -260,3 +260,27 @@ fn observer_sees_every_iteration_and_the_end() {
         "the observer changed the solve"
     );
 }
+
+#[test]
+fn auto_chooses_the_factorisation_by_the_largest_psd_cone() {
+    use lmi_core::FAER_MIN_PSD_DIM;
+    assert_eq!(
+        DirectSolveMethod::Auto.resolve(FAER_MIN_PSD_DIM - 1),
+        DirectSolveMethod::Qdldl
+    );
+    let wide = if DirectSolveMethod::Faer.available() {
+        DirectSolveMethod::Faer
+    } else {
+        DirectSolveMethod::Qdldl
+    };
+    assert_eq!(DirectSolveMethod::Auto.resolve(FAER_MIN_PSD_DIM), wide);
+    assert_eq!(
+        DirectSolveMethod::Qdldl.resolve(1000),
+        DirectSolveMethod::Qdldl
+    );
+    // The solve reports the method it used: the LQR's cones are 9 × 9 at most.
+    let (a, b, q, r) = case();
+    let (p, _, _) = lqr(&a, &b, &q, &r);
+    let res = p.solve(&SolverSettings::default()).unwrap();
+    assert_eq!(res.stats().direct_solve_method, DirectSolveMethod::Qdldl);
+}
