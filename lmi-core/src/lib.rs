@@ -74,6 +74,6 @@ pub use problem::{
 pub use region::Region;
 pub use solve::{
     DirectSolveMethod, Iteration, Observer, Solution, SolveObserver, SolveResult, SolveStats,
-    SolverSettings, FAER_MIN_PSD_DIM,
+    SolverSettings,
 };
 pub use verify::{ConstraintCheck, VerifyReport, VerifyTolerances};

@@ -27,11 +27,10 @@ use std::time::Instant;
 /// (Clarabel's `direct_solve_method`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum DirectSolveMethod {
-    /// By problem size: faer when this build has the `faer-sparse` feature
-    /// and the largest PSD cone is at least [`FAER_MIN_PSD_DIM`] wide, else
-    /// QDLDL. Measured (README, "Synthesis speed"): on the TIAGo head's
-    /// problems (PSD cones up to 15 × 15) faer gains nothing; on the 6-DoF
-    /// arm's RUIO (cones about 45 × 45) it is 4–5× faster per solve.
+    /// QDLDL, the measured choice (README, "Synthesis speed"): on the TIAGo
+    /// head (PSD cones up to 15 × 15) faer took 11.2 s CPU against QDLDL's
+    /// 10.7 s, on the 6-DoF arm (cones about 45 × 45) 131.8 s against
+    /// 111.8 s, for every synthesis of the design.
     #[default]
     Auto,
     /// QDLDL: simplicial LDLᵀ, always available.
@@ -41,21 +40,14 @@ pub enum DirectSolveMethod {
     Faer,
 }
 
-/// The smallest PSD cone dimension for which [`DirectSolveMethod::Auto`]
-/// chooses faer (between the 15 × 15 cones where it measured no gain and
-/// the 45 × 45 ones where it measured 4–5×).
-pub const FAER_MIN_PSD_DIM: usize = 24;
-
 impl DirectSolveMethod {
     /// The method [`DirectSolveMethod::Auto`] resolves to for a problem whose
-    /// largest PSD cone is `max_psd_dim` wide; the others are themselves.
+    /// largest PSD cone is `max_psd_dim` wide (today QDLDL at every size;
+    /// the argument keeps the choice by size open); the others are
+    /// themselves.
     pub fn resolve(self, max_psd_dim: usize) -> DirectSolveMethod {
+        let _ = max_psd_dim;
         match self {
-            DirectSolveMethod::Auto
-                if DirectSolveMethod::Faer.available() && max_psd_dim >= FAER_MIN_PSD_DIM =>
-            {
-                DirectSolveMethod::Faer
-            }
             DirectSolveMethod::Auto => DirectSolveMethod::Qdldl,
             other => other,
         }

@@ -262,23 +262,12 @@ fn observer_sees_every_iteration_and_the_end() {
 }
 
 #[test]
-fn auto_chooses_the_factorisation_by_the_largest_psd_cone() {
-    use lmi_core::FAER_MIN_PSD_DIM;
-    assert_eq!(
-        DirectSolveMethod::Auto.resolve(FAER_MIN_PSD_DIM - 1),
-        DirectSolveMethod::Qdldl
-    );
-    let wide = if DirectSolveMethod::Faer.available() {
-        DirectSolveMethod::Faer
-    } else {
-        DirectSolveMethod::Qdldl
-    };
-    assert_eq!(DirectSolveMethod::Auto.resolve(FAER_MIN_PSD_DIM), wide);
-    assert_eq!(
-        DirectSolveMethod::Qdldl.resolve(1000),
-        DirectSolveMethod::Qdldl
-    );
-    // The solve reports the method it used: the LQR's cones are 9 × 9 at most.
+fn auto_resolves_to_the_measured_factorisation() {
+    for d in [1, 15, 45, 1000] {
+        assert_eq!(DirectSolveMethod::Auto.resolve(d), DirectSolveMethod::Qdldl);
+        assert_eq!(DirectSolveMethod::Faer.resolve(d), DirectSolveMethod::Faer);
+    }
+    // The solve reports the method it used.
     let (a, b, q, r) = case();
     let (p, _, _) = lqr(&a, &b, &q, &r);
     let res = p.solve(&SolverSettings::default()).unwrap();
