@@ -34,7 +34,7 @@ pub enum Formulation {
 /// The KKT factorisation Clarabel uses, on the command line.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum KktArg {
-    /// Clarabel's choice by the factor's flops per non-zero (faer for dense PSD blocks).
+    /// lmi-core's measured default (QDLDL).
     Auto,
     /// QDLDL (simplicial).
     Qdldl,
