@@ -472,6 +472,15 @@ impl Problem {
             .max()
             .unwrap_or(0);
         let method = settings.direct_solve_method.resolve(max_psd);
+        // Before Clarabel's settings builder, which rejects an unknown method
+        // with a message that does not name the feature.
+        if !method.available() {
+            return Err(Error::Solver {
+                message: format!(
+                    "direct_solve_method = {method}: this build of lmi-core lacks the `faer-sparse` feature"
+                ),
+            });
+        }
 
         let cs = DefaultSettingsBuilder::default()
             .max_iter(settings.max_iter)
@@ -499,13 +508,6 @@ impl Problem {
                 message: e.to_string(),
             })?;
 
-        if !method.available() {
-            return Err(Error::Solver {
-                message: format!(
-                    "direct_solve_method = {method}: this build of lmi-core lacks the `faer-sparse` feature"
-                ),
-            });
-        }
         let t1 = Instant::now();
         let mut solver = DefaultSolver::new(&p, &conic.c, &data.a, &data.b, &data.cones, cs)
             .map_err(|e| Error::Solver {
