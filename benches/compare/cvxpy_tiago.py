@@ -31,9 +31,9 @@ the ratio, and γ_o, γ_c from both tools.
 
 Not part of `cargo test`. Usage (from the repository root):
 
-    python3 -m venv /tmp/venv-cmp && /tmp/venv-cmp/bin/pip install cvxpy clarabel numpy
+    python3 -m venv .venv-cmp && .venv-cmp/bin/pip install cvxpy clarabel numpy
     cargo build --release
-    /tmp/venv-cmp/bin/python benches/compare/cvxpy_tiago.py [--lpvkit target/release/lpvkit] [--runs 3]
+    .venv-cmp/bin/python benches/compare/cvxpy_tiago.py [--lpvkit target/release/lpvkit] [--runs 3]
 
 Times are wall clock and CPU time (the child's user + system time for
 lpvkit, the process's for CVXPY), the minimum over the runs: on a shared
