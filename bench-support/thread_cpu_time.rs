@@ -1,6 +1,6 @@
 //! A criterion measurement of the benchmark thread's CPU time
 //! (`CLOCK_THREAD_CPUTIME_ID`, Linux), shared by the benches of robot-urdf,
-//! lpv-model and lpv-control (each includes this file with `#[path]`): on a
+//! lpv-model, lpv-synth and lpv-sim (each includes this file with `#[path]`): on a
 //! shared machine it counts the time the thread ran, not the time it waited.
 
 use criterion::measurement::{Measurement, ValueFormatter};

@@ -9,11 +9,11 @@
 
 #![allow(clippy::print_stdout)]
 
-use lpv_control::gains::Provenance;
-use lpv_control::scenario::Scenario;
-use lpv_control::sim::{self, ControllerKind, Setup, SimOptions};
-use lpv_control::synth::{self, SynthOptions};
 use lpv_model::{Design, LpvModel};
+use lpv_runtime::gains::Provenance;
+use lpv_sim::scenario::Scenario;
+use lpv_sim::{self as sim, ControllerKind, Setup, SimOptions};
+use lpv_synth::{self as synth, SynthOptions};
 use sha2::{Digest, Sha256};
 use std::path::Path;
 

@@ -12,11 +12,11 @@
 //! Exits non-zero if a certificate or the pose check fails.
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
-use lpv_control::gains::Provenance;
-use lpv_control::scenario::Scenario;
-use lpv_control::sim::{self, ControllerKind, Setup, SimOptions};
-use lpv_control::synth::{self, SynthOptions};
 use lpv_model::{Design, LpvModel};
+use lpv_runtime::gains::Provenance;
+use lpv_sim::scenario::Scenario;
+use lpv_sim::{self as sim, ControllerKind, Setup, SimOptions};
+use lpv_synth::{self as synth, SynthOptions};
 use std::path::Path;
 use std::process::ExitCode;
 

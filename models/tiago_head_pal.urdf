@@ -1,7 +1,7 @@
 <?xml version='1.0' encoding='utf-8'?>
 <robot name="tiago_head_pal">
   <!-- PAL Robotics TIAGo head as PAL describes it (tiago_description, tiago.urdf, as packaged in example-robot-data 6.0.0): torso_lift_link -> head_1_joint -> head_2_joint, with the Xtion camera links on fixed joints of head_2_link; inertials, limits and joint dynamics verbatim, meshes removed. Dynamically identical to tiago.urdf reduced to the two head joints. -->
-  <!-- In lpvkit: the plant of the paper's Gazebo runs (paper-notes, "The paper's plant"), not a design model. robot-urdf lumps the links on fixed joints (the Xtion and its frames) into head_2_link, as Gazebo's URDF import does: with base torso_lift_link and tip head_2_link (those of designs/tiago_head.toml) the tilt body weighs 0.88493 kg (lpv-control/tests/plant.rs checks mass and CoM against a hand computation). Used by the [plant] sections of scenarios/pal_*.toml and by the paper-like world of `lpvkit reproduce`. -->
+  <!-- In lpvkit: the plant of the paper's Gazebo runs (paper-notes, "The paper's plant"), not a design model. robot-urdf lumps the links on fixed joints (the Xtion and its frames) into head_2_link, as Gazebo's URDF import does: with base torso_lift_link and tip head_2_link (those of designs/tiago_head.toml) the tilt body weighs 0.88493 kg (lpv-sim/tests/plant.rs checks mass and CoM against a hand computation). Used by the [plant] sections of scenarios/pal_*.toml and by the paper-like world of `lpvkit reproduce`. -->
   <link name="torso_lift_link" />
   <link name="head_1_link">
     <inertial>

@@ -144,7 +144,7 @@ fn synth_writes_certified_self_contained_gains() {
         assert!(c["certified"].as_bool().unwrap(), "{}", c["problem"]);
     }
     // the same structure deserialises into the schema type
-    let typed: lpv_control::gains::GainSet = serde_json::from_str(&text).unwrap();
+    let typed: lpv_runtime::gains::GainSet = serde_json::from_str(&text).unwrap();
     assert_eq!(typed.controller.regions.len(), 4);
 
     // controller.json: beside gains.json, self-contained: copied alone into
@@ -158,7 +158,7 @@ fn synth_writes_certified_self_contained_gains() {
     let alone = tmp("tiago_controller_alone");
     std::fs::write(alone.join("controller.json"), &ctl_text).unwrap();
     assert_eq!(std::fs::read_dir(&alone).unwrap().count(), 1);
-    let mut ctl = lpv_control::runtime::Controller::from_file(alone.join("controller.json"))
+    let mut ctl = lpv_runtime::Controller::from_file(alone.join("controller.json"))
         .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!((ctl.n_y(), ctl.n_ref(), ctl.n_u()), (3, 2, 2));
     ctl.reset(&[0.1, -0.2]).unwrap();

@@ -10,8 +10,8 @@
 //! keys of the section's table. Every documented key of type `table` must
 //! have a section of its own, so that nested tables are checked too.
 
-use lpv_control::scenario::{JointBox, Scenario};
 use lpv_model::Design;
+use lpv_sim::scenario::{JointBox, Scenario};
 use std::collections::BTreeSet;
 use std::path::Path;
 

@@ -1,9 +1,9 @@
 //! Property tests over the loaders with mutated versions of the shipped files
 //! (the stable-Rust counterpart of the cargo-fuzz targets in `fuzz/`):
 //! the design-file loader (`lpv_model::Design`, then `LpvModel` with capped
-//! sampling budgets), the scenario loader (`lpv_control::scenario::Scenario`)
+//! sampling budgets), the scenario loader (`lpv_sim::scenario::Scenario`)
 //! and the two expression compilers (`lpv_model::expr::Expr`,
-//! `lpv_control::scenario::TimeExpr`).
+//! `lpv_sim::scenario::TimeExpr`).
 //!
 //! Properties: nothing panics or overflows the stack; every rejection is a
 //! typed error whose message names the file and the key, the line and column
@@ -12,9 +12,9 @@
 //!
 //! Case counts are bounded so the whole file runs in a few seconds in release.
 
-use lpv_control::scenario::{JointBox, Scenario, TimeExpr};
 use lpv_model::expr::Expr;
 use lpv_model::{Design, LpvModel};
+use lpv_sim::scenario::{JointBox, Scenario, TimeExpr};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -66,7 +66,7 @@ fn tiago_box() -> &'static JointBox {
     B.get_or_init(|| {
         let d = Design::from_file(root().join("designs/tiago_head.toml"))
             .expect("shipped design loads");
-        lpv_control::sim::joint_box(&d)
+        lpv_sim::joint_box(&d)
     })
 }
 
@@ -388,7 +388,7 @@ fn check_scenario(text: &str) -> Result<(), TestCaseError> {
         Err(e) => {
             let msg = e.to_string();
             match &e {
-                lpv_control::Error::Scenario { file, key, .. } => {
+                lpv_runtime::Error::Scenario { file, key, .. } => {
                     prop_assert_eq!(file, &name);
                     prop_assert!(!key.is_empty(), "{}", msg);
                     prop_assert!(

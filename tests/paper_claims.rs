@@ -10,7 +10,7 @@
 //!
 //! Run with `cargo test --release --test paper_claims`.
 
-use lpv_control::sim::ControllerKind as K;
+use lpv_sim::ControllerKind as K;
 use lpvkit::report::case::{run_case_study, CaseStudy, Options, ScenarioId, Silent, World};
 use lpvkit::report::output::{mass_offset_deg_in, MASS_WINDOW};
 use std::path::PathBuf;

@@ -13,12 +13,12 @@
 //! absolute-value F.2 force (non-zero from t = 0, so the disturbance
 //! observer and the compensation are exercised).
 
-use lpv_control::runtime::{Controller, StepFlags};
+use lpv_runtime::{Controller, StepFlags};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-#[path = "../lpv-control/tests/json_schema/mod.rs"]
+#[path = "../lpv-synth/tests/json_schema/mod.rs"]
 mod json_schema;
 
 fn lpvkit() -> Command {

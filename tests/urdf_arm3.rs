@@ -8,9 +8,9 @@
 
 mod common;
 
-use lpv_control::scenario::Scenario;
-use lpv_control::sim;
 use lpv_model::{Design, LpvModel};
+use lpv_sim as sim;
+use lpv_sim::scenario::Scenario;
 use std::path::Path;
 
 const Q_REF: [f64; 3] = [0.3, 0.5, -0.8];

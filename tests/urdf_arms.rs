@@ -24,8 +24,8 @@
 mod common;
 
 use common::arms::{self, deg};
-use lpv_control::sim::ControllerKind;
 use lpv_model::design::{Feedforward, InputScheme};
+use lpv_sim::ControllerKind;
 
 fn arm(urdf: &str, payload: &str, track: &str, track_seconds: f64) {
     let (text, design, model) = arms::init_design(urdf);
@@ -72,18 +72,18 @@ fn arm(urdf: &str, payload: &str, track: &str, track_seconds: f64) {
     let sc = arms::scenario(&design, payload);
     // The EKF variation models torque: asked to run on this design it is a
     // typed error naming the input, not a silent run of the wrong model.
-    let setup = lpv_control::sim::Setup {
+    let setup = lpv_sim::Setup {
         design: &design,
         lpv: &model,
         gains: &out.gains,
     };
-    match lpv_control::sim::simulate(
+    match lpv_sim::simulate(
         setup,
         &sc,
         ControllerKind::Ekf,
-        &lpv_control::sim::SimOptions::default(),
+        &lpv_sim::SimOptions::default(),
     ) {
-        Err(lpv_control::Error::Invalid { what, message }) => {
+        Err(lpv_runtime::Error::Invalid { what, message }) => {
             assert_eq!(what, "controller");
             assert!(message.contains("inertia_normalised"), "{message}");
         }

@@ -17,11 +17,11 @@
 mod common;
 
 use common::arms::{self, deg};
-use lpv_control::gains::DelayCompensation;
-use lpv_control::runtime::StepFlags;
-use lpv_control::sim::{self, ControllerKind, Setup, SimOptions, Trace};
-use lpv_control::synth::SynthOutput;
 use lpv_model::{Design, LpvModel};
+use lpv_runtime::gains::DelayCompensation;
+use lpv_runtime::StepFlags;
+use lpv_sim::{self as sim, ControllerKind, Setup, SimOptions, Trace};
+use lpv_synth::SynthOutput;
 
 fn run_delayed(
     design: &Design,

@@ -1,5 +1,5 @@
 //! Fuzz target: the controller-file loader
-//! (`lpv_control::runtime::Controller::from_json_str`, controller.json) and,
+//! (`lpv_runtime::Controller::from_json_str`, controller.json) and,
 //! on every accepted file, `reset` and a few `step`s with ordinary, NaN and
 //! huge measurements. Nothing may panic; a rejection is a typed error; an
 //! accepted controller's torques are finite and within its limits. Seed the
@@ -7,7 +7,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use lpv_control::runtime::Controller;
+use lpv_runtime::Controller;
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {

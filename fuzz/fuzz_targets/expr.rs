@@ -1,12 +1,12 @@
 //! Fuzz target: the two expression compilers and evaluators —
 //! `lpv_model::expr::Expr` (scheduling parameters and matrix entries, over
-//! named slots) and `lpv_control::scenario::TimeExpr` (scenario signals of
+//! named slots) and `lpv_sim::scenario::TimeExpr` (scenario signals of
 //! `t`). Nothing may panic; a rejected expression reports a column inside it
 //! (or one past its end).
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use lpv_control::scenario::TimeExpr;
+use lpv_sim::scenario::TimeExpr;
 use lpv_model::expr::Expr;
 
 const NAMES: [&str; 6] = ["q1", "q2", "qd1", "qd2", "M11", "phi1"];

@@ -1,4 +1,4 @@
-//! Fuzz target: the scenario loader (`lpv_control::scenario::Scenario::from_toml_str`)
+//! Fuzz target: the scenario loader (`lpv_sim::scenario::Scenario::from_toml_str`)
 //! against the TIAGo head's joint box, and on every accepted scenario its
 //! reference (with its derivatives) and force at a few times; and the same
 //! bytes as a CSV trajectory (`Trajectory::from_csv_str`, 2 joints, both end
@@ -7,7 +7,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use lpv_control::scenario::{JointBox, Scenario, SplineEnds, Trajectory};
+use lpv_sim::scenario::{JointBox, Scenario, SplineEnds, Trajectory};
 
 const NAME: &str = "fuzz-input.toml";
 const CSV: &str = "fuzz-input.csv";

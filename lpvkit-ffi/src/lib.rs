@@ -7,8 +7,8 @@
 //! Built as `liblpvkit.so` and `liblpvkit.a`; the header
 //! `include/lpvkit.h` is generated from this file by cbindgen
 //! (`lpvkit-ffi/cbindgen.toml`; `tests/header.rs` checks it is current).
-//! The library depends on the runtime of `lpv-control` only (without its
-//! default features: no solver, no BLAS, no TOML), so it exports no Fortran
+//! The library depends on `lpv-runtime` only (without its `design`
+//! feature: no solver, no BLAS, no TOML), so it exports no Fortran
 //! BLAS/LAPACK symbol that could shadow a host's (`tests/symbols.rs`).
 //!
 //! # Conventions
@@ -32,7 +32,7 @@
 use std::ffi::{c_char, c_int, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use lpv_control::runtime::{Controller, StepFlags};
+use lpv_runtime::{Controller, StepFlags};
 
 /// Success.
 pub const LPVKIT_OK: c_int = 0;

@@ -7,9 +7,9 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::ffi::CString;
 
-use lpv_control::export::controller_file;
-use lpv_control::runtime::reference_gains::{reference_gains, ReferenceOptions};
 use lpv_model::{Design, LpvModel};
+use lpv_runtime::reference_gains::{reference_gains, ReferenceOptions};
+use lpv_synth::export::controller_file;
 
 /// Counts the allocations of the current thread (the tests run in parallel).
 struct Counting;

@@ -1,4 +1,4 @@
-//! `lpvkit.Controller`: the runtime step of `lpv_control::runtime` behind a Python
+//! `lpvkit.Controller`: the runtime step of `lpv_runtime` behind a Python
 //! class, with the C ABI's flag layout (`lpvkit.FLAG_*`, the same values as
 //! `include/lpvkit.h`'s `LPVKIT_FLAG_*`).
 
@@ -8,7 +8,7 @@ use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use lpv_control::runtime::StepFlags;
+use lpv_runtime::StepFlags;
 
 use crate::{read_vector, Error, InputError};
 
@@ -69,7 +69,7 @@ fn c_flags(flags: StepFlags, n_u: usize) -> u32 {
 /// `step`.
 #[pyclass(name = "Controller", module = "lpvkit")]
 pub struct Controller {
-    inner: lpv_control::runtime::Controller,
+    inner: lpv_runtime::Controller,
     /// Scratch copies of the inputs (any dtype and stride is accepted).
     y: Vec<f64>,
     q_ref: Vec<f64>,
@@ -79,7 +79,7 @@ pub struct Controller {
 }
 
 impl Controller {
-    fn wrap(inner: lpv_control::runtime::Controller) -> Controller {
+    fn wrap(inner: lpv_runtime::Controller) -> Controller {
         let (n_y, n_ref, n_u) = (inner.n_y(), inner.n_ref(), inner.n_u());
         Controller {
             inner,
@@ -97,7 +97,7 @@ impl Controller {
     /// Loads the controller file at `path`.
     #[new]
     fn new(path: PathBuf) -> PyResult<Controller> {
-        lpv_control::runtime::Controller::from_file(&path)
+        lpv_runtime::Controller::from_file(&path)
             .map(Controller::wrap)
             .map_err(|e| InputError::new_err(e.to_string()))
     }
@@ -105,7 +105,7 @@ impl Controller {
     /// A controller from the text of a `controller.json`.
     #[staticmethod]
     fn from_json(text: &str) -> PyResult<Controller> {
-        lpv_control::runtime::Controller::from_json_str(text)
+        lpv_runtime::Controller::from_json_str(text)
             .map(Controller::wrap)
             .map_err(|e| InputError::new_err(e.to_string()))
     }

@@ -29,7 +29,7 @@ pub struct JointLimits {
 /// The URDF convention (as Gazebo reads it): a viscous torque `−damping · q̇`
 /// (N·m·s/rad) and a Coulomb (dry) friction of magnitude `friction` (N·m)
 /// opposing the motion. robot-urdf only reads them; the dynamics algorithms
-/// do not apply them (a simulator does, see `lpv_control::sim`).
+/// do not apply them (a simulator does, see `lpv_sim`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct JointDynamics {
     /// Viscous damping coefficient, N·m·s/rad (≥ 0).

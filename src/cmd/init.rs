@@ -36,7 +36,7 @@
 //! effective inertia (the smallest `1/(M⁻¹)_ii` over the poses below), all joints at
 //! one bandwidth, starting at [`PD_START_HZ`] and backed off by
 //! [`PD_BACKOFF`] until the spectral radius of the linearised sampled PD loop
-//! ([`lpv_control::baselines::pd_sampled_loop_radius`]) is below
+//! ([`lpv_runtime::baselines::pd_sampled_loop_radius`]) is below
 //! [`PD_MAX_RADIUS`] at the centre and at every one of [`POSES`] sampled poses
 //! of the box (a Halton sequence): joint-by-joint gains can make the sampled
 //! loop unstable through the inertial coupling.
@@ -414,7 +414,7 @@ fn tune_pd(model: &Model, l: &Limits) -> Result<PdTuning, CliError> {
         masses
             .iter()
             .map(|m| {
-                lpv_control::baselines::pd_sampled_loop_radius(m, kp, kd, TS)
+                lpv_runtime::baselines::pd_sampled_loop_radius(m, kp, kd, TS)
                     .unwrap_or(f64::INFINITY)
             })
             .fold(0.0, f64::max)
@@ -911,7 +911,7 @@ fn design_text(
     let w = 2.0 * std::f64::consts::PI * CT_HZ;
     let one = nalgebra::DMatrix::<f64>::identity(1, 1);
     let ct_radius =
-        lpv_control::baselines::pd_sampled_loop_radius(&one, &[w * w], &[2.0 * CT_DAMPING * w], TS)
+        lpv_runtime::baselines::pd_sampled_loop_radius(&one, &[w * w], &[2.0 * CT_DAMPING * w], TS)
             .unwrap_or(f64::NAN);
     let _ = writeln!(
         s,

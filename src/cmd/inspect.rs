@@ -5,7 +5,7 @@
 use crate::cmd::synth::{load, synth_error};
 use crate::error::CliError;
 use clap::Args as ClapArgs;
-use lpv_control::synth::{self, counts, SynthOptions};
+use lpv_synth::{self as synth, counts, SynthOptions};
 use std::path::PathBuf;
 
 /// Arguments of `lpvkit inspect`.

@@ -5,7 +5,7 @@
 use crate::error::CliError;
 use clap::Args as ClapArgs;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use lpv_control::synth::SynthError;
+use lpv_synth::SynthError;
 use lpvkit::report::case::{self, Options, Progress};
 use lpvkit::report::output;
 use lpvkit::report::ReportError;

@@ -14,22 +14,22 @@
 //! without it the design is synthesised first (LMI synthesis, certified;
 //! exit code 3 if infeasible, 4 if not certified). `--reference-gains` uses
 //! instead the closed-form Riccati gain set of
-//! `lpv_control::runtime::reference_gains` (uncertified; for exercising the
+//! `lpv_runtime::reference_gains` (uncertified; for exercising the
 //! loop when the LMI design is not available). The baselines that have no
 //! observer — the servo PD (`--controller pd`), the PD with gravity
 //! compensation (`pd-g`) and computed torque (`computed-torque`) — need no
 //! gains and no LPV model, so they run on any design that loads
-//! (`lpv_control::sim::simulate_baseline`); `--gains` and
+//! (`lpv_sim::simulate_baseline`); `--gains` and
 //! `--reference-gains` are ignored for them.
 
 use crate::error::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
-use lpv_control::gains::{GainSet, Provenance};
-use lpv_control::runtime::reference_gains::{reference_gains, ReferenceOptions};
-use lpv_control::scenario::Scenario;
-use lpv_control::sim::{self, ControllerKind, RunMeta, Setup, SimOptions};
-use lpv_control::synth::{self, SynthError, SynthOptions};
 use lpv_model::{Design, LpvModel};
+use lpv_runtime::gains::{GainSet, Provenance};
+use lpv_runtime::reference_gains::{reference_gains, ReferenceOptions};
+use lpv_sim::scenario::Scenario;
+use lpv_sim::{self as sim, ControllerKind, RunMeta, Setup, SimOptions};
+use lpv_synth::{self as synth, SynthError, SynthOptions};
 use sha2::{Digest, Sha256};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -167,12 +167,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
         duration: args.duration,
         ..SimOptions::default()
     };
-    let sim_error = |e: lpv_control::Error| match e {
-        lpv_control::Error::Scenario { .. }
-        | lpv_control::Error::GainSet { .. }
-        | lpv_control::Error::Dimension { .. } => CliError::input(e.to_string()),
+    let sim_error = |e: lpv_runtime::Error| match e {
+        lpv_runtime::Error::Scenario { .. }
+        | lpv_runtime::Error::GainSet { .. }
+        | lpv_runtime::Error::Dimension { .. } => CliError::input(e.to_string()),
         // A design that lacks what the controller needs (e.g. [baselines.pd]).
-        lpv_control::Error::Invalid { .. } => {
+        lpv_runtime::Error::Invalid { .. } => {
             CliError::input(format!("{}: {e}", args.design.display()))
         }
         other => CliError::other(format!(

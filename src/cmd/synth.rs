@@ -11,10 +11,10 @@ use crate::error::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lmi_core::{Iteration, Observer, SolveObserver, SolveResult};
-use lpv_control::gains::Provenance;
-use lpv_control::synth::{self, SynthError, SynthOptions};
 use lpv_model::design::ObserverFormulation;
 use lpv_model::{Design, LpvModel};
+use lpv_runtime::gains::Provenance;
+use lpv_synth::{self as synth, SynthError, SynthOptions};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -339,7 +339,7 @@ fn summary(out: &synth::SynthOutput, files: &[PathBuf]) -> String {
 
 /// The delay sweep's lines of the summary (and its warning): the largest
 /// plant delay the complete loop tolerates, measured on the LPV model.
-pub fn delay_summary(dm: &lpv_control::gains::DelayMargin, ts: f64) -> String {
+pub fn delay_summary(dm: &lpv_runtime::gains::DelayMargin, ts: f64) -> String {
     let mut s = String::new();
     let radii: Vec<String> = dm
         .spectral_radius
@@ -372,11 +372,11 @@ pub fn delay_summary(dm: &lpv_control::gains::DelayMargin, ts: f64) -> String {
 }
 
 /// The text of `controller.json` for a certified gain set: everything the
-/// run-time step needs, the URDF included ([`lpv_control::runtime::ControllerFile`]).
+/// run-time step needs, the URDF included ([`lpv_runtime::ControllerFile`]).
 pub(crate) fn controller_json(
     design: &lpv_model::Design,
     model: &lpv_model::LpvModel,
-    gains: &lpv_control::gains::GainSet,
+    gains: &lpv_runtime::gains::GainSet,
 ) -> Result<String, CliError> {
     let urdf = std::fs::read_to_string(&design.robot.urdf).map_err(|e| {
         CliError::input(format!(
@@ -386,7 +386,7 @@ pub(crate) fn controller_json(
         ))
     })?;
     let spec =
-        lpv_control::export::controller_file(gains, model, &urdf, &design.robot.urdf_as_written)
+        lpv_synth::export::controller_file(gains, model, &urdf, &design.robot.urdf_as_written)
             .map_err(|e| CliError::other(format!("controller.json: {e}")))?;
     spec.to_json_string()
         .map_err(|e| CliError::other(format!("controller.json: {e}")))

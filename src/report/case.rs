@@ -3,7 +3,7 @@
 //!
 //! [`run_case_study`] loads the design, builds its LPV model, runs the
 //! syntheses (the shifting controller, the static fast and slow controllers
-//! and the optimal RUIO through [`lpv_control::synth::synthesize`]; the
+//! and the optimal RUIO through [`lpv_synth::synthesize`]; the
 //! *standard* RUIO of Fig. 6 — the same problem without the optimality
 //! criterion, [`Performance::Stability`] — beside it; the constraint counts of
 //! Tables 5 and 6), then simulates every run of [`jobs`] in parallel (rayon).
@@ -14,14 +14,14 @@
 //! collected in job order, so the numbers do not depend on the thread count.
 
 use super::ReportError;
-use lpv_control::gains::GainSet;
-use lpv_control::scenario::{EffortLimits, PlantSpec, Scenario, ServoSpec};
-use lpv_control::sim::{self, ControllerKind, Setup, SimOptions, SimResult};
-use lpv_control::synth::counts::{self, CountRow};
-use lpv_control::synth::{
-    self, DesignProblems, Performance, RuioDesign, RuioSpec, SynthOptions, SynthOutput,
-};
 use lpv_model::{Design, LpvModel};
+use lpv_runtime::gains::GainSet;
+use lpv_sim::scenario::{EffortLimits, PlantSpec, Scenario, ServoSpec};
+use lpv_sim::{self as sim, ControllerKind, Setup, SimOptions, SimResult};
+use lpv_synth::counts::{self, CountRow};
+use lpv_synth::{
+    self as synth, DesignProblems, Performance, RuioDesign, RuioSpec, SynthOptions, SynthOutput,
+};
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
@@ -108,7 +108,7 @@ pub enum Variant {
 }
 
 /// The decade grid of the EKF sweep: factors on the default τ_F random-walk
-/// standard deviation per step (`ū·Ts / 1 s`, [`lpv_control::baselines`]).
+/// standard deviation per step (`ū·Ts / 1 s`, [`lpv_runtime::baselines`]).
 pub const EKF_NOISE_GRID: [f64; 5] = [0.01, 0.1, 1.0, 10.0, 100.0];
 
 /// The simulated world a run lives in.
@@ -380,7 +380,7 @@ impl CaseStudy {
 pub fn with_observer(gains: &GainSet, ruio: &RuioDesign) -> GainSet {
     let rows = |ms: &[nalgebra::DMatrix<f64>]| {
         ms.iter()
-            .map(lpv_control::gains::from_dmatrix)
+            .map(lpv_runtime::gains::from_dmatrix)
             .collect::<Vec<_>>()
     };
     let mut g = gains.clone();
@@ -444,7 +444,7 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
             design: opts.design.display().to_string(),
             source: Box::new(source),
         })?;
-    let provenance = lpv_control::gains::Provenance {
+    let provenance = lpv_runtime::gains::Provenance {
         lpvkit_version: env!("CARGO_PKG_VERSION").to_string(),
         design_hash: design_hash.clone(),
         design_file: opts.design.display().to_string(),

@@ -7,7 +7,7 @@
 use super::plot::{
     Circle, Color, Dash, Figure, LegendPos, Line, Markers, Panel, Rect, RefLine, VSpans,
 };
-use lpv_control::gains::Disc;
+use lpv_runtime::gains::Disc;
 
 /// A named sampled signal on a figure's common time base.
 #[derive(Debug, Clone, Copy)]

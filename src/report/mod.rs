@@ -45,7 +45,7 @@ pub enum ReportError {
         /// The design file.
         design: String,
         /// The synthesis error.
-        source: Box<lpv_control::synth::SynthError>,
+        source: Box<lpv_synth::SynthError>,
     },
     /// A simulation failed, naming the scenario and controller.
     #[error("{0}")]

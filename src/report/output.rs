@@ -11,8 +11,8 @@ use super::figures::{self, Curve, EstimateRun};
 use super::plot::Figure;
 use super::table::Table;
 use super::{paper, write_figure, write_file, ReportError};
-use lpv_control::gains::{to_dmatrix, Certificate};
-use lpv_control::sim::ControllerKind as K;
+use lpv_runtime::gains::{to_dmatrix, Certificate};
+use lpv_sim::ControllerKind as K;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -123,8 +123,7 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
         4,
     )
     .pivot(2);
-    let t3_regions =
-        lpv_control::synth::regions::shifting_regions_table3(&cs.problems.region_spec).ok();
+    let t3_regions = lpv_synth::regions::shifting_regions_table3(&cs.problems.region_spec).ok();
     for k in 0..4 {
         let d = t3_regions.as_ref().and_then(|r| r.get(k)).map(|r| r.disc);
         let reg = format!("k = {}", k + 1);
@@ -782,8 +781,8 @@ fn eig(m: &DMatrix<f64>) -> Vec<(f64, f64)> {
 /// Legend labels of the controller regions in shifting-vertex order: the
 /// weight ν_m of the vertex and the Table 3 region(s) k with the same disc.
 fn region_labels(cs: &CaseStudy) -> Vec<String> {
-    let t3 = lpv_control::synth::regions::shifting_regions_table3(&cs.problems.region_spec)
-        .unwrap_or_default();
+    let t3 =
+        lpv_synth::regions::shifting_regions_table3(&cs.problems.region_spec).unwrap_or_default();
     cs.synth
         .gains
         .controller
@@ -1274,7 +1273,7 @@ pub fn readme_section(cs: &CaseStudy, tables: &[Table], claims: &[Claim], fig_di
         "\nγ_o = {:.4e} (optimal RUIO), γ_c = {:.4e} (shifting controller); every gain set certified: {}.\n",
         cs.synth.gains.observer.gamma,
         cs.synth.gains.controller.gamma,
-        if lpv_control::synth::all_certified(&cs.synth.gains.certificates) { "yes" } else { "**no**" }
+        if lpv_synth::all_certified(&cs.synth.gains.certificates) { "yes" } else { "**no**" }
     );
     for t in tables {
         let mut c = t.clone();
@@ -1390,7 +1389,7 @@ pub fn write_report(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lpv_control::sim::{Columns, Metrics, SimResult, Trace};
+    use lpv_sim::{Columns, Metrics, SimResult, Trace};
 
     fn run_with(t: &[f64], q2: &[f64], r2: &[f64]) -> Run {
         let names: Vec<String> = ["t", "q1", "q2", "q_ref1", "q_ref2"]

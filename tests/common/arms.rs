@@ -4,11 +4,11 @@
 //! the limit).
 #![allow(dead_code)]
 
-use lpv_control::gains::Provenance;
-use lpv_control::scenario::Scenario;
-use lpv_control::sim::{self, ControllerKind, Setup, SimOptions, Trace};
-use lpv_control::synth::{self, SynthOptions, SynthOutput};
 use lpv_model::{Design, LpvModel};
+use lpv_runtime::gains::Provenance;
+use lpv_sim::scenario::Scenario;
+use lpv_sim::{self as sim, ControllerKind, Setup, SimOptions, Trace};
+use lpv_synth::{self as synth, SynthOptions, SynthOutput};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -3,11 +3,11 @@
 //! mass comes in at t = 2 s), compared over the second before the mass
 //! (t ∈ [1, 2)) and the last second (t ∈ [7, 8)).
 
-use lpv_control::gains::Provenance;
-use lpv_control::scenario::Scenario;
-use lpv_control::sim::{self, ControllerKind, Setup, SimOptions, Trace};
-use lpv_control::synth::{self, SynthOptions, SynthOutput};
 use lpv_model::{Design, LpvModel};
+use lpv_runtime::gains::Provenance;
+use lpv_sim::scenario::Scenario;
+use lpv_sim::{self as sim, ControllerKind, Setup, SimOptions, Trace};
+use lpv_synth::{self as synth, SynthOptions, SynthOutput};
 
 /// Synthesises `design` (asserting every certificate) and runs `scenario`
 /// with the complete scheme and with the joint PD: `(gains, complete, pd)`.

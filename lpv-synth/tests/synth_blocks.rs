@@ -1,0 +1,237 @@
+//! The block decomposition of the syntheses (`lpv_synth::blocks`)
+//! on hand-built plants: what it detects (and what it must not), that the
+//! decomposed and coupled solves agree on γ_o and γ_c, and that the
+//! full-size verification of an assembled point is not vacuous.
+
+use lmi_core::{SolverSettings, VerifyTolerances};
+use lpv_model::design::ObserverFormulation;
+use lpv_runtime::gains::Disc;
+use lpv_synth::{
+    blocks::{self, BlockStructure},
+    controller::verify_controller,
+    ruio::verify_ruio,
+    synthesize_controller, synthesize_ruio, ControllerScaling, ControllerSpec, CostBound,
+    Decoupling, Performance, PlantData, Relaxation, RuioScaling, RuioSpec,
+};
+use nalgebra::DMatrix;
+
+const TS: f64 = 0.01;
+
+/// `n` sampled double integrators (ZOH-exact), state `[q̇₁..q̇ₙ, q₁..qₙ]`,
+/// every state measured, `q` regulated; `coupling` adds `coupling · Ts` from
+/// joint 2's velocity into joint 1's acceleration (0: uncoupled).
+fn integrators(n: usize, coupling: f64) -> PlantData {
+    let nx = 2 * n;
+    let mut a = DMatrix::identity(nx, nx);
+    let mut b = DMatrix::zeros(nx, n);
+    for i in 0..n {
+        a[(n + i, i)] = TS;
+        b[(i, i)] = TS;
+        b[(n + i, i)] = TS * TS / 2.0;
+    }
+    if n > 1 {
+        a[(0, 1)] = coupling * TS;
+    }
+    PlantData {
+        a: vec![a],
+        b: vec![b],
+        c: DMatrix::identity(nx, nx),
+        c_r: DMatrix::from_fn(n, nx, |i, j| if j == n + i { 1.0 } else { 0.0 }),
+    }
+}
+
+/// Per-joint weights that differ between joints (so the blocks' γ differ
+/// and γ = max over blocks is tested, not a tie).
+fn controller(n: usize) -> ControllerSpec {
+    let q: Vec<f64> = (0..n)
+        .map(|i| 1.0 / (1.0 + i as f64))
+        .chain((0..n).map(|i| 10.0 * (1.0 + 0.5 * i as f64)))
+        .collect();
+    let r: Vec<f64> = (0..n).map(|i| 0.01 * (1.0 + i as f64)).collect();
+    ControllerSpec {
+        name: "shifting".into(),
+        q_c: DMatrix::from_diagonal(&q.into()),
+        r_c: DMatrix::from_diagonal(&r.into()),
+        regions: vec![Some(Disc {
+            sigma: 0.5,
+            rho: 0.499,
+        })],
+        relaxation: Relaxation::Polya(2),
+        performance: Performance::Optimal,
+        bound: CostBound::LambdaMax,
+        margin: 1e-6,
+        scaling: ControllerScaling::Balanced,
+    }
+}
+
+fn observer(n: usize) -> RuioSpec {
+    let nx = 2 * n;
+    let q: Vec<f64> = (0..nx).map(|i| 1e-6 * (1.0 + i as f64)).collect();
+    let r: Vec<f64> = (0..nx).map(|i| 1e-7 * (1.0 + 0.3 * i as f64)).collect();
+    RuioSpec {
+        q_o: DMatrix::from_diagonal(&q.into()),
+        r_o: DMatrix::from_diagonal(&r.into()),
+        region: Some(Disc {
+            sigma: 0.45,
+            rho: 0.44,
+        }),
+        relaxation: Relaxation::Polya(2),
+        performance: Performance::Optimal,
+        formulation: ObserverFormulation::PerVertex,
+        scaling: RuioScaling::Auto {
+            state_range: vec![3.0; nx],
+        },
+        decoupling: Decoupling::Eliminated,
+        unknown_input: (0..n).collect(),
+        margin: 1e-6,
+    }
+}
+
+fn detect(plant: &PlantData, n: usize, tol: f64) -> Option<BlockStructure> {
+    let c = controller(n);
+    let o = observer(n);
+    blocks::detect_blocks(plant, &[&c.q_c, &o.q_o], &[&c.r_c], &[&o.r_o], tol).unwrap()
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / a.abs().max(b.abs())
+}
+
+#[test]
+fn detection_finds_the_joints_and_only_them() {
+    let n = 3;
+    let st = detect(&integrators(n, 0.0), n, blocks::DEFAULT_BLOCK_TOL).expect("3 blocks");
+    assert_eq!(st.blocks.len(), 3);
+    for (i, b) in st.blocks.iter().enumerate() {
+        assert_eq!(b.states, vec![i, n + i]);
+        assert_eq!(b.inputs, vec![i]);
+        assert_eq!(b.outputs, vec![i, n + i]);
+        assert_eq!(b.refs, vec![i]);
+    }
+    // A coupling above the tolerance merges joints 1 and 2.
+    let st = detect(&integrators(n, 1e-3), n, blocks::DEFAULT_BLOCK_TOL).expect("2 blocks");
+    assert_eq!(st.blocks.len(), 2);
+    assert_eq!(st.blocks[0].states, vec![0, 1, n, n + 1]);
+    // Couplings through a weight or a sensor count too.
+    let plant = integrators(n, 0.0);
+    let mut c = controller(n);
+    c.r_c[(0, 2)] = 1e-4;
+    c.r_c[(2, 0)] = 1e-4;
+    let o = observer(n);
+    let st = blocks::detect_blocks(&plant, &[&c.q_c, &o.q_o], &[&c.r_c], &[&o.r_o], 1e-12)
+        .unwrap()
+        .expect("2 blocks");
+    assert_eq!(st.blocks[0].inputs, vec![0, 2]);
+    let mut p2 = integrators(n, 0.0);
+    p2.c[(0, 2)] = 0.5; // output 1 sees q̇₁ and q̇₃
+    let st = detect(&p2, n, 1e-12).expect("2 blocks");
+    assert_eq!(st.blocks[0].states, vec![0, 2, n, n + 2]);
+    // Fully coupled (all joints linked): no decomposition.
+    let mut p3 = integrators(n, 0.0);
+    p3.a[0][(0, 1)] = 0.1;
+    p3.a[0][(1, 2)] = 0.1;
+    assert!(detect(&p3, n, 1e-12).is_none());
+    // A block the syntheses cannot pose alone (joint 3 unmeasured): none.
+    let mut p4 = integrators(n, 0.0);
+    p4.c = p4.c.remove_rows_at(&[2, n + 2]);
+    let o4 = RuioSpec {
+        r_o: DMatrix::identity(2 * n - 2, 2 * n - 2) * 1e-7,
+        ..observer(n)
+    };
+    let c4 = controller(n);
+    assert!(
+        blocks::detect_blocks(&p4, &[&c4.q_c], &[&c4.r_c], &[&o4.r_o], 1e-12)
+            .unwrap()
+            .is_none()
+    );
+    // Bad input is a typed error, not a panic.
+    let bad = DMatrix::<f64>::identity(2, 2);
+    assert!(blocks::detect_blocks(&plant, &[&bad], &[], &[], 1e-12).is_err());
+    assert!(blocks::detect_blocks(&plant, &[], &[], &[], f64::NAN).is_err());
+}
+
+/// The oracle: the coupled solve (one SDP at full size) and the decomposed
+/// one (one per joint, assembled) reach the same optimum, and both certify.
+#[test]
+fn decomposed_and_coupled_solves_agree() {
+    let n = 3;
+    let plant = integrators(n, 0.0);
+    let st = detect(&plant, n, blocks::DEFAULT_BLOCK_TOL).unwrap();
+    let (settings, tol) = (SolverSettings::default(), VerifyTolerances::default());
+
+    let spec = controller(n);
+    let coupled = synthesize_controller(&plant, &spec, TS, &settings, &tol).unwrap();
+    let split =
+        blocks::synthesize_controller_blocks(&plant, &spec, &st, TS, &settings, &tol).unwrap();
+    coupled.require_certified().unwrap();
+    split.require_certified().unwrap();
+    assert!(
+        rel(coupled.gamma, split.gamma) < 1e-4,
+        "γ_c coupled {:.8e}, decomposed {:.8e}",
+        coupled.gamma,
+        split.gamma
+    );
+    // the assembled gains are block diagonal
+    let k = &split.k[0][0];
+    for i in 0..n {
+        for j in 0..2 * n {
+            if j != i && j != n + i {
+                assert_eq!(k[(i, j)], 0.0);
+            }
+        }
+    }
+
+    let spec = observer(n);
+    let coupled = synthesize_ruio(&plant, &spec, &settings, &tol).unwrap();
+    let split = blocks::synthesize_ruio_blocks(&plant, &spec, &st, &settings, &tol).unwrap();
+    coupled.require_certified().unwrap();
+    split.require_certified().unwrap();
+    assert!(
+        rel(coupled.gamma, split.gamma) < 1e-4,
+        "γ_o coupled {:.8e}, decomposed {:.8e}",
+        coupled.gamma,
+        split.gamma
+    );
+}
+
+/// The full-size verification evaluates the unmodified LMIs: a coupling
+/// dropped by a loose tolerance is still in them, and a wrong gain fails.
+#[test]
+fn full_size_verification_is_not_vacuous() {
+    let n = 2;
+    let (settings, tol) = (SolverSettings::default(), VerifyTolerances::default());
+    let spec = controller(n);
+    // Decompose a plant whose coupling (1e-6 relative) is below a loose
+    // tolerance: the assembled point certifies on the coupled LMIs, which
+    // tolerate so small a coupling.
+    let small = integrators(n, 1e-4);
+    let st = detect(&small, n, 1e-5).expect("the coupling is below 1e-5");
+    let d = blocks::synthesize_controller_blocks(&small, &spec, &st, TS, &settings, &tol).unwrap();
+    d.require_certified().unwrap();
+    // The same gains on a strongly coupled plant: its LMIs fail.
+    let strong = integrators(n, 50.0);
+    let rep = verify_controller(&strong, &spec, &d.y, &d.k, d.gamma, &tol).unwrap();
+    assert!(!rep.passed(), "{rep}");
+    // A sign-flipped gain fails on the plant it was made for.
+    let mut k = d.k.clone();
+    k[0][0] = -&k[0][0];
+    assert!(!verify_controller(&small, &spec, &d.y, &k, d.gamma, &tol)
+        .unwrap()
+        .passed());
+    // γ below the optimum fails the bound (32b).
+    assert!(
+        !verify_controller(&small, &spec, &d.y, &d.k, 0.5 * d.gamma, &tol)
+            .unwrap()
+            .passed()
+    );
+    // The RUIO: the assembled design passes, a halved γ_o does not.
+    let o = observer(n);
+    let plant = integrators(n, 0.0);
+    let st = detect(&plant, n, 1e-12).unwrap();
+    let r = blocks::synthesize_ruio_blocks(&plant, &o, &st, &settings, &tol).unwrap();
+    r.require_certified().unwrap();
+    assert!(verify_ruio(&plant, &o, &r, &tol).unwrap().passed());
+    let mut low = r.clone();
+    low.gamma *= 0.5;
+    assert!(!verify_ruio(&plant, &o, &low, &tol).unwrap().passed());
+}
