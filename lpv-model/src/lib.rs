@@ -67,7 +67,9 @@ pub mod design {
     pub use crate::schemes::{DelayCompensation, Feedforward, InputScheme};
 }
 mod error;
-pub mod expr;
+/// The compiled expressions of design files and the controller file: the
+/// [`lpv_expr`] crate, in its arithmetic dialect ([`expr::Expr::compile`]).
+pub use lpv_expr as expr;
 #[cfg(feature = "design")]
 mod model;
 pub mod polytope;
