@@ -7,6 +7,7 @@
 extern crate self as lpvkit;
 
 pub mod cmd;
+pub mod digest;
 pub mod error;
 pub mod report;
 

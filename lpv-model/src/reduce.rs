@@ -428,10 +428,7 @@ fn do_loop_factor(b_full: &DMatrix<f64>, b_red: &DMatrix<f64>, n: usize) -> f64 
         // M_red M⁻¹ = (M_red⁻¹)⁻¹ M⁻¹
         Some(x) => {
             let m = DMatrix::<f64>::identity(n, n) - x;
-            m.complex_eigenvalues()
-                .iter()
-                .map(|z| z.norm())
-                .fold(0.0, f64::max)
+            lpv_linalg::eig::spectral_radius(&m)
         }
         None => f64::INFINITY,
     }

@@ -4,6 +4,7 @@
 use crate::error::{Error, Result};
 use crate::expr::Expr;
 use crate::vars::{Block, VarLayout};
+use lpv_linalg::cholesky;
 use nalgebra::DMatrix;
 use robot_urdf::{Data, Model};
 
@@ -140,12 +141,13 @@ impl ModelEval {
             }
             if needs.inverse {
                 self.chol.copy_from(m);
-                cholesky_in_place(&mut self.chol)?;
+                cholesky::factor_in_place(&mut self.chol)
+                    .map_err(|e| Error::Invalid(format!("mass {e}")))?;
                 let o = off(Block::Minv);
                 for j in 0..n {
                     self.inv_col.fill(0.0);
                     self.inv_col[j] = 1.0;
-                    cholesky_solve(&self.chol, &mut self.inv_col);
+                    cholesky::solve_in_place(&self.chol, &mut self.inv_col);
                     for i in 0..n {
                         self.slots[o + i * n + j] = self.inv_col[i];
                     }
@@ -221,51 +223,6 @@ impl ModelEval {
         let v = robot_urdf::gravity(&self.model, &mut self.data, q)?;
         g.copy_from_slice(v.as_slice());
         Ok(())
-    }
-}
-
-/// Lower Cholesky factor in place. Errors if not positive definite.
-fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<()> {
-    let n = a.nrows();
-    for j in 0..n {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return Err(Error::Invalid(format!(
-                "mass matrix not positive definite (pivot {j} = {d:e})"
-            )));
-        }
-        let d = d.sqrt();
-        a[(j, j)] = d;
-        for i in j + 1..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / d;
-        }
-    }
-    Ok(())
-}
-
-/// Solves `L Lᵀ x = b` in place.
-fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
-    let n = l.nrows();
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[(i, k)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
     }
 }
 

@@ -9,6 +9,7 @@
 use crate::data::{Data, WorldScratch};
 use crate::error::{Error, Result};
 use crate::model::{JointModel, Model};
+use lpv_linalg::cholesky;
 use nalgebra::{DMatrix, DVector, IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
 
 #[inline(always)]
@@ -558,52 +559,12 @@ pub fn forward_dynamics<'d>(
         data.qdd[i] = tau[i] + e - data.nle[i];
     }
     data.chol.copy_from(&data.mass_matrix);
-    cholesky_in_place(&mut data.chol)?;
-    cholesky_solve(&data.chol, &mut data.qdd);
+    cholesky::factor_in_place(&mut data.chol).map_err(|e| Error::SingularMassMatrix {
+        pivot: e.pivot,
+        value: e.value,
+    })?;
+    cholesky::solve_in_place(&data.chol, data.qdd.as_mut_slice());
     Ok(&data.qdd)
-}
-
-/// Lower Cholesky factor of a symmetric positive-definite matrix, in place (lower triangle).
-fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<()> {
-    let n = a.nrows();
-    for j in 0..n {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
-        }
-        if d.is_nan() || d <= 0.0 || d.is_infinite() {
-            return Err(Error::SingularMassMatrix { pivot: j, value: d });
-        }
-        let d = d.sqrt();
-        a[(j, j)] = d;
-        for i in j + 1..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / d;
-        }
-    }
-    Ok(())
-}
-
-/// Solves `L Lᵀ x = b` in place (`b` ← `x`), `L` the lower triangle of `l`.
-fn cholesky_solve(l: &DMatrix<f64>, b: &mut DVector<f64>) {
-    let n = l.nrows();
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[(i, k)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
 }
 
 /// Position of a point fixed in `body` (given in the body's frame) in the base

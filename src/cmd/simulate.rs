@@ -22,6 +22,7 @@
 //! (`lpv_control::sim::simulate_baseline`); `--gains` and
 //! `--reference-gains` are ignored for them.
 
+use crate::digest::sha256_hex;
 use crate::error::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
 use lpv_control::gains::{GainSet, Provenance};
@@ -30,8 +31,6 @@ use lpv_control::scenario::Scenario;
 use lpv_control::sim::{self, ControllerKind, RunMeta, Setup, SimOptions};
 use lpv_control::synth::{self, SynthError, SynthOptions};
 use lpv_model::{Design, LpvModel};
-use sha2::{Digest, Sha256};
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The controller to run.
@@ -105,14 +104,6 @@ pub struct Args {
     /// Override the scenario's duration, s.
     #[arg(long)]
     pub duration: Option<f64>,
-}
-
-fn sha256_hex(bytes: &[u8]) -> String {
-    let mut s = String::with_capacity(64);
-    for b in Sha256::digest(bytes) {
-        let _ = write!(s, "{b:02x}");
-    }
-    s
 }
 
 fn synth_error(design: &Path, e: SynthError) -> CliError {

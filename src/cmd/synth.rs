@@ -7,6 +7,7 @@
 //! status and what to relax), 4 if solved but not certified (the gains are
 //! then written to `gains.uncertified.json` only, for inspection).
 
+use crate::digest::sha256_hex;
 use crate::error::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -15,7 +16,6 @@ use lpv_control::gains::Provenance;
 use lpv_control::synth::{self, SynthError, SynthOptions};
 use lpv_model::design::ObserverFormulation;
 use lpv_model::{Design, LpvModel};
-use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::io::IsTerminal;
@@ -211,16 +211,6 @@ pub fn load(path: &Path) -> Result<(Design, LpvModel), CliError> {
 fn write(path: &Path, text: &str) -> Result<(), CliError> {
     std::fs::write(path, text)
         .map_err(|e| CliError::other(format!("cannot write {}: {e}", path.display())))
-}
-
-/// SHA-256 of a file's bytes, hex.
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    let digest = Sha256::digest(bytes);
-    let mut s = String::with_capacity(64);
-    for b in digest {
-        let _ = write!(s, "{b:02x}");
-    }
-    s
 }
 
 fn write_sdpa(

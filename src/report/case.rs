@@ -14,6 +14,7 @@
 //! collected in job order, so the numbers do not depend on the thread count.
 
 use super::ReportError;
+use crate::digest::sha256_hex;
 use lpv_control::gains::GainSet;
 use lpv_control::scenario::{EffortLimits, PlantSpec, Scenario, ServoSpec};
 use lpv_control::sim::{self, ControllerKind, Setup, SimOptions, SimResult};
@@ -23,7 +24,6 @@ use lpv_control::synth::{
 };
 use lpv_model::{Design, LpvModel};
 use rayon::prelude::*;
-use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -390,11 +390,6 @@ pub fn with_observer(gains: &GainSet, ruio: &RuioDesign) -> GainSet {
     g.observer.l = rows(&ruio.l);
     g.observer.gamma = ruio.gamma;
     g
-}
-
-fn sha256_hex(bytes: &[u8]) -> String {
-    let d = Sha256::digest(bytes);
-    d.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 fn load_scenario(

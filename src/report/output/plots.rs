@@ -13,14 +13,11 @@ pub(super) fn eig(m: &DMatrix<f64>) -> Vec<(f64, f64)> {
     if !m.iter().all(|v| v.is_finite()) || !m.is_square() {
         return vec![];
     }
-    match m.clone().try_schur(1e-14, 100_000) {
-        Some(s) => s
-            .complex_eigenvalues()
-            .iter()
-            .map(|c| (c.re, c.im))
-            .collect(),
-        None => vec![],
-    }
+    lpv_linalg::eig::eigenvalues(m)
+        .iter()
+        .filter(|c| c.re.is_finite() && c.im.is_finite())
+        .map(|c| (c.re, c.im))
+        .collect()
 }
 
 /// Legend labels of the controller regions in shifting-vertex order: the

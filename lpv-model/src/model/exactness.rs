@@ -1,0 +1,218 @@
+//! The exactness report: the polytopic model against the nonlinear dynamics
+//! (continuous, and one RK4 step over Ts), and the entries that are not
+//! multi-affine in Φ.
+
+use super::*;
+
+impl LpvModel {
+    /// The exactness report at `samples` random states (seeded); for an
+    /// inertia-normalised model, the report of its double integrators
+    /// against the URDF dynamics under the runtime's torque map.
+    pub fn exactness_report(&self, samples: usize, seed: u64) -> Result<ExactnessReport> {
+        if self.input == InputScheme::InertiaNormalised {
+            return self.exactness_normalised(samples, seed);
+        }
+        let n = self.n_joints;
+        let nx = 2 * n;
+        let mut rng = SplitMix(seed);
+        let mut sched = self.scheduler.clone();
+        let mut eval = ModelEval::new(sched.model_eval().model());
+        let np = self.params.len();
+        let mut phi = vec![0.0; np];
+        let mut mu = vec![0.0; self.polytope.n_vertices()];
+        let mut slots = Vec::new();
+        let mut rep = ExactnessReport {
+            samples,
+            seed,
+            embedding_max_abs: 0.0,
+            continuous_row_max_abs: vec![0.0; nx],
+            continuous_max_abs: 0.0,
+            continuous_max_rel: 0.0,
+            continuous_mean_rel: 0.0,
+            discrete_row_max_abs: vec![0.0; nx],
+            discrete_max_abs: 0.0,
+            discrete_max_rel: 0.0,
+            discrete_equivalent_torque: 0.0,
+            worst_state: vec![0.0; nx],
+            clamped_samples: 0,
+            max_clamp_excursion: 0.0,
+        };
+        let mut qdd = vec![0.0; n];
+        let mut g = vec![0.0; n];
+        for _ in 0..samples {
+            let x: Vec<f64> = (0..nx)
+                .map(|i| rng.uniform(self.state_min[i], self.state_max[i]))
+                .collect();
+            let u: Vec<f64> = self.tau_max.iter().map(|t| rng.uniform(-t, *t)).collect();
+            let (qd, q) = x.split_at(n);
+            // True continuous dynamics.
+            eval.forward_dynamics(q, qd, &u, &mut qdd)?;
+            let mut f_true = DVector::zeros(nx);
+            for i in 0..n {
+                f_true[i] = qdd[i];
+                f_true[n + i] = qd[i];
+            }
+            // Gravity term g(x) = [−M⁻¹G; 0] and G.
+            eval.fill(
+                q,
+                qd,
+                Needs {
+                    mass: true,
+                    inverse: true,
+                    paper_bc: false,
+                    gravity: true,
+                    coriolis: false,
+                },
+            )?;
+            let s = eval.slots();
+            let layout = *eval.layout();
+            for i in 0..n {
+                g[i] = s[layout.offset(Block::G) + i];
+            }
+            let mut gx = DVector::zeros(nx);
+            for i in 0..n {
+                gx[i] = -(0..n)
+                    .map(|k| s[layout.offset(Block::Minv) + i * n + k] * g[k])
+                    .sum::<f64>();
+            }
+            sched.scheduling(q, qd, &mut phi)?;
+            let flags = self.polytope.weights(&phi, &mut mu)?;
+            if !flags.is_clean() {
+                rep.clamped_samples += 1;
+                for (m, p) in phi.iter().enumerate() {
+                    let (l, h) = (self.polytope.lower()[m], self.polytope.upper()[m]);
+                    let exc = (l - p).max(p - h).max(0.0) / (h - l).max(f64::MIN_POSITIVE);
+                    rep.max_clamp_excursion = rep.max_clamp_excursion.max(exc);
+                }
+            }
+            let xv = DVector::from_column_slice(&x);
+            let uv = DVector::from_column_slice(&u);
+            // Quasi-LPV (direct) embedding.
+            let (a_phi, b_phi) = self.entries.eval(&phi, &mut slots);
+            let f_emb = &a_phi * &xv + &b_phi * &uv + &gx;
+            rep.embedding_max_abs = rep.embedding_max_abs.max((&f_emb - &f_true).amax());
+            // Polytopic continuous.
+            let a_mu = Self::interpolate(&self.ac, &mu);
+            let b_mu = Self::interpolate(&self.bc, &mu);
+            let f_poly = &a_mu * &xv + &b_mu * &uv + &gx;
+            let e = &f_poly - &f_true;
+            for i in 0..nx {
+                rep.continuous_row_max_abs[i] = rep.continuous_row_max_abs[i].max(e[i].abs());
+            }
+            let acc_norm = f_true.rows(0, n).amax().max(f64::MIN_POSITIVE);
+            let rel = e.amax() / acc_norm;
+            rep.continuous_mean_rel += rel / samples.max(1) as f64;
+            if rel > rep.continuous_max_rel {
+                rep.continuous_max_rel = rel;
+                rep.worst_state.clone_from(&x);
+            }
+            // Discrete: RK4 of the true dynamics over Ts with u held.
+            let x_next = self.rk4_step(&mut eval, &x, &u, 20)?;
+            let ad = Self::interpolate(&self.a, &mu);
+            let bd = Self::interpolate(&self.b, &mu);
+            let ug = DVector::from_iterator(n, (0..n).map(|i| u[i] - g[i]));
+            let xd = &ad * &xv + &bd * &ug;
+            let ed = &xd - &x_next;
+            for i in 0..nx {
+                rep.discrete_row_max_abs[i] = rep.discrete_row_max_abs[i].max(ed[i].abs());
+            }
+            let step = (&x_next - &xv).amax().max(f64::MIN_POSITIVE);
+            rep.discrete_max_rel = rep.discrete_max_rel.max(ed.amax() / step);
+            if let Ok(pinv) = bd.clone().pseudo_inverse(1e-12) {
+                rep.discrete_equivalent_torque =
+                    rep.discrete_equivalent_torque.max((pinv * &ed).amax());
+            }
+        }
+        rep.continuous_max_abs = rep
+            .continuous_row_max_abs
+            .iter()
+            .fold(0.0, |m, v| m.max(*v));
+        rep.discrete_max_abs = rep.discrete_row_max_abs.iter().fold(0.0, |m, v| m.max(*v));
+        Ok(rep)
+    }
+
+    /// One RK4 step of the true dynamics over Ts with `substeps` substeps.
+    pub(super) fn rk4_step(
+        &self,
+        eval: &mut ModelEval,
+        x: &[f64],
+        u: &[f64],
+        substeps: usize,
+    ) -> Result<DVector<f64>> {
+        let n = self.n_joints;
+        let h = self.ts / substeps as f64;
+        let mut qdd = vec![0.0; n];
+        let mut f = |eval: &mut ModelEval, x: &DVector<f64>| -> Result<DVector<f64>> {
+            let (qd, q) = x.as_slice().split_at(n);
+            eval.forward_dynamics(q, qd, u, &mut qdd)?;
+            Ok(DVector::from_iterator(
+                2 * n,
+                qdd.iter().copied().chain(qd.iter().copied()),
+            ))
+        };
+        let mut xs = DVector::from_column_slice(x);
+        for _ in 0..substeps {
+            let k1 = f(eval, &xs)?;
+            let k2 = f(eval, &(&xs + &k1 * (0.5 * h)))?;
+            let k3 = f(eval, &(&xs + &k2 * (0.5 * h)))?;
+            let k4 = f(eval, &(&xs + &k3 * h))?;
+            xs += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        }
+        Ok(xs)
+    }
+}
+
+/// Entries of A(Φ), B(Φ) that are not multi-affine in Φ: compared with their
+/// multilinear interpolation Σ μ_n e(ω_n) at interior points of the box.
+pub(super) fn non_affine_entries(
+    entries: &MatrixExprs,
+    poly: &Polytope,
+    user: &UserScheduling,
+) -> Vec<String> {
+    let np = poly.n_params();
+    let nv = poly.n_vertices();
+    let mut slots = Vec::new();
+    let verts: Vec<(DMatrix<f64>, DMatrix<f64>)> = (0..nv)
+        .map(|j| entries.eval(&poly.vertex(j), &mut slots))
+        .collect();
+    let mut rng = SplitMix(12345);
+    let mut mu = vec![0.0; nv];
+    let mut bad: Vec<String> = Vec::new();
+    for _ in 0..16 {
+        let phi: Vec<f64> = (0..np)
+            .map(|m| rng.uniform(poly.lower()[m], poly.upper()[m]))
+            .collect();
+        if poly.weights(&phi, &mut mu).is_err() {
+            continue;
+        }
+        let (a, b) = entries.eval(&phi, &mut slots);
+        for (mch, m, idx) in [('A', &a, 0usize), ('B', &b, 1usize)] {
+            for i in 0..m.nrows() {
+                for j in 0..m.ncols() {
+                    let interp: f64 = verts
+                        .iter()
+                        .zip(&mu)
+                        .map(|(v, w)| w * if idx == 0 { v.0[(i, j)] } else { v.1[(i, j)] })
+                        .sum();
+                    let scale = verts
+                        .iter()
+                        .map(|v| if idx == 0 { v.0[(i, j)] } else { v.1[(i, j)] })
+                        .fold(m[(i, j)].abs(), |s, x| s.max(x.abs()))
+                        .max(f64::MIN_POSITIVE);
+                    if (interp - m[(i, j)]).abs() > 1e-9 * scale {
+                        let src = if idx == 0 {
+                            user.a[i][j].source()
+                        } else {
+                            user.b[i][j].source()
+                        };
+                        let label = format!("{mch}[{i}][{j}] = {src}");
+                        if !bad.contains(&label) {
+                            bad.push(label);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    bad
+}
