@@ -7,32 +7,10 @@ use lpv_control::baselines::{ekf_step, EkfData, EkfModel, EkfTuning};
 use lpv_control::runtime::reference_gains::{reference_gains, ReferenceOptions};
 use lpv_control::runtime::{self, ControlLaw, RuntimeData, RuntimeModel, StepFlags};
 use lpv_model::{Design, LpvModel};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct Counting;
-
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "../../bench-support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 #[test]
 fn control_step_does_not_allocate() {
@@ -64,13 +42,13 @@ fn control_step_does_not_allocate() {
         let mut seen = StepFlags::EMPTY;
         // Warm up (first calls may touch lazily initialised std state).
         runtime::step(&model, &mut data, &ys[0], &qr);
-        let before = ALLOCS.load(Ordering::SeqCst);
+        let before = allocations();
         for y in &ys {
             let tau = runtime::step(&model, &mut data, y, &qr);
             assert!(tau.iter().all(|t| t.is_finite()));
             seen.insert(data.flags);
         }
-        let after = ALLOCS.load(Ordering::SeqCst);
+        let after = allocations();
         assert_eq!(
             after - before,
             0,
@@ -95,7 +73,7 @@ fn control_step_does_not_allocate() {
     let qr = [0.6, 0.3];
     runtime::step_at(&model, &mut data, &ys[0], &qr, 0.0);
     let mut seen = StepFlags::EMPTY;
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocations();
     for (k, y) in ys.iter().enumerate().skip(1) {
         let t = k as f64 * 0.01 + if k >= 100 { 0.005 } else { 0.0 };
         let tau = runtime::step_at(&model, &mut data, y, &qr, t);
@@ -103,7 +81,7 @@ fn control_step_does_not_allocate() {
         seen.insert(data.flags);
     }
     assert_eq!(
-        ALLOCS.load(Ordering::SeqCst) - before,
+        allocations() - before,
         0,
         "the delayed, timed control step allocated"
     );
@@ -118,7 +96,7 @@ fn control_step_does_not_allocate() {
     let mut tau = [0.0; 2];
     ctl.reset(&[0.1, -0.2]).unwrap();
     ctl.step(&ys[0], &qr, &mut tau).unwrap();
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocations();
     for y in &ys {
         let flags = ctl.step(y, &qr, &mut tau).unwrap();
         assert!(tau.iter().all(|t| t.is_finite()) && !flags.contains(StepFlags::TIMING));
@@ -126,7 +104,7 @@ fn control_step_does_not_allocate() {
     ctl.reset(&[0.0, 0.3]).unwrap();
     ctl.step(&[f64::NAN, 0.0, 0.0], &qr, &mut tau).unwrap();
     assert_eq!(
-        ALLOCS.load(Ordering::SeqCst) - before,
+        allocations() - before,
         0,
         "Controller::step / reset allocated"
     );
@@ -140,7 +118,7 @@ fn control_step_does_not_allocate() {
     let mut ed = EkfData::new(&em);
     let u = [0.1, -0.2];
     ekf_step(&em, &mut ed, &[0.0, 0.0, 0.0], &u);
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocations();
     for k in 0..50 {
         let y = if k == 20 {
             [f64::NAN, 0.0, 0.0]
@@ -149,9 +127,5 @@ fn control_step_does_not_allocate() {
         };
         ekf_step(&em, &mut ed, &y, &u);
     }
-    assert_eq!(
-        ALLOCS.load(Ordering::SeqCst) - before,
-        0,
-        "the EKF step allocated"
-    );
+    assert_eq!(allocations() - before, 0, "the EKF step allocated");
 }

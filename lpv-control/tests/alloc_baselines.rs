@@ -12,32 +12,10 @@ use lpv_control::baselines::{
 use lpv_control::runtime::StepFlags;
 use lpv_control::scenario::{JointBox, Scenario, SplineEnds, Trajectory};
 use lpv_model::Design;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct Counting;
-
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "../../bench-support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 #[test]
 fn baseline_steps_do_not_allocate() {
@@ -84,7 +62,7 @@ fn baseline_steps_do_not_allocate() {
     // Warm up.
     pd_gravity_step(&pdg, &mut pdg_data, &q, &qd, &ys[0][3..], &ys[0][..3]);
     computed_torque_step(&ct, &mut ct_data, &ys[0], &q, &qd, &qdd);
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocations();
     for (k, y) in ys.iter().enumerate() {
         let t = k as f64 * 0.012 - 0.5;
         traj.eval(t, &mut q, &mut qd, &mut qdd);
@@ -97,7 +75,7 @@ fn baseline_steps_do_not_allocate() {
         assert!(b.iter().all(|v| v.is_finite()));
         seen.insert(ct_data.flags);
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocations();
     assert_eq!(
         after - before,
         0,

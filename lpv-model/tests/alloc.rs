@@ -3,31 +3,10 @@
 mod common;
 
 use common::*;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwarding the caller's layout to the system allocator.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: `p` was allocated by `System` with layout `l`.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, s: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: as above.
-        unsafe { System.realloc(p, l, s) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "../../bench-support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 #[test]
 fn scheduling_and_weights_do_not_allocate() {
@@ -43,7 +22,7 @@ fn scheduling_and_weights_do_not_allocate() {
         let mut gx = vec![0.0; 4];
         let (q, qd, x) = ([0.2, -0.3], [1.0, -0.5], [1.0, -0.5, 0.2, -0.3]);
         s.scheduling(&q, &qd, &mut phi).unwrap();
-        let before = ALLOCS.load(Ordering::SeqCst);
+        let before = allocations();
         for k in 0..1000 {
             let t = k as f64 * 1e-3;
             s.scheduling(&[q[0] + t, q[1] - t], &qd, &mut phi).unwrap();
@@ -57,7 +36,7 @@ fn scheduling_and_weights_do_not_allocate() {
                 .forward_dynamics(&q, &qd, &[0.1, 0.2], &mut qdd)
                 .unwrap();
         }
-        let after = ALLOCS.load(Ordering::SeqCst);
+        let after = allocations();
         assert_eq!(after - before, 0, "allocations in the run-time path");
     }
 }

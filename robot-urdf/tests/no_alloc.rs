@@ -10,32 +10,10 @@ use robot_urdf::{
     coriolis_centrifugal, coriolis_matrix, crba, external_force_torques, forward_dynamics,
     forward_kinematics, gravity, nonlinear_effects, point_jacobian, rnea, Data,
 };
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct Counting;
-
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "../../bench-support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 #[test]
 fn algorithms_do_not_allocate() {
@@ -50,7 +28,7 @@ fn algorithms_do_not_allocate() {
         let p = Vector3::new(0.01, 0.02, 0.03);
         let f = Vector3::new(1.0, -2.0, 3.0);
         let short = vec![0.0; n - 1];
-        let before = ALLOCS.load(Ordering::SeqCst);
+        let before = allocations();
         for _ in 0..10 {
             rnea(&model, &mut data, &q, &qd, &qdd).unwrap();
             crba(&model, &mut data, &q).unwrap();
@@ -65,12 +43,12 @@ fn algorithms_do_not_allocate() {
             // The error path allocates nothing either.
             assert!(rnea(&model, &mut data, &short, &qd, &qdd).is_err());
         }
-        let after = ALLOCS.load(Ordering::SeqCst);
+        let after = allocations();
         assert_eq!(after - before, 0, "{path}: {} allocations", after - before);
     }
     // The counter works.
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocations();
     let v = std::hint::black_box(vec![1u8; 100]);
     drop(v);
-    assert!(ALLOCS.load(Ordering::SeqCst) > before);
+    assert!(allocations() > before);
 }
