@@ -21,22 +21,7 @@ impl LpvModel {
         let mut phi = vec![0.0; np];
         let mut mu = vec![0.0; self.polytope.n_vertices()];
         let mut slots = Vec::new();
-        let mut rep = ExactnessReport {
-            samples,
-            seed,
-            embedding_max_abs: 0.0,
-            continuous_row_max_abs: vec![0.0; nx],
-            continuous_max_abs: 0.0,
-            continuous_max_rel: 0.0,
-            continuous_mean_rel: 0.0,
-            discrete_row_max_abs: vec![0.0; nx],
-            discrete_max_abs: 0.0,
-            discrete_max_rel: 0.0,
-            discrete_equivalent_torque: 0.0,
-            worst_state: vec![0.0; nx],
-            clamped_samples: 0,
-            max_clamp_excursion: 0.0,
-        };
+        let mut rep = ExactnessReport::empty(samples, seed, nx);
         let mut qdd = vec![0.0; n];
         let mut g = vec![0.0; n];
         for _ in 0..samples {

@@ -136,6 +136,29 @@ pub struct ExactnessReport {
     pub max_clamp_excursion: f64,
 }
 
+impl ExactnessReport {
+    /// A report of `samples` samples (seed `seed`) over `nx` states with
+    /// every error still zero, to be accumulated into.
+    fn empty(samples: usize, seed: u64, nx: usize) -> ExactnessReport {
+        ExactnessReport {
+            samples,
+            seed,
+            embedding_max_abs: 0.0,
+            continuous_row_max_abs: vec![0.0; nx],
+            continuous_max_abs: 0.0,
+            continuous_max_rel: 0.0,
+            continuous_mean_rel: 0.0,
+            discrete_row_max_abs: vec![0.0; nx],
+            discrete_max_abs: 0.0,
+            discrete_max_rel: 0.0,
+            discrete_equivalent_torque: 0.0,
+            worst_state: vec![0.0; nx],
+            clamped_samples: 0,
+            max_clamp_excursion: 0.0,
+        }
+    }
+}
+
 /// The polytopic discrete-time LPV model of a design: `x(k+1) = Σ μ_n(Φ)
 /// (A_n x(k) + B_n u(k))` (Eq. 8), with its continuous vertices, outputs and
 /// the scheduling function.

@@ -115,22 +115,7 @@ impl LpvModel {
         let nx = 2 * n;
         let mut rng = SplitMix(seed);
         let mut eval = ModelEval::new(self.scheduler.clone().model_eval().model());
-        let mut rep = ExactnessReport {
-            samples,
-            seed,
-            embedding_max_abs: 0.0,
-            continuous_row_max_abs: vec![0.0; nx],
-            continuous_max_abs: 0.0,
-            continuous_max_rel: 0.0,
-            continuous_mean_rel: 0.0,
-            discrete_row_max_abs: vec![0.0; nx],
-            discrete_max_abs: 0.0,
-            discrete_max_rel: 0.0,
-            discrete_equivalent_torque: 0.0,
-            worst_state: vec![0.0; nx],
-            clamped_samples: 0,
-            max_clamp_excursion: 0.0,
-        };
+        let mut rep = ExactnessReport::empty(samples, seed, nx);
         let mut qdd = vec![0.0; n];
         let pinv = self.b[0]
             .clone()

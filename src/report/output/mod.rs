@@ -1,4 +1,4 @@
-//! From a [`CaseStudy`] to the report: the paper's tables with our values
+//! From a [`CaseStudy`](super::case::CaseStudy) to the report: the paper's tables with our values
 //! beside its own ([`tables`]), the four claims of the issue checked on our
 //! runs ([`claims`]), the figures ([`figures`]), and the files
 //! `report.md`, `tables.json`, `figN.svg`, `figN.png` ([`write_report`]).
