@@ -22,6 +22,7 @@
 //! (`lpv_control::sim::simulate_baseline`); `--gains` and
 //! `--reference-gains` are ignored for them.
 
+use super::synth::synth_error;
 use crate::digest::sha256_hex;
 use crate::error::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
@@ -29,7 +30,7 @@ use lpv_control::gains::{GainSet, Provenance};
 use lpv_control::runtime::reference_gains::{reference_gains, ReferenceOptions};
 use lpv_control::scenario::Scenario;
 use lpv_control::sim::{self, ControllerKind, RunMeta, Setup, SimOptions};
-use lpv_control::synth::{self, SynthError, SynthOptions};
+use lpv_control::synth::{self, SynthOptions};
 use lpv_model::{Design, LpvModel};
 use std::path::{Path, PathBuf};
 
@@ -104,16 +105,6 @@ pub struct Args {
     /// Override the scenario's duration, s.
     #[arg(long)]
     pub duration: Option<f64>,
-}
-
-fn synth_error(design: &Path, e: SynthError) -> CliError {
-    let msg = format!("{}: {e}", design.display());
-    match e {
-        SynthError::Input(_) => CliError::input(msg),
-        SynthError::Infeasible { .. } => CliError::infeasible(msg),
-        SynthError::NotCertified { .. } => CliError::not_certified(msg),
-        SynthError::Lmi { .. } => CliError::other(msg),
-    }
 }
 
 fn load_gains(path: &Path, design_hash: &str) -> Result<GainSet, CliError> {
