@@ -332,6 +332,12 @@ struct PlantExtra {
     applied_mean: Vec<f64>,
     mismatch_mean: Vec<f64>,
     clipped: Vec<bool>,
+    /// Scratch of the Coulomb impulse: the mass matrix (then its Cholesky
+    /// factor), its inverse `W = M⁻¹`, the impulse `p` and `q̇⁻`.
+    mass: nalgebra::DMatrix<f64>,
+    w: nalgebra::DMatrix<f64>,
+    p: Vec<f64>,
+    qd_minus: Vec<f64>,
 }
 
 /// The servo's own PD loop (`[plant.servo]`).
@@ -498,18 +504,27 @@ impl Plant {
             return Ok(());
         };
         if x.friction.iter().any(|f| *f > 0.0) {
-            let m = robot_urdf::crba(&self.model, &mut self.data, &self.q)?.clone();
-            let w = m
-                .cholesky()
-                .map(|c| c.inverse())
-                .ok_or_else(|| Error::Numerical {
+            // W = M⁻¹ by nalgebra's Cholesky in the preallocated scratch
+            // (what `cholesky().inverse()` computes, without allocating).
+            let mut m = std::mem::replace(&mut x.mass, nalgebra::DMatrix::zeros(0, 0));
+            m.copy_from(robot_urdf::crba(&self.model, &mut self.data, &self.q)?);
+            let Some(chol) = nalgebra::Cholesky::new(m) else {
+                x.mass = nalgebra::DMatrix::zeros(n, n);
+                return Err(Error::Numerical {
                     what: "plant friction".into(),
                     message: "the plant's mass matrix is not positive definite".into(),
-                })?;
+                });
+            };
+            x.w.fill_with_identity();
+            chol.solve_mut(&mut x.w);
+            x.mass = chol.unpack_dirty();
+            let w = &x.w;
             // Maximal dissipation over the box |p_i| <= f_i h (projected
             // Gauss–Seidel on ½ pᵀ W p + pᵀ q̇⁻, W = M⁻¹; exact for one joint).
-            let mut p = vec![0.0; n];
-            let qd_minus = self.qd.clone();
+            let p = &mut x.p;
+            p.fill(0.0);
+            let qd_minus = &mut x.qd_minus;
+            qd_minus.copy_from_slice(&self.qd);
             for _sweep in 0..50 {
                 let mut change = 0.0f64;
                 for i in 0..n {
@@ -1499,6 +1514,10 @@ fn build_plant(
         applied_mean: z(),
         mismatch_mean: z(),
         clipped: vec![false; n],
+        mass: nalgebra::DMatrix::zeros(n, n),
+        w: nalgebra::DMatrix::zeros(n, n),
+        p: z(),
+        qd_minus: z(),
     });
     Ok((plant, delay))
 }

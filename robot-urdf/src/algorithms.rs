@@ -6,7 +6,7 @@
 //! with spatial quantities taken at the base origin, so composite inertias are
 //! plain sums. None of these functions allocates.
 
-use crate::data::{Data, WorldScratch};
+use crate::data::{Data, SinCos, WorldScratch};
 use crate::error::{Error, Result};
 use crate::model::{JointModel, Model};
 use nalgebra::{DMatrix, DVector, IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
@@ -33,6 +33,19 @@ fn check_data(model: &Model, data: &Data) -> Result<()> {
         });
     }
     Ok(())
+}
+
+/// Brings `cache` to `(sin q_i, cos q_i)` of `q`, recomputing only the
+/// joints whose angle changed (bit for bit), and returns it.
+#[inline(always)]
+fn sin_cos<'c>(cache: &'c mut [SinCos], q: &[f64]) -> &'c [SinCos] {
+    for (e, &qi) in cache.iter_mut().zip(q) {
+        if e.q.to_bits() != qi.to_bits() {
+            let (s, c) = qi.sin_cos();
+            *e = SinCos { q: qi, s, c };
+        }
+    }
+    cache
 }
 
 /// `rot · Rz(q)` with `(s, c) = (sin q, cos q)`.
@@ -114,6 +127,7 @@ fn rotate_sym(r: &Matrix3<f64>, s: &Matrix3<f64>) -> Matrix3<f64> {
 fn rnea_impl(
     model: &Model,
     local: &mut [crate::data::LocalScratch],
+    sincos: &mut [SinCos],
     q: &[f64],
     qd: &[f64],
     qdd: Option<&[f64]>,
@@ -128,10 +142,11 @@ fn rnea_impl(
     let joints = &model.joints[..n];
     let bodies = &model.bodies[1..=n];
     let local = &mut local[..n];
+    let sc = &sin_cos(sincos, q)[..n];
     for i in 0..n {
         let jm: &JointModel = &joints[i];
         let b = &bodies[i];
-        let (s, c) = q[i].sin_cos();
+        let (s, c) = (sc[i].s, sc[i].c);
         let r = rot_z(&jm.rot, s, c);
         let p = &jm.trans;
         let qdi = qd[i];
@@ -198,6 +213,7 @@ pub fn rnea<'d>(
     rnea_impl(
         model,
         &mut data.local,
+        &mut data.sincos,
         q,
         qd,
         Some(qdd),
@@ -217,23 +233,31 @@ pub fn nonlinear_effects<'d>(
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     check_len("qd", qd, model.nv)?;
-    rnea_impl(model, &mut data.local, q, qd, None, data.nle.as_mut_slice());
+    rnea_impl(
+        model,
+        &mut data.local,
+        &mut data.sincos,
+        q,
+        qd,
+        None,
+        data.nle.as_mut_slice(),
+    );
     Ok(&data.nle)
 }
 
 /// Forward kinematics of the internal frames into `world` (rotation, position,
 /// motion subspace `S = (z, pos × z)`).
 #[inline(always)]
-fn world_kinematics(model: &Model, world: &mut [WorldScratch], q: &[f64]) {
+fn world_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
     let n = model.nv;
     let joints = &model.joints[..n];
-    let world = &mut world[..n];
+    let world = &mut data.world[..n];
+    let sc = &sin_cos(&mut data.sincos, q)[..n];
     let mut rp = Matrix3::identity();
     let mut pp = Vector3::zeros();
     for i in 0..n {
         let jm = &joints[i];
-        let (s, c) = q[i].sin_cos();
-        let r = compose_rot(&rp, jm, s, c);
+        let r = compose_rot(&rp, jm, sc[i].s, sc[i].c);
         let p = rp * jm.trans + pp;
         let ws = &mut world[i];
         ws.z = r.column(2).into();
@@ -312,7 +336,7 @@ pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMat
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     world_inertias(model, &mut data.world);
     composite_inertias(&mut data.world[..n]);
     let world = &data.world[..n];
@@ -342,9 +366,10 @@ pub fn gravity<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d D
     let joints = &model.joints[..n];
     let bodies = &model.bodies[1..=n];
     let local = &mut data.local[..n];
+    let sc = &sin_cos(&mut data.sincos, q)[..n];
     let mut g = model.gravity;
     for i in 0..n {
-        let (s, c) = q[i].sin_cos();
+        let (s, c) = (sc[i].s, sc[i].c);
         let jm = &joints[i];
         let r = rot_z(&jm.rot, s, c);
         g = tmul(&r, &g);
@@ -477,7 +502,7 @@ pub fn coriolis_matrix<'d>(
     check_len("q", q, model.nv)?;
     check_len("qd", qd, model.nv)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     world_inertias(model, &mut data.world);
     coriolis_prepare(&mut data.world[..n], qd);
     coriolis_assemble(&data.world[..n], &mut data.coriolis_matrix);
@@ -512,7 +537,7 @@ pub fn coriolis_centrifugal<'d>(
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     world_inertias(model, &mut data.world);
     for l in 0..n {
         data.tmp_n.fill(0.0);
@@ -552,7 +577,15 @@ pub fn forward_dynamics<'d>(
         check_len("tau_ext", te, n)?;
     }
     crba(model, data, q)?;
-    rnea_impl(model, &mut data.local, q, qd, None, data.nle.as_mut_slice());
+    rnea_impl(
+        model,
+        &mut data.local,
+        &mut data.sincos,
+        q,
+        qd,
+        None,
+        data.nle.as_mut_slice(),
+    );
     for i in 0..n {
         let e = tau_ext.map_or(0.0, |t| t[i]);
         data.qdd[i] = tau[i] + e - data.nle[i];
@@ -648,7 +681,7 @@ pub fn external_force_torques<'d>(
     check_len("q", q, model.nv)?;
     check_body(model, body)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     let p = point_world(model, &data.world[..n], body, point_in_body);
     for j in 0..n {
         data.tau_ext[j] = if j < body {
@@ -675,7 +708,7 @@ pub fn point_jacobian<'d>(
     check_len("q", q, model.nv)?;
     check_body(model, body)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     let p = point_world(model, &data.world[..n], body, point_in_body);
     for j in 0..n {
         let col = if j < body {
@@ -701,7 +734,7 @@ pub fn forward_kinematics<'d>(
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     data.body_poses[0] = IsometryMatrix3::identity();
     for i in 0..n {
         let ws = &data.world[i];

@@ -13,6 +13,24 @@ pub(crate) struct LocalScratch {
     pub fl: Vector3<f64>,
 }
 
+/// `sin q_i`, `cos q_i` of the last joint angle `q_i` an algorithm saw, reused
+/// while the next `q_i` is the same number (bit for bit), so the results are
+/// those of a fresh `sin_cos` (one forward-dynamics call evaluates its
+/// kinematics twice, in the CRBA and the RNEA, at the same `q`).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SinCos {
+    pub q: f64,
+    pub s: f64,
+    pub c: f64,
+}
+
+impl Default for SinCos {
+    fn default() -> Self {
+        let (s, c) = 0.0f64.sin_cos();
+        Self { q: 0.0, s, c }
+    }
+}
+
 /// Per-joint scratch of the base-frame (world) recursions (CRBA, gravity,
 /// Coriolis matrix, Jacobians). Spatial quantities are in base coordinates at
 /// the base origin.
@@ -71,6 +89,7 @@ pub struct Data {
     pub(crate) body_poses: Vec<IsometryMatrix3<f64>>,
     pub(crate) local: Vec<LocalScratch>,
     pub(crate) world: Vec<WorldScratch>,
+    pub(crate) sincos: Vec<SinCos>,
     pub(crate) chol: DMatrix<f64>,
     pub(crate) tmp_n: DVector<f64>,
     pub(crate) tmp_nn: DMatrix<f64>,
@@ -96,6 +115,7 @@ impl Data {
             body_poses: vec![IsometryMatrix3::identity(); n + 1],
             local: vec![LocalScratch::default(); n],
             world: vec![WorldScratch::default(); n],
+            sincos: vec![SinCos::default(); n],
             chol: DMatrix::zeros(n, n),
             tmp_n: DVector::zeros(n),
             tmp_nn: DMatrix::zeros(n, n),

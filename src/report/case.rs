@@ -6,7 +6,10 @@
 //! and the optimal RUIO through [`lpv_control::synth::synthesize`]; the
 //! *standard* RUIO of Fig. 6 — the same problem without the optimality
 //! criterion, [`Performance::Stability`] — beside it; the constraint counts of
-//! Tables 5 and 6), then simulates every run of [`jobs`] in parallel (rayon).
+//! Tables 5 and 6), then simulates every run of [`jobs`] in parallel (rayon):
+//! the runs that need no gains (PD alone) beside the syntheses, the others
+//! after them, longest first; an EKF-sweep run whose tuning is the design's
+//! own is a copy of the table's EKF run (the same run, not run twice).
 //!
 //! Determinism: every run is self-contained (its own controller state and a
 //! noise generator seeded with [`Options::seed`], the same seed for every
@@ -14,6 +17,7 @@
 //! collected in job order, so the numbers do not depend on the thread count.
 
 use super::ReportError;
+use lpv_control::baselines::EkfTuning;
 use lpv_control::gains::GainSet;
 use lpv_control::scenario::{EffortLimits, PlantSpec, Scenario, ServoSpec};
 use lpv_control::sim::{self, ControllerKind, Setup, SimOptions, SimResult};
@@ -22,7 +26,6 @@ use lpv_control::synth::{
     self, DesignProblems, Performance, RuioDesign, RuioSpec, SynthOptions, SynthOutput,
 };
 use lpv_model::{Design, LpvModel};
-use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -306,7 +309,8 @@ pub struct Timings {
     pub model_s: f64,
     /// All syntheses (in parallel with each other).
     pub synthesis_s: f64,
-    /// All simulations (in parallel).
+    /// The simulations after the syntheses (in parallel; the runs that need
+    /// no gains ran beside the syntheses).
     pub simulation_s: f64,
     /// Sum of the individual runs' wall times (the serial cost).
     pub simulation_serial_s: f64,
@@ -434,45 +438,8 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
     let model_s = t0.elapsed().as_secs_f64();
     progress.step("LPV model");
 
-    let t1 = Instant::now();
-    let sopts = SynthOptions {
-        unknown_input: opts.unknown_input,
-        ..SynthOptions::default()
-    };
-    let problems =
-        synth::design_problems(&design, &lpv, &sopts).map_err(|source| ReportError::Synthesis {
-            design: opts.design.display().to_string(),
-            source: Box::new(source),
-        })?;
-    let provenance = lpv_control::gains::Provenance {
-        lpvkit_version: env!("CARGO_PKG_VERSION").to_string(),
-        design_hash: design_hash.clone(),
-        design_file: opts.design.display().to_string(),
-        seed: Some(opts.seed),
-    };
-    let std_spec = RuioSpec {
-        performance: Performance::Stability,
-        ..problems.ruio.clone()
-    };
-    let (synth_out, (standard_ruio, counts)) = rayon::join(
-        || synth::synthesize(&design, &lpv, provenance, &sopts),
-        || {
-            rayon::join(
-                || {
-                    synth::synthesize_ruio(&problems.plant, &std_spec, &sopts.settings, &sopts.tol)
-                        .map_err(|e| e.to_string())
-                },
-                || counts::table_rows(&problems, None).map_err(|e| e.to_string()),
-            )
-        },
-    );
-    let synth_out = synth_out.map_err(|source| ReportError::Synthesis {
-        design: opts.design.display().to_string(),
-        source: Box::new(source),
-    })?;
-    let synthesis_s = t1.elapsed().as_secs_f64();
-    progress.step("syntheses");
-
+    // What the runs need besides the gains: the scenarios, the paper-like
+    // plant's URDF, the EKF sweep's designs.
     let mut scenarios = Vec::new();
     for id in ScenarioId::ALL {
         scenarios.push((
@@ -480,11 +447,6 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
             load_scenario(id, opts.scenarios_dir.as_deref(), &design)?,
         ));
     }
-    let std_gains = standard_ruio
-        .as_ref()
-        .ok()
-        .map(|r| with_observer(&synth_out.gains, r));
-
     let paper_urdf = match &opts.paper_urdf {
         Some(p) => p.clone(),
         None => design.robot.urdf.parent().map_or_else(
@@ -516,76 +478,207 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
             d
         })
         .collect();
-
-    let t2 = Instant::now();
     let sim_opts = SimOptions {
         seed: opts.seed,
         duration: opts.horizon,
         ..SimOptions::default()
     };
-    let results: Vec<Result<Option<Run>, ReportError>> = jobs
-        .par_iter()
-        .map(|&(world, sid, variant)| {
-            let start = Instant::now();
-            let base = &scenarios
-                .iter()
-                .find(|(i, _)| *i == sid)
-                .map(|(_, s)| s)
-                .ok_or_else(|| {
-                    ReportError::Simulation(format!("scenario {} was not loaded", sid.file()))
-                })?;
-            let paper;
-            let scenario = match world {
-                World::Ideal => *base,
-                World::PaperLike { delay } => {
-                    let mut s = (*base).clone();
-                    s.plant = Some(paper_plant(&paper_urdf, delay, lpv.ts));
-                    paper = s;
-                    &paper
-                }
-            };
-            let (gains, kind, d) = match variant {
-                Variant::Kind(k) => (&synth_out.gains, k, &design),
-                Variant::EkfNoise(i) => (&synth_out.gains, ControllerKind::Ekf, &ekf_designs[i]),
-                Variant::StandardRuio => match &std_gains {
-                    Some(g) => (g, ControllerKind::Complete, &design),
-                    None => {
-                        progress.step(variant.label());
-                        return Ok(None);
-                    }
-                },
-            };
-            let setup = Setup {
-                design: d,
-                lpv: &lpv,
-                gains,
-            };
-            let result = sim::simulate(setup, scenario, kind, &sim_opts).map_err(|e| {
-                ReportError::Simulation(format!(
-                    "simulation of {} with {} ({}): {e}",
-                    sid.file(),
-                    variant.label(),
-                    world.label()
-                ))
-            })?;
-            progress.step(&format!(
-                "{} · {} · {}",
-                world.label(),
-                sid.label(),
-                variant.label()
-            ));
-            Ok(Some(Run {
-                world,
-                scenario: sid,
-                variant,
-                result,
-                wall_s: start.elapsed().as_secs_f64(),
-            }))
+    // The schedule: a run whose EKF tuning is the design's own (the sweep's
+    // factor 1) is the table's EKF run of the same world and scenario,
+    // copied instead of run again; the runs that need no gains (PD alone)
+    // run beside the syntheses; the rest, longest first.
+    let default_tuning = EkfTuning::from_design(&design).ok();
+    let alias: Vec<Option<usize>> = jobs
+        .iter()
+        .map(|&(world, sid, variant)| match variant {
+            Variant::EkfNoise(i)
+                if default_tuning.is_some()
+                    && EkfTuning::from_design(&ekf_designs[i]).ok() == default_tuning =>
+            {
+                jobs.iter()
+                    .position(|j| *j == (world, sid, Variant::Kind(ControllerKind::Ekf)))
+            }
+            _ => None,
         })
         .collect();
+    let gain_free = |j: usize| matches!(jobs[j].2, Variant::Kind(k) if !k.needs_gains());
+    let simulate_job = |j: usize,
+                        gains: Option<(&GainSet, Option<&GainSet>)>|
+     -> Result<Option<Run>, ReportError> {
+        let (world, sid, variant) = jobs[j];
+        let start = Instant::now();
+        let base = &scenarios
+            .iter()
+            .find(|(i, _)| *i == sid)
+            .map(|(_, s)| s)
+            .ok_or_else(|| {
+                ReportError::Simulation(format!("scenario {} was not loaded", sid.file()))
+            })?;
+        let paper;
+        let scenario = match world {
+            World::Ideal => *base,
+            World::PaperLike { delay } => {
+                let mut s = (*base).clone();
+                s.plant = Some(paper_plant(&paper_urdf, delay, lpv.ts));
+                paper = s;
+                &paper
+            }
+        };
+        let result = match gains {
+            None => {
+                let Variant::Kind(kind) = variant else {
+                    return Err(ReportError::Simulation(format!(
+                        "{} needs gains",
+                        variant.label()
+                    )));
+                };
+                sim::simulate_baseline(&design, scenario, kind, &sim_opts)
+            }
+            Some((gains, std_gains)) => {
+                let (gains, kind, d) = match variant {
+                    Variant::Kind(k) => (gains, k, &design),
+                    Variant::EkfNoise(i) => (gains, ControllerKind::Ekf, &ekf_designs[i]),
+                    Variant::StandardRuio => match std_gains {
+                        Some(g) => (g, ControllerKind::Complete, &design),
+                        None => {
+                            progress.step(variant.label());
+                            return Ok(None);
+                        }
+                    },
+                };
+                let setup = Setup {
+                    design: d,
+                    lpv: &lpv,
+                    gains,
+                };
+                sim::simulate(setup, scenario, kind, &sim_opts)
+            }
+        }
+        .map_err(|e| {
+            ReportError::Simulation(format!(
+                "simulation of {} with {} ({}): {e}",
+                sid.file(),
+                variant.label(),
+                world.label()
+            ))
+        })?;
+        progress.step(&format!(
+            "{} · {} · {}",
+            world.label(),
+            sid.label(),
+            variant.label()
+        ));
+        Ok(Some(Run {
+            world,
+            scenario: sid,
+            variant,
+            result,
+            wall_s: start.elapsed().as_secs_f64(),
+        }))
+    };
+    let mut results: Vec<Option<Result<Option<Run>, ReportError>>> =
+        (0..jobs.len()).map(|_| None).collect();
+
+    let t1 = Instant::now();
+    let sopts = SynthOptions {
+        unknown_input: opts.unknown_input,
+        ..SynthOptions::default()
+    };
+    let problems =
+        synth::design_problems(&design, &lpv, &sopts).map_err(|source| ReportError::Synthesis {
+            design: opts.design.display().to_string(),
+            source: Box::new(source),
+        })?;
+    let provenance = lpv_control::gains::Provenance {
+        lpvkit_version: env!("CARGO_PKG_VERSION").to_string(),
+        design_hash: design_hash.clone(),
+        design_file: opts.design.display().to_string(),
+        seed: Some(opts.seed),
+    };
+    let std_spec = RuioSpec {
+        performance: Performance::Stability,
+        ..problems.ruio.clone()
+    };
+    let early: Vec<usize> = (0..jobs.len()).filter(|&j| gain_free(j)).collect();
+    let ((synth_out, (standard_ruio, counts), synthesis_s), early_runs) = rayon::join(
+        || {
+            let out = rayon::join(
+                || synth::synthesize(&design, &lpv, provenance, &sopts),
+                || {
+                    rayon::join(
+                        || {
+                            synth::synthesize_ruio(
+                                &problems.plant,
+                                &std_spec,
+                                &sopts.settings,
+                                &sopts.tol,
+                            )
+                            .map_err(|e| e.to_string())
+                        },
+                        || counts::table_rows(&problems, None).map_err(|e| e.to_string()),
+                    )
+                },
+            );
+            (out.0, out.1, t1.elapsed().as_secs_f64())
+        },
+        // One worker: the syntheses keep the other thread.
+        || list_schedule(&early, 1, |j| simulate_job(j, None)),
+    );
+    let synth_out = synth_out.map_err(|source| ReportError::Synthesis {
+        design: opts.design.display().to_string(),
+        source: Box::new(source),
+    })?;
+    progress.step("syntheses");
+    for (j, r) in early.iter().zip(early_runs) {
+        results[*j] = r;
+    }
+
+    let std_gains = standard_ruio
+        .as_ref()
+        .ok()
+        .map(|r| with_observer(&synth_out.gains, r));
+    let t2 = Instant::now();
+    let mut rest: Vec<usize> = (0..jobs.len())
+        .filter(|&j| !gain_free(j) && alias[j].is_none())
+        .collect();
+    // Longest first (stable, so ties keep the job order).
+    rest.sort_by_key(|&j| std::cmp::Reverse(job_cost(jobs[j])));
+    let rest_runs = list_schedule(&rest, rayon::current_num_threads(), |j| {
+        simulate_job(j, Some((&synth_out.gains, std_gains.as_ref())))
+    });
+    for (j, r) in rest.iter().zip(rest_runs) {
+        results[*j] = r;
+    }
+    // The copies (their originals ran above).
+    for j in 0..jobs.len() {
+        let Some(a) = alias[j] else { continue };
+        let copy = match &results[a] {
+            Some(Ok(Some(run))) => Run {
+                variant: jobs[j].2,
+                wall_s: 0.0,
+                ..run.clone()
+            },
+            _ => continue,
+        };
+        progress.step(&format!(
+            "{} · {} · {}",
+            jobs[j].0.label(),
+            jobs[j].1.label(),
+            jobs[j].2.label()
+        ));
+        results[j] = Some(Ok(Some(copy)));
+    }
     let mut runs = Vec::with_capacity(results.len());
-    for r in results {
-        if let Some(run) = r? {
+    for (j, r) in results.into_iter().enumerate() {
+        let r = r.ok_or_else(|| {
+            ReportError::Simulation(format!(
+                "the run of {} on {} ({}) did not run",
+                jobs[j].2.label(),
+                jobs[j].1.file(),
+                jobs[j].0.label()
+            ))
+        })??;
+        if let Some(run) = r {
             runs.push(run);
         }
     }
@@ -612,6 +705,51 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
             total_s: t0.elapsed().as_secs_f64(),
         },
     })
+}
+
+/// A relative cost of a run for the schedule (longest first): the EKF's
+/// Jacobian by differences costs about twice a plant step; the paper-like
+/// plant adds friction and the mismatch torque. Only the order depends on
+/// it, never a result.
+fn job_cost((world, _, variant): (World, ScenarioId, Variant)) -> u32 {
+    let c = match variant {
+        Variant::EkfNoise(_) | Variant::Kind(ControllerKind::Ekf) => 5,
+        Variant::Kind(k) if !k.needs_gains() => 2,
+        _ => 3,
+    };
+    c + u32::from(world != World::Ideal)
+}
+
+/// Runs `f` on every index of `order` on rayon's pool with up to `workers`
+/// workers, each taking the next index of `order` when it is free (a list
+/// schedule: with `order` longest first, no worker is left with a long run
+/// at the end); the results in `order`'s order.
+fn list_schedule<T: Send>(
+    order: &[usize],
+    workers: usize,
+    f: impl Fn(usize) -> T + Sync,
+) -> Vec<Option<T>> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    let next = AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<T>>> = order.iter().map(|_| Mutex::new(None)).collect();
+    let workers = workers.min(rayon::current_num_threads()).max(1);
+    rayon::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|_| loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&j) = order.get(k) else { break };
+                let r = f(j);
+                if let Ok(mut slot) = slots[k].lock() {
+                    *slot = Some(r);
+                }
+            });
+        }
+    });
+    slots
+        .into_iter()
+        .map(|m| m.into_inner().ok().flatten())
+        .collect()
 }
 
 #[cfg(test)]

@@ -1,0 +1,172 @@
+//! Clarabel's settings on the TIAGo head's two largest problems (issue 17,
+//! lever 3): the RUIO (Polya r = 5 with the disc, per-vertex E, its
+//! self-scaled solves) and the shifting controller (Polya r = 3, four
+//! regions), each solved once per setting on this thread.
+//!
+//! For every setting it prints the thread CPU time (`CLOCK_THREAD_CPUTIME_ID`:
+//! the time this thread ran, which stays meaningful on a shared machine),
+//! Clarabel's iterations, γ and its relative difference from the defaults'
+//! γ, and whether lmi-core's verification certified the point. A setting
+//! pays only if it is faster on both problems and certified with γ within
+//! 1e-3 of the defaults'.
+//!
+//! Not a criterion bench: one solve per case (the whole sweep takes about a
+//! minute of CPU); it prints a table.
+//!
+//! Run: `cargo bench --bench solver_settings`; `SOLVER_SETTINGS_REPEAT=<k>`
+//! solves each case k times and keeps the least CPU time (default 1).
+
+#![allow(clippy::print_stdout, clippy::print_stderr, missing_docs)]
+
+use lmi_core::{DirectSolveMethod, SolverSettings};
+use lpv_control::synth::{self, synthesize_controller, synthesize_ruio, SynthOptions};
+use lpv_model::{Design, LpvModel};
+
+/// CPU seconds of the calling thread.
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant
+    // supported by Linux.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// One measured solve: CPU s, iterations, γ, certified (or the error).
+type Outcome = Result<(f64, u32, f64, bool), String>;
+
+fn main() {
+    let path = format!("{}/designs/tiago_head.toml", env!("CARGO_MANIFEST_DIR"));
+    let d = Design::from_file(&path).expect("design");
+    let m = LpvModel::from_design(&d).expect("model");
+    let opts = SynthOptions::default();
+    let dp = synth::design_problems(&d, &m, &opts).expect("problems");
+    let repeat: usize = std::env::var("SOLVER_SETTINGS_REPEAT")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1)
+        .max(1);
+
+    let base = opts.settings.clone();
+    let with = |f: &dyn Fn(&mut SolverSettings)| {
+        let mut s = base.clone();
+        f(&mut s);
+        s
+    };
+    let cases: Vec<(&str, SolverSettings)> = vec![
+        (
+            "defaults (tolerances 1e-8, equilibration, chordal, QDLDL)",
+            base.clone(),
+        ),
+        (
+            "no chordal decomposition",
+            with(&|s| s.chordal_decomposition = false),
+        ),
+        ("no equilibration", with(&|s| s.equilibrate = false)),
+        (
+            "equilibration 3 passes",
+            with(&|s| s.equilibrate_max_iter = 3),
+        ),
+        (
+            "equilibration 25 passes",
+            with(&|s| s.equilibrate_max_iter = 25),
+        ),
+        ("no presolve", with(&|s| s.presolve = false)),
+        (
+            "no iterative refinement",
+            with(&|s| s.iterative_refinement = false),
+        ),
+        (
+            "static regularisation 1e-7",
+            with(&|s| s.static_regularization = Some(1e-7)),
+        ),
+        (
+            "static regularisation 1e-10",
+            with(&|s| s.static_regularization = Some(1e-10)),
+        ),
+        (
+            "tolerances 1e-7 (gap, feasibility)",
+            with(&|s| {
+                s.tol_gap_abs = 1e-7;
+                s.tol_gap_rel = 1e-7;
+                s.tol_feas = 1e-7;
+            }),
+        ),
+        (
+            "tolerances 1e-6 (gap, feasibility)",
+            with(&|s| {
+                s.tol_gap_abs = 1e-6;
+                s.tol_gap_rel = 1e-6;
+                s.tol_feas = 1e-6;
+            }),
+        ),
+        (
+            "direct_solve_method = faer",
+            with(&|s| s.direct_solve_method = DirectSolveMethod::Faer),
+        ),
+    ];
+
+    let measure = |f: &dyn Fn() -> Outcome| -> Outcome {
+        let mut best: Option<(f64, u32, f64, bool)> = None;
+        for _ in 0..repeat {
+            let r = f()?;
+            if best.is_none_or(|b| r.0 < b.0) {
+                best = Some(r);
+            }
+        }
+        best.ok_or_else(|| "no run".into())
+    };
+    let mut reference: Option<(f64, f64)> = None;
+    println!(
+        "| setting | RUIO CPU s | RUIO iterations | γ_o (rel. diff.) | shifting CPU s | shifting iterations | γ_c (rel. diff.) |"
+    );
+    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    for (name, s) in &cases {
+        let ruio = measure(&|| {
+            let t = thread_cpu_s();
+            let r =
+                synthesize_ruio(&dp.plant, &dp.ruio, s, &opts.tol).map_err(|e| e.to_string())?;
+            Ok((
+                thread_cpu_s() - t,
+                r.solve.iterations,
+                r.gamma,
+                r.certificate.certified,
+            ))
+        });
+        let ctl = measure(&|| {
+            let t = thread_cpu_s();
+            let k = synthesize_controller(&dp.plant, &dp.controller, dp.ts, s, &opts.tol)
+                .map_err(|e| e.to_string())?;
+            Ok((
+                thread_cpu_s() - t,
+                k.solve.iterations,
+                k.gamma,
+                k.certificate.certified,
+            ))
+        });
+        if reference.is_none() {
+            if let (Ok(r), Ok(c)) = (&ruio, &ctl) {
+                reference = Some((r.2, c.2));
+            }
+        }
+        let cell = |o: &Outcome, g0: Option<f64>| match o {
+            Ok((cpu, it, g, cert)) => format!(
+                "{cpu:.2} | {it} | {g:.6e} ({}){}",
+                g0.map_or("—".into(), |g0| format!(
+                    "{:.1e}",
+                    (g - g0).abs() / g0.abs()
+                )),
+                if *cert { "" } else { ", NOT CERTIFIED" }
+            ),
+            Err(e) => format!("— | — | failed: {e}"),
+        };
+        println!(
+            "| {name} | {} | {} |",
+            cell(&ruio, reference.map(|r| r.0)),
+            cell(&ctl, reference.map(|r| r.1))
+        );
+    }
+}
