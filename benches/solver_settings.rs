@@ -13,8 +13,12 @@
 //! Not a criterion bench: one solve per case (the whole sweep takes about a
 //! minute of CPU); it prints a table.
 //!
+//! One warm-up solve of each problem comes first (the first matrix product
+//! on a thread makes faer's gemm set up its thread-local buffer).
+//!
 //! Run: `cargo bench --bench solver_settings`; `SOLVER_SETTINGS_REPEAT=<k>`
-//! solves each case k times and keeps the least CPU time (default 1).
+//! solves each case k times, round robin over the cases, and keeps the least
+//! CPU time of each (default 3).
 
 #![allow(clippy::print_stdout, clippy::print_stderr, missing_docs)]
 
@@ -47,7 +51,7 @@ fn main() {
     let repeat: usize = std::env::var("SOLVER_SETTINGS_REPEAT")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(1)
+        .unwrap_or(3)
         .max(1);
 
     let base = opts.settings.clone();
@@ -104,49 +108,70 @@ fn main() {
             }),
         ),
         (
+            "no iterative refinement, equilibration 3 passes",
+            with(&|s| {
+                s.iterative_refinement = false;
+                s.equilibrate_max_iter = 3;
+            }),
+        ),
+        (
             "direct_solve_method = faer",
             with(&|s| s.direct_solve_method = DirectSolveMethod::Faer),
         ),
     ];
 
-    let measure = |f: &dyn Fn() -> Outcome| -> Outcome {
-        let mut best: Option<(f64, u32, f64, bool)> = None;
-        for _ in 0..repeat {
-            let r = f()?;
-            if best.is_none_or(|b| r.0 < b.0) {
-                best = Some(r);
-            }
-        }
-        best.ok_or_else(|| "no run".into())
+    let ruio_once = |s: &SolverSettings| -> Outcome {
+        let t = thread_cpu_s();
+        let r = synthesize_ruio(&dp.plant, &dp.ruio, s, &opts.tol).map_err(|e| e.to_string())?;
+        Ok((
+            thread_cpu_s() - t,
+            r.solve.iterations,
+            r.gamma,
+            r.certificate.certified,
+        ))
     };
+    let ctl_once = |s: &SolverSettings| -> Outcome {
+        let t = thread_cpu_s();
+        let k = synthesize_controller(&dp.plant, &dp.controller, dp.ts, s, &opts.tol)
+            .map_err(|e| e.to_string())?;
+        Ok((
+            thread_cpu_s() - t,
+            k.solve.iterations,
+            k.gamma,
+            k.certificate.certified,
+        ))
+    };
+    // Round robin over the cases, `repeat` rounds, the least CPU time of
+    // each case kept (the machine's load drifts; interleaving spreads it).
+    let keep_min = |best: &mut Option<Outcome>, r: Outcome| {
+        let replace = match (&*best, &r) {
+            (None, _) => true,
+            (Some(Ok(b)), Ok(n)) => n.0 < b.0,
+            _ => false,
+        };
+        if replace {
+            *best = Some(r);
+        }
+    };
+    // Warm-up.
+    let _ = ruio_once(&base);
+    let _ = ctl_once(&base);
+    let mut results: Vec<(Option<Outcome>, Option<Outcome>)> = vec![(None, None); cases.len()];
+    for _ in 0..repeat {
+        for ((_, s), (r, c)) in cases.iter().zip(results.iter_mut()) {
+            keep_min(r, ruio_once(s));
+            keep_min(c, ctl_once(s));
+        }
+    }
     let mut reference: Option<(f64, f64)> = None;
     println!(
         "| setting | RUIO CPU s | RUIO iterations | γ_o (rel. diff.) | shifting CPU s | shifting iterations | γ_c (rel. diff.) |"
     );
     println!("| --- | --- | --- | --- | --- | --- | --- |");
-    for (name, s) in &cases {
-        let ruio = measure(&|| {
-            let t = thread_cpu_s();
-            let r =
-                synthesize_ruio(&dp.plant, &dp.ruio, s, &opts.tol).map_err(|e| e.to_string())?;
-            Ok((
-                thread_cpu_s() - t,
-                r.solve.iterations,
-                r.gamma,
-                r.certificate.certified,
-            ))
-        });
-        let ctl = measure(&|| {
-            let t = thread_cpu_s();
-            let k = synthesize_controller(&dp.plant, &dp.controller, dp.ts, s, &opts.tol)
-                .map_err(|e| e.to_string())?;
-            Ok((
-                thread_cpu_s() - t,
-                k.solve.iterations,
-                k.gamma,
-                k.certificate.certified,
-            ))
-        });
+    for ((name, _), (ruio, ctl)) in cases.iter().zip(results) {
+        let (Some(ruio), Some(ctl)) = (ruio, ctl) else {
+            continue;
+        };
         if reference.is_none() {
             if let (Ok(r), Ok(c)) = (&ruio, &ctl) {
                 reference = Some((r.2, c.2));

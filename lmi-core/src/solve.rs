@@ -113,6 +113,14 @@ pub struct SolverSettings {
     pub chordal_decomposition: bool,
     /// Iterative refinement of the KKT solves.
     pub iterative_refinement: bool,
+    /// A hint for callers that verify the point (lpv-control's synthesis):
+    /// with `iterative_refinement` on, solve first without it and keep that
+    /// point if it verifies, else solve again with it. Off by default: the
+    /// point differs in the last digits from the refined solve's (on the
+    /// TIAGo head γ by ≤ 5e-7 relative), for 15–28 % less solver CPU
+    /// (docs/performance.md, "Synthesis speed"). [`Problem::solve`] itself
+    /// ignores it.
+    pub refinement_fallback: bool,
     /// Static regularisation of the KKT matrix: `Some(δ)` adds `δ` (plus a
     /// tiny multiple of the largest diagonal entry) to its diagonal with the
     /// signs of the quasidefinite form; `None` disables it (Clarabel: 1e-8).
@@ -150,6 +158,7 @@ impl Default for SolverSettings {
             presolve: true,
             chordal_decomposition: true,
             iterative_refinement: true,
+            refinement_fallback: false,
             static_regularization: Some(1e-8),
             direct_solve_method: DirectSolveMethod::Auto,
             max_threads: 1,

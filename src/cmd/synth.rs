@@ -95,6 +95,11 @@ pub struct Args {
     /// The sparse LDLᵀ of Clarabel's KKT systems (default: lmi-core's `SolverSettings` default).
     #[arg(long, value_enum)]
     pub kkt: Option<KktArg>,
+    /// Solve each problem first without Clarabel's iterative refinement and keep that point if it
+    /// verifies (else solve again with it): 15–28 % less solver CPU on the head, gains that differ
+    /// from the default's in the last digits (docs/performance.md).
+    #[arg(long)]
+    pub refinement_fallback: bool,
     /// Solve every problem at full size even where the design splits into uncoupled blocks (one per
     /// joint for `input = "inertia_normalised"`); by default such problems are solved per block,
     /// concurrently, and the assembled gains certified on the full-size LMIs. For comparison.
@@ -423,6 +428,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             KktArg::Faer => lmi_core::DirectSolveMethod::Faer,
         };
     }
+    opts.settings.refinement_fallback = args.refinement_fallback;
     opts.decompose = !args.coupled;
     let progress = (!args.quiet).then(|| std::sync::Arc::new(Progress::new()));
     if let Some(p) = &progress {

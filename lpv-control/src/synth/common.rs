@@ -215,7 +215,45 @@ pub(crate) fn lmi_err(problem: &str, source: lmi_core::Error) -> SynthError {
 }
 
 /// Solves and verifies; an infeasible or failed solve is a typed error.
+///
+/// With `settings.refinement_fallback` and `settings.iterative_refinement`
+/// the problem is first solved without Clarabel's iterative refinement of
+/// the KKT solves, and that point is kept if lmi-core's verification passes
+/// (on the TIAGo head 17 % (RUIO) and 28 % (shifting controller) less CPU at
+/// the same iteration counts ±3, γ within 5e-7: docs/performance.md,
+/// "Synthesis speed"); otherwise (not solved, or a point that fails
+/// verification) it is solved again with the refinement, and the iterations
+/// and times of a solved-but-rejected first attempt are added to that
+/// solve's.
 pub(crate) fn solve_problem(
+    p: &Problem,
+    problem: &str,
+    formulation: &str,
+    settings: &SolverSettings,
+    tol: &VerifyTolerances,
+    relax: &str,
+) -> Result<(Solution, VerifyReport, SolveInfo), SynthError> {
+    let mut spent = None;
+    if settings.iterative_refinement && settings.refinement_fallback {
+        let fast = SolverSettings {
+            iterative_refinement: false,
+            ..settings.clone()
+        };
+        match solve_once(p, problem, formulation, &fast, tol, relax) {
+            Ok(r) if r.1.passed() => return Ok(r),
+            Ok((_, _, info)) => spent = Some(info),
+            Err(_) => {}
+        }
+    }
+    let (sol, report, mut info) = solve_once(p, problem, formulation, settings, tol, relax)?;
+    if let Some(s) = spent {
+        info.accumulate(&s);
+    }
+    Ok((sol, report, info))
+}
+
+/// One solve with `settings`, then verification.
+fn solve_once(
     p: &Problem,
     problem: &str,
     formulation: &str,
