@@ -82,18 +82,36 @@ fn spec(
     }
 }
 
+/// A random one-vertex plant with the first `nu` states as outputs, its
+/// weights, and its Riccati solution `(P*, K*)`.
+#[allow(clippy::type_complexity)]
+fn lqr_case(
+    seed: u64,
+    nx: usize,
+    nu: usize,
+) -> (
+    PlantData,
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+) {
+    let (a, b, q, r) = random_system(seed, nx, nu);
+    let (p_star, k_star) = dare(&a, &b, &q, &r);
+    let c_r = DMatrix::from_fn(nu, nx, |i, j| if i == j { 1.0 } else { 0.0 });
+    let plant = PlantData {
+        a: vec![a],
+        b: vec![b],
+        c: c_r.clone(),
+        c_r,
+    };
+    (plant, q, r, p_star, k_star)
+}
+
 #[test]
 fn lmi_gain_equals_riccati_gain() {
     for (seed, nx, nu) in [(1u64, 3usize, 1usize), (2, 4, 2), (3, 2, 1)] {
-        let (a, b, q, r) = random_system(seed, nx, nu);
-        let (p_star, k_star) = dare(&a, &b, &q, &r);
-        let c_r = DMatrix::from_fn(nu, nx, |i, j| if i == j { 1.0 } else { 0.0 });
-        let plant = PlantData {
-            a: vec![a.clone()],
-            b: vec![b.clone()],
-            c: c_r.clone(),
-            c_r,
-        };
+        let (plant, q, r, p_star, k_star) = lqr_case(seed, nx, nu);
         // The trace bound has a unique minimiser, solved to 1e-12; the λmax bound is
         // degenerate (many optimal P), solved to the usual tight 1e-10.
         let very_tight = SolverSettings {
@@ -138,6 +156,39 @@ fn lmi_gain_equals_riccati_gain() {
                 rel_g < 1e-6,
                 "seed {seed}, {scaling:?}: γ_c = {} vs λmax(P*) = {lmax}",
                 lm.gamma
+            );
+        }
+    }
+}
+
+/// `SolverSettings::refinement_fallback` (solve without Clarabel's iterative
+/// refinement first, keep that point if it verifies): the gain is still the
+/// Riccati gain and the point certified, in every scaling.
+#[test]
+fn the_refinement_fallback_still_gives_the_riccati_gain() {
+    for (seed, nx, nu) in [(1u64, 3usize, 1usize), (2, 4, 2)] {
+        let (plant, q, r, p_star, k_star) = lqr_case(seed, nx, nu);
+        let settings = SolverSettings {
+            tol_gap_abs: 1e-12,
+            tol_gap_rel: 1e-12,
+            tol_feas: 1e-12,
+            refinement_fallback: true,
+            ..SolverSettings::tight()
+        };
+        let tol = VerifyTolerances::default();
+        for scaling in [ControllerScaling::None, ControllerScaling::Auto] {
+            let sp = spec(q.clone(), r.clone(), CostBound::Trace, scaling);
+            let tr = synthesize_controller(&plant, &sp, 0.01, &settings, &tol).unwrap();
+            tr.require_certified().unwrap();
+            let rel = (&tr.k[0][0] - &k_star).norm() / k_star.norm();
+            assert!(
+                rel < 1e-6,
+                "seed {seed}, {scaling:?}: gain relative error {rel:e}"
+            );
+            let rel_tr = (tr.gamma - p_star.trace()).abs() / p_star.trace();
+            assert!(
+                rel_tr < 1e-6,
+                "seed {seed}, {scaling:?}: tr Γ off by {rel_tr:e}"
             );
         }
     }

@@ -194,6 +194,13 @@ fn rnea_impl(
     }
 }
 
+/// `n(q, q̇)` into `data.nle`: the RNEA with `q̈ = 0`.
+#[inline(always)]
+fn nle_into(model: &Model, data: &mut Data, q: &[f64], qd: &[f64]) {
+    let out = data.nle.as_mut_slice();
+    rnea_impl(model, &mut data.local, &mut data.sincos, q, qd, None, out);
+}
+
 /// Inverse dynamics by the recursive Newton–Euler algorithm:
 /// `τ = M(q) q̈ + C(q, q̇) q̇ + G(q)` (Eq. 1), gravity from [`Model::gravity`].
 ///
@@ -233,15 +240,7 @@ pub fn nonlinear_effects<'d>(
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     check_len("qd", qd, model.nv)?;
-    rnea_impl(
-        model,
-        &mut data.local,
-        &mut data.sincos,
-        q,
-        qd,
-        None,
-        data.nle.as_mut_slice(),
-    );
+    nle_into(model, data, q, qd);
     Ok(&data.nle)
 }
 
@@ -577,15 +576,7 @@ pub fn forward_dynamics<'d>(
         check_len("tau_ext", te, n)?;
     }
     crba(model, data, q)?;
-    rnea_impl(
-        model,
-        &mut data.local,
-        &mut data.sincos,
-        q,
-        qd,
-        None,
-        data.nle.as_mut_slice(),
-    );
+    nle_into(model, data, q, qd);
     for i in 0..n {
         let e = tau_ext.map_or(0.0, |t| t[i]);
         data.qdd[i] = tau[i] + e - data.nle[i];
@@ -597,45 +588,55 @@ pub fn forward_dynamics<'d>(
 }
 
 /// Lower Cholesky factor of a symmetric positive-definite matrix, in place (lower triangle).
+///
+/// On the column-major storage directly (entry `(i, j)` at `j·n + i`): the
+/// same operations in the same order as indexing by `(i, j)`, without its
+/// two-dimensional bounds checks (this runs at every RK4 stage of a
+/// simulation).
 fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<()> {
     let n = a.nrows();
+    let a = a.as_mut_slice();
     for j in 0..n {
-        let mut d = a[(j, j)];
+        let mut d = a[j * n + j];
         for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
+            let ajk = a[k * n + j];
+            d -= ajk * ajk;
         }
         if d.is_nan() || d <= 0.0 || d.is_infinite() {
             return Err(Error::SingularMassMatrix { pivot: j, value: d });
         }
         let d = d.sqrt();
-        a[(j, j)] = d;
+        a[j * n + j] = d;
         for i in j + 1..n {
-            let mut s = a[(i, j)];
+            let mut s = a[j * n + i];
             for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
+                s -= a[k * n + i] * a[k * n + j];
             }
-            a[(i, j)] = s / d;
+            a[j * n + i] = s / d;
         }
     }
     Ok(())
 }
 
-/// Solves `L Lᵀ x = b` in place (`b` ← `x`), `L` the lower triangle of `l`.
+/// Solves `L Lᵀ x = b` in place (`b` ← `x`), `L` the lower triangle of `l`
+/// (column-major storage, as [`cholesky_in_place`]).
 fn cholesky_solve(l: &DMatrix<f64>, b: &mut DVector<f64>) {
     let n = l.nrows();
+    let l = l.as_slice();
+    let b = b.as_mut_slice();
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
-            s -= l[(i, k)] * b[k];
+            s -= l[k * n + i] * b[k];
         }
-        b[i] = s / l[(i, i)];
+        b[i] = s / l[i * n + i];
     }
     for i in (0..n).rev() {
         let mut s = b[i];
         for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
+            s -= l[i * n + k] * b[k];
         }
-        b[i] = s / l[(i, i)];
+        b[i] = s / l[i * n + i];
     }
 }
 

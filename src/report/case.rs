@@ -502,9 +502,7 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
         })
         .collect();
     let gain_free = |j: usize| matches!(jobs[j].2, Variant::Kind(k) if !k.needs_gains());
-    let simulate_job = |j: usize,
-                        gains: Option<(&GainSet, Option<&GainSet>)>|
-     -> Result<Option<Run>, ReportError> {
+    let simulate_job = |j: usize, gains: Option<(&GainSet, Option<&GainSet>)>| -> RunOutcome {
         let (world, sid, variant) = jobs[j];
         let start = Instant::now();
         let base = &scenarios
@@ -576,8 +574,7 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
             wall_s: start.elapsed().as_secs_f64(),
         }))
     };
-    let mut results: Vec<Option<Result<Option<Run>, ReportError>>> =
-        (0..jobs.len()).map(|_| None).collect();
+    let mut results: Vec<Option<RunOutcome>> = (0..jobs.len()).map(|_| None).collect();
 
     let t1 = Instant::now();
     let sopts = SynthOptions {
@@ -706,6 +703,10 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
         },
     })
 }
+
+/// A run's outcome: the run, `None` if it was skipped (the standard RUIO
+/// failed), or the error.
+type RunOutcome = Result<Option<Run>, ReportError>;
 
 /// A relative cost of a run for the schedule (longest first): the EKF's
 /// Jacobian by differences costs about twice a plant step; the paper-like
