@@ -42,23 +42,29 @@ pub fn factor_in_place(a: &mut DMatrix<f64>) -> Result<(), NotPositiveDefinite> 
         a.nrows(),
         a.ncols()
     );
+    // On the column-major storage directly (entry `(i, j)` at `j·n + i`):
+    // the same operations in the same order as indexing by `(i, j)`,
+    // without its two-dimensional bounds checks (this runs at every RK4
+    // stage of a simulation).
     let n = a.nrows();
+    let a = a.as_mut_slice();
     for j in 0..n {
-        let mut d = a[(j, j)];
+        let mut d = a[j * n + j];
         for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
+            let ajk = a[k * n + j];
+            d -= ajk * ajk;
         }
         if !(d > 0.0 && d.is_finite()) {
             return Err(NotPositiveDefinite { pivot: j, value: d });
         }
         let d = d.sqrt();
-        a[(j, j)] = d;
+        a[j * n + j] = d;
         for i in j + 1..n {
-            let mut s = a[(i, j)];
+            let mut s = a[j * n + i];
             for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
+                s -= a[k * n + i] * a[k * n + j];
             }
-            a[(i, j)] = s / d;
+            a[j * n + i] = s / d;
         }
     }
     Ok(())
@@ -79,19 +85,20 @@ pub fn solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
         l.ncols(),
         b.len()
     );
+    let l = l.as_slice();
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
-            s -= l[(i, k)] * b[k];
+            s -= l[k * n + i] * b[k];
         }
-        b[i] = s / l[(i, i)];
+        b[i] = s / l[i * n + i];
     }
     for i in (0..n).rev() {
         let mut s = b[i];
         for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
+            s -= l[i * n + k] * b[k];
         }
-        b[i] = s / l[(i, i)];
+        b[i] = s / l[i * n + i];
     }
 }
 

@@ -6,7 +6,7 @@
 //! with spatial quantities taken at the base origin, so composite inertias are
 //! plain sums. None of these functions allocates.
 
-use crate::data::{Data, WorldScratch};
+use crate::data::{Data, SinCos, WorldScratch};
 use crate::error::{Error, Result};
 use crate::model::{JointModel, Model};
 use lpv_linalg::cholesky;
@@ -34,6 +34,19 @@ fn check_data(model: &Model, data: &Data) -> Result<()> {
         });
     }
     Ok(())
+}
+
+/// Brings `cache` to `(sin q_i, cos q_i)` of `q`, recomputing only the
+/// joints whose angle changed (bit for bit), and returns it.
+#[inline(always)]
+fn sin_cos<'c>(cache: &'c mut [SinCos], q: &[f64]) -> &'c [SinCos] {
+    for (e, &qi) in cache.iter_mut().zip(q) {
+        if e.q.to_bits() != qi.to_bits() {
+            let (s, c) = qi.sin_cos();
+            *e = SinCos { q: qi, s, c };
+        }
+    }
+    cache
 }
 
 /// `rot · Rz(q)` with `(s, c) = (sin q, cos q)`.
@@ -115,6 +128,7 @@ fn rotate_sym(r: &Matrix3<f64>, s: &Matrix3<f64>) -> Matrix3<f64> {
 fn rnea_impl(
     model: &Model,
     local: &mut [crate::data::LocalScratch],
+    sincos: &mut [SinCos],
     q: &[f64],
     qd: &[f64],
     qdd: Option<&[f64]>,
@@ -129,10 +143,11 @@ fn rnea_impl(
     let joints = &model.joints[..n];
     let bodies = &model.bodies[1..=n];
     let local = &mut local[..n];
+    let sc = &sin_cos(sincos, q)[..n];
     for i in 0..n {
         let jm: &JointModel = &joints[i];
         let b = &bodies[i];
-        let (s, c) = q[i].sin_cos();
+        let (s, c) = (sc[i].s, sc[i].c);
         let r = rot_z(&jm.rot, s, c);
         let p = &jm.trans;
         let qdi = qd[i];
@@ -180,6 +195,13 @@ fn rnea_impl(
     }
 }
 
+/// `n(q, q̇)` into `data.nle`: the RNEA with `q̈ = 0`.
+#[inline(always)]
+fn nle_into(model: &Model, data: &mut Data, q: &[f64], qd: &[f64]) {
+    let out = data.nle.as_mut_slice();
+    rnea_impl(model, &mut data.local, &mut data.sincos, q, qd, None, out);
+}
+
 /// Inverse dynamics by the recursive Newton–Euler algorithm:
 /// `τ = M(q) q̈ + C(q, q̇) q̇ + G(q)` (Eq. 1), gravity from [`Model::gravity`].
 ///
@@ -199,6 +221,7 @@ pub fn rnea<'d>(
     rnea_impl(
         model,
         &mut data.local,
+        &mut data.sincos,
         q,
         qd,
         Some(qdd),
@@ -218,23 +241,23 @@ pub fn nonlinear_effects<'d>(
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     check_len("qd", qd, model.nv)?;
-    rnea_impl(model, &mut data.local, q, qd, None, data.nle.as_mut_slice());
+    nle_into(model, data, q, qd);
     Ok(&data.nle)
 }
 
 /// Forward kinematics of the internal frames into `world` (rotation, position,
 /// motion subspace `S = (z, pos × z)`).
 #[inline(always)]
-fn world_kinematics(model: &Model, world: &mut [WorldScratch], q: &[f64]) {
+fn world_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
     let n = model.nv;
     let joints = &model.joints[..n];
-    let world = &mut world[..n];
+    let world = &mut data.world[..n];
+    let sc = &sin_cos(&mut data.sincos, q)[..n];
     let mut rp = Matrix3::identity();
     let mut pp = Vector3::zeros();
     for i in 0..n {
         let jm = &joints[i];
-        let (s, c) = q[i].sin_cos();
-        let r = compose_rot(&rp, jm, s, c);
+        let r = compose_rot(&rp, jm, sc[i].s, sc[i].c);
         let p = rp * jm.trans + pp;
         let ws = &mut world[i];
         ws.z = r.column(2).into();
@@ -313,7 +336,7 @@ pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMat
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     world_inertias(model, &mut data.world);
     composite_inertias(&mut data.world[..n]);
     let world = &data.world[..n];
@@ -343,9 +366,10 @@ pub fn gravity<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d D
     let joints = &model.joints[..n];
     let bodies = &model.bodies[1..=n];
     let local = &mut data.local[..n];
+    let sc = &sin_cos(&mut data.sincos, q)[..n];
     let mut g = model.gravity;
     for i in 0..n {
-        let (s, c) = q[i].sin_cos();
+        let (s, c) = (sc[i].s, sc[i].c);
         let jm = &joints[i];
         let r = rot_z(&jm.rot, s, c);
         g = tmul(&r, &g);
@@ -478,7 +502,7 @@ pub fn coriolis_matrix<'d>(
     check_len("q", q, model.nv)?;
     check_len("qd", qd, model.nv)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     world_inertias(model, &mut data.world);
     coriolis_prepare(&mut data.world[..n], qd);
     coriolis_assemble(&data.world[..n], &mut data.coriolis_matrix);
@@ -513,7 +537,7 @@ pub fn coriolis_centrifugal<'d>(
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     world_inertias(model, &mut data.world);
     for l in 0..n {
         data.tmp_n.fill(0.0);
@@ -553,7 +577,7 @@ pub fn forward_dynamics<'d>(
         check_len("tau_ext", te, n)?;
     }
     crba(model, data, q)?;
-    rnea_impl(model, &mut data.local, q, qd, None, data.nle.as_mut_slice());
+    nle_into(model, data, q, qd);
     for i in 0..n {
         let e = tau_ext.map_or(0.0, |t| t[i]);
         data.qdd[i] = tau[i] + e - data.nle[i];
@@ -609,7 +633,7 @@ pub fn external_force_torques<'d>(
     check_len("q", q, model.nv)?;
     check_body(model, body)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     let p = point_world(model, &data.world[..n], body, point_in_body);
     for j in 0..n {
         data.tau_ext[j] = if j < body {
@@ -636,7 +660,7 @@ pub fn point_jacobian<'d>(
     check_len("q", q, model.nv)?;
     check_body(model, body)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     let p = point_world(model, &data.world[..n], body, point_in_body);
     for j in 0..n {
         let col = if j < body {
@@ -662,7 +686,7 @@ pub fn forward_kinematics<'d>(
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     data.body_poses[0] = IsometryMatrix3::identity();
     for i in 0..n {
         let ws = &data.world[i];
