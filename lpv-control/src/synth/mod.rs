@@ -386,7 +386,21 @@ pub fn synthesize(
         DelayCompensation::Augmented => design.model.delay_periods,
         DelayCompensation::Predictor => 0,
     };
+    // With shifting on and per-joint blocks, each joint's ψ_i shifts only
+    // its own block (blocks::synthesize_shifting_blocks).
+    let per_block_shifting = design.controller.shifting && dp.region_spec.n_psi == dp.plant.nu();
     let ctl = |spec: &ControllerSpec| match (&structure, aug_d) {
+        (Some(st), 0) if per_block_shifting && spec.name == dp.controller.name => {
+            blocks::synthesize_shifting_blocks(
+                &dp.plant,
+                spec,
+                &dp.region_spec,
+                st,
+                dp.ts,
+                &opts.settings,
+                &opts.tol,
+            )
+        }
         (Some(st), 0) => blocks::synthesize_controller_blocks(
             &dp.plant,
             spec,
@@ -509,7 +523,15 @@ pub fn synthesize(
             shifting: shifting_poly,
             k: controller.k.iter().map(|r| rows(r)).collect(),
             s: controller.s.iter().map(|r| rows(r)).collect(),
-            regions: dp.controller_regions.iter().map(|r| r.disc).collect(),
+            // The regions the controller was certified in, per shifting
+            // vertex (Eq. 31's for a coupled solve; with per-block
+            // shifting the disc spanning the blocks' regions).
+            regions: controller
+                .regions
+                .iter()
+                .zip(&dp.controller_regions)
+                .map(|(r, d)| r.unwrap_or(d.disc))
+                .collect(),
             gamma: controller.gamma,
             feedforward: design.controller.feedforward,
         },
