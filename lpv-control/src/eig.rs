@@ -15,10 +15,27 @@ use nalgebra::{Complex, DMatrix};
 /// retried on an orthogonally similar matrix `QᵀMQ` (same eigenvalues,
 /// `Q` a fixed dense Householder reflection that breaks the structure), and
 /// if that fails too every eigenvalue is NaN, so that a check built on it
-/// fails rather than passes.
+/// fails rather than passes. A reducible matrix (exact zeros decoupling
+/// groups of indices, as in the per-joint loops) is first split into the
+/// diagonal blocks of its block-triangular form, each solved on its own:
+/// those are where the iteration cycled, and the split is exact.
 pub fn eigenvalues(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
     let n = m.nrows();
     let iters = 200 * n.max(1);
+    // A reducible matrix (the decoupled per-joint loops, and the delay
+    // sweep's closed loops built from them, have exact zeros between the
+    // joints): its eigenvalues are those of the diagonal blocks of its
+    // block-triangular form, one per strongly connected component of its
+    // sparsity graph, each small and unstructured.
+    let comps = components(m);
+    if comps.len() > 1 {
+        let mut out = Vec::with_capacity(n);
+        for c in &comps {
+            let sub = DMatrix::from_fn(c.len(), c.len(), |i, j| m[(c[i], c[j])]);
+            out.extend(eigenvalues(&sub));
+        }
+        return out;
+    }
     if let Some(s) = m.clone().try_schur(f64::EPSILON, iters) {
         return s.complex_eigenvalues().iter().copied().collect();
     }
@@ -34,6 +51,68 @@ pub fn eigenvalues(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
         return s.complex_eigenvalues().iter().copied().collect();
     }
     vec![Complex::new(f64::NAN, f64::NAN); n]
+}
+
+/// The strongly connected components of the graph with an edge `i → j`
+/// where `m_ij ≠ 0` (Tarjan, iterative), each a sorted index list. Ordered
+/// topologically they put `m` in block-triangular form.
+fn components(m: &DMatrix<f64>) -> Vec<Vec<usize>> {
+    let n = m.nrows();
+    let mut index = vec![usize::MAX; n];
+    let mut low = vec![0usize; n];
+    let mut on_stack = vec![false; n];
+    let mut stack = vec![];
+    let mut comps = vec![];
+    let mut next = 0;
+    for root in 0..n {
+        if index[root] != usize::MAX {
+            continue;
+        }
+        // (node, next neighbour to visit)
+        let mut work = vec![(root, 0usize)];
+        index[root] = next;
+        low[root] = next;
+        next += 1;
+        stack.push(root);
+        on_stack[root] = true;
+        while let Some(top) = work.len().checked_sub(1) {
+            let (v, w) = work[top];
+            if w < n {
+                work[top].1 += 1;
+                if w == v || m[(v, w)] == 0.0 {
+                    continue;
+                }
+                if index[w] == usize::MAX {
+                    index[w] = next;
+                    low[w] = next;
+                    next += 1;
+                    stack.push(w);
+                    on_stack[w] = true;
+                    work.push((w, 0));
+                } else if on_stack[w] {
+                    low[v] = low[v].min(index[w]);
+                }
+            } else {
+                work.pop();
+                if let Some(&(u, _)) = work.last() {
+                    low[u] = low[u].min(low[v]);
+                }
+                if low[v] == index[v] {
+                    let mut c = vec![];
+                    while let Some(w) = stack.pop() {
+                        on_stack[w] = false;
+                        c.push(w);
+                        if w == v {
+                            break;
+                        }
+                    }
+                    c.sort_unstable();
+                    comps.push(c);
+                }
+            }
+        }
+    }
+    comps
 }
 
 /// `max(a, b)` that propagates NaN (`f64::max` drops it), for folds over
@@ -55,4 +134,26 @@ pub fn spectral_radius(m: &DMatrix<f64>) -> f64 {
             a.max(b)
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A permuted block-triangular matrix splits into its components, and
+    /// their eigenvalues are the matrix's.
+    #[test]
+    fn components_of_a_reducible_matrix() {
+        // Blocks {0, 2} (eigenvalues 0.5 ± 0.2i) and {1} (0.9), coupled one way.
+        let m = DMatrix::from_row_slice(3, 3, &[0.5, 0.0, 0.2, 0.3, 0.9, 0.0, -0.2, 0.0, 0.5]);
+        let mut c = components(&m);
+        c.sort();
+        assert_eq!(c, vec![vec![0, 2], vec![1]]);
+        let mut ev: Vec<f64> = eigenvalues(&m).iter().map(|z| z.norm()).collect();
+        ev.sort_by(f64::total_cmp);
+        let r = (0.25f64 + 0.04).sqrt();
+        assert!((ev[0] - r).abs() < 1e-12 && (ev[1] - r).abs() < 1e-12);
+        assert!((ev[2] - 0.9).abs() < 1e-12);
+        assert_eq!(components(&DMatrix::from_element(2, 2, 1.0)).len(), 1);
+    }
 }
