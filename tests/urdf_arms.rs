@@ -68,6 +68,20 @@ fn arm(urdf: &str, payload: &str, track: &str, track_seconds: f64) {
         nc.max_spectral_radius_moving
     );
 
+    // gains.yaml says how a ROS 2 node maps the law's acceleration to torque.
+    let yaml = lpv_control::synth::ros2::to_ros2_yaml(&out.gains, "arm");
+    let y: serde_yaml::Value = serde_yaml::from_str(&yaml).expect("gains.yaml parses");
+    let params = &y["arm"]["ros__parameters"];
+    assert_eq!(
+        params["plant"]["input"].as_str(),
+        Some("inertia_normalised")
+    );
+    assert_eq!(params["plant"]["nle_compensation"].as_bool(), Some(true));
+    assert_eq!(
+        params["controller"]["feedforward"].as_str(),
+        Some("trajectory")
+    );
+
     // Payload hold.
     let sc = arms::scenario(&design, payload);
     // The EKF variation models torque: asked to run on this design it is a
@@ -164,4 +178,114 @@ fn arm7_from_init_is_certified_holds_a_payload_and_tracks() {
         "arm7_track.toml",
         10.0,
     );
+}
+
+/// Seconds saturated (Eq. 29) per joint over a trace (its `sat` columns).
+fn saturated_seconds(tr: &lpv_control::sim::Trace, n: usize) -> Vec<f64> {
+    let t = tr.column("t").expect("t");
+    let dt = t[1] - t[0];
+    (1..=n)
+        .map(|i| {
+            let s = tr.column(&format!("sat{i}")).expect("sat");
+            s.iter().filter(|v| **v > 0.5).count() as f64 * dt
+        })
+        .collect()
+}
+
+/// Shifting on the arms (docs/arms.md, "Shifting on the arms"): `init`'s
+/// arm6 design with `shifting = true` (its `overlap_p = -10`) is certified
+/// with each joint's ψ_i shifting only its own gains: the 2^6 vertex gains
+/// of Eq. (28) are products, row i of `K_m` depends on bit i of `m` alone,
+/// and the two gains of a joint differ. It holds the payload and tracks as
+/// the single-region design does; near the shoulder's torque limit
+/// (`scenarios/arm6_limit.toml`) both stay bounded, and the measured
+/// saturation is printed, not asserted to improve: the certified shifting
+/// gains are stiffer than the single region's (the finding of
+/// docs/arms.md).
+#[test]
+fn arm6_per_joint_shifting_is_certified_and_factors_per_joint() {
+    let (text, off_design, model) = arms::init_design("models/arm6.urdf");
+    assert!(!off_design.controller.shifting);
+    assert!(text.contains("\noverlap_p = -10 "), "{text}");
+    let on_text = text.replacen("\nshifting = false", "\nshifting = true", 1);
+    assert_ne!(on_text, text);
+    let design = lpv_model::Design::from_toml_str(&on_text, &arms::root().join("init-output.toml"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(design.controller.shifting);
+    let n = model.n_joints;
+    let out = arms::certified(&design, &model);
+    let k = &out.gains.controller.k[0];
+    assert_eq!(k.len(), 1 << n);
+    let nx = 2 * n;
+    for (m, km) in k.iter().enumerate() {
+        for i in 0..n {
+            let own = &k[m & (1 << i)];
+            for j in 0..nx {
+                assert_eq!(km[i][j], own[i][j], "vertex {m}, joint {}", i + 1);
+            }
+        }
+    }
+    for i in 0..n {
+        let (slow, fast) = (&k[0][i], &k[1 << i][i]);
+        let diff = (0..nx)
+            .map(|j| (slow[j] - fast[j]).abs())
+            .fold(0.0, f64::max);
+        let size = (0..nx).map(|j| fast[j].abs()).fold(0.0, f64::max);
+        assert!(
+            diff > 1e-3 * size,
+            "joint {}: one gain for both regions",
+            i + 1
+        );
+    }
+    let nc = out.gains.nonlinear_check.as_ref().expect("nonlinear check");
+    assert!(nc.max_spectral_radius_equilibria < 1.0, "{nc:?}");
+
+    let sc = arms::scenario(&design, "arm6_payload.toml");
+    let tr = arms::run(&design, &model, &out, &sc, ControllerKind::Complete, None);
+    let err = arms::max_error_after(&tr, n, sc.duration - 1.0);
+    eprintln!(
+        "arm6, per-joint shifting, payload: last second max |e| (deg) {:?}",
+        deg(&err)
+    );
+    assert!(err.iter().all(|e| e.to_degrees() < 0.5), "{:?}", deg(&err));
+    let sc = arms::scenario(&design, "arm6_track.toml");
+    let tr = arms::run(
+        &design,
+        &model,
+        &out,
+        &sc,
+        ControllerKind::Complete,
+        Some(5.0),
+    );
+    let rmse = arms::rmse(&tr, n);
+    eprintln!(
+        "arm6, per-joint shifting, tracking 5 s: RMSE (deg) {:?}",
+        deg(&rmse)
+    );
+    assert!(
+        rmse.iter().all(|e| e.to_degrees() < 2.0),
+        "{:?}",
+        deg(&rmse)
+    );
+
+    let off = arms::certified(&off_design, &model);
+    let sc = arms::scenario(&design, "arm6_limit.toml");
+    for (what, d, o) in [
+        ("shifting", &design, &out),
+        ("one region", &off_design, &off),
+    ] {
+        let tr = arms::run(d, &model, o, &sc, ControllerKind::Complete, None);
+        let rmse = arms::rmse(&tr, n);
+        let sat = saturated_seconds(&tr, n);
+        let ch = arms::chatter(&tr, n);
+        eprintln!(
+            "arm6 near the limit, {what}: RMSE (deg) {:?}, saturated (s) {sat:?}, (episodes, reversals) {ch:?}",
+            deg(&rmse)
+        );
+        assert!(
+            rmse.iter().all(|e| e.to_degrees() < 5.0),
+            "{what}: {:?}",
+            deg(&rmse)
+        );
+    }
 }

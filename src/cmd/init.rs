@@ -807,33 +807,51 @@ fn design_text(
         "\"2 %\"",
         "settling band of that settling time (Sec. 6.1)",
     );
-    line(
-        &mut s,
-        "overlap_p",
-        "-1.3",
-        "overlap p of the regions, Eq. (31): lower = more overlap (Sec. 6.1: -1.3)",
-    );
+    if normalised {
+        // With 0.1-2 s the paper's -1.3 leaves the slow and fast regions
+        // 2.6 1/s of a 37 1/s range in common: each joint's two-region
+        // problem (one Y) is then nearly infeasible (Clarabel: almost
+        // solved, LMIs off by 5e-6); measured on arm6 and arm7, -3 to -8
+        // still miss the margin on some joint and -10 is certified on both
+        // (docs/arms.md, "Shifting on the arms"). Without shifting p is
+        // not used (one region over the whole range).
+        line(
+            &mut s,
+            "overlap_p",
+            "-10",
+            "overlap p of the regions, Eq. (31): lower = more overlap (Sec. 6.1: -1.3 for 0.5-20 s; -1.3 is too little overlap for 0.1-2 s)",
+        );
+    } else {
+        line(
+            &mut s,
+            "overlap_p",
+            "-1.3",
+            "overlap p of the regions, Eq. (31): lower = more overlap (Sec. 6.1: -1.3)",
+        );
+    }
     line(
         &mut s,
         "polya_r",
         "2",
         "Polya degree of Eq. (34) (paper: 3 with 4 vertices); raise it if synthesis is infeasible",
     );
-    let shifting = !normalised;
+    // Per-joint shifting is certified with this overlap, but measured
+    // stiffer than the single region and more often at the torque limit
+    // (docs/arms.md, "Shifting on the arms"): off by default.
     line(
         &mut s,
         "shifting",
-        if shifting { "true" } else { "false" },
-        if shifting {
-            "one shifting parameter psi_i per joint (Eqs. 28, 30): 2^N regions"
+        if normalised { "false" } else { "true" },
+        if normalised {
+            "true: one shifting parameter psi_i per joint (Eqs. 28, 30), each shifting only its own joint's gains (2 regions per joint; certified with overlap_p = -10, see docs/arms.md)"
         } else {
-            "true: one shifting parameter per joint (Eqs. 28, 30), 2^N regions; off with the inertia-normalised input"
+            "one shifting parameter psi_i per joint (Eqs. 28, 30): 2^N regions"
         },
     );
     line(
         &mut s,
         "coordinates",
-        if shifting { "\"plant\"" } else { "\"balanced\"" },
+        if normalised { "\"balanced\"" } else { "\"plant\"" },
         "coordinates of the controller LMIs: \"plant\" (rad, N*m) or \"balanced\" (an exact rescaling that conditions arms whose joints differ much in inertia and torque)",
     );
     let _ = writeln!(

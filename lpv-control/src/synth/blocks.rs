@@ -626,6 +626,10 @@ pub fn synthesize_ruio_blocks(
     Ok(d)
 }
 
+/// Clarabel's feasibility and gap tolerances for the blocks of
+/// [`synthesize_shifting_blocks`] (at most; tighter settings are kept).
+pub const SHIFTING_BLOCK_TOL: f64 = 1e-10;
+
 /// The shifting controller of Eq. (28) decomposed along `structure`, with
 /// each joint's shifting parameter ψ_i scheduling only its own block (see
 /// `docs/arms.md`, "Shifting on the arms").
@@ -683,6 +687,16 @@ pub fn synthesize_shifting_blocks(
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
+    // The blocks' problems are thin (one Y for a slow and a fast region:
+    // Y's condition number 1e3–1e4 on the arms), and at Clarabel's default
+    // tolerances (1e-8) their solutions missed the LMI margin by ~1e-6;
+    // 1e-10 costs a few iterations more on problems of ~90 rows.
+    let settings = &SolverSettings {
+        tol_feas: settings.tol_feas.min(SHIFTING_BLOCK_TOL),
+        tol_gap_abs: settings.tol_gap_abs.min(SHIFTING_BLOCK_TOL),
+        tol_gap_rel: settings.tol_gap_rel.min(SHIFTING_BLOCK_TOL),
+        ..settings.clone()
+    };
     let t0 = std::time::Instant::now();
     let parts = blocks
         .par_iter()

@@ -10,11 +10,15 @@
 //!   as for `lpvkit synth`), `certified`;
 //! * `plant`: `ts` (s), `n_states`, `n_inputs`, `n_outputs`, `n_vertices`,
 //!   `n_scheduling`, `scheduling_names`, `scheduling_min`, `scheduling_max`, `torque_limits`
-//!   (N·m), `A_<n>`, `B_<n>` (discrete, vertex `n` 0-based in Eq. (10) order),
-//!   `C`, `C_r`;
+//!   (N·m), for the inertia-normalised input only `input`
+//!   (`"inertia_normalised"`: the law's `u` is the joint acceleration `v`,
+//!   rad/s², and the torque is `τ = M(q̂) v + G(q̂) [+ n(q̂, q̂̇)] − τ̂_F`) and
+//!   `nle_compensation` (a bool, `true`: add `n(q̂, q̂̇)`), with a loop delay only
+//!   `delay_periods` and `delay_compensation`, then `A_<n>`, `B_<n>`
+//!   (discrete, vertex `n` 0-based in Eq. (10) order), `C`, `C_r`;
 //! * `observer`: `formulation`, `gamma`, `region_sigma`, `region_rho`,
 //!   `E_<n>`, `N_<n>`, `G_<n>`, `L_<n>`;
-//! * `controller`: `gamma`, `n_shifting_vertices`, `n_shifting`, `shifting_names`,
+//! * `controller`: `feedforward` (only when `"trajectory"`), `gamma`, `n_shifting_vertices`, `n_shifting`, `shifting_names`,
 //!   `shifting_min`, `shifting_max`, `region_sigma`, `region_rho` (arrays
 //!   indexed by shifting vertex `m`), `K_<n>_<m>`, `S_<n>_<m>` (`u = −K x̂ + S q_r`);
 //! * `static_<name>`: `gamma`, `region_sigma`, `region_rho`, `K_<n>`, `S_<n>`.
@@ -212,6 +216,16 @@ pub fn to_ros2_yaml(gains: &GainSet, node: &str) -> String {
     w.doubles("scheduling_min", &p.scheduling.min);
     w.doubles("scheduling_max", &p.scheduling.max);
     w.doubles("torque_limits", &p.torque_limits);
+    // Written only for the inertia-normalised input, so a torque-input file
+    // keeps its bytes: a node must then apply τ = M(q̂) v + G(q̂) [+ n(q̂, q̂̇)]
+    // − τ̂_F, not τ = u.
+    if !p.input.is_torque() {
+        w.string("input", p.input.name());
+        w.line(
+            "nle_compensation",
+            if p.nle_compensation { "true" } else { "false" },
+        );
+    }
     // Written only with a loop delay, so a delay-free file keeps its bytes.
     if p.delay_periods > 0 {
         w.int("delay_periods", p.delay_periods);
@@ -248,6 +262,10 @@ pub fn to_ros2_yaml(gains: &GainSet, node: &str) -> String {
     let c = &gains.controller;
     w.open("controller");
     w.double("gamma", c.gamma);
+    if !c.feedforward.is_none() {
+        // u = −K (x̂ − x_r) + q̈_r (`[controller] feedforward = "trajectory"`).
+        w.string("feedforward", "trajectory");
+    }
     w.int("n_shifting_vertices", c.regions.len());
     w.int("n_shifting", c.shifting.names.len());
     w.strings("shifting_names", &c.shifting.names);
