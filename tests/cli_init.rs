@@ -208,6 +208,16 @@ fn arm3_and_arm6_designs_load_with_the_urdf_limits() {
             "{urdf}: the design says how to get the paper's scheme"
         );
         assert!(!text.contains("EDIT"), "{urdf}: a placeholder is left");
+        // Issue 14: the delay's compensation is written, with its comment.
+        assert!(
+            text.contains("\ndelay_compensation = \"predictor\" ")
+                && text.contains("docs/delay.md"),
+            "{urdf}: no delay_compensation"
+        );
+        assert_eq!(
+            design.model.delay_compensation,
+            lpv_model::design::DelayCompensation::Predictor
+        );
     }
 }
 

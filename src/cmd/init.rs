@@ -541,6 +541,12 @@ fn design_text(
         "\"0 ms\"",
         "measurement-to-torque delay, a multiple of Ts: \"10 ms\" if the torque computed from y(k) acts one period later (a ROS control loop)",
     );
+    line(
+        &mut s,
+        "delay_compensation",
+        "\"predictor\"",
+        "with delay > 0: \"predictor\" (the delay-free gains on the estimate forwarded by d periods) or \"augmented\" (controller LMIs on [x; u(k-1); ...; u(k-d)]); see docs/delay.md",
+    );
     let ang = |v: &[f64]| list(&v.iter().map(|x| angle(*x)).collect::<Vec<_>>());
     let box_note = if has_choice(lim, "position limits") {
         "URDF lower limits; one turn for continuous joints and ranges beyond a turn (see the top)"
