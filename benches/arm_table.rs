@@ -1,8 +1,9 @@
 //! The README's arm table (issue 13): on the 6- and 7-DoF models of
 //! `models/`, from `lpvkit init`'s design with no edit, the complete scheme
 //! beside the joint PD (`pd`), PD with gravity compensation (`pd-g`) and
-//! computed torque (`computed-torque`), on the nonlinear URDF plant with
-//! sensor noise:
+//! computed torque (`computed-torque`), and the complete scheme with
+//! per-joint shifting (`init`'s design with `shifting = true`, docs/arms.md
+//! "Shifting on the arms"), on the nonlinear URDF plant with sensor noise:
 //!
 //! - `scenarios/arm<N>_payload.toml`: hold a pose while a 1.5 kg payload is
 //!   ramped in at the tip over 0.5 s; the largest |q_i − q_ref,i| over the
@@ -21,7 +22,7 @@
 //! ```
 //!
 //! and reads `trace.csv` and `metrics.json` back. Not a criterion bench and
-//! not a test (16 simulations of 5–20 s at 1 kHz): it prints a table.
+//! not a test (20 simulations of 5–20 s at 1 kHz): it prints a table.
 //!
 //! Run: `cargo bench --bench arm_table`; `ARM_TABLE_ARMS=arm6` restricts the
 //! arms.
@@ -99,7 +100,13 @@ fn main() {
     let dir = std::env::temp_dir().join(format!("lpvkit-arm-table-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("a scratch directory");
     let s = |p: &Path| p.display().to_string();
-    let ctls = ["complete", "pd", "pd-g", "computed-torque"];
+    let ctls = [
+        "complete",
+        "complete, shifting",
+        "pd",
+        "pd-g",
+        "computed-torque",
+    ];
     let mut table = vec![];
     for arm in &arms {
         let design = dir.join(format!("{arm}.toml"));
@@ -128,7 +135,37 @@ fn main() {
             ],
         );
         let gj = gains.join("gains.json");
+        // The same design with per-joint shifting on (docs/arms.md,
+        // "Shifting on the arms"): the one line `init` writes off.
+        let text = std::fs::read_to_string(&design).expect("init wrote the design");
+        let shifted = text.replacen("\nshifting = false", "\nshifting = true", 1);
+        assert_ne!(
+            shifted, text,
+            "{arm}: init's design has no `shifting = false`"
+        );
+        let design_s = dir.join(format!("{arm}_shifting.toml"));
+        std::fs::write(&design_s, shifted).expect("write the shifting design");
+        let gains_s = dir.join(format!("{arm}_gs"));
+        lpvkit(
+            &bin,
+            &root,
+            &[
+                "synth",
+                "--design",
+                &s(&design_s),
+                "--out",
+                &s(&gains_s),
+                "--quiet",
+            ],
+        );
+        let gj_s = gains_s.join("gains.json");
         for ctl in ctls {
+            let shifting = ctl == "complete, shifting";
+            let (design, gj, ctl_arg) = if shifting {
+                (&design_s, &gj_s, "complete")
+            } else {
+                (&design, &gj, ctl)
+            };
             let mut row = Row {
                 hold_deg: 0.0,
                 hold_joint: 0,
@@ -138,7 +175,7 @@ fn main() {
                 track_sat_s: 0.0,
             };
             for what in ["payload", "track"] {
-                let out = dir.join(format!("{arm}_{ctl}_{what}"));
+                let out = dir.join(format!("{arm}_{}_{what}", ctl.replace(", ", "_")));
                 let scenario = format!("scenarios/{arm}_{what}.toml");
                 let mut args = vec![
                     "simulate".to_string(),
@@ -147,12 +184,12 @@ fn main() {
                     "--scenario".into(),
                     scenario,
                     "--controller".into(),
-                    ctl.into(),
+                    ctl_arg.into(),
                     "--out".into(),
                     s(&out),
                 ];
-                if ctl == "complete" {
-                    args.extend(["--gains".into(), s(&gj)]);
+                if ctl_arg == "complete" {
+                    args.extend(["--gains".into(), s(gj)]);
                 }
                 let a: Vec<&str> = args.iter().map(String::as_str).collect();
                 let line = lpvkit(&bin, &root, &a);

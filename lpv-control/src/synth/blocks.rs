@@ -792,12 +792,12 @@ pub fn synthesize_shifting_blocks(
         .extend(block_margins(structure, &certs, &gammas, "γ_c"));
     // Each block's sub-loop at every full vertex, in its own region.
     let mut worst = f64::NEG_INFINITY;
-    for n in 0..h {
-        for m in 0..nk {
-            let acl = &plant.a[n] - &plant.b[n] * &k_all[n][m];
-            for (b, regs) in blocks.iter().zip(&block_regions) {
-                let d = regs[local(b, m)].disc;
-                let sub_loop = sub(&acl, &b.states, &b.states);
+    for ((a, b), kn) in plant.a.iter().zip(&plant.b).zip(&k_all) {
+        for (m, km) in kn.iter().enumerate() {
+            let acl = a - b * km;
+            for (blk, regs) in blocks.iter().zip(&block_regions) {
+                let d = regs[local(blk, m)].disc;
+                let sub_loop = sub(&acl, &blk.states, &blk.states);
                 for z in super::linalg::eigenvalues(&sub_loop) {
                     worst = super::linalg::nan_max(
                         worst,
