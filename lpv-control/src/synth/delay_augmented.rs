@@ -85,11 +85,17 @@
 //! # Status (measured, README "Loop delay")
 //! On the TIAGo head's polytope (4 scheduling vertices, Polya r = 3) the
 //! augmented shifting LQR problem ends in Clarabel `NumericalError` for
-//! `d = 1`, with the regions `D̃_k`, with a region whose left edge is below
-//! 0, without regions, in balanced coordinates, and with the in-flight cost
-//! set to 0; the stability-only problem solves. `lpvkit synth` then stops
-//! with the typed infeasibility error. The default compensation is the
-//! predictor.
+//! `d = 1` at Clarabel's default settings, with the regions `D̃_k`, with a
+//! region whose left edge is below 0, without regions, in balanced
+//! coordinates, and with the in-flight cost set to 0; the stability-only
+//! problem solves. The cause is the solver's KKT factorisation, not the
+//! problem: with the static regularisation raised from 1e-8 to 1e-7, or
+//! with Ruiz equilibration off, or with chordal decomposition off, the same
+//! problem ends "almost solved" after 28–34 iterations at γ_c = 34.68 and
+//! passes the a-posteriori verification (worst LMI −1.0e-6); the balanced
+//! or unscaled coordinates and a smaller margin do not help. So a
+//! `NumericalError` is retried once with [`AUGMENTED_RETRY_REG`]. The
+//! default compensation stays the predictor.
 //!
 //! # What the certificate covers
 //! The controller certificate covers the LPV model with `d` periods of input
@@ -232,8 +238,30 @@ pub fn synthesize_augmented_controller(
     }
     let aug = augment_plant(plant, d);
     let spec = augment_spec(spec, plant.nu(), d, augmented_region);
-    synthesize_controller(&aug, &spec, ts, settings, tol)
+    match synthesize_controller(&aug, &spec, ts, settings, tol) {
+        // Clarabel's KKT factorisation broke down (module docs, "Status"):
+        // retried once with a larger static regularisation; the certificate
+        // is the a-posteriori verification either way.
+        Err(SynthError::Infeasible { status, .. })
+            if status.contains("NumericalError")
+                && settings
+                    .static_regularization
+                    .is_some_and(|r| r < AUGMENTED_RETRY_REG) =>
+        {
+            let retry = SolverSettings {
+                static_regularization: Some(AUGMENTED_RETRY_REG),
+                ..settings.clone()
+            };
+            synthesize_controller(&aug, &spec, ts, &retry, tol)
+        }
+        other => other,
+    }
 }
+
+/// The static regularisation of Clarabel's KKT matrix that
+/// [`synthesize_augmented_controller`] retries with after a
+/// `NumericalError` (Clarabel's default: 1e-8).
+pub const AUGMENTED_RETRY_REG: f64 = 1e-7;
 
 #[cfg(test)]
 mod tests {
