@@ -724,34 +724,27 @@ pub fn synthesize_shifting_blocks(
     };
     let (h, nk) = (plant.a.len(), 1usize << n_psi);
     let y = gather(blocks, &parts, |d| &d.y, states, states, (nx, nx));
-    let at = |n: usize, m: usize, f: fn(&ControllerDesign, usize, usize) -> &DMatrix<f64>| {
-        let ms: Vec<&DMatrix<f64>> = blocks
-            .iter()
-            .zip(&parts)
-            .map(|(b, d)| f(d, n, local(b, m)))
-            .collect();
-        ms
+    // The full vertex gains [n][m] of a block matrix `f(d, n, m_b)` (K or
+    // S), joint rows from each block's own vertex m_b.
+    type Part = fn(&ControllerDesign, usize, usize) -> &DMatrix<f64>;
+    let vertex_gains = |f: Part, cols: fn(&Block) -> &[usize], c: usize| {
+        (0..h)
+            .map(|n| {
+                (0..nk)
+                    .map(|m| {
+                        let ms: Vec<&DMatrix<f64>> = blocks
+                            .iter()
+                            .zip(&parts)
+                            .map(|(b, d)| f(d, n, local(b, m)))
+                            .collect();
+                        gather(blocks, &ms, |d| d, inputs, cols, (nu, c))
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect::<Vec<_>>()
     };
-    let k_all: Vec<Vec<DMatrix<f64>>> = (0..h)
-        .map(|n| {
-            (0..nk)
-                .map(|m| {
-                    let ms = at(n, m, |d, n, mb| &d.k[n][mb]);
-                    gather(blocks, &ms, |d| d, inputs, states, (nu, nx))
-                })
-                .collect()
-        })
-        .collect();
-    let s_all: Vec<Vec<DMatrix<f64>>> = (0..h)
-        .map(|n| {
-            (0..nk)
-                .map(|m| {
-                    let ms = at(n, m, |d, n, mb| &d.s[n][mb]);
-                    gather(blocks, &ms, |d| d, inputs, refs, (nu, nr))
-                })
-                .collect()
-        })
-        .collect();
+    let k_all = vertex_gains(|d, n, mb| &d.k[n][mb], states, nx);
+    let s_all = vertex_gains(|d, n, mb| &d.s[n][mb], refs, nr);
     // The disc spanning every block's region at vertex m.
     let hull: Vec<crate::gains::Disc> = (0..nk)
         .map(|m| {
