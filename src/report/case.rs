@@ -27,7 +27,6 @@ use lpv_control::synth::{
     self, DesignProblems, Performance, RuioDesign, RuioSpec, SynthOptions, SynthOutput,
 };
 use lpv_model::{Design, LpvModel};
-use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
