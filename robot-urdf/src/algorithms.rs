@@ -6,9 +6,10 @@
 //! with spatial quantities taken at the base origin, so composite inertias are
 //! plain sums. None of these functions allocates.
 
-use crate::data::{Data, WorldScratch};
+use crate::data::{Data, SinCos, WorldScratch};
 use crate::error::{Error, Result};
 use crate::model::{JointModel, Model};
+use lpv_linalg::cholesky;
 use nalgebra::{DMatrix, DVector, IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
 
 #[inline(always)]
@@ -33,6 +34,19 @@ fn check_data(model: &Model, data: &Data) -> Result<()> {
         });
     }
     Ok(())
+}
+
+/// Brings `cache` to `(sin q_i, cos q_i)` of `q`, recomputing only the
+/// joints whose angle changed (bit for bit), and returns it.
+#[inline(always)]
+fn sin_cos<'c>(cache: &'c mut [SinCos], q: &[f64]) -> &'c [SinCos] {
+    for (e, &qi) in cache.iter_mut().zip(q) {
+        if e.q.to_bits() != qi.to_bits() {
+            let (s, c) = qi.sin_cos();
+            *e = SinCos { q: qi, s, c };
+        }
+    }
+    cache
 }
 
 /// `rot · Rz(q)` with `(s, c) = (sin q, cos q)`.
@@ -114,6 +128,7 @@ fn rotate_sym(r: &Matrix3<f64>, s: &Matrix3<f64>) -> Matrix3<f64> {
 fn rnea_impl(
     model: &Model,
     local: &mut [crate::data::LocalScratch],
+    sincos: &mut [SinCos],
     q: &[f64],
     qd: &[f64],
     qdd: Option<&[f64]>,
@@ -128,10 +143,11 @@ fn rnea_impl(
     let joints = &model.joints[..n];
     let bodies = &model.bodies[1..=n];
     let local = &mut local[..n];
+    let sc = &sin_cos(sincos, q)[..n];
     for i in 0..n {
         let jm: &JointModel = &joints[i];
         let b = &bodies[i];
-        let (s, c) = q[i].sin_cos();
+        let (s, c) = (sc[i].s, sc[i].c);
         let r = rot_z(&jm.rot, s, c);
         let p = &jm.trans;
         let qdi = qd[i];
@@ -179,6 +195,13 @@ fn rnea_impl(
     }
 }
 
+/// `n(q, q̇)` into `data.nle`: the RNEA with `q̈ = 0`.
+#[inline(always)]
+fn nle_into(model: &Model, data: &mut Data, q: &[f64], qd: &[f64]) {
+    let out = data.nle.as_mut_slice();
+    rnea_impl(model, &mut data.local, &mut data.sincos, q, qd, None, out);
+}
+
 /// Inverse dynamics by the recursive Newton–Euler algorithm:
 /// `τ = M(q) q̈ + C(q, q̇) q̇ + G(q)` (Eq. 1), gravity from [`Model::gravity`].
 ///
@@ -198,6 +221,7 @@ pub fn rnea<'d>(
     rnea_impl(
         model,
         &mut data.local,
+        &mut data.sincos,
         q,
         qd,
         Some(qdd),
@@ -217,23 +241,23 @@ pub fn nonlinear_effects<'d>(
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     check_len("qd", qd, model.nv)?;
-    rnea_impl(model, &mut data.local, q, qd, None, data.nle.as_mut_slice());
+    nle_into(model, data, q, qd);
     Ok(&data.nle)
 }
 
 /// Forward kinematics of the internal frames into `world` (rotation, position,
 /// motion subspace `S = (z, pos × z)`).
 #[inline(always)]
-fn world_kinematics(model: &Model, world: &mut [WorldScratch], q: &[f64]) {
+fn world_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
     let n = model.nv;
     let joints = &model.joints[..n];
-    let world = &mut world[..n];
+    let world = &mut data.world[..n];
+    let sc = &sin_cos(&mut data.sincos, q)[..n];
     let mut rp = Matrix3::identity();
     let mut pp = Vector3::zeros();
     for i in 0..n {
         let jm = &joints[i];
-        let (s, c) = q[i].sin_cos();
-        let r = compose_rot(&rp, jm, s, c);
+        let r = compose_rot(&rp, jm, sc[i].s, sc[i].c);
         let p = rp * jm.trans + pp;
         let ws = &mut world[i];
         ws.z = r.column(2).into();
@@ -312,7 +336,7 @@ pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMat
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     world_inertias(model, &mut data.world);
     composite_inertias(&mut data.world[..n]);
     let world = &data.world[..n];
@@ -342,9 +366,10 @@ pub fn gravity<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d D
     let joints = &model.joints[..n];
     let bodies = &model.bodies[1..=n];
     let local = &mut data.local[..n];
+    let sc = &sin_cos(&mut data.sincos, q)[..n];
     let mut g = model.gravity;
     for i in 0..n {
-        let (s, c) = q[i].sin_cos();
+        let (s, c) = (sc[i].s, sc[i].c);
         let jm = &joints[i];
         let r = rot_z(&jm.rot, s, c);
         g = tmul(&r, &g);
@@ -477,7 +502,7 @@ pub fn coriolis_matrix<'d>(
     check_len("q", q, model.nv)?;
     check_len("qd", qd, model.nv)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     world_inertias(model, &mut data.world);
     coriolis_prepare(&mut data.world[..n], qd);
     coriolis_assemble(&data.world[..n], &mut data.coriolis_matrix);
@@ -512,7 +537,7 @@ pub fn coriolis_centrifugal<'d>(
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     world_inertias(model, &mut data.world);
     for l in 0..n {
         data.tmp_n.fill(0.0);
@@ -552,58 +577,18 @@ pub fn forward_dynamics<'d>(
         check_len("tau_ext", te, n)?;
     }
     crba(model, data, q)?;
-    rnea_impl(model, &mut data.local, q, qd, None, data.nle.as_mut_slice());
+    nle_into(model, data, q, qd);
     for i in 0..n {
         let e = tau_ext.map_or(0.0, |t| t[i]);
         data.qdd[i] = tau[i] + e - data.nle[i];
     }
     data.chol.copy_from(&data.mass_matrix);
-    cholesky_in_place(&mut data.chol)?;
-    cholesky_solve(&data.chol, &mut data.qdd);
+    cholesky::factor_in_place(&mut data.chol).map_err(|e| Error::SingularMassMatrix {
+        pivot: e.pivot,
+        value: e.value,
+    })?;
+    cholesky::solve_in_place(&data.chol, data.qdd.as_mut_slice());
     Ok(&data.qdd)
-}
-
-/// Lower Cholesky factor of a symmetric positive-definite matrix, in place (lower triangle).
-fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<()> {
-    let n = a.nrows();
-    for j in 0..n {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
-        }
-        if d.is_nan() || d <= 0.0 || d.is_infinite() {
-            return Err(Error::SingularMassMatrix { pivot: j, value: d });
-        }
-        let d = d.sqrt();
-        a[(j, j)] = d;
-        for i in j + 1..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / d;
-        }
-    }
-    Ok(())
-}
-
-/// Solves `L Lᵀ x = b` in place (`b` ← `x`), `L` the lower triangle of `l`.
-fn cholesky_solve(l: &DMatrix<f64>, b: &mut DVector<f64>) {
-    let n = l.nrows();
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[(i, k)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
 }
 
 /// Position of a point fixed in `body` (given in the body's frame) in the base
@@ -648,7 +633,7 @@ pub fn external_force_torques<'d>(
     check_len("q", q, model.nv)?;
     check_body(model, body)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     let p = point_world(model, &data.world[..n], body, point_in_body);
     for j in 0..n {
         data.tau_ext[j] = if j < body {
@@ -675,7 +660,7 @@ pub fn point_jacobian<'d>(
     check_len("q", q, model.nv)?;
     check_body(model, body)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     let p = point_world(model, &data.world[..n], body, point_in_body);
     for j in 0..n {
         let col = if j < body {
@@ -701,7 +686,7 @@ pub fn forward_kinematics<'d>(
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     let n = model.nv;
-    world_kinematics(model, &mut data.world, q);
+    world_kinematics(model, data, q);
     data.body_poses[0] = IsometryMatrix3::identity();
     for i in 0..n {
         let ws = &data.world[i];

@@ -22,6 +22,8 @@
 //! (`lpv_sim::simulate_baseline`); `--gains` and
 //! `--reference-gains` are ignored for them.
 
+use super::synth::synth_error;
+use crate::digest::sha256_hex;
 use crate::error::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
 use lpv_model::{Design, LpvModel};
@@ -29,9 +31,7 @@ use lpv_runtime::gains::{GainSet, Provenance};
 use lpv_runtime::reference_gains::{reference_gains, ReferenceOptions};
 use lpv_sim::scenario::Scenario;
 use lpv_sim::{self as sim, ControllerKind, RunMeta, Setup, SimOptions};
-use lpv_synth::{self as synth, SynthError, SynthOptions};
-use sha2::{Digest, Sha256};
-use std::fmt::Write as _;
+use lpv_synth::{self as synth, SynthOptions};
 use std::path::{Path, PathBuf};
 
 /// The controller to run.
@@ -105,24 +105,6 @@ pub struct Args {
     /// Override the scenario's duration, s.
     #[arg(long)]
     pub duration: Option<f64>,
-}
-
-fn sha256_hex(bytes: &[u8]) -> String {
-    let mut s = String::with_capacity(64);
-    for b in Sha256::digest(bytes) {
-        let _ = write!(s, "{b:02x}");
-    }
-    s
-}
-
-fn synth_error(design: &Path, e: SynthError) -> CliError {
-    let msg = format!("{}: {e}", design.display());
-    match e {
-        SynthError::Input(_) => CliError::input(msg),
-        SynthError::Infeasible { .. } => CliError::infeasible(msg),
-        SynthError::NotCertified { .. } => CliError::not_certified(msg),
-        SynthError::Lmi { .. } => CliError::other(msg),
-    }
 }
 
 fn load_gains(path: &Path, design_hash: &str) -> Result<GainSet, CliError> {

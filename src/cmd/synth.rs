@@ -7,6 +7,7 @@
 //! status and what to relax), 4 if solved but not certified (the gains are
 //! then written to `gains.uncertified.json` only, for inspection).
 
+use crate::digest::sha256_hex;
 use crate::error::CliError;
 use clap::{Args as ClapArgs, ValueEnum};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -15,7 +16,6 @@ use lpv_model::design::ObserverFormulation;
 use lpv_model::{Design, LpvModel};
 use lpv_runtime::gains::Provenance;
 use lpv_synth::{self as synth, SynthError, SynthOptions};
-use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::io::IsTerminal;
@@ -95,6 +95,11 @@ pub struct Args {
     /// The sparse LDLᵀ of Clarabel's KKT systems (default: lmi-core's `SolverSettings` default).
     #[arg(long, value_enum)]
     pub kkt: Option<KktArg>,
+    /// Solve each problem first without Clarabel's iterative refinement and keep that point if it
+    /// verifies (else solve again with it): 15–28 % less solver CPU on the head, gains that differ
+    /// from the default's in the last digits (docs/performance.md).
+    #[arg(long)]
+    pub refinement_fallback: bool,
     /// Solve every problem at full size even where the design splits into uncoupled blocks (one per
     /// joint for `input = "inertia_normalised"`); by default such problems are solved per block,
     /// concurrently, and the assembled gains certified on the full-size LMIs. For comparison.
@@ -211,16 +216,6 @@ pub fn load(path: &Path) -> Result<(Design, LpvModel), CliError> {
 fn write(path: &Path, text: &str) -> Result<(), CliError> {
     std::fs::write(path, text)
         .map_err(|e| CliError::other(format!("cannot write {}: {e}", path.display())))
-}
-
-/// SHA-256 of a file's bytes, hex.
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    let digest = Sha256::digest(bytes);
-    let mut s = String::with_capacity(64);
-    for b in digest {
-        let _ = write!(s, "{b:02x}");
-    }
-    s
 }
 
 fn write_sdpa(
@@ -423,6 +418,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             KktArg::Faer => lmi_core::DirectSolveMethod::Faer,
         };
     }
+    opts.settings.refinement_fallback = args.refinement_fallback;
     opts.decompose = !args.coupled;
     let progress = (!args.quiet).then(|| std::sync::Arc::new(Progress::new()));
     if let Some(p) = &progress {
