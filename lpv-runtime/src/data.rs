@@ -3,14 +3,16 @@
 
 use crate::delay::{InputHistory, RingingDetector};
 use crate::{reset, RuntimeModel, StepFlags};
-use lpv_model::Scheduler;
+use lpv_model::scheduling::ModelEval;
 
 /// Workspace and state of the complete scheme (observer state `z`, last
 /// estimate, last input, disturbance estimate, and scratch). Every buffer is
 /// allocated here, once.
 #[derive(Debug, Clone)]
 pub struct RuntimeData {
-    pub(crate) scheduler: Scheduler,
+    /// The model workspace Φ and gravity are evaluated in (its slot table
+    /// and robot-urdf workspace).
+    pub(crate) eval: ModelEval,
     /// RUIO state `z(k)` (Eq. 16).
     pub z: Vec<f64>,
     /// State estimate `x̂(k) = [q̇̂; q̂]`.
@@ -101,7 +103,7 @@ impl RuntimeData {
     pub fn new(model: &RuntimeModel) -> RuntimeData {
         let (nx, ny, nu, nr) = (model.nx, model.ny, model.nu, model.nr);
         let mut d = RuntimeData {
-            scheduler: model.scheduler.clone(),
+            eval: ModelEval::new(&model.robot),
             z: vec![0.0; nx],
             x_hat: vec![0.0; nx],
             x_hat_prev: vec![0.0; nx],
@@ -150,10 +152,5 @@ impl RuntimeData {
         let x0 = vec![0.0; nx];
         reset(model, &mut d, &x0);
         d
-    }
-
-    /// The scheduler workspace (Φ and gravity evaluation).
-    pub fn scheduler_mut(&mut self) -> &mut Scheduler {
-        &mut self.scheduler
     }
 }

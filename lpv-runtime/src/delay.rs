@@ -358,7 +358,7 @@ fn closed_loop(
 
 /// The worst spectral radius, over every scheduling vertex and every
 /// shifting vertex of `gains`, of the frozen linear closed loop of the
-/// complete scheme (see [`closed_loop`] in the source: plant + RUIO +
+/// complete scheme (see `closed_loop` in the source: plant + RUIO +
 /// disturbance observer + compensation + predictor + shifting law) with a
 /// runtime built for `design_delay` periods and a plant delay of
 /// `plant_delay` periods. Errors on a malformed gain set.

@@ -5,19 +5,21 @@
 use crate::gains::InputScheme;
 use crate::linalg::{all_finite, blend, cholesky, cholesky_solve, gemv, gemv_t, gram};
 use crate::{RuntimeData, RuntimeModel, StepFlags};
-use lpv_model::Scheduler;
+use lpv_model::scheduling::ModelEval;
 
 /// Computes μ(Φ(x̂)) at the current estimate into `data.mu` (Φ into
 /// `data.phi`); returns whether Φ was clamped. On a scheduler error (cannot
 /// happen for a consistent model) the weights are left as they were and the
 /// step is flagged as clamped.
 pub(crate) fn weights_at_estimate(model: &RuntimeModel, data: &mut RuntimeData) -> bool {
-    if data
-        .scheduler
-        .scheduling_state(&data.x_hat, &mut data.phi)
-        .is_err()
-    {
+    let n = model.n_joints;
+    let (qd, q) = data.x_hat.split_at(n);
+    if data.eval.fill(q, qd, model.phi_needs).is_err() {
         return true;
+    }
+    let slots = data.eval.slots();
+    for (p, e) in data.phi.iter_mut().zip(&model.phi_exprs) {
+        *p = e.eval(slots);
     }
     match model.phi_poly.weights(&data.phi, &mut data.mu) {
         Ok(f) => !f.is_clean(),
@@ -42,9 +44,9 @@ pub(crate) fn clamp_to_box(model: &RuntimeModel, x: &mut [f64]) -> bool {
 
 /// Gravity torque `G(q)` at the position part of `x` into `g`; on failure
 /// (cannot happen for a consistent model) `g` is left unchanged.
-pub(crate) fn gravity_at(model: &RuntimeModel, sched: &mut Scheduler, x: &[f64], g: &mut [f64]) {
+pub(crate) fn gravity_at(model: &RuntimeModel, eval: &mut ModelEval, x: &[f64], g: &mut [f64]) {
     let n = model.n_joints;
-    let _ = sched.model_eval().gravity_torque(&x[n..2 * n], g);
+    let _ = eval.gravity_torque(&x[n..2 * n], g);
 }
 
 /// Inertia-normalised input: `M̂ = M(q̂)` (CRBA) and its Cholesky factor,
@@ -134,7 +136,7 @@ pub fn reset(model: &RuntimeModel, data: &mut RuntimeData, x0: &[f64]) {
     data.tau.fill(0.0);
     data.u_c.fill(0.0);
     data.tau_f_hat.fill(0.0);
-    gravity_at(model, &mut data.scheduler, &data.x_hat, &mut data.grav);
+    gravity_at(model, &mut data.eval, &data.x_hat, &mut data.grav);
     data.grav_prev.copy_from_slice(&data.grav);
     dynamics_at_estimate(model, data);
     for (g, v) in data.g_hat.iter_mut().zip(&data.grav) {
@@ -207,7 +209,7 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         }
     }
     // Gravity at the new estimate (and M̂, n̂ for a normalised input).
-    gravity_at(model, &mut data.scheduler, &data.x_hat, &mut data.grav);
+    gravity_at(model, &mut data.eval, &data.x_hat, &mut data.grav);
     for (g, v) in data.g_hat.iter_mut().zip(&data.grav) {
         *g = -v;
     }
@@ -284,7 +286,7 @@ pub fn set_estimate(
     if weights_at_estimate(model, data) {
         data.flags.insert(StepFlags::PHI_CLAMPED);
     }
-    gravity_at(model, &mut data.scheduler, &data.x_hat, &mut data.grav);
+    gravity_at(model, &mut data.eval, &data.x_hat, &mut data.grav);
     for (g, v) in data.g_hat.iter_mut().zip(&data.grav) {
         *g = -v;
     }

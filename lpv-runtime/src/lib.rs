@@ -76,7 +76,7 @@
 //!
 //! # Inertia-normalised input (`[model] input = "inertia_normalised"`)
 //! The model's input is then the joint acceleration `v` (rad/s²), its
-//! model N decoupled double integrators (one vertex, μ = [1]), and the
+//! model N decoupled double integrators (one vertex, μ = \[1\]), and the
 //! robot-urdf model of the gain set's chain (constant data here, its
 //! workspace in [`RuntimeData`]) maps it to torque at the estimate:
 //! `M̂ = M(q̂)` by CRBA, `Ĝ = G(q̂)` and, with `nle_compensation`,

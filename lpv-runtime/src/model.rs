@@ -8,6 +8,8 @@ use crate::gains::{
 };
 use crate::plausibility::Plausibility;
 use crate::{Error, Result, StepFlags};
+use lpv_model::expr::Expr;
+use lpv_model::scheduling::Needs;
 #[cfg(feature = "design")]
 use lpv_model::LpvModel;
 use lpv_model::{Polytope, Scheduler};
@@ -54,9 +56,14 @@ pub struct RuntimeModel {
     /// joint of each regulated output; the law adds `K_q̇ q̇_r + q̈_r`
     /// ([`set_reference_derivatives`]). Empty: the paper's Eq. (24).
     pub(crate) ff_joint: Vec<usize>,
-    /// The robot's chain (constant data of the torque map; also what the
-    /// scheduler's gravity uses).
+    /// The robot's chain (constant data of the torque map, of gravity and of
+    /// the model quantities Φ reads).
     pub(crate) robot: robot_urdf::Model,
+    /// The scheduling functions Φ_m, compiled over the slots of
+    /// `VarLayout::new(n_joints)` (`lpv_model::vars`), and the model blocks
+    /// they read; evaluated in [`RuntimeData`](crate::RuntimeData)'s model workspace.
+    pub(crate) phi_exprs: Vec<Expr>,
+    pub(crate) phi_needs: Needs,
     /// Loop delay `d` in periods (the gain set's `plant.delay_periods`): the
     /// torque computed at `t_k` acts over `[t_{k+d}, t_{k+d+1})`
     /// ([`crate::delay`]).
@@ -84,7 +91,6 @@ pub struct RuntimeModel {
     pub(crate) s: Vec<f64>,
     pub(crate) phi_poly: Polytope,
     pub(crate) psi_poly: Polytope,
-    pub(crate) scheduler: Scheduler,
     pub(crate) x_lo: Vec<f64>,
     pub(crate) x_hi: Vec<f64>,
     pub(crate) y_lo: Vec<f64>,
@@ -143,6 +149,8 @@ impl RuntimeModel {
         law: ControlLaw,
     ) -> Result<RuntimeModel> {
         let robot = scheduler.robot().clone();
+        let phi_exprs = scheduler.params().to_vec();
+        let phi_needs = scheduler.needs();
         let n = scheduler.n_joints();
         let nx = 2 * n;
         let nu = p.b.first().and_then(|b| b.first()).map_or(0, Vec::len);
@@ -364,6 +372,8 @@ impl RuntimeModel {
             nle_compensation: p.nle_compensation && p.input == InputScheme::InertiaNormalised,
             ff_joint,
             robot,
+            phi_exprs,
+            phi_needs,
             delay: p.delay_periods,
             k_cols,
             timing_tolerance: 0.2,
@@ -380,7 +390,6 @@ impl RuntimeModel {
             s,
             phi_poly,
             psi_poly,
-            scheduler,
             x_lo: vec![f64::NEG_INFINITY; nx],
             x_hi: vec![f64::INFINITY; nx],
             y_lo: vec![f64::NEG_INFINITY; ny],

@@ -30,7 +30,7 @@ impl Plausibility {
         if max.len() != nx || c.len() != ny * nx {
             return Err(Error::Dimension {
                 what: "state box".into(),
-                expected: if ny == 0 { 0 } else { c.len() / ny },
+                expected: c.len().checked_div(ny).unwrap_or(0),
                 got: min.len().min(max.len()),
             });
         }

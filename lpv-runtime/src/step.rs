@@ -43,8 +43,8 @@ pub fn propagate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
                 } else {
                     data.inputs.ago(model.delay)
                 };
-                for i in 0..nu {
-                    data.v_u[i] = received[i] + data.w_hat[i];
+                for ((v, u), w) in data.v_u.iter_mut().zip(received).zip(&data.w_hat) {
+                    *v = u + w;
                 }
             }
         }
@@ -156,7 +156,7 @@ pub fn set_loop_state(
     data.x_hat_prev.copy_from_slice(x_hat_prev);
     weights_at_estimate(model, data);
     data.mu_prev.copy_from_slice(&data.mu);
-    gravity_at(model, &mut data.scheduler, &data.x_hat, &mut data.grav);
+    gravity_at(model, &mut data.eval, &data.x_hat, &mut data.grav);
     data.grav_prev.copy_from_slice(&data.grav);
     data.z.copy_from_slice(z);
     data.u_prev.copy_from_slice(u_prev);
