@@ -52,7 +52,7 @@ fn ringing(tr: &Trace) -> usize {
     tr.column("flags")
         .unwrap()
         .iter()
-        .filter(|b| StepFlags::from_bits(**b as u64).contains(StepFlags::RINGING))
+        .filter(|b| StepFlags::from_bits_retain(**b as u64).contains(StepFlags::RINGING))
         .count()
 }
 

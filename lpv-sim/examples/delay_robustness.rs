@@ -84,7 +84,7 @@ fn designs(
 fn ringing_steps(r: &SimResult) -> usize {
     let col = r.trace.column("flags").unwrap_or_default();
     col.iter()
-        .filter(|b| StepFlags::from_bits(**b as u64).contains(StepFlags::RINGING))
+        .filter(|b| StepFlags::from_bits_retain(**b as u64).contains(StepFlags::RINGING))
         .count()
 }
 

@@ -109,7 +109,7 @@ fn ringing_steps(r: &SimResult) -> usize {
         .column("flags")
         .unwrap()
         .iter()
-        .filter(|b| StepFlags::from_bits(**b as u64).contains(StepFlags::RINGING))
+        .filter(|b| StepFlags::from_bits_retain(**b as u64).contains(StepFlags::RINGING))
         .count()
 }
 
