@@ -165,7 +165,8 @@ fn replaying_a_trace_through_controller_json_reproduces_its_torques() {
         }
         // The flags too (the trace writes the bits as a double, exact for
         // 32 + N bits), but for HARD_STOP, which the simulator's plant adds.
-        let logged = StepFlags::from_bits_retain(row[cflags] as u64).bits() & !StepFlags::HARD_STOP.bits();
+        let logged =
+            StepFlags::from_bits_retain(row[cflags] as u64).bits() & !StepFlags::HARD_STOP.bits();
         assert_eq!(flags.bits(), logged, "row {k} flags");
     }
     assert!(peak > 0.1, "the run commanded almost nothing ({peak} N·m)");

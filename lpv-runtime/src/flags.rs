@@ -86,7 +86,11 @@ mod tests {
         assert!(f.saturated(31));
         assert_eq!(StepFlags::saturated_joint(32), StepFlags::EMPTY);
         assert_eq!(StepFlags::from_bits(f.bits()), Some(f));
-        assert_eq!(StepFlags::from_bits(1 << 8), None, "bits 8–31 are not defined");
+        assert_eq!(
+            StepFlags::from_bits(1 << 8),
+            None,
+            "bits 8–31 are not defined"
+        );
         f.clear();
         assert_eq!(f, StepFlags::EMPTY);
     }

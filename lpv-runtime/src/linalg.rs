@@ -7,6 +7,8 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over small dense arrays read like the maths
 
+use lpv_linalg::cholesky::Layout;
+
 /// `out = Σ_j w[j] · mats[j]`, each matrix `len` entries long, stored back to back.
 #[inline]
 pub(crate) fn blend(out: &mut [f64], mats: &[f64], weights: &[f64], len: usize) {
@@ -84,49 +86,20 @@ pub(crate) fn gram(c: &mut [f64], a: &[f64], rows: usize, cols: usize) {
     }
 }
 
-/// In-place Cholesky `A = L Lᵀ` of an `n × n` symmetric matrix (lower
-/// triangle overwritten by `L`). Returns `false` if a pivot is not positive
-/// and finite (then `A` is left partially factored).
+/// In-place Cholesky `A = L Lᵀ` of an `n × n` symmetric row-major matrix
+/// (lower triangle overwritten by `L`; `lpv_linalg::cholesky::factor`).
+/// Returns `false` if a pivot is not positive and finite (then `A` is left
+/// partially factored).
 #[inline]
 pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = s / d;
-        }
-    }
-    true
+    lpv_linalg::cholesky::factor(a, n, Layout::RowMajor).is_ok()
 }
 
-/// Solves `L Lᵀ x = b` in place (`b ← x`) with the factor from [`cholesky`].
+/// Solves `L Lᵀ x = b` in place (`b ← x`) with the row-major factor from
+/// [`cholesky`] (`lpv_linalg::cholesky::solve`).
 #[inline]
 pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i * n + k] * b[k];
-        }
-        b[i] = s / l[i * n + i];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[k * n + i] * b[k];
-        }
-        b[i] = s / l[i * n + i];
-    }
+    lpv_linalg::cholesky::solve(l, n, Layout::RowMajor, b);
 }
 
 /// `C = A B` with `A` (`m × k`), `B` (`k × n`), row-major; `C` is `m × n`.

@@ -55,9 +55,7 @@ use nalgebra::DMatrix;
 /// Options of the reference gain set.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReferenceOptions {
-    /// Convergence tolerance of the Riccati iterations (relative, max-abs).
-    pub tol: f64,
-    /// Iteration cap of the Riccati iterations.
+    /// Cap on the doublings of each Riccati solve (`lpv_linalg::riccati::dare`).
     pub max_iter: usize,
     /// Degree of unknown-input decoupling `s ∈ (0, 1]` of the observer in the
     /// weakest input direction (see the module docs; 1 = exact).
@@ -67,19 +65,15 @@ pub struct ReferenceOptions {
 impl Default for ReferenceOptions {
     fn default() -> Self {
         ReferenceOptions {
-            tol: 1e-13,
-            max_iter: 200_000,
+            max_iter: 200,
             decoupling: 0.5,
         }
     }
 }
 
-fn max_abs(m: &DMatrix<f64>) -> f64 {
-    m.iter().fold(0.0f64, |a, v| a.max(v.abs()))
-}
-
-/// Discrete LQR gain `K` (`u = −K x`) of `(A, B)` with weights `Q`, `R`, by
-/// iterating the Riccati difference equation from `P = Q` to convergence.
+/// Discrete LQR gain `K = (R + BᵀPB)⁻¹ BᵀPA` (`u = −K x`) of `(A, B)` with
+/// weights `Q`, `R`, `P` the stabilising solution of the DARE
+/// (`lpv_linalg::riccati::dare`, at most `opt.max_iter` doublings).
 pub fn dlqr(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -87,38 +81,22 @@ pub fn dlqr(
     r: &DMatrix<f64>,
     opt: &ReferenceOptions,
 ) -> Result<DMatrix<f64>> {
-    let mut p = q.clone();
-    for _ in 0..opt.max_iter {
-        let btp = b.transpose() * &p;
-        let s = r + &btp * b;
-        let k = s
-            .clone()
-            .cholesky()
-            .ok_or_else(|| Error::Numerical {
-                what: "LQR Riccati iteration".into(),
-                message: "R + BᵀPB is not positive definite".into(),
-            })?
-            .solve(&(&btp * a));
-        let p_new = q + a.transpose() * &p * a - a.transpose() * &p * b * &k;
-        let p_new = (&p_new + p_new.transpose()) * 0.5;
-        let diff = max_abs(&(&p_new - &p));
-        p = p_new;
-        if !p.iter().all(|v| v.is_finite()) {
-            break;
-        }
-        if diff <= opt.tol * max_abs(&p).max(1e-300) {
-            let btp = b.transpose() * &p;
-            let k = (r + &btp * b).cholesky().map(|c| c.solve(&(&btp * a)));
-            return k.ok_or_else(|| Error::Numerical {
-                what: "LQR gain".into(),
-                message: "singular R + BᵀPB".into(),
-            });
-        }
-    }
-    Err(Error::Numerical {
-        what: "LQR Riccati iteration".into(),
-        message: format!("no convergence in {} iterations", opt.max_iter),
-    })
+    let p =
+        lpv_linalg::riccati::dare(a, b, q, r, opt.max_iter).ok_or_else(|| Error::Numerical {
+            what: "LQR Riccati equation".into(),
+            message: format!(
+                "no stabilising solution in {} doublings (R singular or (A, B) not stabilisable)",
+                opt.max_iter
+            ),
+        })?;
+    let btp = b.transpose() * &p;
+    (r + &btp * b)
+        .cholesky()
+        .map(|c| c.solve(&(&btp * a)))
+        .ok_or_else(|| Error::Numerical {
+            what: "LQR gain".into(),
+            message: "R + BᵀPB is not positive definite".into(),
+        })
 }
 
 /// LQR gain with a prescribed degree of stability: the LQR gain of

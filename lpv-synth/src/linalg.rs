@@ -98,43 +98,7 @@ pub fn box_weights(t: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// Stabilising solution of the discrete algebraic Riccati equation
-/// `P = AᵀPA − AᵀPB(R + BᵀPB)⁻¹BᵀPA + Q` by the structure-preserving
-/// doubling algorithm (quadratic convergence); `None` if it does not
-/// converge in `max_iter` doublings (e.g. (A, B) not stabilisable).
-pub fn dare(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    max_iter: usize,
-) -> Option<DMatrix<f64>> {
-    let n = a.nrows();
-    let eye = DMatrix::<f64>::identity(n, n);
-    let mut ak = a.clone();
-    let mut gk = b * inverse(r)? * b.transpose();
-    let mut hk = q.clone();
-    for _ in 0..max_iter {
-        let w = &eye + &gk * &hk;
-        let lu = w.lu();
-        let w_a = lu.solve(&ak)?; // W⁻¹ A
-        let w_g = lu.solve(&gk)?; // W⁻¹ G
-        let h_next = &hk + ak.transpose() * &hk * &w_a;
-        let g_next = &gk + &ak * &w_g * ak.transpose();
-        let a_next = &ak * &w_a;
-        let diff = (&h_next - &hk).amax();
-        hk = (&h_next + h_next.transpose()) * 0.5;
-        gk = (&g_next + g_next.transpose()) * 0.5;
-        ak = a_next;
-        if !hk.iter().all(|v| v.is_finite()) {
-            return None;
-        }
-        if diff <= 1e-14 * hk.amax() {
-            return Some(hk);
-        }
-    }
-    None
-}
+pub use lpv_linalg::riccati::dare;
 
 #[cfg(test)]
 mod tests {
@@ -145,21 +109,6 @@ mod tests {
         let w = box_weights(&[0.3, 0.8]);
         assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-15);
         assert_eq!(box_weights(&[1.0, 0.0]), vec![0.0, 1.0, 0.0, 0.0]);
-    }
-
-    #[test]
-    fn dare_solves_the_riccati_equation() {
-        let a = DMatrix::from_row_slice(2, 2, &[1.0, 0.01, 0.0, 1.0]);
-        let b = DMatrix::from_row_slice(2, 1, &[0.0, 0.01]);
-        let q = DMatrix::identity(2, 2);
-        let r = DMatrix::from_element(1, 1, 0.1);
-        let p = dare(&a, &b, &q, &r, 100).unwrap();
-        let s = &r + b.transpose() * &p * &b;
-        let res = a.transpose() * &p * &a
-            - a.transpose() * &p * &b * s.try_inverse().unwrap() * b.transpose() * &p * &a
-            + &q
-            - &p;
-        assert!(res.amax() < 1e-9 * p.amax(), "{res}");
     }
 
     #[test]
