@@ -11,6 +11,8 @@ use lpv_synth::export::controller_file;
 
 #[path = "../../bench-support/counting_alloc.rs"]
 mod counting_alloc;
+#[path = "../../fuzz/fuzz_targets/controller_body.rs"]
+mod fuzz_controller;
 use counting_alloc::allocations;
 
 /// The text of the head design's controller.json (reference gains: the
@@ -338,5 +340,52 @@ fn flag_layout_keeps_the_runtime_event_bits() {
     assert_eq!(
         c_flags(StepFlags::saturated_joint(20), 24),
         LPVKIT_FLAG_SATURATED
+    );
+}
+
+/// The `controller` fuzz target's body (fuzz/fuzz_targets/controller_body.rs)
+/// on stable Rust: over the head's controller.json and mutations of it
+/// (truncations, flipped bytes, numbers made huge, NaN-like or negative,
+/// keys renamed). Nothing may panic; the unmutated file must load and step.
+#[test]
+fn fuzz_body_survives_mutations_of_the_head_controller() {
+    let text = head_json();
+    assert!(lpv_runtime::Controller::from_json_str(&text).is_ok());
+    fuzz_controller::run(text.as_bytes());
+    let bytes = text.as_bytes();
+    let mut inputs: Vec<Vec<u8>> = Vec::new();
+    for frac in [0.0, 0.1, 0.5, 0.9, 0.999] {
+        inputs.push(bytes[..(bytes.len() as f64 * frac) as usize].to_vec());
+    }
+    for (k, pos) in (0..bytes.len()).step_by(bytes.len() / 97 + 1).enumerate() {
+        let mut m = bytes.to_vec();
+        m[pos] = [b'9', b'-', b'e', b'"', b'}', b',', 0xff][k % 7];
+        inputs.push(m);
+    }
+    for (from, to) in [
+        ("0.01", "1e400"),
+        ("0.01", "-0.01"),
+        ("\"ts\"", "\"tz\""),
+        ("[", "[1e308,"),
+        ("6.0", "0.0"),
+        ("6.0", "-6.0"),
+        ("1.0", "NaN"),
+    ] {
+        inputs.push(text.replacen(from, to, 1).into_bytes());
+        inputs.push(text.replace(from, to).into_bytes());
+    }
+    let accepted = inputs
+        .iter()
+        .filter(|m| {
+            fuzz_controller::run(m);
+            std::str::from_utf8(m).is_ok_and(|t| lpv_runtime::Controller::from_json_str(t).is_ok())
+        })
+        .count();
+    // Some mutations must be rejected (a truncated file), some accepted (a
+    // changed digit): both paths of the body ran.
+    assert!(
+        accepted > 0 && accepted < inputs.len(),
+        "{accepted} of {}",
+        inputs.len()
     );
 }
