@@ -85,6 +85,10 @@ pub struct RuntimeData {
     pub(crate) faulted: bool,
     // scratch
     pub(crate) m_xy: Vec<f64>,
+    /// `E(μ)` (row-major, `n_x × n_y`) and the weights it was blended for
+    /// (NaN: none yet).
+    pub(crate) e_mu: Vec<f64>,
+    pub(crate) e_mu_weights: Vec<f64>,
     pub(crate) m_xx: Vec<f64>,
     pub(crate) m_xu: Vec<f64>,
     pub(crate) m_ux: Vec<f64>,
@@ -138,6 +142,8 @@ impl RuntimeData {
             valid_prev: false,
             faulted: false,
             m_xy: vec![0.0; nx * ny],
+            e_mu: vec![0.0; nx * ny],
+            e_mu_weights: vec![f64::NAN; model.n_vert],
             m_xx: vec![0.0; nx * nx],
             m_xu: vec![0.0; nx * nu],
             m_ux: vec![0.0; nu * model.k_cols],

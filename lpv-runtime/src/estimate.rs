@@ -122,9 +122,9 @@ pub fn reset(model: &RuntimeModel, data: &mut RuntimeData, x0: &[f64]) {
     }
     data.mu_prev.copy_from_slice(&data.mu);
     gemv(&mut data.v_y, 1.0, &model.c, ny, nx, &data.x_hat, 0.0);
-    blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
+    e_of_mu(model, data);
     data.z.copy_from_slice(&data.x_hat);
-    gemv(&mut data.z, 1.0, &data.m_xy, nx, ny, &data.v_y, 1.0);
+    gemv(&mut data.z, 1.0, &data.e_mu, nx, ny, &data.v_y, 1.0);
     data.u_prev.fill(0.0);
     data.u_model.fill(0.0);
     data.w_hat.fill(0.0);
@@ -160,9 +160,20 @@ fn settle_estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
     if weights_at_estimate(model, data) {
         data.flags.insert(StepFlags::PHI_CLAMPED);
     }
-    blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
+    e_of_mu(model, data);
     data.z.copy_from_slice(&data.x_hat);
-    gemv(&mut data.z, 1.0, &data.m_xy, nx, ny, y, 1.0);
+    gemv(&mut data.z, 1.0, &data.e_mu, nx, ny, y, 1.0);
+}
+
+/// `data.e_mu = E(μ) = Σ_n μ_n E_n` for the weights in `data.mu`, blended
+/// only when they differ from the weights it was last blended for (the
+/// E(μ(k−1)) of step k is the E(μ(k−1)) step k−1 re-based `z` on: the same
+/// numbers, not computed twice).
+fn e_of_mu(model: &RuntimeModel, data: &mut RuntimeData) {
+    if data.e_mu_weights != data.mu {
+        blend(&mut data.e_mu, &model.e, &data.mu, model.nx * model.ny);
+        data.e_mu_weights.copy_from_slice(&data.mu);
+    }
 }
 
 /// Steps 1–3: RUIO output, weights μ, gravity and the disturbance observer,
@@ -193,9 +204,9 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         data.flags.insert(StepFlags::RECOVERED);
     } else {
         // x̂ = z − E(μ(k−1)) y  →  μ(k) = μ(Φ(x̂))  →  z ← x̂ + E(μ(k)) y.
-        blend(&mut data.m_xy, &model.e, &data.mu, nx * ny);
+        e_of_mu(model, data);
         data.v_x.copy_from_slice(&data.z);
-        gemv(&mut data.v_x, -1.0, &data.m_xy, nx, ny, y, 1.0);
+        gemv(&mut data.v_x, -1.0, &data.e_mu, nx, ny, y, 1.0);
         if all_finite(&data.v_x) {
             data.x_hat.copy_from_slice(&data.v_x);
             settle_estimate(model, data, y);
