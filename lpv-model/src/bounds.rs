@@ -104,7 +104,8 @@ pub fn dense_samples(lo: &[f64], hi: &[f64], budget: usize) -> (Vec<Vec<f64>>, O
     (out, None)
 }
 
-fn first_primes(n: usize) -> Vec<usize> {
+/// The first `n` primes (the bases of an `n`-dimensional Halton sequence).
+pub fn first_primes(n: usize) -> Vec<usize> {
     let mut p = Vec::with_capacity(n);
     let mut c = 2usize;
     while p.len() < n {
@@ -116,7 +117,9 @@ fn first_primes(n: usize) -> Vec<usize> {
     p
 }
 
-fn radical_inverse(mut i: usize, base: usize) -> f64 {
+/// The radical inverse of `i` in base `base`, in [0, 1): coordinate `i` of
+/// the one-dimensional Halton (van der Corput) sequence.
+pub fn radical_inverse(mut i: usize, base: usize) -> f64 {
     let mut f = 1.0;
     let mut r = 0.0;
     while i > 0 {
