@@ -119,7 +119,7 @@ fn main() {
                 "--urdf",
                 &format!("models/{arm}.urdf"),
                 "--out",
-                &s(&design),
+                &s(design),
             ],
         );
         lpvkit(

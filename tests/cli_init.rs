@@ -6,6 +6,9 @@
 //! of the box; `lpvkit model` and `lpvkit simulate --controller pd-g |
 //! computed-torque` run on it, and bad input exits with code 2.
 
+// The measured radius is printed beside the assertion (the test log).
+#![allow(clippy::print_stderr)]
+
 use lpv_model::design::StateRef;
 use lpv_model::{Design, LpvModel};
 use std::path::{Path, PathBuf};

@@ -164,8 +164,7 @@ fn the_probe_detects_an_undocumented_key() {
     assert_eq!(s.len(), 1);
     assert_eq!(s[0].keys.len(), 1);
     let message = Design::from_toml_str(&probe(&s[0].header), Path::new("probe.toml"))
-        .err()
-        .expect("refused")
+        .expect_err("refused")
         .to_string();
     let loader = accepted(&message);
     assert!(loader.contains("ts") && loader.contains("delay") && loader.len() > 5);

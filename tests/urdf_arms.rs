@@ -111,14 +111,7 @@ fn arm(urdf: &str, payload: &str, track: &str, track_seconds: f64) {
         "{urdf} payload, last second, max |q − q_ref| per joint (deg): {:?}",
         deg(&err)
     );
-    for (i, e) in err.iter().enumerate() {
-        assert!(
-            e.to_degrees() < 0.5,
-            "joint {}: {} deg",
-            i + 1,
-            e.to_degrees()
-        );
-    }
+    arms::assert_each_below_deg(&err, 0.5, "max |q − q_ref| in the last second");
     for (i, (ep, rev)) in arms::chatter(&tr, n).into_iter().enumerate() {
         assert!(
             ep <= 2 && rev == 0,
@@ -142,14 +135,7 @@ fn arm(urdf: &str, payload: &str, track: &str, track_seconds: f64) {
         "{urdf} tracking over {track_seconds} s, RMSE per joint (deg): {:?}",
         deg(&rmse)
     );
-    for (i, e) in rmse.iter().enumerate() {
-        assert!(
-            e.to_degrees() < 2.0,
-            "joint {}: RMSE {} deg",
-            i + 1,
-            e.to_degrees()
-        );
-    }
+    arms::assert_each_below_deg(&rmse, 2.0, "tracking RMSE");
     let ch = arms::chatter(&tr, n);
     for (i, (ep, rev)) in ch.iter().enumerate() {
         assert!(

@@ -93,13 +93,6 @@ fn arm3_normalised_design_for_one_period_holds_a_delayed_plant() {
         deg(&err_blind),
         ringing(&blind)
     );
-    for (i, e) in err.iter().enumerate() {
-        assert!(
-            e.to_degrees() < 0.5,
-            "joint {}: {} deg",
-            i + 1,
-            e.to_degrees()
-        );
-    }
+    arms::assert_each_below_deg(&err, 0.5, "max |q − q_ref| in the last second");
     assert_eq!(ringing(&tr), 0);
 }

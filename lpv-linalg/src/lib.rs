@@ -10,3 +10,4 @@
 
 pub mod cholesky;
 pub mod eig;
+pub mod ode;

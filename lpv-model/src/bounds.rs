@@ -332,38 +332,43 @@ pub fn bound_functions(
                     let mut fx = f0;
                     let mut h: Vec<f64> = width.iter().map(|w| w * spacing * 0.5).collect();
                     let mut evals = 0usize;
+                    // Moves coordinate k of x to xt and keeps the move if it
+                    // improves the objective fx (else puts x[k] back).
+                    let mut probe = |x: &mut Vec<f64>,
+                                     k: usize,
+                                     xt: f64,
+                                     fx: &mut f64,
+                                     evals: &mut usize|
+                     -> Result<bool> {
+                        let old = x[k];
+                        x[k] = xt;
+                        f(x, &mut buf)?;
+                        *evals += 1;
+                        let ft = obj_of(&buf);
+                        if ft < *fx {
+                            *fx = ft;
+                            Ok(true)
+                        } else {
+                            x[k] = old;
+                            Ok(false)
+                        }
+                    };
                     while evals < 20_000 {
                         let mut improved = false;
                         for &k in &discrete {
-                            let old = x[k];
-                            x[k] = if old == lo[k] { hi[k] } else { lo[k] };
-                            f(&x, &mut buf)?;
-                            evals += 1;
-                            let ft = obj_of(&buf);
-                            if ft < fx {
-                                fx = ft;
-                                improved = true;
-                            } else {
-                                x[k] = old;
-                            }
+                            let xt = if x[k] == lo[k] { hi[k] } else { lo[k] };
+                            improved |= probe(&mut x, k, xt, &mut fx, &mut evals)?;
                         }
                         for &k in &general {
                             for s in [1.0, -1.0] {
-                                let old = x[k];
-                                let xt = (old + s * h[k]).clamp(lo[k], hi[k]);
-                                if xt == old {
+                                let xt = (x[k] + s * h[k]).clamp(lo[k], hi[k]);
+                                if xt == x[k] {
                                     continue;
                                 }
-                                x[k] = xt;
-                                f(&x, &mut buf)?;
-                                evals += 1;
-                                let ft = obj_of(&buf);
-                                if ft < fx {
-                                    fx = ft;
+                                if probe(&mut x, k, xt, &mut fx, &mut evals)? {
                                     improved = true;
                                     break;
                                 }
-                                x[k] = old;
                             }
                         }
                         if !improved {

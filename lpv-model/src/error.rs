@@ -81,5 +81,20 @@ pub enum Error {
     Invalid(String),
 }
 
+impl Error {
+    /// `Ok` if `got == expected`, else [`Error::Dimension`] naming `what`.
+    pub(crate) fn check_len(what: &'static str, expected: usize, got: usize) -> Result<()> {
+        if got == expected {
+            Ok(())
+        } else {
+            Err(Error::Dimension {
+                what,
+                expected,
+                got,
+            })
+        }
+    }
+}
+
 /// Result with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;

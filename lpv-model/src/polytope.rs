@@ -139,20 +139,8 @@ impl Polytope {
     /// Errors only on a length mismatch (`phi` must have `n` entries, `mu` `2^n`).
     pub fn weights(&self, phi: &[f64], mu: &mut [f64]) -> Result<ClampFlags, Error> {
         let n = self.n_params();
-        if phi.len() != n {
-            return Err(Error::Dimension {
-                what: "scheduling vector Φ",
-                expected: n,
-                got: phi.len(),
-            });
-        }
-        if mu.len() != self.n_vertices() {
-            return Err(Error::Dimension {
-                what: "weight vector μ",
-                expected: self.n_vertices(),
-                got: mu.len(),
-            });
-        }
+        Error::check_len("scheduling vector Φ", n, phi.len())?;
+        Error::check_len("weight vector μ", self.n_vertices(), mu.len())?;
         let mut flags = ClampFlags::default();
         mu[0] = 1.0;
         for (m, &phi_m) in phi.iter().enumerate() {
@@ -174,32 +162,15 @@ impl Polytope {
             } else {
                 0.0
             };
-            let eta0 = 1.0 - eta1;
-            let half = 1usize << m;
-            for j in 0..half {
-                mu[j + half] = mu[j] * eta1;
-                mu[j] *= eta0;
-            }
+            expand_weights(mu, m, eta1);
         }
         Ok(flags)
     }
 
     /// Σ μ_j ω_j into `phi` (the point the weights represent). Does not allocate.
     pub fn combine(&self, mu: &[f64], phi: &mut [f64]) -> Result<(), Error> {
-        if mu.len() != self.n_vertices() {
-            return Err(Error::Dimension {
-                what: "weight vector μ",
-                expected: self.n_vertices(),
-                got: mu.len(),
-            });
-        }
-        if phi.len() != self.n_params() {
-            return Err(Error::Dimension {
-                what: "scheduling vector Φ",
-                expected: self.n_params(),
-                got: phi.len(),
-            });
-        }
+        Error::check_len("weight vector μ", self.n_vertices(), mu.len())?;
+        Error::check_len("scheduling vector Φ", self.n_params(), phi.len())?;
         for (m, p) in phi.iter_mut().enumerate() {
             *p = mu
                 .iter()
@@ -214,6 +185,45 @@ impl Polytope {
                 .sum();
         }
         Ok(())
+    }
+}
+
+/// The polytopic weights of Eq. (10) of a box of `n = t.len()` parameters
+/// at normalised coordinates `t` (0 at a parameter's lower bound, 1 at its
+/// upper bound; not clamped) into `mu` (`2^n` entries), in Eq. (10)'s vertex
+/// order: vertex `j` takes the upper bound of parameter `m` when bit `m` of
+/// `j` is set, `μ_j = Π_m (t_m or 1 − t_m)`, the product taken in the order
+/// of `m`. [`Polytope::weights`] is this at `t_m = (φ_m − lower_m)/(upper_m −
+/// lower_m)`, clamped. Does not allocate.
+///
+/// # Panics
+/// If `mu.len() != 2^t.len()` (the message names both).
+#[track_caller]
+pub fn box_weights_into(t: &[f64], mu: &mut [f64]) {
+    assert_eq!(
+        mu.len(),
+        1usize << t.len(),
+        "box_weights_into: {} weights for {} parameters (needs 2^{})",
+        mu.len(),
+        t.len(),
+        t.len()
+    );
+    mu[0] = 1.0;
+    for (m, &tm) in t.iter().enumerate() {
+        expand_weights(mu, m, tm);
+    }
+}
+
+/// Multiplies parameter `m`'s factor into the weights of its first `2^m`
+/// vertices (`mu[..2^m]`, the product over parameters `0..m`), writing
+/// `mu[..2^(m+1)]`: `η₁ = t` for the vertices at its upper bound, `1 − t`
+/// for those at its lower bound.
+fn expand_weights(mu: &mut [f64], m: usize, t: f64) {
+    let eta0 = 1.0 - t;
+    let half = 1usize << m;
+    for j in 0..half {
+        mu[j + half] = mu[j] * t;
+        mu[j] *= eta0;
     }
 }
 
@@ -242,6 +252,32 @@ mod tests {
                 assert_eq!(p3.vertex(n - 1)[m - 1] == 0.0, lower, "n={n} m={m}");
             }
         }
+    }
+
+    #[test]
+    fn box_weights_are_the_polytope_weights_and_the_products() {
+        let p = Polytope::new(vec![0.0, -1.0, 2.0], vec![2.0, 1.0, 5.0]).unwrap();
+        let phi = [0.3, 0.77, 4.1];
+        let t: Vec<f64> = (0..3)
+            .map(|m| (phi[m] - p.lower[m]) / (p.upper[m] - p.lower[m]))
+            .collect();
+        let (mut a, mut b) = ([0.0; 8], [0.0; 8]);
+        p.weights(&phi, &mut a).unwrap();
+        box_weights_into(&t, &mut b);
+        assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+        // The product of the factors in parameter order, bit for bit.
+        for (j, w) in b.iter().enumerate() {
+            let prod: f64 = (0..3)
+                .map(|m| if (j >> m) & 1 == 1 { t[m] } else { 1.0 - t[m] })
+                .product();
+            assert_eq!(w.to_bits(), prod.to_bits(), "vertex {j}");
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "3 weights for 2 parameters")]
+    fn box_weights_of_the_wrong_length_panic() {
+        box_weights_into(&[0.5, 0.5], &mut [0.0; 3]);
     }
 
     #[test]

@@ -113,20 +113,8 @@ impl ModelEval {
     /// Fills the slots of `needs` at `(q, q̇)` (q, q̇ slots always). No allocation.
     pub fn fill(&mut self, q: &[f64], qd: &[f64], needs: Needs) -> Result<()> {
         let n = self.layout.n();
-        if q.len() != n {
-            return Err(Error::Dimension {
-                what: "joint positions q",
-                expected: n,
-                got: q.len(),
-            });
-        }
-        if qd.len() != n {
-            return Err(Error::Dimension {
-                what: "joint velocities qd",
-                expected: n,
-                got: qd.len(),
-            });
-        }
+        Error::check_len("joint positions q", n, q.len())?;
+        Error::check_len("joint velocities qd", n, qd.len())?;
         let l = self.layout;
         let off = |b| l.offset(b);
         self.slots[off(Block::Q)..off(Block::Q) + n].copy_from_slice(q);
@@ -198,13 +186,7 @@ impl ModelEval {
         qdd: &mut [f64],
     ) -> Result<()> {
         let n = self.layout.n();
-        if qdd.len() != n {
-            return Err(Error::Dimension {
-                what: "joint accelerations qdd",
-                expected: n,
-                got: qdd.len(),
-            });
-        }
+        Error::check_len("joint accelerations qdd", n, qdd.len())?;
         let a = robot_urdf::forward_dynamics(&self.model, &mut self.data, q, qd, tau, None)?;
         qdd.copy_from_slice(a.as_slice());
         Ok(())
@@ -213,13 +195,7 @@ impl ModelEval {
     /// The gravity torque `G(q)` into `g`, N·m. No allocation.
     pub fn gravity_torque(&mut self, q: &[f64], g: &mut [f64]) -> Result<()> {
         let n = self.layout.n();
-        if g.len() != n {
-            return Err(Error::Dimension {
-                what: "gravity torque G",
-                expected: n,
-                got: g.len(),
-            });
-        }
+        Error::check_len("gravity torque G", n, g.len())?;
         let v = robot_urdf::gravity(&self.model, &mut self.data, q)?;
         g.copy_from_slice(v.as_slice());
         Ok(())
@@ -277,13 +253,7 @@ impl Scheduler {
     /// Φ(q, q̇) into `phi` (length nΦ). No allocation. Errors on length
     /// mismatches or a dynamics failure (non-positive-definite M).
     pub fn scheduling(&mut self, q: &[f64], qd: &[f64], phi: &mut [f64]) -> Result<()> {
-        if phi.len() != self.params.len() {
-            return Err(Error::Dimension {
-                what: "scheduling vector Φ",
-                expected: self.params.len(),
-                got: phi.len(),
-            });
-        }
+        Error::check_len("scheduling vector Φ", self.params.len(), phi.len())?;
         self.eval.fill(q, qd, self.needs)?;
         let slots = self.eval.slots();
         for (p, e) in phi.iter_mut().zip(&self.params) {
@@ -295,13 +265,7 @@ impl Scheduler {
     /// Φ at a state `x = [q̇; q]` (Eq. 3 order). No allocation.
     pub fn scheduling_state(&mut self, x: &[f64], phi: &mut [f64]) -> Result<()> {
         let n = self.n_joints();
-        if x.len() != 2 * n {
-            return Err(Error::Dimension {
-                what: "state x",
-                expected: 2 * n,
-                got: x.len(),
-            });
-        }
+        Error::check_len("state x", 2 * n, x.len())?;
         let (qd, q) = x.split_at(n);
         self.scheduling(q, qd, phi)
     }
@@ -310,20 +274,8 @@ impl Scheduler {
     /// zeros), at the state `x = [q̇; q]`, into `out` (length 2N). No allocation.
     pub fn gravity_term(&mut self, x: &[f64], out: &mut [f64]) -> Result<()> {
         let n = self.n_joints();
-        if x.len() != 2 * n {
-            return Err(Error::Dimension {
-                what: "state x",
-                expected: 2 * n,
-                got: x.len(),
-            });
-        }
-        if out.len() != 2 * n {
-            return Err(Error::Dimension {
-                what: "gravity term g(x)",
-                expected: 2 * n,
-                got: out.len(),
-            });
-        }
+        Error::check_len("state x", 2 * n, x.len())?;
+        Error::check_len("gravity term g(x)", 2 * n, out.len())?;
         let (qd, q) = x.split_at(n);
         let needs = Needs {
             mass: true,

@@ -54,6 +54,32 @@ impl ControllerKind {
         }
     }
 
+    /// A one-line description (the CLI's help for `--controller`).
+    pub fn summary(self) -> &'static str {
+        match self {
+            ControllerKind::Complete => {
+                "RUIO + disturbance observer + shifting LQR + active compensation"
+            }
+            ControllerKind::Ekf => "The complete scheme with an EKF on [x; τ_F] instead of the RUIO",
+            ControllerKind::Pd => "The servo's joint-independent PD (Table 7), no compensation",
+            ControllerKind::PdAc => {
+                "The servo PD with active compensation (RUIO + disturbance observer)"
+            }
+            ControllerKind::Fast => {
+                "The static fast state-feedback controller (with compensation)"
+            }
+            ControllerKind::Slow => {
+                "The static slow state-feedback controller (with compensation)"
+            }
+            ControllerKind::PdG => {
+                "The joint PD plus gravity compensation G(q) at the measured position (no observer)"
+            }
+            ControllerKind::ComputedTorque => {
+                "Computed torque: PD on the URDF model's inverse dynamics, no observer (gains: [baselines.computed_torque], default 2 Hz, damping 1)"
+            }
+        }
+    }
+
     /// Whether the controller runs on a synthesised (or reference) gain set
     /// and the LPV model; `pd`, `pd-g` and `computed-torque` need neither
     /// ([`simulate_baseline`]).

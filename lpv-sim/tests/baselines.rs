@@ -403,9 +403,9 @@ fn arm6_follows_the_shipped_csv_trajectory() {
     let mut r = [0.0; 6];
     for k in 0..=700 {
         s.reference_into(0.01 * k as f64, &mut r);
-        for i in 0..6 {
+        for (i, ri) in r.iter().enumerate() {
             assert!(
-                r[i] >= d.model.q_min[i] && r[i] <= d.model.q_max[i],
+                *ri >= d.model.q_min[i] && *ri <= d.model.q_max[i],
                 "joint {i} at step {k}"
             );
         }

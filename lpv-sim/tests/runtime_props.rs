@@ -255,8 +255,7 @@ proptest! {
             for out in 0..3 {
                 let applied = faults
                     .iter()
-                    .filter(|w| w.output == out && t[k] >= w.start && t[k] < w.end)
-                    .last();
+                    .rfind(|w| w.output == out && t[k] >= w.start && t[k] < w.end);
                 if let Some(w) = applied {
                     if !w.value.is_finite() {
                         prop_assert!(fault[k] > 0.5, "t = {}: non-finite y[{}] not flagged", t[k], w.output);

@@ -52,8 +52,8 @@ proptest! {
         let m = t.len();
         let tr = Trajectory::from_knots("prop", t.clone(), q.clone(), n, ends).unwrap();
         let scale = q.iter().fold(1.0f64, |a, v| a.max(v.abs()));
-        for k in 0..m {
-            let (qk, _, _) = eval(&tr, t[k]);
+        for (k, tk) in t.iter().enumerate().take(m) {
+            let (qk, _, _) = eval(&tr, *tk);
             for j in 0..n {
                 prop_assert!((qk[j] - q[k * n + j]).abs() <= 1e-12 * scale, "knot {k} joint {j}");
             }

@@ -25,6 +25,7 @@
 use super::synth::synth_error;
 use crate::digest::sha256_hex;
 use crate::error::CliError;
+use clap::builder::PossibleValue;
 use clap::{Args as ClapArgs, ValueEnum};
 use lpv_model::{Design, LpvModel};
 use lpv_runtime::gains::{GainSet, Provenance};
@@ -34,40 +35,32 @@ use lpv_sim::{self as sim, ControllerKind, RunMeta, Setup, SimOptions};
 use lpv_synth::{self as synth, SynthOptions};
 use std::path::{Path, PathBuf};
 
-/// The controller to run.
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
-pub enum Controller {
-    /// RUIO + disturbance observer + shifting LQR + active compensation.
-    Complete,
-    /// The complete scheme with an EKF on [x; τ_F] instead of the RUIO.
-    Ekf,
-    /// The servo's joint-independent PD (Table 7), no compensation.
-    Pd,
-    /// The servo PD with active compensation (RUIO + disturbance observer).
-    PdAc,
-    /// The static fast state-feedback controller (with compensation).
-    Fast,
-    /// The static slow state-feedback controller (with compensation).
-    Slow,
-    /// The joint PD plus gravity compensation G(q) at the measured position (no observer).
-    PdG,
-    /// Computed torque: PD on the URDF model's inverse dynamics, no observer
-    /// (gains: [baselines.computed_torque], default 2 Hz, damping 1).
-    ComputedTorque,
-}
+/// The controller to run: a [`ControllerKind`], by its name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Controller(pub ControllerKind);
 
 impl Controller {
-    fn kind(self) -> ControllerKind {
-        match self {
-            Controller::Complete => ControllerKind::Complete,
-            Controller::Ekf => ControllerKind::Ekf,
-            Controller::Pd => ControllerKind::Pd,
-            Controller::PdAc => ControllerKind::PdAc,
-            Controller::Fast => ControllerKind::Fast,
-            Controller::Slow => ControllerKind::Slow,
-            Controller::PdG => ControllerKind::PdG,
-            Controller::ComputedTorque => ControllerKind::ComputedTorque,
-        }
+    const ALL: [Controller; ControllerKind::ALL.len()] = {
+        let k = ControllerKind::ALL;
+        [
+            Controller(k[0]),
+            Controller(k[1]),
+            Controller(k[2]),
+            Controller(k[3]),
+            Controller(k[4]),
+            Controller(k[5]),
+            Controller(k[6]),
+            Controller(k[7]),
+        ]
+    };
+}
+
+impl ValueEnum for Controller {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Self::ALL
+    }
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        Some(PossibleValue::new(self.0.name()).help(self.0.summary()))
     }
 }
 
@@ -141,7 +134,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let design = Design::from_file(&args.design).map_err(|e| CliError::input(e.to_string()))?;
     let scenario = Scenario::from_file(&args.scenario, &sim::joint_box(&design))
         .map_err(|e| CliError::input(e.to_string()))?;
-    let kind = args.controller.kind();
+    let kind = args.controller.0;
     let version = env!("CARGO_PKG_VERSION").to_string();
     let opt = SimOptions {
         seed: args.seed,

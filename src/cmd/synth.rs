@@ -89,7 +89,7 @@ pub struct Args {
     /// is smaller exits with code 4.
     #[arg(long, value_name = "M", default_value_t = 0.0)]
     pub min_margin: f64,
-    /// No progress on stderr.
+    /// Nothing on stdout and no progress on stderr: only errors (on stderr) and the exit code.
     #[arg(long)]
     pub quiet: bool,
     /// The sparse LDLᵀ of Clarabel's KKT systems (default: lmi-core's `SolverSettings` default).
@@ -464,5 +464,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
     files.push(jpath);
     files.push(ypath);
     files.push(cpath);
+    if args.quiet {
+        return Ok(());
+    }
     crate::cmd::print_stdout(&summary(&out, &files))
 }

@@ -148,6 +148,19 @@ pub fn chatter(trace: &Trace, n: usize) -> Vec<(usize, usize)> {
         .collect()
 }
 
+/// Asserts that every joint's value of `per_joint` (rad) is below
+/// `limit_deg` degrees; the message names the joint, `what` and the value.
+pub fn assert_each_below_deg(per_joint: &[f64], limit_deg: f64, what: &str) {
+    for (i, e) in per_joint.iter().enumerate() {
+        assert!(
+            e.to_degrees() < limit_deg,
+            "joint {}: {what} {} deg (limit {limit_deg})",
+            i + 1,
+            e.to_degrees()
+        );
+    }
+}
+
 /// Degrees of a list of radians, for messages.
 pub fn deg(v: &[f64]) -> Vec<String> {
     v.iter().map(|x| format!("{:.3}", x.to_degrees())).collect()

@@ -81,16 +81,8 @@ impl LpvModel {
             let b_mu = Self::interpolate(&self.bc, &mu);
             let f_poly = &a_mu * &xv + &b_mu * &uv + &gx;
             let e = &f_poly - &f_true;
-            for i in 0..nx {
-                rep.continuous_row_max_abs[i] = rep.continuous_row_max_abs[i].max(e[i].abs());
-            }
             let acc_norm = f_true.rows(0, n).amax().max(f64::MIN_POSITIVE);
-            let rel = e.amax() / acc_norm;
-            rep.continuous_mean_rel += rel / samples.max(1) as f64;
-            if rel > rep.continuous_max_rel {
-                rep.continuous_max_rel = rel;
-                rep.worst_state.clone_from(&x);
-            }
+            rep.record_continuous(&e, acc_norm, &x);
             // Discrete: RK4 of the true dynamics over Ts with u held.
             let x_next = self.rk4_step(&mut eval, &x, &u, 20)?;
             let ad = Self::interpolate(&self.a, &mu);
@@ -98,21 +90,13 @@ impl LpvModel {
             let ug = DVector::from_iterator(n, (0..n).map(|i| u[i] - g[i]));
             let xd = &ad * &xv + &bd * &ug;
             let ed = &xd - &x_next;
-            for i in 0..nx {
-                rep.discrete_row_max_abs[i] = rep.discrete_row_max_abs[i].max(ed[i].abs());
-            }
-            let step = (&x_next - &xv).amax().max(f64::MIN_POSITIVE);
-            rep.discrete_max_rel = rep.discrete_max_rel.max(ed.amax() / step);
+            rep.record_discrete(&ed, &x_next, &xv);
             if let Ok(pinv) = bd.clone().pseudo_inverse(1e-12) {
                 rep.discrete_equivalent_torque =
                     rep.discrete_equivalent_torque.max((pinv * &ed).amax());
             }
         }
-        rep.continuous_max_abs = rep
-            .continuous_row_max_abs
-            .iter()
-            .fold(0.0, |m, v| m.max(*v));
-        rep.discrete_max_abs = rep.discrete_row_max_abs.iter().fold(0.0, |m, v| m.max(*v));
+        rep.finish();
         Ok(rep)
     }
 
@@ -127,23 +111,58 @@ impl LpvModel {
         let n = self.n_joints;
         let h = self.ts / substeps as f64;
         let mut qdd = vec![0.0; n];
-        let mut f = |eval: &mut ModelEval, x: &DVector<f64>| -> Result<DVector<f64>> {
-            let (qd, q) = x.as_slice().split_at(n);
-            eval.forward_dynamics(q, qd, u, &mut qdd)?;
-            Ok(DVector::from_iterator(
-                2 * n,
-                qdd.iter().copied().chain(qd.iter().copied()),
-            ))
-        };
-        let mut xs = DVector::from_column_slice(x);
+        let mut rk4 = lpv_linalg::ode::Rk4::new(2 * n);
+        let mut xs = x.to_vec();
         for _ in 0..substeps {
-            let k1 = f(eval, &xs)?;
-            let k2 = f(eval, &(&xs + &k1 * (0.5 * h)))?;
-            let k3 = f(eval, &(&xs + &k2 * (0.5 * h)))?;
-            let k4 = f(eval, &(&xs + &k3 * h))?;
-            xs += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+            rk4.step(&mut xs, h, |x, dx| -> Result<()> {
+                let (qd, q) = x.split_at(n);
+                eval.forward_dynamics(q, qd, u, &mut qdd)?;
+                dx[..n].copy_from_slice(&qdd);
+                dx[n..].copy_from_slice(qd);
+                Ok(())
+            })?;
         }
-        Ok(xs)
+        Ok(DVector::from_vec(xs))
+    }
+}
+
+impl ExactnessReport {
+    /// Records one sample's continuous error `e` (`2n` rows) at the state
+    /// `x`, relative to the true acceleration's size `acc_norm`.
+    pub(super) fn record_continuous(&mut self, e: &DVector<f64>, acc_norm: f64, x: &[f64]) {
+        for i in 0..e.len() {
+            self.continuous_row_max_abs[i] = self.continuous_row_max_abs[i].max(e[i].abs());
+        }
+        let rel = e.amax() / acc_norm;
+        self.continuous_mean_rel += rel / self.samples.max(1) as f64;
+        if rel > self.continuous_max_rel {
+            self.continuous_max_rel = rel;
+            self.worst_state.clear();
+            self.worst_state.extend_from_slice(x);
+        }
+    }
+
+    /// Records one sample's discrete error `ed` of the step `x → x_next`.
+    pub(super) fn record_discrete(
+        &mut self,
+        ed: &DVector<f64>,
+        x_next: &DVector<f64>,
+        x: &DVector<f64>,
+    ) {
+        for i in 0..ed.len() {
+            self.discrete_row_max_abs[i] = self.discrete_row_max_abs[i].max(ed[i].abs());
+        }
+        let step = (x_next - x).amax().max(f64::MIN_POSITIVE);
+        self.discrete_max_rel = self.discrete_max_rel.max(ed.amax() / step);
+    }
+
+    /// The maxima over the rows, once every sample is recorded.
+    pub(super) fn finish(&mut self) {
+        self.continuous_max_abs = self
+            .continuous_row_max_abs
+            .iter()
+            .fold(0.0, |m, v| m.max(*v));
+        self.discrete_max_abs = self.discrete_row_max_abs.iter().fold(0.0, |m, v| m.max(*v));
     }
 }
 

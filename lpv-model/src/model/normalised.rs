@@ -67,22 +67,7 @@ impl LpvModel {
             state_max: hi,
             tau_max: design.model.tau_max.clone(),
             report,
-            exactness: ExactnessReport {
-                samples: 0,
-                seed: 0,
-                embedding_max_abs: 0.0,
-                continuous_row_max_abs: vec![],
-                continuous_max_abs: 0.0,
-                continuous_max_rel: 0.0,
-                continuous_mean_rel: 0.0,
-                discrete_row_max_abs: vec![],
-                discrete_max_abs: 0.0,
-                discrete_max_rel: 0.0,
-                discrete_equivalent_torque: 0.0,
-                worst_state: vec![],
-                clamped_samples: 0,
-                max_clamp_excursion: 0.0,
-            },
+            exactness: ExactnessReport::empty(0, 0, 0),
             input: InputScheme::InertiaNormalised,
             nle_compensation: design.model.nle_compensation,
             v_max: design.controller.d_r.clone(),
@@ -151,37 +136,21 @@ impl LpvModel {
             for i in 0..n {
                 e[i] = v[i] - qdd[i];
             }
-            for i in 0..nx {
-                rep.continuous_row_max_abs[i] = rep.continuous_row_max_abs[i].max(e[i].abs());
-            }
             rep.embedding_max_abs = rep.embedding_max_abs.max(e.amax());
             let acc_norm = qdd
                 .iter()
                 .fold(0.0f64, |a, b| a.max(b.abs()))
                 .max(f64::MIN_POSITIVE);
-            let rel = e.amax() / acc_norm;
-            rep.continuous_mean_rel += rel / samples.max(1) as f64;
-            if rel > rep.continuous_max_rel {
-                rep.continuous_max_rel = rel;
-                rep.worst_state.clone_from(&x);
-            }
+            rep.record_continuous(&e, acc_norm, &x);
             let x_next = self.rk4_step(&mut eval, &x, tau.as_slice(), 20)?;
             let xv = DVector::from_column_slice(&x);
             let xd = &self.a[0] * &xv + &self.b[0] * &vv;
             let ed = &xd - &x_next;
-            for i in 0..nx {
-                rep.discrete_row_max_abs[i] = rep.discrete_row_max_abs[i].max(ed[i].abs());
-            }
-            let step = (&x_next - &xv).amax().max(f64::MIN_POSITIVE);
-            rep.discrete_max_rel = rep.discrete_max_rel.max(ed.amax() / step);
+            rep.record_discrete(&ed, &x_next, &xv);
             let w = &pinv * &ed;
             rep.discrete_equivalent_torque = rep.discrete_equivalent_torque.max((&m * w).amax());
         }
-        rep.continuous_max_abs = rep
-            .continuous_row_max_abs
-            .iter()
-            .fold(0.0, |m, v| m.max(*v));
-        rep.discrete_max_abs = rep.discrete_row_max_abs.iter().fold(0.0, |m, v| m.max(*v));
+        rep.finish();
         Ok(rep)
     }
 }

@@ -23,6 +23,7 @@ pub(crate) use extra::PlantExtra;
 pub(crate) use fifo::Fifo;
 
 use crate::scenario::{ForcePoint, Scenario};
+use lpv_linalg::ode::Rk4;
 use lpv_runtime::error::{Error, Result};
 use nalgebra::Vector3;
 use robot_urdf::{Data, Model};
@@ -43,10 +44,9 @@ pub(crate) struct Plant {
     has_force: bool,
     pub(crate) tau_ext: Vec<f64>,
     tau_tot: Vec<f64>,
-    kq: [Vec<f64>; 4],
-    kv: [Vec<f64>; 4],
-    qs: Vec<f64>,
-    qds: Vec<f64>,
+    /// The RK4 workspace and the state `[q; q̇]` it integrates.
+    rk4: Rk4,
+    x: Vec<f64>,
     /// The `[plant]` section's effects; `None`: the ideal plant.
     pub(crate) extra: Option<PlantExtra>,
 }
@@ -102,10 +102,8 @@ impl Plant {
             has_force,
             tau_ext: z(),
             tau_tot: z(),
-            kq: [z(), z(), z(), z()],
-            kv: [z(), z(), z(), z()],
-            qs: z(),
-            qds: z(),
+            rk4: Rk4::new(2 * n),
+            x: vec![0.0; 2 * n],
             extra: None,
         })
     }
@@ -131,29 +129,6 @@ impl Plant {
             &fv,
         )?;
         self.tau_ext.copy_from_slice(te.as_slice());
-        Ok(())
-    }
-
-    fn accel(&mut self, stage: usize) -> Result<()> {
-        let tau: &[f64] = match &mut self.extra {
-            Some(x) if x.damping.iter().any(|b| *b != 0.0) => {
-                for i in 0..self.n {
-                    x.tau_stage[i] = self.tau_tot[i] - x.damping[i] * self.qds[i];
-                }
-                &x.tau_stage
-            }
-            _ => &self.tau_tot,
-        };
-        let qdd = robot_urdf::forward_dynamics(
-            &self.model,
-            &mut self.data,
-            &self.qs,
-            &self.qds,
-            tau,
-            None,
-        )?;
-        self.kv[stage].copy_from_slice(qdd.as_slice());
-        self.kq[stage].copy_from_slice(&self.qds);
         Ok(())
     }
 
@@ -194,23 +169,16 @@ impl Plant {
                     x.qd0.copy_from_slice(&self.qd);
                 }
             }
-            // RK4
-            self.qs.copy_from_slice(&self.q);
-            self.qds.copy_from_slice(&self.qd);
-            self.accel(0)?;
-            for (stage, c) in [(1usize, 0.5), (2, 0.5), (3, 1.0)] {
-                for i in 0..n {
-                    self.qs[i] = self.q[i] + c * h * self.kq[stage - 1][i];
-                    self.qds[i] = self.qd[i] + c * h * self.kv[stage - 1][i];
-                }
-                self.accel(stage)?;
-            }
-            for i in 0..n {
-                self.q[i] += h / 6.0
-                    * (self.kq[0][i] + 2.0 * self.kq[1][i] + 2.0 * self.kq[2][i] + self.kq[3][i]);
-                self.qd[i] += h / 6.0
-                    * (self.kv[0][i] + 2.0 * self.kv[1][i] + 2.0 * self.kv[2][i] + self.kv[3][i]);
-            }
+            // RK4 on x = [q; q̇] with the torque held.
+            self.x[..n].copy_from_slice(&self.q);
+            self.x[n..].copy_from_slice(&self.qd);
+            let (model, data, tau_tot, extra) =
+                (&self.model, &mut self.data, &self.tau_tot, &mut self.extra);
+            self.rk4.step(&mut self.x, h, |xs, dx| {
+                rhs(model, data, tau_tot, extra, xs, dx)
+            })?;
+            self.q.copy_from_slice(&self.x[..n]);
+            self.qd.copy_from_slice(&self.x[n..]);
             if self.extra.is_some() {
                 self.coulomb_and_mismatch(h, n_sub)?;
             }
@@ -234,4 +202,31 @@ impl Plant {
         }
         Ok(hit)
     }
+}
+
+/// The plant's `ẋ = [q̇; q̈]` at `x = [q; q̇]` with the joint torque `tau`
+/// (plus the `[plant]` section's viscous damping `−b q̇`, if any), into `dx`.
+fn rhs(
+    model: &Model,
+    data: &mut Data,
+    tau: &[f64],
+    extra: &mut Option<PlantExtra>,
+    x: &[f64],
+    dx: &mut [f64],
+) -> Result<()> {
+    let n = tau.len();
+    let (q, qd) = x.split_at(n);
+    let tau: &[f64] = match extra {
+        Some(x) if x.damping.iter().any(|b| *b != 0.0) => {
+            for i in 0..n {
+                x.tau_stage[i] = tau[i] - x.damping[i] * qd[i];
+            }
+            &x.tau_stage
+        }
+        _ => tau,
+    };
+    let qdd = robot_urdf::forward_dynamics(model, data, q, qd, tau, None)?;
+    dx[..n].copy_from_slice(qd);
+    dx[n..].copy_from_slice(qdd.as_slice());
+    Ok(())
 }

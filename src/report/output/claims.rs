@@ -49,8 +49,12 @@ pub fn claims(cs: &CaseStudy) -> Vec<Claim> {
 /// The four claims evaluated on the runs of `world`.
 pub fn claims_in(cs: &CaseStudy, w: World) -> Vec<Claim> {
     let v = ScenarioId::T2Variant;
-    let rmse = |cs: &CaseStudy, s: ScenarioId, v: Variant, j: usize| rmse_in(cs, w, s, v, j);
-    let sat = |cs: &CaseStudy, s: ScenarioId, v: Variant, j: usize| sat_in(cs, w, s, v, j);
+    let rmse = |cs: &CaseStudy, s: ScenarioId, v: Variant, j: usize| {
+        joint_metric(cs, w, s, v, j, JointMetric::Rmse)
+    };
+    let sat = |cs: &CaseStudy, s: ScenarioId, v: Variant, j: usize| {
+        joint_metric(cs, w, s, v, j, JointMetric::Saturation)
+    };
     let r = |k: K, j: usize| rmse(cs, v, Variant::Kind(k), j);
     let c1 =
         (0..2).all(|j| lt(r(K::Complete, j), r(K::Ekf, j)) && lt(r(K::Complete, j), r(K::PdAc, j)));

@@ -124,21 +124,7 @@ pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str
         let _ = writeln!(s, "{}", t.to_markdown());
     }
     let _ = writeln!(s, "## The paper's claims\n");
-    let _ = writeln!(
-        s,
-        "| # | world | claim | holds | evidence |\n| --- | --- | --- | --- | --- |"
-    );
-    for c in claims {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {} |",
-            c.id,
-            c.world,
-            c.statement,
-            if c.holds { "yes" } else { "**no**" },
-            c.evidence
-        );
-    }
+    claims_table(&mut s, claims, ("claim", "holds"), ("yes", "**no**"));
     let _ = writeln!(s, "\n## Figures\n");
     for f in figs {
         let _ = writeln!(s, "![{f}]({f}.png)\n");
@@ -157,6 +143,28 @@ pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str
     s
 }
 
+/// The claims as a markdown table into `s`: columns `#`, `world`,
+/// `headers.0` (the statement), `headers.1` (`verdict.0` if it holds, else
+/// `verdict.1`), `evidence`.
+fn claims_table(s: &mut String, claims: &[Claim], headers: (&str, &str), verdict: (&str, &str)) {
+    let _ = writeln!(
+        s,
+        "| # | world | {} | {} | evidence |\n| --- | --- | --- | --- | --- |",
+        headers.0, headers.1
+    );
+    for c in claims {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} |",
+            c.id,
+            c.world,
+            c.statement,
+            if c.holds { verdict.0 } else { verdict.1 },
+            c.evidence
+        );
+    }
+}
+
 /// The "Reproducing the paper" section of `docs/paper-readings.md`: the
 /// claims, the tables (compact: **ours** (paper, Δ)), and the key figures
 /// from `fig_dir` (a path relative to that page, e.g. `figures`).
@@ -172,25 +180,12 @@ pub fn readme_section(cs: &CaseStudy, tables: &[Table], claims: &[Claim], fig_di
         cs.runs.len(),
         t.total_s
     );
-    let _ = writeln!(
-        s,
-        "| # | world | the paper's claim | ours | evidence |\n| --- | --- | --- | --- | --- |"
+    claims_table(
+        &mut s,
+        claims,
+        ("the paper's claim", "ours"),
+        ("holds", "**does not hold**"),
     );
-    for c in claims {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {} |",
-            c.id,
-            c.world,
-            c.statement,
-            if c.holds {
-                "holds"
-            } else {
-                "**does not hold**"
-            },
-            c.evidence
-        );
-    }
     let _ = writeln!(
         s,
         "\nγ_o = {:.4e} (optimal RUIO), γ_c = {:.4e} (shifting controller); every gain set certified: {}.\n",

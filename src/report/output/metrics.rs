@@ -4,15 +4,33 @@
 use crate::report::case::{CaseStudy, Run, ScenarioId, Variant, World};
 use lpv_sim::ControllerKind as K;
 
-pub(super) fn rmse_in(
+/// A per-joint metric of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum JointMetric {
+    /// Tracking RMSE, degrees.
+    Rmse,
+    /// Time the commanded torque was saturated (Eq. 29), s.
+    Saturation,
+    /// Time the plant clipped the torque at its own limits, s.
+    PlantSaturation,
+}
+
+/// Metric `m` of joint `joint` in the run of `v` on `s` in world `w`.
+pub(super) fn joint_metric(
     cs: &CaseStudy,
     w: World,
     s: ScenarioId,
     v: Variant,
     joint: usize,
+    m: JointMetric,
 ) -> Option<f64> {
-    cs.run_in(w, s, v)
-        .and_then(|r| r.result.metrics.rmse_deg.get(joint).copied())
+    let metrics = &cs.run_in(w, s, v)?.result.metrics;
+    let per_joint = match m {
+        JointMetric::Rmse => &metrics.rmse_deg,
+        JointMetric::Saturation => &metrics.saturation_s,
+        JointMetric::PlantSaturation => &metrics.plant_saturation_s,
+    };
+    per_joint.get(joint).copied()
 }
 
 pub(super) fn est(run: Option<&Run>, key: &str) -> Option<f64> {
@@ -32,28 +50,6 @@ pub(super) fn est_mis(run: Option<&Run>, key: &str) -> Option<f64> {
         .iter()
         .find(|(k, _)| k == key)
         .map(|(_, v)| *v)
-}
-
-pub(super) fn sat_in(
-    cs: &CaseStudy,
-    w: World,
-    s: ScenarioId,
-    v: Variant,
-    joint: usize,
-) -> Option<f64> {
-    cs.run_in(w, s, v)
-        .and_then(|r| r.result.metrics.saturation_s.get(joint).copied())
-}
-
-pub(super) fn plant_sat_in(
-    cs: &CaseStudy,
-    w: World,
-    s: ScenarioId,
-    v: Variant,
-    joint: usize,
-) -> Option<f64> {
-    cs.run_in(w, s, v)
-        .and_then(|r| r.result.metrics.plant_saturation_s.get(joint).copied())
 }
 
 /// Mean of `q_j − q_ref,j` (degrees) over `t ∈ [t0, t1]` of a run's trace

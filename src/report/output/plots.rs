@@ -286,28 +286,17 @@ pub fn figures(cs: &CaseStudy) -> Vec<(&'static str, Figure)> {
                 ));
             }
         }
-        let conv = |d: &[(String, Vec<f64>, bool, usize)]| -> Vec<(String, Vec<f64>, bool, usize)> {
-            d.to_vec()
-        };
-        let (a, b) = (conv(&d8), conv(&d9));
-        let sa: Vec<figures::SweepSeries<'_>> = a
-            .iter()
-            .map(|(l, y, p, c)| figures::SweepSeries {
-                label: l,
-                y,
-                paper_world: *p,
-                color: *c,
-            })
-            .collect();
-        let sb: Vec<figures::SweepSeries<'_>> = b
-            .iter()
-            .map(|(l, y, p, c)| figures::SweepSeries {
-                label: l,
-                y,
-                paper_world: *p,
-                color: *c,
-            })
-            .collect();
+        fn sweep(d: &[(String, Vec<f64>, bool, usize)]) -> Vec<figures::SweepSeries<'_>> {
+            d.iter()
+                .map(|(l, y, p, c)| figures::SweepSeries {
+                    label: l,
+                    y,
+                    paper_world: *p,
+                    color: *c,
+                })
+                .collect()
+        }
+        let (sa, sb) = (sweep(&d8), sweep(&d9));
         out.push(("fig_ekf_sweep", figures::fig_ekf_sweep(&lf, &sa, &sb)));
     }
     out

@@ -150,7 +150,7 @@ pub fn extra_tables(cs: &CaseStudy) -> Vec<Table> {
                 for j in 0..2 {
                     t.push(
                         &[&wl, &format!("{name}: q{} RMSE [deg]", j + 1), reading],
-                        rmse_in(cs, w, sid, Variant::Kind(k), j),
+                        joint_metric(cs, w, sid, Variant::Kind(k), j, JointMetric::Rmse),
                         None,
                         "",
                     );
@@ -323,7 +323,7 @@ pub fn extra_tables(cs: &CaseStudy) -> Vec<Table> {
                     };
                     t.push(
                         &[paper::T8_SCENARIOS[si], &jn, name, &w.label()],
-                        rmse_in(cs, w, *sid, Variant::Kind(k), j),
+                        joint_metric(cs, w, *sid, Variant::Kind(k), j, JointMetric::Rmse),
                         paper_v,
                         "deg",
                     );
@@ -365,14 +365,14 @@ pub fn world_tables(cs: &CaseStudy, w: World) -> Vec<Table> {
             for (ci, k) in k8.iter().enumerate() {
                 t8.push(
                     &[paper::T8_SCENARIOS[si], &jn, paper::T8_CONTROLLERS[ci]],
-                    rmse_in(cs, w, *s, Variant::Kind(*k), j),
+                    joint_metric(cs, w, *s, Variant::Kind(*k), j, JointMetric::Rmse),
                     Some(paper::T8[si][j][ci]),
                     "deg",
                 );
             }
             t8.push(
                 &[paper::T8_SCENARIOS[si], &jn, "PD alone"],
-                rmse_in(cs, w, *s, Variant::Kind(K::Pd), j),
+                joint_metric(cs, w, *s, Variant::Kind(K::Pd), j, JointMetric::Rmse),
                 None,
                 "deg",
             );
@@ -458,7 +458,7 @@ pub fn world_tables(cs: &CaseStudy, w: World) -> Vec<Table> {
             for (ci, k) in k10.iter().enumerate() {
                 t10.push(
                     &[paper::T10_SCENARIOS[si], &jn, paper::T10_CONTROLLERS[ci]],
-                    rmse_in(cs, w, *s, Variant::Kind(*k), j),
+                    joint_metric(cs, w, *s, Variant::Kind(*k), j, JointMetric::Rmse),
                     Some(paper::T10[si][j][ci]),
                     "deg",
                 );
@@ -482,7 +482,7 @@ pub fn world_tables(cs: &CaseStudy, w: World) -> Vec<Table> {
                 let p = (si == 1 && j == 0).then(|| paper::SATURATION_PAN_S[ci]);
                 ts.push(
                     &[paper::T10_SCENARIOS[si], &jn, paper::T10_CONTROLLERS[ci]],
-                    sat_in(cs, w, *s, Variant::Kind(*k), j),
+                    joint_metric(cs, w, *s, Variant::Kind(*k), j, JointMetric::Saturation),
                     p,
                     "s",
                 );
@@ -493,7 +493,14 @@ pub fn world_tables(cs: &CaseStudy, w: World) -> Vec<Table> {
                             &format!("{jn}, plant's effort limit"),
                             paper::T10_CONTROLLERS[ci],
                         ],
-                        plant_sat_in(cs, w, *s, Variant::Kind(*k), j),
+                        joint_metric(
+                            cs,
+                            w,
+                            *s,
+                            Variant::Kind(*k),
+                            j,
+                            JointMetric::PlantSaturation,
+                        ),
                         None,
                         "s",
                     );
