@@ -10,4 +10,5 @@
 
 pub mod cholesky;
 pub mod eig;
+pub mod ode;
 pub mod riccati;

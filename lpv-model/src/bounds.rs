@@ -104,7 +104,8 @@ pub fn dense_samples(lo: &[f64], hi: &[f64], budget: usize) -> (Vec<Vec<f64>>, O
     (out, None)
 }
 
-fn first_primes(n: usize) -> Vec<usize> {
+/// The first `n` primes (the bases of an `n`-dimensional Halton sequence).
+pub fn first_primes(n: usize) -> Vec<usize> {
     let mut p = Vec::with_capacity(n);
     let mut c = 2usize;
     while p.len() < n {
@@ -116,7 +117,9 @@ fn first_primes(n: usize) -> Vec<usize> {
     p
 }
 
-fn radical_inverse(mut i: usize, base: usize) -> f64 {
+/// The radical inverse of `i` in base `base`, in [0, 1): coordinate `i` of
+/// the one-dimensional Halton (van der Corput) sequence.
+pub fn radical_inverse(mut i: usize, base: usize) -> f64 {
     let mut f = 1.0;
     let mut r = 0.0;
     while i > 0 {
@@ -329,38 +332,43 @@ pub fn bound_functions(
                     let mut fx = f0;
                     let mut h: Vec<f64> = width.iter().map(|w| w * spacing * 0.5).collect();
                     let mut evals = 0usize;
+                    // Moves coordinate k of x to xt and keeps the move if it
+                    // improves the objective fx (else puts x[k] back).
+                    let mut probe = |x: &mut Vec<f64>,
+                                     k: usize,
+                                     xt: f64,
+                                     fx: &mut f64,
+                                     evals: &mut usize|
+                     -> Result<bool> {
+                        let old = x[k];
+                        x[k] = xt;
+                        f(x, &mut buf)?;
+                        *evals += 1;
+                        let ft = obj_of(&buf);
+                        if ft < *fx {
+                            *fx = ft;
+                            Ok(true)
+                        } else {
+                            x[k] = old;
+                            Ok(false)
+                        }
+                    };
                     while evals < 20_000 {
                         let mut improved = false;
                         for &k in &discrete {
-                            let old = x[k];
-                            x[k] = if old == lo[k] { hi[k] } else { lo[k] };
-                            f(&x, &mut buf)?;
-                            evals += 1;
-                            let ft = obj_of(&buf);
-                            if ft < fx {
-                                fx = ft;
-                                improved = true;
-                            } else {
-                                x[k] = old;
-                            }
+                            let xt = if x[k] == lo[k] { hi[k] } else { lo[k] };
+                            improved |= probe(&mut x, k, xt, &mut fx, &mut evals)?;
                         }
                         for &k in &general {
                             for s in [1.0, -1.0] {
-                                let old = x[k];
-                                let xt = (old + s * h[k]).clamp(lo[k], hi[k]);
-                                if xt == old {
+                                let xt = (x[k] + s * h[k]).clamp(lo[k], hi[k]);
+                                if xt == x[k] {
                                     continue;
                                 }
-                                x[k] = xt;
-                                f(&x, &mut buf)?;
-                                evals += 1;
-                                let ft = obj_of(&buf);
-                                if ft < fx {
-                                    fx = ft;
+                                if probe(&mut x, k, xt, &mut fx, &mut evals)? {
                                     improved = true;
                                     break;
                                 }
-                                x[k] = old;
                             }
                         }
                         if !improved {

@@ -22,6 +22,7 @@
 
 use crate::error::{Error, Result};
 use crate::linalg::{all_finite, cholesky, cholesky_solve};
+use lpv_linalg::ode::Rk4;
 #[cfg(feature = "design")]
 use lpv_model::Design;
 use robot_urdf::{Data, Model};
@@ -142,11 +143,7 @@ pub struct EkfData {
     innov: Vec<f64>,
     x0: Vec<f64>,
     x1: Vec<f64>,
-    k1: Vec<f64>,
-    k2: Vec<f64>,
-    k3: Vec<f64>,
-    k4: Vec<f64>,
-    xs: Vec<f64>,
+    rk4: Rk4,
     tau_buf: Vec<f64>,
     col: Vec<f64>,
 }
@@ -219,11 +216,7 @@ impl EkfData {
             innov: vec![0.0; ny],
             x0: vec![0.0; ns],
             x1: vec![0.0; ns],
-            k1: vec![0.0; 2 * n],
-            k2: vec![0.0; 2 * n],
-            k3: vec![0.0; 2 * n],
-            k4: vec![0.0; 2 * n],
-            xs: vec![0.0; 2 * n],
+            rk4: Rk4::new(2 * n),
             tau_buf: vec![0.0; n],
             col: vec![0.0; ns],
         };
@@ -269,42 +262,23 @@ fn predict_map(model: &EkfModel, d: &mut EkfData, xi_in_is_x0: bool, u: &[f64]) 
     }
     let h = model.ts / model.substeps as f64;
     for _ in 0..model.substeps {
-        let nx = 2 * n;
-        d.xs.copy_from_slice(&d.x1[..nx]);
         let EkfData {
             robot,
-            xs,
-            k1,
-            k2,
-            k3,
-            k4,
+            rk4,
             x1,
             tau_buf,
             ..
         } = d;
-        if !deriv(model, robot, xs, tau_buf, k1) {
+        // deriv reads x[..2n] only: the state [q̇; q], τ_F held in tau_buf.
+        let stepped = rk4.step(&mut x1[..2 * n], h, |xs, dx| {
+            if deriv(model, robot, xs, tau_buf, dx) {
+                Ok(())
+            } else {
+                Err(())
+            }
+        });
+        if stepped.is_err() {
             return false;
-        }
-        for i in 0..nx {
-            xs[i] = x1[i] + 0.5 * h * k1[i];
-        }
-        if !deriv(model, robot, xs, tau_buf, k2) {
-            return false;
-        }
-        for i in 0..nx {
-            xs[i] = x1[i] + 0.5 * h * k2[i];
-        }
-        if !deriv(model, robot, xs, tau_buf, k3) {
-            return false;
-        }
-        for i in 0..nx {
-            xs[i] = x1[i] + h * k3[i];
-        }
-        if !deriv(model, robot, xs, tau_buf, k4) {
-            return false;
-        }
-        for i in 0..nx {
-            x1[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
     }
     all_finite(&d.x1)
