@@ -26,7 +26,7 @@ pub struct RuntimeData {
     /// model, rad/s² (inertia-normalised).
     pub u_prev: Vec<f64>,
     /// This step's model input (what becomes `u_prev`): see
-    /// [`RuntimeData::u_prev`]; set by [`compensate_and_saturate`].
+    /// [`RuntimeData::u_prev`]; set by [`compensate_and_saturate`](crate::compensate_and_saturate).
     pub u_model: Vec<f64>,
     /// Inertia-normalised input: the disturbance estimate in acceleration
     /// units `ŵ`, rad/s² (`τ̂_F = M̂ ŵ`); zero for a torque input.
@@ -47,7 +47,7 @@ pub struct RuntimeData {
     /// the inertia-normalised one): `n_x + d n_u` entries, or `n_x` (unused)
     /// otherwise.
     pub x_aug: Vec<f64>,
-    /// Timestamp of the last timed step ([`step_at`]), s; NaN before the first.
+    /// Timestamp of the last timed step ([`step_at`](crate::step_at)), s; NaN before the first.
     pub t_prev: f64,
     pub(crate) ringing: RingingDetector,
     /// Scheduling parameters Φ at the estimate.

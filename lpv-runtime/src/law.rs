@@ -10,7 +10,7 @@ use crate::{RuntimeData, RuntimeModel, StepFlags};
 
 /// Steps 4–5 for the shifting (or static) law: ψ, ν, `u_c`, compensation and
 /// saturation. Uses `data.x_hat`, `mu`, `tau_f_hat`, `g_hat` (from
-/// [`estimate`] or another estimator) and the reference `q_r` (rad, `n_r`).
+/// [`estimate`](crate::estimate) or another estimator) and the reference `q_r` (rad, `n_r`).
 pub fn shifting_law(model: &RuntimeModel, data: &mut RuntimeData, q_r: &[f64]) {
     let (nx, nu, nr) = (model.nx, model.nu, model.nr);
     if q_r.len() == nr && all_finite(q_r) {

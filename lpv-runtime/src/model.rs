@@ -73,7 +73,7 @@ pub struct RuntimeModel {
     /// the delay-augmented model (`plant.delay_compensation = "augmented"`),
     /// acting on `[x̂; v₁; …; v_d]` (`lpv_synth::delay_augmented`).
     pub k_cols: usize,
-    /// Tolerance of the timing check of [`step_at`], as a fraction of Ts
+    /// Tolerance of the timing check of [`step_at`](crate::step_at), as a fraction of Ts
     /// (default 0.2: a step 2 ms early or late at Ts = 10 ms is flagged
     /// [`StepFlags::TIMING`]).
     pub timing_tolerance: f64,
@@ -451,7 +451,7 @@ impl RuntimeModel {
 
     /// Whether the law adds the trajectory feedforward
     /// (`controller.feedforward = "trajectory"`, shifting law only): the
-    /// caller then supplies `q̇_r`, `q̈_r` by [`set_reference_derivatives`].
+    /// caller then supplies `q̇_r`, `q̈_r` by [`set_reference_derivatives`](crate::set_reference_derivatives).
     pub fn has_trajectory_feedforward(&self) -> bool {
         !self.ff_joint.is_empty()
     }

@@ -109,7 +109,7 @@ pub fn step<'d>(
 /// timed step differs from Ts by more than `timing_tolerance · Ts`, or `t`
 /// is not finite or not after the last one (the step itself runs as
 /// [`step`]: the gains assume Ts, and the flag tells the caller they were
-/// applied off-period). The first timed step after [`reset`] is not checked.
+/// applied off-period). The first timed step after [`reset`](crate::reset) is not checked.
 pub fn step_at<'d>(
     model: &RuntimeModel,
     data: &'d mut RuntimeData,
