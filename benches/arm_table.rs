@@ -119,7 +119,7 @@ fn main() {
                 "--urdf",
                 &format!("models/{arm}.urdf"),
                 "--out",
-                &s(design),
+                &s(&design),
             ],
         );
         lpvkit(
@@ -180,7 +180,7 @@ fn main() {
                 let mut args = vec![
                     "simulate".to_string(),
                     "--design".into(),
-                    s(&design),
+                    s(design),
                     "--scenario".into(),
                     scenario,
                     "--controller".into(),

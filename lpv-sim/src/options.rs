@@ -82,7 +82,7 @@ impl ControllerKind {
 
     /// Whether the controller runs on a synthesised (or reference) gain set
     /// and the LPV model; `pd`, `pd-g` and `computed-torque` need neither
-    /// ([`simulate_baseline`]).
+    /// ([`crate::simulate_baseline`]).
     pub fn needs_gains(self) -> bool {
         !matches!(
             self,

@@ -82,3 +82,26 @@ pub(super) fn relative_to(to: &Path, from: &Path) -> Option<PathBuf> {
     }
     Some(p)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn relative_paths() {
+        let r = relative_to(Path::new("/a/b/models/x.urdf"), Path::new("/a/b/designs"));
+        assert_eq!(r, Some(PathBuf::from("../models/x.urdf")));
+        let r = relative_to(Path::new("/a/x.urdf"), Path::new("/a"));
+        assert_eq!(r, Some(PathBuf::from("x.urdf")));
+        let r = relative_to(Path::new("/x.urdf"), Path::new("/a/b"));
+        assert_eq!(r, Some(PathBuf::from("../../x.urdf")));
+    }
+
+    #[test]
+    fn angles_round_trip() {
+        assert_eq!(angle(-1.3089969389957472), "\"-75 deg\"");
+        assert_eq!(angle(std::f64::consts::FRAC_PI_4), "\"45 deg\"");
+        assert_eq!(angle(0.123456789), "0.123456789");
+        assert_eq!(toml_str("a\"b\\c"), "\"a\\\"b\\\\c\"");
+    }
+}
