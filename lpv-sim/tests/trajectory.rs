@@ -52,16 +52,16 @@ proptest! {
         let m = t.len();
         let tr = Trajectory::from_knots("prop", t.clone(), q.clone(), n, ends).unwrap();
         let scale = q.iter().fold(1.0f64, |a, v| a.max(v.abs()));
-        for (k, tk) in t.iter().enumerate().take(m) {
-            let (qk, _, _) = eval(&tr, *tk);
+        for k in 0..m {
+            let (qk, _, _) = eval(&tr, t[k]);
             for j in 0..n {
                 prop_assert!((qk[j] - q[k * n + j]).abs() <= 1e-12 * scale, "knot {k} joint {j}");
             }
         }
-        for k in 1..m - 1 {
+        for (k, tk) in t.iter().enumerate().take(m - 1).skip(1) {
             let d = 1e-9;
-            let (ql, vl, al) = eval(&tr, t[k] - d);
-            let (qr, vr, ar) = eval(&tr, t[k] + d);
+            let (ql, vl, al) = eval(&tr, tk - d);
+            let (qr, vr, ar) = eval(&tr, tk + d);
             for j in 0..n {
                 // The one-sided limits, to first order in d.
                 let tol_v = 1e-7 * (1.0 + vl[j].abs()) + 2.0 * d * (al[j].abs() + ar[j].abs());
