@@ -125,6 +125,17 @@ pub struct SolverSettings {
     /// tiny multiple of the largest diagonal entry) to its diagonal with the
     /// signs of the quasidefinite form; `None` disables it (Clarabel: 1e-8).
     pub static_regularization: Option<f64>,
+    /// After a solve that ends in Clarabel's `NumericalError` (its KKT
+    /// factorisation broke down, which says nothing about the problem), solve
+    /// once more with the static regularisation raised to `Some(δ)`, when
+    /// `static_regularization` is off or below δ; `None`: no retry. Default
+    /// `Some(1e-7)`: measured on the TIAGo head's delay-augmented shifting
+    /// LQR problem (docs/delay.md), which ends in `NumericalError` at
+    /// Clarabel's 1e-8 and solves at 1e-7 to a point that passes the
+    /// a-posteriori verification. A problem that does not end in
+    /// `NumericalError` is solved once, with the same bits as without the
+    /// retry; [`SolveStats::numerical_error_retry`] says when it ran.
+    pub numerical_error_retry: Option<f64>,
     /// The sparse LDLᵀ of the KKT systems.
     pub direct_solve_method: DirectSolveMethod,
     /// Threads of the faer factorisation (1: sequential, 0: the rayon pool's
@@ -160,6 +171,7 @@ impl Default for SolverSettings {
             iterative_refinement: true,
             refinement_fallback: false,
             static_regularization: Some(1e-8),
+            numerical_error_retry: Some(1e-7),
             direct_solve_method: DirectSolveMethod::Auto,
             max_threads: 1,
             verbose: false,
@@ -281,6 +293,11 @@ pub struct SolveStats {
     pub nnz: usize,
     /// The KKT factorisation used ([`DirectSolveMethod::Auto`] resolved).
     pub direct_solve_method: DirectSolveMethod,
+    /// `Some(δ)`: the first solve ended in Clarabel's `NumericalError` and
+    /// this is the outcome of the retry with static regularisation δ
+    /// ([`SolverSettings::numerical_error_retry`]); the iterations and
+    /// times are those of both solves. `None`: solved once.
+    pub numerical_error_retry: Option<f64>,
 }
 
 /// A solved problem's values. Only [`SolveResult::Solved`] carries one.
@@ -368,6 +385,15 @@ impl SolveResult {
     pub fn stats(&self) -> &SolveStats {
         match self {
             SolveResult::Solved(s) => &s.stats,
+            SolveResult::PrimalInfeasible(s)
+            | SolveResult::DualInfeasible(s)
+            | SolveResult::NumericalTrouble(s) => s,
+        }
+    }
+
+    fn stats_mut(&mut self) -> &mut SolveStats {
+        match self {
+            SolveResult::Solved(s) => &mut s.stats,
             SolveResult::PrimalInfeasible(s)
             | SolveResult::DualInfeasible(s)
             | SolveResult::NumericalTrouble(s) => s,
@@ -481,6 +507,44 @@ impl Problem {
             .max()
             .unwrap_or(0);
         let method = settings.direct_solve_method.resolve(max_psd);
+        let mut result = self.run_clarabel(&conic, &data, &p, settings, method, t0, model_time)?;
+        if let (SolveResult::NumericalTrouble(first), Some(delta)) =
+            (&result, settings.numerical_error_retry)
+        {
+            let below = settings.static_regularization.is_none_or(|r| r < delta);
+            if first.status == "NumericalError" && below {
+                let first = first.clone();
+                let retry = SolverSettings {
+                    static_regularization: Some(delta),
+                    ..settings.clone()
+                };
+                result = self.run_clarabel(&conic, &data, &p, &retry, method, t0, model_time)?;
+                let stats = result.stats_mut();
+                stats.numerical_error_retry = Some(delta);
+                stats.iterations += first.iterations;
+                stats.setup_time += first.setup_time;
+                stats.solve_time += first.solve_time;
+                stats.clarabel_time += first.clarabel_time;
+            }
+        }
+        if let Some(obs) = &settings.observer {
+            obs.0.finished(&self.name, &result);
+        }
+        Ok(result)
+    }
+
+    /// One Clarabel solve of the lowered problem with `settings`.
+    #[allow(clippy::too_many_arguments)]
+    fn run_clarabel(
+        &self,
+        conic: &Conic,
+        data: &ClarabelData,
+        p: &CscMatrix<f64>,
+        settings: &SolverSettings,
+        method: DirectSolveMethod,
+        t0: Instant,
+        model_time: f64,
+    ) -> Result<SolveResult> {
         // Before Clarabel's settings builder, which rejects an unknown method
         // with a message that does not name the feature.
         if !method.available() {
@@ -518,7 +582,7 @@ impl Problem {
             })?;
 
         let t1 = Instant::now();
-        let mut solver = DefaultSolver::new(&p, &conic.c, &data.a, &data.b, &data.cones, cs)
+        let mut solver = DefaultSolver::new(p, &conic.c, &data.a, &data.b, &data.cones, cs)
             .map_err(|e| Error::Solver {
                 message: e.to_string(),
             })?;
@@ -562,6 +626,7 @@ impl Problem {
             rows: conic.m,
             nnz: data.a.nnz(),
             direct_solve_method: method,
+            numerical_error_retry: None,
         };
         let result = match sol.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => SolveResult::Solved(Solution {
@@ -579,9 +644,6 @@ impl Problem {
             }
             _ => SolveResult::NumericalTrouble(stats),
         };
-        if let Some(obs) = &settings.observer {
-            obs.0.finished(&self.name, &result);
-        }
         Ok(result)
     }
 }

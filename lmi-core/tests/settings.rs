@@ -279,3 +279,27 @@ fn auto_resolves_to_the_measured_factorisation() {
     let res = p.solve(&SolverSettings::default()).unwrap();
     assert_eq!(res.stats().direct_solve_method, DirectSolveMethod::Qdldl);
 }
+
+/// The `NumericalError` retry (`SolverSettings::numerical_error_retry`, on by
+/// default) leaves a problem that solves at once alone: the same point to the
+/// bit as with the retry off, and the stats say no retry ran. (The retry
+/// itself runs on the TIAGo head's delay-augmented LQR problem:
+/// `lpv-sim/tests/delay.rs`.)
+#[test]
+fn the_numerical_error_retry_leaves_a_healthy_solve_alone() {
+    let (a, b, q, r) = case();
+    let (p, _, _) = lqr(&a, &b, &q, &r);
+    let on = SolverSettings::default();
+    assert_eq!(on.numerical_error_retry, Some(1e-7));
+    let off = SolverSettings {
+        numerical_error_retry: None,
+        ..SolverSettings::default()
+    };
+    let (r_on, r_off) = (p.solve(&on).unwrap(), p.solve(&off).unwrap());
+    assert_eq!(r_on.stats().numerical_error_retry, None);
+    assert_eq!(r_on.stats().iterations, r_off.stats().iterations);
+    let (SolveResult::Solved(s_on), SolveResult::Solved(s_off)) = (&r_on, &r_off) else {
+        panic!("not solved: {r_on}")
+    };
+    assert_eq!(s_on.x(), s_off.x());
+}

@@ -423,6 +423,10 @@ fn sum_info(infos: &[&SolveInfo]) -> SolveInfo {
     let mut total = SolveInfo {
         status: infos.first().map(|i| i.status.clone()).unwrap_or_default(),
         reduced_accuracy: infos.iter().any(|i| i.reduced_accuracy),
+        numerical_error_retry: infos
+            .iter()
+            .filter_map(|i| i.numerical_error_retry)
+            .reduce(f64::max),
         ..SolveInfo::default()
     };
     for i in infos {

@@ -191,6 +191,11 @@ pub struct SolveInfo {
     pub verify_time: f64,
     /// Whether Clarabel stopped at reduced accuracy.
     pub reduced_accuracy: bool,
+    /// `Some(δ)`: Clarabel's first solve ended in `NumericalError` and the
+    /// kept one is the retry with static regularisation δ
+    /// ([`SolverSettings::numerical_error_retry`]); gains.json records it in
+    /// the certificate's `pole_checks` ("measured: solver retried …").
+    pub numerical_error_retry: Option<f64>,
 }
 
 impl SolveInfo {
@@ -272,6 +277,7 @@ fn solve_once(
         setup_time: stats.setup_time,
         solve_time: stats.solve_time,
         clarabel_time: stats.clarabel_time,
+        numerical_error_retry: stats.numerical_error_retry,
         ..SolveInfo::default()
     };
     let sol = match res {
@@ -340,6 +346,16 @@ pub(crate) fn cert_from_report(
             value: f64::from(i.iterations),
             ok: true,
         });
+        if let Some(delta) = i.numerical_error_retry {
+            pole_checks.push(Margin {
+                label:
+                    "measured: solver retried after Clarabel NumericalError with a larger static \
+                        regularisation (value: the regularisation)"
+                        .into(),
+                value: delta,
+                ok: true,
+            });
+        }
     }
     Certificate {
         problem: problem.into(),

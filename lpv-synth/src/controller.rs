@@ -350,8 +350,8 @@ pub fn build_controller(
         }
     };
     let yh = &y * h_c.transpose();
-    for k in 0..nk {
-        let wk: Vec<&Expr> = (0..h).map(|n| &w[n][k]).collect();
+    for (k, region_k) in spec.regions.iter().enumerate() {
+        let wk: Vec<&Expr> = w.iter().map(|w_n| &w_n[k]).collect();
         let main = |j1: usize, j2: usize| -> Result<Expr, lmi_core::Error> {
             let off = &y * &at[j1] - wk[j1].t() * &bt[j2];
             match spec.performance {
@@ -364,7 +364,7 @@ pub fn build_controller(
                 Performance::Stability => sym_block![[-&y, off], [STAR, -&y]],
             }
         };
-        let region = spec.regions[k].map(|d| Region::Disc {
+        let region = region_k.map(|d| Region::Disc {
             center: d.sigma,
             radius: d.rho,
         });
@@ -583,9 +583,9 @@ pub fn verify_controller(
     cp.problem
         .set_value(&mut x, &cp.y, &((&y_s + y_s.transpose()) * 0.5))
         .map_err(e)?;
-    for n in 0..h {
-        for kk in 0..nk {
-            let w_s = &s_inv * (&k[n][kk] * y) * &t_inv / cp.cost;
+    for (n, k_n) in k.iter().enumerate().take(h) {
+        for (kk, k_nk) in k_n.iter().enumerate().take(nk) {
+            let w_s = &s_inv * (k_nk * y) * &t_inv / cp.cost;
             cp.problem
                 .set_value(&mut x, &cp.w[n][kk], &w_s)
                 .map_err(e)?;

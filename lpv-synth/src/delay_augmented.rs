@@ -94,7 +94,9 @@
 //! problem ends "almost solved" after 28–34 iterations at γ_c = 34.68 and
 //! passes the a-posteriori verification (worst LMI −1.0e-6); the balanced
 //! or unscaled coordinates and a smaller margin do not help. So a
-//! `NumericalError` is retried once with [`AUGMENTED_RETRY_REG`]. The
+//! `NumericalError` is retried once at 1e-7 by lmi-core itself
+//! ([`SolverSettings::numerical_error_retry`], on by default, for every
+//! synthesis), and the certificate records it. The
 //! default compensation stays the predictor.
 //!
 //! # What the certificate covers
@@ -238,30 +240,8 @@ pub fn synthesize_augmented_controller(
     }
     let aug = augment_plant(plant, d);
     let spec = augment_spec(spec, plant.nu(), d, augmented_region);
-    match synthesize_controller(&aug, &spec, ts, settings, tol) {
-        // Clarabel's KKT factorisation broke down (module docs, "Status"):
-        // retried once with a larger static regularisation; the certificate
-        // is the a-posteriori verification either way.
-        Err(SynthError::Infeasible { status, .. })
-            if status.contains("NumericalError")
-                && settings
-                    .static_regularization
-                    .is_some_and(|r| r < AUGMENTED_RETRY_REG) =>
-        {
-            let retry = SolverSettings {
-                static_regularization: Some(AUGMENTED_RETRY_REG),
-                ..settings.clone()
-            };
-            synthesize_controller(&aug, &spec, ts, &retry, tol)
-        }
-        other => other,
-    }
+    synthesize_controller(&aug, &spec, ts, settings, tol)
 }
-
-/// The static regularisation of Clarabel's KKT matrix that
-/// [`synthesize_augmented_controller`] retries with after a
-/// `NumericalError` (Clarabel's default: 1e-8).
-pub const AUGMENTED_RETRY_REG: f64 = 1e-7;
 
 #[cfg(test)]
 mod tests {
@@ -319,8 +299,8 @@ mod tests {
                 hist.insert(0, u.clone());
                 xt = &aug.a[0] * &xt + &aug.b[0] * &u;
                 assert!((xt.rows(0, nx) - &x).amax() < 1e-12, "d = {d}, k = {k}");
-                for j in 0..d {
-                    assert!((xt.rows(nx + j * nu, nu) - &hist[j]).amax() < 1e-15);
+                for (j, u) in hist.iter().enumerate().take(d) {
+                    assert!((xt.rows(nx + j * nu, nu) - u).amax() < 1e-15);
                 }
             }
         }

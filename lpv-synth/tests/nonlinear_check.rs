@@ -204,7 +204,7 @@ fn the_torque_map_is_the_urdf_inverse_dynamics() {
         );
     }
     // The model input the disturbance observer sees is v back.
-    for i in 0..3 {
-        assert!((rd.u_model[i] - v[i]).abs() < 1e-9, "{:?}", rd.u_model);
+    for (i, vi) in v.iter().enumerate() {
+        assert!((rd.u_model[i] - vi).abs() < 1e-9, "{:?}", rd.u_model);
     }
 }

@@ -432,9 +432,11 @@ fn impossible_region_is_a_typed_infeasibility() {
 #[test]
 fn polya_is_less_conservative_on_the_tiago() {
     let (d, m) = load();
-    let mut opts = SynthOptions::default();
-    opts.controller_relaxation = Some(Relaxation::Pairwise);
-    opts.ruio_relaxation = Some(Relaxation::Pairwise);
+    let opts = SynthOptions {
+        controller_relaxation: Some(Relaxation::Pairwise),
+        ruio_relaxation: Some(Relaxation::Pairwise),
+        ..SynthOptions::default()
+    };
     let dp = synth::design_problems(d, m, &opts).unwrap();
     match synthesize_controller(&dp.plant, &dp.controller, m.ts, &opts.settings, &opts.tol) {
         Err(SynthError::Infeasible {

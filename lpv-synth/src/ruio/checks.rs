@@ -54,8 +54,8 @@ pub(crate) fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign)
         }
     };
     // Decoupling at every vertex (Eq. 19b in original coordinates), relative to ‖R_n‖.
-    for n in 0..h {
-        let res = rel(&((&eye + &d.e[n] * &plant.c) * &r[n]), &r[n]);
+    for (n, r_n) in r.iter().enumerate() {
+        let res = rel(&((&eye + &d.e[n] * &plant.c) * r_n), r_n);
         cert.pole_checks.push(Margin {
             label: format!(
                 "decoupling ‖(I + E_{0} C) R_{0}‖/‖R_{0}‖ at vertex {0}",

@@ -271,10 +271,10 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
     // optimality criterion the main LMI is homogeneous in the variables and
     // γ_o → 0 as X grows without bound; the stability-only problem is then
     // normalised instead, I ≼ X̃_n ≼ γ̃ I (γ̃ bounds the condition number).
-    for n in 0..n_x_vars {
+    for (n, x_n) in x.iter().enumerate().take(n_x_vars) {
         let m = match spec.performance {
             Performance::Optimal => {
-                sym_block![[gamma.times_identity(nx), &tm], [STAR, &x[n]]].map_err(e)?
+                sym_block![[gamma.times_identity(nx), &tm], [STAR, x_n]].map_err(e)?
             }
             Performance::Stability => sym_block![
                 [&x[n] - DMatrix::<f64>::identity(nx, nx), 0],

@@ -142,7 +142,7 @@ pub(super) fn self_scaling(design: &RuioDesign, d0: &[f64]) -> Option<(f64, Vec<
         }
     }
     let c = 1.0 / design.gamma;
-    if !(c.is_finite() && c > 0.0) || !t.iter().all(|v| v.is_finite() && *v > 0.0) {
+    if !(c.is_finite() && c > 0.0 && t.iter().all(|v| v.is_finite() && *v > 0.0)) {
         return None;
     }
     Some((
@@ -294,6 +294,7 @@ pub(crate) fn synthesize_ruio_named(
     best.solve = SolveInfo {
         status,
         reduced_accuracy: best.solve.reduced_accuracy,
+        numerical_error_retry: best.solve.numerical_error_retry,
         ..total
     };
     Ok(best)
