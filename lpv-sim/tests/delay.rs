@@ -4,6 +4,9 @@
 //! periods of input delay (T.2 × F.2 and T.1 × F.3, seed 1; the simulator's
 //! plant is the URDF dynamics, `SimOptions::plant_delay` the FIFO).
 
+// The tests print what they measure (visible with --nocapture).
+#![allow(clippy::print_stderr)]
+
 mod common;
 
 use lpv_model::{Design, LpvModel};
@@ -12,6 +15,7 @@ use lpv_runtime::gains::{from_dmatrix, to_dmatrix, DelayCompensation, GainSet};
 use lpv_runtime::{self as runtime, ControlLaw, RuntimeData, RuntimeModel, StepFlags};
 use lpv_sim::scenario::Scenario;
 use lpv_sim::{joint_box, simulate, ControllerKind, Setup, SimOptions, SimResult};
+use lpv_synth::check::{nonlinear_check, CheckOptions};
 use lpv_synth::{self as synth, delay_augmented, SynthOptions, DELAY_SWEEP_MAX};
 use std::sync::OnceLock;
 
@@ -579,4 +583,50 @@ fn pd_ac_t2_variant_one_period_within_twice() {
             "{o}° vs {b}° delay-free"
         );
     }
+}
+
+/// The a-posteriori nonlinear check (`lpv_synth::check`) closes the loop
+/// with the delay: by default the design's (the runtime's in-flight inputs
+/// and the plant's in-flight torques are part of the checked state), or
+/// another plant delay. It accepts the delay-free head without delay and
+/// the certified augmented head (d = 1) against its one-period plant, and
+/// rejects the delay-free design against a one-period plant (the loop the
+/// delay sweep also rejects: `delay_sweep_of_the_certified_head`).
+#[test]
+fn the_nonlinear_check_models_the_delay() {
+    let f = fixture();
+    let opts = CheckOptions {
+        equilibria: 4,
+        moving: 0,
+        ..CheckOptions::default()
+    };
+    let check = |g: &GainSet, plant_delay: Option<usize>| {
+        let o = CheckOptions {
+            plant_delay,
+            ..opts
+        };
+        nonlinear_check(&f.design, &f.lpv, g, ControlLaw::Shifting, &o).unwrap()
+    };
+    let free = check(&f.gains, None);
+    assert!(free.ok, "delay-free design, no delay: {free:?}");
+    let aug = check(augmented(1), None);
+    eprintln!(
+        "nonlinear check, augmented d = p = 1: equilibria {}, delay-free d = p = 0: {}",
+        aug.max_spectral_radius_equilibria, free.max_spectral_radius_equilibria
+    );
+    assert!(aug.ok, "augmented d = 1 against p = 1: {aug:?}");
+    assert!(aug.max_spectral_radius_equilibria < 1.0);
+    let blind = check(&f.gains, Some(1));
+    eprintln!(
+        "nonlinear check, delay-free design against p = 1: {}",
+        blind.max_spectral_radius_equilibria
+    );
+    assert!(
+        !blind.ok,
+        "delay-free design against p = 1 passes: {blind:?}"
+    );
+    assert!(blind.max_spectral_radius_equilibria >= 1.0);
+    // The predictor's runtime (d = 1, delay-free gains) against its plant.
+    let pred = check(&with_delay(1), None);
+    assert!(pred.ok, "predictor d = p = 1: {pred:?}");
 }

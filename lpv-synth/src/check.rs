@@ -7,14 +7,21 @@
 //! torque held, as a ZOH) and the complete runtime step of
 //! [`lpv_runtime`] (RUIO, disturbance observer, shifting law,
 //! compensation, saturation). Its state is
-//! `ξ = [x (plant), z (RUIO), x̂(k−1), u(k−1)]` (`3 n_x + n_u` entries); the
-//! one-period map `ξ(k+1) = F(ξ(k))` is linearised by central differences
-//! about sampled states of the design's box, and the spectral radius of
-//! each Jacobian is recorded:
+//! `ξ = [x (plant), z (RUIO), x̂(k−1), u(k−1), …, u(k−1−d), τ(k−1), …, τ(k−p)]`
+//! (`3 n_x + (d + 1) n_u + p n_u` entries): the runtime's `d + 1` model
+//! inputs in flight for a design delay of `d` periods
+//! ([`lpv_runtime::delay::InputHistory`]; `u(k−1−d)` is the input of
+//! Eq. (13)), and the `p` torques on their way to a plant with `p` periods
+//! of input delay, which receives `τ(k−p)` over period `k`
+//! ([`CheckOptions::plant_delay`]; by default `p = d`, the loop the design
+//! assumes; without delay `ξ = [x, z, x̂(k−1), u(k−1)]`). The one-period map
+//! `ξ(k+1) = F(ξ(k))` is linearised by central differences about sampled
+//! states of the design's box, and the spectral radius of each Jacobian is
+//! recorded:
 //!
 //! - **equilibria**: `q` sampled in the box, `q̇ = 0`, reference `q_r = q`,
-//!   estimator consistent (`x̂ = x`, `z = x + E C x`, `u(k−1)` the input that
-//!   holds the pose); a spectral radius below 1 means the nonlinear sampled
+//!   estimator consistent (`x̂ = x`, `z = x + E C x`, every input in flight
+//!   the one that holds the pose); a spectral radius below 1 means the nonlinear sampled
 //!   loop is locally asymptotically stable at that pose;
 //! - **moving states**: `(q, q̇)` sampled in the box, reference `q_r = q`;
 //!   the spectral radius is the local growth of perturbations over one
@@ -42,6 +49,11 @@ pub struct CheckOptions {
     pub substeps: usize,
     /// Seed of the sampled states.
     pub seed: u64,
+    /// Periods of input delay of the plant the loop is closed with: `None`
+    /// the design's (`plant.delay_periods` of the gain set, what
+    /// `lpvkit synth` records), `Some(p)` another, e.g. a delay-free design
+    /// against one period.
+    pub plant_delay: Option<usize>,
 }
 
 impl Default for CheckOptions {
@@ -51,6 +63,7 @@ impl Default for CheckOptions {
             moving: 8,
             substeps: 10,
             seed: 13,
+            plant_delay: None,
         }
     }
 }
@@ -64,11 +77,15 @@ struct Loop<'a> {
     rd: robot_urdf::Data,
     substeps: usize,
     n: usize,
+    /// The runtime's delay `d` (model inputs in flight: `d + 1`).
+    delay: usize,
+    /// The plant's delay `p` (torques in flight).
+    plant_delay: usize,
 }
 
 impl Loop<'_> {
     fn nxi(&self) -> usize {
-        3 * 2 * self.n + self.n
+        3 * 2 * self.n + self.n * (self.delay + 1 + self.plant_delay)
     }
 
     fn plant_rhs(&mut self, x: &[f64], tau: &[f64], out: &mut [f64]) -> Result<()> {
@@ -86,14 +103,29 @@ impl Loop<'_> {
         let nx = 2 * n;
         let (x, rest) = xi.split_at(nx);
         let (z, rest) = rest.split_at(nx);
-        let (xh, u) = rest.split_at(nx);
-        runtime::set_loop_state(&self.m, &mut self.d, z, xh, u);
+        let (xh, rest) = rest.split_at(nx);
+        let (hist, in_flight) = rest.split_at(n * (self.delay + 1));
+        // u(k−1−d), the oldest model input, is the one Eq. (13) sees.
+        runtime::set_loop_state(&self.m, &mut self.d, z, xh, &hist[self.delay * n..]);
+        if self.delay > 0 {
+            self.d.inputs.clear();
+            for u in hist.chunks(n).rev() {
+                self.d.inputs.push(u);
+            }
+        }
         let ny = self.m.ny;
         let c = self.m.c();
         let y: Vec<f64> = (0..ny)
             .map(|r| (0..nx).map(|j| c[r * nx + j] * x[j]).sum())
             .collect();
         let tau = runtime::step(&self.m, &mut self.d, &y, q_r).to_vec();
+        // The plant receives τ(k − p) over this period.
+        let p = self.plant_delay;
+        let applied = if p == 0 {
+            tau.clone()
+        } else {
+            in_flight[(p - 1) * n..].to_vec()
+        };
         // RK4 of the plant with τ held over Ts.
         let h = self.m.ts / self.substeps as f64;
         let mut s = x.to_vec();
@@ -101,19 +133,19 @@ impl Loop<'_> {
             (vec![0.0; nx], vec![0.0; nx], vec![0.0; nx], vec![0.0; nx]);
         let mut tmp = vec![0.0; nx];
         for _ in 0..self.substeps {
-            self.plant_rhs(&s, &tau, &mut k1)?;
+            self.plant_rhs(&s, &applied, &mut k1)?;
             for j in 0..nx {
                 tmp[j] = s[j] + 0.5 * h * k1[j];
             }
-            self.plant_rhs(&tmp, &tau, &mut k2)?;
+            self.plant_rhs(&tmp, &applied, &mut k2)?;
             for j in 0..nx {
                 tmp[j] = s[j] + 0.5 * h * k2[j];
             }
-            self.plant_rhs(&tmp, &tau, &mut k3)?;
+            self.plant_rhs(&tmp, &applied, &mut k3)?;
             for j in 0..nx {
                 tmp[j] = s[j] + h * k3[j];
             }
-            self.plant_rhs(&tmp, &tau, &mut k4)?;
+            self.plant_rhs(&tmp, &applied, &mut k4)?;
             for j in 0..nx {
                 s[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
             }
@@ -121,30 +153,49 @@ impl Loop<'_> {
         out[..nx].copy_from_slice(&s);
         out[nx..2 * nx].copy_from_slice(&self.d.z);
         out[2 * nx..3 * nx].copy_from_slice(&self.d.x_hat_prev);
-        out[3 * nx..].copy_from_slice(&self.d.u_prev);
+        let h0 = 3 * nx;
+        if self.delay == 0 {
+            out[h0..h0 + n].copy_from_slice(&self.d.u_prev);
+        } else {
+            for j in 0..=self.delay {
+                out[h0 + j * n..h0 + (j + 1) * n].copy_from_slice(self.d.inputs.ago(j + 1));
+            }
+        }
+        let t0 = h0 + n * (self.delay + 1);
+        if p > 0 {
+            out[t0..t0 + n].copy_from_slice(&tau);
+            out[t0 + n..].copy_from_slice(&in_flight[..(p - 1) * n]);
+        }
         Ok(())
     }
 
     /// The consistent loop state at plant state `x`: `x̂ = x`,
-    /// `z = x + E(μ(x)) C x`, and `u(k−1)` the model input that holds the
-    /// pose (torque input: `G(q)`; normalised: 0).
+    /// `z = x + E(μ(x)) C x`, every model input in flight the one that holds
+    /// the pose (torque input: `G(q)`; normalised: 0), and every torque in
+    /// flight `G(q)`.
     fn consistent(&mut self, x: &[f64]) -> Vec<f64> {
         let n = self.n;
-        let nx = 2 * n;
         runtime::reset(&self.m, &mut self.d, x);
         let mut xi = Vec::with_capacity(self.nxi());
         xi.extend_from_slice(x);
         xi.extend_from_slice(&self.d.z);
         xi.extend_from_slice(x);
-        match self.m.input {
-            InputScheme::Torque => {
-                for g in &self.d.g_hat {
-                    xi.push(-g);
+        for _ in 0..=self.delay {
+            match self.m.input {
+                InputScheme::Torque => {
+                    for g in &self.d.g_hat {
+                        xi.push(-g);
+                    }
                 }
+                InputScheme::InertiaNormalised => xi.extend(std::iter::repeat_n(0.0, n)),
             }
-            InputScheme::InertiaNormalised => xi.extend(std::iter::repeat_n(0.0, n)),
         }
-        debug_assert_eq!(xi.len(), 3 * nx + n);
+        for _ in 0..self.plant_delay {
+            for g in &self.d.g_hat {
+                xi.push(-g);
+            }
+        }
+        debug_assert_eq!(xi.len(), self.nxi());
         xi
     }
 
@@ -170,7 +221,8 @@ impl Loop<'_> {
 }
 
 /// Runs the check of `gains` (law `law`) on the design's URDF model over the
-/// LPV model's state box.
+/// LPV model's state box, with the plant delayed by
+/// [`CheckOptions::plant_delay`] periods (default: the design's delay).
 pub fn nonlinear_check(
     design: &Design,
     lpv: &LpvModel,
@@ -180,6 +232,8 @@ pub fn nonlinear_check(
 ) -> Result<NonlinearCheck> {
     let m = RuntimeModel::new(gains, lpv.scheduler(), law)?;
     let d = RuntimeData::new(&m);
+    let delay = m.delay;
+    let plant_delay = opts.plant_delay.unwrap_or(delay);
     let robot = &design.robot.model;
     let n = robot.nv();
     if n != m.n_joints {
@@ -196,6 +250,8 @@ pub fn nonlinear_check(
         rd: robot_urdf::Data::new(robot),
         substeps: opts.substeps.max(1),
         n,
+        delay,
+        plant_delay,
     };
     let (lo, hi) = (&lpv.state_min, &lpv.state_max);
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
