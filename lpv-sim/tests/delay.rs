@@ -11,7 +11,7 @@ mod common;
 
 use lpv_model::{Design, LpvModel};
 use lpv_runtime::delay::{delay_sweep, loop_spectral_radius};
-use lpv_runtime::gains::{from_dmatrix, to_dmatrix, DelayCompensation, GainSet};
+use lpv_runtime::gains::{from_dmatrix, to_dmatrix, DelayCompensation, GainSet, Provenance};
 use lpv_runtime::{self as runtime, ControlLaw, RuntimeData, RuntimeModel, StepFlags};
 use lpv_sim::scenario::Scenario;
 use lpv_sim::{joint_box, simulate, ControllerKind, Setup, SimOptions, SimResult};
@@ -44,15 +44,28 @@ fn with_delay(d: usize) -> GainSet {
     g
 }
 
+/// The synthesis options of the augmented tests: the design's, with the
+/// controllers' Polya degree 2 instead of the design's 3. Measured on the
+/// head at d = 1 (release, shared machine): the same γ_c = 34.677213 to 8
+/// digits, 10.8 s instead of 35.4 s for the shifting controller (both with
+/// the static regularisation 1e-7 from the start); the assertions below
+/// are on the augmented loop, not on the Polya degree.
+fn augmented_options() -> SynthOptions {
+    SynthOptions {
+        controller_relaxation: Some(synth::Relaxation::Polya(2)),
+        ..SynthOptions::default()
+    }
+}
+
 /// The head's gains with the shifting controller solved on the model
-/// augmented with `d` inputs in flight (the RUIO and the static controllers
-/// as synthesised without delay), cached per `d`.
+/// augmented with `d` inputs in flight ([`augmented_options`]; the RUIO as
+/// synthesised without delay, no static controllers), cached per `d`.
 fn augmented(d: usize) -> &'static GainSet {
     static G: [OnceLock<GainSet>; 3] = [OnceLock::new(), OnceLock::new(), OnceLock::new()];
     G[d].get_or_init(|| {
         let f = fixture();
-        let dp = synth::design_problems(&f.design, &f.lpv, &SynthOptions::default()).unwrap();
-        let opts = SynthOptions::default();
+        let opts = augmented_options();
+        let dp = synth::design_problems(&f.design, &f.lpv, &opts).unwrap();
         let c = delay_augmented::synthesize_augmented_controller(
             &dp.plant,
             &dp.controller,
@@ -441,15 +454,22 @@ fn strip(g: &GainSet) -> [String; 4] {
 
 /// With `delay_compensation = "augmented"` the plant and the RUIO are the
 /// same bytes as without delay and the controllers' gains have `n_x + n_u`
-/// columns.
+/// columns ([`augmented_options`]).
 #[test]
-#[ignore = "measured: the shifting controller's LQR LMIs (Polya r = 3) on the head's delay-augmented polytope end in Clarabel NumericalError (24-34 iterations) for d = 1, with the regions D~_k, without regions, balanced or not; the stability-only problem solves"]
 fn synthesis_with_augmented_gains_changes_only_the_controllers() {
     let f = fixture();
     let mut design1 = f.design.clone();
     design1.model.delay_periods = 1;
     design1.model.delay_compensation = DelayCompensation::Augmented;
-    let ga = common::certified_gains(&design1, &f.lpv);
+    let provenance = Provenance {
+        lpvkit_version: "test".into(),
+        design_hash: String::new(),
+        design_file: design1.path.display().to_string(),
+        seed: None,
+    };
+    let out = synth::synthesize(&design1, &f.lpv, provenance, &augmented_options()).unwrap();
+    out.require_certified().unwrap();
+    let ga = out.gains;
     assert_eq!(
         ga.plant.delay_compensation,
         Some(DelayCompensation::Augmented)
@@ -477,11 +497,22 @@ fn synthesis_with_augmented_gains_changes_only_the_controllers() {
 /// (`K̃ = K [A^d, B, …, A^{d−1}B]`) has, at every frozen vertex, exactly the
 /// predictor's delayed-loop spectrum (the delay sweep agrees to 1e-9).
 #[test]
-#[ignore = "measured: the shifting controller's LQR LMIs (Polya r = 3) on the head's delay-augmented polytope end in Clarabel NumericalError (24-34 iterations) for d = 1, with the regions D~_k, without regions, balanced or not; the stability-only problem solves"]
 fn augmented_gains_place_the_delayed_loop_and_contain_the_predictor() {
+    augmented_placement(1);
+}
+
+/// [`augmented_gains_place_the_delayed_loop_and_contain_the_predictor`] at
+/// two periods.
+#[test]
+#[ignore = "measured: the d = 2 augmented shifting synthesis (8 states, Polya r = 2) alone takes 52 s on the shared 2-core machine (297 s at the design's r = 3 through lpvkit synth, certified after the NumericalError retry); run with --ignored"]
+fn augmented_gains_place_the_delayed_loop_two_periods() {
+    augmented_placement(2);
+}
+
+fn augmented_placement(d: usize) {
     let f = fixture();
     let (nx, nu) = (4, 2);
-    for d in 1..=2 {
+    {
         let g = augmented(d);
         for (n, ks) in g.controller.k.iter().enumerate() {
             let a = to_dmatrix(&f.gains.plant.a[n]).unwrap();
@@ -542,12 +573,22 @@ fn augmented_gains_place_the_delayed_loop_and_contain_the_predictor() {
 /// not ring (docs/delay.md, the measured comparison with the
 /// predictor).
 #[test]
-#[ignore = "measured: the shifting controller's LQR LMIs (Polya r = 3) on the head's delay-augmented polytope end in Clarabel NumericalError (24-34 iterations) for d = 1, with the regions D~_k, without regions, balanced or not; the stability-only problem solves"]
 fn augmented_design_holds_the_matched_delay() {
+    augmented_closed_loop(1);
+}
+
+/// [`augmented_design_holds_the_matched_delay`] at two periods.
+#[test]
+#[ignore = "measured: the d = 2 augmented shifting synthesis (8 states, Polya r = 2) alone takes 52 s on the shared 2-core machine (297 s at the design's r = 3 through lpvkit synth, certified after the NumericalError retry); run with --ignored"]
+fn augmented_design_holds_the_matched_delay_two_periods() {
+    augmented_closed_loop(2);
+}
+
+fn augmented_closed_loop(d: usize) {
     for file in ["scenarios/t2_variant.toml", "scenarios/t1_half_sinus.toml"] {
         let s = scenario(file);
         let base = run(&s, ControllerKind::Complete, 0, 0);
-        for d in 1..=2 {
+        {
             let r = run_with(&s, ControllerKind::Complete, augmented(d), d);
             eprintln!(
                 "{file} complete, augmented: d = p = 0 {:?}, d = p = {d} {:?}, ringing steps {}",
