@@ -235,3 +235,72 @@ fn full_size_verification_is_not_vacuous() {
     low.gamma *= 0.5;
     assert!(!verify_ruio(&plant, &o, &low, &tol).unwrap().passed());
 }
+
+/// Why each joint's 2-region shifting problem is (nearly) infeasible at the
+/// paper's overlap on the arms (docs/arms.md, "Shifting on the arms"): with
+/// one common `Y` for both regions, the disc LMI of region k bounds the
+/// `Y`-weighted norm of `M_k = A − B K_k − σ_k I` by `ρ_k`. One input per
+/// joint block (B of rank 1, 2 states) leaves `v ≠ 0` with
+/// `(K_fast − K_slow) v = 0`, so `(M_slow − M_fast) v = (σ_fast − σ_slow) v`
+/// and the triangle inequality gives `|σ_fast − σ_slow| < ρ_slow + ρ_fast`
+/// whatever the gains: the two discs must intersect. Checked on one
+/// normalised joint (a sampled double integrator, this file's weights)
+/// with the regions of Eq. (31) for `init`'s arm settling range (0.1–2 s,
+/// κ = 2 %): disjoint discs are not certified although each alone is; at
+/// p = −10 (what the arms certify with) the pair is certified; at the
+/// paper's p = −1.3 the discs overlap by a sliver, 0.021 of the real axis
+/// against widths of 0.149 and 0.177 (on this joint the pair then
+/// certifies too: printed, not asserted).
+#[test]
+#[allow(clippy::print_stderr)] // prints what it measured (--nocapture)
+fn two_regions_with_one_input_need_intersecting_discs() {
+    use lpv_synth::regions::{disc_from_span, shifting_region, SettlingRange, ShiftingRegionSpec};
+    let plant = integrators(1, 0.0);
+    let spec_for = |regions: Vec<Disc>| ControllerSpec {
+        regions: regions.into_iter().map(Some).collect(),
+        relaxation: Relaxation::Pairwise,
+        ..controller(1)
+    };
+    let settings = SolverSettings::tight();
+    let tol = VerifyTolerances::default();
+    let solve = |regions: Vec<Disc>| {
+        synthesize_controller(&plant, &spec_for(regions), TS, &settings, &tol)
+            .map(|c| c.certificate.certified)
+    };
+    let arm = |p: f64| {
+        let s = ShiftingRegionSpec {
+            settling: SettlingRange {
+                t_min: 0.1,
+                t_max: 2.0,
+            },
+            kappa: 0.02,
+            p,
+            ts: TS,
+            n_psi: 1,
+        };
+        // fast (s = 0) and slow (s = 1)
+        [0.0, 1.0].map(|lvl| shifting_region(&s, lvl).unwrap().disc)
+    };
+    let [fast, slow] = arm(-1.3);
+    let gap = (fast.sigma - slow.sigma).abs() - (fast.rho + slow.rho);
+    assert!(
+        gap < 0.0 && gap > -0.03,
+        "p = −1.3: the discs overlap by {}",
+        -gap
+    );
+    // Disjoint discs (the arm's fast disc, the slow one with the overlap
+    // cut out): infeasible, whatever the gains; each alone is certified (the
+    // obstruction is the pair).
+    let s_hi = slow.sigma + slow.rho;
+    let cut = [fast, disc_from_span(0.83, s_hi)];
+    let pair = solve(cut.to_vec());
+    let alone = cut.map(|c| solve(vec![c]));
+    let wide = solve(arm(-10.0).to_vec());
+    let paper = solve(vec![fast, slow]);
+    eprintln!("disjoint pair {pair:?}\nalone {alone:?}\np = −10 {wide:?}\np = −1.3 {paper:?}");
+    assert!(!matches!(pair, Ok(true)), "disjoint discs certified");
+    for (c, r) in cut.iter().zip(&alone) {
+        assert!(matches!(r, Ok(true)), "{c:?} alone: {r:?}");
+    }
+    assert!(matches!(wide, Ok(true)), "p = −10: {wide:?}");
+}
