@@ -58,14 +58,14 @@ fn with_delay(gains: &GainSet, d: usize) -> GainSet {
     g
 }
 
+/// A compared design: its label and its gains, or the synthesis error.
+type Labelled = (String, Result<GainSet, String>);
+
 /// The designs compared: `(label, gains)` for the delay-free design, and
 /// for `d = 1, 2` the predictor and the augmented synthesis
 /// (`model.delay_compensation = "augmented"`); a synthesis that fails is
 /// kept with its error, so the table says so.
-fn designs(
-    design: &Design,
-    model: &LpvModel,
-) -> Result<Vec<(String, Result<GainSet, String>)>, Error> {
+fn designs(design: &Design, model: &LpvModel) -> Result<Vec<Labelled>, Error> {
     let g0 = certified(design, model)?;
     let mut out = vec![("0".to_string(), Ok(g0.clone()))];
     for d in 1..=2 {
@@ -256,15 +256,14 @@ fn arm(root: &Path, design_file: &str, scenario_file: &str) -> Result<(), Error>
         for p in 0..=2 {
             let cell = match run(&design, &model, g, &scenario, ControllerKind::Complete, p) {
                 Ok(r) => {
-                    let n = q_ref.len();
                     let t = r.trace.column("t").unwrap_or_default();
                     let t_end = t.last().copied().unwrap_or(0.0);
                     let mut worst = 0.0f64;
-                    for i in 0..n {
+                    for (i, q_ref_i) in q_ref.iter().enumerate() {
                         let q = r.trace.column(&format!("q{}", i + 1)).unwrap_or_default();
                         for (k, v) in q.iter().enumerate() {
                             if t[k] >= t_end - 1.0 {
-                                worst = worst.max((v - q_ref[i]).abs());
+                                worst = worst.max((v - q_ref_i).abs());
                             }
                         }
                     }
