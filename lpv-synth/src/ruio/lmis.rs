@@ -100,7 +100,7 @@ fn check_spec(plant: &PlantData, spec: &RuioSpec) -> Result<(), SynthError> {
 
 /// Builds the RUIO problem (without solving): variables, Eqs. (19a)/(21),
 /// (19b), (19c), (35), objective γ_o. For the single-E formulation the rank
-/// condition is not checked here (see [`synthesize_ruio`]).
+/// condition is not checked here (see [`synthesize_ruio`](super::synthesize_ruio)).
 pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, SynthError> {
     plant.check()?;
     check_spec(plant, spec)?;
@@ -325,13 +325,13 @@ pub fn build_ruio(plant: &PlantData, spec: &RuioSpec) -> Result<RuioProblem, Syn
 /// equalities, (19c), (35)) at the point a design gives, in original
 /// coordinates (`X_n`, `E_n`, `K_n = X_n⁻¹W_n`, γ_o), with lmi-core's own
 /// eigenvalue checks, without solving. The problem is written in the
-/// coordinates the design itself self-scales to (as [`synthesize_ruio`]'s
+/// coordinates the design itself self-scales to (as [`synthesize_ruio`](super::synthesize_ruio)'s
 /// last solve would be, for [`RuioScaling::Auto`] with the optimal
 /// criterion), else in `spec.scaling`'s; the point is mapped exactly:
 /// `X̃ = TXT/c`, `Ẽ = T⁻¹ED`, `K̃ = T⁻¹KD`, `W̃ = X̃K̃`, `S̃ = X̃Ẽ`, and for
 /// the eliminated decoupling `Z̃ = (S̃ − X̃E₀)N` (N has orthonormal columns;
 /// exact when the design decouples). Used to certify a design assembled
-/// from smaller problems ([`super::blocks`]).
+/// from smaller problems ([`crate::blocks`]).
 pub fn verify_ruio(
     plant: &PlantData,
     spec: &RuioSpec,

@@ -192,7 +192,7 @@ pub fn synthesize_ruio(
 
 /// [`synthesize_ruio`] with the solver problems named `name` (and
 /// `name (scaling)` for the first solve) in progress reports, e.g. one
-/// block of a decomposed synthesis ([`super::blocks`]).
+/// block of a decomposed synthesis ([`crate::blocks`]).
 pub(crate) fn synthesize_ruio_named(
     plant: &PlantData,
     spec: &RuioSpec,
