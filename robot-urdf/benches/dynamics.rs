@@ -1,6 +1,8 @@
 //! Speed of the dynamics on the 7-DoF Panda-like arm (tests/data/panda_like.urdf):
 //! RNEA, M(q) (CRBA), G(q), the Coriolis matrix C(q, q̇), and, for reference,
-//! the nonlinear effects, the paper's B(q)/C(q) factors and the forward dynamics.
+//! the nonlinear effects, the paper's B(q)/C(q) factors and the forward dynamics;
+//! and the forward dynamics, RNEA and CRBA of the TIAGo head (2 joints, the
+//! design's and PAL's URDF), the call a simulation makes at every RK4 stage.
 //!
 //! Run: `cargo bench -p robot-urdf`. Two groups: `panda7` measures wall-clock
 //! time (criterion's default); on Linux `panda7_cpu` measures the same
@@ -89,8 +91,63 @@ fn bench_all<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
     g.finish();
 }
 
+/// The plant's call of a simulation step on the TIAGo head (2 joints): the
+/// forward dynamics (CRBA, RNEA, Cholesky) of the design's URDF and of PAL's
+/// (the paper-like plant), and its RNEA and CRBA alone.
+fn bench_head<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../models");
+    let q = [0.3, -0.2];
+    let qd = [0.5, -0.8];
+    let tau = [0.1, 0.4];
+    let mut g = c.benchmark_group(group);
+    for (name, file) in [
+        ("head", "tiago_head.urdf"),
+        ("head_pal", "tiago_head_pal.urdf"),
+    ] {
+        let model =
+            Model::from_urdf_file(format!("{dir}/{file}"), None, None).expect("the head's URDF");
+        let mut data = Data::new(&model);
+        g.bench_function(format!("{name}_forward_dynamics"), |b| {
+            b.iter(|| {
+                forward_dynamics(
+                    &model,
+                    &mut data,
+                    black_box(&q),
+                    black_box(&qd),
+                    black_box(&tau),
+                    None,
+                )
+                .map(|a| a[0])
+                .unwrap_or(0.0)
+            })
+        });
+        g.bench_function(format!("{name}_rnea"), |b| {
+            b.iter(|| {
+                rnea(
+                    &model,
+                    &mut data,
+                    black_box(&q),
+                    black_box(&qd),
+                    black_box(&tau),
+                )
+                .map(|t| t[0])
+                .unwrap_or(0.0)
+            })
+        });
+        g.bench_function(format!("{name}_crba"), |b| {
+            b.iter(|| {
+                crba(&model, &mut data, black_box(&q))
+                    .map(|m| m[(0, 0)])
+                    .unwrap_or(0.0)
+            })
+        });
+    }
+    g.finish();
+}
+
 fn wall(c: &mut Criterion) {
     bench_all(c, "panda7");
+    bench_head(c, "tiago_head");
 }
 
 #[cfg(target_os = "linux")]
@@ -100,6 +157,7 @@ mod cpu;
 #[cfg(target_os = "linux")]
 fn cpu_time(c: &mut Criterion<cpu::ThreadCpuTime>) {
     bench_all(c, "panda7_cpu");
+    bench_head(c, "tiago_head_cpu");
 }
 
 #[cfg(target_os = "linux")]

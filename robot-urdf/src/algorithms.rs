@@ -74,6 +74,45 @@ fn tmul(r: &Matrix3<f64>, x: &Vector3<f64>) -> Vector3<f64> {
     r.tr_mul(x)
 }
 
+/// `rᵀ x` for the joint rotation `r = R_pl · Rz(q)` (parent ← body) of `jm`
+/// at `(s, c) = (sin q, cos q)`; `r` is the full matrix [`rot_z`] gives.
+///
+/// When `R_pl` is a signed permutation `P` this is `Rz(q)ᵀ (Pᵀ x)`: every
+/// entry of `r` is `±c`, `±s`, `±1` or `±0`, each dot product of the full
+/// product has at most two non-zero terms, and those terms are the ones
+/// computed here (a sign flip is exact, a sum of two terms commutes), so the
+/// result equals the full product's (only the sign of an exact zero can
+/// differ) for a fraction of the multiplications.
+#[inline(always)]
+fn joint_tmul(jm: &JointModel, r: &Matrix3<f64>, s: f64, c: f64, x: &Vector3<f64>) -> Vector3<f64> {
+    match &jm.perm {
+        Some(p) => {
+            let y0 = p.sign[0] * x[p.idx[0]];
+            let y1 = p.sign[1] * x[p.idx[1]];
+            let y2 = p.sign[2] * x[p.idx[2]];
+            Vector3::new(c * y0 + s * y1, c * y1 - s * y0, y2)
+        }
+        None => tmul(r, x),
+    }
+}
+
+/// `r x` for the joint rotation of [`joint_tmul`] (same argument: with a
+/// signed permutation `P`, `P (Rz(q) x)`, equal to the full product).
+#[inline(always)]
+fn joint_mul(jm: &JointModel, r: &Matrix3<f64>, s: f64, c: f64, x: &Vector3<f64>) -> Vector3<f64> {
+    match &jm.perm {
+        Some(p) => {
+            let u = [c * x.x - s * x.y, s * x.x + c * x.y, x.z];
+            let mut out = Vector3::zeros();
+            for j in 0..3 {
+                out[p.idx[j]] = p.sign[j] * u[j];
+            }
+            out
+        }
+        None => r * x,
+    }
+}
+
 /// `rp · R_pl · Rz(q)` (forward kinematics step).
 #[inline(always)]
 fn compose_rot(rp: &Matrix3<f64>, jm: &JointModel, s: f64, c: f64) -> Matrix3<f64> {
@@ -148,18 +187,23 @@ fn rnea_impl(
         let jm: &JointModel = &joints[i];
         let b = &bodies[i];
         let (s, c) = (sc[i].s, sc[i].c);
-        let r = rot_z(&jm.rot, s, c);
+        // The full rotation only without a signed permutation (see joint_tmul).
+        let r = if jm.perm.is_some() {
+            Matrix3::identity()
+        } else {
+            rot_z(&jm.rot, s, c)
+        };
         let p = &jm.trans;
         let qdi = qd[i];
         let qddi = match qdd {
             Some(a) => a[i],
             None => 0.0,
         };
-        let mut w = tmul(&r, &wp);
-        let v = tmul(&r, &(vp - p.cross(&wp)));
+        let mut w = joint_tmul(jm, &r, s, c, &wp);
+        let v = joint_tmul(jm, &r, s, c, &(vp - p.cross(&wp)));
         w.z += qdi;
-        let mut dw = tmul(&r, &dwp);
-        let mut dv = tmul(&r, &(dvp - p.cross(&dwp)));
+        let mut dw = joint_tmul(jm, &r, s, c, &dwp);
+        let mut dv = joint_tmul(jm, &r, s, c, &(dvp - p.cross(&dwp)));
         dw.x += w.y * qdi;
         dw.y -= w.x * qdi;
         dw.z += qddi;
@@ -172,6 +216,8 @@ fn rnea_impl(
         let aa = b.inertia * dw + b.com.cross(&al);
         let ls = &mut local[i];
         ls.rot = r;
+        ls.s = s;
+        ls.c = c;
         ls.fa = aa + w.cross(&ha) + v.cross(&hl);
         ls.fl = al + w.cross(&hl);
         wp = w;
@@ -184,10 +230,11 @@ fn rnea_impl(
         let (fa, fl) = (local[i].fa, local[i].fl);
         out[i] = fa.z;
         if i > 0 {
-            let r = &local[i].rot;
-            let p = &joints[i].trans;
-            let flp = r * fl;
-            let fap = r * fa + p.cross(&flp);
+            let ls = &local[i];
+            let jm = &joints[i];
+            let p = &jm.trans;
+            let flp = joint_mul(jm, &ls.rot, ls.s, ls.c, &fl);
+            let fap = joint_mul(jm, &ls.rot, ls.s, ls.c, &fa) + p.cross(&flp);
             let prev = &mut local[i - 1];
             prev.fa += fap;
             prev.fl += flp;
@@ -697,4 +744,77 @@ pub fn forward_kinematics<'d>(
         );
     }
     Ok(&data.body_poses)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The same model with every joint's signed permutation forgotten: the
+    /// algorithms then take the full 3 × 3 products.
+    fn without_perms(model: &Model) -> Model {
+        let mut m = model.clone();
+        for j in &mut m.joints {
+            j.perm = None;
+        }
+        m
+    }
+
+    /// A deterministic spread of states (no RNG dependency in the lib tests).
+    fn states(n: usize) -> Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+        let mut out = Vec::new();
+        let mut x = 0.377_f64;
+        let mut next = || {
+            x = (x * 3.987 + 0.123).fract();
+            4.0 * x - 2.0
+        };
+        out.push((vec![0.0; n], vec![0.0; n], vec![0.0; n]));
+        for _ in 0..200 {
+            let q = (0..n).map(|_| 2.0 * next()).collect();
+            let qd = (0..n).map(|_| 3.0 * next()).collect();
+            let qdd = (0..n).map(|_| 5.0 * next()).collect();
+            out.push((q, qd, qdd));
+        }
+        out
+    }
+
+    /// The RNEA (so the nonlinear effects and the forward dynamics) by the
+    /// structured rotations of a signed-permutation joint gives the numbers
+    /// of the full products (compared with `==`: only an exact zero's sign
+    /// may differ).
+    #[test]
+    fn structured_joint_rotations_equal_the_full_products() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../models");
+        let mut checked = 0;
+        for file in [
+            "tiago_head.urdf",
+            "tiago_head_pal.urdf",
+            "arm3.urdf",
+            "arm6.urdf",
+            "arm7.urdf",
+        ] {
+            let model = Model::from_urdf_file(format!("{dir}/{file}"), None, None).expect(file);
+            assert!(
+                model.joints.iter().any(|j| j.perm.is_some()),
+                "{file}: no signed-permutation joint, nothing compared"
+            );
+            let full = without_perms(&model);
+            let (mut d1, mut d2) = (Data::new(&model), Data::new(&full));
+            let n = model.nv();
+            for (q, qd, qdd) in states(n) {
+                let a = rnea(&model, &mut d1, &q, &qd, &qdd).unwrap().clone();
+                let b = rnea(&full, &mut d2, &q, &qd, &qdd).unwrap().clone();
+                assert_eq!(a, b, "{file}: rnea at q = {q:?}");
+                let a = forward_dynamics(&model, &mut d1, &q, &qd, &qdd, None)
+                    .unwrap()
+                    .clone();
+                let b = forward_dynamics(&full, &mut d2, &q, &qd, &qdd, None)
+                    .unwrap()
+                    .clone();
+                assert_eq!(a, b, "{file}: forward dynamics at q = {q:?}");
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 5 * 201);
+    }
 }

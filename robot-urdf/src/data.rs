@@ -6,8 +6,12 @@ use nalgebra::{DMatrix, DVector, IsometryMatrix3, Matrix3, Vector3};
 /// Per-joint scratch of the body-frame (local) recursions (RNEA).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct LocalScratch {
-    /// Rotation parent ← body at the current `q`.
+    /// Rotation parent ← body at the current `q` (the RNEA fills it only for
+    /// a joint whose fixed rotation is not a signed permutation).
     pub rot: Matrix3<f64>,
+    /// `sin q`, `cos q` of the joint at the current `q`.
+    pub s: f64,
+    pub c: f64,
     /// Spatial force transmitted by the joint (angular / linear), body frame.
     pub fa: Vector3<f64>,
     pub fl: Vector3<f64>,
