@@ -8,7 +8,7 @@
 
 use crate::data::{Data, SinCos, WorldScratch};
 use crate::error::{Error, Result};
-use crate::model::{JointModel, Model};
+use crate::model::{JointModel, Model, SignedPerm};
 use lpv_linalg::cholesky;
 use nalgebra::{DMatrix, DVector, IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
 
@@ -113,6 +113,60 @@ fn joint_mul(jm: &JointModel, r: &Matrix3<f64>, s: f64, c: f64, x: &Vector3<f64>
     }
 }
 
+/// `P · Rz(q)` for a signed permutation `P` at `(s, c) = (sin q, cos q)`:
+/// the entries [`rot_z`] gives for `rot = P` (`±c`, `±s`, `±1`, `0`), set
+/// directly.
+#[inline(always)]
+fn perm_rot_z(p: &SignedPerm, s: f64, c: f64) -> Matrix3<f64> {
+    let mut r = Matrix3::zeros();
+    r[(p.idx[0], 0)] = p.sign[0] * c;
+    r[(p.idx[1], 0)] = p.sign[1] * s;
+    r[(p.idx[1], 1)] = p.sign[1] * c;
+    r[(p.idx[0], 1)] = -(p.sign[0] * s);
+    r[(p.idx[2], 2)] = p.sign[2];
+    r
+}
+
+/// [`rotate_sym`] for `R = P · Rz(q)` (a signed permutation `P`, `(s, c) =
+/// (sin q, cos q)`), by the structure: `R S Rᵀ = P (Rz S Rzᵀ) Pᵀ`. Every dot
+/// product of the full computation has at most two non-zero terms, and
+/// those are the products formed here, so the result equals
+/// `rotate_sym(&perm_rot_z(p, s, c), s)` (only an exact zero's sign can
+/// differ).
+#[inline(always)]
+fn rotate_sym_perm(p: &SignedPerm, s: f64, c: f64, sm: &Matrix3<f64>) -> Matrix3<f64> {
+    // The upper triangle, as rotate_sym reads it.
+    let sym = |i: usize, j: usize| sm[(i.min(j), i.max(j))];
+    // U = Rz S, row by row.
+    let mut u = [[0.0; 3]; 3];
+    for k in 0..3 {
+        u[0][k] = c * sym(0, k) - s * sym(1, k);
+        u[1][k] = s * sym(0, k) + c * sym(1, k);
+        u[2][k] = sym(2, k);
+    }
+    // K_ab = U_a · Rz_b (Rz's rows (c, −s, 0), (s, c, 0), (0, 0, 1)).
+    let k = |a: usize, b: usize| match b {
+        0 => u[a][0] * c - u[a][1] * s,
+        1 => u[a][0] * s + u[a][1] * c,
+        _ => u[a][2],
+    };
+    // Row i of P is sign[m] e_m for the m with idx[m] = i.
+    let mut inv = [0usize; 3];
+    for (m, &i) in p.idx.iter().enumerate() {
+        inv[i] = m;
+    }
+    let mut out = Matrix3::zeros();
+    for i in 0..3 {
+        for j in i..3 {
+            let (a, b) = (inv[i], inv[j]);
+            let v = p.sign[a] * p.sign[b] * k(a, b);
+            out[(i, j)] = v;
+            out[(j, i)] = v;
+        }
+    }
+    out
+}
+
 /// `rp · R_pl · Rz(q)` (forward kinematics step).
 #[inline(always)]
 fn compose_rot(rp: &Matrix3<f64>, jm: &JointModel, s: f64, c: f64) -> Matrix3<f64> {
@@ -199,27 +253,51 @@ fn rnea_impl(
             Some(a) => a[i],
             None => 0.0,
         };
-        let mut w = joint_tmul(jm, &r, s, c, &wp);
-        let v = joint_tmul(jm, &r, s, c, &(vp - p.cross(&wp)));
-        w.z += qdi;
-        let mut dw = joint_tmul(jm, &r, s, c, &dwp);
-        let mut dv = joint_tmul(jm, &r, s, c, &(dvp - p.cross(&dwp)));
-        dw.x += w.y * qdi;
-        dw.y -= w.x * qdi;
-        dw.z += qddi;
-        dv.x += v.y * qdi;
-        dv.y -= v.x * qdi;
-        // Momentum and rate: I v, I a.
-        let hl = (v - b.com.cross(&w)) * b.mass;
-        let ha = b.inertia * w + b.com.cross(&hl);
-        let al = (dv - b.com.cross(&dw)) * b.mass;
-        let aa = b.inertia * dw + b.com.cross(&al);
+        let (w, v, dw, dv, fa, fl) = if i == 0 && jm.perm.is_some() {
+            // The first body, its parent the base at rest (wp = vp = dwp = 0):
+            // the general lines below with their products by those zeros
+            // dropped (the same numbers; see the test against the full path).
+            let w = Vector3::new(0.0, 0.0, qdi);
+            let dw = Vector3::new(0.0, 0.0, qddi);
+            let dv = joint_tmul(jm, &r, s, c, &dvp);
+            let m = b.mass;
+            let hl = Vector3::new(-(b.com.y * qdi) * m, (b.com.x * qdi) * m, 0.0);
+            let ha = b.inertia.column(2) * qdi + b.com.cross(&hl);
+            let al = Vector3::new(
+                (dv.x - b.com.y * qddi) * m,
+                (dv.y + b.com.x * qddi) * m,
+                dv.z * m,
+            );
+            let aa = b.inertia.column(2) * qddi + b.com.cross(&al);
+            let fa = aa + Vector3::new(-(qdi * ha.y), qdi * ha.x, 0.0);
+            let fl = al + Vector3::new(-(qdi * hl.y), qdi * hl.x, 0.0);
+            (w, Vector3::zeros(), dw, dv, fa, fl)
+        } else {
+            let mut w = joint_tmul(jm, &r, s, c, &wp);
+            let v = joint_tmul(jm, &r, s, c, &(vp - p.cross(&wp)));
+            w.z += qdi;
+            let mut dw = joint_tmul(jm, &r, s, c, &dwp);
+            let mut dv = joint_tmul(jm, &r, s, c, &(dvp - p.cross(&dwp)));
+            dw.x += w.y * qdi;
+            dw.y -= w.x * qdi;
+            dw.z += qddi;
+            dv.x += v.y * qdi;
+            dv.y -= v.x * qdi;
+            // Momentum and rate: I v, I a.
+            let hl = (v - b.com.cross(&w)) * b.mass;
+            let ha = b.inertia * w + b.com.cross(&hl);
+            let al = (dv - b.com.cross(&dw)) * b.mass;
+            let aa = b.inertia * dw + b.com.cross(&al);
+            let fa = aa + w.cross(&ha) + v.cross(&hl);
+            let fl = al + w.cross(&hl);
+            (w, v, dw, dv, fa, fl)
+        };
         let ls = &mut local[i];
         ls.rot = r;
         ls.s = s;
         ls.c = c;
-        ls.fa = aa + w.cross(&ha) + v.cross(&hl);
-        ls.fl = al + w.cross(&hl);
+        ls.fa = fa;
+        ls.fl = fl;
         wp = w;
         vp = v;
         dwp = dw;
@@ -304,8 +382,14 @@ fn world_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
     let mut pp = Vector3::zeros();
     for i in 0..n {
         let jm = &joints[i];
-        let r = compose_rot(&rp, jm, sc[i].s, sc[i].c);
-        let p = rp * jm.trans + pp;
+        // The first joint hangs from the base (rp = 1, pp = 0): its rotation
+        // and position are those of compose_rot and `rp · t + pp`, set
+        // directly (the products by 1 and 0 are exact).
+        let (r, p) = match (i, &jm.perm) {
+            (0, Some(perm)) => (perm_rot_z(perm, sc[i].s, sc[i].c), jm.trans),
+            (0, None) => (compose_rot(&rp, jm, sc[i].s, sc[i].c), jm.trans),
+            _ => (compose_rot(&rp, jm, sc[i].s, sc[i].c), rp * jm.trans + pp),
+        };
         let ws = &mut world[i];
         ws.z = r.column(2).into();
         ws.l = p.cross(&ws.z);
@@ -318,11 +402,21 @@ fn world_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
 
 /// Body inertias about the base origin (mass, first moment, rotational inertia).
 #[inline(always)]
-fn world_inertias(model: &Model, world: &mut [WorldScratch]) {
+fn world_inertias(model: &Model, sincos: &[SinCos], world: &mut [WorldScratch]) {
     let n = model.nv;
-    for (ws, b) in world[..n].iter_mut().zip(&model.bodies[1..=n]) {
-        let c = ws.rot * b.com + ws.pos;
-        let ic = rotate_sym(&ws.rot, &b.inertia);
+    for (i, (ws, b)) in world[..n].iter_mut().zip(&model.bodies[1..=n]).enumerate() {
+        // The first body's rotation is `P · Rz(q₀)` when its joint's is a
+        // signed permutation (world_kinematics): applied by its structure.
+        let (c, ic) = match (i, &model.joints[0].perm) {
+            (0, Some(p)) => {
+                let (s, co) = (sincos[0].s, sincos[0].c);
+                (
+                    joint_mul(&model.joints[0], &ws.rot, s, co, &b.com) + ws.pos,
+                    rotate_sym_perm(p, s, co, &b.inertia),
+                )
+            }
+            _ => (ws.rot * b.com + ws.pos, rotate_sym(&ws.rot, &b.inertia)),
+        };
         let m = b.mass;
         let cc = c.norm_squared();
         let mut io = ic;
@@ -384,7 +478,7 @@ pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMat
     check_len("q", q, model.nv)?;
     let n = model.nv;
     world_kinematics(model, data, q);
-    world_inertias(model, &mut data.world);
+    world_inertias(model, &data.sincos, &mut data.world);
     composite_inertias(&mut data.world[..n]);
     let world = &data.world[..n];
     let mm = &mut data.mass_matrix;
@@ -550,7 +644,7 @@ pub fn coriolis_matrix<'d>(
     check_len("qd", qd, model.nv)?;
     let n = model.nv;
     world_kinematics(model, data, q);
-    world_inertias(model, &mut data.world);
+    world_inertias(model, &data.sincos, &mut data.world);
     coriolis_prepare(&mut data.world[..n], qd);
     coriolis_assemble(&data.world[..n], &mut data.coriolis_matrix);
     Ok(&data.coriolis_matrix)
@@ -585,7 +679,7 @@ pub fn coriolis_centrifugal<'d>(
     check_len("q", q, model.nv)?;
     let n = model.nv;
     world_kinematics(model, data, q);
-    world_inertias(model, &mut data.world);
+    world_inertias(model, &data.sincos, &mut data.world);
     for l in 0..n {
         data.tmp_n.fill(0.0);
         data.tmp_n[l] = 1.0;
@@ -629,6 +723,10 @@ pub fn forward_dynamics<'d>(
         let e = tau_ext.map_or(0.0, |t| t[i]);
         data.qdd[i] = tau[i] + e - data.nle[i];
     }
+    if n == 2 {
+        solve_2x2(data.mass_matrix.as_slice(), data.qdd.as_mut_slice())?;
+        return Ok(&data.qdd);
+    }
     data.chol.copy_from(&data.mass_matrix);
     cholesky::factor_in_place(&mut data.chol).map_err(|e| Error::SingularMassMatrix {
         pivot: e.pivot,
@@ -636,6 +734,31 @@ pub fn forward_dynamics<'d>(
     })?;
     cholesky::solve_in_place(&data.chol, data.qdd.as_mut_slice());
     Ok(&data.qdd)
+}
+
+/// `b ← M⁻¹ b` for a 2 × 2 `M` (column-major `m`) by the Cholesky
+/// factorisation and the two triangular solves of `lpv_linalg::cholesky`,
+/// written out: the same operations in the same order, so the same numbers,
+/// without the loops, the bounds checks and the copy of `M` (two joints, as
+/// the TIAGo head, at every RK4 stage of a simulation).
+#[inline(always)]
+fn solve_2x2(m: &[f64], b: &mut [f64]) -> Result<()> {
+    let pivot = |pivot: usize, value: f64| -> Result<f64> {
+        if value > 0.0 && value.is_finite() {
+            Ok(value.sqrt())
+        } else {
+            Err(Error::SingularMassMatrix { pivot, value })
+        }
+    };
+    let l00 = pivot(0, m[0])?;
+    let l10 = m[1] / l00;
+    let l11 = pivot(1, m[3] - l10 * l10)?;
+    let y0 = b[0] / l00;
+    let y1 = (b[1] - l10 * y0) / l11;
+    let x1 = y1 / l11;
+    b[0] = (y0 - l10 * x1) / l00;
+    b[1] = x1;
+    Ok(())
 }
 
 /// Position of a point fixed in `body` (given in the body's frame) in the base
@@ -778,14 +901,47 @@ mod tests {
         out
     }
 
-    /// The RNEA (so the nonlinear effects and the forward dynamics) by the
-    /// structured rotations of a signed-permutation joint gives the numbers
+    /// The RNEA (so the nonlinear effects and the forward dynamics) and the
+    /// world-frame algorithms (CRBA, Coriolis matrix, B and C), with the
+    /// structured rotations of a signed-permutation joint, give the numbers
     /// of the full products (compared with `==`: only an exact zero's sign
     /// may differ).
     #[test]
     fn structured_joint_rotations_equal_the_full_products() {
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../models");
         let mut checked = 0;
+        // The shipped files' first joints are unrotated; these are not (a
+        // signed permutation that is not the identity, and a full inertia).
+        let turned = |rpy1: &str, rpy2: &str| {
+            format!(
+                r#"<robot name="turned"><link name="base"/>
+                <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+                  <origin xyz="0.1 -0.2 0.3" rpy="{rpy1}"/><axis xyz="0 0 1"/>
+                  <limit lower="-3" upper="3" effort="5" velocity="2"/></joint>
+                <link name="l1"><inertial><origin xyz="0.02 0.03 -0.05" rpy="0 0 0"/><mass value="0.7"/>
+                  <inertia ixx="0.011" ixy="0.002" ixz="-0.003" iyy="0.013" iyz="0.001" izz="0.009"/></inertial></link>
+                <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+                  <origin xyz="0 0.05 0.1" rpy="{rpy2}"/><axis xyz="0 0 1"/>
+                  <limit lower="-3" upper="3" effort="5" velocity="2"/></joint>
+                <link name="l2"><inertial><origin xyz="0.04 0.01 0.02" rpy="0 0 0"/><mass value="0.5"/>
+                  <inertia ixx="0.005" ixy="-0.001" ixz="0.0007" iyy="0.004" iyz="0.0004" izz="0.006"/></inertial></link>
+                </robot>"#
+            )
+        };
+        let h = std::f64::consts::FRAC_PI_2;
+        let turned = [
+            turned(&format!("{h} 0 {}", -h), &format!("{h} 0 0")),
+            turned(&format!("0 {h} {h}"), "0 0 0"),
+            turned(&format!("{} 0 {}", 2.0 * h, h), "0.3 0.2 0.1"),
+        ];
+        let mut models: Vec<(String, Model)> = turned
+            .iter()
+            .enumerate()
+            .map(|(i, xml)| {
+                let m = Model::from_urdf_str(xml, None, None).expect("turned chain");
+                (format!("turned chain {i}"), m)
+            })
+            .collect();
         for file in [
             "tiago_head.urdf",
             "tiago_head_pal.urdf",
@@ -793,7 +949,11 @@ mod tests {
             "arm6.urdf",
             "arm7.urdf",
         ] {
-            let model = Model::from_urdf_file(format!("{dir}/{file}"), None, None).expect(file);
+            let m = Model::from_urdf_file(format!("{dir}/{file}"), None, None).expect(file);
+            models.push((file.to_string(), m));
+        }
+        for (file, model) in &models {
+            let model = model.clone();
             assert!(
                 model.joints.iter().any(|j| j.perm.is_some()),
                 "{file}: no signed-permutation joint, nothing compared"
@@ -805,6 +965,25 @@ mod tests {
                 let a = rnea(&model, &mut d1, &q, &qd, &qdd).unwrap().clone();
                 let b = rnea(&full, &mut d2, &q, &qd, &qdd).unwrap().clone();
                 assert_eq!(a, b, "{file}: rnea at q = {q:?}");
+                let a = crba(&model, &mut d1, &q).unwrap().clone();
+                let b = crba(&full, &mut d2, &q).unwrap().clone();
+                assert_eq!(a, b, "{file}: crba at q = {q:?}");
+                // The bodies' world-frame inertias themselves (M sees only
+                // their part about the joint axes).
+                for (w1, w2) in d1.world.iter().zip(&d2.world) {
+                    assert_eq!(
+                        (w1.rot, w1.pos, w1.m, w1.h, w1.io),
+                        (w2.rot, w2.pos, w2.m, w2.h, w2.io),
+                        "{file}: world-frame body at q = {q:?}"
+                    );
+                }
+                let a = coriolis_matrix(&model, &mut d1, &q, &qd).unwrap().clone();
+                let b = coriolis_matrix(&full, &mut d2, &q, &qd).unwrap().clone();
+                assert_eq!(a, b, "{file}: coriolis matrix at q = {q:?}");
+                let (a1, a2) = coriolis_centrifugal(&model, &mut d1, &q).unwrap();
+                let (a1, a2) = (a1.clone(), a2.clone());
+                let (b1, b2) = coriolis_centrifugal(&full, &mut d2, &q).unwrap();
+                assert_eq!((&a1, &a2), (b1, b2), "{file}: B(q), C(q) at q = {q:?}");
                 let a = forward_dynamics(&model, &mut d1, &q, &qd, &qdd, None)
                     .unwrap()
                     .clone();
@@ -815,6 +994,40 @@ mod tests {
                 checked += 1;
             }
         }
-        assert_eq!(checked, 5 * 201);
+        assert_eq!(checked, 8 * 201);
+    }
+
+    /// The written-out 2 × 2 solve gives the bits of `lpv_linalg::cholesky`,
+    /// and its error names the same pivot.
+    #[test]
+    fn the_2x2_solve_is_lpv_linalgs_cholesky_bit_for_bit() {
+        let mut x = 0.61_f64;
+        let mut next = || {
+            x = (x * 3.731 + 0.277).fract();
+            x
+        };
+        for k in 0..2000 {
+            let (a, b, c) = (next() * 3.0, next() * 2.0 - 1.0, next() * 3.0);
+            // Mostly positive definite; some not (a·c ≤ b²), some with a ≤ 0.
+            let a = if k % 97 == 0 { -a } else { a };
+            let m = DMatrix::from_column_slice(2, 2, &[a, b, b, c]);
+            let rhs = [next() * 10.0 - 5.0, next() * 10.0 - 5.0];
+            let mut want = rhs;
+            let mut l = m.clone();
+            let w = cholesky::factor_in_place(&mut l).map(|()| {
+                cholesky::solve_in_place(&l, &mut want);
+            });
+            let mut got = rhs;
+            let g = solve_2x2(m.as_slice(), &mut got);
+            match (w, g) {
+                (Ok(()), Ok(())) => {
+                    assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "M = {m}")
+                }
+                (Err(e), Err(Error::SingularMassMatrix { pivot, value })) => {
+                    assert_eq!((e.pivot, e.value.to_bits()), (pivot, value.to_bits()))
+                }
+                (w, g) => panic!("M = {m}: lpv_linalg {w:?}, 2 × 2 {g:?}"),
+            }
+        }
     }
 }
