@@ -11,12 +11,53 @@
 //! a machine shared with other jobs. On an idle machine the two agree.
 
 use criterion::measurement::Measurement;
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
 use robot_urdf::{
     coriolis_centrifugal, coriolis_matrix, crba, forward_dynamics, gravity, nonlinear_effects,
     rnea, Data, Model,
 };
 use std::hint::black_box;
+
+/// RNEA, CRBA and forward dynamics of `model` at `(q, q̇)`, with `a` the
+/// RNEA's `q̈` and the forward dynamics' `τ`, named `{prefix}rnea`, ….
+fn bench_core<M: Measurement>(
+    g: &mut BenchmarkGroup<'_, M>,
+    prefix: &str,
+    model: &Model,
+    q: &[f64],
+    qd: &[f64],
+    a: &[f64],
+) {
+    let mut data = Data::new(model);
+    g.bench_function(format!("{prefix}rnea"), |b| {
+        b.iter(|| {
+            rnea(model, &mut data, black_box(q), black_box(qd), black_box(a))
+                .map(|t| t[0])
+                .unwrap_or(0.0)
+        })
+    });
+    g.bench_function(format!("{prefix}crba"), |b| {
+        b.iter(|| {
+            crba(model, &mut data, black_box(q))
+                .map(|m| m[(0, 0)])
+                .unwrap_or(0.0)
+        })
+    });
+    g.bench_function(format!("{prefix}forward_dynamics"), |b| {
+        b.iter(|| {
+            forward_dynamics(
+                model,
+                &mut data,
+                black_box(q),
+                black_box(qd),
+                black_box(a),
+                None,
+            )
+            .map(|x| x[0])
+            .unwrap_or(0.0)
+        })
+    });
+}
 
 fn bench_all<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/panda_like.urdf");
@@ -26,26 +67,7 @@ fn bench_all<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
     let qd = [0.5, -0.3, 0.8, 0.2, -0.9, 0.4, 1.1];
     let qdd = [1.0, -2.0, 0.5, 0.3, 2.0, -1.0, 0.7];
     let mut g = c.benchmark_group(group);
-    g.bench_function("rnea", |b| {
-        b.iter(|| {
-            rnea(
-                &model,
-                &mut data,
-                black_box(&q),
-                black_box(&qd),
-                black_box(&qdd),
-            )
-            .map(|t| t[0])
-            .unwrap_or(0.0)
-        })
-    });
-    g.bench_function("crba", |b| {
-        b.iter(|| {
-            crba(&model, &mut data, black_box(&q))
-                .map(|m| m[(0, 0)])
-                .unwrap_or(0.0)
-        })
-    });
+    bench_core(&mut g, "", &model, &q, &qd, &qdd);
     g.bench_function("gravity", |b| {
         b.iter(|| {
             gravity(&model, &mut data, black_box(&q))
@@ -74,20 +96,6 @@ fn bench_all<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
                 .unwrap_or(0.0)
         })
     });
-    g.bench_function("forward_dynamics", |b| {
-        b.iter(|| {
-            forward_dynamics(
-                &model,
-                &mut data,
-                black_box(&q),
-                black_box(&qd),
-                black_box(&qdd),
-                None,
-            )
-            .map(|a| a[0])
-            .unwrap_or(0.0)
-        })
-    });
     g.finish();
 }
 
@@ -96,51 +104,21 @@ fn bench_all<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
 /// (the paper-like plant), and its RNEA and CRBA alone.
 fn bench_head<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../models");
-    let q = [0.3, -0.2];
-    let qd = [0.5, -0.8];
-    let tau = [0.1, 0.4];
     let mut g = c.benchmark_group(group);
     for (name, file) in [
-        ("head", "tiago_head.urdf"),
-        ("head_pal", "tiago_head_pal.urdf"),
+        ("head_", "tiago_head.urdf"),
+        ("head_pal_", "tiago_head_pal.urdf"),
     ] {
         let model =
             Model::from_urdf_file(format!("{dir}/{file}"), None, None).expect("the head's URDF");
-        let mut data = Data::new(&model);
-        g.bench_function(format!("{name}_forward_dynamics"), |b| {
-            b.iter(|| {
-                forward_dynamics(
-                    &model,
-                    &mut data,
-                    black_box(&q),
-                    black_box(&qd),
-                    black_box(&tau),
-                    None,
-                )
-                .map(|a| a[0])
-                .unwrap_or(0.0)
-            })
-        });
-        g.bench_function(format!("{name}_rnea"), |b| {
-            b.iter(|| {
-                rnea(
-                    &model,
-                    &mut data,
-                    black_box(&q),
-                    black_box(&qd),
-                    black_box(&tau),
-                )
-                .map(|t| t[0])
-                .unwrap_or(0.0)
-            })
-        });
-        g.bench_function(format!("{name}_crba"), |b| {
-            b.iter(|| {
-                crba(&model, &mut data, black_box(&q))
-                    .map(|m| m[(0, 0)])
-                    .unwrap_or(0.0)
-            })
-        });
+        bench_core(
+            &mut g,
+            name,
+            &model,
+            &[0.3, -0.2],
+            &[0.5, -0.8],
+            &[0.1, 0.4],
+        );
     }
     g.finish();
 }

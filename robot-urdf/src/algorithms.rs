@@ -138,12 +138,11 @@ fn rotate_sym_perm(p: &SignedPerm, s: f64, c: f64, sm: &Matrix3<f64>) -> Matrix3
     // The upper triangle, as rotate_sym reads it.
     let sym = |i: usize, j: usize| sm[(i.min(j), i.max(j))];
     // U = Rz S, row by row.
-    let mut u = [[0.0; 3]; 3];
-    for k in 0..3 {
-        u[0][k] = c * sym(0, k) - s * sym(1, k);
-        u[1][k] = s * sym(0, k) + c * sym(1, k);
-        u[2][k] = sym(2, k);
-    }
+    let u: [[f64; 3]; 3] = [
+        std::array::from_fn(|k| c * sym(0, k) - s * sym(1, k)),
+        std::array::from_fn(|k| s * sym(0, k) + c * sym(1, k)),
+        std::array::from_fn(|k| sym(2, k)),
+    ];
     // K_ab = U_a · Rz_b (Rz's rows (c, −s, 0), (s, c, 0), (0, 0, 1)).
     let k = |a: usize, b: usize| match b {
         0 => u[a][0] * c - u[a][1] * s,
