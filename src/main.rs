@@ -44,7 +44,7 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(e) => {
             let code = if e.use_stderr() { 2 } else { 0 };
-            let _ = e.print();
+            e.print().ok(); // clap's own message; nothing better to do if stderr is closed
             return ExitCode::from(code);
         }
     };

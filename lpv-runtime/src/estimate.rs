@@ -46,7 +46,8 @@ pub(crate) fn clamp_to_box(model: &RuntimeModel, x: &mut [f64]) -> bool {
 /// (cannot happen for a consistent model) `g` is left unchanged.
 pub(crate) fn gravity_at(model: &RuntimeModel, eval: &mut ModelEval, x: &[f64], g: &mut [f64]) {
     let n = model.n_joints;
-    let _ = eval.gravity_torque(&x[n..2 * n], g);
+    // On failure `g` keeps its last value (see above).
+    eval.gravity_torque(&x[n..2 * n], g).ok();
 }
 
 /// Inertia-normalised input: `M̂ = M(q̂)` (CRBA) and its Cholesky factor,
@@ -76,7 +77,7 @@ pub(crate) fn dynamics_at_estimate(model: &RuntimeModel, data: &mut RuntimeData)
         } else if data.m_ok {
             // Restore the last good factor from the last good M̂.
             data.m_chol.copy_from_slice(&data.m_hat);
-            let _ = cholesky(&mut data.m_chol, n);
+            data.m_ok = cholesky(&mut data.m_chol, n);
         }
     }
     if model.nle_compensation {

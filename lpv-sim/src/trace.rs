@@ -128,7 +128,7 @@ impl Trace {
                 if v.is_finite() {
                     use std::fmt::Write as _;
                     // `+ 0.0` turns −0 into 0 (same value, no sign noise in the file).
-                    let _ = write!(line, "{}", v + 0.0);
+                    write!(line, "{}", v + 0.0).expect("fmt::Write for String never fails");
                 }
             }
             writeln!(w, "{line}")?;

@@ -129,26 +129,9 @@ impl Loop<'_> {
         // RK4 of the plant with τ held over Ts.
         let h = self.m.ts / self.substeps as f64;
         let mut s = x.to_vec();
-        let (mut k1, mut k2, mut k3, mut k4) =
-            (vec![0.0; nx], vec![0.0; nx], vec![0.0; nx], vec![0.0; nx]);
-        let mut tmp = vec![0.0; nx];
+        let mut rk4 = lpv_linalg::ode::Rk4::new(nx);
         for _ in 0..self.substeps {
-            self.plant_rhs(&s, &applied, &mut k1)?;
-            for j in 0..nx {
-                tmp[j] = s[j] + 0.5 * h * k1[j];
-            }
-            self.plant_rhs(&tmp, &applied, &mut k2)?;
-            for j in 0..nx {
-                tmp[j] = s[j] + 0.5 * h * k2[j];
-            }
-            self.plant_rhs(&tmp, &applied, &mut k3)?;
-            for j in 0..nx {
-                tmp[j] = s[j] + h * k3[j];
-            }
-            self.plant_rhs(&tmp, &applied, &mut k4)?;
-            for j in 0..nx {
-                s[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
-            }
+            rk4.step(&mut s, h, |xs, dx| self.plant_rhs(xs, &applied, dx))?;
         }
         out[..nx].copy_from_slice(&s);
         out[nx..2 * nx].copy_from_slice(&self.d.z);

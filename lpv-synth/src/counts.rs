@@ -240,11 +240,12 @@ pub fn design_rows(dp: &DesignProblems) -> Result<Vec<CountRow>, SynthError> {
 pub fn format_table(rows: &[CountRow]) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let _ = writeln!(
+    writeln!(
         s,
         "{:<10} {:<34} {:>16} {:>16}  {:>7} {:>6}  formulation",
         "problem", "row", "ours D/P/L/E=T", "paper D/P/L/E=T", "scalars", "rows"
-    );
+    )
+    .expect("fmt::Write for String never fails");
     let fmt = |c: &Counts| {
         format!(
             "{}/{}/{}/{}={}",
@@ -254,7 +255,7 @@ pub fn format_table(rows: &[CountRow]) -> String {
     for r in rows {
         let paper = r.paper.as_ref().map_or("-".to_string(), fmt);
         let differs = r.paper.is_some_and(|p| p != r.ours);
-        let _ = writeln!(
+        writeln!(
             s,
             "{:<10} {:<34} {:>16} {:>16}{} {:>7} {:>6}  {}",
             r.problem,
@@ -265,12 +266,13 @@ pub fn format_table(rows: &[CountRow]) -> String {
             r.n_scalars,
             r.rows,
             r.formulation
-        );
+        )
+        .expect("fmt::Write for String never fails");
     }
-    let _ = write!(
+    write!(
         s,
         "D/P/L/E = definitions (bounds on γ) / pole placement / main LMIs / equalities (Tables 5, 6).\n\
-         * our count differs from the paper's; see README, \"lpv-control: constraint counts vs Tables 5 and 6\"."
-    );
+         * our count differs from the paper's; see docs/paper-readings.md, Tables 5 and 6."
+    ).expect("fmt::Write for String never fails");
     s
 }

@@ -87,15 +87,9 @@ pub fn combine(ws: &[f64], ms: &[DMatrix<f64>]) -> DMatrix<f64> {
 /// `t ∈ [0, 1]^n` (0 = lower bound), in Eq. (10) order: vertex `j` takes the
 /// upper bound of parameter `m` when bit `m` of `j` is set.
 pub fn box_weights(t: &[f64]) -> Vec<f64> {
-    let nv = 1usize << t.len();
-    (0..nv)
-        .map(|j| {
-            t.iter()
-                .enumerate()
-                .map(|(m, &tm)| if (j >> m) & 1 == 1 { tm } else { 1.0 - tm })
-                .product()
-        })
-        .collect()
+    let mut mu = vec![0.0; 1usize << t.len()];
+    lpv_model::polytope::box_weights_into(t, &mut mu);
+    mu
 }
 
 pub use lpv_linalg::riccati::dare;

@@ -104,7 +104,7 @@ fn yaml_string(s: &str) -> String {
             '\\' => out.push_str("\\\\"),
             '\n' => out.push_str("\\n"),
             c if (c as u32) < 0x20 => {
-                let _ = write!(out, "\\x{:02x}", c as u32);
+                write!(out, "\\x{:02x}", c as u32).expect("fmt::Write for String never fails");
             }
             c => out.push(c),
         }
@@ -120,10 +120,12 @@ struct Writer {
 
 impl Writer {
     fn line(&mut self, key: &str, value: &str) {
-        let _ = writeln!(self.out, "{:w$}{key}: {value}", "", w = self.indent);
+        writeln!(self.out, "{:w$}{key}: {value}", "", w = self.indent)
+            .expect("fmt::Write for String never fails");
     }
     fn open(&mut self, key: &str) {
-        let _ = writeln!(self.out, "{:w$}{key}:", "", w = self.indent);
+        writeln!(self.out, "{:w$}{key}:", "", w = self.indent)
+            .expect("fmt::Write for String never fails");
         self.indent += 2;
     }
     fn close(&mut self) {
@@ -171,13 +173,13 @@ pub fn to_ros2_yaml(gains: &GainSet, node: &str) -> String {
         out: String::new(),
         indent: 0,
     };
-    let _ = writeln!(
+    writeln!(
         w.out,
         "# lpvkit {} gain set for design {} (sha256 {}).\n\
          # Matrices are flat row-major double arrays with <name>_rows and <name>_cols beside them.\n\
          # Vertex indices are 0-based in Eq. (10) order; u = -K x_hat + S q_r.",
         gains.provenance.lpvkit_version, gains.provenance.design_file, gains.provenance.design_hash
-    );
+    ).expect("fmt::Write for String never fails");
     w.open(node);
     w.open("ros__parameters");
     w.string("lpvkit_version", &gains.provenance.lpvkit_version);

@@ -353,7 +353,8 @@ pub unsafe extern "C" fn lpvkit_controller_free(c: *mut lpvkit_controller) {
     }
     // SAFETY: `c` came from `Box::into_raw` in `lpvkit_controller_open`. A
     // panic in a destructor is caught so it cannot cross the boundary.
-    let _ = catch_unwind(AssertUnwindSafe(|| drop(unsafe { Box::from_raw(c) })));
+    // `free` returns nothing: a panic while dropping is contained here and dropped.
+    catch_unwind(AssertUnwindSafe(|| drop(unsafe { Box::from_raw(c) }))).ok();
 }
 
 /// The library's version, a static NUL-terminated string (e.g. `"0.1.0"`);

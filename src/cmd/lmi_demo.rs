@@ -117,7 +117,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     p.minimize(&g).map_err(lmi_err)?;
 
     let mut out = String::new();
-    let _ = writeln!(
+    writeln!(
         out,
         "lmi-demo: LQR by LMI (Eqs. 32a, 32b, 33) for the double integrator, ZOH at Ts = {ts} s\n  \
          A = {}, B = {}, Q = I, R = 1, margin {:e}\n  disc: centre {}, radius {}\n",
@@ -126,8 +126,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         args.margin,
         args.center,
         args.radius
-    );
-    let _ = writeln!(out, "problem:\n{}", p.inspect());
+    )
+    .expect("fmt::Write for String never fails");
+    writeln!(out, "problem:\n{}", p.inspect()).expect("fmt::Write for String never fails");
 
     if let Some(path) = &args.sdpa {
         let file = std::fs::File::create(path)
@@ -137,30 +138,31 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             .map_err(|e| CliError::other(format!("{}: {e}", path.display())))?;
         std::io::Write::flush(&mut wr)
             .map_err(|e| CliError::other(format!("{}: {e}", path.display())))?;
-        let _ = writeln!(out, "SDPA export written to {}\n", path.display());
+        writeln!(out, "SDPA export written to {}\n", path.display())
+            .expect("fmt::Write for String never fails");
     }
 
     let res = p.solve(&SolverSettings::default()).map_err(lmi_err)?;
     let s = res.stats();
-    let _ = writeln!(
+    writeln!(
         out,
         "solver: {res}; primal residual {:.2e}, dual residual {:.2e}; lowering {:.3} ms, Clarabel {:.2} ms\n",
         s.primal_residual,
         s.dual_residual,
         s.model_time * 1e3,
         (s.setup_time + s.solve_time) * 1e3
-    );
+    ).expect("fmt::Write for String never fails");
     let sol = match res {
         SolveResult::Solved(sol) => sol,
         SolveResult::PrimalInfeasible(_) => {
-            let _ = emit(&out);
+            emit(&out).ok(); // the error below is the one to report
             return Err(CliError::infeasible(format!(
                 "lmi-demo: the LMIs are infeasible (no gain puts the poles in the disc of centre {} and radius {})",
                 args.center, args.radius
             )));
         }
         other => {
-            let _ = emit(&out);
+            emit(&out).ok(); // the error below is the one to report
             return Err(CliError::not_certified(format!(
                 "lmi-demo: no certified solution: {other}"
             )));
@@ -175,35 +177,39 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         .try_inverse()
         .ok_or_else(|| CliError::not_certified("lmi-demo: the solution's Y is singular"))?;
     let k = &wv * &y_inv;
-    let _ = writeln!(
+    writeln!(
         out,
         "solution: gamma = {gamma:.6}, K = W Y^-1 = {} (u = -K x)\n",
         fmt_mat(&k)
-    );
+    )
+    .expect("fmt::Write for String never fails");
 
     let rep = p
         .verify(&sol, &VerifyTolerances::default())
         .map_err(lmi_err)?;
-    let _ = writeln!(out, "verification (own eigen-decomposition):\n{rep}\n");
+    writeln!(out, "verification (own eigen-decomposition):\n{rep}\n")
+        .expect("fmt::Write for String never fails");
 
     let acl = &a - &b * &k;
     let poles = linalg::eigenvalues(&acl).map_err(lmi_err)?;
-    let _ = writeln!(
+    writeln!(
         out,
         "closed-loop poles of A - B K against the disc |z - {}| < {}:",
         args.center, args.radius
-    );
+    )
+    .expect("fmt::Write for String never fails");
     let mut all_in = true;
     for (re, im) in &poles {
         let d = (re - args.center).hypot(*im);
         let inside = d < args.radius;
         all_in &= inside;
-        let _ = writeln!(
+        writeln!(
             out,
             "  {re:+.6} {:+.6}i   |z - c| = {d:.6}   {}",
             im,
             if inside { "inside" } else { "OUTSIDE" }
-        );
+        )
+        .expect("fmt::Write for String never fails");
     }
     emit(&out)?;
     if !rep.passed() {

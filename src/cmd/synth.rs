@@ -184,7 +184,7 @@ impl SolveObserver for Progress {
             None => {
                 use std::io::Write as _;
                 // a closed or full stderr must not stop the synthesis
-                let _ = writeln!(std::io::stderr().lock(), "synth: {line}");
+                writeln!(std::io::stderr().lock(), "synth: {line}").ok();
             }
         }
     }
@@ -256,37 +256,42 @@ fn write_sdpa(
 fn summary(out: &synth::SynthOutput, files: &[PathBuf]) -> String {
     let mut s = String::new();
     let g = &out.gains;
-    let _ = writeln!(
+    writeln!(
         s,
         "RUIO ({}): γ_o = {:.6e}, disc σ_o = {:.4}, ρ_o = {:.4}",
         out.ruio.formulation, g.observer.gamma, g.observer.region.sigma, g.observer.region.rho
-    );
-    let _ = writeln!(
+    )
+    .expect("fmt::Write for String never fails");
+    writeln!(
         s,
         "shifting controller ({}): γ_c = {:.6e}",
         out.controller.formulation, g.controller.gamma
-    );
+    )
+    .expect("fmt::Write for String never fails");
     for (m, d) in g.controller.regions.iter().enumerate() {
-        let _ = writeln!(
+        writeln!(
             s,
             "  shifting vertex {m}: region σ = {:.4}, ρ = {:.4}",
             d.sigma, d.rho
-        );
+        )
+        .expect("fmt::Write for String never fails");
     }
     for sc in &g.static_controllers {
-        let _ = writeln!(
+        writeln!(
             s,
             "static controller {}: γ = {:.6e}, region σ = {:.4}, ρ = {:.4}",
             sc.name, sc.gamma, sc.region.sigma, sc.region.rho
-        );
+        )
+        .expect("fmt::Write for String never fails");
     }
-    let _ = writeln!(
+    writeln!(
         s,
         "observer/controller speed ratio: {:.2} (Sec. 6.1 asks for ≥ 10)",
         out.speed_ratio
-    );
+    )
+    .expect("fmt::Write for String never fails");
     for c in &g.certificates {
-        let _ = writeln!(
+        writeln!(
             s,
             "certificate {:<12} {}: worst LMI λ = {:+.3e}, worst equality residual {:.3e}, {} constraints",
             c.problem,
@@ -294,7 +299,7 @@ fn summary(out: &synth::SynthOutput, files: &[PathBuf]) -> String {
             c.worst_lmi,
             c.worst_equality,
             c.margins.len()
-        );
+        ).expect("fmt::Write for String never fails");
     }
     for m in out
         .ruio
@@ -302,32 +307,33 @@ fn summary(out: &synth::SynthOutput, files: &[PathBuf]) -> String {
         .iter()
         .filter(|m| m.label.starts_with("decoupling"))
     {
-        let _ = writeln!(s, "  {}: {:.3e}", m.label, m.values[0]);
+        writeln!(s, "  {}: {:.3e}", m.label, m.values[0])
+            .expect("fmt::Write for String never fails");
     }
     if let Some(nc) = &g.nonlinear_check {
-        let _ = writeln!(
+        writeln!(
             s,
             "nonlinear check (URDF plant, sampled loop linearised at {} states of the box): largest spectral radius {:.4} at equilibria, {:.4} at moving states{}",
             nc.samples,
             nc.max_spectral_radius_equilibria,
             nc.max_spectral_radius_moving,
             if nc.n_failures == 0 { String::new() } else { format!(", {} samples ≥ 1", nc.n_failures) }
-        );
+        ).expect("fmt::Write for String never fails");
         for f in &nc.failures {
-            let _ = writeln!(
+            writeln!(
                 s,
                 "warning: the nonlinear sampled loop is not contracting at {} x = [{}] (spectral radius {:.4}): the LMI certificate covers the LPV model, not this state of the robot",
                 if f.equilibrium { "the equilibrium" } else { "the moving state" },
                 f.state.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>().join(", "),
                 f.spectral_radius
-            );
+            ).expect("fmt::Write for String never fails");
         }
     }
     if let Some(dm) = &g.delay_margin {
-        let _ = write!(s, "{}", delay_summary(dm, g.plant.ts));
+        write!(s, "{}", delay_summary(dm, g.plant.ts)).expect("fmt::Write for String never fails");
     }
     for f in files {
-        let _ = writeln!(s, "wrote {}", f.display());
+        writeln!(s, "wrote {}", f.display()).expect("fmt::Write for String never fails");
     }
     s.trim_end().to_string()
 }
@@ -342,7 +348,7 @@ pub fn delay_summary(dm: &lpv_runtime::gains::DelayMargin, ts: f64) -> String {
         .enumerate()
         .map(|(p, r)| format!("{p}: {r:.4}"))
         .collect();
-    let _ = writeln!(
+    writeln!(
         s,
         "loop delay: the runtime assumes {} period(s); the complete loop (plant + RUIO + DO + compensation + law, frozen at every vertex) tolerates {} (spectral radius by plant delay in periods: {})",
         dm.design_delay_periods,
@@ -351,17 +357,17 @@ pub fn delay_summary(dm: &lpv_runtime::gains::DelayMargin, ts: f64) -> String {
             None => "no delay: even the delay-free loop is not stable".to_string(),
         },
         radii.join(", ")
-    );
+    ).expect("fmt::Write for String never fails");
     if dm
         .max_tolerated_periods
         .is_none_or(|p| p <= dm.design_delay_periods)
     {
-        let _ = writeln!(
+        writeln!(
             s,
             "warning: one period of delay more than the design assumes ({} → {}) breaks the loop; if the torque reaches the motor later than the design's `model.delay`, state the real delay there",
             dm.design_delay_periods,
             dm.design_delay_periods + 1
-        );
+        ).expect("fmt::Write for String never fails");
     }
     s
 }

@@ -135,13 +135,13 @@ impl Table {
     /// Render as a GitHub-flavoured markdown table with its title and notes.
     pub fn to_markdown(&self) -> String {
         let mut s = String::new();
-        let _ = writeln!(s, "**{}**\n", self.title);
+        writeln!(s, "**{}**\n", self.title).expect("fmt::Write for String never fails");
         match self.pivot {
             Some(p) if p < self.keys.len() => self.pivoted(&mut s, p),
             _ => self.long(&mut s),
         }
         for n in &self.notes {
-            let _ = writeln!(s, "\n{n}");
+            writeln!(s, "\n{n}").expect("fmt::Write for String never fails");
         }
         s
     }
@@ -149,15 +149,16 @@ impl Table {
     fn long(&self, s: &mut String) {
         let mut head: Vec<String> = self.keys.clone();
         head.extend(["ours", "paper", "Δ", "unit"].map(String::from));
-        let _ = writeln!(s, "| {} |", head.join(" | "));
-        let _ = writeln!(s, "|{}", head.iter().map(|_| " --- |").collect::<String>());
+        writeln!(s, "| {} |", head.join(" | ")).expect("fmt::Write for String never fails");
+        writeln!(s, "|{}", head.iter().map(|_| " --- |").collect::<String>())
+            .expect("fmt::Write for String never fails");
         for r in &self.rows {
             let mut cells = r.key.clone();
             cells.push(self.num(r.ours));
             cells.push(self.num(r.paper));
             cells.push(self.signed(r.diff));
             cells.push(r.unit.clone());
-            let _ = writeln!(s, "| {} |", cells.join(" | "));
+            writeln!(s, "| {} |", cells.join(" | ")).expect("fmt::Write for String never fails");
         }
     }
 
@@ -201,8 +202,9 @@ impl Table {
                 head.push("Δ".to_string());
             }
         }
-        let _ = writeln!(s, "| {} |", head.join(" | "));
-        let _ = writeln!(s, "|{}", head.iter().map(|_| " --- |").collect::<String>());
+        writeln!(s, "| {} |", head.join(" | ")).expect("fmt::Write for String never fails");
+        writeln!(s, "|{}", head.iter().map(|_| " --- |").collect::<String>())
+            .expect("fmt::Write for String never fails");
         let matches = |r: &Row, rest: &[String]| {
             r.key
                 .iter()
@@ -235,7 +237,8 @@ impl Table {
                     (Some(r), true) => {
                         let mut c = format!("**{}**", self.num(r.ours));
                         if r.paper.is_some() {
-                            let _ = write!(c, " ({}, {})", self.num(r.paper), self.signed(r.diff));
+                            write!(c, " ({}, {})", self.num(r.paper), self.signed(r.diff))
+                                .expect("fmt::Write for String never fails");
                         }
                         cells.push(c);
                     }
@@ -243,7 +246,7 @@ impl Table {
                     (None, true) => cells.push("—".to_string()),
                 }
             }
-            let _ = writeln!(s, "| {} |", cells.join(" | "));
+            writeln!(s, "| {} |", cells.join(" | ")).expect("fmt::Write for String never fails");
         }
         let how = if self.compact {
             "cells read **ours** (paper, Δ = ours − paper)"
@@ -251,9 +254,9 @@ impl Table {
             "Δ = ours − paper"
         };
         if !unit.is_empty() && !mixed_units {
-            let _ = writeln!(s, "\nValues in {unit}; {how}.");
+            writeln!(s, "\nValues in {unit}; {how}.").expect("fmt::Write for String never fails");
         } else {
-            let _ = writeln!(s, "\n{how}.");
+            writeln!(s, "\n{how}.").expect("fmt::Write for String never fails");
         }
     }
 }

@@ -53,11 +53,12 @@ pub(super) fn cert_line(c: &Certificate) -> String {
 pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str]) -> String {
     let mut s = String::new();
     let g = &cs.synth.gains;
-    let _ = writeln!(
+    writeln!(
         s,
         "# The paper's case study, reproduced by `lpvkit reproduce`\n"
-    );
-    let _ = writeln!(
+    )
+    .expect("fmt::Write for String never fails");
+    writeln!(
         s,
         "Design `{}` (SHA-256 `{}`), lpvkit {}, sensor-noise seed {}, horizon {}. Every number below was produced by \
          this run; the paper's values are transcribed from its text (Sec. 6, Appendix D).\n",
@@ -66,71 +67,79 @@ pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str
         env!("CARGO_PKG_VERSION"),
         cs.options.seed,
         cs.options.horizon.map_or("each scenario's own (60 s)".to_string(), |h| format!("{h} s"))
-    );
-    let _ = writeln!(s, "## Synthesis\n");
-    let _ = writeln!(s, "| quantity | value |\n| --- | --- |");
-    let _ = writeln!(
+    ).expect("fmt::Write for String never fails");
+    writeln!(s, "## Synthesis\n").expect("fmt::Write for String never fails");
+    writeln!(s, "| quantity | value |\n| --- | --- |").expect("fmt::Write for String never fails");
+    writeln!(
         s,
         "| γ_o (optimal RUIO, {}) | {:.6e} |",
         cs.synth.ruio.formulation, g.observer.gamma
-    );
+    )
+    .expect("fmt::Write for String never fails");
     match &cs.standard_ruio {
         Ok(r) => {
-            let _ = writeln!(
+            writeln!(
                 s,
                 "| γ_o (standard RUIO, {}) | {:.6e} |",
                 r.formulation, r.gamma
-            );
+            )
+            .expect("fmt::Write for String never fails");
         }
         Err(e) => {
-            let _ = writeln!(s, "| standard RUIO | failed: {e} |");
+            writeln!(s, "| standard RUIO | failed: {e} |")
+                .expect("fmt::Write for String never fails");
         }
     }
-    let _ = writeln!(
+    writeln!(
         s,
         "| γ_c (shifting controller, {}) | {:.6e} |",
         cs.synth.controller.formulation, g.controller.gamma
-    );
+    )
+    .expect("fmt::Write for String never fails");
     for st in &g.static_controllers {
-        let _ = writeln!(
+        writeln!(
             s,
             "| γ ({} static controller) | {:.6e} |",
             st.name, st.gamma
-        );
+        )
+        .expect("fmt::Write for String never fails");
     }
-    let _ = writeln!(
+    writeln!(
         s,
         "| observer / controller speed ratio (Sec. 6.1 asks ≥ {}) | {:.2} |",
         cs.design.observer.speed_factor, cs.synth.speed_ratio
-    );
-    let _ = writeln!(s, "\nCertification (a posteriori, every LMI's largest eigenvalue and every equality's residual):\n");
-    let _ = writeln!(
+    )
+    .expect("fmt::Write for String never fails");
+    writeln!(s, "\nCertification (a posteriori, every LMI's largest eigenvalue and every equality's residual):\n").expect("fmt::Write for String never fails");
+    writeln!(
         s,
         "| problem | certified | worst LMI margin (≺ 0) | worst equality residual | constraints |"
-    );
-    let _ = writeln!(s, "| --- | --- | --- | --- | --- |");
+    )
+    .expect("fmt::Write for String never fails");
+    writeln!(s, "| --- | --- | --- | --- | --- |").expect("fmt::Write for String never fails");
     for c in &g.certificates {
-        let _ = writeln!(s, "{}", cert_line(c));
+        writeln!(s, "{}", cert_line(c)).expect("fmt::Write for String never fails");
     }
     if let Ok(r) = &cs.standard_ruio {
-        let _ = writeln!(
+        writeln!(
             s,
             "{}",
             cert_line(&r.certificate).replacen("| ruio", "| ruio (standard)", 1)
-        );
+        )
+        .expect("fmt::Write for String never fails");
     }
-    let _ = writeln!(s, "\n## Tables\n");
+    writeln!(s, "\n## Tables\n").expect("fmt::Write for String never fails");
     for t in tables {
-        let _ = writeln!(s, "{}", t.to_markdown());
+        writeln!(s, "{}", t.to_markdown()).expect("fmt::Write for String never fails");
     }
-    let _ = writeln!(s, "## The paper's claims\n");
+    writeln!(s, "## The paper's claims\n").expect("fmt::Write for String never fails");
     claims_table(&mut s, claims, ("claim", "holds"), ("yes", "**no**"));
-    let _ = writeln!(s, "\n## Figures\n");
+    writeln!(s, "\n## Figures\n").expect("fmt::Write for String never fails");
     for f in figs {
-        let _ = writeln!(s, "![{f}]({f}.png)\n");
+        writeln!(s, "![{f}]({f}.png)\n").expect("fmt::Write for String never fails");
     }
     let t = &cs.timings;
-    let _ = writeln!(
+    writeln!(
         s,
         "## Timings\n\nModel {:.2} s, syntheses {:.2} s (in parallel), {} runs {:.2} s wall ({:.2} s serial), case study {:.2} s.",
         t.model_s,
@@ -139,7 +148,7 @@ pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str
         t.simulation_s,
         t.simulation_serial_s,
         t.total_s
-    );
+    ).expect("fmt::Write for String never fails");
     s
 }
 
@@ -147,13 +156,14 @@ pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str
 /// `headers.0` (the statement), `headers.1` (`verdict.0` if it holds, else
 /// `verdict.1`), `evidence`.
 fn claims_table(s: &mut String, claims: &[Claim], headers: (&str, &str), verdict: (&str, &str)) {
-    let _ = writeln!(
+    writeln!(
         s,
         "| # | world | {} | {} | evidence |\n| --- | --- | --- | --- | --- |",
         headers.0, headers.1
-    );
+    )
+    .expect("fmt::Write for String never fails");
     for c in claims {
-        let _ = writeln!(
+        writeln!(
             s,
             "| {} | {} | {} | {} | {} |",
             c.id,
@@ -161,7 +171,8 @@ fn claims_table(s: &mut String, claims: &[Claim], headers: (&str, &str), verdict
             c.statement,
             if c.holds { verdict.0 } else { verdict.1 },
             c.evidence
-        );
+        )
+        .expect("fmt::Write for String never fails");
     }
 }
 
@@ -171,7 +182,7 @@ fn claims_table(s: &mut String, claims: &[Claim], headers: (&str, &str), verdict
 pub fn readme_section(cs: &CaseStudy, tables: &[Table], claims: &[Claim], fig_dir: &str) -> String {
     let mut s = String::new();
     let t = &cs.timings;
-    let _ = writeln!(
+    writeln!(
         s,
         "Produced by `lpvkit reproduce --docs` (design `{}`, seed {}, {} runs, every number below from that run; \
          the paper's values in parentheses with Δ = ours − paper). Syntheses and runs took {:.1} s wall.\n",
@@ -179,30 +190,30 @@ pub fn readme_section(cs: &CaseStudy, tables: &[Table], claims: &[Claim], fig_di
         cs.options.seed,
         cs.runs.len(),
         t.total_s
-    );
+    ).expect("fmt::Write for String never fails");
     claims_table(
         &mut s,
         claims,
         ("the paper's claim", "ours"),
         ("holds", "**does not hold**"),
     );
-    let _ = writeln!(
+    writeln!(
         s,
         "\nγ_o = {:.4e} (optimal RUIO), γ_c = {:.4e} (shifting controller); every gain set certified: {}.\n",
         cs.synth.gains.observer.gamma,
         cs.synth.gains.controller.gamma,
         if lpv_synth::all_certified(&cs.synth.gains.certificates) { "yes" } else { "**no**" }
-    );
+    ).expect("fmt::Write for String never fails");
     for t in tables {
         let mut c = t.clone();
         if c.pivot.is_some() {
             c.compact = true;
         }
         c.notes.clear();
-        let _ = writeln!(s, "{}", c.to_markdown());
+        writeln!(s, "{}", c.to_markdown()).expect("fmt::Write for String never fails");
     }
     for f in DOCS_FIGURES {
-        let _ = writeln!(s, "![{f}]({fig_dir}/{f}.png)\n");
+        writeln!(s, "![{f}]({fig_dir}/{f}.png)\n").expect("fmt::Write for String never fails");
     }
     s
 }

@@ -90,25 +90,27 @@ impl Figure {
     pub fn to_svg(&self) -> String {
         let mut s = String::with_capacity(64 * 1024);
         let (w, h) = (self.width, self.height);
-        let _ = writeln!(
+        writeln!(
             s,
             "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\">",
             fmt(w),
             fmt(h),
             fmt(w),
             fmt(h)
-        );
-        let _ = writeln!(
+        ).expect("fmt::Write for String never fails");
+        writeln!(
             s,
             "<rect x=\"0\" y=\"0\" width=\"{}\" height=\"{}\" fill=\"#ffffff\"/>",
             fmt(w),
             fmt(h)
-        );
-        let _ = writeln!(
+        )
+        .expect("fmt::Write for String never fails");
+        writeln!(
             s,
             "<g font-family=\"{FONT_FAMILY}, sans-serif\" font-size=\"{}\" fill=\"#000000\">",
             fmt(FONT)
-        );
+        )
+        .expect("fmt::Write for String never fails");
         let top = if let Some(t) = &self.title {
             text(&mut s, w / 2.0, 20.0, TITLE_FONT, Anchor::Middle, None, t);
             30.0

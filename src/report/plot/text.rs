@@ -93,24 +93,26 @@ pub(super) fn text(
     let tr = rotate.map_or(String::new(), |r| {
         format!(" transform=\"rotate({} {} {})\"", fmt(r), fmt(x), fmt(y))
     });
-    let _ = write!(
+    write!(
         s,
         "<text x=\"{}\" y=\"{}\" font-size=\"{}\" text-anchor=\"{a}\"{tr}>",
         fmt(x),
         fmt(y),
         fmt(size)
-    );
+    )
+    .expect("fmt::Write for String never fails");
     for (seg, small) in markup(t) {
         match small {
             None => s.push_str(&escape(&seg)),
             Some(sub) => {
-                let _ = write!(
+                write!(
                     s,
                     "<tspan font-size=\"{}\" baseline-shift=\"{}\">{}</tspan>",
                     fmt(size * 0.7),
                     if sub { "sub" } else { "super" },
                     escape(&seg)
-                );
+                )
+                .expect("fmt::Write for String never fails");
             }
         }
     }
