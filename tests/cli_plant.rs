@@ -81,18 +81,24 @@ fn data_hash(csv: &str) -> String {
 
 #[test]
 fn no_plant_section_gives_the_trace_of_before() {
+    // The traces of the ideal plant before the `[plant]` section existed, with
+    // `--reference-gains`. Re-recorded in session 8 when the reference gains'
+    // Riccati solve became the one DARE of the workspace
+    // (`lpv_linalg::riccati::dare`): against the hashes of before, the
+    // complete and PD + AC traces moved by at most 2.3e-13 (absolute), the
+    // EKF's by 6.6e-9; PD, which uses no reference gain, is unchanged.
     let before = [
         (
             "complete",
-            "1a00e1c45da95eab3a2b70b9bdd673cc8b5cfa73493c7e7ddcf76eded608643c",
+            "f9806f130dcc59d4030f3bd232b1d64480900d1675617abd1b91aa2d7cfba254",
         ),
         (
             "ekf",
-            "c04a7a99912ae7799c52268f3da37ceca32fad2c23d899b1878bece70519cef1",
+            "cb03da57634d406791fbf962d0c58fd90ddafabba1526788f943e2c8f3bc41a1",
         ),
         (
             "pd-ac",
-            "3684968ff422474f4084ff0f2380c6d511cee94c1a17c98fb8c60094bfe0903d",
+            "2fff4065cb0977b837a84d1f4027f7b21ac0480594bf0ac076ab3c498ddc8d0b",
         ),
         (
             "pd",
