@@ -206,6 +206,12 @@ fn timing_flag_on_measured_periods() {
 /// factor of 2 is noise; 0.1° is 17 σ_p.
 const RMSE_FLOOR_DEG: f64 = 0.1;
 
+/// Whether a delayed run's RMSE `o` stays within `factor` × the delay-free
+/// RMSE `b`, or within [`RMSE_FLOOR_DEG`] of it where `b` is at the noise level.
+fn within(o: f64, b: f64, factor: f64) -> bool {
+    o <= (factor * b).max(b + RMSE_FLOOR_DEG)
+}
+
 /// Robustness (docs/delay.md): on T.2 × F.2 and T.1 × F.3, a design
 /// that knows the delay, against a plant with that delay, stays within 2×
 /// of its delay-free RMSE per joint (and below 3° where the delay-free RMSE
@@ -247,7 +253,7 @@ fn designs_that_know_the_delay_hold_and_the_delay_free_one_is_flagged() {
                     } else if d == 1 {
                         // Issue 14: within 2× of the delay-free RMSE and below 3° at one period.
                         assert!(
-                            *o <= (2.0 * b).max(b + RMSE_FLOOR_DEG),
+                            within(*o, *b, 2.0),
                             "{tag}: {d} period(s): {o}° vs {b}° delay-free"
                         );
                     } else {
@@ -255,7 +261,7 @@ fn designs_that_know_the_delay_hold_and_the_delay_free_one_is_flagged() {
                         // in radians: the complete scheme's q₁ is 1.94° against 0.87°
                         // delay-free (2.2×), so 2× does not hold there; 4× bounds it.
                         assert!(
-                            *o <= (4.0 * b).max(b + RMSE_FLOOR_DEG),
+                            within(*o, *b, 4.0),
                             "{tag}: {d} period(s): {o}° vs {b}° delay-free"
                         );
                     }
@@ -289,10 +295,7 @@ fn pd_ac_at_two_periods() {
     let base = run(&s, ControllerKind::PdAc, 0, 0);
     let two = run(&s, ControllerKind::PdAc, 2, 2);
     for (b, o) in base.metrics.rmse_deg.iter().zip(&two.metrics.rmse_deg) {
-        assert!(
-            *o <= (2.0 * b).max(b + RMSE_FLOOR_DEG) && *o < 3.0,
-            "{o}° vs {b}°"
-        );
+        assert!(within(*o, *b, 2.0) && *o < 3.0, "{o}° vs {b}°");
     }
 }
 
@@ -599,7 +602,7 @@ fn augmented_closed_loop(d: usize) {
             let factor = if d == 1 { 2.0 } else { 4.0 };
             for (b, o) in base.metrics.rmse_deg.iter().zip(&r.metrics.rmse_deg) {
                 assert!(
-                    *o <= (factor * b).max(b + RMSE_FLOOR_DEG),
+                    within(*o, *b, factor),
                     "{file}: d = p = {d}: {o}° vs {b}° delay-free"
                 );
                 if *b < 1.5 {
@@ -619,10 +622,7 @@ fn pd_ac_t2_variant_one_period_within_twice() {
     let base = run(&s, ControllerKind::PdAc, 0, 0);
     let r = run(&s, ControllerKind::PdAc, 1, 1);
     for (b, o) in base.metrics.rmse_deg.iter().zip(&r.metrics.rmse_deg) {
-        assert!(
-            *o <= (2.0 * b).max(b + RMSE_FLOOR_DEG),
-            "{o}° vs {b}° delay-free"
-        );
+        assert!(within(*o, *b, 2.0), "{o}° vs {b}° delay-free");
     }
 }
 
