@@ -68,6 +68,44 @@ impl StepFlags {
     pub fn fault(self) -> bool {
         self.contains(Self::FAULT)
     }
+
+    /// The event bits, 0–7: they keep their position in [`StepFlags::c_word`].
+    pub const EVENTS: StepFlags = StepFlags::FAULT
+        .union(StepFlags::PHI_CLAMPED)
+        .union(StepFlags::PSI_CLAMPED)
+        .union(StepFlags::RECOVERED)
+        .union(StepFlags::HARD_STOP)
+        .union(StepFlags::ESTIMATE_CLAMPED)
+        .union(StepFlags::TIMING)
+        .union(StepFlags::RINGING);
+    /// The flag word's bit for "some joint was saturated", of every joint,
+    /// including those past the [`StepFlags::C_JOINTS`] with a bit of their
+    /// own (`LPVKIT_FLAG_SATURATED`).
+    pub const C_SATURATED: u32 = 1 << 15;
+    /// The flag word's bit of joint 0's saturation; joint `i` has bit
+    /// `C_SATURATED_SHIFT + i` (`LPVKIT_FLAG_SATURATED_SHIFT`).
+    pub const C_SATURATED_SHIFT: u32 = 16;
+    /// How many joints have a saturation bit of their own in the flag word.
+    pub const C_JOINTS: usize = 16;
+
+    /// The 32-bit flag word of the C ABI and the Python module
+    /// (`include/lpvkit.h`'s `LPVKIT_FLAG_*`, `lpvkit.FLAG_*`,
+    /// docs/deploy.md) for a controller of `n_u` joints: the events in bits
+    /// 0–7 as here, [`StepFlags::C_SATURATED`] if any joint was saturated,
+    /// and bit `C_SATURATED_SHIFT + i` for joint `i < min(n_u, 16)`.
+    pub fn c_word(self, n_u: usize) -> u32 {
+        // The event bits are 0–7 (EVENTS): the cast keeps them all.
+        let mut out = self.intersection(Self::EVENTS).bits() as u32;
+        if self.any_saturated() {
+            out |= Self::C_SATURATED;
+        }
+        for i in 0..n_u.min(Self::C_JOINTS) {
+            if self.saturated(i) {
+                out |= 1 << (Self::C_SATURATED_SHIFT + i as u32);
+            }
+        }
+        out
+    }
 }
 
 #[cfg(test)]
@@ -93,5 +131,23 @@ mod tests {
         );
         f.clear();
         assert_eq!(f, StepFlags::EMPTY);
+    }
+
+    #[test]
+    fn the_c_word_keeps_the_events_and_packs_the_joints() {
+        assert_eq!(StepFlags::EVENTS.bits(), 0xFF, "the events are bits 0–7");
+        for bit in 0..8 {
+            let f = StepFlags::from_bits_retain(1 << bit);
+            assert_eq!(f.c_word(2), 1 << bit, "event bit {bit}");
+        }
+        let mut f = StepFlags::saturated_joint(1);
+        f.insert(StepFlags::FAULT);
+        assert_eq!(f.c_word(2), 1 | 1 << 15 | 1 << 17);
+        // Joint 1 of a one-joint controller has no bit of its own.
+        assert_eq!(f.c_word(1), 1 | 1 << 15);
+        // A joint past the 16 with their own bit sets the summary bit only.
+        assert_eq!(StepFlags::saturated_joint(20).c_word(24), 1 << 15);
+        assert_eq!(StepFlags::saturated_joint(15).c_word(24), 1 << 15 | 1 << 31);
+        assert_eq!(StepFlags::EMPTY.c_word(24), 0);
     }
 }

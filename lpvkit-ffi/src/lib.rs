@@ -32,7 +32,7 @@
 use std::ffi::{c_char, c_int, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use lpv_runtime::{Controller, StepFlags};
+use lpv_runtime::Controller;
 
 /// Success.
 pub const LPVKIT_OK: c_int = 0;
@@ -77,38 +77,6 @@ pub const LPVKIT_FLAG_RINGING: u32 = 1 << 7;
 pub const LPVKIT_FLAG_SATURATED: u32 = 1 << 15;
 /// Joint `i < 16` was saturated: bit `LPVKIT_FLAG_SATURATED_SHIFT + i`.
 pub const LPVKIT_FLAG_SATURATED_SHIFT: u32 = 16;
-
-/// The runtime's event bits that keep their position in the C flags.
-const EVENTS: [(StepFlags, u32); 8] = [
-    (StepFlags::FAULT, LPVKIT_FLAG_FAULT),
-    (StepFlags::PHI_CLAMPED, LPVKIT_FLAG_PHI_CLAMPED),
-    (StepFlags::PSI_CLAMPED, LPVKIT_FLAG_PSI_CLAMPED),
-    (StepFlags::RECOVERED, LPVKIT_FLAG_RECOVERED),
-    (StepFlags::HARD_STOP, LPVKIT_FLAG_HARD_STOP),
-    (StepFlags::ESTIMATE_CLAMPED, LPVKIT_FLAG_ESTIMATE_CLAMPED),
-    (StepFlags::TIMING, LPVKIT_FLAG_TIMING),
-    (StepFlags::RINGING, LPVKIT_FLAG_RINGING),
-];
-
-/// The C flags of a step's [`StepFlags`] for `n_u` joints (the layout of the
-/// `LPVKIT_FLAG_*` constants).
-fn c_flags(flags: StepFlags, n_u: usize) -> u32 {
-    let mut out = 0;
-    for (f, bit) in EVENTS {
-        if flags.contains(f) {
-            out |= bit;
-        }
-    }
-    if flags.any_saturated() {
-        out |= LPVKIT_FLAG_SATURATED;
-    }
-    for i in 0..n_u.min(16) {
-        if flags.saturated(i) {
-            out |= 1 << (LPVKIT_FLAG_SATURATED_SHIFT + i as u32);
-        }
-    }
-    out
-}
 
 /// An opaque controller handle: the constant model and the workspace of one
 /// controller loaded from a `controller.json`.
@@ -328,7 +296,7 @@ pub unsafe extern "C" fn lpvkit_controller_step(
     let inner = &mut c.inner;
     match catch_unwind(AssertUnwindSafe(|| inner.step(y, q_ref, tau))) {
         Ok(Ok(f)) => {
-            *flags = c_flags(f, n_u);
+            *flags = f.c_word(n_u);
             LPVKIT_OK
         }
         Ok(Err(_)) | Err(_) => {

@@ -7,6 +7,7 @@ use std::ffi::CString;
 
 use lpv_model::{Design, LpvModel};
 use lpv_runtime::reference_gains::{reference_gains, ReferenceOptions};
+use lpv_runtime::StepFlags;
 use lpv_synth::export::controller_file;
 
 #[path = "../../bench-support/counting_alloc.rs"]
@@ -113,7 +114,7 @@ fn steps_exactly_as_the_rust_controller_and_maps_the_flags() {
         assert_eq!(rc, LPVKIT_OK, "step {k}");
         let f = rust.step(&y, &r, &mut want).unwrap();
         assert_eq!(tau, want, "step {k}");
-        assert_eq!(flags, c_flags(f, 2), "step {k}");
+        assert_eq!(flags, f.c_word(2), "step {k}");
         assert_eq!(flags & LPVKIT_FLAG_FAULT != 0, f.fault(), "step {k}");
         for i in 0..2 {
             assert_eq!(
@@ -326,19 +327,33 @@ fn version_is_the_crate_version() {
 
 #[test]
 fn flag_layout_keeps_the_runtime_event_bits() {
-    for (f, bit) in EVENTS {
+    // The header's constants are the runtime's C flag word
+    // (`StepFlags::c_word`, one definition for this ABI and Python).
+    let events = [
+        (StepFlags::FAULT, LPVKIT_FLAG_FAULT),
+        (StepFlags::PHI_CLAMPED, LPVKIT_FLAG_PHI_CLAMPED),
+        (StepFlags::PSI_CLAMPED, LPVKIT_FLAG_PSI_CLAMPED),
+        (StepFlags::RECOVERED, LPVKIT_FLAG_RECOVERED),
+        (StepFlags::HARD_STOP, LPVKIT_FLAG_HARD_STOP),
+        (StepFlags::ESTIMATE_CLAMPED, LPVKIT_FLAG_ESTIMATE_CLAMPED),
+        (StepFlags::TIMING, LPVKIT_FLAG_TIMING),
+        (StepFlags::RINGING, LPVKIT_FLAG_RINGING),
+    ];
+    for (f, bit) in events {
         assert_eq!(u64::from(bit), f.bits(), "the C bit of {f:?}");
-        assert_eq!(c_flags(f, 2), bit);
+        assert_eq!(f.c_word(2), bit);
     }
+    assert_eq!(LPVKIT_FLAG_SATURATED, StepFlags::C_SATURATED);
+    assert_eq!(LPVKIT_FLAG_SATURATED_SHIFT, StepFlags::C_SATURATED_SHIFT);
     let mut f = StepFlags::saturated_joint(1);
     f.insert(StepFlags::FAULT);
     assert_eq!(
-        c_flags(f, 2),
+        f.c_word(2),
         LPVKIT_FLAG_FAULT | LPVKIT_FLAG_SATURATED | 1 << (LPVKIT_FLAG_SATURATED_SHIFT + 1)
     );
     // A joint past the 16 with their own bit sets the summary bit only.
     assert_eq!(
-        c_flags(StepFlags::saturated_joint(20), 24),
+        StepFlags::saturated_joint(20).c_word(24),
         LPVKIT_FLAG_SATURATED
     );
 }

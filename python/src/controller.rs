@@ -12,51 +12,20 @@ use lpv_runtime::StepFlags;
 
 use crate::{read_vector, Error, InputError};
 
-/// The flag constants: name, bit (the C ABI's layout, docs/deploy.md).
+/// The flag constants: name, bit (the C ABI's layout, docs/deploy.md:
+/// [`StepFlags::c_word`]).
 const FLAGS: [(&str, u32); 10] = [
-    ("FLAG_FAULT", 1 << 0),
-    ("FLAG_PHI_CLAMPED", 1 << 1),
-    ("FLAG_PSI_CLAMPED", 1 << 2),
-    ("FLAG_RECOVERED", 1 << 3),
-    ("FLAG_HARD_STOP", 1 << 4),
-    ("FLAG_ESTIMATE_CLAMPED", 1 << 5),
-    ("FLAG_TIMING", 1 << 6),
-    ("FLAG_RINGING", 1 << 7),
-    ("FLAG_SATURATED", 1 << 15),
-    ("FLAG_SATURATED_SHIFT", 16),
+    ("FLAG_FAULT", StepFlags::FAULT.bits() as u32),
+    ("FLAG_PHI_CLAMPED", StepFlags::PHI_CLAMPED.bits() as u32),
+    ("FLAG_PSI_CLAMPED", StepFlags::PSI_CLAMPED.bits() as u32),
+    ("FLAG_RECOVERED", StepFlags::RECOVERED.bits() as u32),
+    ("FLAG_HARD_STOP", StepFlags::HARD_STOP.bits() as u32),
+    ("FLAG_ESTIMATE_CLAMPED", StepFlags::ESTIMATE_CLAMPED.bits() as u32),
+    ("FLAG_TIMING", StepFlags::TIMING.bits() as u32),
+    ("FLAG_RINGING", StepFlags::RINGING.bits() as u32),
+    ("FLAG_SATURATED", StepFlags::C_SATURATED),
+    ("FLAG_SATURATED_SHIFT", StepFlags::C_SATURATED_SHIFT),
 ];
-
-/// The runtime's event bits, in the order of `FLAGS`.
-const EVENTS: [StepFlags; 8] = [
-    StepFlags::FAULT,
-    StepFlags::PHI_CLAMPED,
-    StepFlags::PSI_CLAMPED,
-    StepFlags::RECOVERED,
-    StepFlags::HARD_STOP,
-    StepFlags::ESTIMATE_CLAMPED,
-    StepFlags::TIMING,
-    StepFlags::RINGING,
-];
-
-/// The C ABI's flag word of a step (events in bits 0–7, bit 15 for any
-/// saturated joint, bit `16 + i` for joint `i < 16`).
-fn c_flags(flags: StepFlags, n_u: usize) -> u32 {
-    let mut out = 0;
-    for (f, (_, bit)) in EVENTS.iter().zip(FLAGS) {
-        if flags.contains(*f) {
-            out |= bit;
-        }
-    }
-    if flags.any_saturated() {
-        out |= 1 << 15;
-    }
-    for i in 0..n_u.min(16) {
-        if flags.saturated(i) {
-            out |= 1 << (16 + i);
-        }
-    }
-    out
-}
 
 /// A controller loaded from a self-contained `controller.json` (written by
 /// `lpvkit synth` / `lpvkit.synthesize`): the paper's complete scheme —
@@ -163,7 +132,7 @@ impl Controller {
             .inner
             .step(&self.y, &self.q_ref, &mut self.tau)
             .map_err(|e| Error::new_err(e.to_string()))?;
-        self.flags = c_flags(f, self.tau.len());
+        self.flags = f.c_word(self.tau.len());
         match out {
             None => Ok(PyArray1::from_slice(py, &self.tau)),
             Some(out) => {
