@@ -566,3 +566,36 @@ fn help_has_an_example() {
         "{text}"
     );
 }
+
+/// The whole text init writes for the 6-joint arm (inertia-normalised input,
+/// limits init chose) and the TIAGo head (the paper's torque input), pinned:
+/// `tests/data/init_{arm6,tiago_head}.toml` are `lpvkit init --urdf
+/// models/NAME.urdf` (stdout, from the repository root) of commit e19160d,
+/// before `design_text` became one builder per section. A deliberate change
+/// of init's text re-records them the same way.
+#[test]
+fn init_text_is_pinned_for_arm6_and_the_head() {
+    for name in ["arm6", "tiago_head"] {
+        let (text, _) = init_stdout(&format!("models/{name}.urdf"));
+        let want =
+            std::fs::read_to_string(root().join(format!("tests/data/init_{name}.toml"))).unwrap();
+        if text != want {
+            let (k, (got, exp)) = text
+                .lines()
+                .zip(want.lines())
+                .enumerate()
+                .find(|(_, (a, b))| a != b)
+                .unwrap_or((
+                    text.lines().count().min(want.lines().count()),
+                    ("(end)", "(end)"),
+                ));
+            panic!(
+                "init's text for models/{name}.urdf differs from tests/data/init_{name}.toml \
+                 at line {}:\n got: {got}\nwant: {exp}\n({} vs {} lines)",
+                k + 1,
+                text.lines().count(),
+                want.lines().count()
+            );
+        }
+    }
+}

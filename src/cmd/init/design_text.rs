@@ -9,7 +9,9 @@ use robot_urdf::Model;
 use std::path::Path;
 
 /// The design text for `model`, with `urdf` written as `urdf_path` and
-/// `urdf_note` explaining what that path is relative to.
+/// `urdf_note` explaining what that path is relative to; `normalised` is the
+/// reason (a design comment) for the inertia-normalised input, `None` for the
+/// paper's torque input. One builder per section, in the file's order.
 pub(super) fn design_text(
     model: &Model,
     lim: &Limits,
@@ -19,13 +21,26 @@ pub(super) fn design_text(
     urdf_note: &str,
     normalised: Option<&str>,
 ) -> String {
+    let n = model.joint_names().len();
+    [
+        header(model, lim, urdf_given),
+        robot_section(model, urdf_path, urdf_note),
+        model_section(n, lim, normalised),
+        scheduling_section(),
+        observer_section(),
+        controller_section(n, lim, normalised.is_some()),
+        pd_section(lim, pd),
+        computed_torque_section(),
+    ]
+    .concat()
+}
+
+/// The comment at the top: the chain, the conventions, the joints, and
+/// the limits init chose where the URDF has none usable.
+fn header(model: &Model, lim: &Limits, urdf_given: &Path) -> String {
+    let mut s = String::new();
     let names = model.joint_names();
     let n = names.len();
-    let vel: Vec<String> = (1..=n).map(|i| format!("qd{i}")).collect();
-    let pos: Vec<String> = (1..=n).map(|i| format!("q{i}")).collect();
-    let quoted = |v: &[String]| -> Vec<String> { v.iter().map(|s| toml_str(s)).collect() };
-    let mut s = String::new();
-
     outln!(
         s,
         "# Starting design for the {n}-joint chain {} -> {} of {}, written by `lpvkit init`.",
@@ -54,8 +69,13 @@ pub(super) fn design_text(
             "# Joint `{j}` has no usable {what} in the URDF; init chose {chosen}."
         );
     }
+    s
+}
 
-    // [robot]
+/// `[robot]`: the URDF (written as `urdf_path`, `urdf_note` saying
+/// relative to what) and the chain's base and tip.
+fn robot_section(model: &Model, urdf_path: &str, urdf_note: &str) -> String {
+    let mut s = String::new();
     outln!(s, "\n[robot]");
     outln!(s, "# {urdf_note}");
     line(
@@ -82,8 +102,17 @@ pub(super) fn design_text(
         "[0, 0, \"-9.81 m/s^2\"]",
         "in the base frame: edit if the base is not upright",
     );
+    s
+}
 
-    // [model]
+/// `[model]` for `n` joints: Ts, the delay, the state box and limits from
+/// `lim`, the outputs, and the input scheme (`normalised`: the reason for the
+/// inertia-normalised input).
+fn model_section(n: usize, lim: &Limits, normalised: Option<&str>) -> String {
+    let mut s = String::new();
+    let vel: Vec<String> = (1..=n).map(|i| format!("qd{i}")).collect();
+    let pos: Vec<String> = (1..=n).map(|i| format!("q{i}")).collect();
+    let quoted = |v: &[String]| -> Vec<String> { v.iter().map(|s| toml_str(s)).collect() };
     outln!(s, "\n[model]");
     line(
         &mut s,
@@ -188,8 +217,13 @@ pub(super) fn design_text(
             "add the Coriolis/centrifugal torques n(q, qd); false leaves them to the disturbance observer",
         );
     }
+    s
+}
 
-    // [scheduling]
+/// `[scheduling]` with its `bounds` and `exactness` tables: the automatic
+/// embedding (Eq. 4).
+fn scheduling_section() -> String {
+    let mut s = String::new();
     outln!(s, "\n[scheduling]");
     outln!(
         s,
@@ -233,8 +267,12 @@ pub(super) fn design_text(
         "random states of the model's exactness report",
     );
     line(&mut s, "seed", "1", "seed of those states");
+    s
+}
 
-    // [observer]
+/// `[observer]`: the noise levels of Sec. 6.1 and the RUIO's options.
+fn observer_section() -> String {
+    let mut s = String::new();
     outln!(s, "\n[observer]");
     line(
         &mut s,
@@ -284,8 +322,14 @@ pub(super) fn design_text(
         "10",
         "observer disc edge this many times faster than the fastest controller pole (Sec. 6.1)",
     );
+    s
+}
 
-    // [controller]
+/// `[controller]` for `n` joints: the Bryson weights of Eq. (26) from
+/// `lim`, the LMI regions and shifting, with the arms' choices when the
+/// input is inertia-normalised (`normalised`).
+fn controller_section(n: usize, lim: &Limits, normalised: bool) -> String {
+    let mut s = String::new();
     outln!(s, "\n[controller]");
     outln!(
         s,
@@ -319,7 +363,6 @@ pub(super) fn design_text(
         &list(&vec!["0.9".to_string(); n]),
         "weights per joint torque (Table 4: 0.9)",
     );
-    let normalised = normalised.is_some();
     if normalised {
         outln!(
             s,
@@ -422,8 +465,12 @@ pub(super) fn design_text(
          # [controller.static.fast]\n\
          # settling_time = [\"0.5 s\", \"1 s\"]"
     );
+    s
+}
 
-    // [baselines.pd]
+/// `[baselines.pd]`: the PD gains `pd` tuned on the box of `lim`, and how.
+fn pd_section(lim: &Limits, pd: &PdTuning) -> String {
+    let mut s = String::new();
     outln!(s, "\n[baselines.pd]");
     let centre: Vec<String> = lim
         .q_min
@@ -485,8 +532,13 @@ pub(super) fn design_text(
         "SI gains (the TIAGo head's servo registers need the MX-64 scales)",
     );
     line(&mut s, "d_scale", "\"1 N*m*s/rad\"", "SI gains");
+    s
+}
 
-    // [baselines.computed_torque]
+/// `[baselines.computed_torque]`: the computed-torque baseline's defaults
+/// and its sampled error loop's spectral radius.
+fn computed_torque_section() -> String {
+    let mut s = String::new();
     outln!(s, "\n[baselines.computed_torque]");
     let w = 2.0 * std::f64::consts::PI * CT_HZ;
     let one = nalgebra::DMatrix::<f64>::identity(1, 1);
