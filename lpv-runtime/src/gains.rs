@@ -117,6 +117,35 @@ pub struct PlantSpec {
 }
 
 impl PlantSpec {
+    /// The plant of `model`: its Ts, joints, scheduling polytope Φ, vertex
+    /// matrices, outputs, torque limits and input scheme, for a loop delay
+    /// of `delay_periods` compensated by `delay_compensation` (recorded only
+    /// when `delay_periods > 0`, so a delay-free gain set keeps its bytes).
+    pub fn of_model(
+        model: &lpv_model::LpvModel,
+        delay_periods: usize,
+        delay_compensation: DelayCompensation,
+    ) -> PlantSpec {
+        PlantSpec {
+            ts: model.ts,
+            joints: model.joint_names.clone(),
+            scheduling: PolytopeSpec {
+                names: model.params.iter().map(|p| p.name.clone()).collect(),
+                min: model.polytope.lower().to_vec(),
+                max: model.polytope.upper().to_vec(),
+            },
+            a: model.a.iter().map(from_dmatrix).collect(),
+            b: model.b.iter().map(from_dmatrix).collect(),
+            c: from_dmatrix(&model.c),
+            c_r: from_dmatrix(&model.c_r),
+            torque_limits: model.tau_max.clone(),
+            input: model.input,
+            nle_compensation: model.nle_compensation,
+            delay_periods,
+            delay_compensation: (delay_periods > 0).then_some(delay_compensation),
+        }
+    }
+
     /// Whether the controllers' gains are on the delay-augmented state
     /// (`delay_periods > 0` with `delay_compensation = "augmented"`).
     pub fn augmented(&self) -> bool {

@@ -259,7 +259,6 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
         g_all.push(from_dmatrix(&g));
         l_all.push(from_dmatrix(&l));
     }
-    let names_phi: Vec<String> = lpv.params.iter().map(|p| p.name.clone()).collect();
     Ok(GainSet {
         provenance: Provenance {
             lpvkit_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -267,26 +266,12 @@ pub fn reference_gains(design: &Design, lpv: &LpvModel, opt: &ReferenceOptions) 
             design_file: design.path.display().to_string(),
             seed: None,
         },
-        plant: PlantSpec {
-            ts: lpv.ts,
-            joints: lpv.joint_names.clone(),
-            scheduling: PolytopeSpec {
-                names: names_phi,
-                min: lpv.polytope.lower().to_vec(),
-                max: lpv.polytope.upper().to_vec(),
-            },
-            a: lpv.a.iter().map(from_dmatrix).collect(),
-            b: lpv.b.iter().map(from_dmatrix).collect(),
-            c: from_dmatrix(c),
-            c_r: from_dmatrix(&lpv.c_r),
-            torque_limits: lpv.tau_max.clone(),
-            input: lpv.input,
-            nle_compensation: lpv.nle_compensation,
-            delay_periods: design.model.delay_periods,
-            // The reference gains are delay-free (n_u × n_x): the predictor.
-            delay_compensation: (design.model.delay_periods > 0)
-                .then_some(crate::gains::DelayCompensation::Predictor),
-        },
+        // The reference gains are delay-free (n_u × n_x): the predictor.
+        plant: PlantSpec::of_model(
+            lpv,
+            design.model.delay_periods,
+            crate::gains::DelayCompensation::Predictor,
+        ),
         observer: ObserverGains {
             formulation: "reference_kalman_uio".into(),
             e: e_all,

@@ -492,25 +492,11 @@ pub fn synthesize(
     };
     let gains = GainSet {
         provenance,
-        plant: PlantSpec {
-            ts: model.ts,
-            joints: model.joint_names.clone(),
-            scheduling: PolytopeSpec {
-                names: model.params.iter().map(|p| p.name.clone()).collect(),
-                min: model.polytope.lower().to_vec(),
-                max: model.polytope.upper().to_vec(),
-            },
-            a: rows(&model.a),
-            b: rows(&model.b),
-            c: from_dmatrix(&model.c),
-            c_r: from_dmatrix(&model.c_r),
-            torque_limits: model.tau_max.clone(),
-            input: model.input,
-            nle_compensation: model.nle_compensation,
-            delay_periods: design.model.delay_periods,
-            delay_compensation: (design.model.delay_periods > 0)
-                .then_some(design.model.delay_compensation),
-        },
+        plant: PlantSpec::of_model(
+            model,
+            design.model.delay_periods,
+            design.model.delay_compensation,
+        ),
         observer: ObserverGains {
             formulation: match dp.ruio.formulation {
                 ObserverFormulation::PerVertex => "per_vertex".into(),

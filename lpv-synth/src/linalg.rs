@@ -5,22 +5,19 @@ use nalgebra::{Complex, DMatrix};
 
 pub use lpv_runtime::eig::{eigenvalues, nan_max, spectral_radius};
 
+/// The eigenvalues of the symmetric part `(M + Mᵀ)/2` of `m`.
+fn sym_eigenvalues(m: &DMatrix<f64>) -> nalgebra::DVector<f64> {
+    ((m + m.transpose()) * 0.5).symmetric_eigenvalues()
+}
+
 /// Largest eigenvalue of a symmetric matrix (symmetrised first).
 pub fn sym_max_eig(m: &DMatrix<f64>) -> f64 {
-    let s = (m + m.transpose()) * 0.5;
-    s.symmetric_eigenvalues()
-        .iter()
-        .copied()
-        .fold(f64::NEG_INFINITY, f64::max)
+    sym_eigenvalues(m).fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// Smallest eigenvalue of a symmetric matrix (symmetrised first).
 pub fn sym_min_eig(m: &DMatrix<f64>) -> f64 {
-    let s = (m + m.transpose()) * 0.5;
-    s.symmetric_eigenvalues()
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min)
+    sym_eigenvalues(m).fold(f64::INFINITY, f64::min)
 }
 
 /// Numerical rank: singular values above `rel_tol · σ_max`.

@@ -188,23 +188,19 @@ pub(super) fn build(ctx: &Ctx<'_>, rm: &RawModel, robot: &RobotSection) -> Resul
         None => from_urdf("model.tau_max", "effort limit", &|l| l.effort)?,
     };
     for i in 0..n {
-        if q_min[i] > q_max[i] {
-            return Err(ctx.err(
-                format!("model.q_min[{i}]"),
-                format!(
-                    "lower bound {} rad is above the upper bound {} rad (joint `{}`)",
-                    q_min[i], q_max[i], joints[i]
-                ),
-            ));
-        }
-        if qd_min[i] > qd_max[i] {
-            return Err(ctx.err(
-                format!("model.qd_min[{i}]"),
-                format!(
-                    "lower bound {} rad/s is above the upper bound {} rad/s (joint `{}`)",
-                    qd_min[i], qd_max[i], joints[i]
-                ),
-            ));
+        for (key, unit, lo, hi) in [
+            ("model.q_min", "rad", &q_min, &q_max),
+            ("model.qd_min", "rad/s", &qd_min, &qd_max),
+        ] {
+            if lo[i] > hi[i] {
+                return Err(ctx.err(
+                    format!("{key}[{i}]"),
+                    format!(
+                        "lower bound {} {unit} is above the upper bound {} {unit} (joint `{}`)",
+                        lo[i], hi[i], joints[i]
+                    ),
+                ));
+            }
         }
     }
     ctx.positive(&tau_max, "model.tau_max")?;

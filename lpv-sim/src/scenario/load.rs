@@ -284,23 +284,19 @@ impl Scenario {
             traj.positions(0.0, &mut initial_q);
         }
         if let Some(init) = raw.initial {
-            if let Some(q) = init.q {
-                if q.len() != n || q.iter().any(|x| !x.is_finite()) {
-                    return Err(err(
-                        "initial.q",
-                        format!("needs {n} finite numbers (rad), got {q:?}"),
-                    ));
+            for (key, unit, given, out) in [
+                ("initial.q", "rad", init.q, &mut initial_q),
+                ("initial.qd", "rad/s", init.qd, &mut initial_qd),
+            ] {
+                if let Some(v) = given {
+                    if v.len() != n || v.iter().any(|x| !x.is_finite()) {
+                        return Err(err(
+                            key,
+                            format!("needs {n} finite numbers ({unit}), got {v:?}"),
+                        ));
+                    }
+                    *out = v;
                 }
-                initial_q = q;
-            }
-            if let Some(qd) = init.qd {
-                if qd.len() != n || qd.iter().any(|x| !x.is_finite()) {
-                    return Err(err(
-                        "initial.qd",
-                        format!("needs {n} finite numbers (rad/s), got {qd:?}"),
-                    ));
-                }
-                initial_qd = qd;
             }
         }
         let (mut sigma_position, mut sigma_velocity) = (None, None);

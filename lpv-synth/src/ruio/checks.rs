@@ -149,29 +149,21 @@ pub(crate) fn check_ruio(plant: &PlantData, spec: &RuioSpec, d: &mut RuioDesign)
         let ere = &d.e[n] * &spec.r_o * d.e[n].transpose();
         let p_n = &eye + &d.e[n] * &plant.c;
         let pqp = &p_n * &spec.q_o * p_n.transpose();
-        if let Some(sig) = dlyap(&d.n[n], &lrl) {
-            let cov = sig + &ere;
-            let std: Vec<f64> = (0..nx).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
-            diag.push(Measurement::vector(
-                &format!(
-                    "estimation error std from sensor noise R_o, vertex {}",
-                    n + 1
-                ),
-                &std,
-                "per state [q̇ (rad/s)…, q (rad)…]",
-            ));
-        }
-        if let Some(sig) = dlyap(&d.n[n], &(&lrl + &pqp)) {
-            let cov = sig + &ere;
-            let std: Vec<f64> = (0..nx).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
-            diag.push(Measurement::vector(
-                &format!(
-                    "estimation error std from sensor and process noise (R_o, Q_o), vertex {}",
-                    n + 1
-                ),
-                &std,
-                "per state",
-            ));
+        // The steady-state error covariance Σ + E R_o Eᵀ, Σ = N Σ Nᵀ + W.
+        let both = &lrl + &pqp;
+        for (w, what, unit) in [
+            (&lrl, "sensor noise R_o", "per state [q̇ (rad/s)…, q (rad)…]"),
+            (&both, "sensor and process noise (R_o, Q_o)", "per state"),
+        ] {
+            if let Some(sig) = dlyap(&d.n[n], w) {
+                let cov = sig + &ere;
+                let std: Vec<f64> = (0..nx).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
+                diag.push(Measurement::vector(
+                    &format!("estimation error std from {what}, vertex {}", n + 1),
+                    &std,
+                    unit,
+                ));
+            }
         }
         let gmax = linalg::max_abs(&d.e[n]).max(linalg::max_abs(&d.l[n]));
         diag.push(Measurement::new(
