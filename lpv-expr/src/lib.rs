@@ -49,6 +49,32 @@ pub const MAX_STACK: usize = 64;
 /// the length is bounded to keep the recursion far from any thread's stack.
 pub const MAX_LEN: usize = 4096;
 
+/// The end of the unsigned number literal that starts at `i` of a text whose
+/// `k`-th character is `at(k)` (`None` past the end): digits and `.`, then an
+/// exponent `e`/`E`, an optional sign and digits, kept only if it has digits
+/// (so `2 eV` or `3em` end before the `e`). Shared by the expressions' token
+/// checker and the design files' quantities (`"-75 deg"`, lpv-model's
+/// units): one reading of a number for both.
+pub fn number_end(at: impl Fn(usize) -> Option<char>, mut i: usize) -> usize {
+    while at(i).is_some_and(|c| c.is_ascii_digit() || c == '.') {
+        i += 1;
+    }
+    if matches!(at(i), Some('e' | 'E')) {
+        let mut j = i + 1;
+        if matches!(at(j), Some('+' | '-')) {
+            j += 1;
+        }
+        let digits = j;
+        while at(j).is_some_and(|c| c.is_ascii_digit()) {
+            j += 1;
+        }
+        if j > digits {
+            i = j;
+        }
+    }
+    i
+}
+
 /// Why an expression was rejected; `column` is 1-based, in characters.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExprError {

@@ -44,22 +44,7 @@ pub(crate) fn tokenize(src: &str, dialect: Dialect) -> Result<Vec<Token>, ExprEr
         }
         if c.is_ascii_digit() || (c == '.' && chars.get(i + 1).is_some_and(|d| d.is_ascii_digit()))
         {
-            while i < chars.len() && (chars[i].is_ascii_digit() || chars[i] == '.') {
-                i += 1;
-            }
-            if i < chars.len() && (chars[i] == 'e' || chars[i] == 'E') {
-                let mut j = i + 1;
-                if j < chars.len() && (chars[j] == '+' || chars[j] == '-') {
-                    j += 1;
-                }
-                let start = j;
-                while j < chars.len() && chars[j].is_ascii_digit() {
-                    j += 1;
-                }
-                if j > start {
-                    i = j;
-                }
-            }
+            i = crate::number_end(|k| chars.get(k).copied(), i);
             out.push(Token {
                 tok: Tok::Num,
                 column,

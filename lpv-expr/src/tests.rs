@@ -155,3 +155,20 @@ fn serde_round_trip_and_checks() {
         assert!(serde_json::from_str::<Expr>(bad).is_err(), "{bad}");
     }
 }
+
+#[test]
+fn number_end_keeps_an_exponent_only_with_digits() {
+    let end = |s: &str, i: usize| {
+        let c: Vec<char> = s.chars().collect();
+        number_end(|k| c.get(k).copied(), i)
+    };
+    assert_eq!(end("1.5e-3 rad", 0), 6);
+    assert_eq!(end("2E+4", 0), 4);
+    assert_eq!(end("10 ms", 0), 2);
+    // `e` without digits is the start of a unit, not an exponent.
+    assert_eq!(end("3em", 0), 1);
+    assert_eq!(end("2e", 0), 1);
+    assert_eq!(end("2e+", 0), 1);
+    assert_eq!(end("x*0.25", 2), 6);
+    assert_eq!(end("abc", 0), 0);
+}

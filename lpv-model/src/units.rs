@@ -190,27 +190,11 @@ fn split_number(s: &str) -> Result<(f64, &str), UnitError> {
     if i < b.len() && (b[i] == b'+' || b[i] == b'-') {
         i += 1;
     }
-    let digits_start = i;
-    while i < b.len() && (b[i].is_ascii_digit() || b[i] == b'.') {
-        i += 1;
-    }
-    if i == digits_start {
+    if !b.get(i).is_some_and(|c| c.is_ascii_digit() || *c == b'.') {
         return Err(UnitError::BadNumber(s.to_string()));
     }
-    // Exponent only if followed by digits (so a unit may not start with `e`).
-    if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
-        let mut j = i + 1;
-        if j < b.len() && (b[j] == b'+' || b[j] == b'-') {
-            j += 1;
-        }
-        let exp_digits = j;
-        while j < b.len() && b[j].is_ascii_digit() {
-            j += 1;
-        }
-        if j > exp_digits {
-            i = j;
-        }
-    }
+    // The exponent only if followed by digits (so a unit may not start with `e`).
+    let i = lpv_expr::number_end(|k| b.get(k).map(|c| char::from(*c)), i);
     let num: f64 = t[..i]
         .parse()
         .map_err(|_| UnitError::BadNumber(s.to_string()))?;

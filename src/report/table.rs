@@ -170,26 +170,14 @@ impl Table {
             if !groups.contains(g) {
                 groups.push(g.clone());
             }
-            let rest: Vec<String> = r
-                .key
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| *i != p)
-                .map(|(_, k)| k.clone())
-                .collect();
+            let rest: Vec<String> = but_column(&r.key, p).cloned().collect();
             if !lines.contains(&rest) {
                 lines.push(rest);
             }
         }
         let unit = self.rows.first().map(|r| r.unit.as_str()).unwrap_or("");
         let mixed_units = self.rows.iter().any(|r| r.unit != unit);
-        let mut head: Vec<String> = self
-            .keys
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| *i != p)
-            .map(|(_, k)| k.clone())
-            .collect();
+        let mut head: Vec<String> = but_column(&self.keys, p).cloned().collect();
         if mixed_units {
             head.push("unit".to_string());
         }
@@ -205,14 +193,7 @@ impl Table {
         writeln!(s, "| {} |", head.join(" | ")).expect("fmt::Write for String never fails");
         writeln!(s, "|{}", head.iter().map(|_| " --- |").collect::<String>())
             .expect("fmt::Write for String never fails");
-        let matches = |r: &Row, rest: &[String]| {
-            r.key
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| *i != p)
-                .map(|(_, k)| k)
-                .eq(rest.iter())
-        };
+        let matches = |r: &Row, rest: &[String]| but_column(&r.key, p).eq(rest.iter());
         for rest in &lines {
             let mut cells = rest.clone();
             if mixed_units {
@@ -259,6 +240,15 @@ impl Table {
             writeln!(s, "\n{how}.").expect("fmt::Write for String never fails");
         }
     }
+}
+
+/// The entries of `keys` but column `p` (a pivoted table's row key without
+/// its pivot column).
+fn but_column(keys: &[String], p: usize) -> impl Iterator<Item = &String> {
+    keys.iter()
+        .enumerate()
+        .filter(move |(i, _)| *i != p)
+        .map(|(_, k)| k)
 }
 
 #[cfg(test)]

@@ -37,6 +37,29 @@ pub struct Written {
     pub render_s: f64,
 }
 
+impl Written {
+    /// Writes `bytes` to `path` and records it.
+    fn write(&mut self, path: PathBuf, bytes: &[u8]) -> Result<(), ReportError> {
+        write_file(&path, bytes)?;
+        self.files.push(path);
+        Ok(())
+    }
+
+    /// Writes `value` as pretty-printed JSON to `dir/name` and records it.
+    fn write_json(
+        &mut self,
+        dir: &Path,
+        name: &str,
+        value: &impl serde::Serialize,
+    ) -> Result<(), ReportError> {
+        let text = serde_json::to_string_pretty(value).map_err(|source| ReportError::Json {
+            what: name.into(),
+            source,
+        })?;
+        self.write(dir.join(name), text.as_bytes())
+    }
+}
+
 pub(super) fn cert_line(c: &Certificate) -> String {
     format!(
         "| {} | {} | {:.3e} | {:.3e} | {} |",
@@ -272,42 +295,22 @@ pub fn write_report(
     }
     let stems: Vec<&str> = figs.iter().map(|(s, _)| *s).collect();
     let md = markdown(cs, &tables, &claims, &stems);
-    let p = out.join("report.md");
-    write_file(&p, md.as_bytes())?;
-    w.files.push(p);
-    let js = serde_json::to_string_pretty(&json(cs, &tables, &claims)).map_err(|source| {
-        ReportError::Json {
-            what: "tables.json".into(),
-            source,
-        }
-    })?;
-    let p = out.join("tables.json");
-    write_file(&p, js.as_bytes())?;
-    w.files.push(p);
-    let gj = serde_json::to_string_pretty(&cs.synth.gains).map_err(|source| ReportError::Json {
-        what: "gains.json".into(),
-        source,
-    })?;
-    let p = out.join("gains.json");
-    write_file(&p, gj.as_bytes())?;
-    w.files.push(p);
-    let p = out.join("README-section.md");
-    write_file(
-        &p,
+    w.write(out.join("report.md"), md.as_bytes())?;
+    w.write_json(out, "tables.json", &json(cs, &tables, &claims))?;
+    w.write_json(out, "gains.json", &cs.synth.gains)?;
+    w.write(
+        out.join("README-section.md"),
         readme_section(cs, &tables, &claims, "figures").as_bytes(),
     )?;
-    w.files.push(p);
     if let Some(d) = docs {
         for stem in DOCS_FIGURES {
             let src = out.join(format!("{stem}.png"));
             if src.exists() {
-                let dst = d.join(format!("{stem}.png"));
                 let bytes = std::fs::read(&src).map_err(|source| ReportError::Io {
                     path: src.clone(),
                     source,
                 })?;
-                write_file(&dst, &bytes)?;
-                w.files.push(dst);
+                w.write(d.join(format!("{stem}.png")), &bytes)?;
             }
         }
     }
