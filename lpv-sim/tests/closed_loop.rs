@@ -7,6 +7,7 @@
 
 mod common;
 
+use common::Head;
 use lpv_model::{Design, LpvModel};
 use lpv_runtime::baselines::PdGains;
 use lpv_runtime::gains::GainSet;
@@ -18,20 +19,10 @@ use lpv_sim::{
 use nalgebra::Vector3;
 use std::sync::OnceLock;
 
-struct Fixture {
-    design: Design,
-    lpv: LpvModel,
-    gains: GainSet,
-}
-
-fn fixture() -> &'static Fixture {
-    static F: OnceLock<Fixture> = OnceLock::new();
+fn fixture() -> &'static Head {
+    static F: OnceLock<Head> = OnceLock::new();
     F.get_or_init(|| {
-        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-        let design = Design::from_file(format!("{root}/designs/tiago_head.toml")).unwrap();
-        let lpv = LpvModel::from_design(&design).unwrap();
-        let gains = reference_gains(&design, &lpv, &ReferenceOptions::default()).unwrap();
-        Fixture { design, lpv, gains }
+        Head::load(|d, l| reference_gains(d, l, &ReferenceOptions::default()).unwrap())
     })
 }
 

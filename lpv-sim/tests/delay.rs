@@ -9,6 +9,7 @@
 
 mod common;
 
+use common::Head;
 use lpv_model::{Design, LpvModel};
 use lpv_runtime::delay::{delay_sweep, loop_spectral_radius};
 use lpv_runtime::gains::{from_dmatrix, to_dmatrix, DelayCompensation, GainSet, Provenance};
@@ -19,21 +20,9 @@ use lpv_synth::check::{nonlinear_check, CheckOptions};
 use lpv_synth::{self as synth, delay_augmented, SynthOptions, DELAY_SWEEP_MAX};
 use std::sync::OnceLock;
 
-struct Fixture {
-    design: Design,
-    lpv: LpvModel,
-    gains: GainSet,
-}
-
-fn fixture() -> &'static Fixture {
-    static F: OnceLock<Fixture> = OnceLock::new();
-    F.get_or_init(|| {
-        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-        let design = Design::from_file(format!("{root}/designs/tiago_head.toml")).unwrap();
-        let lpv = LpvModel::from_design(&design).unwrap();
-        let gains = common::certified_gains(&design, &lpv);
-        Fixture { design, lpv, gains }
-    })
+fn fixture() -> &'static Head {
+    static F: OnceLock<Head> = OnceLock::new();
+    F.get_or_init(|| Head::load(common::certified_gains))
 }
 
 /// The delay-free gains with the runtime built for `d` periods: the predictor.

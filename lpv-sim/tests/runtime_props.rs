@@ -37,10 +37,8 @@ fn fixture() -> &'static Fixture {
     static F: OnceLock<Fixture> = OnceLock::new();
     F.get_or_init(|| {
         let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-        let design = Design::from_file(format!("{root}/designs/tiago_head.toml")).expect("design");
-        let lpv = LpvModel::from_design(&design).expect("model");
         // The LMI-synthesised, certified gains of the shipped design.
-        let gains = common::certified_gains(&design, &lpv);
+        let common::Head { design, lpv, gains } = common::Head::load(common::certified_gains);
         let scenario = Scenario::from_file(
             format!("{root}/scenarios/t2_curves.toml"),
             &sim::joint_box(&design),
