@@ -80,18 +80,22 @@ pub struct CountRow {
     pub rows: usize,
 }
 
+/// The row `row` of `problem` (`controller` or `ruio`): the counts of `lmi`,
+/// built in `formulation`, beside the paper's counts `paper` for its Polya
+/// degree `paper_r`.
 fn row_of(
     problem: &str,
     row: &str,
-    formulation: String,
-    inspection: lmi_core::Inspection,
+    formulation: &str,
+    lmi: &lmi_core::Problem,
     paper: Option<Counts>,
     paper_r: Option<usize>,
 ) -> CountRow {
+    let inspection = lmi.inspect();
     CountRow {
         problem: problem.into(),
         row: row.into(),
-        formulation,
+        formulation: formulation.into(),
         ours: Counts::of(&inspection.counts),
         paper,
         paper_r,
@@ -159,8 +163,8 @@ pub fn table_rows(
         out.push(row_of(
             "controller",
             row,
-            cp.formulation.clone(),
-            cp.problem.inspect(),
+            &cp.formulation,
+            &cp.problem,
             paper,
             pr,
         ));
@@ -189,14 +193,7 @@ pub fn table_rows(
     ];
     for (row, spec, paper, pr) in cases {
         let rp = build_ruio(&dp.plant, &spec)?;
-        out.push(row_of(
-            "ruio",
-            row,
-            rp.formulation.clone(),
-            rp.problem.inspect(),
-            paper,
-            pr,
-        ));
+        out.push(row_of("ruio", row, &rp.formulation, &rp.problem, paper, pr));
     }
     Ok(out)
 }
@@ -208,8 +205,8 @@ pub fn design_rows(dp: &DesignProblems) -> Result<Vec<CountRow>, SynthError> {
     out.push(row_of(
         "controller",
         "this design: shifting",
-        cp.formulation.clone(),
-        cp.problem.inspect(),
+        &cp.formulation,
+        &cp.problem,
         None,
         None,
     ));
@@ -218,8 +215,8 @@ pub fn design_rows(dp: &DesignProblems) -> Result<Vec<CountRow>, SynthError> {
         out.push(row_of(
             "controller",
             &format!("this design: {}", s.name),
-            cp.formulation.clone(),
-            cp.problem.inspect(),
+            &cp.formulation,
+            &cp.problem,
             None,
             None,
         ));
@@ -228,8 +225,8 @@ pub fn design_rows(dp: &DesignProblems) -> Result<Vec<CountRow>, SynthError> {
     out.push(row_of(
         "ruio",
         "this design: observer",
-        rp.formulation.clone(),
-        rp.problem.inspect(),
+        &rp.formulation,
+        &rp.problem,
         None,
         None,
     ));
