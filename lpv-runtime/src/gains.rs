@@ -121,6 +121,7 @@ impl PlantSpec {
     /// matrices, outputs, torque limits and input scheme, for a loop delay
     /// of `delay_periods` compensated by `delay_compensation` (recorded only
     /// when `delay_periods > 0`, so a delay-free gain set keeps its bytes).
+    #[cfg(feature = "design")]
     pub fn of_model(
         model: &lpv_model::LpvModel,
         delay_periods: usize,

@@ -301,23 +301,26 @@ impl Scenario {
         }
         let (mut sigma_position, mut sigma_velocity) = (None, None);
         if let Some(nz) = raw.noise {
-            if let Some(s) = nz.sigma_position {
-                if !(s.is_finite() && s >= 0.0) {
-                    return Err(err(
-                        "noise.sigma_position",
-                        format!("must be ≥ 0 (rad), got {s}"),
-                    ));
+            for (key, unit, given, out) in [
+                (
+                    "noise.sigma_position",
+                    "rad",
+                    nz.sigma_position,
+                    &mut sigma_position,
+                ),
+                (
+                    "noise.sigma_velocity",
+                    "rad/s",
+                    nz.sigma_velocity,
+                    &mut sigma_velocity,
+                ),
+            ] {
+                if let Some(s) = given {
+                    if !(s.is_finite() && s >= 0.0) {
+                        return Err(err(key, format!("must be ≥ 0 ({unit}), got {s}")));
+                    }
+                    *out = Some(s);
                 }
-                sigma_position = Some(s);
-            }
-            if let Some(s) = nz.sigma_velocity {
-                if !(s.is_finite() && s >= 0.0) {
-                    return Err(err(
-                        "noise.sigma_velocity",
-                        format!("must be ≥ 0 (rad/s), got {s}"),
-                    ));
-                }
-                sigma_velocity = Some(s);
             }
         }
         let plant = raw.plant.map(|p| parse_plant(p, source)).transpose()?;

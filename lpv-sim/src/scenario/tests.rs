@@ -63,6 +63,18 @@ fn errors_name_the_key() {
         "duration = 1\n[params]\nt = 1\n[reference]\nq = [\"t\", \"t\"]",
         "params.t",
     );
+    // The initial state and the noise levels, each key with its unit.
+    let base = "duration = 1\n[reference]\nq = [\"t\", \"t\"]\n";
+    for (table, key, value, unit) in [
+        ("initial", "q", "[0.1]", "2 finite numbers (rad)"),
+        ("initial", "qd", "[0.0, nan]", "2 finite numbers (rad/s)"),
+        ("noise", "sigma_position", "-1e-4", "≥ 0 (rad)"),
+        ("noise", "sigma_velocity", "nan", "≥ 0 (rad/s)"),
+    ] {
+        let text = format!("{base}[{table}]\n{key} = {value}");
+        bad(&text, &format!("{table}.{key}"));
+        bad(&text, unit);
+    }
 }
 
 /// Every shipped TIAGo scenario file parses against the TIAGo box (the
