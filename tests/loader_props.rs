@@ -388,7 +388,7 @@ fn check_scenario(text: &str) -> Result<(), TestCaseError> {
         Err(e) => {
             let msg = e.to_string();
             match &e {
-                lpv_runtime::Error::Scenario { file, key, .. } => {
+                lpv_sim::Error::Scenario { file, key, .. } => {
                     prop_assert_eq!(file, &name);
                     prop_assert!(!key.is_empty(), "{}", msg);
                     prop_assert!(

@@ -97,7 +97,7 @@ fn arm(urdf: &str, payload: &str, track: &str, track_seconds: f64) {
         ControllerKind::Ekf,
         &lpv_sim::SimOptions::default(),
     ) {
-        Err(lpv_runtime::Error::Invalid { what, message }) => {
+        Err(lpv_sim::Error::Runtime(lpv_runtime::Error::Invalid { what, message })) => {
             assert_eq!(what, "controller");
             assert!(message.contains("inertia_normalised"), "{message}");
         }

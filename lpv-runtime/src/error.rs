@@ -1,13 +1,14 @@
 //! The crate's error type: one enum for every fallible operation of
-//! `lpv-runtime` and the crates above it (gain sets, runtime construction,
-//! scenarios, simulation).
+//! `lpv-runtime` and of `lpv-synth` (gain sets, controller files, runtime
+//! construction). The simulator's scenarios and trajectories have their own
+//! (`lpv_sim::Error`, which wraps this one).
 //!
 //! Construction-time checks return these errors; the control step itself
 //! never fails (bad data is flagged in [`crate::StepFlags`]).
 
 use thiserror::Error;
 
-/// Everything that can go wrong in `lpv-runtime`, `lpv-synth` or `lpv-sim`.
+/// Everything that can go wrong in `lpv-runtime` or `lpv-synth`.
 /// Messages name the file, key, element or value at fault.
 #[derive(Debug, Error)]
 #[non_exhaustive]
@@ -19,29 +20,6 @@ pub enum Error {
         path: String,
         /// The underlying I/O error.
         source: std::io::Error,
-    },
-    /// A scenario file is malformed: a missing, unknown or ill-typed key, or a
-    /// bad expression.
-    #[error("scenario `{file}`, key `{key}`: {message}")]
-    Scenario {
-        /// The scenario file (or `<string>`).
-        file: String,
-        /// The TOML key at fault (dotted path).
-        key: String,
-        /// What is wrong, one sentence.
-        message: String,
-    },
-    /// A CSV trajectory file is unreadable or malformed (a missing file,
-    /// wrong column count, an unparsable or non-finite number, times that do
-    /// not increase, fewer than 2 rows).
-    #[error("{}", csv_message(file, *line, message))]
-    Csv {
-        /// The CSV file.
-        file: String,
-        /// The 1-based line at fault; 0 for the whole file.
-        line: usize,
-        /// What is wrong, one sentence.
-        message: String,
     },
     /// A controller file (controller.json) is not valid JSON, misses a key,
     /// has an unknown one, or has a value of the wrong type or out of range.
@@ -94,14 +72,6 @@ pub enum Error {
         /// What happened.
         message: String,
     },
-}
-
-fn csv_message(file: &str, line: usize, message: &str) -> String {
-    if line == 0 {
-        format!("trajectory `{file}`: {message}")
-    } else {
-        format!("trajectory `{file}`, line {line}: {message}")
-    }
 }
 
 /// Result alias of the crate.

@@ -7,6 +7,7 @@
 //! ([`Scenario::reference_derivatives_into`]: the spline's derivatives for a
 //! CSV trajectory, central differences of the expressions otherwise).
 
+use crate::error::Result;
 use crate::options::ControllerKind;
 use crate::scenario::Scenario;
 use crate::trace::RowWriter;
@@ -17,7 +18,6 @@ use lpv_runtime::baselines::{
     pd_gravity_step, saturate, ComputedTorqueData, ComputedTorqueModel, EkfData, EkfModel,
     EkfTuning, PdGains, PdGravityData, PdGravityModel,
 };
-use lpv_runtime::error::{Error, Result};
 use lpv_runtime::{self as runtime, ControlLaw, RuntimeData, RuntimeModel, StepFlags};
 
 /// The controller under test, with its own state (one per run, so the
@@ -288,7 +288,7 @@ pub(crate) fn build_controller(
     };
     // The runtime of the gain set, for the kinds that need one.
     let runtime = || -> Result<(RuntimeModel, RuntimeData)> {
-        let setup = setup.ok_or_else(|| Error::Invalid {
+        let setup = setup.ok_or_else(|| lpv_runtime::Error::Invalid {
             what: "controller".into(),
             message: format!("`{}` needs a gain set and the LPV model", kind.name()),
         })?;
@@ -331,13 +331,13 @@ pub(crate) fn build_controller(
         ControllerKind::Ekf => {
             let (m, d) = runtime()?;
             if !m.input.is_torque() {
-                return Err(Error::Invalid {
+                return Err(lpv_runtime::Error::Invalid {
                     what: "controller".into(),
                     message: format!(
                         "the EKF variation works on the torque model; this gain set's input is `{}` (use complete, pd-ac, fast, slow, pd, pd-g or computed-torque)",
                         m.input.name()
                     ),
-                });
+                }.into());
             }
             let tuning = EkfTuning::from_design(design)?;
             let em = EkfModel::new(&design.robot.model, m.c(), m.ny, m.ts, &tuning)?;

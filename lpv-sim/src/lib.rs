@@ -114,6 +114,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over small dense arrays read like the maths
 
+pub mod error;
 pub mod scenario;
 
 mod controller;
@@ -124,13 +125,13 @@ mod run;
 mod sensors;
 mod trace;
 
+pub use error::{Error, Result};
 pub use metrics::{EstimateRmse, Metrics};
 pub use options::{ControllerKind, MeasurementFault, SimOptions};
 pub use trace::{Columns, RunMeta, Trace};
 
 use crate::scenario::{JointBox, Scenario};
 use lpv_model::{Design, LpvModel};
-use lpv_runtime::error::{Error, Result};
 use lpv_runtime::gains::GainSet;
 
 /// The result of one run.
@@ -184,13 +185,14 @@ pub fn simulate_baseline(
     opt: &SimOptions,
 ) -> Result<SimResult> {
     if kind.needs_gains() {
-        return Err(Error::Invalid {
+        return Err(lpv_runtime::Error::Invalid {
             what: "controller".into(),
             message: format!(
                 "`{}` needs a gain set and the LPV model: use `simulate`",
                 kind.name()
             ),
-        });
+        }
+        .into());
     }
     run::run(design, None, scenario, kind, opt)
 }

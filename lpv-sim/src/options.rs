@@ -1,7 +1,7 @@
 //! What a run is asked to do: the controller ([`ControllerKind`]), the run's
 //! options ([`SimOptions`]) and the measurement faults it injects.
 
-use lpv_runtime::error::{Error, Result};
+use crate::error::{Error, Result};
 
 /// The controllers of Sec. 6.2.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -98,12 +98,15 @@ impl std::str::FromStr for ControllerKind {
             .iter()
             .copied()
             .find(|k| k.name() == s)
-            .ok_or_else(|| Error::Invalid {
-                what: "controller".into(),
-                message: format!(
-                    "`{s}` is not one of {}",
-                    ControllerKind::ALL.map(ControllerKind::name).join(", ")
-                ),
+            .ok_or_else(|| {
+                lpv_runtime::Error::Invalid {
+                    what: "controller".into(),
+                    message: format!(
+                        "`{s}` is not one of {}",
+                        ControllerKind::ALL.map(ControllerKind::name).join(", ")
+                    ),
+                }
+                .into()
             })
     }
 }

@@ -2,6 +2,7 @@
 //! control period, then the metrics.
 
 use crate::controller::{build_controller, StepInput, StepScratch};
+use crate::error::Result;
 use crate::metrics::{compute_metrics, Estimates};
 use crate::options::{ControllerKind, SimOptions};
 use crate::plant::{build_plant, Fifo, Plant};
@@ -10,7 +11,6 @@ use crate::sensors::Sensors;
 use crate::trace::{Columns, RowWriter, Trace};
 use crate::{Setup, SimResult};
 use lpv_model::Design;
-use lpv_runtime::error::{Error, Result};
 use lpv_runtime::StepFlags;
 
 /// Runs `scenario` with `kind` on `design` (and `setup`'s gain set for the
@@ -25,19 +25,21 @@ pub(crate) fn run(
     let robot = &design.robot.model;
     let n = robot.nv();
     if scenario.n_joints() != n {
-        return Err(Error::Dimension {
+        return Err(lpv_runtime::Error::Dimension {
             what: format!("joints of scenario `{}`", scenario.source),
             expected: n,
             got: scenario.n_joints(),
-        });
+        }
+        .into());
     }
     let nx = 2 * n;
     let ts = setup.map_or(design.model.ts, |s| s.lpv.ts);
     if !(opt.plant_rate_hz.is_finite() && opt.plant_rate_hz > 0.0) {
-        return Err(Error::Invalid {
+        return Err(lpv_runtime::Error::Invalid {
             what: "plant rate".into(),
             message: format!("{} Hz", opt.plant_rate_hz),
-        });
+        }
+        .into());
     }
     let n_sub = ((opt.plant_rate_hz * ts) - 1e-9).ceil().max(1.0) as usize;
     let duration = opt.duration.unwrap_or(scenario.duration);
@@ -57,11 +59,12 @@ pub(crate) fn run(
     let x_hat0 = match &opt.initial_estimate {
         Some(x) if x.len() == nx => x.clone(),
         Some(x) => {
-            return Err(Error::Dimension {
+            return Err(lpv_runtime::Error::Dimension {
                 what: "initial estimate".into(),
                 expected: nx,
                 got: x.len(),
-            })
+            }
+            .into())
         }
         None => x_true0.clone(),
     };

@@ -38,7 +38,7 @@ fn fixture() -> &'static Fixture {
 
 /// A scenario as if read from `scenarios/<name>` (so relative URDF paths
 /// resolve against `scenarios/`).
-fn scenario(text: &str) -> Result<Scenario, lpv_runtime::Error> {
+fn scenario(text: &str) -> Result<Scenario, lpv_sim::Error> {
     let f = fixture();
     Scenario::from_toml_str(
         text,
@@ -47,11 +47,7 @@ fn scenario(text: &str) -> Result<Scenario, lpv_runtime::Error> {
     )
 }
 
-fn run(
-    s: &Scenario,
-    kind: ControllerKind,
-    opt: &SimOptions,
-) -> Result<SimResult, lpv_runtime::Error> {
+fn run(s: &Scenario, kind: ControllerKind, opt: &SimOptions) -> Result<SimResult, lpv_sim::Error> {
     let f = fixture();
     simulate(
         Setup {

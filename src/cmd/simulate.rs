@@ -142,12 +142,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
         duration: args.duration,
         ..SimOptions::default()
     };
-    let sim_error = |e: lpv_runtime::Error| match e {
-        lpv_runtime::Error::Scenario { .. }
-        | lpv_runtime::Error::GainSet { .. }
-        | lpv_runtime::Error::Dimension { .. } => CliError::input(e.to_string()),
+    let sim_error = |e: sim::Error| match e {
+        sim::Error::Scenario { .. }
+        | sim::Error::Runtime(lpv_runtime::Error::GainSet { .. })
+        | sim::Error::Runtime(lpv_runtime::Error::Dimension { .. }) => {
+            CliError::input(e.to_string())
+        }
         // A design that lacks what the controller needs (e.g. [baselines.pd]).
-        lpv_runtime::Error::Invalid { .. } => {
+        sim::Error::Runtime(lpv_runtime::Error::Invalid { .. }) => {
             CliError::input(format!("{}: {e}", args.design.display()))
         }
         other => CliError::other(format!(

@@ -45,10 +45,10 @@
 //! plant's, bit for bit.
 
 use super::Plant;
+use crate::error::{Error, Result};
 use crate::scenario::{EffortLimits, JointOverride, PlantSpec, Scenario};
 use lpv_model::Design;
 use lpv_runtime::baselines::PdGains;
-use lpv_runtime::error::{Error, Result};
 use robot_urdf::{Data, Model};
 
 /// What a `[plant]` section adds to the ideal plant (see the module docs).
@@ -120,10 +120,11 @@ impl Plant {
             m.copy_from(robot_urdf::crba(&self.model, &mut self.data, &self.q)?);
             let Some(chol) = nalgebra::Cholesky::new(m) else {
                 x.mass = nalgebra::DMatrix::zeros(n, n);
-                return Err(Error::Numerical {
+                return Err(lpv_runtime::Error::Numerical {
                     what: "plant friction".into(),
                     message: "the plant's mass matrix is not positive definite".into(),
-                });
+                }
+                .into());
             };
             x.w.fill_with_identity();
             chol.solve_mut(&mut x.w);

@@ -22,9 +22,9 @@ pub(crate) use extra::build_plant;
 pub(crate) use extra::PlantExtra;
 pub(crate) use fifo::Fifo;
 
+use crate::error::{Error, Result};
 use crate::scenario::{ForcePoint, Scenario};
 use lpv_linalg::ode::Rk4;
-use lpv_runtime::error::{Error, Result};
 use nalgebra::Vector3;
 use robot_urdf::{Data, Model};
 
@@ -194,10 +194,11 @@ impl Plant {
                 }
             }
             if !self.q.iter().chain(&self.qd).all(|v| v.is_finite()) {
-                return Err(Error::Numerical {
+                return Err(lpv_runtime::Error::Numerical {
                     what: "plant integration".into(),
                     message: format!("the state became non-finite at t = {t:.4} s"),
-                });
+                }
+                .into());
             }
         }
         Ok(hit)

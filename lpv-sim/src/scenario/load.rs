@@ -5,7 +5,7 @@ use super::plant::{parse_plant, RawPlant};
 use super::{
     ForcePoint, ForceSpec, JointBox, Reference, Scenario, SplineEnds, TimeExpr, Trajectory,
 };
-use lpv_runtime::error::{Error, Result};
+use crate::error::{Error, Result};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -63,7 +63,7 @@ impl Scenario {
     pub fn from_file(path: impl AsRef<std::path::Path>, limits: &JointBox) -> Result<Scenario> {
         let path = path.as_ref();
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        let text = std::fs::read_to_string(path).map_err(|source| lpv_runtime::Error::Io {
             path: name.clone(),
             source,
         })?;
@@ -104,11 +104,12 @@ impl Scenario {
         })?;
         let n = limits.lower.len();
         if limits.upper.len() != n {
-            return Err(Error::Dimension {
+            return Err(lpv_runtime::Error::Dimension {
                 what: "joint limit box".into(),
                 expected: n,
                 got: limits.upper.len(),
-            });
+            }
+            .into());
         }
         if !(raw.duration.is_finite() && raw.duration > 0.0) {
             return Err(err(

@@ -1,7 +1,7 @@
 //! The `[plant]` section of a scenario: how the simulated robot differs
 //! from the design's model (what each key does: the crate's docs).
 
-use lpv_runtime::error::{Error, Result};
+use crate::error::{Error, Result};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 

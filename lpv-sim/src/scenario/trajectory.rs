@@ -38,7 +38,7 @@
 //! returns the position, velocity and acceleration of the spline, exactly
 //! (not by differences); it allocates nothing.
 
-use lpv_runtime::error::{Error, Result};
+use crate::error::{Error, Result};
 use std::path::Path;
 
 /// End conditions of the spline (module docs).
