@@ -456,13 +456,7 @@ pub(crate) fn measure(
     let needs = {
         let a = Needs::of(&layout, &full_exprs, 0);
         let b = Needs::of(&layout, &red_exprs, 0);
-        Needs {
-            mass: a.mass || b.mass,
-            inverse: a.inverse || b.inverse,
-            paper_bc: a.paper_bc || b.paper_bc,
-            gravity: a.gravity || b.gravity,
-            coriolis: a.coriolis || b.coriolis,
-        }
+        a.union(b)
     };
     let mut phi = vec![0.0; full_exprs.len()];
     let mut rho = vec![0.0; red_exprs.len()];

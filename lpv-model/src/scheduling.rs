@@ -17,6 +17,11 @@ pub struct Needs {
     pub inverse: bool,
     /// `B` or `C` (the paper's Coriolis/centrifugal terms) is read.
     pub paper_bc: bool,
+    /// The unit-velocity passes `l < 64` of `B` and `C` that no read entry
+    /// comes from (bit `l`: no `C_il` and no `B_i,(k,l)` is read;
+    /// [`robot_urdf::coriolis_centrifugal_columns`]), which
+    /// [`ModelEval::fill`] skips. 0 (the default) skips none.
+    pub paper_skip: u64,
     /// `G` is read.
     pub gravity: bool,
     /// `Cor` (Christoffel Coriolis matrix) is read.
@@ -32,6 +37,8 @@ impl Needs {
         offset: usize,
     ) -> Needs {
         let mut n = Needs::default();
+        let mut read = 0u64;
+        let (nj, pairs) = (layout.n(), layout.n_pairs());
         for e in exprs {
             for s in e.slots() {
                 let Some(s) = s.checked_sub(offset) else {
@@ -43,14 +50,53 @@ impl Needs {
                         n.mass = true;
                         n.inverse = true;
                     }
-                    Some(Block::B | Block::C) => n.paper_bc = true,
+                    Some(b @ (Block::B | Block::C)) => {
+                        n.paper_bc = true;
+                        // The pass l an entry comes from: C_il, B_i,(k,l).
+                        let e = s - layout.offset(b);
+                        let l = if b == Block::C {
+                            e % nj
+                        } else {
+                            pair_column(nj, e % pairs)
+                        };
+                        if l < 64 {
+                            read |= 1 << l;
+                        }
+                    }
                     Some(Block::G) => n.gravity = true,
                     Some(Block::Cor) => n.coriolis = true,
                     _ => {}
                 }
             }
         }
+        if n.paper_bc {
+            n.paper_skip = !read & lanes_below(nj);
+        }
         n
+    }
+
+    /// What either `self` or `other` reads.
+    pub fn union(self, other: Needs) -> Needs {
+        let paper_skip = match (self.paper_bc, other.paper_bc) {
+            (true, true) => self.paper_skip & other.paper_skip,
+            (true, false) => self.paper_skip,
+            (false, true) => other.paper_skip,
+            (false, false) => 0,
+        };
+        Needs {
+            mass: self.mass || other.mass,
+            inverse: self.inverse || other.inverse,
+            paper_bc: self.paper_bc || other.paper_bc,
+            paper_skip,
+            gravity: self.gravity || other.gravity,
+            coriolis: self.coriolis || other.coriolis,
+        }
+    }
+
+    /// Whether [`ModelEval::fill`] computes the unit-velocity pass `l` of `B`
+    /// and `C` (`paper_bc` and `l` not in `paper_skip`).
+    pub fn paper_pass(&self, l: usize) -> bool {
+        self.paper_bc && (l >= 64 || self.paper_skip >> l & 1 == 0)
     }
 
     /// Everything.
@@ -59,9 +105,33 @@ impl Needs {
             mass: true,
             inverse: true,
             paper_bc: true,
+            paper_skip: 0,
             gravity: true,
             coriolis: true,
         }
+    }
+}
+
+/// The column `l` of the pair `(k, l)` at index `p` of [`robot_urdf::pair_index`]'s
+/// order for `n` joints.
+fn pair_column(n: usize, p: usize) -> usize {
+    let mut first = 0;
+    for k in 0..n {
+        let count = n - k - 1;
+        if p < first + count {
+            return k + 1 + (p - first);
+        }
+        first += count;
+    }
+    n
+}
+
+/// The bits `0..min(n, 64)`.
+fn lanes_below(n: usize) -> u64 {
+    if n >= 64 {
+        u64::MAX
+    } else {
+        (1u64 << n) - 1
     }
 }
 
@@ -120,7 +190,15 @@ impl ModelEval {
         self.slots[off(Block::Q)..off(Block::Q) + n].copy_from_slice(q);
         self.slots[off(Block::Qd)..off(Block::Qd) + n].copy_from_slice(qd);
         if needs.mass {
-            let m = robot_urdf::crba(&self.model, &mut self.data, q)?;
+            let m = if needs.paper_bc {
+                // M and the paper's B, C at one kinematics pass (same numbers).
+                robot_urdf::crba_coriolis_centrifugal(&self.model, &mut self.data, q, |l| {
+                    needs.paper_pass(l)
+                })?;
+                self.data.mass_matrix()
+            } else {
+                robot_urdf::crba(&self.model, &mut self.data, q)?
+            };
             let o = off(Block::M);
             for i in 0..n {
                 for j in 0..n {
@@ -143,7 +221,13 @@ impl ModelEval {
             }
         }
         if needs.paper_bc {
-            let (b, c) = robot_urdf::coriolis_centrifugal(&self.model, &mut self.data, q)?;
+            let (b, c) = if needs.mass {
+                (self.data.coriolis_b(), self.data.centrifugal_c())
+            } else {
+                robot_urdf::coriolis_centrifugal_columns(&self.model, &mut self.data, q, |l| {
+                    needs.paper_pass(l)
+                })?
+            };
             let p = l.n_pairs();
             let ob = off(Block::B);
             for i in 0..n {

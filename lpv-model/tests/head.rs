@@ -270,3 +270,43 @@ fn discrete_error_is_second_order_in_ts_for_the_exact_embedding() {
         "halving Ts should divide the local error by ~4, got {ratio}"
     );
 }
+
+/// Φ = (M11, C21 q̇1) reads one unit-velocity pass of the paper's B, C
+/// (`C21` is `Γ_211`, pass 0): the scheduler skips pass 1, and its Φ has the
+/// bits of the parameters evaluated on every slot filled.
+#[test]
+fn head_scheduler_fills_only_the_pass_it_reads() {
+    use lpv_model::scheduling::{ModelEval, Needs};
+    let d = head_variant(&head_text()).unwrap();
+    let lpv = build(&d);
+    let mut sched = lpv.scheduler();
+    let needs = sched.needs();
+    assert!(needs.mass && needs.paper_bc && !needs.inverse && !needs.gravity && !needs.coriolis);
+    assert_eq!(needs.paper_skip, 0b10, "{needs:?}");
+    assert!(needs.paper_pass(0) && !needs.paper_pass(1));
+    let mut all = ModelEval::new(sched.robot());
+    let params = sched.params().to_vec();
+    let mut rng = ChaCha8Rng::seed_from_u64(15);
+    let mut phi = [0.0; 2];
+    for _ in 0..200 {
+        let (x, _) = random_state(&mut rng, &lpv);
+        let (qd, q) = x.split_at(lpv.n_joints);
+        sched.scheduling(q, qd, &mut phi).unwrap();
+        all.fill(q, qd, Needs::all()).unwrap();
+        for (p, e) in phi.iter().zip(&params) {
+            assert_eq!(
+                p.to_bits(),
+                e.eval(all.slots()).to_bits(),
+                "Φ at q = {q:?}, q̇ = {qd:?}"
+            );
+        }
+    }
+    // The union of two needs skips only what neither reads.
+    let none = Needs {
+        paper_bc: true,
+        paper_skip: 0b01,
+        ..Needs::default()
+    };
+    assert_eq!(needs.union(none).paper_skip, 0);
+    assert_eq!(needs.union(Needs::default()).paper_skip, 0b10);
+}

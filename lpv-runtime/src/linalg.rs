@@ -10,17 +10,34 @@
 use lpv_linalg::cholesky::Layout;
 
 /// `out = Σ_j w[j] · mats[j]`, each matrix `len` entries long, stored back to back.
+///
+/// Summed from zero in the order of `j`, terms of weight 0 skipped; the first
+/// term is written as `0 + w·m` (the sum from zero, also for a `−0`), so no
+/// pass clears `out` first.
 #[inline]
 pub(crate) fn blend(out: &mut [f64], mats: &[f64], weights: &[f64], len: usize) {
-    out[..len].fill(0.0);
-    for (j, &w) in weights.iter().enumerate() {
+    let out = &mut out[..len];
+    if len == 0 {
+        return;
+    }
+    let mut first = true;
+    for (m, &w) in mats.chunks_exact(len).zip(weights) {
         if w == 0.0 {
             continue;
         }
-        let m = &mats[j * len..(j + 1) * len];
-        for (o, v) in out[..len].iter_mut().zip(m) {
-            *o += w * v;
+        if first {
+            for (o, v) in out.iter_mut().zip(m) {
+                *o = 0.0 + w * v;
+            }
+            first = false;
+        } else {
+            for (o, v) in out.iter_mut().zip(m) {
+                *o += w * v;
+            }
         }
+    }
+    if first {
+        out.fill(0.0);
     }
 }
 
@@ -201,5 +218,10 @@ mod tests {
         let mut out = [0.0; 2];
         blend(&mut out, &[1.0, 2.0, 10.0, 20.0], &[0.25, 0.75], 2);
         assert_eq!(out, [7.75, 15.5]);
+        // Zero weights are skipped, the sum starts from +0 (so −0 terms give +0).
+        blend(&mut out, &[1.0, 2.0, -0.0, 4.0], &[0.0, 0.5], 2);
+        assert_eq!((out[0].to_bits(), out[1]), (0.0f64.to_bits(), 2.0));
+        blend(&mut out, &[1.0, 2.0, 3.0, 4.0], &[0.0, 0.0], 2);
+        assert_eq!(out, [0.0, 0.0]);
     }
 }

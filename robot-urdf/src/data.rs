@@ -96,7 +96,6 @@ pub struct Data {
     pub(crate) sincos: Vec<SinCos>,
     pub(crate) chol: DMatrix<f64>,
     pub(crate) tmp_n: DVector<f64>,
-    pub(crate) tmp_nn: DMatrix<f64>,
 }
 
 impl Data {
@@ -122,7 +121,6 @@ impl Data {
             sincos: vec![SinCos::default(); n],
             chol: DMatrix::zeros(n, n),
             tmp_n: DVector::zeros(n),
-            tmp_nn: DMatrix::zeros(n, n),
         }
     }
 

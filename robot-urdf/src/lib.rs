@@ -13,8 +13,10 @@
 //! The split follows Pinocchio: a [`Model`] holds the constant data read from the
 //! URDF, a [`Data`] holds preallocated outputs and scratch, and free functions
 //! ([`rnea`], [`crba`], [`gravity`], [`nonlinear_effects`], [`coriolis_matrix`],
-//! [`coriolis_centrifugal`], [`forward_dynamics`], [`external_force_torques`],
-//! [`forward_kinematics`], [`point_jacobian`]) compute into the `Data` without
+//! [`coriolis_centrifugal`] (and [`coriolis_centrifugal_columns`],
+//! [`crba_coriolis_centrifugal`] for a few of its entries),
+//! [`forward_dynamics`], [`external_force_torques`], [`forward_kinematics`],
+//! [`point_jacobian`]) compute into the `Data` without
 //! allocating and return a reference to the result. Inputs are slices, checked
 //! for length (an [`Error::Dimension`], never a panic).
 //!
@@ -54,8 +56,9 @@ mod model;
 mod parse;
 
 pub use algorithms::{
-    coriolis_centrifugal, coriolis_matrix, crba, external_force_torques, forward_dynamics,
-    forward_kinematics, gravity, nonlinear_effects, pair_index, point_jacobian, rnea,
+    coriolis_centrifugal, coriolis_centrifugal_columns, coriolis_matrix, crba,
+    crba_coriolis_centrifugal, external_force_torques, forward_dynamics, forward_kinematics,
+    gravity, nonlinear_effects, pair_index, point_jacobian, rnea,
 };
 pub use data::Data;
 pub use error::{Error, ParseErrorKind, Result};

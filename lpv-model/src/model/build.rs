@@ -87,13 +87,7 @@ impl LpvModel {
                 .collect::<Vec<_>>(),
             0,
         );
-        let needs = Needs {
-            mass: needs_params.mass || needs_check.mass,
-            inverse: needs_params.inverse || needs_check.inverse,
-            paper_bc: needs_params.paper_bc || needs_check.paper_bc,
-            gravity: needs_params.gravity || needs_check.gravity,
-            coriolis: needs_params.coriolis || needs_check.coriolis,
-        };
+        let needs = needs_params.union(needs_check);
         let n_out = np + check_slots.len();
         let mut f = |x: &[f64], out: &mut [f64]| -> Result<()> {
             let (qd, q) = x.split_at(n);
@@ -352,6 +346,7 @@ impl LpvModel {
             mass: true,
             inverse: true,
             paper_bc: false,
+            paper_skip: 0,
             gravity: false,
             coriolis: true,
         };

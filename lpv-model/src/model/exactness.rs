@@ -45,6 +45,7 @@ impl LpvModel {
                     mass: true,
                     inverse: true,
                     paper_bc: false,
+                    paper_skip: 0,
                     gravity: true,
                     coriolis: false,
                 },

@@ -110,6 +110,7 @@ impl LpvModel {
             mass: true,
             inverse: false,
             paper_bc: false,
+            paper_skip: 0,
             gravity: true,
             coriolis: true,
         };

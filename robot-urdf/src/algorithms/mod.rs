@@ -310,10 +310,16 @@ pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMat
     let n = model.nv;
     world_kinematics(model, data, q);
     world_inertias(model, &data.sincos, &mut data.world);
-    composite_inertias(&mut data.world[..n]);
-    let world = &data.world[..n];
-    let mm = &mut data.mass_matrix;
-    for i in 0..n {
+    mass_assemble(&mut data.world[..n], &mut data.mass_matrix);
+    Ok(&data.mass_matrix)
+}
+
+/// The CRBA's composites and `M(q)` into `mm`. Needs `world_kinematics` and
+/// `world_inertias` done.
+#[inline(always)]
+fn mass_assemble(world: &mut [WorldScratch], mm: &mut DMatrix<f64>) {
+    composite_inertias(world);
+    for i in 0..world.len() {
         let wi = &world[i];
         let (fa, fl) = inertia_apply(wi.cm, &wi.ch, &wi.cio, &wi.z, &wi.l);
         for (j, wj) in world[..=i].iter().enumerate() {
@@ -322,7 +328,6 @@ pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMat
             mm[(j, i)] = v;
         }
     }
-    Ok(&data.mass_matrix)
 }
 
 /// Gravity torques `G(q)` (Eq. 1), N·m, for the model's gravity: written to
@@ -447,13 +452,19 @@ fn coriolis_assemble(world: &[WorldScratch], out: &mut DMatrix<f64>) {
     for i in 0..n {
         let wi = &world[i];
         for (j, wj) in world.iter().enumerate() {
-            let v = if j <= i {
-                wi.pa.dot(&wj.sda) + wi.pl.dot(&wj.sdl) + wi.u.dot(&wj.z)
-            } else {
-                wi.z.dot(&wj.wwa) + wi.l.dot(&wj.wwl)
-            };
-            out[(i, j)] = v;
+            out[(i, j)] = coriolis_entry(wi, wj, j <= i);
         }
+    }
+}
+
+/// The entry `C(q, q̇)_ij` from the prepared scratch of the bodies `i` (`wi`)
+/// and `j` (`wj`); `lower` is `j ≤ i`.
+#[inline(always)]
+fn coriolis_entry(wi: &WorldScratch, wj: &WorldScratch, lower: bool) -> f64 {
+    if lower {
+        wi.pa.dot(&wj.sda) + wi.pl.dot(&wj.sdl) + wi.u.dot(&wj.z)
+    } else {
+        wi.z.dot(&wj.wwa) + wi.l.dot(&wj.wwl)
     }
 }
 
@@ -506,25 +517,69 @@ pub fn coriolis_centrifugal<'d>(
     data: &'d mut Data,
     q: &[f64],
 ) -> Result<(&'d DMatrix<f64>, &'d DMatrix<f64>)> {
+    coriolis_centrifugal_columns(model, data, q, |_| true)
+}
+
+/// [`coriolis_centrifugal`] restricted to the unit velocities `e_l` with
+/// `column(l)`: of those it writes column `l` of `C(q)` (`C_il = Γ_ill`) and
+/// the columns `(k, l)`, `k < l`, of `B(q)` (`2 Γ_ikl`); the other entries
+/// keep their last values. Each entry written is the number
+/// [`coriolis_centrifugal`] gives, bit for bit, at the cost of the passes
+/// asked for (one Coriolis pass per `l`). For a scheduling function that
+/// reads a few entries, e.g. the TIAGo head's `C21` (`l = 0` only).
+pub fn coriolis_centrifugal_columns<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    column: impl Fn(usize) -> bool,
+) -> Result<(&'d DMatrix<f64>, &'d DMatrix<f64>)> {
+    check_data(model, data)?;
+    check_len("q", q, model.nv)?;
+    world_kinematics(model, data, q);
+    world_inertias(model, &data.sincos, &mut data.world);
+    centrifugal_passes(model.nv, data, column);
+    Ok((&data.coriolis_b, &data.centrifugal_c))
+}
+
+/// [`crba`] and [`coriolis_centrifugal_columns`] at the same `q`, the
+/// kinematics and body inertias computed once: `M(q)` in
+/// `data.mass_matrix()`, `B(q)` and `C(q)` in `data.coriolis_b()` and
+/// `data.centrifugal_c()`, the same numbers as the two calls.
+pub fn crba_coriolis_centrifugal(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    column: impl Fn(usize) -> bool,
+) -> Result<()> {
     check_data(model, data)?;
     check_len("q", q, model.nv)?;
     let n = model.nv;
     world_kinematics(model, data, q);
     world_inertias(model, &data.sincos, &mut data.world);
-    for l in 0..n {
+    mass_assemble(&mut data.world[..n], &mut data.mass_matrix);
+    centrifugal_passes(n, data, column);
+    Ok(())
+}
+
+/// The unit-velocity Coriolis passes of [`coriolis_centrifugal_columns`].
+/// Needs `world_kinematics` and `world_inertias` done.
+#[inline(always)]
+fn centrifugal_passes(n: usize, data: &mut Data, column: impl Fn(usize) -> bool) {
+    let world = &mut data.world[..n];
+    for l in (0..n).filter(|&l| column(l)) {
         data.tmp_n.fill(0.0);
         data.tmp_n[l] = 1.0;
-        coriolis_prepare(&mut data.world[..n], data.tmp_n.as_slice());
-        coriolis_assemble(&data.world[..n], &mut data.tmp_nn);
-        // tmp_nn[(i, k)] = Γ_ikl
+        coriolis_prepare(world, data.tmp_n.as_slice());
+        // C(q, e_l)_ik = Γ_ikl, for k ≤ l only.
         for i in 0..n {
-            data.centrifugal_c[(i, l)] = data.tmp_nn[(i, l)];
-            for k in 0..l {
-                data.coriolis_b[(i, pair_index_unchecked(n, k, l))] = 2.0 * data.tmp_nn[(i, k)];
+            let wi = &world[i];
+            data.centrifugal_c[(i, l)] = coriolis_entry(wi, &world[l], l <= i);
+            for (k, wk) in world[..l].iter().enumerate() {
+                data.coriolis_b[(i, pair_index_unchecked(n, k, l))] =
+                    2.0 * coriolis_entry(wi, wk, k <= i);
             }
         }
     }
-    Ok((&data.coriolis_b, &data.centrifugal_c))
 }
 
 /// Forward dynamics `q̈ = M(q)⁻¹ (τ + τ_ext − n(q, q̇))` (rad/s²), written to

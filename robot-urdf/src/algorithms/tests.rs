@@ -159,3 +159,62 @@ fn the_2x2_solve_is_lpv_linalgs_cholesky_bit_for_bit() {
         }
     }
 }
+
+/// The restricted passes ([`coriolis_centrifugal_columns`],
+/// [`crba_coriolis_centrifugal`]) write, for every column asked for, the
+/// bits of the full [`coriolis_centrifugal`] and [`crba`], and leave the
+/// other columns as they were.
+#[test]
+fn restricted_coriolis_passes_give_the_full_bits() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../models");
+    let bits = |m: &DMatrix<f64>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    let mut compared = 0;
+    for file in ["tiago_head.urdf", "arm3.urdf", "arm7.urdf"] {
+        let model = Model::from_urdf_file(format!("{dir}/{file}"), None, None).expect(file);
+        let n = model.nv();
+        let (mut full, mut part) = (Data::new(&model), Data::new(&model));
+        for (q, _, _) in states(n).into_iter().take(40) {
+            let (b, c) = coriolis_centrifugal(&model, &mut full, &q).unwrap();
+            let (b, c) = (b.clone(), c.clone());
+            let m = crba(&model, &mut full, &q).unwrap().clone();
+            for l in 0..n {
+                // A sentinel in every entry the pass `l` must not write.
+                part.coriolis_b.fill(7.0);
+                part.centrifugal_c.fill(7.0);
+                let (pb, pc) =
+                    coriolis_centrifugal_columns(&model, &mut part, &q, |k| k == l).unwrap();
+                for i in 0..n {
+                    for j in 0..n {
+                        let want = if j == l { c[(i, j)] } else { 7.0 };
+                        assert_eq!(
+                            pc[(i, j)].to_bits(),
+                            want.to_bits(),
+                            "{file}: C[{i},{j}], pass {l}"
+                        );
+                    }
+                    for j in 0..n {
+                        for k in j + 1..n {
+                            let p = pair_index(n, j, k).unwrap();
+                            let want = if k == l { b[(i, p)] } else { 7.0 };
+                            assert_eq!(
+                                pb[(i, p)].to_bits(),
+                                want.to_bits(),
+                                "{file}: B[{i},({j},{k})], pass {l}"
+                            );
+                        }
+                    }
+                }
+                compared += 1;
+            }
+            crba_coriolis_centrifugal(&model, &mut part, &q, |_| true).unwrap();
+            assert_eq!(bits(part.mass_matrix()), bits(&m), "{file}: M at q = {q:?}");
+            assert_eq!(bits(part.coriolis_b()), bits(&b), "{file}: B at q = {q:?}");
+            assert_eq!(
+                bits(part.centrifugal_c()),
+                bits(&c),
+                "{file}: C at q = {q:?}"
+            );
+        }
+    }
+    assert_eq!(compared, 40 * (2 + 3 + 7));
+}
