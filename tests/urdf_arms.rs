@@ -24,6 +24,7 @@
 mod common;
 
 use common::arms::{self, deg};
+use common::replay;
 use lpv_model::design::{Feedforward, InputScheme};
 use lpv_sim::ControllerKind;
 
@@ -135,6 +136,13 @@ fn arm(urdf: &str, payload: &str, track: &str, track_seconds: f64) {
         "{urdf} tracking over {track_seconds} s, RMSE per joint (deg): {:?}",
         deg(&rmse)
     );
+    // Replay equivalence with the trajectory feedforward (issue 15.5): the
+    // run-time controller of controller.json, given the trace's y, q_ref and
+    // the reference derivatives, reproduces the trace's torques.
+    let (worst, peak) =
+        replay::replay_with_reference_derivatives(&model, &out, &design.robot.urdf, &sc, &tr);
+    assert!(peak > 0.1, "the run commanded almost nothing ({peak} N·m)");
+    assert_eq!(worst, 0.0, "replay: largest relative difference {worst:e}");
     arms::assert_each_below_deg(&rmse, 2.0, "tracking RMSE");
     let ch = arms::chatter(&tr, n);
     for (i, (ep, rev)) in ch.iter().enumerate() {
