@@ -17,11 +17,13 @@
 //!   scenarios with the complete scheme: the worst joint error over the last
 //!   second, and the sweep (arm6's synthesis takes about half a minute).
 //!
+//!   With `-- --pd-ac`, the head's PD + AC rows alone (no augmented
+//!   synthesis; PD + AC does not use the law's gains).
 //! - Any design and hold scenario (`-- --arm DESIGN SCENARIO`, paths from
 //!   the repository root): the same table, e.g. for the inertia-normalised
 //!   design `lpvkit init --urdf models/arm6.urdf` writes.
 //!
-//! Run: `cargo run --release -p lpv-sim --example delay_robustness [-- --arms]`.
+//! Run: `cargo run --release -p lpv-sim --example delay_robustness [-- --arms | --pd-ac]`.
 
 #![allow(clippy::print_stdout)]
 
@@ -63,13 +65,20 @@ type Labelled = (String, Result<GainSet, String>);
 
 /// The designs compared: `(label, gains)` for the delay-free design, and
 /// for `d = 1, 2` the predictor and the augmented synthesis
-/// (`model.delay_compensation = "augmented"`); a synthesis that fails is
-/// kept with its error, so the table says so.
-fn designs(design: &Design, model: &LpvModel) -> Result<Vec<Labelled>, Error> {
+/// (`model.delay_compensation = "augmented"`, unless `predictor_only`); a
+/// synthesis that fails is kept with its error, so the table says so.
+fn designs(
+    design: &Design,
+    model: &LpvModel,
+    predictor_only: bool,
+) -> Result<Vec<Labelled>, Error> {
     let g0 = certified(design, model)?;
     let mut out = vec![("0".to_string(), Ok(g0.clone()))];
     for d in 1..=2 {
         out.push((format!("{d} predictor"), Ok(with_delay(&g0, d))));
+        if predictor_only {
+            continue;
+        }
         let mut dd = design.clone();
         dd.model.delay_periods = d;
         dd.model.delay_compensation = DelayCompensation::Augmented;
@@ -162,10 +171,11 @@ fn head_cell(r: Result<SimResult, Error>) -> String {
     }
 }
 
-fn head(root: &Path) -> Result<(), Error> {
+/// The head's table (only its PD + AC rows with `pd_ac_only`) and sweep.
+fn head(root: &Path, pd_ac_only: bool) -> Result<(), Error> {
     let design = Design::from_file(root.join("designs/tiago_head.toml"))?;
     let model = LpvModel::from_design(&design)?;
-    let all = designs(&design, &model)?;
+    let all = designs(&design, &model, pd_ac_only)?;
     let jb = sim::joint_box(&design);
     println!("TIAGo head (designs/tiago_head.toml), seed 1; RMSE q1 / q2 in degrees; [n] = steps flagged RINGING; sat = seconds in saturation\n");
     for (label, g) in &all {
@@ -192,11 +202,16 @@ fn head(root: &Path) -> Result<(), Error> {
         if let Some(p) = scenario.plant.as_mut() {
             p.delay = 0.0;
         }
-        for kind in [
-            ControllerKind::Complete,
-            ControllerKind::Ekf,
-            ControllerKind::PdAc,
-        ] {
+        let kinds: &[ControllerKind] = if pd_ac_only {
+            &[ControllerKind::PdAc]
+        } else {
+            &[
+                ControllerKind::Complete,
+                ControllerKind::Ekf,
+                ControllerKind::PdAc,
+            ]
+        };
+        for &kind in kinds {
             for (label_d, g) in &all {
                 // PD + AC does not use K: its augmented rows are its predictor rows.
                 if kind == ControllerKind::PdAc && label_d.ends_with("augmented") {
@@ -238,7 +253,7 @@ fn arm(root: &Path, design_file: &str, scenario_file: &str) -> Result<(), Error>
     let name = design_file;
     let design = Design::from_file(root.join(design_file))?;
     let model = LpvModel::from_design(&design)?;
-    let all = designs(&design, &model)?;
+    let all = designs(&design, &model, false)?;
     let scenario = Scenario::from_file(root.join(scenario_file), &sim::joint_box(&design))?;
     let q_ref = scenario.initial_q.clone();
     println!("\n{name} on {scenario_file}: complete scheme; worst joint error over the last second, degrees; [n] = RINGING steps\n");
@@ -305,7 +320,7 @@ fn main() -> Result<(), Error> {
         };
         arm(root, d, s)?;
     } else {
-        head(root)?;
+        head(root, args.iter().any(|a| a == "--pd-ac"))?;
     }
     Ok(())
 }

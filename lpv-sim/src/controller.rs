@@ -13,9 +13,9 @@ use crate::trace::RowWriter;
 use crate::Setup;
 use lpv_model::Design;
 use lpv_runtime::baselines::{
-    computed_torque_reset, computed_torque_step, ekf_reset, ekf_step, output_matrix,
-    pd_gravity_step, saturate, ComputedTorqueData, ComputedTorqueModel, EkfData, EkfModel,
-    EkfTuning, PdGains, PdGravityData, PdGravityModel,
+    computed_torque_reset, computed_torque_step, ekf_reset, ekf_step, min_diagonal_inertia,
+    output_matrix, pd_gravity_step, saturate, ComputedTorqueData, ComputedTorqueModel, EkfData,
+    EkfModel, EkfTuning, PdGains, PdGravityData, PdGravityModel,
 };
 use lpv_runtime::error::{Error, Result};
 use lpv_runtime::{self as runtime, ControlLaw, RuntimeData, RuntimeModel, StepFlags};
@@ -303,11 +303,20 @@ pub(crate) fn build_controller(
         }
         ControllerKind::PdAc => {
             let (m, d) = runtime()?;
-            Ctl::PdAc {
-                m,
-                d,
-                pd: PdGains::from_design(design)?,
-            }
+            // The servo PD for the runtime's loop delay (its derivative gain
+            // capped for the delay's phase; unchanged without delay).
+            let pd = PdGains::from_design(design)?;
+            let pd = if m.delay == 0 {
+                pd
+            } else {
+                let m_min = min_diagonal_inertia(
+                    &design.robot.model,
+                    &design.model.q_min,
+                    &design.model.q_max,
+                )?;
+                pd.for_delay(m.delay, m.ts, &m_min)?
+            };
+            Ctl::PdAc { m, d, pd }
         }
         ControllerKind::Pd => {
             let pd = PdGains::from_design(design)?;

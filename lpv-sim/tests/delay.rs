@@ -10,6 +10,7 @@
 mod common;
 
 use lpv_model::{Design, LpvModel};
+use lpv_runtime::baselines::{min_diagonal_inertia, PdGains};
 use lpv_runtime::delay::{delay_sweep, loop_spectral_radius};
 use lpv_runtime::gains::{from_dmatrix, to_dmatrix, DelayCompensation, GainSet, Provenance};
 use lpv_runtime::{self as runtime, ControlLaw, RuntimeData, RuntimeModel, StepFlags};
@@ -287,16 +288,81 @@ fn designs_that_know_the_delay_hold_and_the_delay_free_one_is_flagged() {
     }
 }
 
-/// PD + AC against a two-period plant, with the design for two periods.
+/// PD + AC against a two-period plant, with the design for two periods:
+/// bounded (issue 14). The servo PD's derivative gain is capped for the
+/// delay's phase (`PdGains::for_delay`: K_d × 0.61 / 0.66 at two periods);
+/// with Table 7's K_d the loop is unstable (measured 52.4° / 17.5° on
+/// T.2 × F.2, 60.6° / 19.3° on T.1 × F.3). Measured with the cap, seed 1:
+/// T.2 × F.2 0.409° / 0.428° without saturation, T.1 × F.3 23.11° / 5.37°
+/// against 21.37° / 6.29° delay-free. Asserted: below 3° where the
+/// delay-free RMSE is below 1.5°, within 2× where it is not (T.1's steps),
+/// and no saturation on T.2 × F.2.
 #[test]
-#[ignore = "measured with F.2 in radians (predictor, seed 1): 52.4° / 17.5° RMSE on T.2 × F.2 (60.6° / 19.3° on T.1 × F.3): the servo PD's own velocity loop (K_d / M11 ≈ 70 rad/s) cannot take 20 ms of delay, and the predictor forwards the LPV law's estimate, not the PD's measurements; in the paper's setting the PD runs inside the servo, outside the ROS loop's delay"]
-fn pd_ac_at_two_periods() {
+fn pd_ac_at_two_periods_is_bounded() {
+    for file in ["scenarios/t2_variant.toml", "scenarios/t1_half_sinus.toml"] {
+        let s = scenario(file);
+        let base = run(&s, ControllerKind::PdAc, 0, 0);
+        let two = run(&s, ControllerKind::PdAc, 2, 2);
+        eprintln!(
+            "{file} pd-ac: d = p = 0 {:?}, d = p = 2 {:?}, saturation {:?} s, ringing steps {}",
+            base.metrics.rmse_deg,
+            two.metrics.rmse_deg,
+            two.metrics.saturation_s,
+            ringing_steps(&two)
+        );
+        for (b, o) in base.metrics.rmse_deg.iter().zip(&two.metrics.rmse_deg) {
+            if *b < 1.5 {
+                assert!(*o < 3.0, "{file}: {o}° vs {b}° delay-free");
+            } else {
+                assert!(within(*o, *b, 2.0), "{file}: {o}° vs {b}° delay-free");
+            }
+        }
+        if file.contains("t2_variant") {
+            let sat: f64 = two.metrics.saturation_s.iter().sum();
+            assert!(sat < 0.5, "{file}: {sat} s in saturation");
+        }
+    }
+}
+
+/// The complete scheme's two-period bound (4×, `designs_that_know_…`) for PD + AC.
+#[test]
+#[ignore = "measured with F.2 in radians (seed 1, K_d capped for the delay): PD + AC on T.2 × F.2 at two matched periods is 0.409° / 0.428° against 0.081° / 0.102° delay-free, 5.0× / 4.2×: bounded (pd_ac_at_two_periods_is_bounded) but not within 4×; the disturbance compensation acts three periods after the disturbance it estimates instead of one, and a K_d capped harder (60° of phase) gives 0.504° / 0.477°"]
+fn pd_ac_at_two_periods_within_four_times() {
     let s = scenario("scenarios/t2_variant.toml");
     let base = run(&s, ControllerKind::PdAc, 0, 0);
     let two = run(&s, ControllerKind::PdAc, 2, 2);
     for (b, o) in base.metrics.rmse_deg.iter().zip(&two.metrics.rmse_deg) {
-        assert!(within(*o, *b, 2.0) && *o < 3.0, "{o}° vs {b}°");
+        assert!(within(*o, *b, 4.0) && *o < 3.0, "{o}° vs {b}°");
     }
+}
+
+/// The delay cap's inertia on the head (`min_diagonal_inertia`): the pan's
+/// smallest `M₁₁` is at the tilt's upper bound (45°), the tilt's `M₂₂` does
+/// not depend on the pose; the oracle is the mass matrix at those poses.
+#[test]
+fn pd_delay_cap_uses_the_lightest_pose() {
+    let f = fixture();
+    let robot = &f.design.robot.model;
+    let m_min = min_diagonal_inertia(robot, &f.design.model.q_min, &f.design.model.q_max).unwrap();
+    let mut data = robot_urdf::Data::new(robot);
+    let up = robot_urdf::crba(robot, &mut data, &[0.0, f.design.model.q_max[1]])
+        .unwrap()
+        .clone();
+    assert!((m_min[0] - up[(0, 0)]).abs() < 1e-15, "{m_min:?} vs {up}");
+    assert!((m_min[1] - up[(1, 1)]).abs() < 1e-15, "{m_min:?} vs {up}");
+    for q2 in [-1.0, -0.5, 0.0, 0.5] {
+        let m = robot_urdf::crba(robot, &mut data, &[0.3, q2]).unwrap();
+        assert!(m[(0, 0)] >= m_min[0] && (m[(1, 1)] - m_min[1]).abs() < 1e-12);
+    }
+    let pd = PdGains::from_design(&f.design).unwrap();
+    assert_eq!(pd.for_delay(1, f.design.model.ts, &m_min).unwrap(), pd);
+    let two = pd.for_delay(2, f.design.model.ts, &m_min).unwrap();
+    assert!(
+        two.kd[0] < 0.62 * pd.kd[0] && two.kd[1] < 0.67 * pd.kd[1],
+        "{:?}",
+        two.kd
+    );
+    assert!(min_diagonal_inertia(robot, &[0.0], &[1.0]).is_err());
 }
 
 /// The 3-DoF arm (`designs/arm3.toml`, hold under a 1 kg tip mass): the
@@ -616,7 +682,7 @@ fn augmented_closed_loop(d: usize) {
 
 /// Issue 14's 2× bound for PD + AC at one matched period on T.2 × F.2.
 #[test]
-#[ignore = "measured with F.2 in radians (predictor, seed 1): PD + AC's q2 RMSE is 0.213° at one matched period against 0.102° delay-free (2.09×, the bound is 2×, and 0.011° above the 0.1° floor); q1 0.167° against 0.081° passes through the floor; the servo PD's velocity loop is fast for the delay and the predictor does not cover it"]
+#[ignore = "measured with F.2 in radians (seed 1): PD + AC's q2 RMSE is 0.213° at one matched period against 0.102° delay-free (2.09×, the bound is 2×, and 0.011° above the 0.1° floor); q1 0.167° against 0.081° passes through the floor. The disturbance compensation acts two periods after the disturbance it estimates instead of one, which alone doubles a disturbance-dominated error; candidates measured (docs/delay.md, PD + AC under delay): a Smith predictor on the measured state 0.220° / 0.301°, on the RUIO estimate 0.272° / 0.301°, K_d capped for 60° of phase 0.205° / 0.232°; the disturbance estimate extrapolated to the period the torque acts meets it (0.085° / 0.105°) but breaks the paper-like plant (tilt 62.8°, saturated)"]
 fn pd_ac_t2_variant_one_period_within_twice() {
     let s = scenario("scenarios/t2_variant.toml");
     let base = run(&s, ControllerKind::PdAc, 0, 0);

@@ -25,6 +25,6 @@ pub use computed_torque::{
 };
 pub use ekf::{ekf_reset, ekf_step, EkfData, EkfModel, EkfTuning};
 pub use pd::{
-    mx64_scales, pd_gravity_step, pd_sampled_loop_radius, saturate, PdGains, PdGravityData,
-    PdGravityModel, MX64_TICKS_PER_REV, MX_PWM_FULL_SCALE,
+    min_diagonal_inertia, mx64_scales, pd_gravity_step, pd_sampled_loop_radius, saturate, PdGains,
+    PdGravityData, PdGravityModel, DELAY_PHASE_BUDGET_DEG, MX64_TICKS_PER_REV, MX_PWM_FULL_SCALE,
 };

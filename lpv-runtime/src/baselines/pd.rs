@@ -52,10 +52,26 @@
 //! `ė = (q_r(k) − q_r(k−1))/Ts − q̇`. No gravity compensation, no other
 //! coupling: `τ_i = sat(K_p,i e_i + K_d,i ė_i)`.
 //!
+//! # Under a loop delay ([`PdGains::for_delay`])
+//!
+//! When the PD runs in a control loop whose torque reaches the motor `d`
+//! periods after the measurement (`[model] delay`, `crate::delay`), its
+//! velocity loop `M_ii q̈_i = −K_d,i q̇_i` crosses over at
+//! `ω_c,i = K_d,i / M_ii` and the delay plus the zero-order hold's half
+//! period cost it `ω_c,i (d + ½) Ts` of phase out of its 90° of margin. The
+//! delay-aware PD caps that phase at [`DELAY_PHASE_BUDGET_DEG`]:
+//! `K_d,i(d) = min(K_d,i, φ M_ii,min / ((d + ½) Ts))`, with `M_ii,min` the
+//! smallest diagonal inertia over sampled poses of the joint box
+//! ([`min_diagonal_inertia`]: the fastest crossover); `K_p` is unchanged and
+//! `d = 0` returns the gains untouched. For the TIAGo head (Table 7's
+//! registers, `M₁₁` 0.0057–0.0089 kg·m², `M₂₂` 0.0066 kg·m²) the cap leaves
+//! `d = 1` as it is and scales `K_d` by 0.61 (pan) and 0.66 (tilt) at
+//! `d = 2`, where the unchanged PD's loop is unstable (docs/delay.md, "PD +
+//! AC under delay").
+//!
 
 #![allow(clippy::needless_range_loop)] // index loops over small dense arrays read like the maths
 
-#[cfg(feature = "design")]
 use crate::error::{Error, Result};
 use crate::linalg::all_finite;
 use crate::StepFlags;
@@ -81,6 +97,13 @@ pub struct PdGains {
     /// Register values they came from (P, D), for the record.
     pub registers: Vec<(f64, f64)>,
 }
+
+/// The phase, degrees, a loop delay may cost the PD's velocity loop at its
+/// crossover ([`PdGains::for_delay`]): 75°, leaving 15° of margin, which is
+/// what Table 7's pan gains spend at one period on the head's lightest pose
+/// (`ω_c = K_d/M₁₁ ≈ 87 rad/s`, `(1 + ½) · 10 ms`). Measured on the head
+/// (docs/delay.md): 60° costs at one period and 90° does not bound two.
+pub const DELAY_PHASE_BUDGET_DEG: f64 = 75.0;
 
 /// Register → SI scale factors of the MX-64 (see the module docs):
 /// `(p_scale, d_scale)` in N·m/rad and N·m·s/rad per register unit for a
@@ -131,6 +154,49 @@ impl PdGains {
         })
     }
 
+    /// The gains for a loop delay of `delay` periods of `ts` seconds (module
+    /// docs, "Under a loop delay"): `K_d,i` capped at
+    /// `φ M_ii,min / ((d + ½) Ts)`, φ = [`DELAY_PHASE_BUDGET_DEG`], with
+    /// `m_min[i]` the smallest diagonal inertia `M_ii` (kg·m²) of the joint
+    /// ([`min_diagonal_inertia`]); `K_p`, the limits and the registers
+    /// unchanged. `delay = 0` returns the gains as they are (bit for bit).
+    /// Errors if `m_min` has the wrong length, or `ts` or an entry of
+    /// `m_min` is not positive and finite.
+    pub fn for_delay(&self, delay: usize, ts: f64, m_min: &[f64]) -> Result<PdGains> {
+        let mut out = self.clone();
+        if delay == 0 {
+            return Ok(out);
+        }
+        if m_min.len() != self.kd.len() {
+            return Err(Error::Dimension {
+                what: "PD under delay: smallest inertia per joint".into(),
+                expected: self.kd.len(),
+                got: m_min.len(),
+            });
+        }
+        if !(ts.is_finite() && ts > 0.0) {
+            return Err(Error::Invalid {
+                what: "PD under delay".into(),
+                message: format!("sampling period Ts = {ts} s is not positive"),
+            });
+        }
+        let phase = DELAY_PHASE_BUDGET_DEG.to_radians();
+        let lag = (delay as f64 + 0.5) * ts;
+        for (i, (kd, &m)) in out.kd.iter_mut().zip(m_min).enumerate() {
+            if !(m.is_finite() && m > 0.0) {
+                return Err(Error::Invalid {
+                    what: "PD under delay".into(),
+                    message: format!(
+                        "joint {}: smallest inertia M_ii = {m} kg·m² is not positive",
+                        i + 1
+                    ),
+                });
+            }
+            *kd = kd.min(phase * m / lag);
+        }
+        Ok(out)
+    }
+
     /// `τ_i = K_p,i e_i + K_d,i ė_i` with `e = q_r − q`, `ė = q̇_r − q̇`, written
     /// to `out` (not saturated). Non-finite inputs give 0 for that joint.
     pub fn law(&self, q_r: &[f64], qd_r: &[f64], q: &[f64], qd: &[f64], out: &mut [f64]) {
@@ -139,6 +205,64 @@ impl PdGains {
             out[i] = if v.is_finite() { v } else { 0.0 };
         }
     }
+}
+
+/// The smallest diagonal entry `M_ii(q)` of the mass matrix, per joint
+/// (kg·m²), over sampled poses of the joint box `[q_min, q_max]` (rad): its
+/// centre, each joint at either bound with the others at the centre, and,
+/// for up to 8 joints, every corner. The PD's velocity loop crosses over
+/// fastest where `M_ii` is smallest ([`PdGains::for_delay`]). Errors if the
+/// bounds do not match the robot's joints or the mass matrix cannot be
+/// evaluated.
+pub fn min_diagonal_inertia(robot: &Model, q_min: &[f64], q_max: &[f64]) -> Result<Vec<f64>> {
+    let n = robot.nv();
+    if q_min.len() != n || q_max.len() != n {
+        return Err(Error::Dimension {
+            what: "joint box (q_min, q_max) vs the robot's joints".into(),
+            expected: n,
+            got: q_min.len().min(q_max.len()),
+        });
+    }
+    let centre: Vec<f64> = q_min
+        .iter()
+        .zip(q_max)
+        .map(|(a, b)| 0.5 * (a + b))
+        .collect();
+    let mut poses = vec![centre.clone()];
+    for i in 0..n {
+        for bound in [q_min[i], q_max[i]] {
+            let mut q = centre.clone();
+            q[i] = bound;
+            poses.push(q);
+        }
+    }
+    if n <= 8 {
+        for corner in 0..(1usize << n) {
+            poses.push(
+                (0..n)
+                    .map(|i| {
+                        if corner >> i & 1 == 1 {
+                            q_max[i]
+                        } else {
+                            q_min[i]
+                        }
+                    })
+                    .collect(),
+            );
+        }
+    }
+    let mut data = Data::new(robot);
+    let mut m_min = vec![f64::INFINITY; n];
+    for q in &poses {
+        let m = robot_urdf::crba(robot, &mut data, q).map_err(|e| Error::Invalid {
+            what: "mass matrix".into(),
+            message: format!("at q = {q:?} rad: {e}"),
+        })?;
+        for (i, v) in m_min.iter_mut().enumerate() {
+            *v = v.min(m[(i, i)]);
+        }
+    }
+    Ok(m_min)
 }
 
 /// Eq. (29): clips each `tau[i]` to `[−u_max[i], u_max[i]]`, flagging the
@@ -290,5 +414,59 @@ mod tests {
         assert!((p - pwm / tick / 8.0).abs() < 1e-12);
         assert!((d - pwm / tick * 0.004).abs() < 1e-12);
         assert!((p - 0.47793).abs() < 1e-4 && (d - 0.015294).abs() < 1e-5);
+    }
+
+    fn gains() -> PdGains {
+        PdGains {
+            kp: vec![0.478, 2.39],
+            kd: vec![0.489, 0.520],
+            u_max: vec![6.0, 6.0],
+            registers: vec![(1.0, 32.0), (5.0, 34.0)],
+        }
+    }
+
+    /// The delay cap by hand: φ M / ((d + ½) Ts) with φ = 75°; without
+    /// delay the gains come back bit for bit, whatever the inertia.
+    #[test]
+    fn delay_caps_the_derivative_gain_by_the_phase_budget() {
+        let g = gains();
+        assert_eq!(g.for_delay(0, 0.01, &[1e-9, 1e-9]).unwrap(), g);
+        let m = [0.005650652, 0.006591674];
+        let phi = 75.0f64.to_radians();
+        let one = g.for_delay(1, 0.01, &m).unwrap();
+        // At one period the caps (0.4931, 0.5753) are above Table 7's K_d.
+        assert_eq!(one, g);
+        let two = g.for_delay(2, 0.01, &m).unwrap();
+        for i in 0..2 {
+            let cap = phi * m[i] / (2.5 * 0.01);
+            assert!((two.kd[i] - cap).abs() < 1e-15, "{} vs {cap}", two.kd[i]);
+            assert!(two.kd[i] < g.kd[i]);
+        }
+        assert_eq!(
+            (&two.kp, &two.u_max, &two.registers),
+            (&g.kp, &g.u_max, &g.registers)
+        );
+        assert!((two.kd[0] / g.kd[0] - 0.605).abs() < 1e-3);
+        assert!((two.kd[1] / g.kd[1] - 0.664).abs() < 1e-3);
+    }
+
+    #[test]
+    fn delay_cap_rejects_bad_input() {
+        let g = gains();
+        assert!(matches!(
+            g.for_delay(1, 0.01, &[0.005]),
+            Err(Error::Dimension {
+                expected: 2,
+                got: 1,
+                ..
+            })
+        ));
+        let e = g.for_delay(1, 0.01, &[0.005, 0.0]).unwrap_err().to_string();
+        assert!(e.contains("joint 2"), "{e}");
+        let e = g
+            .for_delay(1, f64::NAN, &[0.005, 0.005])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("Ts"), "{e}");
     }
 }
