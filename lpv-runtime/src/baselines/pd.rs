@@ -99,10 +99,13 @@ pub struct PdGains {
 }
 
 /// The phase, degrees, a loop delay may cost the PD's velocity loop at its
-/// crossover ([`PdGains::for_delay`]): 75°, leaving 15° of margin, which is
+/// crossover ([`PdGains::for_delay`]): 75°, leaving 15° of margin, about
 /// what Table 7's pan gains spend at one period on the head's lightest pose
-/// (`ω_c = K_d/M₁₁ ≈ 87 rad/s`, `(1 + ½) · 10 ms`). Measured on the head
-/// (docs/delay.md): 60° costs at one period and 90° does not bound two.
+/// (74°: `ω_c = K_d/M₁₁ ≈ 87 rad/s` over `(1 + ½) · 10 ms`). Measured on
+/// the head (docs/delay.md): 60° costs at one period and 90° does not bound
+/// two. For the sampled velocity loop `v(k+1) = v(k) − a v(k−d)`,
+/// `a = Ts K_d / M`, the cap is `a ≤ φ / (d + ½)`, inside its stability
+/// bound `2 sin(π / (4d + 2))` for every `d`.
 pub const DELAY_PHASE_BUDGET_DEG: f64 = 75.0;
 
 /// Register → SI scale factors of the MX-64 (see the module docs):
@@ -448,6 +451,39 @@ mod tests {
         );
         assert!((two.kd[0] / g.kd[0] - 0.605).abs() < 1e-3);
         assert!((two.kd[1] / g.kd[1] - 0.664).abs() < 1e-3);
+    }
+
+    /// The capped sampled velocity loop `z^{d+1} − z^d + a` is stable:
+    /// `a = Ts K_d / M ≤ φ / (d + ½)` lies below the bound
+    /// `2 sin(π / (4d + 2))` of that delay equation, and its companion has a spectral
+    /// radius below 1 (a single joint of inertia `M`, `K_p = 0`).
+    #[test]
+    fn delay_cap_keeps_the_sampled_velocity_loop_stable() {
+        let (m, ts) = (0.005, 0.01);
+        let g = PdGains {
+            kp: vec![0.0],
+            kd: vec![10.0],
+            u_max: vec![6.0],
+            registers: vec![(0.0, 0.0)],
+        };
+        for d in 1..=20usize {
+            let capped = g.for_delay(d, ts, &[m]).unwrap();
+            let a = ts * capped.kd[0] / m;
+            let bound = 2.0 * (std::f64::consts::PI / (4 * d + 2) as f64).sin();
+            assert!(a < bound, "d = {d}: a = {a}, bound {bound}");
+            // Companion matrix of z^{d+1} − z^d + a.
+            let mut c = DMatrix::<f64>::zeros(d + 1, d + 1);
+            c[(0, 0)] = 1.0;
+            c[(0, d)] = -a;
+            for i in 1..=d {
+                c[(i, i - 1)] = 1.0;
+            }
+            let rho = crate::eig::spectral_radius(&c);
+            assert!(rho < 1.0, "d = {d}: a = {a}, radius {rho}");
+            // The uncapped a = 20 breaks every d.
+            c[(0, d)] = -ts * g.kd[0] / m;
+            assert!(crate::eig::spectral_radius(&c) > 1.0, "d = {d}");
+        }
     }
 
     #[test]
