@@ -14,8 +14,9 @@
 //!   flagged RINGING and the seconds in saturation; then the delay sweep of
 //!   `lpvkit synth` for each design.
 //! - The arms (`designs/arm3.toml`, `designs/arm6.toml`, `--arms`): the hold
-//!   scenarios with the complete scheme: the worst joint error over the last
-//!   second, and the sweep (arm6's synthesis takes about half a minute).
+//!   scenarios with the complete scheme (every design), the EKF variation
+//!   and PD + AC (the predictor designs): the worst joint error over the
+//!   last second, and the sweep (arm6's synthesis takes about half a minute).
 //!
 //!   With `-- --pd-ac`, the head's PD + AC rows alone (no augmented
 //!   synthesis; PD + AC does not use the law's gains).
@@ -247,6 +248,46 @@ fn head(root: &Path, pd_ac_only: bool) -> Result<(), Error> {
     Ok(())
 }
 
+/// The hold table's cells for plant delays `p = 0, 1, 2`: the worst joint
+/// error over the last second (degrees) and the steps flagged RINGING.
+fn hold_cells(
+    design: &Design,
+    model: &LpvModel,
+    g: &GainSet,
+    scenario: &Scenario,
+    kind: ControllerKind,
+) -> Vec<String> {
+    let q_ref = &scenario.initial_q;
+    (0..=2)
+        .map(|p| match run(design, model, g, scenario, kind, p) {
+            Ok(r) => {
+                let t = r.trace.column("t").unwrap_or_default();
+                let t_end = t.last().copied().unwrap_or(0.0);
+                let mut worst = 0.0f64;
+                for (i, q_ref_i) in q_ref.iter().enumerate() {
+                    let q = r.trace.column(&format!("q{}", i + 1)).unwrap_or_default();
+                    for (k, v) in q.iter().enumerate() {
+                        if t[k] >= t_end - 1.0 {
+                            worst = worst.max((v - q_ref_i).abs());
+                        }
+                    }
+                }
+                let ring = ringing_steps(&r);
+                format!(
+                    "{:.3}{}",
+                    worst.to_degrees(),
+                    if ring > 0 {
+                        format!(" [{ring}]")
+                    } else {
+                        String::new()
+                    }
+                )
+            }
+            Err(e) => format!("error: {e}"),
+        })
+        .collect()
+}
+
 /// The hold table and the sweep of the design file `design_file` on the
 /// scenario file `scenario_file` (paths relative to the repository root).
 fn arm(root: &Path, design_file: &str, scenario_file: &str) -> Result<(), Error> {
@@ -255,7 +296,6 @@ fn arm(root: &Path, design_file: &str, scenario_file: &str) -> Result<(), Error>
     let model = LpvModel::from_design(&design)?;
     let all = designs(&design, &model, false)?;
     let scenario = Scenario::from_file(root.join(scenario_file), &sim::joint_box(&design))?;
-    let q_ref = scenario.initial_q.clone();
     println!("\n{name} on {scenario_file}: complete scheme; worst joint error over the last second, degrees; [n] = RINGING steps\n");
     println!("| design d | plant p = 0 | p = 1 | p = 2 |");
     println!("| --- | --- | --- | --- |");
@@ -267,37 +307,27 @@ fn arm(root: &Path, design_file: &str, scenario_file: &str) -> Result<(), Error>
                 continue;
             }
         };
-        let mut cells = Vec::new();
-        for p in 0..=2 {
-            let cell = match run(&design, &model, g, &scenario, ControllerKind::Complete, p) {
-                Ok(r) => {
-                    let t = r.trace.column("t").unwrap_or_default();
-                    let t_end = t.last().copied().unwrap_or(0.0);
-                    let mut worst = 0.0f64;
-                    for (i, q_ref_i) in q_ref.iter().enumerate() {
-                        let q = r.trace.column(&format!("q{}", i + 1)).unwrap_or_default();
-                        for (k, v) in q.iter().enumerate() {
-                            if t[k] >= t_end - 1.0 {
-                                worst = worst.max((v - q_ref_i).abs());
-                            }
-                        }
-                    }
-                    let ring = ringing_steps(&r);
-                    format!(
-                        "{:.3}{}",
-                        worst.to_degrees(),
-                        if ring > 0 {
-                            format!(" [{ring}]")
-                        } else {
-                            String::new()
-                        }
-                    )
-                }
-                Err(e) => format!("error: {e}"),
+        println!(
+            "| {d} | {} |",
+            hold_cells(&design, &model, g, &scenario, ControllerKind::Complete).join(" | ")
+        );
+    }
+    // The baselines that share the runtime (predictor designs: PD + AC does
+    // not use the law's gains).
+    println!("\n{name} on {scenario_file}: the EKF variation and PD + AC, same measure\n");
+    println!("| controller | design d | plant p = 0 | p = 1 | p = 2 |");
+    println!("| --- | --- | --- | --- | --- |");
+    for kind in [ControllerKind::Ekf, ControllerKind::PdAc] {
+        for (d, g) in &all {
+            let Ok(g) = g else {
+                continue;
             };
-            cells.push(cell);
+            if d.ends_with("augmented") {
+                continue;
+            }
+            let cells = hold_cells(&design, &model, g, &scenario, kind);
+            println!("| {} | {d} | {} |", kind.name(), cells.join(" | "));
         }
-        println!("| {d} | {} |", cells.join(" | "));
     }
     println!("\ndelay sweep of {name}'s gains:\n");
     println!("| design d | spectral radius, p = 0 … 6 | largest tolerated p ≥ d |");

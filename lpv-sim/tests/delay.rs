@@ -368,8 +368,9 @@ fn pd_delay_cap_uses_the_lightest_pose() {
 /// The 3-DoF arm (`designs/arm3.toml`, hold under a 1 kg tip mass): the
 /// sweep flags its delay-free design; the one-period design holds the pose
 /// against a one-period plant as the delay-free design does without delay
-/// (measured 0.016° vs 0.005° worst over the last second), and the
-/// delay-free design against a one-period plant rings and is flagged.
+/// (complete scheme: measured 0.016° vs 0.005° worst over the last second;
+/// the EKF variation likewise), and the delay-free design against a
+/// one-period plant rings and is flagged.
 #[test]
 fn arm3_design_that_knows_the_delay_holds() {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
@@ -383,7 +384,7 @@ fn arm3_design_that_knows_the_delay_holds() {
         &joint_box(&design),
     )
     .unwrap();
-    let hold = |d: usize, p: usize| {
+    let hold = |kind: ControllerKind, d: usize, p: usize| {
         let mut g = gains.clone();
         g.plant.delay_periods = d;
         assert!(delay_sweep(&g, 3).unwrap().max_tolerated_periods >= Some(d));
@@ -394,7 +395,7 @@ fn arm3_design_that_knows_the_delay_holds() {
                 gains: &g,
             },
             &s,
-            ControllerKind::Complete,
+            kind,
             &SimOptions {
                 plant_delay: p,
                 ..SimOptions::default()
@@ -414,13 +415,21 @@ fn arm3_design_that_knows_the_delay_holds() {
         }
         (worst, ringing_steps(&r))
     };
-    let (base, ring0) = hold(0, 0);
-    let (one, ring1) = hold(1, 1);
-    let (blind, ring_blind) = hold(0, 1);
-    eprintln!("arm3: d = p = 0 {base:.4}°, d = p = 1 {one:.4}°, d = 0 p = 1 {blind:.3}° ({ring_blind} ringing steps)");
-    assert!(base < 0.2 && one < 0.2, "{base}° / {one}°");
-    assert_eq!((ring0, ring1), (0, 0));
-    assert!(ring_blind > 100 && blind > 1.0, "{blind}°, {ring_blind}");
+    // The complete scheme, and the EKF variation (measured 0.006° / 0.018°
+    // matched, 85.6° with 781 ringing steps blind: docs/delay.md).
+    for kind in [ControllerKind::Complete, ControllerKind::Ekf] {
+        let (base, ring0) = hold(kind, 0, 0);
+        let (one, ring1) = hold(kind, 1, 1);
+        let (blind, ring_blind) = hold(kind, 0, 1);
+        let k = kind.name();
+        eprintln!("arm3 {k}: d = p = 0 {base:.4}°, d = p = 1 {one:.4}°, d = 0 p = 1 {blind:.3}° ({ring_blind} ringing steps)");
+        assert!(base < 0.2 && one < 0.2, "{k}: {base}° / {one}°");
+        assert_eq!((ring0, ring1), (0, 0), "{k}");
+        assert!(
+            ring_blind > 100 && blind > 1.0,
+            "{k}: {blind}°, {ring_blind}"
+        );
+    }
 }
 
 /// The 3-DoF arm with `delay_compensation = "augmented"` (docs/delay.md:
