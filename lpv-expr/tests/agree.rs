@@ -4,7 +4,10 @@
 //! Float literals only: evalexpr divides two integers as integers, the
 //! compiled form in `f64` (the one documented difference).
 
-use evalexpr::{ContextWithMutableVariables, DefaultNumericTypes, HashMapContext, Value};
+use evalexpr::{
+    ContextWithMutableFunctions, ContextWithMutableVariables, DefaultNumericTypes, EvalexprError,
+    Function, HashMapContext, Value,
+};
 use lpv_expr::{Dialect, Expr, Operand};
 use proptest::prelude::*;
 
@@ -61,16 +64,58 @@ fn compile(src: &str, dialect: Dialect) -> Expr {
     .unwrap_or_else(|e| panic!("`{src}`: {e}"))
 }
 
-/// evalexpr's value of `src`, or `None` where its `min`/`max` return its
-/// integer sentinel (`i64::MAX` or `MIN`: every float argument was NaN or
-/// beyond 2⁶³, a quirk of evalexpr's, not a disagreement).
+/// The message of the oracle's `min`/`max` where evalexpr's own would return
+/// its integer sentinel.
+const SENTINEL: &str = "evalexpr's min/max integer sentinel";
+
+/// A context whose `min` and `max` are evalexpr's builtins to the bit on
+/// floats (a fold of `f64::min`/`max` from `±f64::MAX`), except that where
+/// the builtin would return its integer sentinel (`i64::MAX` or `MIN`: every
+/// argument NaN or beyond 2⁶³, e.g. `min(0^-0.12, 0^-0.12)` of two +∞) they
+/// fail with [`SENTINEL`]. The builtin's sentinel is a quirk of evalexpr's,
+/// not a disagreement, and nested inside another call (`sin(min(∞, ∞))`) it
+/// would be taken for a number.
+fn oracle_context(vars: &[(&str, f64)]) -> HashMapContext<DefaultNumericTypes> {
+    let mut ctx = HashMapContext::<DefaultNumericTypes>::new();
+    for (name, v) in vars {
+        ctx.set_value((*name).to_string(), Value::Float(*v)).unwrap();
+    }
+    for (name, is_min) in [("min", true), ("max", false)] {
+        let f = Function::new(move |arg: &Value<DefaultNumericTypes>| {
+            let args = arg.as_tuple()?;
+            let mut acc = if is_min { f64::MAX } else { f64::MIN };
+            for a in &args {
+                let Value::Float(v) = a else {
+                    return Err(EvalexprError::expected_float(a.clone()));
+                };
+                acc = if is_min { acc.min(*v) } else { acc.max(*v) };
+            }
+            // The builtin compares with its integer fold, which started at
+            // i64::MAX (MIN) and saw no integer.
+            let sentinel = if is_min {
+                (i64::MAX as f64) < acc
+            } else {
+                (i64::MIN as f64) > acc
+            };
+            if sentinel {
+                return Err(EvalexprError::CustomMessage(SENTINEL.to_string()));
+            }
+            Ok(Value::Float(acc))
+        });
+        ctx.set_function(name.to_string(), f).unwrap();
+    }
+    ctx
+}
+
+/// evalexpr's value of `src`, or `None` where its `min`/`max`, anywhere in
+/// the tree, would return their integer sentinel ([`oracle_context`]).
 fn evalexpr_value(
     src: &str,
     ctx: &HashMapContext<DefaultNumericTypes>,
 ) -> Result<Option<f64>, TestCaseError> {
     match evalexpr::eval_with_context(src, ctx) {
         Ok(Value::Float(v)) => Ok(Some(v)),
-        Ok(Value::Int(i)) if i == i64::MAX || i == i64::MIN => Ok(None),
+        Err(EvalexprError::CustomMessage(m)) if m == SENTINEL => Ok(None),
         other => Err(TestCaseError::fail(format!(
             "evalexpr on `{src}`: {other:?}"
         ))),
@@ -85,10 +130,7 @@ proptest! {
         src in tree(),
         vals in prop::array::uniform3(-3.0f64..3.0),
     ) {
-        let mut ctx = HashMapContext::<DefaultNumericTypes>::new();
-        for (name, v) in VARS.iter().zip(vals) {
-            ctx.set_value((*name).to_string(), Value::Float(v)).unwrap();
-        }
+        let ctx = oracle_context(&[("x", vals[0]), ("y", vals[1]), ("z", vals[2])]);
         let Some(want) = evalexpr_value(&src, &ctx)? else {
             return Ok(());
         };
@@ -112,10 +154,7 @@ proptest! {
         x in -3.0f64..3.0,
     ) {
         let src = format!("if(({a}) {cmp} ({b}) && !(x > 2.5), {a}, {b})");
-        let mut ctx = HashMapContext::<DefaultNumericTypes>::new();
-        for name in VARS {
-            ctx.set_value(name.to_string(), Value::Float(x)).unwrap();
-        }
+        let ctx = oracle_context(&[("x", x), ("y", x), ("z", x)]);
         let Some(want) = evalexpr_value(&src, &ctx)? else {
             return Ok(());
         };
