@@ -54,7 +54,6 @@ use super::controller::{
     CostBound,
 };
 use super::error::SynthError;
-use super::regions;
 use super::ruio::{
     check_ruio, formulation_label, synthesize_ruio, synthesize_ruio_named, verify_ruio, RuioDesign,
     RuioScaling, RuioSpec,
@@ -236,7 +235,7 @@ pub fn detect_blocks(
     }))
 }
 
-fn sub(m: &DMatrix<f64>, rows: &[usize], cols: &[usize]) -> DMatrix<f64> {
+pub(crate) fn sub(m: &DMatrix<f64>, rows: &[usize], cols: &[usize]) -> DMatrix<f64> {
     DMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
 }
 
@@ -247,7 +246,7 @@ fn pick(v: &[f64], idx: &[usize]) -> Vec<f64> {
 /// The blocks' matrices `part(d)` of their designs `parts` (one per block,
 /// in block order), scattered at the block's `(rows, cols)` indices into a
 /// zero `r × c` matrix: the assembled full-size gain.
-fn gather<D>(
+pub(crate) fn gather<D>(
     blocks: &[Block],
     parts: &[D],
     part: impl Fn(&D) -> &DMatrix<f64>,
@@ -267,16 +266,16 @@ fn gather<D>(
     out
 }
 
-fn states(b: &Block) -> &[usize] {
+pub(crate) fn states(b: &Block) -> &[usize] {
     &b.states
 }
-fn inputs(b: &Block) -> &[usize] {
+pub(crate) fn inputs(b: &Block) -> &[usize] {
     &b.inputs
 }
 fn outputs(b: &Block) -> &[usize] {
     &b.outputs
 }
-fn refs(b: &Block) -> &[usize] {
+pub(crate) fn refs(b: &Block) -> &[usize] {
     &b.refs
 }
 
@@ -354,7 +353,7 @@ impl Block {
 impl BlockStructure {
     /// Checks that the structure was made for a plant of these sizes (the
     /// manual `Manual` scaling vectors are checked by the RUIO itself).
-    fn check(&self, plant: &PlantData) -> Result<(), SynthError> {
+    pub(crate) fn check(&self, plant: &PlantData) -> Result<(), SynthError> {
         let dims = (plant.nx(), plant.nu(), plant.c.nrows(), plant.c_r.nrows());
         if dims != self.dims {
             return Err(SynthError::Input(format!(
@@ -363,6 +362,21 @@ impl BlockStructure {
             )));
         }
         Ok(())
+    }
+
+    /// `solve(b, block)` for every block on rayon's pool, in block order;
+    /// the first error (in block order) is returned.
+    pub(crate) fn solve_each<T: Send>(
+        &self,
+        solve: impl Fn(usize, &Block) -> Result<T, SynthError> + Sync,
+    ) -> Result<Vec<T>, SynthError> {
+        self.blocks
+            .par_iter()
+            .enumerate()
+            .map(|(b, blk)| solve(b, blk))
+            .collect::<Vec<_>>()
+            .into_iter()
+            .collect()
     }
 
     /// A one-line description, e.g. `7 blocks of 2 states, 1 input`.
@@ -391,7 +405,7 @@ impl BlockStructure {
 
 /// Certificate entries of the decomposition: what it was, each block's
 /// verdict (a failed block fails the assembled certificate) and γ.
-fn block_margins(
+pub(crate) fn block_margins(
     structure: &BlockStructure,
     certs: &[&Certificate],
     gammas: &[f64],
@@ -419,7 +433,7 @@ fn block_margins(
     m
 }
 
-fn sum_info(infos: &[&SolveInfo]) -> SolveInfo {
+pub(crate) fn sum_info(infos: &[&SolveInfo]) -> SolveInfo {
     let mut total = SolveInfo {
         status: infos.first().map(|i| i.status.clone()).unwrap_or_default(),
         reduced_accuracy: infos.iter().any(|i| i.reduced_accuracy),
@@ -437,7 +451,7 @@ fn sum_info(infos: &[&SolveInfo]) -> SolveInfo {
     total
 }
 
-fn assembled_cert(
+pub(crate) fn assembled_cert(
     name: &str,
     formulation: &str,
     report: &VerifyReport,
@@ -465,18 +479,15 @@ pub fn synthesize_controller_blocks(
         return synthesize_controller(plant, spec, ts, settings, tol);
     }
     let t0 = std::time::Instant::now();
-    let parts = structure
-        .blocks
-        .par_iter()
-        .enumerate()
-        .map(|(b, blk)| {
-            let bp = blk.plant(plant);
-            let bs = blk.controller_spec(spec, b);
-            synthesize_controller(&bp, &bs, ts, settings, tol)
-        })
-        .collect::<Vec<_>>()
-        .into_iter()
-        .collect::<Result<Vec<_>, _>>()?;
+    let parts = structure.solve_each(|b, blk| {
+        synthesize_controller(
+            &blk.plant(plant),
+            &blk.controller_spec(spec, b),
+            ts,
+            settings,
+            tol,
+        )
+    })?;
     let (nx, nu, _, nr) = structure.dims;
     let (h, nk) = (plant.a.len(), spec.regions.len());
     let blocks = &structure.blocks;
@@ -568,18 +579,16 @@ pub fn synthesize_ruio_blocks(
         }
     }
     let t0 = std::time::Instant::now();
-    let parts = structure
-        .blocks
-        .par_iter()
-        .enumerate()
-        .map(|(b, blk)| {
-            let bp = blk.plant(plant);
-            let bs = blk.ruio_spec(spec);
-            synthesize_ruio_named(&bp, &bs, settings, tol, &format!("ruio block {}", b + 1))
-        })
-        .collect::<Vec<_>>()
-        .into_iter()
-        .collect::<Result<Vec<_>, _>>()?;
+    let parts = structure.solve_each(|b, blk| {
+        let name = format!("ruio block {}", b + 1);
+        synthesize_ruio_named(
+            &blk.plant(plant),
+            &blk.ruio_spec(spec),
+            settings,
+            tol,
+            &name,
+        )
+    })?;
     let solve_time = t0.elapsed().as_secs_f64();
     let (nx, nu, ny, _) = structure.dims;
     let blocks = &structure.blocks;
@@ -630,208 +639,4 @@ pub fn synthesize_ruio_blocks(
     Ok(d)
 }
 
-/// Clarabel's feasibility and gap tolerances for the blocks of
-/// [`synthesize_shifting_blocks`] (at most; tighter settings are kept).
-pub const SHIFTING_BLOCK_TOL: f64 = 1e-10;
-
-/// The shifting controller of Eq. (28) decomposed along `structure`, with
-/// each joint's shifting parameter ψ_i scheduling only its own block (see
-/// `docs/arms.md`, "Shifting on the arms").
-///
-/// `spec` is the full-size shifting problem (its `2^nΨ` regions are not
-/// used; `region_spec.n_psi` must equal the number of inputs, one ψ per
-/// joint, Eq. 30). Block `b` with inputs `I_b` is solved with its own
-/// `2^|I_b|` shifting vertices and the regions Eq. (31) gives them
-/// ([`regions::shifting_regions_by_vertex`] with `n_Ψ = |I_b|`; a
-/// one-joint block has 2: the slow region at ψ_i = 0, the fast one at
-/// ψ_i = 1). The full law has the `2^nΨ` vertex gains of Eq. (28) in its
-/// usual order, `K_m = Σ_b K_{b, m_b}` scattered at the block's indices,
-/// where `m_b` collects the bits of `m` at the inputs `I_b`. Since the
-/// multilinear weights of Eq. (10) factor over the parameters,
-/// `Σ_m ν_m(Ψ) K_m = Σ_b Σ_{m_b} ν_{b,m_b}(ψ_{I_b}) K_{b,m_b}`: the runtime's
-/// blend over `2^nΨ` vertices is exactly each block scheduled on its own ψ.
-///
-/// Certified at full size: the main LMIs (32a)/(34a) at every one of the
-/// `2^nΨ` vertex gains and the bound (32b), with the common block-diagonal
-/// `Y` ([`verify_controller`] on the unmodified data, so the LQR bound and
-/// quadratic stability hold for any ψ trajectory), and every block's own
-/// certificate, which includes its pole-region LMIs (33)/(34b). The
-/// returned `regions[m]` is the smallest disc holding the regions of the
-/// blocks at vertex `m` (their span on the real axis); the full-size pole
-/// checks test the assembled loops against it, and each block's sub-loop
-/// against its own region.
-pub fn synthesize_shifting_blocks(
-    plant: &PlantData,
-    spec: &ControllerSpec,
-    region_spec: &regions::ShiftingRegionSpec,
-    structure: &BlockStructure,
-    ts: f64,
-    settings: &SolverSettings,
-    tol: &VerifyTolerances,
-) -> Result<ControllerDesign, SynthError> {
-    structure.check(plant)?;
-    let (nx, nu, _, nr) = structure.dims;
-    let n_psi = region_spec.n_psi;
-    if n_psi != nu || spec.regions.len() != 1 << n_psi || spec.bound != CostBound::LambdaMax {
-        return Err(SynthError::Input(format!(
-            "{}: per-block shifting needs one shifting parameter per input ({nu}), 2^{nu} \
-             shifting vertices and the λmax bound (32b); got {n_psi} parameters, {} vertices",
-            spec.name,
-            spec.regions.len()
-        )));
-    }
-    let blocks = &structure.blocks;
-    // Each block's regions, in its own shifting-vertex order.
-    let block_regions = blocks
-        .iter()
-        .map(|b| {
-            regions::shifting_regions_by_vertex(&regions::ShiftingRegionSpec {
-                n_psi: b.inputs.len(),
-                ..*region_spec
-            })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    // The blocks' problems are thin (one Y for a slow and a fast region:
-    // Y's condition number 1e3–1e4 on the arms), and at Clarabel's default
-    // tolerances (1e-8) their solutions missed the LMI margin by ~1e-6;
-    // 1e-10 costs a few iterations more on problems of ~90 rows.
-    let settings = &SolverSettings {
-        tol_feas: settings.tol_feas.min(SHIFTING_BLOCK_TOL),
-        tol_gap_abs: settings.tol_gap_abs.min(SHIFTING_BLOCK_TOL),
-        tol_gap_rel: settings.tol_gap_rel.min(SHIFTING_BLOCK_TOL),
-        ..settings.clone()
-    };
-    let t0 = std::time::Instant::now();
-    let parts = blocks
-        .par_iter()
-        .zip(&block_regions)
-        .enumerate()
-        .map(|(b, (blk, regs))| {
-            let bp = blk.plant(plant);
-            let bs = ControllerSpec {
-                regions: regs.iter().map(|r| Some(r.disc)).collect(),
-                ..blk.controller_spec(spec, b)
-            };
-            synthesize_controller(&bp, &bs, ts, settings, tol)
-        })
-        .collect::<Vec<_>>()
-        .into_iter()
-        .collect::<Result<Vec<_>, _>>()?;
-    let solve_time = t0.elapsed().as_secs_f64();
-    // m_b: the bits of the full vertex m at the block's inputs.
-    let local = |b: &Block, m: usize| {
-        b.inputs
-            .iter()
-            .enumerate()
-            .map(|(j, &i)| ((m >> i) & 1) << j)
-            .sum::<usize>()
-    };
-    let (h, nk) = (plant.a.len(), 1usize << n_psi);
-    let y = gather(blocks, &parts, |d| &d.y, states, states, (nx, nx));
-    // The full vertex gains [n][m] of a block matrix `f(d, n, m_b)` (K or
-    // S), joint rows from each block's own vertex m_b.
-    type Part = fn(&ControllerDesign, usize, usize) -> &DMatrix<f64>;
-    let vertex_gains = |f: Part, cols: fn(&Block) -> &[usize], c: usize| {
-        (0..h)
-            .map(|n| {
-                (0..nk)
-                    .map(|m| {
-                        let ms: Vec<&DMatrix<f64>> = blocks
-                            .iter()
-                            .zip(&parts)
-                            .map(|(b, d)| f(d, n, local(b, m)))
-                            .collect();
-                        gather(blocks, &ms, |d| d, inputs, cols, (nu, c))
-                    })
-                    .collect::<Vec<_>>()
-            })
-            .collect::<Vec<_>>()
-    };
-    let k_all = vertex_gains(|d, n, mb| &d.k[n][mb], states, nx);
-    let s_all = vertex_gains(|d, n, mb| &d.s[n][mb], refs, nr);
-    // The disc spanning every block's region at vertex m.
-    let hull: Vec<lpv_runtime::gains::Disc> = (0..nk)
-        .map(|m| {
-            let (mut left, mut right) = (f64::INFINITY, f64::NEG_INFINITY);
-            for (b, regs) in blocks.iter().zip(&block_regions) {
-                let d = regs[local(b, m)].disc;
-                left = left.min(d.sigma - d.rho);
-                right = right.max(d.sigma + d.rho);
-            }
-            regions::disc_from_span(left, right)
-        })
-        .collect();
-    let gammas: Vec<f64> = parts.iter().map(|d| d.gamma).collect();
-    let gamma = gammas.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    // Full size: (32a)/(34a) at every vertex gain and (32b); the pole
-    // regions are the blocks' (their certificates) and the checks below.
-    let t1 = std::time::Instant::now();
-    let main_only = ControllerSpec {
-        regions: vec![None; nk],
-        ..spec.clone()
-    };
-    let report = verify_controller(plant, &main_only, &y, &k_all, gamma, tol)?;
-    let mut info = sum_info(&parts.iter().map(|d| &d.solve).collect::<Vec<_>>());
-    info.verify_time += t1.elapsed().as_secs_f64();
-    let formulation = format!(
-        "{}, {}, each joint's ψ shifting its own block ({} vertex gains)",
-        super::controller::formulation_label(&ControllerSpec {
-            regions: hull.iter().map(|d| Some(*d)).collect(),
-            ..spec.clone()
-        }),
-        structure.describe(),
-        nk
-    );
-    let mut certificate = assembled_cert(&spec.name, &formulation, &report, &info);
-    let certs: Vec<&Certificate> = parts.iter().map(|d| &d.certificate).collect();
-    certificate
-        .pole_checks
-        .extend(block_margins(structure, &certs, &gammas, "γ_c"));
-    // Each block's sub-loop at every full vertex, in its own region.
-    let mut worst = f64::NEG_INFINITY;
-    for ((a, b), kn) in plant.a.iter().zip(&plant.b).zip(&k_all) {
-        for (m, km) in kn.iter().enumerate() {
-            let acl = a - b * km;
-            for (blk, regs) in blocks.iter().zip(&block_regions) {
-                let d = regs[local(blk, m)].disc;
-                let sub_loop = sub(&acl, &blk.states, &blk.states);
-                for z in super::linalg::eigenvalues(&sub_loop) {
-                    worst = super::linalg::nan_max(
-                        worst,
-                        super::linalg::disc_excess(z, d.sigma, d.rho),
-                    );
-                }
-            }
-        }
-    }
-    certificate.pole_checks.push(Margin {
-        label: format!(
-            "eig of every block's loop A_b − B_b K_b at each of the {nk} vertex gains in the \
-             region of its own ψ (max |z − σ| − ρ)"
-        ),
-        value: worst,
-        ok: worst < 0.0,
-    });
-    let wall = Measurement::new("block syntheses, wall time (concurrent)", solve_time, "s");
-    let hull_spec = ControllerSpec {
-        regions: hull.iter().map(|d| Some(*d)).collect(),
-        ..spec.clone()
-    };
-    let mut d = ControllerDesign {
-        name: spec.name.clone(),
-        k: k_all,
-        s: s_all,
-        y,
-        gamma,
-        regions: hull_spec.regions.clone(),
-        formulation,
-        certificate,
-        diagnostics: vec![],
-        fastest_pole_modulus: 1.0,
-        solve: info,
-    };
-    check_controller(plant, &hull_spec, ts, &mut d);
-    d.diagnostics.push(wall);
-    d.certificate.certified = d.certificate.certified && certs.iter().all(|c| c.certified);
-    Ok(d)
-}
+pub use super::shifting::{synthesize_shifting_blocks, SHIFTING_BLOCK_TOL};

@@ -382,29 +382,23 @@ pub fn build_controller(
         };
         match spec.relaxation {
             Relaxation::Pairwise => {
-                for j1 in 0..h {
-                    for j2 in 0..h {
-                        let m = main(j1, j2).map_err(e)?;
-                        p.add(
-                            m.negdef(),
-                            format!("(32a){ks} pair ({},{})", j1 + 1, j2 + 1),
-                            Category::MainLmi,
-                        )
-                        .map_err(e)?;
-                    }
-                }
-                if region.is_some() {
+                // every ordered pair (j₁, j₂) of vertices, `what` (j₁, j₂) ≺ 0
+                let mut pairs = |what: &dyn Fn(usize, usize) -> Result<Expr, lmi_core::Error>,
+                                 eq: &str,
+                                 cat: Category|
+                 -> Result<(), SynthError> {
                     for j1 in 0..h {
                         for j2 in 0..h {
-                            let m = pole(j1, j2).map_err(e)?;
-                            p.add(
-                                m.negdef(),
-                                format!("(33){ks} pair ({},{})", j1 + 1, j2 + 1),
-                                Category::PolePlacement,
-                            )
-                            .map_err(e)?;
+                            let m = what(j1, j2).map_err(e)?;
+                            let label = format!("({eq}){ks} pair ({},{})", j1 + 1, j2 + 1);
+                            p.add(m.negdef(), label, cat).map_err(e)?;
                         }
                     }
+                    Ok(())
+                };
+                pairs(&main, "32a", Category::MainLmi)?;
+                if region.is_some() {
+                    pairs(&pole, "33", Category::PolePlacement)?;
                 }
             }
             Relaxation::Polya(r) => {

@@ -42,6 +42,8 @@ pub mod linalg;
 pub mod regions;
 pub mod ros2;
 pub mod ruio;
+pub mod shifting;
+pub mod vertex;
 
 pub use common::{Measurement, Performance, PlantData, Relaxation, SolveInfo};
 pub use controller::{
@@ -54,7 +56,7 @@ pub use ruio::{build_ruio, synthesize_ruio, Decoupling, RuioDesign, RuioScaling,
 
 use lmi_core::{SolverSettings, VerifyTolerances};
 use lpv_model::design::{
-    ControllerCoordinates, DelayCompensation, ObserverFormulation, UnknownInput,
+    ControllerCoordinates, ControllerLyapunov, DelayCompensation, ObserverFormulation, UnknownInput,
 };
 use lpv_model::{Design, LpvModel};
 use lpv_runtime::gains::{
@@ -63,6 +65,7 @@ use lpv_runtime::gains::{
 };
 use nalgebra::DMatrix;
 use rayon::prelude::*;
+use vertex::ShiftingLyapunov;
 
 /// Largest plant delay (periods) the synthesis' delay sweep tries
 /// ([`lpv_runtime::delay::delay_sweep`]).
@@ -396,6 +399,12 @@ pub fn synthesize(
     // With shifting on and per-joint blocks, each joint's ψ_i shifts only
     // its own block (blocks::synthesize_shifting_blocks).
     let per_block_shifting = design.controller.shifting && dp.region_spec.n_psi == dp.plant.nu();
+    let lyapunov = match design.controller.lyapunov {
+        ControllerLyapunov::Common => ShiftingLyapunov::Common,
+        ControllerLyapunov::Vertex if design.controller.shifting => ShiftingLyapunov::Vertex,
+        // one region: one vertex, the common form is the same problem
+        ControllerLyapunov::Vertex => ShiftingLyapunov::Common,
+    };
     let ctl = |spec: &ControllerSpec| match (&structure, aug_d) {
         (Some(st), 0) if per_block_shifting && spec.name == dp.controller.name => {
             blocks::synthesize_shifting_blocks(
@@ -406,7 +415,16 @@ pub fn synthesize(
                 dp.ts,
                 &opts.settings,
                 &opts.tol,
+                lyapunov,
             )
+        }
+        _ if lyapunov == ShiftingLyapunov::Vertex && spec.name == dp.controller.name => {
+            Err(SynthError::Input(format!(
+                "{}: `controller.lyapunov = \"vertex\"` needs the per-joint shifting of the \
+                 inertia-normalised input (one block per joint, no delay augmentation, not \
+                 `--coupled`)",
+                spec.name
+            )))
         }
         (Some(st), 0) => blocks::synthesize_controller_blocks(
             &dp.plant,

@@ -304,3 +304,177 @@ fn two_regions_with_one_input_need_intersecting_discs() {
     }
     assert!(matches!(wide, Ok(true)), "p = −10: {wide:?}");
 }
+
+/// `λmax` of a symmetric 2×2 or larger matrix (symmetrised), and the
+/// eigenvalue moduli of a 2×2 real matrix as complex numbers: the test's
+/// own eigenvalues, independent of lpv-synth's.
+fn lam_max(m: &DMatrix<f64>) -> f64 {
+    ((m + m.transpose()) * 0.5).symmetric_eigenvalues().max()
+}
+
+fn eig2(m: &DMatrix<f64>) -> [nalgebra::Complex<f64>; 2] {
+    let (tr, det) = (m[(0, 0)] + m[(1, 1)], m.determinant());
+    let d = nalgebra::Complex::new(tr * tr / 4.0 - det, 0.0).sqrt();
+    let c = nalgebra::Complex::new(tr / 2.0, 0.0);
+    [c + d, c - d]
+}
+
+/// The regions of Eq. (31) for `init`'s arm settling range (0.1–2 s,
+/// κ = 2 %), one shifting parameter: `[slow (ψ = 0), fast (ψ = 1)]`.
+fn arm_regions(p: f64) -> Vec<Disc> {
+    use lpv_synth::regions::{shifting_regions_by_vertex, SettlingRange, ShiftingRegionSpec};
+    let r = shifting_regions_by_vertex(&ShiftingRegionSpec {
+        settling: SettlingRange {
+            t_min: 0.1,
+            t_max: 2.0,
+        },
+        kappa: 0.02,
+        p,
+        ts: TS,
+        n_psi: 1,
+    })
+    .unwrap();
+    r.iter().map(|r| r.disc).collect()
+}
+
+/// The vertex-Lyapunov form (`lpv_synth::vertex`, docs/arms.md "Vertex
+/// Lyapunov matrices") on one normalised joint: it certifies the pair of
+/// disjoint discs that no common `Y` can (previous test), and the
+/// paper's p = −1.3 with a slow gain that is really slow. What it
+/// certifies is recomputed here with this test's own eigenvalues: the
+/// decrease `A_iᵀ S_j⁻¹ A_i − S_i⁻¹ + Q + K_iᵀ R K_i ≺ 0` at all four
+/// pairs (i, j), `S_i⁻¹ ≺ γ_c I`, and each vertex loop's poles in its disc;
+/// and lpv-synth's own check (`vertex_checks`) rejects a halved γ_c and
+/// the two gains swapped.
+#[test]
+fn vertex_lyapunov_certifies_what_one_y_cannot() {
+    use lpv_synth::vertex::{synthesize_vertex_block, vertex_checks};
+    let plant = integrators(1, 0.0);
+    let settings = SolverSettings::tight();
+    let tol = VerifyTolerances::default();
+    let (a, b) = (&plant.a[0], &plant.b[0]);
+    let check = |regions: &[Disc]| {
+        let spec = ControllerSpec {
+            regions: regions.iter().copied().map(Some).collect(),
+            relaxation: Relaxation::Pairwise,
+            ..controller(1)
+        };
+        let v = synthesize_vertex_block(&plant, &spec, TS, &settings, &tol).unwrap();
+        assert!(
+            v.design.certificate.certified,
+            "{:#?}",
+            v.design.certificate
+        );
+        let k = &v.design.k[0];
+        for i in 0..2 {
+            let acl = a - b * &k[i];
+            let pi = v.s[i].clone().try_inverse().unwrap();
+            assert!(lam_max(&pi) <= v.design.gamma, "bound at vertex {i}");
+            for j in 0..2 {
+                let pj = v.s[j].clone().try_inverse().unwrap();
+                let m = acl.transpose() * pj * &acl - &pi
+                    + &spec.q_c
+                    + k[i].transpose() * &spec.r_c * &k[i];
+                assert!(lam_max(&m) < 0.0, "decrease {i} → {j}: {}", lam_max(&m));
+            }
+            let d = regions[i];
+            for z in eig2(&acl) {
+                assert!(
+                    (z - d.sigma).norm() < d.rho,
+                    "vertex {i}: pole {z} outside {d:?}"
+                );
+            }
+        }
+        let ok = |k: &[DMatrix<f64>], g: f64| {
+            vertex_checks(&plant, &spec, k, &v.s, g)
+                .iter()
+                .all(|m| m.ok)
+        };
+        assert!(ok(k, v.design.gamma));
+        assert!(!ok(k, 0.5 * v.design.gamma));
+        assert!(!ok(&[k[1].clone(), k[0].clone()], v.design.gamma));
+        // K = [K_q̇, K_q]: the position gain of each vertex
+        (k[0][(0, 1)], k[1][(0, 1)])
+    };
+    let paper = arm_regions(-1.3);
+    let (slow, fast) = (paper[0], paper[1]);
+    assert!(slow.sigma > fast.sigma, "{paper:?}");
+    // disjoint: the slow disc cut to start right of the fast one
+    let cut = [
+        lpv_synth::regions::disc_from_span(0.83, slow.sigma + slow.rho),
+        fast,
+    ];
+    assert!((cut[0].sigma - cut[1].sigma).abs() > cut[0].rho + cut[1].rho);
+    let (ks, kf) = check(&cut);
+    eprintln!("disjoint discs: K_q slow {ks:.3}, fast {kf:.3}");
+    let (ks, kf) = check(&paper);
+    eprintln!("p = −1.3: K_q slow {ks:.3}, fast {kf:.3}");
+    assert!(ks < 0.5 * kf, "p = −1.3: slow {ks}, fast {kf}");
+}
+
+/// The per-joint shifting law with vertex Lyapunov matrices at full size
+/// (3 joints, 8 vertex gains, the paper's p = −1.3): certified, with the
+/// full-size own check of the assembled law (64 vertex pairs) in the
+/// certificate, and each gain row from its own joint's slow or fast gain.
+#[test]
+fn vertex_shifting_blocks_are_certified_at_full_size() {
+    use lpv_synth::regions::{shifting_regions_by_vertex, SettlingRange, ShiftingRegionSpec};
+    use lpv_synth::vertex::ShiftingLyapunov;
+    let n = 3;
+    let plant = integrators(n, 0.0);
+    let st = detect(&plant, n, blocks::DEFAULT_BLOCK_TOL).unwrap();
+    let rs = ShiftingRegionSpec {
+        settling: SettlingRange {
+            t_min: 0.1,
+            t_max: 2.0,
+        },
+        kappa: 0.02,
+        p: -1.3,
+        ts: TS,
+        n_psi: n,
+    };
+    let spec = ControllerSpec {
+        regions: shifting_regions_by_vertex(&rs)
+            .unwrap()
+            .iter()
+            .map(|r| Some(r.disc))
+            .collect(),
+        ..controller(n)
+    };
+    let (settings, tol) = (SolverSettings::default(), VerifyTolerances::default());
+    let d = blocks::synthesize_shifting_blocks(
+        &plant,
+        &spec,
+        &rs,
+        &st,
+        TS,
+        &settings,
+        &tol,
+        ShiftingLyapunov::Vertex,
+    )
+    .unwrap();
+    d.require_certified().unwrap();
+    let full: Vec<_> = d
+        .certificate
+        .pole_checks
+        .iter()
+        .filter(|m| m.label.starts_with("full size, assembled"))
+        .collect();
+    assert_eq!(full.len(), 3, "{:#?}", d.certificate.pole_checks);
+    assert!(
+        full[0].label.contains("64 vertex pairs"),
+        "{}",
+        full[0].label
+    );
+    assert!(full.iter().all(|m| m.ok && m.value < 0.0), "{full:#?}");
+    let k = &d.k[0];
+    assert_eq!(k.len(), 1 << n);
+    for (m, km) in k.iter().enumerate() {
+        for i in 0..n {
+            let own = &k[m & (1 << i)];
+            for j in 0..2 * n {
+                assert_eq!(km[(i, j)], own[(i, j)], "vertex {m}, joint {}", i + 1);
+            }
+        }
+    }
+}

@@ -2,7 +2,7 @@
 //! comparison controllers.
 
 use super::model::{ModelSection, StateRef};
-use super::raw::{RawController, RawCoordinates};
+use super::raw::{RawController, RawCoordinates, RawLyapunov};
 use super::spans::Ctx;
 use super::{Feedforward, InputScheme};
 use crate::error::Result;
@@ -32,6 +32,21 @@ pub enum ControllerCoordinates {
     /// whose joints differ by orders of magnitude in inertia and torque
     /// limit (a 6-DoF arm's shoulder against its wrist).
     Balanced,
+}
+
+/// `[controller] lyapunov`: the Lyapunov function the shifting controller
+/// is certified with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControllerLyapunov {
+    /// `"common"` (default): one `Y` for every shifting vertex, Eqs. (32)–(34)
+    /// as the paper writes them (`V = xᵀ Y⁻¹ x`).
+    Common,
+    /// `"vertex"`: one `S_i` per shifting vertex and a common slack `G`,
+    /// `K_i = W_i G⁻¹` (the extended LMIs of de Oliveira–Bernussou–Geromel;
+    /// `V = xᵀ S(ψ)⁻¹ x`, certified for arbitrarily fast ψ). Per-joint
+    /// shifting of the inertia-normalised input only; with `shifting =
+    /// false` (one region, one vertex) it is the common form.
+    Vertex,
 }
 
 /// `[controller]`: shifting LQR synthesis settings (issue 5).
@@ -67,6 +82,9 @@ pub struct ControllerSection {
     /// `feedforward`: what the law adds to Eq. (24)'s `u = −K x̂ + S q_r`
     /// (default `"none"`, the paper's law).
     pub feedforward: Feedforward,
+    /// `lyapunov`: the Lyapunov function of the shifting controller's
+    /// certificate (default `"common"`).
+    pub lyapunov: ControllerLyapunov,
     /// `[controller.static.NAME]`: static comparison controllers (Sec. 6.2.3).
     pub statics: BTreeMap<String, StaticController>,
 }
@@ -220,6 +238,18 @@ pub(super) fn build(
                 }
             }
             ff
+        },
+        lyapunov: match rc.lyapunov {
+            Some(RawLyapunov::Vertex) => {
+                if input != InputScheme::InertiaNormalised {
+                    return Err(ctx.err(
+                        "controller.lyapunov",
+                        "\"vertex\" needs `model.input = \"inertia_normalised\"` (it certifies the per-joint shifting blocks)",
+                    ));
+                }
+                ControllerLyapunov::Vertex
+            }
+            Some(RawLyapunov::Common) | None => ControllerLyapunov::Common,
         },
         statics,
     })

@@ -80,7 +80,9 @@ mod spans;
 
 pub use crate::schemes::{DelayCompensation, Feedforward, InputScheme};
 pub use baselines::{BaselinesSection, ComputedTorqueBaseline, EkfBaseline, PdBaseline};
-pub use controller::{ControllerCoordinates, ControllerSection, StaticController};
+pub use controller::{
+    ControllerCoordinates, ControllerLyapunov, ControllerSection, StaticController,
+};
 pub use model::{ModelSection, StateRef, MAX_DELAY_PERIODS};
 pub use observer::{DiscRegion, ObserverFormulation, ObserverSection, UnknownInput};
 pub use robot::RobotSection;

@@ -231,6 +231,7 @@ pub(super) struct RawController {
     pub(super) shifting: bool,
     pub(super) coordinates: Option<RawCoordinates>,
     pub(super) feedforward: Option<Feedforward>,
+    pub(super) lyapunov: Option<RawLyapunov>,
     #[serde(default, rename = "static")]
     pub(super) statics: BTreeMap<String, RawStatic>,
 }
@@ -240,6 +241,13 @@ pub(super) struct RawController {
 pub(super) enum RawCoordinates {
     Plant,
     Balanced,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum RawLyapunov {
+    Common,
+    Vertex,
 }
 
 #[derive(Debug, Deserialize)]
