@@ -178,6 +178,21 @@ fn saturated_seconds(tr: &lpv_sim::Trace, n: usize) -> Vec<f64> {
         .collect()
 }
 
+/// The arm6 sinusoids (`scenarios/arm6_track.toml`) for 5 s: RMSE < 2° on
+/// every joint (printed with `what`).
+fn track_5s(
+    design: &lpv_model::Design,
+    model: &lpv_model::LpvModel,
+    out: &lpv_synth::SynthOutput,
+    what: &str,
+) {
+    let sc = arms::scenario(design, "arm6_track.toml");
+    let tr = arms::run(design, model, out, &sc, ControllerKind::Complete, Some(5.0));
+    let rmse = arms::rmse(&tr, model.n_joints);
+    eprintln!("arm6, {what}, tracking 5 s: RMSE (deg) {:?}", deg(&rmse));
+    arms::assert_each_below_deg(&rmse, 2.0, "tracking RMSE");
+}
+
 /// Shifting on the arms (docs/arms.md, "Shifting on the arms"): `init`'s
 /// arm6 design with `shifting = true` (its `overlap_p = -10`) is certified
 /// with each joint's ψ_i shifting only its own gains: the 2^6 vertex gains
@@ -234,25 +249,7 @@ fn arm6_per_joint_shifting_is_certified_and_factors_per_joint() {
         deg(&err)
     );
     assert!(err.iter().all(|e| e.to_degrees() < 0.5), "{:?}", deg(&err));
-    let sc = arms::scenario(&design, "arm6_track.toml");
-    let tr = arms::run(
-        &design,
-        &model,
-        &out,
-        &sc,
-        ControllerKind::Complete,
-        Some(5.0),
-    );
-    let rmse = arms::rmse(&tr, n);
-    eprintln!(
-        "arm6, per-joint shifting, tracking 5 s: RMSE (deg) {:?}",
-        deg(&rmse)
-    );
-    assert!(
-        rmse.iter().all(|e| e.to_degrees() < 2.0),
-        "{:?}",
-        deg(&rmse)
-    );
+    track_5s(&design, &model, &out, "per-joint shifting");
 
     let off = arms::certified(&off_design, &model);
     let sc = arms::scenario(&design, "arm6_limit.toml");
@@ -274,4 +271,82 @@ fn arm6_per_joint_shifting_is_certified_and_factors_per_joint() {
             deg(&rmse)
         );
     }
+}
+
+/// The vertex-Lyapunov form (docs/arms.md, "Vertex Lyapunov matrices"):
+/// `init`'s arm6 design with `shifting = true`, the paper's
+/// `overlap_p = -1.3` and `lyapunov = "vertex"` is certified (each joint's
+/// problem with its own `S_slow`, `S_fast` and a common slack `G`; the
+/// assembled law checked at full size at all 64² vertex pairs), and the
+/// gains shift: every joint's slow position gain is below 0.6 of its fast
+/// one (the common-`Y` design only certifies at p = −10, where they are
+/// within 0.66–1.11× of each other). The targets hold (payload, 5 s
+/// of tracking); near the shoulder's torque limit the time saturated is
+/// printed, not asserted to improve (measured no better than the single
+/// region: docs/arms.md).
+#[test]
+fn arm6_vertex_lyapunov_shifting_certifies_the_papers_overlap() {
+    let (text, _, model) = arms::init_design("models/arm6.urdf");
+    let mut on = text.clone();
+    for (from, to) in [
+        ("\nshifting = false", "\nshifting = true"),
+        ("\noverlap_p = -10 ", "\noverlap_p = -1.3 "),
+        ("\nlyapunov = \"common\"", "\nlyapunov = \"vertex\""),
+    ] {
+        assert!(on.contains(from), "init wrote no `{from}`:\n{text}");
+        on = on.replacen(from, to, 1);
+    }
+    let design = lpv_model::Design::from_toml_str(&on, &arms::root().join("init-output.toml"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(design.controller.overlap_p, -1.3);
+    let n = model.n_joints;
+    let out = arms::certified(&design, &model);
+    let cert = out
+        .gains
+        .certificates
+        .iter()
+        .find(|c| c.problem == "shifting")
+        .expect("the shifting certificate");
+    let full: Vec<_> = cert
+        .pole_checks
+        .iter()
+        .filter(|m| m.label.starts_with("full size, assembled"))
+        .collect();
+    assert_eq!(full.len(), 3, "{:#?}", cert.pole_checks);
+    assert!(full.iter().all(|m| m.ok && m.value < 0.0), "{full:#?}");
+    let k = &out.gains.controller.k[0];
+    assert_eq!(k.len(), 1 << n);
+    for i in 0..n {
+        let (slow, fast) = (k[0][i][n + i], k[1 << i][i][n + i]);
+        eprintln!(
+            "arm6, vertex Lyapunov, p = −1.3, joint {}: K_q slow {slow:.1}, fast {fast:.1}",
+            i + 1
+        );
+        assert!(
+            slow > 0.0 && slow < 0.6 * fast,
+            "joint {}: slow {slow}, fast {fast}",
+            i + 1
+        );
+    }
+
+    let sc = arms::scenario(&design, "arm6_payload.toml");
+    let tr = arms::run(&design, &model, &out, &sc, ControllerKind::Complete, None);
+    let err = arms::max_error_after(&tr, n, sc.duration - 1.0);
+    eprintln!(
+        "arm6, vertex Lyapunov, payload: last second max |e| (deg) {:?}",
+        deg(&err)
+    );
+    arms::assert_each_below_deg(&err, 0.5, "max |q − q_ref| in the last second");
+    track_5s(&design, &model, &out, "vertex Lyapunov");
+
+    let sc = arms::scenario(&design, "arm6_limit.toml");
+    let tr = arms::run(&design, &model, &out, &sc, ControllerKind::Complete, None);
+    let rmse = arms::rmse(&tr, n);
+    eprintln!(
+        "arm6 near the limit, vertex Lyapunov p = −1.3: RMSE (deg) {:?}, saturated (s) {:?}, (episodes, reversals) {:?}",
+        deg(&rmse),
+        saturated_seconds(&tr, n),
+        arms::chatter(&tr, n)
+    );
+    arms::assert_each_below_deg(&rmse, 5.0, "RMSE near the torque limit");
 }

@@ -175,6 +175,40 @@ pub fn coordinates(plant: &PlantData, spec: &ControllerSpec) -> (Vec<f64>, Vec<f
     (t, (0..nu).map(|j| inv_sqrt(spec.r_c[(j, j)])).collect())
 }
 
+/// The plant and spec in the coordinates `(T, S)` of [`coordinates`]
+/// (`Ã_n = T⁻¹A_nT`, `B̃_n = T⁻¹B_nS`, `Q̃ = TQ_cT`, `R̃ = SR_cS`; `C`, `C_r`
+/// unchanged), and `(T, S)`.
+pub(crate) fn in_coordinates(
+    plant: &PlantData,
+    spec: &ControllerSpec,
+) -> (PlantData, ControllerSpec, Vec<f64>, Vec<f64>) {
+    let (ts, ss) = coordinates(plant, spec);
+    let t_m = linalg::diag(&ts);
+    let t_inv = linalg::diag(&ts.iter().map(|v| 1.0 / v).collect::<Vec<_>>());
+    let s_m = linalg::diag(&ss);
+    let scaled_plant = PlantData {
+        a: plant.a.iter().map(|a| &t_inv * a * &t_m).collect(),
+        b: plant.b.iter().map(|b| &t_inv * b * &s_m).collect(),
+        c: plant.c.clone(),
+        c_r: plant.c_r.clone(),
+    };
+    let scaled_spec = ControllerSpec {
+        q_c: &t_m * &spec.q_c * &t_m,
+        r_c: &s_m * &spec.r_c * &s_m,
+        ..spec.clone()
+    };
+    (scaled_plant, scaled_spec, ts, ss)
+}
+
+/// `(c Q)^{1/2}`, the symmetric square root of the symmetrised `c Q`
+/// (negative eigenvalues clipped to 0): the `H_c` of (32a).
+pub(crate) fn cost_sqrt(q: &DMatrix<f64>, c: f64) -> DMatrix<f64> {
+    let s = (q + q.transpose()) * (0.5 * c);
+    let eg = s.symmetric_eigen();
+    let d = DMatrix::from_diagonal(&eg.eigenvalues.map(|v| v.max(0.0).sqrt()));
+    &eg.eigenvectors * d * eg.eigenvectors.transpose()
+}
+
 /// The controller LMI problem, built but not solved.
 pub struct ControllerProblem {
     /// The lmi-core problem.
@@ -290,29 +324,10 @@ pub fn build_controller(
     let name = spec.name.as_str();
     let e = |e: lmi_core::Error| lmi_err(name, e);
     // Balanced coordinates (identity unless ControllerScaling::Balanced).
-    let (ts, ss) = coordinates(plant, spec);
-    let t_m = linalg::diag(&ts);
-    let t_inv = linalg::diag(&ts.iter().map(|v| 1.0 / v).collect::<Vec<_>>());
-    let s_m = linalg::diag(&ss);
-    let scaled_plant = PlantData {
-        a: plant.a.iter().map(|a| &t_inv * a * &t_m).collect(),
-        b: plant.b.iter().map(|b| &t_inv * b * &s_m).collect(),
-        c: plant.c.clone(),
-        c_r: plant.c_r.clone(),
-    };
-    let scaled_spec = ControllerSpec {
-        q_c: &t_m * &spec.q_c * &t_m,
-        r_c: &s_m * &spec.r_c * &s_m,
-        ..spec.clone()
-    };
+    let (scaled_plant, scaled_spec, ts, ss) = in_coordinates(plant, spec);
     let (plant, spec) = (&scaled_plant, &scaled_spec);
     let cost = cost_scale(plant, spec);
-    let h_c = {
-        let s = (&spec.q_c + spec.q_c.transpose()) * (0.5 * cost);
-        let eg = s.symmetric_eigen();
-        let d = DMatrix::from_diagonal(&eg.eigenvalues.map(|v| v.max(0.0).sqrt()));
-        &eg.eigenvectors * d * eg.eigenvectors.transpose()
-    };
+    let h_c = cost_sqrt(&spec.q_c, cost);
     let r_inv = linalg::inverse(&(&spec.r_c * cost))
         .ok_or_else(|| SynthError::Input(format!("{name}: R_c is singular")))?;
     let r_inv = (&r_inv + r_inv.transpose()) * 0.5;

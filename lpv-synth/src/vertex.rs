@@ -47,10 +47,10 @@
 //! coordinates with this module's own eigenvalues
 //! ([`vertex_checks`]).
 
-use super::common::{cert_from_report, lmi_err, solve_problem, Performance, PlantData};
+use super::common::{cert_from_report, lmi_err, solve_problem, Performance, PlantData, SolveInfo};
 use super::controller::{
-    coordinates, cost_scale, feedforward, formulation_label, ControllerDesign, ControllerSpec,
-    CostBound,
+    cost_scale, cost_sqrt, feedforward, formulation_label, in_coordinates, ControllerDesign,
+    ControllerSpec, CostBound,
 };
 use super::error::SynthError;
 use super::linalg;
@@ -82,14 +82,6 @@ pub struct VertexDesign {
     pub s: Vec<DMatrix<f64>>,
     /// The common slack `G` (n_x × n_x).
     pub g: DMatrix<f64>,
-}
-
-/// Symmetric square root of a symmetric ⪰ 0 matrix (negative eigenvalues
-/// clipped to 0).
-fn sym_sqrt(m: &DMatrix<f64>) -> DMatrix<f64> {
-    let eg = ((m + m.transpose()) * 0.5).symmetric_eigen();
-    let d = DMatrix::from_diagonal(&eg.eigenvalues.map(|v| v.max(0.0).sqrt()));
-    &eg.eigenvectors * d * eg.eigenvectors.transpose()
 }
 
 /// Solves the vertex-Lyapunov problem of the module docs for one block:
@@ -136,25 +128,13 @@ pub fn synthesize_vertex_block(
     let nk = discs.len();
     let t0 = std::time::Instant::now();
     // Coordinates and cost scaling, as the common-Y problem's.
-    let (tv, sv) = coordinates(plant, spec);
+    let (scaled, scaled_spec, tv, sv) = in_coordinates(plant, spec);
     let t_m = linalg::diag(&tv);
     let t_inv = linalg::diag(&tv.iter().map(|v| 1.0 / v).collect::<Vec<_>>());
     let s_m = linalg::diag(&sv);
-    let a = &t_inv * &plant.a[0] * &t_m;
-    let b = &t_inv * &plant.b[0] * &s_m;
-    let scaled = PlantData {
-        a: vec![a.clone()],
-        b: vec![b.clone()],
-        c: plant.c.clone(),
-        c_r: plant.c_r.clone(),
-    };
-    let scaled_spec = ControllerSpec {
-        q_c: &t_m * &spec.q_c * &t_m,
-        r_c: &s_m * &spec.r_c * &s_m,
-        ..spec.clone()
-    };
     let cost = cost_scale(&scaled, &scaled_spec);
-    let h_c = sym_sqrt(&(&scaled_spec.q_c * cost));
+    let (a, b) = (scaled.a[0].clone(), scaled.b[0].clone());
+    let h_c = cost_sqrt(&scaled_spec.q_c, cost);
     let r_inv = linalg::inverse(&(&scaled_spec.r_c * cost))
         .ok_or_else(|| SynthError::Input(format!("{name}: R_c is singular")))?;
     let r_inv = (&r_inv + r_inv.transpose()) * 0.5;
@@ -173,40 +153,94 @@ pub fn synthesize_vertex_block(
     );
     let relax = "lower controller.overlap_p (more overlap between the regions) or widen \
                  controller.settling_time";
-    // Phase 1: minimise γ_c. Where Clarabel stops short of it (numerical
-    // trouble at a thin optimum), minimise γ̃ − t with a common margin
-    // t ≤ 1 instead (an interior point, γ_c not minimal).
+    // Phase 1: minimise γ_c (the paper's objective).
     let (p, hd) = build(name, &data, spec.margin, Mode::MinGamma)?;
     let build_time = t0.elapsed().as_secs_f64();
-    let (mut sol, mut report, mut info, mut hd, mut how) =
-        match solve_problem(&p, name, &formulation, settings, tol, relax) {
-            Ok((sol, report, info)) => (sol, report, info, hd, String::new()),
-            Err(first) => {
-                let (p, hd) = build(name, &data, spec.margin, Mode::MinGammaMinusMargin)?;
-                match solve_problem(&p, name, &formulation, settings, tol, relax) {
-                    Ok((sol, report, info)) => {
-                        (sol, report, info, hd, ", γ_c − t minimised".to_string())
-                    }
-                    Err(_) => return Err(first),
+    let mut info = SolveInfo::default();
+    // γ̃ fixed, the common margin maximised: Some if solved and verified.
+    let centre = |g: f64, info: &mut SolveInfo| -> Result<Option<Point>, SynthError> {
+        let (p, hd) = build(name, &data, spec.margin, Mode::Centre(g))?;
+        Ok(
+            match solve_problem(&p, name, &formulation, settings, tol, relax) {
+                Ok((sol, report, i)) => {
+                    info.accumulate(&i);
+                    info.status = i.status.clone();
+                    info.reduced_accuracy = i.reduced_accuracy;
+                    // t ≥ 0: F ≻ tI + εI ⪰ εI, the LMIs themselves hold
+                    let t = hd.t.as_ref().map_or(Ok(0.0), |t| sol.scalar(t));
+                    let t = t.map_err(|er| lmi_err(name, er))?;
+                    (report.passed() && t >= 0.0).then_some((sol, report, hd, g))
                 }
+                Err(_) => None,
+            },
+        )
+    };
+    let mut how = String::new();
+    let mut first_err = None;
+    let mut best: Option<Point> = None;
+    let mut uncertified: Option<Point> = None;
+    let mut start = 1.0;
+    match solve_problem(&p, name, &formulation, settings, tol, relax) {
+        Ok((sol, report, i)) => {
+            info = i;
+            let g = sol.scalar(&hd.gamma).map_err(|er| lmi_err(name, er))?;
+            if report.passed() {
+                best = Some((sol, report, hd, g));
+            } else {
+                // Phase 2: the optimum sits on the boundary of the LMIs,
+                // where a reduced-accuracy solve leaves them violated by
+                // ~1e-6: γ_c backed off by GAMMA_BACKOFF and fixed, maximise
+                // a common margin t ≤ 1 (`F − tI ≻ 0` for every LMI).
+                let fixed = g * (1.0 + GAMMA_BACKOFF);
+                best = centre(fixed, &mut info)?;
+                how = format!(", centred at γ_c + {:.0} %", 100.0 * GAMMA_BACKOFF);
+                start = fixed;
+                uncertified = Some((sol, report, hd, g));
             }
-        };
-    info.build_time = build_time;
-    let mut gamma_s = sol.scalar(&hd.gamma).map_err(|er| lmi_err(name, er))?;
-    if !report.passed() {
-        // Phase 2: the optimum sits on the boundary of the LMIs, where a
-        // reduced-accuracy solve leaves them violated by ~1e-6; γ_c backed
-        // off by GAMMA_BACKOFF and fixed, maximise a common margin t ≤ 1
-        // (`F − tI ≻ 0` for every LMI): a point well inside.
-        let fixed = gamma_s * (1.0 + GAMMA_BACKOFF);
-        let (p2, hd2) = build(name, &data, spec.margin, Mode::Centre(fixed))?;
-        let (sol2, report2, info2) = solve_problem(&p2, name, &formulation, settings, tol, relax)?;
-        info.accumulate(&info2);
-        info.status = info2.status.clone();
-        info.reduced_accuracy = info2.reduced_accuracy;
-        how = format!("{how}, centred at γ_c + {:.0} %", 100.0 * GAMMA_BACKOFF);
-        (sol, report, hd, gamma_s) = (sol2, report2, hd2, fixed);
+        }
+        Err(e) => first_err = Some(e),
     }
+    if best.is_none() {
+        // Phase 3 (Clarabel stopped short of the optimum, or the centred
+        // point failed): the smallest γ̃ at which the centred problem is
+        // solved and verified, by doubling then geometric bisection to 1 %.
+        how = ", γ_c by bisection on centred problems".into();
+        let (mut lo, mut hi) = (0.0f64, start);
+        for _ in 0..BISECTION_STEPS {
+            if let Some(pt) = centre(hi, &mut info)? {
+                best = Some(pt);
+                break;
+            }
+            (lo, hi) = (hi, 2.0 * hi);
+        }
+        for _ in 0..BISECTION_STEPS {
+            if best.is_none() || (lo > 0.0 && hi / lo < 1.01) {
+                break;
+            }
+            let mid = if lo > 0.0 { (lo * hi).sqrt() } else { 0.5 * hi };
+            match centre(mid, &mut info)? {
+                Some(pt) => (best, hi) = (Some(pt), mid),
+                None => lo = mid,
+            }
+        }
+    }
+    info.build_time = build_time;
+    let (sol, report, hd, gamma_s) = match (best, uncertified, first_err) {
+        (Some(pt), _, _) => pt,
+        // solved, not verified: returned with its failed certificate
+        (None, Some(pt), _) => {
+            how.clear();
+            pt
+        }
+        (None, None, Some(e)) => return Err(e),
+        (None, None, None) => {
+            return Err(SynthError::NotCertified {
+                problem: name.to_string(),
+                formulation,
+                detail: "no γ_c found at which the vertex LMIs are solved and verified".into(),
+            })
+        }
+    };
     let formulation = format!("{formulation}{how}");
     let (g, s, w) = (&hd.g, &hd.s, &hd.w);
     let ev = |ex: &Expr| sol.value(ex).map_err(|er| lmi_err(name, er));
@@ -300,16 +334,24 @@ struct Handles {
     w: Vec<Expr>,
     /// γ̃ (a variable, or the fixed constant of the centring solve).
     gamma: Expr,
+    /// The common margin t of the centring solve (`F − tI ≻ 0`; the LMIs
+    /// themselves hold where t ≥ 0).
+    t: Option<Expr>,
 }
+
+/// The most doublings, and the most bisection steps, of the search for γ_c
+/// in [`synthesize_vertex_block`]'s third phase.
+pub const BISECTION_STEPS: usize = 40;
+
+/// A solved and verified point: the solution, its report, its variables
+/// and γ̃.
+type Point = (lmi_core::Solution, lmi_core::VerifyReport, Handles, f64);
 
 /// What a vertex problem optimises.
 #[derive(Clone, Copy)]
 enum Mode {
     /// Minimise γ̃ (the paper's objective).
     MinGamma,
-    /// Minimise γ̃ − t, with a margin `t ≤ 1` common to every LMI
-    /// (`F − tI ≻ 0`).
-    MinGammaMinusMargin,
     /// γ̃ fixed at this value, maximise the common margin t ≤ 1.
     Centre(f64),
 }
@@ -337,7 +379,6 @@ fn build(
         .collect();
     let (gamma, t) = match mode {
         Mode::MinGamma => (p.scalar("gamma_c"), None),
-        Mode::MinGammaMinusMargin => (p.scalar("gamma_c"), Some(p.scalar("t"))),
         Mode::Centre(v) => (Expr::scalar_constant(v), Some(p.scalar("t"))),
     };
     // F − tI (centring) or F
@@ -392,10 +433,9 @@ fn build(
     }
     match (mode, &t) {
         (Mode::MinGamma, _) | (_, None) => p.minimize(&gamma).map_err(e)?,
-        (Mode::MinGammaMinusMargin, Some(t)) => p.minimize(&(&gamma - t)).map_err(e)?,
         (Mode::Centre(_), Some(t)) => p.minimize(&(-t)).map_err(e)?,
     }
-    Ok((p, Handles { g, s, w, gamma }))
+    Ok((p, Handles { g, s, w, gamma, t }))
 }
 
 /// The a-posteriori checks of a vertex-Lyapunov block, in the plant's

@@ -254,7 +254,7 @@ fn full_size_verification_is_not_vacuous() {
 #[test]
 #[allow(clippy::print_stderr)] // prints what it measured (--nocapture)
 fn two_regions_with_one_input_need_intersecting_discs() {
-    use lpv_synth::regions::{disc_from_span, shifting_region, SettlingRange, ShiftingRegionSpec};
+    use lpv_synth::regions::{disc_from_span, shifting_region};
     let plant = integrators(1, 0.0);
     let spec_for = |regions: Vec<Disc>| ControllerSpec {
         regions: regions.into_iter().map(Some).collect(),
@@ -268,16 +268,7 @@ fn two_regions_with_one_input_need_intersecting_discs() {
             .map(|c| c.certificate.certified)
     };
     let arm = |p: f64| {
-        let s = ShiftingRegionSpec {
-            settling: SettlingRange {
-                t_min: 0.1,
-                t_max: 2.0,
-            },
-            kappa: 0.02,
-            p,
-            ts: TS,
-            n_psi: 1,
-        };
+        let s = arm_spec(p, 1);
         // fast (s = 0) and slow (s = 1)
         [0.0, 1.0].map(|lvl| shifting_region(&s, lvl).unwrap().disc)
     };
@@ -319,35 +310,43 @@ fn eig2(m: &DMatrix<f64>) -> [nalgebra::Complex<f64>; 2] {
     [c + d, c - d]
 }
 
-/// The regions of Eq. (31) for `init`'s arm settling range (0.1–2 s,
-/// κ = 2 %), one shifting parameter: `[slow (ψ = 0), fast (ψ = 1)]`.
-fn arm_regions(p: f64) -> Vec<Disc> {
-    use lpv_synth::regions::{shifting_regions_by_vertex, SettlingRange, ShiftingRegionSpec};
-    let r = shifting_regions_by_vertex(&ShiftingRegionSpec {
-        settling: SettlingRange {
+/// The shifting regions of Eq. (31) for `init`'s arm settling range
+/// (0.1–2 s, κ = 2 %) with overlap `p` and `n_psi` shifting parameters.
+fn arm_spec(p: f64, n_psi: usize) -> lpv_synth::regions::ShiftingRegionSpec {
+    lpv_synth::regions::ShiftingRegionSpec {
+        settling: lpv_synth::regions::SettlingRange {
             t_min: 0.1,
             t_max: 2.0,
         },
         kappa: 0.02,
         p,
         ts: TS,
-        n_psi: 1,
-    })
-    .unwrap();
+        n_psi,
+    }
+}
+
+/// The discs of [`arm_spec`]`(p, n_psi)` in shifting-vertex order (one
+/// parameter: `[slow (ψ = 0), fast (ψ = 1)]`).
+fn arm_regions(p: f64, n_psi: usize) -> Vec<Disc> {
+    let r = lpv_synth::regions::shifting_regions_by_vertex(&arm_spec(p, n_psi)).unwrap();
     r.iter().map(|r| r.disc).collect()
 }
 
 /// The vertex-Lyapunov form (`lpv_synth::vertex`, docs/arms.md "Vertex
-/// Lyapunov matrices") on one normalised joint: it certifies the pair of
-/// disjoint discs that no common `Y` can (previous test), and the
-/// paper's p = −1.3 with a slow gain that is really slow. What it
+/// Lyapunov matrices") on one normalised joint. The common slack `G`
+/// (`K_k = W_k G⁻¹`) keeps the previous test's obstruction: the disc LMI
+/// of vertex k implies `(I ∓ M_k/ρ_k) G + (·)ᵀ ≻ 0`, and for `v` in the
+/// null space of `K_slow − K_fast`, `z = G⁻¹v`: `|zᵀM_k v| < ρ_k zᵀv` with
+/// `zᵀ(M_slow − M_fast)v = (σ_fast − σ_slow) zᵀv`, `zᵀv > 0`; so disjoint
+/// discs are not certified by this form either. At the paper's p = −1.3
+/// it certifies with a slow gain below half the fast one. What it
 /// certifies is recomputed here with this test's own eigenvalues: the
 /// decrease `A_iᵀ S_j⁻¹ A_i − S_i⁻¹ + Q + K_iᵀ R K_i ≺ 0` at all four
-/// pairs (i, j), `S_i⁻¹ ≺ γ_c I`, and each vertex loop's poles in its disc;
+/// pairs (i, j), `S_i⁻¹ ⪯ γ_c I`, and each vertex loop's poles in its disc;
 /// and lpv-synth's own check (`vertex_checks`) rejects a halved γ_c and
 /// the two gains swapped.
 #[test]
-fn vertex_lyapunov_certifies_what_one_y_cannot() {
+fn vertex_lyapunov_certifies_the_papers_overlap_not_disjoint_discs() {
     use lpv_synth::vertex::{synthesize_vertex_block, vertex_checks};
     let plant = integrators(1, 0.0);
     let settings = SolverSettings::tight();
@@ -396,7 +395,7 @@ fn vertex_lyapunov_certifies_what_one_y_cannot() {
         // K = [K_q̇, K_q]: the position gain of each vertex
         (k[0][(0, 1)], k[1][(0, 1)])
     };
-    let paper = arm_regions(-1.3);
+    let paper = arm_regions(-1.3, 1);
     let (slow, fast) = (paper[0], paper[1]);
     assert!(slow.sigma > fast.sigma, "{paper:?}");
     // disjoint: the slow disc cut to start right of the fast one
@@ -405,8 +404,20 @@ fn vertex_lyapunov_certifies_what_one_y_cannot() {
         fast,
     ];
     assert!((cut[0].sigma - cut[1].sigma).abs() > cut[0].rho + cut[1].rho);
-    let (ks, kf) = check(&cut);
-    eprintln!("disjoint discs: K_q slow {ks:.3}, fast {kf:.3}");
+    let spec = ControllerSpec {
+        regions: cut.iter().copied().map(Some).collect(),
+        relaxation: Relaxation::Pairwise,
+        ..controller(1)
+    };
+    let disjoint = synthesize_vertex_block(&plant, &spec, TS, &settings, &tol);
+    eprintln!(
+        "disjoint discs, vertex form: {:?}",
+        disjoint.as_ref().map(|v| v.design.certificate.certified)
+    );
+    assert!(
+        !matches!(&disjoint, Ok(v) if v.design.certificate.certified),
+        "disjoint discs certified"
+    );
     let (ks, kf) = check(&paper);
     eprintln!("p = −1.3: K_q slow {ks:.3}, fast {kf:.3}");
     assert!(ks < 0.5 * kf, "p = −1.3: slow {ks}, fast {kf}");
@@ -418,27 +429,13 @@ fn vertex_lyapunov_certifies_what_one_y_cannot() {
 /// certificate, and each gain row from its own joint's slow or fast gain.
 #[test]
 fn vertex_shifting_blocks_are_certified_at_full_size() {
-    use lpv_synth::regions::{shifting_regions_by_vertex, SettlingRange, ShiftingRegionSpec};
     use lpv_synth::vertex::ShiftingLyapunov;
     let n = 3;
     let plant = integrators(n, 0.0);
     let st = detect(&plant, n, blocks::DEFAULT_BLOCK_TOL).unwrap();
-    let rs = ShiftingRegionSpec {
-        settling: SettlingRange {
-            t_min: 0.1,
-            t_max: 2.0,
-        },
-        kappa: 0.02,
-        p: -1.3,
-        ts: TS,
-        n_psi: n,
-    };
+    let rs = arm_spec(-1.3, n);
     let spec = ControllerSpec {
-        regions: shifting_regions_by_vertex(&rs)
-            .unwrap()
-            .iter()
-            .map(|r| Some(r.disc))
-            .collect(),
+        regions: arm_regions(-1.3, n).into_iter().map(Some).collect(),
         ..controller(n)
     };
     let (settings, tol) = (SolverSettings::default(), VerifyTolerances::default());

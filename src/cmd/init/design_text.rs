@@ -416,6 +416,17 @@ pub(super) fn design_text(
         if normalised { "\"balanced\"" } else { "\"plant\"" },
         "coordinates of the controller LMIs: \"plant\" (rad, N*m) or \"balanced\" (an exact rescaling that conditions arms whose joints differ much in inertia and torque)",
     );
+    if normalised {
+        // The vertex form certifies the paper's overlap too, but measured
+        // no less often at the torque limit (docs/arms.md, "Vertex Lyapunov
+        // matrices"): the common form stays the default.
+        line(
+            &mut s,
+            "lyapunov",
+            "\"common\"",
+            "Lyapunov function of the shifting certificate: \"common\" (one Y for both regions, Eqs. 32-34) or \"vertex\" (one S_i per region, a common slack G; certifies overlap_p = -1.3 too, see docs/arms.md)",
+        );
+    }
     outln!(
         s,
         "\n# Static comparison controllers (Sec. 6.2.3), one LMI region each, for example:\n\
