@@ -46,15 +46,23 @@ pub const SHIFTING_BLOCK_TOL: f64 = 1e-10;
 /// `Σ_m ν_m(Ψ) K_m = Σ_b Σ_{m_b} ν_{b,m_b}(ψ_{I_b}) K_{b,m_b}`: the runtime's
 /// blend over `2^nΨ` vertices is exactly each block scheduled on its own ψ.
 ///
-/// Certified at full size: the main LMIs (32a)/(34a) at every one of the
-/// `2^nΨ` vertex gains and the bound (32b), with the common block-diagonal
-/// `Y` ([`verify_controller`] on the unmodified data, so the LQR bound and
-/// quadratic stability hold for any ψ trajectory), and every block's own
-/// certificate, which includes its pole-region LMIs (33)/(34b). The
+/// With [`ShiftingLyapunov::Common`] (the paper's form) each block is
+/// [`synthesize_controller`] at Clarabel tolerances of at most
+/// [`SHIFTING_BLOCK_TOL`], certified at full size by the main LMIs
+/// (32a)/(34a) at every one of the `2^nΨ` vertex gains and the bound (32b),
+/// with the common block-diagonal `Y` ([`verify_controller`] on the
+/// unmodified data, so the LQR bound and quadratic stability hold for any
+/// ψ trajectory), and every block's own certificate, which includes its
+/// pole-region LMIs (33)/(34b). With [`ShiftingLyapunov::Vertex`] each
+/// block is [`vertex::synthesize_vertex_block`] (one `S` per shifting
+/// vertex, a common slack `G`), certified by every block's certificate and
+/// [`vertex::vertex_checks`] of the assembled law on the unmodified data at
+/// all `4^nΨ` vertex pairs (up to [`FULL_PAIRS_MAX`]). In both cases the
 /// returned `regions[m]` is the smallest disc holding the regions of the
 /// blocks at vertex `m` (their span on the real axis); the full-size pole
 /// checks test the assembled loops against it, and each block's sub-loop
 /// against its own region.
+#[allow(clippy::too_many_arguments)] // the common form's seven, and the Lyapunov form
 pub fn synthesize_shifting_blocks(
     plant: &PlantData,
     spec: &ControllerSpec,

@@ -346,6 +346,7 @@ fn arm_regions(p: f64, n_psi: usize) -> Vec<Disc> {
 /// and lpv-synth's own check (`vertex_checks`) rejects a halved γ_c and
 /// the two gains swapped.
 #[test]
+#[allow(clippy::print_stderr)] // -- --nocapture prints the measured gains
 fn vertex_lyapunov_certifies_the_papers_overlap_not_disjoint_discs() {
     use lpv_synth::vertex::{synthesize_vertex_block, vertex_checks};
     let plant = integrators(1, 0.0);
@@ -474,4 +475,34 @@ fn vertex_shifting_blocks_are_certified_at_full_size() {
             }
         }
     }
+}
+
+/// `[controller] lyapunov`: `"vertex"` on a torque-input design (the head)
+/// is a loader error naming the key and the input it needs; `"common"` is
+/// the default and loads.
+#[test]
+fn vertex_lyapunov_needs_the_inertia_normalised_input() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../designs/tiago_head.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let with = |v: &str| {
+        text.replacen(
+            "\n[controller]\n",
+            &format!("\n[controller]\nlyapunov = {v}\n"),
+            1,
+        )
+    };
+    let d = lpv_model::Design::from_toml_str(&with("\"common\""), &path).unwrap();
+    assert_eq!(
+        d.controller.lyapunov,
+        lpv_model::design::ControllerLyapunov::Common
+    );
+    let e = match lpv_model::Design::from_toml_str(&with("\"vertex\""), &path) {
+        Ok(_) => panic!("vertex on a torque-input design loads"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        e.contains("controller.lyapunov") && e.contains("inertia_normalised"),
+        "{e}"
+    );
+    assert!(lpv_model::Design::from_toml_str(&with("\"ragged\""), &path).is_err());
 }
