@@ -35,9 +35,10 @@
 //!   frozen vertex loop `A − B K_i` lie in disc i;
 //! * minimise γ_c.
 //!
-//! There is no common Lyapunov matrix: the intersection argument of
-//! `docs/arms.md` (one `Y` forces the two discs to intersect and pulls
-//! both gains into the intersection) does not apply.
+//! There is no common Lyapunov matrix, so one `Y` no longer pulls both
+//! gains together; but the common slack keeps the necessary condition of
+//! `docs/arms.md` for one input per block: the two discs must intersect
+//! (`G` takes the role of `Y` in the argument; derivation there).
 //!
 //! The problem is solved in the coordinates of
 //! [`super::controller::coordinates`] with the cost scaling of
