@@ -254,7 +254,7 @@ fn full_size_verification_is_not_vacuous() {
 #[test]
 #[allow(clippy::print_stderr)] // prints what it measured (--nocapture)
 fn two_regions_with_one_input_need_intersecting_discs() {
-    use lpv_synth::regions::{disc_from_span, shifting_region, SettlingRange, ShiftingRegionSpec};
+    use lpv_synth::regions::{disc_from_span, shifting_region};
     let plant = integrators(1, 0.0);
     let spec_for = |regions: Vec<Disc>| ControllerSpec {
         regions: regions.into_iter().map(Some).collect(),
@@ -268,16 +268,7 @@ fn two_regions_with_one_input_need_intersecting_discs() {
             .map(|c| c.certificate.certified)
     };
     let arm = |p: f64| {
-        let s = ShiftingRegionSpec {
-            settling: SettlingRange {
-                t_min: 0.1,
-                t_max: 2.0,
-            },
-            kappa: 0.02,
-            p,
-            ts: TS,
-            n_psi: 1,
-        };
+        let s = arm_spec(p, 1);
         // fast (s = 0) and slow (s = 1)
         [0.0, 1.0].map(|lvl| shifting_region(&s, lvl).unwrap().disc)
     };
@@ -303,4 +294,215 @@ fn two_regions_with_one_input_need_intersecting_discs() {
         assert!(matches!(r, Ok(true)), "{c:?} alone: {r:?}");
     }
     assert!(matches!(wide, Ok(true)), "p = −10: {wide:?}");
+}
+
+/// `λmax` of a symmetric 2×2 or larger matrix (symmetrised), and the
+/// eigenvalue moduli of a 2×2 real matrix as complex numbers: the test's
+/// own eigenvalues, independent of lpv-synth's.
+fn lam_max(m: &DMatrix<f64>) -> f64 {
+    ((m + m.transpose()) * 0.5).symmetric_eigenvalues().max()
+}
+
+fn eig2(m: &DMatrix<f64>) -> [nalgebra::Complex<f64>; 2] {
+    let (tr, det) = (m[(0, 0)] + m[(1, 1)], m.determinant());
+    let d = nalgebra::Complex::new(tr * tr / 4.0 - det, 0.0).sqrt();
+    let c = nalgebra::Complex::new(tr / 2.0, 0.0);
+    [c + d, c - d]
+}
+
+/// The shifting regions of Eq. (31) for `init`'s arm settling range
+/// (0.1–2 s, κ = 2 %) with overlap `p` and `n_psi` shifting parameters.
+fn arm_spec(p: f64, n_psi: usize) -> lpv_synth::regions::ShiftingRegionSpec {
+    lpv_synth::regions::ShiftingRegionSpec {
+        settling: lpv_synth::regions::SettlingRange {
+            t_min: 0.1,
+            t_max: 2.0,
+        },
+        kappa: 0.02,
+        p,
+        ts: TS,
+        n_psi,
+    }
+}
+
+/// The discs of [`arm_spec`]`(p, n_psi)` in shifting-vertex order (one
+/// parameter: `[slow (ψ = 0), fast (ψ = 1)]`).
+fn arm_regions(p: f64, n_psi: usize) -> Vec<Disc> {
+    let r = lpv_synth::regions::shifting_regions_by_vertex(&arm_spec(p, n_psi)).unwrap();
+    r.iter().map(|r| r.disc).collect()
+}
+
+/// The vertex-Lyapunov form (`lpv_synth::vertex`, docs/arms.md "Vertex
+/// Lyapunov matrices") on one normalised joint. The common slack `G`
+/// (`K_k = W_k G⁻¹`) keeps the previous test's obstruction: the disc LMI
+/// of vertex k implies `(I ∓ M_k/ρ_k) G + (·)ᵀ ≻ 0`, and for `v` in the
+/// null space of `K_slow − K_fast`, `z = G⁻¹v`: `|zᵀM_k v| < ρ_k zᵀv` with
+/// `zᵀ(M_slow − M_fast)v = (σ_fast − σ_slow) zᵀv`, `zᵀv > 0`; so disjoint
+/// discs are not certified by this form either. At the paper's p = −1.3
+/// it certifies with a slow gain below half the fast one. What it
+/// certifies is recomputed here with this test's own eigenvalues: the
+/// decrease `A_iᵀ S_j⁻¹ A_i − S_i⁻¹ + Q + K_iᵀ R K_i ≺ 0` at all four
+/// pairs (i, j), `S_i⁻¹ ⪯ γ_c I`, and each vertex loop's poles in its disc;
+/// and lpv-synth's own check (`vertex_checks`) rejects a halved γ_c and
+/// the two gains swapped.
+#[test]
+#[allow(clippy::print_stderr)] // -- --nocapture prints the measured gains
+fn vertex_lyapunov_certifies_the_papers_overlap_not_disjoint_discs() {
+    use lpv_synth::vertex::{synthesize_vertex_block, vertex_checks};
+    let plant = integrators(1, 0.0);
+    let settings = SolverSettings::tight();
+    let tol = VerifyTolerances::default();
+    let (a, b) = (&plant.a[0], &plant.b[0]);
+    let check = |regions: &[Disc]| {
+        let spec = ControllerSpec {
+            regions: regions.iter().copied().map(Some).collect(),
+            relaxation: Relaxation::Pairwise,
+            ..controller(1)
+        };
+        let v = synthesize_vertex_block(&plant, &spec, TS, &settings, &tol).unwrap();
+        assert!(
+            v.design.certificate.certified,
+            "{:#?}",
+            v.design.certificate
+        );
+        let k = &v.design.k[0];
+        for i in 0..2 {
+            let acl = a - b * &k[i];
+            let pi = v.s[i].clone().try_inverse().unwrap();
+            assert!(lam_max(&pi) <= v.design.gamma, "bound at vertex {i}");
+            for j in 0..2 {
+                let pj = v.s[j].clone().try_inverse().unwrap();
+                let m = acl.transpose() * pj * &acl - &pi
+                    + &spec.q_c
+                    + k[i].transpose() * &spec.r_c * &k[i];
+                assert!(lam_max(&m) < 0.0, "decrease {i} → {j}: {}", lam_max(&m));
+            }
+            let d = regions[i];
+            for z in eig2(&acl) {
+                assert!(
+                    (z - d.sigma).norm() < d.rho,
+                    "vertex {i}: pole {z} outside {d:?}"
+                );
+            }
+        }
+        let ok = |k: &[DMatrix<f64>], g: f64| {
+            vertex_checks(&plant, &spec, k, &v.s, g)
+                .iter()
+                .all(|m| m.ok)
+        };
+        assert!(ok(k, v.design.gamma));
+        assert!(!ok(k, 0.5 * v.design.gamma));
+        assert!(!ok(&[k[1].clone(), k[0].clone()], v.design.gamma));
+        // K = [K_q̇, K_q]: the position gain of each vertex
+        (k[0][(0, 1)], k[1][(0, 1)])
+    };
+    let paper = arm_regions(-1.3, 1);
+    let (slow, fast) = (paper[0], paper[1]);
+    assert!(slow.sigma > fast.sigma, "{paper:?}");
+    // disjoint: the slow disc cut to start right of the fast one
+    let cut = [
+        lpv_synth::regions::disc_from_span(0.83, slow.sigma + slow.rho),
+        fast,
+    ];
+    assert!((cut[0].sigma - cut[1].sigma).abs() > cut[0].rho + cut[1].rho);
+    let spec = ControllerSpec {
+        regions: cut.iter().copied().map(Some).collect(),
+        relaxation: Relaxation::Pairwise,
+        ..controller(1)
+    };
+    let disjoint = synthesize_vertex_block(&plant, &spec, TS, &settings, &tol);
+    eprintln!(
+        "disjoint discs, vertex form: {:?}",
+        disjoint.as_ref().map(|v| v.design.certificate.certified)
+    );
+    assert!(
+        !matches!(&disjoint, Ok(v) if v.design.certificate.certified),
+        "disjoint discs certified"
+    );
+    let (ks, kf) = check(&paper);
+    eprintln!("p = −1.3: K_q slow {ks:.3}, fast {kf:.3}");
+    assert!(ks < 0.5 * kf, "p = −1.3: slow {ks}, fast {kf}");
+}
+
+/// The per-joint shifting law with vertex Lyapunov matrices at full size
+/// (3 joints, 8 vertex gains, the paper's p = −1.3): certified, with the
+/// full-size own check of the assembled law (64 vertex pairs) in the
+/// certificate, and each gain row from its own joint's slow or fast gain.
+#[test]
+fn vertex_shifting_blocks_are_certified_at_full_size() {
+    use lpv_synth::vertex::ShiftingLyapunov;
+    let n = 3;
+    let plant = integrators(n, 0.0);
+    let st = detect(&plant, n, blocks::DEFAULT_BLOCK_TOL).unwrap();
+    let rs = arm_spec(-1.3, n);
+    let spec = ControllerSpec {
+        regions: arm_regions(-1.3, n).into_iter().map(Some).collect(),
+        ..controller(n)
+    };
+    let (settings, tol) = (SolverSettings::default(), VerifyTolerances::default());
+    let d = blocks::synthesize_shifting_blocks(
+        &plant,
+        &spec,
+        &rs,
+        &st,
+        TS,
+        &settings,
+        &tol,
+        ShiftingLyapunov::Vertex,
+    )
+    .unwrap();
+    d.require_certified().unwrap();
+    let full: Vec<_> = d
+        .certificate
+        .pole_checks
+        .iter()
+        .filter(|m| m.label.starts_with("full size, assembled"))
+        .collect();
+    assert_eq!(full.len(), 3, "{:#?}", d.certificate.pole_checks);
+    assert!(
+        full[0].label.contains("64 vertex pairs"),
+        "{}",
+        full[0].label
+    );
+    assert!(full.iter().all(|m| m.ok && m.value < 0.0), "{full:#?}");
+    let k = &d.k[0];
+    assert_eq!(k.len(), 1 << n);
+    for (m, km) in k.iter().enumerate() {
+        for i in 0..n {
+            let own = &k[m & (1 << i)];
+            for j in 0..2 * n {
+                assert_eq!(km[(i, j)], own[(i, j)], "vertex {m}, joint {}", i + 1);
+            }
+        }
+    }
+}
+
+/// `[controller] lyapunov`: `"vertex"` on a torque-input design (the head)
+/// is a loader error naming the key and the input it needs; `"common"` is
+/// the default and loads.
+#[test]
+fn vertex_lyapunov_needs_the_inertia_normalised_input() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../designs/tiago_head.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let with = |v: &str| {
+        text.replacen(
+            "\n[controller]\n",
+            &format!("\n[controller]\nlyapunov = {v}\n"),
+            1,
+        )
+    };
+    let d = lpv_model::Design::from_toml_str(&with("\"common\""), &path).unwrap();
+    assert_eq!(
+        d.controller.lyapunov,
+        lpv_model::design::ControllerLyapunov::Common
+    );
+    let e = match lpv_model::Design::from_toml_str(&with("\"vertex\""), &path) {
+        Ok(_) => panic!("vertex on a torque-input design loads"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        e.contains("controller.lyapunov") && e.contains("inertia_normalised"),
+        "{e}"
+    );
+    assert!(lpv_model::Design::from_toml_str(&with("\"ragged\""), &path).is_err());
 }
