@@ -78,7 +78,8 @@ const SENTINEL: &str = "evalexpr's min/max integer sentinel";
 fn oracle_context(vars: &[(&str, f64)]) -> HashMapContext<DefaultNumericTypes> {
     let mut ctx = HashMapContext::<DefaultNumericTypes>::new();
     for (name, v) in vars {
-        ctx.set_value((*name).to_string(), Value::Float(*v)).unwrap();
+        ctx.set_value((*name).to_string(), Value::Float(*v))
+            .unwrap();
     }
     for (name, is_min) in [("min", true), ("max", false)] {
         let f = Function::new(move |arg: &Value<DefaultNumericTypes>| {
