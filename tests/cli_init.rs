@@ -571,8 +571,11 @@ fn help_has_an_example() {
 /// limits init chose) and the TIAGo head (the paper's torque input), pinned:
 /// `tests/data/init_{arm6,tiago_head}.toml` are `lpvkit init --urdf
 /// models/NAME.urdf` (stdout, from the repository root) of commit e19160d,
-/// before `design_text` became one builder per section. A deliberate change
-/// of init's text re-records them the same way.
+/// before `design_text` became one builder per section, plus the one line
+/// `lyapunov = "common"` the vertex-Lyapunov shifting added to arm6's
+/// `[controller]` (re-recorded after that merge; the head's text has no
+/// shifting block of that kind and is unchanged). A deliberate change of
+/// init's text re-records them the same way.
 #[test]
 fn init_text_is_pinned_for_arm6_and_the_head() {
     for name in ["arm6", "tiago_head"] {
