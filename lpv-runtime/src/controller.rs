@@ -15,7 +15,8 @@
 //! Conventions: state `x = [q̇₁..q̇ₙ, q₁..qₙ]` (Eq. 3), SI units (rad, rad/s,
 //! N·m, s), matrices as arrays of rows, vertices in Eq. (10) order.
 
-use super::{reset as reset_data, step as step_data, ControlLaw, Plausibility};
+use super::{reset as reset_data, step as step_data, step_at as step_at_data};
+use super::{ControlLaw, Plausibility};
 use super::{RuntimeData, RuntimeModel, StepFlags};
 use crate::delay::RingingSpec;
 use crate::error::{Error, Result};
@@ -361,8 +362,39 @@ impl Controller {
     /// apply `tau` (`n_u`, N·m) out. A wrong length is an error (nothing is
     /// stepped); a NaN, infinite or implausible measurement is not: it is
     /// flagged ([`StepFlags::FAULT`]) and the torque stays finite and within
-    /// its limits. Allocates nothing on success.
+    /// its limits. Never sets [`StepFlags::TIMING`] (see
+    /// [`Controller::step_at`]). Allocates nothing on success.
     pub fn step(&mut self, y: &[f64], q_ref: &[f64], tau: &mut [f64]) -> Result<StepFlags> {
+        self.checked_step(y, q_ref, tau, None)
+    }
+
+    /// [`Controller::step`] with the measurement's timestamp `t` (s, a
+    /// monotonic clock, any origin) ([`super::step_at`]): the same step and
+    /// torque, and [`StepFlags::TIMING`] when the period since the last
+    /// timed step differs from Ts by more than `timing_tolerance · Ts`
+    /// (controller.json), or `t` is not finite or not after the last one.
+    /// An off-period `t` is flagged, not an error: the gains assume Ts and
+    /// the flag tells the caller they were applied off-period. The first
+    /// timed step after a reset is not checked. Allocates nothing on success.
+    pub fn step_at(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        q_ref: &[f64],
+        tau: &mut [f64],
+    ) -> Result<StepFlags> {
+        self.checked_step(y, q_ref, tau, Some(t))
+    }
+
+    /// The length checks and the step of [`Controller::step`] (`t = None`)
+    /// and [`Controller::step_at`].
+    fn checked_step(
+        &mut self,
+        y: &[f64],
+        q_ref: &[f64],
+        tau: &mut [f64],
+        t: Option<f64>,
+    ) -> Result<StepFlags> {
         let m = &self.model;
         for (what, got, expected) in [
             ("y of Controller::step", y.len(), m.ny),
@@ -377,7 +409,11 @@ impl Controller {
                 });
             }
         }
-        tau.copy_from_slice(step_data(&self.model, &mut self.data, y, q_ref));
+        let out = match t {
+            None => step_data(&self.model, &mut self.data, y, q_ref),
+            Some(t) => step_at_data(&self.model, &mut self.data, y, q_ref, t),
+        };
+        tau.copy_from_slice(out);
         Ok(self.data.flags)
     }
 

@@ -193,3 +193,65 @@ fn load_errors_name_the_key() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn step_at_flags_an_off_period_step_and_otherwise_steps_as_step() {
+    let (_, _, text) = head();
+    let mut plain = Controller::from_json_str(&text).unwrap();
+    let mut timed = Controller::from_json_str(&text).unwrap();
+    let ts = timed.model().ts;
+    let tol = timed.model().timing_tolerance;
+    assert!(ts > 0.0 && tol > 0.0 && tol < 1.0);
+    let q0 = [0.2, -0.3];
+    plain.reset(&q0).unwrap();
+    timed.reset(&q0).unwrap();
+    let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+    let t0 = 12.5;
+    let mut t = t0;
+    let mut step = |k: usize, t: f64, plain: &mut Controller, timed: &mut Controller| {
+        let y = measurements(k);
+        let qr = [0.6 * (0.01 * k as f64).sin(), 0.3];
+        let fa = plain.step(&y, &qr, &mut a).unwrap();
+        let fb = timed.step_at(t, &y, &qr, &mut b).unwrap();
+        // The same step, bit for bit; only the timing flag may differ.
+        assert_eq!(a, b, "step {k}");
+        assert!(!fa.contains(StepFlags::TIMING));
+        let mut rest = fb;
+        rest.remove(StepFlags::TIMING);
+        assert_eq!(fa, rest, "step {k}");
+        fb.contains(StepFlags::TIMING)
+    };
+    // On time (the first timed step is not checked): never flagged.
+    for k in 0..40 {
+        assert!(!step(k, t, &mut plain, &mut timed), "step {k} at {t}");
+        t += ts;
+    }
+    // Within the tolerance: not flagged.
+    t += 0.5 * tol * ts;
+    assert!(!step(40, t, &mut plain, &mut timed));
+    t += ts;
+    assert!(!step(41, t, &mut plain, &mut timed));
+    // One period missed: the step at 2·Ts is flagged, the next on-time one not.
+    t += 2.0 * ts;
+    assert!(step(42, t, &mut plain, &mut timed));
+    t += ts;
+    assert!(!step(43, t, &mut plain, &mut timed));
+    // A repeated, a backwards and a non-finite timestamp are flagged, not errors.
+    assert!(step(44, t, &mut plain, &mut timed));
+    assert!(step(45, t - ts, &mut plain, &mut timed));
+    assert!(step(46, f64::NAN, &mut plain, &mut timed));
+    // After a reset the first timed step is not checked.
+    plain.reset(&q0).unwrap();
+    timed.reset(&q0).unwrap();
+    assert!(!step(0, t0, &mut plain, &mut timed));
+    assert!(step(1, t0 + 3.0 * ts, &mut plain, &mut timed));
+    // A wrong length is an error as for step.
+    assert!(matches!(
+        timed.step_at(t0, &[0.0; 2], &[0.0; 2], &mut b),
+        Err(Error::Dimension {
+            expected: 3,
+            got: 2,
+            ..
+        })
+    ));
+}

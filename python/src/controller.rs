@@ -113,13 +113,19 @@ impl Controller {
     /// (a float64 array of `n_u`) and returns `out`. A NaN or implausible
     /// measurement is not an error: the step holds its estimate and sets
     /// `FLAG_FAULT` in `flags`. Raises `Error` before the first `reset`.
-    #[pyo3(signature = (y, q_ref, out=None))]
+    /// With `t` (keyword only: the measurement's timestamp, s, on a
+    /// monotonic clock) the step is the same and sets `FLAG_TIMING` when the
+    /// period since the last timed step is off Ts by more than the file's
+    /// `timing_tolerance`, or `t` is not finite or not after the last one
+    /// (the first timed step after `reset` is not checked).
+    #[pyo3(signature = (y, q_ref, out=None, *, t=None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         y: PyArrayLike1<'py, f64, AllowTypeChange>,
         q_ref: PyArrayLike1<'py, f64, AllowTypeChange>,
         out: Option<Bound<'py, PyArray1<f64>>>,
+        t: Option<f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         if !self.ready {
             return Err(Error::new_err(
@@ -128,10 +134,11 @@ impl Controller {
         }
         copy_in("y", &y, &mut self.y)?;
         copy_in("q_ref", &q_ref, &mut self.q_ref)?;
-        let f = self
-            .inner
-            .step(&self.y, &self.q_ref, &mut self.tau)
-            .map_err(|e| Error::new_err(e.to_string()))?;
+        let f = match t {
+            None => self.inner.step(&self.y, &self.q_ref, &mut self.tau),
+            Some(t) => self.inner.step_at(t, &self.y, &self.q_ref, &mut self.tau),
+        }
+        .map_err(|e| Error::new_err(e.to_string()))?;
         self.flags = f.c_word(self.tau.len());
         match out {
             None => Ok(PyArray1::from_slice(py, &self.tau)),

@@ -121,3 +121,45 @@ def test_errors(head_run, tmp_path):
         c.step(np.zeros(n_y), np.zeros(n_ref), out=np.zeros(n_u + 2))
     with pytest.raises(ValueError, match="'y'"):
         c.step("abc", np.zeros(n_ref))
+
+
+def test_step_with_t_flags_an_off_period_step_and_otherwise_steps_as_step(head_run):
+    spec = json.loads(open(head_run.files["controller"]).read())
+    ts, tol = spec["plant"]["ts"], spec["timing_tolerance"]
+    assert ts > 0 and 0 < tol < 1
+    plain = lpvkit.Controller(head_run.files["controller"])
+    timed = lpvkit.Controller(head_run.files["controller"])
+    n_y, n_ref, n_u = plain.dims
+    tr = head_run.trace
+    y, r, q0 = tr.matrix("y", n_y), tr.matrix("q_ref", n_ref), tr.matrix("q", n_u)[0]
+    plain.reset(q0)
+    timed.reset(q0)
+
+    def step(k, t):
+        a = plain.step(y[k], r[k])
+        b = timed.step(y[k], r[k], t=t)
+        # The same step bit for bit; only FLAG_TIMING may differ.
+        assert np.array_equal(a, b), k
+        assert not plain.flags & lpvkit.FLAG_TIMING
+        assert plain.flags == timed.flags & ~lpvkit.FLAG_TIMING, k
+        return bool(timed.flags & lpvkit.FLAG_TIMING)
+
+    t = 3.0
+    for k in range(100):
+        assert not step(k, t), k
+        t += ts
+    # One period missed: flagged; back on time: not.
+    t += ts
+    assert step(100, t)
+    t += ts
+    assert not step(101, t)
+    # A repeated or non-finite timestamp is flagged, not raised.
+    assert step(102, t)
+    assert step(103, math.nan)
+    # out= and t= together; t is keyword-only.
+    out = np.zeros(n_u)
+    plain.step(y[104], r[104])
+    assert timed.step(y[104], r[104], out, t=t + ts) is out
+    assert not timed.flags & lpvkit.FLAG_TIMING
+    with pytest.raises(TypeError):
+        timed.step(y[105], r[105], None, t + 2 * ts)
