@@ -103,11 +103,19 @@ fn control_step_does_not_allocate() {
     }
     ctl.reset(&[0.0, 0.3]).unwrap();
     ctl.step(&[f64::NAN, 0.0, 0.0], &qr, &mut tau).unwrap();
+    // The timed step, with one period missed.
+    let ts = ctl.model().ts;
+    let mut timing = StepFlags::EMPTY;
+    for (k, y) in ys.iter().enumerate() {
+        let t = (k + usize::from(k >= 10)) as f64 * ts;
+        timing.insert(ctl.step_at(t, y, &qr, &mut tau).unwrap());
+    }
     assert_eq!(
         allocations() - before,
         0,
-        "Controller::step / reset allocated"
+        "Controller::step / step_at / reset allocated"
     );
+    assert!(timing.contains(StepFlags::TIMING));
     // The EKF cycle of the EKF variation.
     let tuning = EkfTuning::from_design(&design).unwrap();
     let c: Vec<f64> = (0..lpv.c.nrows())
