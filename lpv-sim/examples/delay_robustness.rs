@@ -20,15 +20,26 @@
 //!
 //!   With `-- --pd-ac`, the head's PD + AC rows alone (no augmented
 //!   synthesis; PD + AC does not use the law's gains).
+//! - PD + AC's prediction of τ̂_F (`-- --prediction`): the hold, the shipped
+//!   rule and other gains α and low-pass poles β
+//!   (`lpv_runtime::baselines::DisturbancePrediction`) at design delay =
+//!   plant delay `d = 1, 2` and one mismatched pair (design 1, plant 2), on
+//!   the ideal plant (T.2 × F.2, T.1 × F.3), PAL's head with the
+//!   controller's PD (`scenarios/pal_inertia_t2_variant.toml`,
+//!   `scenarios/pal_friction_t2_variant.toml`) and the paper-like plant
+//!   (`scenarios/pal_t2_variant.toml`, its delay set to `p`).
 //! - Any design and hold scenario (`-- --arm DESIGN SCENARIO`, paths from
 //!   the repository root): the same table, e.g. for the inertia-normalised
 //!   design `lpvkit init --urdf models/arm6.urdf` writes.
 //!
-//! Run: `cargo run --release -p lpv-sim --example delay_robustness [-- --arms | --pd-ac]`.
+//! Run: `cargo run --release -p lpv-sim --example delay_robustness [-- --arms | --pd-ac | --prediction]`.
 
 #![allow(clippy::print_stdout)]
 
 use lpv_model::{Design, LpvModel};
+use lpv_runtime::baselines::{
+    prediction_gain, DisturbancePrediction, PREDICTION_INERTIA_RANGE, PREDICTION_RADIUS_MAX,
+};
 use lpv_runtime::delay::delay_sweep;
 use lpv_runtime::gains::{DelayCompensation, GainSet, Provenance};
 use lpv_runtime::StepFlags;
@@ -98,6 +109,8 @@ fn ringing_steps(r: &SimResult) -> usize {
         .count()
 }
 
+/// One run, seed 1, with PD + AC's prediction of τ̂_F given (`None`: the
+/// shipped rule).
 fn run(
     design: &Design,
     model: &LpvModel,
@@ -105,10 +118,12 @@ fn run(
     scenario: &Scenario,
     kind: ControllerKind,
     plant_delay: usize,
+    pd_ac_prediction: Option<DisturbancePrediction>,
 ) -> Result<SimResult, Error> {
     let opt = SimOptions {
         seed: 1,
         plant_delay,
+        pd_ac_prediction,
         ..SimOptions::default()
     };
     Ok(sim::simulate(
@@ -147,13 +162,18 @@ fn sweep_lines(designs: &[(String, Result<GainSet, String>)]) -> Result<String, 
 
 /// One cell of the head's table: RMSE q1 / q2, ringing steps, saturation.
 fn head_cell(r: Result<SimResult, Error>) -> String {
+    cell(r, 2)
+}
+
+/// [`head_cell`] with `digits` decimals.
+fn cell(r: Result<SimResult, Error>, digits: usize) -> String {
     match r {
         Ok(r) => {
             let e = &r.metrics.rmse_deg;
             let ring = ringing_steps(&r);
             let sat = r.metrics.saturation_s.iter().sum::<f64>();
             format!(
-                "{:.2} / {:.2}{}{}",
+                "{:.digits$} / {:.digits$}{}{}",
                 e[0],
                 e[1],
                 if ring > 0 {
@@ -229,7 +249,7 @@ fn head(root: &Path, pd_ac_only: bool) -> Result<(), Error> {
         .par_iter()
         .map(|(world, label, scenario, kind, label_d, g)| {
             let cells: Vec<String> = (0..=2)
-                .map(|p| head_cell(run(&design, &model, g, scenario, *kind, p)))
+                .map(|p| head_cell(run(&design, &model, g, scenario, *kind, p, None)))
                 .collect();
             format!(
                 "| {world} | {label} | {} | {label_d} | {} |",
@@ -248,6 +268,113 @@ fn head(root: &Path, pd_ac_only: bool) -> Result<(), Error> {
     Ok(())
 }
 
+/// PD + AC's prediction of τ̂_F (module docs, `--prediction`): each
+/// candidate `(α, β)` at each `(design d, plant p)` on each plant.
+fn prediction(root: &Path) -> Result<(), Error> {
+    let design = Design::from_file(root.join("designs/tiago_head.toml"))?;
+    let model = LpvModel::from_design(&design)?;
+    let g0 = certified(&design, &model)?;
+    let jb = sim::joint_box(&design);
+    let (lo, hi) = PREDICTION_INERTIA_RANGE;
+    let rho = PREDICTION_RADIUS_MAX;
+    let gain = |d: usize, beta: f64, span: usize| prediction_gain(d, beta, span, lo, hi, rho);
+    println!("PD + AC, TIAGo head (designs/tiago_head.toml), seed 1; RMSE q1 / q2 in degrees; [n] = steps flagged RINGING; sat = seconds in saturation");
+    println!(
+        "rule: α(d) = the largest α whose loop radius ≤ max(hold's, {rho}) over r ∈ [{lo}, {hi}]; s = 2, β = 0: α(1) = {:.4}, α(2) = {:.4}; s = 2, β = 0.5: {:.4}, {:.4}; s = 1, β = 0: {:.4}, {:.4}\n",
+        gain(1, 0.0, 2),
+        gain(2, 0.0, 2),
+        gain(1, 0.5, 2),
+        gain(2, 0.5, 2),
+        gain(1, 0.0, 1),
+        gain(2, 0.0, 1),
+    );
+    let plants = [
+        ("ideal T.2 × F.2", "scenarios/t2_variant.toml"),
+        ("ideal T.1 × F.3", "scenarios/t1_half_sinus.toml"),
+        (
+            "PAL inertia T.2 × F.2",
+            "scenarios/pal_inertia_t2_variant.toml",
+        ),
+        (
+            "PAL + friction T.2 × F.2",
+            "scenarios/pal_friction_t2_variant.toml",
+        ),
+        ("paper-like T.2 × F.2", "scenarios/pal_t2_variant.toml"),
+    ];
+    // (label, None = the shipped rule, Some((α, β, s)); α = NaN: the rule's α for β, s).
+    type Candidate = (String, Option<(f64, f64, usize)>);
+    let candidates: Vec<Candidate> = vec![
+        ("hold".into(), Some((0.0, 0.0, 2))),
+        ("shipped rule (s = 2, β = 0)".into(), None),
+        ("s = 2, α = 0.25".into(), Some((0.25, 0.0, 2))),
+        ("s = 2, α = 0.3".into(), Some((0.3, 0.0, 2))),
+        ("s = 2, α = 0.35".into(), Some((0.35, 0.0, 2))),
+        ("s = 2, α = 0.4".into(), Some((0.4, 0.0, 2))),
+        ("s = 2, α = 0.45".into(), Some((0.45, 0.0, 2))),
+        ("s = 2, α = 1".into(), Some((1.0, 0.0, 2))),
+        ("s = 2, β = 0.5, rule".into(), Some((f64::NAN, 0.5, 2))),
+        ("s = 2, β = 0.5, α = 1".into(), Some((1.0, 0.5, 2))),
+        ("s = 1, α = 0.25".into(), Some((0.25, 0.0, 1))),
+        ("s = 1, α = 1".into(), Some((1.0, 0.0, 1))),
+    ];
+    let pairs = [(1usize, 1usize), (2, 2), (1, 2)];
+    let mut scenarios = Vec::new();
+    for (label, file) in plants {
+        let mut sc = Scenario::from_file(root.join(file), &jb)?;
+        if let Some(p) = sc.plant.as_mut() {
+            p.delay = 0.0;
+        }
+        scenarios.push((label, sc));
+    }
+    print!("| candidate | plant |");
+    for (d, p) in pairs {
+        print!(" d = {d}, p = {p} |");
+    }
+    println!("\n| --- | --- |{}", " --- |".repeat(pairs.len()));
+    let mut rows = Vec::new();
+    for (c, ab) in &candidates {
+        for (label, sc) in &scenarios {
+            rows.push((c.clone(), *ab, *label, sc));
+        }
+    }
+    let lines: Vec<String> = rows
+        .par_iter()
+        .map(|(c, ab, label, sc)| {
+            let cells: Vec<String> = pairs
+                .iter()
+                .map(|&(d, p)| {
+                    let pred = ab.map(|(a, beta, span)| {
+                        let alpha = if a.is_nan() { gain(d, beta, span) } else { a };
+                        DisturbancePrediction {
+                            delay: d,
+                            alpha,
+                            beta,
+                            span,
+                        }
+                    });
+                    cell(
+                        run(
+                            &design,
+                            &model,
+                            &with_delay(&g0, d),
+                            sc,
+                            ControllerKind::PdAc,
+                            p,
+                            pred,
+                        ),
+                        3,
+                    )
+                })
+                .collect();
+            format!("| {c} | {label} | {} |", cells.join(" | "))
+        })
+        .collect();
+    for l in lines {
+        println!("{l}");
+    }
+    Ok(())
+}
+
 /// The hold table's cells for plant delays `p = 0, 1, 2`: the worst joint
 /// error over the last second (degrees) and the steps flagged RINGING.
 fn hold_cells(
@@ -259,7 +386,7 @@ fn hold_cells(
 ) -> Vec<String> {
     let q_ref = &scenario.initial_q;
     (0..=2)
-        .map(|p| match run(design, model, g, scenario, kind, p) {
+        .map(|p| match run(design, model, g, scenario, kind, p, None) {
             Ok(r) => {
                 let t = r.trace.column("t").unwrap_or_default();
                 let t_end = t.last().copied().unwrap_or(0.0);
@@ -349,6 +476,8 @@ fn main() -> Result<(), Error> {
             return Err("usage: --arm DESIGN SCENARIO".into());
         };
         arm(root, d, s)?;
+    } else if args.iter().any(|a| a == "--prediction") {
+        prediction(root)?;
     } else {
         head(root, args.iter().any(|a| a == "--pd-ac"))?;
     }

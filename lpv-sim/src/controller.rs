@@ -15,8 +15,9 @@ use crate::Setup;
 use lpv_model::Design;
 use lpv_runtime::baselines::{
     computed_torque_reset, computed_torque_step, ekf_reset, ekf_step, min_diagonal_inertia,
-    output_matrix, pd_gravity_step, saturate, ComputedTorqueData, ComputedTorqueModel, EkfData,
-    EkfModel, EkfTuning, PdGains, PdGravityData, PdGravityModel,
+    output_matrix, pd_gravity_step, predict_disturbance, saturate, ComputedTorqueData,
+    ComputedTorqueModel, DisturbancePrediction, DisturbancePredictionData, EkfData, EkfModel,
+    EkfTuning, PdGains, PdGravityData, PdGravityModel,
 };
 use lpv_runtime::{self as runtime, ControlLaw, RuntimeData, RuntimeModel, StepFlags};
 
@@ -33,6 +34,11 @@ pub(crate) enum Ctl {
         m: RuntimeModel,
         d: RuntimeData,
         pd: PdGains,
+        /// τ̂_F predicted over the loop delay for the compensation
+        /// (the hold without delay), its state and its output.
+        pred: DisturbancePrediction,
+        pred_data: DisturbancePredictionData,
+        tau_f_pred: Vec<f64>,
     },
     Pd {
         pd: PdGains,
@@ -124,7 +130,13 @@ impl Ctl {
     /// Resets the controller's state to the initial estimate `x̂(0)`.
     pub(crate) fn reset(&mut self, x_hat0: &[f64]) {
         match self {
-            Ctl::Lpv { m, d } | Ctl::PdAc { m, d, .. } => runtime::reset(m, d, x_hat0),
+            Ctl::Lpv { m, d } => runtime::reset(m, d, x_hat0),
+            Ctl::PdAc {
+                m, d, pred_data, ..
+            } => {
+                runtime::reset(m, d, x_hat0);
+                pred_data.reset();
+            }
             Ctl::Ekf { m, d, em, ed } => {
                 runtime::reset(m, d, x_hat0);
                 ekf_reset(em, ed, x_hat0);
@@ -166,7 +178,14 @@ impl Ctl {
                 tau_cmd.copy_from_slice(&d.tau);
                 d.flags
             }
-            Ctl::PdAc { m, d, pd } => {
+            Ctl::PdAc {
+                m,
+                d,
+                pd,
+                pred,
+                pred_data,
+                tau_f_pred,
+            } => {
                 runtime::estimate(m, d, y);
                 if servo_on {
                     // The PD runs in the servo: the controller adds the
@@ -177,7 +196,16 @@ impl Ctl {
                 }
                 d.u_c.copy_from_slice(&s.pd_out);
                 runtime::update_shifting_weights(m, d);
-                runtime::compensate_and_saturate_torque(m, d);
+                if pred.is_hold() {
+                    runtime::compensate_and_saturate_torque(m, d);
+                } else {
+                    // Eq. (27) with τ̂_F predicted over the delay; the
+                    // observers and the log keep the estimate itself.
+                    predict_disturbance(pred, pred_data, &d.tau_f_hat, tau_f_pred);
+                    std::mem::swap(&mut d.tau_f_hat, tau_f_pred);
+                    runtime::compensate_and_saturate_torque(m, d);
+                    std::mem::swap(&mut d.tau_f_hat, tau_f_pred);
+                }
                 runtime::propagate(m, d, y);
                 tau_cmd.copy_from_slice(&d.tau);
                 d.flags
@@ -280,6 +308,7 @@ pub(crate) fn build_controller(
     design: &Design,
     setup: Option<Setup<'_>>,
     kind: ControllerKind,
+    pd_ac_prediction: Option<DisturbancePrediction>,
 ) -> Result<Ctl> {
     let law = match kind {
         ControllerKind::Fast => ControlLaw::Static("fast".into()),
@@ -316,7 +345,23 @@ pub(crate) fn build_controller(
                 )?;
                 pd.for_delay(m.delay, m.ts, &m_min)?
             };
-            Ctl::PdAc { m, d, pd }
+            // τ̂_F predicted over the delay (the hold without delay).
+            let pred = match pd_ac_prediction {
+                Some(p) => DisturbancePrediction {
+                    delay: m.delay,
+                    ..p
+                },
+                None => DisturbancePrediction::for_delay(m.delay),
+            };
+            let n = m.nu;
+            Ctl::PdAc {
+                m,
+                d,
+                pd,
+                pred,
+                pred_data: DisturbancePredictionData::new(n),
+                tau_f_pred: vec![0.0; n],
+            }
         }
         ControllerKind::Pd => {
             let pd = PdGains::from_design(design)?;

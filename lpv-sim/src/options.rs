@@ -147,6 +147,12 @@ pub struct SimOptions {
     /// before the first command arrives). Independent of the design's
     /// `model.delay`, so a mismatch is a robustness test.
     pub plant_delay: usize,
+    /// How PD + AC (`pd-ac`) predicts the disturbance estimate τ̂_F over the
+    /// runtime's loop delay ([`lpv_runtime::baselines::DisturbancePrediction`]);
+    /// `None`: the shipped rule for the runtime's delay
+    /// ([`DisturbancePrediction::for_delay`](lpv_runtime::baselines::DisturbancePrediction::for_delay);
+    /// the hold without delay). Other controllers ignore it.
+    pub pd_ac_prediction: Option<lpv_runtime::baselines::DisturbancePrediction>,
 }
 
 impl Default for SimOptions {
@@ -159,6 +165,7 @@ impl Default for SimOptions {
             duration: None,
             noise_scale: 1.0,
             plant_delay: 0,
+            pd_ac_prediction: None,
         }
     }
 }

@@ -48,7 +48,7 @@ pub(crate) fn run(
     let sigma_v = scenario.sigma_velocity.unwrap_or(design.observer.sigma_v) * opt.noise_scale;
 
     // Controller.
-    let mut ctl = build_controller(design, setup, kind)?;
+    let mut ctl = build_controller(design, setup, kind, opt.pd_ac_prediction)?;
     let (n_nu, n_mu, c, ny) = ctl.outputs(design);
     let x_true0: Vec<f64> = scenario
         .initial_qd

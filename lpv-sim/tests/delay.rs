@@ -11,7 +11,7 @@ mod common;
 
 use common::Head;
 use lpv_model::{Design, LpvModel};
-use lpv_runtime::baselines::{min_diagonal_inertia, PdGains};
+use lpv_runtime::baselines::{min_diagonal_inertia, DisturbancePrediction, PdGains};
 use lpv_runtime::delay::{delay_sweep, loop_spectral_radius};
 use lpv_runtime::gains::{from_dmatrix, to_dmatrix, DelayCompensation, GainSet, Provenance};
 use lpv_runtime::{self as runtime, ControlLaw, RuntimeData, RuntimeModel, StepFlags};
@@ -93,6 +93,17 @@ fn run(s: &Scenario, kind: ControllerKind, design_delay: usize, plant_delay: usi
 }
 
 fn run_with(s: &Scenario, kind: ControllerKind, g: &GainSet, plant_delay: usize) -> SimResult {
+    run_predicted(s, kind, g, plant_delay, None)
+}
+
+/// [`run_with`] with PD + AC's prediction of τ̂_F given (`None`: the rule).
+fn run_predicted(
+    s: &Scenario,
+    kind: ControllerKind,
+    g: &GainSet,
+    plant_delay: usize,
+    pd_ac_prediction: Option<DisturbancePrediction>,
+) -> SimResult {
     let f = fixture();
     simulate(
         Setup {
@@ -105,6 +116,7 @@ fn run_with(s: &Scenario, kind: ControllerKind, g: &GainSet, plant_delay: usize)
         &SimOptions {
             seed: 1,
             plant_delay,
+            pd_ac_prediction,
             ..SimOptions::default()
         },
     )
@@ -237,10 +249,7 @@ fn designs_that_know_the_delay_hold_and_the_delay_free_one_is_flagged() {
                     ringing_steps(&r)
                 );
                 for (b, o) in base.metrics.rmse_deg.iter().zip(&r.metrics.rmse_deg) {
-                    if d == 1 && kind == ControllerKind::PdAc && file.contains("t2_variant") {
-                        // Measured 2.09× on q2 (0.213° vs 0.102°): the 2× claim is the
-                        // ignored test `pd_ac_t2_variant_one_period_within_twice` below.
-                    } else if d == 1 {
+                    if d == 1 {
                         // Issue 14: within 2× of the delay-free RMSE and below 3° at one period.
                         assert!(
                             within(*o, *b, 2.0),
@@ -678,15 +687,92 @@ fn augmented_closed_loop(d: usize) {
     }
 }
 
-/// Issue 14's 2× bound for PD + AC at one matched period on T.2 × F.2.
+/// PD + AC at one matched period (design d = plant p = 1) on `s`: with the
+/// shipped prediction of τ̂_F, and with the hold.
+fn pd_ac_rule_and_hold(s: &Scenario) -> (SimResult, SimResult) {
+    let g = with_delay(1);
+    let rule = run_with(s, ControllerKind::PdAc, &g, 1);
+    let hold = run_predicted(
+        s,
+        ControllerKind::PdAc,
+        &g,
+        1,
+        Some(DisturbancePrediction::hold(1)),
+    );
+    (rule, hold)
+}
+
+/// Issue 14's 2× bound for PD + AC at one matched period on T.2 × F.2, and
+/// what meets it: with the hold τ̂_F(k) the compensation acts two periods
+/// after the disturbance it estimates and q₂ is 2.09× its delay-free RMSE
+/// (measured 0.167° / 0.213° against 0.081° / 0.102°); the prediction of
+/// τ̂_F over the delay (`DisturbancePrediction::for_delay`, α(1) = 0.373,
+/// the central difference) brings it to 0.136° / 0.173° (1.7×). Asserted:
+/// the rule within 2× per joint, the hold beyond 2× on q₂ (the oracle is the
+/// delay-free run).
 #[test]
-#[ignore = "measured with F.2 in radians (seed 1): PD + AC's q2 RMSE is 0.213° at one matched period against 0.102° delay-free (2.09×, the bound is 2×, and 0.011° above the 0.1° floor); q1 0.167° against 0.081° passes through the floor. The disturbance compensation acts two periods after the disturbance it estimates instead of one, which alone doubles a disturbance-dominated error; candidates measured (docs/delay.md, PD + AC under delay): a Smith predictor on the measured state 0.220° / 0.301°, on the RUIO estimate 0.272° / 0.301°, K_d capped for 60° of phase 0.205° / 0.232°; the disturbance estimate extrapolated to the period the torque acts meets it (0.085° / 0.105°) but breaks the paper-like plant (tilt 62.8°, saturated)"]
 fn pd_ac_t2_variant_one_period_within_twice() {
     let s = scenario("scenarios/t2_variant.toml");
     let base = run(&s, ControllerKind::PdAc, 0, 0);
-    let r = run(&s, ControllerKind::PdAc, 1, 1);
-    for (b, o) in base.metrics.rmse_deg.iter().zip(&r.metrics.rmse_deg) {
-        assert!(within(*o, *b, 2.0), "{o}° vs {b}° delay-free");
+    let (rule, hold) = pd_ac_rule_and_hold(&s);
+    eprintln!(
+        "t2_variant pd-ac: d = p = 0 {:?}, d = p = 1 with the prediction {:?}, with the hold {:?}",
+        base.metrics.rmse_deg, rule.metrics.rmse_deg, hold.metrics.rmse_deg
+    );
+    for (b, o) in base.metrics.rmse_deg.iter().zip(&rule.metrics.rmse_deg) {
+        assert!(o <= &(2.0 * b), "{o}° vs {b}° delay-free");
+    }
+    let (b2, h2) = (base.metrics.rmse_deg[1], hold.metrics.rmse_deg[1]);
+    assert!(h2 > 2.0 * b2, "the hold: {h2}° vs {b2}° delay-free");
+}
+
+/// PD + AC at one period on plants heavier than the model, where the
+/// prediction of τ̂_F costs robustness if any: PAL's head with the
+/// controller's PD, without and with PAL's joint friction
+/// (`scenarios/pal_inertia_t2_variant.toml`, `pal_friction_…`; model/plant
+/// inertia about 0.67; a joint stuck in friction is the limit r → 0, where
+/// the plain difference's prediction rings, measured 5992 RINGING steps at
+/// α = 0.25), and the paper-like plant (`scenarios/pal_t2_variant.toml`,
+/// the servo PD inside the servo, its one period of delay the plant's).
+/// Measured, seed 1, design d = plant p = 1, prediction / hold:
+/// PAL inertia 0.172° / 0.205° against 0.212° / 0.252°, PAL + friction
+/// 0.289° / 0.253° [0 RINGING] against 0.339° / 0.308° [4], paper-like
+/// 40.558° / 15.704° [3445] against 40.559° / 15.588° [3446], none
+/// saturated. Asserted against the hold (the oracle): bounded (below 3°,
+/// or within 10 % of the hold's RMSE where the hold's is above 1.5°: the
+/// paper-like pan's 40.6°), no saturation, no more than 100 RINGING steps
+/// beyond the hold's.
+#[test]
+fn pd_ac_one_period_on_heavier_plants_as_the_hold() {
+    for (file, own_delay) in [
+        ("scenarios/pal_inertia_t2_variant.toml", false),
+        ("scenarios/pal_friction_t2_variant.toml", false),
+        ("scenarios/pal_t2_variant.toml", true),
+    ] {
+        let mut s = scenario(file);
+        // The plant's delay is the test's: one period.
+        if own_delay {
+            s.plant.as_mut().unwrap().delay = 0.0;
+        }
+        let (rule, hold) = pd_ac_rule_and_hold(&s);
+        let (ring_rule, ring_hold) = (ringing_steps(&rule), ringing_steps(&hold));
+        let sat: f64 = rule.metrics.saturation_s.iter().sum();
+        eprintln!(
+            "{file} pd-ac d = p = 1: prediction {:?} [{ring_rule}] sat {sat} s, hold {:?} [{ring_hold}]",
+            rule.metrics.rmse_deg, hold.metrics.rmse_deg
+        );
+        for (o, h) in rule.metrics.rmse_deg.iter().zip(&hold.metrics.rmse_deg) {
+            if *h < 1.5 {
+                assert!(*o < 3.0, "{file}: {o}° (hold {h}°)");
+            } else {
+                assert!(*o <= 1.1 * h, "{file}: {o}° vs the hold's {h}°");
+            }
+        }
+        assert!(sat < 0.5, "{file}: {sat} s in saturation");
+        assert!(
+            ring_rule <= ring_hold + 100,
+            "{file}: {ring_rule} RINGING steps, the hold {ring_hold}"
+        );
     }
 }
 
