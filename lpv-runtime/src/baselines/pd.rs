@@ -67,7 +67,8 @@
 //! registers, `M₁₁` 0.0057–0.0089 kg·m², `M₂₂` 0.0066 kg·m²) the cap leaves
 //! `d = 1` as it is and scales `K_d` by 0.61 (pan) and 0.66 (tilt) at
 //! `d = 2`, where the unchanged PD's loop is unstable (docs/delay.md, "PD +
-//! AC under delay").
+//! AC under delay"). The compensation PD + AC adds predicts the disturbance
+//! estimate over the delay ([`crate::baselines::DisturbancePrediction`]).
 //!
 
 #![allow(clippy::needless_range_loop)] // index loops over small dense arrays read like the maths
