@@ -9,8 +9,8 @@
 //! ## Features
 //! - `design` (off by default): the constructors from a design file or from
 //!   an LPV model built from one (lpv-model's `design` feature, which parses
-//!   TOML): the baselines' `from_design`, [`RuntimeModel::from_lpv`] and
-//!   [`reference_gains`]. They stay here, beside the types they construct;
+//!   TOML): the baselines' `from_design`, `RuntimeModel::from_lpv` and
+//!   `reference_gains`. They stay here, beside the types they construct;
 //!   `lpv-synth` and `lpv-sim` enable the feature, the deployed runtime
 //!   (`lpvkit-ffi`) does not.
 //!

@@ -1,8 +1,8 @@
 //! The `lpvkit` Python module (`lpvkit._lpvkit`, re-exported by
 //! `python/lpvkit/__init__.py`): the runtime controller loaded from a
-//! `controller.json` ([`controller::Controller`]), the URDF dynamics of
-//! `robot-urdf` ([`dynamics`]), and the CLI's synthesis and simulation
-//! ([`synthesize`], [`simulate`]).
+//! `controller.json` (`controller::Controller`), the URDF dynamics of
+//! `robot-urdf` (`dynamics`), and the CLI's synthesis and simulation
+//! (`synthesize`, `simulate`).
 //!
 //! Errors raise `lpvkit.Error` (or a subclass: `InputError` for a bad file
 //! or value, `InfeasibleError`, `NotCertifiedError`, as the CLI's exit codes
