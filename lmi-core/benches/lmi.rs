@@ -8,8 +8,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use lmi_core::{
-    eye, sym_block, Category, Expr, Problem, Region, SolveResult, SolverSettings, VerifyTolerances,
-    STAR,
+    eye, sym_block, Backend, Category, Expr, Problem, Region, SolveResult, SolverSettings,
+    VerifyTolerances, STAR,
 };
 use nalgebra::DMatrix;
 use rand::{RngExt, SeedableRng};
@@ -193,8 +193,13 @@ fn benches(c: &mut Criterion) {
         chordal_decomposition: false,
         ..SolverSettings::default()
     };
+    let schur = SolverSettings {
+        backend: Backend::Schur,
+        ..SolverSettings::default()
+    };
     breakdown(&a, &b, &default, "chordal on");
     breakdown(&a, &b, &no_chordal, "chordal off");
+    breakdown(&a, &b, &schur, "schur");
 
     let mut group = c.benchmark_group("pairwise_4v_4x_2u");
     group.sample_size(20);
@@ -206,6 +211,9 @@ fn benches(c: &mut Criterion) {
     });
     group.bench_function("build+solve (chordal off)", |bch| {
         bch.iter(|| black_box(build(&a, &b).p.solve(&no_chordal).expect("valid")))
+    });
+    group.bench_function("build+solve (schur)", |bch| {
+        bch.iter(|| black_box(build(&a, &b).p.solve(&schur).expect("valid")))
     });
     group.finish();
 }

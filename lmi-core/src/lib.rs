@@ -11,7 +11,8 @@
 //! | [`polya`] | Polya's relaxation (Appendix C, Sala and Ariño 2007): multi-indices `I⁺(r,h)`, distinct permutations, permutation sums |
 //! | [`problem`] | the [`Problem`]: variables, labelled constraints with categories, objective, [`Problem::inspect`] |
 //! | `conic` (private) | lowering to the conic standard form: svec of the PSD cones, zero cones, sparse assembly |
-//! | [`solve`] | the Clarabel backend: [`SolverSettings`], typed [`SolveResult`], [`Solution`], [`SolveStats`] |
+//! | [`solve`] | the backends and their dispatch ([`Backend`]): [`SolverSettings`], typed [`SolveResult`], [`Solution`], [`SolveStats`] |
+//! | `schur` (private) | the Schur-complement interior-point method (HKM, Mehrotra predictor–corrector) for LMI-only problems |
 //! | [`verify`] | a-posteriori verification with own (faer) eigen-decompositions: [`VerifyReport`] |
 //! | [`sdpa`] | SDPA sparse export (`.dat-s`) to replay a problem in MOSEK, SDPA or CSDP |
 //! | [`linalg`] | dense helpers on faer (eigenvalues) |
@@ -55,6 +56,7 @@ pub mod linalg;
 pub mod polya;
 pub mod problem;
 pub mod region;
+mod schur;
 pub mod sdpa;
 pub mod solve;
 pub mod verify;
@@ -73,7 +75,7 @@ pub use problem::{
 };
 pub use region::Region;
 pub use solve::{
-    DirectSolveMethod, Iteration, Observer, Solution, SolveObserver, SolveResult, SolveStats,
-    SolverSettings,
+    Backend, DirectSolveMethod, Iteration, Observer, Solution, SolveObserver, SolveResult,
+    SolveStats, SolverSettings,
 };
 pub use verify::{ConstraintCheck, VerifyReport, VerifyTolerances};

@@ -1,5 +1,6 @@
-//! The Clarabel backend: settings, typed result, solution values and
-//! solver statistics.
+//! The solver backends: settings, typed result, solution values and
+//! solver statistics. [`Backend`] chooses Clarabel (the default) or the
+//! Schur-complement interior-point method of `crate::schur`.
 //!
 //! Clarabel solves `min cᵀx` s.t. `A x + s = b`, `s ∈ K`. With the conic form
 //! `S(x) = g₀ + G x ∈ K` of the lowering, `b = T g₀` and `A = −T G`, where
@@ -14,6 +15,8 @@ use crate::conic::{lower, Conic};
 use crate::error::{Error, Result};
 use crate::expr::Expr;
 use crate::problem::{ConeKind, Problem};
+use crate::schur::{self, IpmStatus};
+use crate::verify::VerifyTolerances;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultInfo, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -68,6 +71,38 @@ impl DirectSolveMethod {
             DirectSolveMethod::Faer => cfg!(feature = "faer-sparse"),
             DirectSolveMethod::Auto | DirectSolveMethod::Qdldl => true,
         }
+    }
+}
+
+/// Which interior-point method solves the lowered problem.
+///
+/// Measured on the TIAGo head (docs/performance.md, "Synthesis speed (issue
+/// 17)"); the default stays Clarabel so that the shipped gains are
+/// unchanged bit for bit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Backend {
+    /// Clarabel (homogeneous embedding, sparse KKT factorisation).
+    #[default]
+    Clarabel,
+    /// The Schur-complement primal–dual method (HKM direction, Mehrotra
+    /// predictor–corrector) for problems of LMIs only. A problem with
+    /// equality rows is handed to Clarabel; a Schur solve that does not
+    /// converge ends as [`SolveResult::NumericalTrouble`] (or
+    /// [`SolveResult::PrimalInfeasible`] with a Farkas certificate).
+    Schur,
+    /// Schur where it applies, and Clarabel when the Schur solve does not
+    /// end solved with a point that passes [`Problem::verify`] at the default
+    /// [`crate::VerifyTolerances`].
+    Auto,
+}
+
+impl fmt::Display for Backend {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Backend::Clarabel => "Clarabel",
+            Backend::Schur => "Schur",
+            Backend::Auto => "Auto",
+        })
     }
 }
 
@@ -142,6 +177,8 @@ pub struct SolverSettings {
     /// size). Default 1: lmi-core's callers parallelise across problems,
     /// and a sequential factorisation gives the same bits on any machine.
     pub max_threads: u32,
+    /// The interior-point method ([`Backend::Clarabel`] by default).
+    pub backend: Backend,
     /// Print Clarabel's iteration log (to stdout; off by default — library
     /// users normally want silence).
     pub verbose: bool,
@@ -174,6 +211,7 @@ impl Default for SolverSettings {
             numerical_error_retry: Some(1e-7),
             direct_solve_method: DirectSolveMethod::Auto,
             max_threads: 1,
+            backend: Backend::Clarabel,
             verbose: false,
             observer: None,
         }
@@ -298,6 +336,16 @@ pub struct SolveStats {
     /// ([`SolverSettings::numerical_error_retry`]); the iterations and
     /// times are those of both solves. `None`: solved once.
     pub numerical_error_retry: Option<f64>,
+    /// The backend that produced this outcome ([`Backend::Clarabel`] or
+    /// [`Backend::Schur`], never `Auto`).
+    pub backend: Backend,
+    /// Iterations of a Schur solve, including one that [`Backend::Auto`]
+    /// rejected before Clarabel's solve (0 if none ran).
+    pub schur_iterations: u32,
+    /// Why a Schur solve was not used, if [`Backend::Schur`] or
+    /// [`Backend::Auto`] was asked for and Clarabel produced the outcome
+    /// (e.g. `"3 equality rows"`, `"not verified"`).
+    pub schur_fallback: Option<String>,
 }
 
 /// A solved problem's values. Only [`SolveResult::Solved`] carries one.
@@ -436,7 +484,11 @@ impl fmt::Display for SolveResult {
             SolveResult::DualInfeasible(_) => write!(f, "dual infeasible (unbounded objective)")?,
             SolveResult::NumericalTrouble(_) => write!(f, "numerical trouble")?,
         }
-        write!(f, " [Clarabel: {}, {} iterations]", s.status, s.iterations)
+        write!(
+            f,
+            " [{}: {}, {} iterations]",
+            s.backend, s.status, s.iterations
+        )
     }
 }
 
@@ -488,13 +540,124 @@ impl Problem {
         (conic.m, data.a.nnz())
     }
 
-    /// Solves the problem with Clarabel. `Err` only if Clarabel rejects the
-    /// data or the settings; infeasibility and solver failures are
-    /// [`SolveResult`] variants.
+    /// Solves the problem with the backend of `settings.backend` (Clarabel
+    /// by default). `Err` only if Clarabel rejects the data or the
+    /// settings; infeasibility and solver failures are [`SolveResult`]
+    /// variants.
     pub fn solve(&self, settings: &SolverSettings) -> Result<SolveResult> {
         let t0 = Instant::now();
         let conic = lower(self);
-        let data = clarabel_data(&conic);
+        let result = match settings.backend {
+            Backend::Clarabel => self.solve_clarabel(&conic, settings, t0)?,
+            Backend::Schur | Backend::Auto => self.solve_schur_first(&conic, settings, t0)?,
+        };
+        if let Some(obs) = &settings.observer {
+            obs.0.finished(&self.name, &result);
+        }
+        Ok(result)
+    }
+
+    /// [`Backend::Schur`] and [`Backend::Auto`]: the Schur solve, and
+    /// Clarabel where it does not apply (or, for `Auto`, where its outcome
+    /// is not a verified point).
+    fn solve_schur_first(
+        &self,
+        conic: &Conic,
+        settings: &SolverSettings,
+        t0: Instant,
+    ) -> Result<SolveResult> {
+        let model_time = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        let name = &self.name;
+        let mut progress = |it: u32, p: f64, d: f64, g: f64, rp: f64, rd: f64, s: f64| {
+            if let Some(obs) = &settings.observer {
+                obs.0.iteration(
+                    name,
+                    &Iteration {
+                        iteration: it,
+                        cost_primal: p,
+                        cost_dual: d,
+                        gap_rel: g,
+                        res_primal: rp,
+                        res_dual: rd,
+                        step_length: s,
+                        elapsed: t0.elapsed().as_secs_f64(),
+                    },
+                );
+            }
+        };
+        let sol = match schur::solve(conic, settings, &mut progress) {
+            Ok(sol) => sol,
+            Err(why) => {
+                let mut r = self.solve_clarabel(conic, settings, t0)?;
+                r.stats_mut().schur_fallback = Some(why.to_string());
+                return Ok(r);
+            }
+        };
+        let solve_time = t1.elapsed().as_secs_f64();
+        let stats = SolveStats {
+            status: match &sol.status {
+                IpmStatus::Solved => "Solved".to_string(),
+                IpmStatus::Infeasible => "PrimalInfeasible".to_string(),
+                IpmStatus::MaxIterations => "MaxIterations".to_string(),
+                IpmStatus::Numerical(why) => format!("NumericalError ({why})"),
+            },
+            iterations: sol.iterations,
+            primal_residual: sol.res_primal,
+            dual_residual: sol.res_dual,
+            primal_objective: sol.pobj,
+            dual_objective: sol.dobj,
+            model_time,
+            setup_time: 0.0,
+            solve_time,
+            clarabel_time: 0.0,
+            rows: conic.m,
+            nnz: conic.cols.iter().map(Vec::len).sum(),
+            direct_solve_method: settings.direct_solve_method,
+            numerical_error_retry: None,
+            backend: Backend::Schur,
+            schur_iterations: sol.iterations,
+            schur_fallback: None,
+        };
+        let result = match sol.status {
+            IpmStatus::Solved => SolveResult::Solved(Solution {
+                problem_id: self.id,
+                objective: conic.c.iter().zip(&sol.x).map(|(c, x)| c * x).sum::<f64>() + conic.c0,
+                x: sol.x,
+                reduced_accuracy: false,
+                stats,
+            }),
+            IpmStatus::Infeasible => SolveResult::PrimalInfeasible(stats),
+            _ => SolveResult::NumericalTrouble(stats),
+        };
+        if settings.backend == Backend::Schur {
+            return Ok(result);
+        }
+        let why = match &result {
+            SolveResult::Solved(s) => match self.verify(s, &VerifyTolerances::default()) {
+                Ok(rep) if rep.passed() => return Ok(result),
+                _ => "not verified".to_string(),
+            },
+            other => format!("Schur {}", other.stats().status),
+        };
+        let spent = result.stats().clone();
+        let mut r = self.solve_clarabel(conic, settings, t0)?;
+        let st = r.stats_mut();
+        st.schur_iterations = spent.schur_iterations;
+        st.schur_fallback = Some(why);
+        st.model_time += spent.model_time;
+        st.solve_time += spent.solve_time;
+        Ok(r)
+    }
+
+    /// The Clarabel solve, with its retry on `NumericalError`.
+    fn solve_clarabel(
+        &self,
+        conic: &Conic,
+        settings: &SolverSettings,
+        t0: Instant,
+    ) -> Result<SolveResult> {
+        let data = clarabel_data(conic);
         let p = CscMatrix::zeros((conic.n, conic.n));
         let model_time = t0.elapsed().as_secs_f64();
         let max_psd = conic
@@ -507,7 +670,7 @@ impl Problem {
             .max()
             .unwrap_or(0);
         let method = settings.direct_solve_method.resolve(max_psd);
-        let mut result = self.run_clarabel(&conic, &data, &p, settings, method, t0, model_time)?;
+        let mut result = self.run_clarabel(conic, &data, &p, settings, method, t0, model_time)?;
         if let (SolveResult::NumericalTrouble(first), Some(delta)) =
             (&result, settings.numerical_error_retry)
         {
@@ -518,7 +681,7 @@ impl Problem {
                     static_regularization: Some(delta),
                     ..settings.clone()
                 };
-                result = self.run_clarabel(&conic, &data, &p, &retry, method, t0, model_time)?;
+                result = self.run_clarabel(conic, &data, &p, &retry, method, t0, model_time)?;
                 let stats = result.stats_mut();
                 stats.numerical_error_retry = Some(delta);
                 stats.iterations += first.iterations;
@@ -526,9 +689,6 @@ impl Problem {
                 stats.solve_time += first.solve_time;
                 stats.clarabel_time += first.clarabel_time;
             }
-        }
-        if let Some(obs) = &settings.observer {
-            obs.0.finished(&self.name, &result);
         }
         Ok(result)
     }
@@ -627,6 +787,9 @@ impl Problem {
             nnz: data.a.nnz(),
             direct_solve_method: method,
             numerical_error_retry: None,
+            backend: Backend::Clarabel,
+            schur_iterations: 0,
+            schur_fallback: None,
         };
         let result = match sol.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => SolveResult::Solved(Solution {

@@ -652,3 +652,60 @@ fn ros2_yaml_follows_ros2_parameter_rules() {
         }
     }
 }
+
+/// Records which backend produced each solve's outcome.
+#[derive(Default)]
+struct Backends(std::sync::Mutex<Vec<(String, lmi_core::Backend, String)>>);
+
+impl lmi_core::SolveObserver for Backends {
+    fn iteration(&self, _problem: &str, _it: &lmi_core::Iteration) {}
+    fn finished(&self, problem: &str, outcome: &lmi_core::SolveResult) {
+        self.0.lock().unwrap().push((
+            problem.to_string(),
+            outcome.stats().backend,
+            outcome.to_string(),
+        ));
+    }
+}
+
+/// The Schur-complement backend on the head: every problem solved by it
+/// (no fallback), certified by the same verification, and γ_o, γ_c and the
+/// static controllers' γ within 1e-4 relative of Clarabel's.
+#[test]
+fn schur_backend_certifies_the_head_with_clarabels_gammas() {
+    let (d, m) = load();
+    let seen = std::sync::Arc::new(Backends::default());
+    let mut opts = SynthOptions::default();
+    opts.settings.backend = lmi_core::Backend::Schur;
+    opts.settings.observer = Some(lmi_core::Observer(seen.clone()));
+    let out = synth::synthesize(d, m, provenance(), &opts).expect("Schur synthesis");
+    out.require_certified().expect("every problem certified");
+    let seen = seen.0.lock().unwrap();
+    assert!(seen.len() >= 4, "{seen:?}");
+    for (p, b, s) in seen.iter() {
+        assert_eq!(*b, lmi_core::Backend::Schur, "{p}: {s}");
+    }
+    let (g, c) = (&out.gains, &output().gains);
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    assert!(
+        rel(g.observer.gamma, c.observer.gamma) < 1e-4,
+        "γ_o {} vs {}",
+        g.observer.gamma,
+        c.observer.gamma
+    );
+    assert!(
+        rel(g.controller.gamma, c.controller.gamma) < 1e-4,
+        "γ_c {} vs {}",
+        g.controller.gamma,
+        c.controller.gamma
+    );
+    for (a, b) in g.static_controllers.iter().zip(&c.static_controllers) {
+        assert!(
+            rel(a.gamma, b.gamma) < 1e-4,
+            "{}: {} vs {}",
+            a.name,
+            a.gamma,
+            b.gamma
+        );
+    }
+}

@@ -42,6 +42,28 @@ pub enum KktArg {
     Faer,
 }
 
+/// The LMI solver backend, on the command line (lmi-core's `Backend`).
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum SolverArg {
+    /// Clarabel (the default).
+    Clarabel,
+    /// The Schur-complement interior-point method (LMI-only problems; others go to Clarabel).
+    Schur,
+    /// Schur, and Clarabel where the Schur solve fails or its point does not verify.
+    Auto,
+}
+
+impl SolverArg {
+    /// lmi-core's backend.
+    pub fn lower(self) -> lmi_core::Backend {
+        match self {
+            SolverArg::Clarabel => lmi_core::Backend::Clarabel,
+            SolverArg::Schur => lmi_core::Backend::Schur,
+            SolverArg::Auto => lmi_core::Backend::Auto,
+        }
+    }
+}
+
 /// Which joint torques the RUIO decouples, on the command line.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum UnknownInputArg {
@@ -95,6 +117,10 @@ pub struct Args {
     /// The sparse LDLᵀ of Clarabel's KKT systems (default: lmi-core's `SolverSettings` default).
     #[arg(long, value_enum)]
     pub kkt: Option<KktArg>,
+    /// The LMI solver: Clarabel (default), the Schur-complement interior-point method, or Schur with
+    /// Clarabel as fallback (docs/performance.md, "Synthesis speed (issue 17)").
+    #[arg(long, value_enum, default_value = "clarabel")]
+    pub solver: SolverArg,
     /// Solve each problem first without Clarabel's iterative refinement and keep that point if it
     /// verifies (else solve again with it): 15–28 % less solver CPU on the head, gains that differ
     /// from the default's in the last digits (docs/performance.md).
@@ -425,6 +451,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         };
     }
     opts.settings.refinement_fallback = args.refinement_fallback;
+    opts.settings.backend = args.solver.lower();
     opts.decompose = !args.coupled;
     let progress = (!args.quiet).then(|| std::sync::Arc::new(Progress::new()));
     if let Some(p) = &progress {

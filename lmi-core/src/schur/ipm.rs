@@ -1,0 +1,463 @@
+//! The primal–dual path-following iteration with the HKM direction and
+//! Mehrotra's predictor–corrector, on the scaled data of [`SdpData`].
+//!
+//! Pair of problems (the lowering's LMIs are the "dual" form in SDPA's
+//! naming):
+//!
+//! * `min c̃ᵀx s.t. Z = F₀ + Σᵢ xᵢ Fᵢ ⪰ 0`, x free;
+//! * `max −⟨F₀, X⟩ s.t. ⟨Fᵢ, X⟩ = c̃ᵢ, X ⪰ 0`;
+//!
+//! with gap `c̃ᵀx + ⟨F₀, X⟩ = ⟨X, Z⟩` at feasible points. Infeasible start
+//! `X = ξI`, `Z = ηI`, `x = 0`; residuals `r_p = c̃ − 𝒜(X)`,
+//! `R_d = F(x) − Z`; `μ = ⟨X, Z⟩ / Σᵦ dᵦ`.
+//!
+//! The direction (Helmberg, Rendl, Vanderbei, Wolkowicz, "An interior-point
+//! method for semidefinite programming", SIAM J. Optim. 1996; Kojima,
+//! Shindoh, Hara, "Interior-point methods for the monotone semidefinite
+//! linear complementarity problem in symmetric matrices", SIAM J. Optim.
+//! 1997; Monteiro, "Primal–dual path-following algorithms for semidefinite
+//! programming", SIAM J. Optim. 1997) linearises `XZ = σμI`:
+//! `ΔX = sym(T − X (𝒜ᵀΔx) Z⁻¹)` with
+//! `T = σμZ⁻¹ − X − (X R_d + C) Z⁻¹` (`C = ΔX_aff ΔZ_aff` in the corrector,
+//! 0 in the predictor), `ΔZ = 𝒜ᵀΔx + R_d`, and `Δx` from the Schur system
+//! `M Δx = 𝒜(T) − r_p`, `M_ij = Σᵦ tr(Fᵢ X Fⱼ Z⁻¹)`.
+//! `M` is formed per block from the sparse `Fᵢ` of the unknowns that touch
+//! it (`Gᵢ = X Fᵢ Z⁻¹` as a sum of outer products, then `M_ij += tr(Fⱼ Gᵢ)`),
+//! factored once by Cholesky and reused by the corrector. Predictor–corrector
+//! and the centring exponent follow Mehrotra ("On the implementation of a
+//! primal–dual interior point method", SIAM J. Optim. 1992) as used for SDP
+//! by Todd, Toh, Tütüncü ("On the Nesterov–Todd direction in semidefinite
+//! programming", SIAM J. Optim. 1998) and in SDPT3: `σ = (μ_aff/μ)^e`,
+//! `e = max(1, 3 min(α_p, α_d)²)`. Separate primal and dual step lengths,
+//! the largest `α` with `X + αΔX ⪰ 0` from `λ_min(L⁻¹ ΔX L⁻ᵀ)`, `X = LLᵀ`,
+//! times a fraction to the boundary `0.9 + 0.09 min(α_p, α_d)`.
+
+use super::data::SdpData;
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
+
+/// Tolerances and limits of the iteration.
+#[derive(Clone, Debug)]
+pub(crate) struct IpmSettings {
+    pub(crate) max_iter: u32,
+    pub(crate) time_limit: f64,
+    pub(crate) tol_gap_abs: f64,
+    pub(crate) tol_gap_rel: f64,
+    pub(crate) tol_feas: f64,
+    pub(crate) tol_infeas: f64,
+}
+
+/// How the iteration ended.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum IpmStatus {
+    /// Converged, and `F(x)` is positive definite in every block.
+    Solved,
+    /// A Farkas certificate `X ⪰ 0`, `𝒜(X) ≈ 0`, `⟨F₀, X⟩ < 0`: the LMIs
+    /// have no solution.
+    Infeasible,
+    /// The iteration limit or the time limit.
+    MaxIterations,
+    /// The Schur matrix lost definiteness, a step vanished, or a value
+    /// became non-finite.
+    Numerical(&'static str),
+}
+
+/// The end of the iteration.
+#[derive(Clone, Debug)]
+pub(crate) struct IpmResult {
+    pub(crate) status: IpmStatus,
+    /// The point (scaled unknowns x̃).
+    pub(crate) x: Vec<f64>,
+    pub(crate) iterations: u32,
+    /// `c̃ᵀx̃` and `−⟨F₀, X⟩` (scaled).
+    pub(crate) pobj: f64,
+    pub(crate) dobj: f64,
+    /// Relative residuals at the end.
+    pub(crate) res_primal: f64,
+    pub(crate) res_dual: f64,
+}
+
+/// Per-block iterates and scratch.
+struct BlockState {
+    x: DMatrix<f64>,
+    z: DMatrix<f64>,
+    zi: DMatrix<f64>,
+    rd: DMatrix<f64>,
+    dx: DMatrix<f64>,
+    dz: DMatrix<f64>,
+    t: DMatrix<f64>,
+    g: DMatrix<f64>,
+}
+
+fn frob(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+    a.iter().zip(b.iter()).map(|(u, v)| u * v).sum()
+}
+
+fn sym(a: &mut DMatrix<f64>) {
+    let d = a.nrows();
+    for j in 0..d {
+        for i in 0..j {
+            let v = 0.5 * (a[(i, j)] + a[(j, i)]);
+            a[(i, j)] = v;
+            a[(j, i)] = v;
+        }
+    }
+}
+
+/// The largest `α ≤ cap` with `P + αD ⪰ 0` for `P = LLᵀ ≻ 0`.
+fn max_step(l: &Cholesky<f64, Dyn>, d: &DMatrix<f64>, cap: f64) -> f64 {
+    let a = l.l_dirty().solve_lower_triangular(d);
+    let Some(a) = a else { return 0.0 };
+    let Some(mut w) = l.l_dirty().solve_lower_triangular(&a.transpose()) else {
+        return 0.0;
+    };
+    sym(&mut w);
+    let lmin = w.symmetric_eigenvalues().min();
+    if !lmin.is_finite() {
+        return 0.0;
+    }
+    if lmin < 0.0 {
+        (-1.0 / lmin).min(cap)
+    } else {
+        cap
+    }
+}
+
+/// Runs the iteration. `progress(iteration, pobj, dobj, gap_rel, res_p,
+/// res_d, step)` is called after every iteration.
+pub(crate) fn run(
+    data: &SdpData,
+    set: &IpmSettings,
+    progress: &mut dyn FnMut(u32, f64, f64, f64, f64, f64, f64),
+) -> IpmResult {
+    let t_start = std::time::Instant::now();
+    let n = data.n;
+    let nd = data.total_dim() as f64;
+    let cnorm = 1.0 + data.c.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let f0norm = 1.0
+        + data
+            .blocks
+            .iter()
+            .map(|b| b.f0.norm_squared())
+            .sum::<f64>()
+            .sqrt();
+    // Initial point (Todd–Toh–Tütüncü / SDPT3's choice, per block).
+    let mut st: Vec<BlockState> = data
+        .blocks
+        .iter()
+        .map(|b| {
+            let d = b.d;
+            let sd = (d as f64).sqrt();
+            let mut xi = 10.0f64.max(sd);
+            let mut eta = 10.0f64.max(sd).max(b.f0.norm());
+            for (l, &k) in b.vars.iter().enumerate() {
+                let nf = b.norm_f(l);
+                xi = xi.max(d as f64 * (1.0 + data.c[k].abs()) / (1.0 + nf));
+                eta = eta.max(nf);
+            }
+            let z = DMatrix::identity(d, d) * eta;
+            BlockState {
+                x: DMatrix::identity(d, d) * xi,
+                zi: DMatrix::identity(d, d) / eta,
+                z,
+                rd: DMatrix::zeros(d, d),
+                dx: DMatrix::zeros(d, d),
+                dz: DMatrix::zeros(d, d),
+                t: DMatrix::zeros(d, d),
+                g: DMatrix::zeros(d, d),
+            }
+        })
+        .collect();
+    let mut x = vec![0.0; n];
+    let mut m = DMatrix::<f64>::zeros(n, n);
+    let mut rp = vec![0.0; n];
+    // Σᵦ |⟨Fᵢᵦ, Xᵦ⟩|: the size of the terms whose sum is c̃ᵢ.
+    let mut ax_abs = vec![0.0; n];
+    let mut small_steps = 0u32;
+    let mut rhs = DVector::<f64>::zeros(n);
+    let mut it = 0u32;
+    let mut last_step = 0.0;
+    let mut extra = 0u32; // iterations after convergence while F(x) is not PD
+    let end = |status, x: &[f64], it, pobj, dobj, rp_, rd_| IpmResult {
+        status,
+        x: x.to_vec(),
+        iterations: it,
+        pobj,
+        dobj,
+        res_primal: rp_,
+        res_dual: rd_,
+    };
+    loop {
+        // Residuals, objectives, Z⁻¹.
+        rp.copy_from_slice(&data.c);
+        let mut rd2 = 0.0;
+        let mut xz = 0.0;
+        let mut dobj = 0.0;
+        let mut trx = 0.0;
+        let mut fx_pd = true;
+        let mut fx = DMatrix::zeros(0, 0);
+        ax_abs.fill(0.0);
+        for (b, s) in data.blocks.iter().zip(st.iter_mut()) {
+            for (l, &k) in b.vars.iter().enumerate() {
+                let v = b.trace_with(l, &s.x);
+                rp[k] -= v;
+                ax_abs[k] += v.abs();
+            }
+            if fx.nrows() != b.d {
+                fx = DMatrix::zeros(b.d, b.d);
+            }
+            b.eval(&x, true, &mut fx);
+            fx_pd &= Cholesky::new(fx.clone()).is_some();
+            s.rd.copy_from(&fx);
+            s.rd -= &s.z;
+            rd2 += s.rd.norm_squared();
+            xz += frob(&s.x, &s.z);
+            dobj -= frob(&b.f0, &s.x);
+            trx += s.x.trace();
+            let Some(ch) = Cholesky::new(s.z.clone()) else {
+                return end(
+                    IpmStatus::Numerical("Z lost definiteness"),
+                    &x,
+                    it,
+                    0.0,
+                    dobj,
+                    0.0,
+                    0.0,
+                );
+            };
+            s.zi = ch.inverse();
+        }
+        let pobj: f64 = data.c.iter().zip(&x).map(|(c, x)| c * x).sum();
+        let res_p = rd2.sqrt() / f0norm;
+        // Relative to the terms of 𝒜(X) as well as c̃: X grows large where
+        // the LMIs are nearly singular, and its residual is then rounding.
+        let ax_norm = ax_abs.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let res_d = rp.iter().map(|v| v * v).sum::<f64>().sqrt() / (cnorm + ax_norm);
+        let gap_abs = xz.max((pobj - dobj).abs()) * data.obj_scale;
+        let gap_rel = gap_abs / (data.obj_scale * pobj.abs().min(dobj.abs())).max(1e-300);
+        let mu = xz / nd;
+        if !(mu.is_finite() && pobj.is_finite() && dobj.is_finite()) {
+            return end(
+                IpmStatus::Numerical("non-finite iterate"),
+                &x,
+                it,
+                pobj,
+                dobj,
+                res_p,
+                res_d,
+            );
+        }
+        if it > 0 {
+            progress(it, pobj, dobj, gap_rel, res_p, res_d, last_step);
+        }
+        let converged = (gap_abs <= set.tol_gap_abs || gap_rel <= set.tol_gap_rel)
+            && res_p <= set.tol_feas
+            && res_d <= set.tol_feas;
+        if converged && fx_pd {
+            return end(IpmStatus::Solved, &x, it, pobj, dobj, res_p, res_d);
+        }
+        if converged {
+            extra += 1;
+            if extra > 5 {
+                return end(
+                    IpmStatus::Numerical("F(x) not positive definite at convergence"),
+                    &x,
+                    it,
+                    pobj,
+                    dobj,
+                    res_p,
+                    res_d,
+                );
+            }
+        }
+        // Farkas certificate of infeasibility: X/tr X with 𝒜(X) ≈ 0, ⟨F₀, X⟩ < 0.
+        if trx > 1e8 && dobj > 0.0 {
+            let ax = (rp
+                .iter()
+                .zip(&data.c)
+                .map(|(r, c)| (c - r) * (c - r))
+                .sum::<f64>())
+            .sqrt();
+            if ax / trx <= set.tol_infeas * (dobj / trx) && dobj / trx > set.tol_infeas {
+                return end(IpmStatus::Infeasible, &x, it, pobj, dobj, res_p, res_d);
+            }
+        }
+        if small_steps >= 8 {
+            return end(
+                IpmStatus::Numerical("stalled (8 steps below 1e-3)"),
+                &x,
+                it,
+                pobj,
+                dobj,
+                res_p,
+                res_d,
+            );
+        }
+        if it >= set.max_iter || t_start.elapsed().as_secs_f64() > set.time_limit {
+            return end(IpmStatus::MaxIterations, &x, it, pobj, dobj, res_p, res_d);
+        }
+        // Schur matrix.
+        m.fill(0.0);
+        for (b, s) in data.blocks.iter().zip(st.iter_mut()) {
+            for (l, &k) in b.vars.iter().enumerate() {
+                s.g.fill(0.0);
+                for &(a, c, v) in &b.ent[l] {
+                    s.g.ger(v, &s.x.column(a), &s.zi.column(c), 1.0);
+                    if a != c {
+                        s.g.ger(v, &s.x.column(c), &s.zi.column(a), 1.0);
+                    }
+                }
+                for (l2, &k2) in b.vars.iter().enumerate().skip(l) {
+                    m[(k, k2)] += b.trace_with(l2, &s.g);
+                }
+            }
+        }
+        for j in 0..n {
+            for i in 0..j {
+                m[(j, i)] = m[(i, j)];
+            }
+        }
+        let dmax = (0..n).map(|i| m[(i, i)]).fold(0.0f64, f64::max);
+        let mut chol = Cholesky::new(m.clone());
+        if chol.is_none() {
+            let mut mr = m.clone();
+            for i in 0..n {
+                mr[(i, i)] += 1e-13 * dmax.max(1e-300);
+            }
+            chol = Cholesky::new(mr);
+        }
+        let Some(chol) = chol else {
+            return end(
+                IpmStatus::Numerical("Schur matrix not positive definite"),
+                &x,
+                it,
+                pobj,
+                dobj,
+                res_p,
+                res_d,
+            );
+        };
+        let xch: Vec<Option<Cholesky<f64, Dyn>>> =
+            st.iter().map(|s| Cholesky::new(s.x.clone())).collect();
+        let zch: Vec<Option<Cholesky<f64, Dyn>>> =
+            st.iter().map(|s| Cholesky::new(s.z.clone())).collect();
+        if xch.iter().chain(&zch).any(Option::is_none) {
+            return end(
+                IpmStatus::Numerical("X or Z lost definiteness"),
+                &x,
+                it,
+                pobj,
+                dobj,
+                res_p,
+                res_d,
+            );
+        }
+        // Predictor (σ = 0, C = 0), then corrector.
+        let mut aff: Option<Vec<(DMatrix<f64>, DMatrix<f64>)>> = None;
+        let mut sigma_mu = 0.0;
+        let mut gamma = 0.9;
+        let mut dxv = DVector::zeros(n);
+        let (mut ap, mut ad) = (0.0, 0.0);
+        for pass in 0..2 {
+            rhs.iter_mut().zip(&rp).for_each(|(r, p)| *r = -p);
+            for (bi, (b, s)) in data.blocks.iter().zip(st.iter_mut()).enumerate() {
+                // T = σμZ⁻¹ − X − (X R_d + C) Z⁻¹
+                let mut w = &s.x * &s.rd;
+                if let Some(a) = &aff {
+                    w += &a[bi].0 * &a[bi].1;
+                }
+                s.t = -(&w * &s.zi) - &s.x;
+                if sigma_mu != 0.0 {
+                    s.t += &s.zi * sigma_mu;
+                }
+                for (l, &k) in b.vars.iter().enumerate() {
+                    rhs[k] += b.trace_with(l, &s.t);
+                }
+            }
+            dxv.copy_from(&chol.solve(&rhs));
+            if dxv.iter().any(|v| !v.is_finite()) {
+                return end(
+                    IpmStatus::Numerical("non-finite direction"),
+                    &x,
+                    it,
+                    pobj,
+                    dobj,
+                    res_p,
+                    res_d,
+                );
+            }
+            let (mut amax_p, mut amax_d) = (f64::INFINITY, f64::INFINITY);
+            for (bi, (b, s)) in data.blocks.iter().zip(st.iter_mut()).enumerate() {
+                b.eval(dxv.as_slice(), false, &mut s.dz);
+                // ΔX = sym(T − X (𝒜ᵀΔx) Z⁻¹), ΔZ = 𝒜ᵀΔx + R_d
+                s.dx = &s.t - &s.x * &s.dz * &s.zi;
+                sym(&mut s.dx);
+                s.dz += &s.rd;
+                let xl = xch[bi].as_ref().expect("checked");
+                let zl = zch[bi].as_ref().expect("checked");
+                amax_p = amax_p.min(max_step(xl, &s.dx, amax_p));
+                amax_d = amax_d.min(max_step(zl, &s.dz, amax_d));
+            }
+            if pass == 0 {
+                ap = amax_p.min(1.0);
+                ad = amax_d.min(1.0);
+                let mut mu_aff = 0.0;
+                for s in &st {
+                    let xa = &s.x + &s.dx * ap;
+                    let za = &s.z + &s.dz * ad;
+                    mu_aff += frob(&xa, &za);
+                }
+                mu_aff /= nd;
+                let e = (3.0 * ap.min(ad).powi(2)).max(1.0);
+                let sigma = (mu_aff.max(0.0) / mu).powf(e).min(1.0);
+                sigma_mu = sigma * mu;
+                gamma = 0.9 + 0.09 * ap.min(ad);
+                aff = Some(st.iter().map(|s| (s.dx.clone(), s.dz.clone())).collect());
+            } else {
+                ap = (gamma * amax_p).min(1.0);
+                ad = (gamma * amax_d).min(1.0);
+            }
+        }
+        // Backtrack where rounding leaves the new iterate without a
+        // Cholesky factor (very ill-conditioned blocks near the end).
+        let (mut ap, mut ad) = (ap, ad);
+        while ap > 1e-12
+            && !st
+                .iter()
+                .all(|s| Cholesky::new(&s.x + &s.dx * ap).is_some())
+        {
+            ap *= 0.8;
+        }
+        while ad > 1e-12
+            && !st
+                .iter()
+                .all(|s| Cholesky::new(&s.z + &s.dz * ad).is_some())
+        {
+            ad *= 0.8;
+        }
+        for s in st.iter_mut() {
+            s.x += &s.dx * ap;
+            s.z += &s.dz * ad;
+        }
+        if ap < 1e-10 && ad < 1e-10 {
+            return end(
+                IpmStatus::Numerical("step lengths vanished"),
+                &x,
+                it,
+                pobj,
+                dobj,
+                res_p,
+                res_d,
+            );
+        }
+        for (xi, d) in x.iter_mut().zip(dxv.iter()) {
+            *xi += ad * d;
+        }
+        last_step = ap.min(ad);
+        if last_step < 1e-3 {
+            small_steps += 1;
+        } else {
+            small_steps = 0;
+        }
+        it += 1;
+    }
+}

@@ -1,0 +1,78 @@
+//! A Schur-complement interior-point backend for the lowering's LMIs
+//! ([`Backend::Schur`](crate::Backend::Schur)).
+//!
+//! The lowered problem `S(x) = g₀ + G x ∈ K` with only PSD cones is the
+//! dual-form SDP `min cᵀx s.t. Z = F₀ + Σᵢ xᵢ Fᵢ ⪰ 0` with free x. Its
+//! unknowns are few (tens to hundreds) and its blocks small and many, so
+//! the classical primal–dual method (as in SDPA, CSDP, SDPT3) forms and
+//! factors the dense n×n Schur complement instead of a KKT system of the
+//! size of all svec rows. The modules:
+//!
+//! | module | concept |
+//! | --- | --- |
+//! | `data` | the block-sparse `F₀, Fᵢ` from the lowering, column and block scaling |
+//! | `ipm` | the HKM primal–dual path-following iteration with Mehrotra's predictor–corrector |
+//!
+//! Equality rows (zero cones) are not supported: the dispatcher in
+//! [`Problem::solve`](crate::Problem::solve) hands such problems to Clarabel.
+//! A point is returned only when every block of `F(x)` (the lowering's
+//! slack, margins included) is positive definite.
+
+mod data;
+mod ipm;
+
+use crate::conic::Conic;
+use crate::solve::SolverSettings;
+use data::SdpData;
+pub(crate) use data::Unsupported;
+pub(crate) use ipm::IpmStatus;
+
+/// The outcome of a Schur solve.
+#[derive(Clone, Debug)]
+pub(crate) struct SchurSolve {
+    pub(crate) status: IpmStatus,
+    /// The lowering's unknowns (unscaled).
+    pub(crate) x: Vec<f64>,
+    pub(crate) iterations: u32,
+    /// `cᵀx` without the constant, and the dual objective, unscaled.
+    pub(crate) pobj: f64,
+    pub(crate) dobj: f64,
+    pub(crate) res_primal: f64,
+    pub(crate) res_dual: f64,
+}
+
+/// Solves the lowered problem; `Err` if it has a form this backend does not
+/// handle. `progress` as in `ipm::run`, with unscaled objectives.
+pub(crate) fn solve(
+    conic: &Conic,
+    settings: &SolverSettings,
+    progress: &mut dyn FnMut(u32, f64, f64, f64, f64, f64, f64),
+) -> Result<SchurSolve, Unsupported> {
+    let data = SdpData::from_conic(conic)?;
+    let set = ipm::IpmSettings {
+        max_iter: settings.max_iter,
+        time_limit: settings.time_limit,
+        tol_gap_abs: settings.tol_gap_abs,
+        tol_gap_rel: settings.tol_gap_rel,
+        tol_feas: settings.tol_feas,
+        tol_infeas: settings.tol_infeas_rel.max(settings.tol_infeas_abs),
+    };
+    let os = data.obj_scale;
+    let r = ipm::run(&data, &set, &mut |it, p, d, g, rp, rd, s| {
+        progress(it, p * os, d * os, g, rp, rd, s)
+    });
+    let x =
+        r.x.iter()
+            .zip(&data.col_scale)
+            .map(|(x, d)| x * d)
+            .collect();
+    Ok(SchurSolve {
+        status: r.status,
+        x,
+        iterations: r.iterations,
+        pobj: r.pobj * os,
+        dobj: r.dobj * os,
+        res_primal: r.res_primal,
+        res_dual: r.res_dual,
+    })
+}
