@@ -598,6 +598,7 @@ impl Problem {
         let stats = SolveStats {
             status: match &sol.status {
                 IpmStatus::Solved => "Solved".to_string(),
+                IpmStatus::AlmostSolved => "AlmostSolved".to_string(),
                 IpmStatus::Infeasible => "PrimalInfeasible".to_string(),
                 IpmStatus::MaxIterations => "MaxIterations".to_string(),
                 IpmStatus::Numerical(why) => format!("NumericalError ({why})"),
@@ -620,11 +621,11 @@ impl Problem {
             schur_fallback: None,
         };
         let result = match sol.status {
-            IpmStatus::Solved => SolveResult::Solved(Solution {
+            IpmStatus::Solved | IpmStatus::AlmostSolved => SolveResult::Solved(Solution {
                 problem_id: self.id,
                 objective: conic.c.iter().zip(&sol.x).map(|(c, x)| c * x).sum::<f64>() + conic.c0,
+                reduced_accuracy: sol.status == IpmStatus::AlmostSolved,
                 x: sol.x,
-                reduced_accuracy: false,
                 stats,
             }),
             IpmStatus::Infeasible => SolveResult::PrimalInfeasible(stats),

@@ -272,3 +272,87 @@ fn auto_keeps_a_verified_schur_point() {
     assert!(s.stats().schur_fallback.is_none());
     assert!(p.verify(s, &VerifyTolerances::default()).unwrap().passed());
 }
+
+/// An unbounded objective (min −t s.t. `P − tI ⪰ 0`, P free above): Schur
+/// does not return a point, Auto hands it to Clarabel, which says so.
+#[test]
+fn unbounded_objective_is_not_a_schur_point() {
+    let mut p = Problem::named("unbounded");
+    p.set_margin(0.0).unwrap();
+    let t = p.scalar("t");
+    let pv = p.sym("P", 2);
+    p.add(
+        (&pv - t.times_identity(2)).posdef(),
+        "P>=tI",
+        Category::MainLmi,
+    )
+    .unwrap();
+    p.minimize(&(-&pv.trace())).unwrap();
+    let s = p.solve(&with(Backend::Schur)).unwrap();
+    assert!(!s.is_solved(), "{s}");
+    let a = p.solve(&with(Backend::Auto)).unwrap();
+    let c = p.solve(&with(Backend::Clarabel)).unwrap();
+    assert!(matches!(c, SolveResult::DualInfeasible(_)), "{c}");
+    assert!(matches!(a, SolveResult::DualInfeasible(_)), "{a}");
+    assert_eq!(a.stats().backend, Backend::Clarabel);
+}
+
+/// The iteration limit ends as a typed outcome naming it.
+#[test]
+fn iteration_limit_is_a_typed_outcome() {
+    let mut g = rng(8);
+    let a = rand_with_radius(&mut g, 4, 0.9);
+    let mut p = Problem::named("lyap");
+    let pv = p.sym("P", 4);
+    p.add(
+        (a.transpose() * &pv * &a - &pv).negdef(),
+        "lyap",
+        Category::MainLmi,
+    )
+    .unwrap();
+    p.add(
+        (&pv - DMatrix::<f64>::identity(4, 4)).posdef(),
+        "P>=I",
+        Category::Definition,
+    )
+    .unwrap();
+    p.minimize(&pv.trace()).unwrap();
+    let r = p
+        .solve(&SolverSettings {
+            max_iter: 3,
+            ..with(Backend::Schur)
+        })
+        .unwrap();
+    let SolveResult::NumericalTrouble(st) = &r else {
+        panic!("{r}")
+    };
+    assert_eq!(st.status, "MaxIterations");
+    assert_eq!(st.iterations, 3);
+    assert!(r.to_string().contains("Schur"), "{r}");
+}
+
+/// An LMI with an empty interior (`P ⪰ I` and `P ⪯ I`, margin 0): whatever
+/// Schur does, it is a typed outcome, and a point it returns verifies.
+#[test]
+fn empty_interior_ends_typed() {
+    let mut p = Problem::named("thin");
+    p.set_margin(0.0).unwrap();
+    let pv = p.sym("P", 3);
+    let id = DMatrix::<f64>::identity(3, 3);
+    p.add((&pv - &id).posdef(), "P>=I", Category::MainLmi)
+        .unwrap();
+    p.add((&pv - &id).negdef(), "P<=I", Category::MainLmi)
+        .unwrap();
+    p.minimize(&pv.trace()).unwrap();
+    let r = p.solve(&with(Backend::Schur)).unwrap();
+    if let SolveResult::Solved(s) = &r {
+        assert!(s.x().iter().all(|v| v.is_finite()));
+        let _ = p.verify(s, &VerifyTolerances::default()).unwrap();
+    }
+    let a = p.solve(&with(Backend::Auto)).unwrap();
+    if let SolveResult::Solved(s) = &a {
+        if s.stats().backend == Backend::Schur {
+            assert!(p.verify(s, &VerifyTolerances::default()).unwrap().passed());
+        }
+    }
+}

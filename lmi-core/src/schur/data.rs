@@ -26,6 +26,8 @@ pub(crate) struct Block {
     pub(crate) vars: Vec<usize>,
     /// `Fᵢᵦ` of `vars[l]` (scaled): upper-triangle entries `(a, b, v)`.
     pub(crate) ent: Vec<Vec<(usize, usize, f64)>>,
+    /// The columns where `Fᵢᵦ` of `vars[l]` has entries, increasing.
+    pub(crate) cols: Vec<Vec<usize>>,
 }
 
 /// The scaled SDP.
@@ -97,6 +99,7 @@ impl SdpData {
                 f0,
                 vars: Vec::new(),
                 ent: Vec::new(),
+                cols: Vec::new(),
             });
         }
         // Column scaling.
@@ -125,6 +128,18 @@ impl SdpData {
                     .expect("pushed above")
                     .push((a, b, v * col_scale[k]));
             }
+        }
+        for blk in &mut blocks {
+            blk.cols = blk
+                .ent
+                .iter()
+                .map(|e| {
+                    let mut c: Vec<usize> = e.iter().flat_map(|&(a, b, _)| [a, b]).collect();
+                    c.sort_unstable();
+                    c.dedup();
+                    c
+                })
+                .collect();
         }
         // Block scaling.
         for blk in &mut blocks {
@@ -182,6 +197,7 @@ impl Block {
 
     /// `tr(Fᵢᵦ T)` of local unknown `l` for any (not necessarily
     /// symmetric) `T`.
+    #[inline]
     pub(crate) fn trace_with(&self, l: usize, t: &DMatrix<f64>) -> f64 {
         self.ent[l]
             .iter()

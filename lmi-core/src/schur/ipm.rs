@@ -32,8 +32,8 @@
 //! the largest `α` with `X + αΔX ⪰ 0` from `λ_min(L⁻¹ ΔX L⁻ᵀ)`, `X = LLᵀ`,
 //! times a fraction to the boundary `0.9 + 0.09 min(α_p, α_d)`.
 
-use super::data::SdpData;
-use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
+use super::data::{Block, SdpData};
+use nalgebra::{Cholesky, DMatrix, DVector};
 
 /// Tolerances and limits of the iteration.
 #[derive(Clone, Debug)]
@@ -51,6 +51,10 @@ pub(crate) struct IpmSettings {
 pub(crate) enum IpmStatus {
     /// Converged, and `F(x)` is positive definite in every block.
     Solved,
+    /// The Schur system became too ill-conditioned to go on, at a point
+    /// that meets the reduced tolerances (gap 5e-5, residuals 1e-4) with
+    /// `F(x)` positive definite.
+    AlmostSolved,
     /// A Farkas certificate `X ⪰ 0`, `𝒜(X) ≈ 0`, `⟨F₀, X⟩ < 0`: the LMIs
     /// have no solution.
     Infeasible,
@@ -76,16 +80,20 @@ pub(crate) struct IpmResult {
     pub(crate) res_dual: f64,
 }
 
-/// Per-block iterates and scratch.
+/// Per-block iterates, their factors, and scratch.
 struct BlockState {
     x: DMatrix<f64>,
     z: DMatrix<f64>,
+    /// `L⁻¹` of `X = LLᵀ` and of `Z = LLᵀ`.
+    lxi: DMatrix<f64>,
+    lzi: DMatrix<f64>,
     zi: DMatrix<f64>,
     rd: DMatrix<f64>,
     dx: DMatrix<f64>,
     dz: DMatrix<f64>,
     t: DMatrix<f64>,
     g: DMatrix<f64>,
+    xf: DMatrix<f64>,
 }
 
 fn frob(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
@@ -103,23 +111,101 @@ fn sym(a: &mut DMatrix<f64>) {
     }
 }
 
-/// The largest `α ≤ cap` with `P + αD ⪰ 0` for `P = LLᵀ ≻ 0`.
-fn max_step(l: &Cholesky<f64, Dyn>, d: &DMatrix<f64>, cap: f64) -> f64 {
-    let a = l.l_dirty().solve_lower_triangular(d);
-    let Some(a) = a else { return 0.0 };
-    let Some(mut w) = l.l_dirty().solve_lower_triangular(&a.transpose()) else {
-        return 0.0;
-    };
+/// `L⁻¹` of the Cholesky factor of `P = LLᵀ`, or `None` if `P` is not
+/// (numerically) positive definite.
+fn inv_factor(p: DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let d = p.nrows();
+    let ch = Cholesky::new(p)?;
+    let li = ch
+        .l_dirty()
+        .solve_lower_triangular(&DMatrix::identity(d, d))?;
+    li.iter().all(|v| v.is_finite()).then_some(li)
+}
+
+/// The largest `α ≤ cap` with `P + αD ⪰ 0`, `P = LLᵀ ≻ 0`, from
+/// `λ_min(L⁻¹ D L⁻ᵀ)`.
+/// A Cholesky test of `I + cap·W` first: where it passes, the block does
+/// not limit the step and its eigenvalues are not needed.
+fn max_step(li: &DMatrix<f64>, d: &DMatrix<f64>, cap: f64) -> f64 {
+    let mut w = li * d * li.transpose();
     sym(&mut w);
+    let mut t = &w * cap;
+    for i in 0..t.nrows() {
+        t[(i, i)] += 1.0;
+    }
+    if Cholesky::new(t).is_some() {
+        return cap;
+    }
     let lmin = w.symmetric_eigenvalues().min();
     if !lmin.is_finite() {
-        return 0.0;
-    }
-    if lmin < 0.0 {
+        0.0
+    } else if lmin < 0.0 {
         (-1.0 / lmin).min(cap)
     } else {
         cap
     }
+}
+
+/// Adds `Σᵦ tr(Fᵢ X Fⱼ Z⁻¹)` of block `b` to the upper triangle of `m`.
+fn schur_block(b: &Block, s: &mut BlockState, m: &mut DMatrix<f64>) {
+    let d = b.d;
+    for (l, &k) in b.vars.iter().enumerate() {
+        // XF = X Fₗ, only in the columns Fₗ touches.
+        let cols = &b.cols[l];
+        {
+            let xs = s.x.as_slice();
+            let xf = s.xf.as_mut_slice();
+            for &c in cols {
+                xf[c * d..(c + 1) * d].fill(0.0);
+            }
+            for &(a, c, v) in &b.ent[l] {
+                for i in 0..d {
+                    xf[i + c * d] += v * xs[i + a * d];
+                }
+                if a != c {
+                    for i in 0..d {
+                        xf[i + a * d] += v * xs[i + c * d];
+                    }
+                }
+            }
+            // G = (X Fₗ) Z⁻¹ = Σ_c XF[:, c] ⊗ Z⁻¹[c, :]
+            let zi = s.zi.as_slice();
+            let g = s.g.as_mut_slice();
+            g.fill(0.0);
+            for j in 0..d {
+                let gj = &mut g[j * d..(j + 1) * d];
+                for &c in cols {
+                    let w = zi[c + j * d];
+                    let xc = &xf[c * d..(c + 1) * d];
+                    for (gi, xi) in gj.iter_mut().zip(xc) {
+                        *gi += w * xi;
+                    }
+                }
+            }
+        }
+        for (l2, &k2) in b.vars.iter().enumerate().skip(l) {
+            m[(k, k2)] += b.trace_with(l2, &s.g);
+        }
+    }
+}
+
+/// Per block, `𝒜ᵀΔx` into `dz` and `ΔX = sym(T − X (𝒜ᵀΔx) Z⁻¹)` into `dx`.
+fn directions(data: &SdpData, st: &mut [BlockState], dxv: &DVector<f64>) {
+    for (b, s) in data.blocks.iter().zip(st.iter_mut()) {
+        b.eval(dxv.as_slice(), false, &mut s.dz);
+        s.dx = &s.t - &s.x * &s.dz * &s.zi;
+        sym(&mut s.dx);
+    }
+}
+
+/// Reduced tolerances (Clarabel's `reduced_tol_*` defaults) for a point
+/// returned when the iteration cannot go on ([`IpmStatus::AlmostSolved`]).
+const REDUCED_GAP: f64 = 5e-5;
+const REDUCED_FEAS: f64 = 1e-4;
+
+/// True if `F(x) = Z + R_d` is positive definite in every block.
+fn fx_is_pd(st: &[BlockState]) -> bool {
+    st.iter().all(|s| Cholesky::new(&s.z + &s.rd).is_some())
 }
 
 /// Runs the iteration. `progress(iteration, pobj, dobj, gap_rel, res_p,
@@ -154,16 +240,19 @@ pub(crate) fn run(
                 xi = xi.max(d as f64 * (1.0 + data.c[k].abs()) / (1.0 + nf));
                 eta = eta.max(nf);
             }
-            let z = DMatrix::identity(d, d) * eta;
+            let id = DMatrix::<f64>::identity(d, d);
             BlockState {
-                x: DMatrix::identity(d, d) * xi,
-                zi: DMatrix::identity(d, d) / eta,
-                z,
+                x: &id * xi,
+                z: &id * eta,
+                lxi: &id / xi.sqrt(),
+                lzi: &id / eta.sqrt(),
+                zi: &id / eta,
                 rd: DMatrix::zeros(d, d),
                 dx: DMatrix::zeros(d, d),
                 dz: DMatrix::zeros(d, d),
                 t: DMatrix::zeros(d, d),
                 g: DMatrix::zeros(d, d),
+                xf: DMatrix::zeros(d, d),
             }
         })
         .collect();
@@ -187,14 +276,12 @@ pub(crate) fn run(
         res_dual: rd_,
     };
     loop {
-        // Residuals, objectives, Z⁻¹.
+        // Residuals and objectives.
         rp.copy_from_slice(&data.c);
         let mut rd2 = 0.0;
         let mut xz = 0.0;
         let mut dobj = 0.0;
         let mut trx = 0.0;
-        let mut fx_pd = true;
-        let mut fx = DMatrix::zeros(0, 0);
         ax_abs.fill(0.0);
         for (b, s) in data.blocks.iter().zip(st.iter_mut()) {
             for (l, &k) in b.vars.iter().enumerate() {
@@ -202,29 +289,12 @@ pub(crate) fn run(
                 rp[k] -= v;
                 ax_abs[k] += v.abs();
             }
-            if fx.nrows() != b.d {
-                fx = DMatrix::zeros(b.d, b.d);
-            }
-            b.eval(&x, true, &mut fx);
-            fx_pd &= Cholesky::new(fx.clone()).is_some();
-            s.rd.copy_from(&fx);
+            b.eval(&x, true, &mut s.rd);
             s.rd -= &s.z;
             rd2 += s.rd.norm_squared();
             xz += frob(&s.x, &s.z);
             dobj -= frob(&b.f0, &s.x);
             trx += s.x.trace();
-            let Some(ch) = Cholesky::new(s.z.clone()) else {
-                return end(
-                    IpmStatus::Numerical("Z lost definiteness"),
-                    &x,
-                    it,
-                    0.0,
-                    dobj,
-                    0.0,
-                    0.0,
-                );
-            };
-            s.zi = ch.inverse();
         }
         let pobj: f64 = data.c.iter().zip(&x).map(|(c, x)| c * x).sum();
         let res_p = rd2.sqrt() / f0norm;
@@ -252,10 +322,11 @@ pub(crate) fn run(
         let converged = (gap_abs <= set.tol_gap_abs || gap_rel <= set.tol_gap_rel)
             && res_p <= set.tol_feas
             && res_d <= set.tol_feas;
-        if converged && fx_pd {
-            return end(IpmStatus::Solved, &x, it, pobj, dobj, res_p, res_d);
-        }
         if converged {
+            // F(x) = Z + R_d itself must be positive definite.
+            if fx_is_pd(&st) {
+                return end(IpmStatus::Solved, &x, it, pobj, dobj, res_p, res_d);
+            }
             extra += 1;
             if extra > 5 {
                 return end(
@@ -298,18 +369,7 @@ pub(crate) fn run(
         // Schur matrix.
         m.fill(0.0);
         for (b, s) in data.blocks.iter().zip(st.iter_mut()) {
-            for (l, &k) in b.vars.iter().enumerate() {
-                s.g.fill(0.0);
-                for &(a, c, v) in &b.ent[l] {
-                    s.g.ger(v, &s.x.column(a), &s.zi.column(c), 1.0);
-                    if a != c {
-                        s.g.ger(v, &s.x.column(c), &s.zi.column(a), 1.0);
-                    }
-                }
-                for (l2, &k2) in b.vars.iter().enumerate().skip(l) {
-                    m[(k, k2)] += b.trace_with(l2, &s.g);
-                }
-            }
+            schur_block(b, s, &mut m);
         }
         for j in 0..n {
             for i in 0..j {
@@ -336,21 +396,6 @@ pub(crate) fn run(
                 res_d,
             );
         };
-        let xch: Vec<Option<Cholesky<f64, Dyn>>> =
-            st.iter().map(|s| Cholesky::new(s.x.clone())).collect();
-        let zch: Vec<Option<Cholesky<f64, Dyn>>> =
-            st.iter().map(|s| Cholesky::new(s.z.clone())).collect();
-        if xch.iter().chain(&zch).any(Option::is_none) {
-            return end(
-                IpmStatus::Numerical("X or Z lost definiteness"),
-                &x,
-                it,
-                pobj,
-                dobj,
-                res_p,
-                res_d,
-            );
-        }
         // Predictor (σ = 0, C = 0), then corrector.
         let mut aff: Option<Vec<(DMatrix<f64>, DMatrix<f64>)>> = None;
         let mut sigma_mu = 0.0;
@@ -360,7 +405,7 @@ pub(crate) fn run(
         for pass in 0..2 {
             rhs.iter_mut().zip(&rp).for_each(|(r, p)| *r = -p);
             for (bi, (b, s)) in data.blocks.iter().zip(st.iter_mut()).enumerate() {
-                // T = σμZ⁻¹ − X − (X R_d + C) Z⁻¹
+                // T = σμZ⁻¹ − X − (X R_d + C) Z⁻¹, C = ΔX_aff ΔZ_aff
                 let mut w = &s.x * &s.rd;
                 if let Some(a) = &aff {
                     w += &a[bi].0 * &a[bi].1;
@@ -385,17 +430,52 @@ pub(crate) fn run(
                     res_d,
                 );
             }
-            let (mut amax_p, mut amax_d) = (f64::INFINITY, f64::INFINITY);
-            for (bi, (b, s)) in data.blocks.iter().zip(st.iter_mut()).enumerate() {
-                b.eval(dxv.as_slice(), false, &mut s.dz);
-                // ΔX = sym(T − X (𝒜ᵀΔx) Z⁻¹), ΔZ = 𝒜ᵀΔx + R_d
-                s.dx = &s.t - &s.x * &s.dz * &s.zi;
-                sym(&mut s.dx);
+            // Steps beyond these caps are cut to 1 anyway.
+            let cap: f64 = if pass == 0 { 1.0 } else { 1.0 / gamma };
+            let (mut amax_p, mut amax_d) = (cap, cap);
+            // One step of iterative refinement on the operator itself:
+            // e = r_p − 𝒜(ΔX(Δx)), Δx ← Δx − M⁻¹e. Near the end M is
+            // ill-conditioned and 𝒜(ΔX) = r_p would otherwise hold only to
+            // M's accuracy, which lets X drift off ⟨Fᵢ, X⟩ = c̃ᵢ.
+            directions(data, &mut st, &dxv);
+            rhs.iter_mut().zip(&rp).for_each(|(r, p)| *r = *p);
+            for (b, s) in data.blocks.iter().zip(st.iter()) {
+                for (l, &k) in b.vars.iter().enumerate() {
+                    rhs[k] -= b.trace_with(l, &s.dx);
+                }
+            }
+            let corr = chol.solve(&rhs);
+            if corr.iter().all(|v| v.is_finite()) {
+                dxv -= corr;
+                directions(data, &mut st, &dxv);
+            }
+            // Where even the refined direction misses 𝒜(ΔX) = r_p by more
+            // than the feasibility tolerance, M is too ill-conditioned for
+            // another step to improve the point: end here, with this point
+            // if it meets the reduced tolerances.
+            rhs.iter_mut().zip(&rp).for_each(|(r, p)| *r = *p);
+            for (b, s) in data.blocks.iter().zip(st.iter()) {
+                for (l, &k) in b.vars.iter().enumerate() {
+                    rhs[k] -= b.trace_with(l, &s.dx);
+                }
+            }
+            if rhs.norm() / (cnorm + ax_norm) > set.tol_feas {
+                let reduced = (gap_abs <= REDUCED_GAP || gap_rel <= REDUCED_GAP)
+                    && res_p <= REDUCED_FEAS
+                    && res_d <= REDUCED_FEAS
+                    && fx_is_pd(&st);
+                let status = if reduced {
+                    IpmStatus::AlmostSolved
+                } else {
+                    IpmStatus::Numerical("Schur system too ill-conditioned")
+                };
+                return end(status, &x, it, pobj, dobj, res_p, res_d);
+            }
+            for s in st.iter_mut() {
+                // ΔZ = 𝒜ᵀΔx + R_d
                 s.dz += &s.rd;
-                let xl = xch[bi].as_ref().expect("checked");
-                let zl = zch[bi].as_ref().expect("checked");
-                amax_p = amax_p.min(max_step(xl, &s.dx, amax_p));
-                amax_d = amax_d.min(max_step(zl, &s.dz, amax_d));
+                amax_p = amax_p.min(max_step(&s.lxi, &s.dx, amax_p));
+                amax_d = amax_d.min(max_step(&s.lzi, &s.dz, amax_d));
             }
             if pass == 0 {
                 ap = amax_p.min(1.0);
@@ -417,28 +497,31 @@ pub(crate) fn run(
                 ad = (gamma * amax_d).min(1.0);
             }
         }
-        // Backtrack where rounding leaves the new iterate without a
-        // Cholesky factor (very ill-conditioned blocks near the end).
-        let (mut ap, mut ad) = (ap, ad);
-        while ap > 1e-12
-            && !st
-                .iter()
-                .all(|s| Cholesky::new(&s.x + &s.dx * ap).is_some())
-        {
-            ap *= 0.8;
-        }
-        while ad > 1e-12
-            && !st
-                .iter()
-                .all(|s| Cholesky::new(&s.z + &s.dz * ad).is_some())
-        {
-            ad *= 0.8;
-        }
-        for s in st.iter_mut() {
-            s.x += &s.dx * ap;
-            s.z += &s.dz * ad;
-        }
-        if ap < 1e-10 && ad < 1e-10 {
+        // The new iterates' factors; backtrack where rounding leaves one
+        // without (very ill-conditioned blocks near the end).
+        let step = |ms: &[BlockState], a0: f64, primal: bool| {
+            let mut a = a0;
+            while a > 1e-12 {
+                let f: Option<Vec<DMatrix<f64>>> = ms
+                    .iter()
+                    .map(|s| {
+                        if primal {
+                            inv_factor(&s.x + &s.dx * a)
+                        } else {
+                            inv_factor(&s.z + &s.dz * a)
+                        }
+                    })
+                    .collect();
+                if let Some(f) = f {
+                    return (a, Some(f));
+                }
+                a *= 0.8;
+            }
+            (a, None)
+        };
+        let (ap, fx) = step(&st, ap, true);
+        let (ad, fz) = step(&st, ad, false);
+        let (Some(fx), Some(fz)) = (fx, fz) else {
             return end(
                 IpmStatus::Numerical("step lengths vanished"),
                 &x,
@@ -448,6 +531,13 @@ pub(crate) fn run(
                 res_p,
                 res_d,
             );
+        };
+        for ((s, lx), lz) in st.iter_mut().zip(fx).zip(fz) {
+            s.x += &s.dx * ap;
+            s.z += &s.dz * ad;
+            s.lxi = lx;
+            s.zi = lz.transpose() * &lz;
+            s.lzi = lz;
         }
         for (xi, d) in x.iter_mut().zip(dxv.iter()) {
             *xi += ad * d;
