@@ -33,7 +33,7 @@ Not part of `cargo test`. Usage (from the repository root):
 
     python3 -m venv .venv-cmp && .venv-cmp/bin/pip install cvxpy clarabel numpy
     cargo build --release
-    .venv-cmp/bin/python benches/compare/cvxpy_tiago.py [--lpvkit target/release/lpvkit] [--runs 3]
+    .venv-cmp/bin/python benches/compare/cvxpy_tiago.py [--lpvkit target/release/lpvkit] [--runs 3] [--solver clarabel|schur|auto]
 
 Times are wall clock and CPU time (the child's user + system time for
 lpvkit, the process's for CVXPY), the minimum over the runs: on a shared
@@ -276,11 +276,11 @@ def cvxpy_run(build, g, design):
     }
 
 
-def lpvkit_run(exe, design_path, out):
+def lpvkit_run(exe, design_path, out, solver):
     ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     w0 = time.perf_counter()
     p = subprocess.run(
-        [exe, "synth", "--design", design_path, "--out", out],
+        [exe, "synth", "--design", design_path, "--out", out, "--solver", solver],
         capture_output=True,
         text=True,
     )
@@ -299,12 +299,18 @@ def main():
     ap.add_argument("--lpvkit", default=os.path.join(root, "target", "release", "lpvkit"))
     ap.add_argument("--design", default=os.path.join(root, "designs", "tiago_head.toml"))
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument(
+        "--solver",
+        default="clarabel",
+        choices=["clarabel", "schur", "auto"],
+        help="lpvkit synth's --solver (lmi-core's backend; CVXPY always uses Clarabel)",
+    )
     args = ap.parse_args()
     with open(args.design, "rb") as f:
         design = tomllib.load(f)
 
     with tempfile.TemporaryDirectory() as tmp:
-        ours = [lpvkit_run(args.lpvkit, args.design, tmp) for _ in range(args.runs)]
+        ours = [lpvkit_run(args.lpvkit, args.design, tmp, args.solver) for _ in range(args.runs)]
         with open(os.path.join(tmp, "gains.json")) as f:
             g = json.load(f)
     theirs = {
@@ -315,7 +321,10 @@ def main():
     lw = min(o[0] for o in ours)
     lc = min(o[1] for o in ours)
     print(f"cvxpy {cp.__version__}, clarabel {clarabel.__version__}, numpy {np.__version__}; best of {args.runs} runs")
-    print(f"lpvkit synth (4 syntheses, certified, files written): {lw:.3f} s wall, {lc:.3f} s CPU")
+    print(
+        f"lpvkit synth --solver {args.solver} (4 syntheses, certified, files written): "
+        f"{lw:.3f} s wall, {lc:.3f} s CPU"
+    )
     for l in ours[-1][2]:
         print(f"  {l}")
     tot_w = tot_c = 0.0

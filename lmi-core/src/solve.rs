@@ -76,9 +76,11 @@ impl DirectSolveMethod {
 
 /// Which interior-point method solves the lowered problem.
 ///
-/// Measured on the TIAGo head (docs/performance.md, "Synthesis speed (issue
-/// 17)"); the default stays Clarabel so that the shipped gains are
-/// unchanged bit for bit.
+/// Measured on the TIAGo head (docs/performance.md, "The Schur-complement
+/// backend"): `lpvkit synth` of its four problems 0.58–0.69 s CPU with
+/// [`Backend::Schur`] against 3.52–3.62 s with Clarabel, all certified, the
+/// γ's within 2e-6 relative. The default stays Clarabel so that the
+/// shipped gains are unchanged bit for bit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Backend {
     /// Clarabel (homogeneous embedding, sparse KKT factorisation).
