@@ -175,25 +175,36 @@ fn scalar_rows_beside_an_lmi() {
     assert!((s - expect).abs() < 1e-6, "{s} vs {expect}");
 }
 
-fn infeasible() -> Problem {
-    // A unstable (ρ = 1.2): AᵀPA − P ≺ 0 with P ≻ 0 has no solution.
-    let a = DMatrix::from_row_slice(2, 2, &[1.2, 0.3, 0.0, 0.5]);
-    let mut p = Problem::named("infeasible");
-    let pv = p.sym("P", 2);
+/// `AᵀPA − P ≺ 0`, `P ⪰ I`, min tr P.
+fn lyapunov_p_ge_i_of(a: &DMatrix<f64>, name: &str) -> Problem {
+    let n = a.nrows();
+    let mut p = Problem::named(name);
+    let pv = p.sym("P", n);
     p.add(
-        (a.transpose() * &pv * &a - &pv).negdef(),
+        (a.transpose() * &pv * a - &pv).negdef(),
         "lyap",
         Category::MainLmi,
     )
     .unwrap();
     p.add(
-        (&pv - DMatrix::<f64>::identity(2, 2)).posdef(),
+        (&pv - DMatrix::<f64>::identity(n, n)).posdef(),
         "P>=I",
         Category::Definition,
     )
     .unwrap();
     p.minimize(&pv.trace()).unwrap();
     p
+}
+
+/// The same for a random 4×4 `A` of spectral radius `radius` (seeded).
+fn lyapunov_p_ge_i(seed: u64, radius: f64) -> Problem {
+    lyapunov_p_ge_i_of(&rand_with_radius(&mut rng(seed), 4, radius), "lyap")
+}
+
+fn infeasible() -> Problem {
+    // A unstable (ρ = 1.2): AᵀPA − P ≺ 0 with P ≻ 0 has no solution.
+    let a = DMatrix::from_row_slice(2, 2, &[1.2, 0.3, 0.0, 0.5]);
+    lyapunov_p_ge_i_of(&a, "infeasible")
 }
 
 #[test]
@@ -249,23 +260,7 @@ fn equalities_go_to_clarabel() {
 
 #[test]
 fn auto_keeps_a_verified_schur_point() {
-    let mut g = rng(3);
-    let a = rand_with_radius(&mut g, 4, 0.95);
-    let mut p = Problem::named("lyap");
-    let pv = p.sym("P", 4);
-    p.add(
-        (a.transpose() * &pv * &a - &pv).negdef(),
-        "lyap",
-        Category::MainLmi,
-    )
-    .unwrap();
-    p.add(
-        (&pv - DMatrix::<f64>::identity(4, 4)).posdef(),
-        "P>=I",
-        Category::Definition,
-    )
-    .unwrap();
-    p.minimize(&pv.trace()).unwrap();
+    let p = lyapunov_p_ge_i(3, 0.95);
     let r = p.solve(&with(Backend::Auto)).unwrap();
     let s = r.solution().expect("solved");
     assert_eq!(s.stats().backend, Backend::Schur);
@@ -300,23 +295,7 @@ fn unbounded_objective_is_not_a_schur_point() {
 /// The iteration limit ends as a typed outcome naming it.
 #[test]
 fn iteration_limit_is_a_typed_outcome() {
-    let mut g = rng(8);
-    let a = rand_with_radius(&mut g, 4, 0.9);
-    let mut p = Problem::named("lyap");
-    let pv = p.sym("P", 4);
-    p.add(
-        (a.transpose() * &pv * &a - &pv).negdef(),
-        "lyap",
-        Category::MainLmi,
-    )
-    .unwrap();
-    p.add(
-        (&pv - DMatrix::<f64>::identity(4, 4)).posdef(),
-        "P>=I",
-        Category::Definition,
-    )
-    .unwrap();
-    p.minimize(&pv.trace()).unwrap();
+    let p = lyapunov_p_ge_i(8, 0.9);
     let r = p
         .solve(&SolverSettings {
             max_iter: 3,

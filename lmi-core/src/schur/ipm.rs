@@ -69,10 +69,10 @@ pub(crate) enum IpmStatus {
 #[derive(Clone, Debug)]
 pub(crate) struct IpmResult {
     pub(crate) status: IpmStatus,
-    /// The point (scaled unknowns x̃).
+    /// The point (scaled unknowns x̃; `schur::solve` unscales it).
     pub(crate) x: Vec<f64>,
     pub(crate) iterations: u32,
-    /// `c̃ᵀx̃` and `−⟨F₀, X⟩` (scaled).
+    /// `c̃ᵀx̃` and `−⟨F₀, X⟩` (scaled; `schur::solve` unscales them).
     pub(crate) pobj: f64,
     pub(crate) dobj: f64,
     /// Relative residuals at the end.
@@ -266,15 +266,6 @@ pub(crate) fn run(
     let mut it = 0u32;
     let mut last_step = 0.0;
     let mut extra = 0u32; // iterations after convergence while F(x) is not PD
-    let end = |status, x: &[f64], it, pobj, dobj, rp_, rd_| IpmResult {
-        status,
-        x: x.to_vec(),
-        iterations: it,
-        pobj,
-        dobj,
-        res_primal: rp_,
-        res_dual: rd_,
-    };
     loop {
         // Residuals and objectives.
         rp.copy_from_slice(&data.c);
@@ -305,16 +296,17 @@ pub(crate) fn run(
         let gap_abs = xz.max((pobj - dobj).abs()) * data.obj_scale;
         let gap_rel = gap_abs / (data.obj_scale * pobj.abs().min(dobj.abs())).max(1e-300);
         let mu = xz / nd;
+        let end = |status| IpmResult {
+            status,
+            x: x.clone(),
+            iterations: it,
+            pobj,
+            dobj,
+            res_primal: res_p,
+            res_dual: res_d,
+        };
         if !(mu.is_finite() && pobj.is_finite() && dobj.is_finite()) {
-            return end(
-                IpmStatus::Numerical("non-finite iterate"),
-                &x,
-                it,
-                pobj,
-                dobj,
-                res_p,
-                res_d,
-            );
+            return end(IpmStatus::Numerical("non-finite iterate"));
         }
         if it > 0 {
             progress(it, pobj, dobj, gap_rel, res_p, res_d, last_step);
@@ -325,19 +317,13 @@ pub(crate) fn run(
         if converged {
             // F(x) = Z + R_d itself must be positive definite.
             if fx_is_pd(&st) {
-                return end(IpmStatus::Solved, &x, it, pobj, dobj, res_p, res_d);
+                return end(IpmStatus::Solved);
             }
             extra += 1;
             if extra > 5 {
-                return end(
-                    IpmStatus::Numerical("F(x) not positive definite at convergence"),
-                    &x,
-                    it,
-                    pobj,
-                    dobj,
-                    res_p,
-                    res_d,
-                );
+                return end(IpmStatus::Numerical(
+                    "F(x) not positive definite at convergence",
+                ));
             }
         }
         // Farkas certificate of infeasibility: X/tr X with 𝒜(X) ≈ 0, ⟨F₀, X⟩ < 0.
@@ -349,22 +335,14 @@ pub(crate) fn run(
                 .sum::<f64>())
             .sqrt();
             if ax / trx <= set.tol_infeas * (dobj / trx) && dobj / trx > set.tol_infeas {
-                return end(IpmStatus::Infeasible, &x, it, pobj, dobj, res_p, res_d);
+                return end(IpmStatus::Infeasible);
             }
         }
         if small_steps >= 8 {
-            return end(
-                IpmStatus::Numerical("stalled (8 steps below 1e-3)"),
-                &x,
-                it,
-                pobj,
-                dobj,
-                res_p,
-                res_d,
-            );
+            return end(IpmStatus::Numerical("stalled (8 steps below 1e-3)"));
         }
         if it >= set.max_iter || t_start.elapsed().as_secs_f64() > set.time_limit {
-            return end(IpmStatus::MaxIterations, &x, it, pobj, dobj, res_p, res_d);
+            return end(IpmStatus::MaxIterations);
         }
         // Schur matrix.
         m.fill(0.0);
@@ -386,15 +364,7 @@ pub(crate) fn run(
             chol = Cholesky::new(mr);
         }
         let Some(chol) = chol else {
-            return end(
-                IpmStatus::Numerical("Schur matrix not positive definite"),
-                &x,
-                it,
-                pobj,
-                dobj,
-                res_p,
-                res_d,
-            );
+            return end(IpmStatus::Numerical("Schur matrix not positive definite"));
         };
         // Predictor (σ = 0, C = 0), then corrector.
         let mut aff: Option<Vec<(DMatrix<f64>, DMatrix<f64>)>> = None;
@@ -420,15 +390,7 @@ pub(crate) fn run(
             }
             dxv.copy_from(&chol.solve(&rhs));
             if dxv.iter().any(|v| !v.is_finite()) {
-                return end(
-                    IpmStatus::Numerical("non-finite direction"),
-                    &x,
-                    it,
-                    pobj,
-                    dobj,
-                    res_p,
-                    res_d,
-                );
+                return end(IpmStatus::Numerical("non-finite direction"));
             }
             // Steps beyond these caps are cut to 1 anyway.
             let cap: f64 = if pass == 0 { 1.0 } else { 1.0 / gamma };
@@ -469,7 +431,7 @@ pub(crate) fn run(
                 } else {
                     IpmStatus::Numerical("Schur system too ill-conditioned")
                 };
-                return end(status, &x, it, pobj, dobj, res_p, res_d);
+                return end(status);
             }
             for s in st.iter_mut() {
                 // ΔZ = 𝒜ᵀΔx + R_d
@@ -522,15 +484,7 @@ pub(crate) fn run(
         let (ap, fx) = step(&st, ap, true);
         let (ad, fz) = step(&st, ad, false);
         let (Some(fx), Some(fz)) = (fx, fz) else {
-            return end(
-                IpmStatus::Numerical("step lengths vanished"),
-                &x,
-                it,
-                pobj,
-                dobj,
-                res_p,
-                res_d,
-            );
+            return end(IpmStatus::Numerical("step lengths vanished"));
         };
         for ((s, lx), lz) in st.iter_mut().zip(fx).zip(fz) {
             s.x += &s.dx * ap;

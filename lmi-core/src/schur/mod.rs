@@ -25,29 +25,16 @@ use crate::conic::Conic;
 use crate::solve::SolverSettings;
 use data::SdpData;
 pub(crate) use data::Unsupported;
-pub(crate) use ipm::IpmStatus;
-
-/// The outcome of a Schur solve.
-#[derive(Clone, Debug)]
-pub(crate) struct SchurSolve {
-    pub(crate) status: IpmStatus,
-    /// The lowering's unknowns (unscaled).
-    pub(crate) x: Vec<f64>,
-    pub(crate) iterations: u32,
-    /// `cᵀx` without the constant, and the dual objective, unscaled.
-    pub(crate) pobj: f64,
-    pub(crate) dobj: f64,
-    pub(crate) res_primal: f64,
-    pub(crate) res_dual: f64,
-}
+pub(crate) use ipm::{IpmResult, IpmStatus};
 
 /// Solves the lowered problem; `Err` if it has a form this backend does not
-/// handle. `progress` as in `ipm::run`, with unscaled objectives.
+/// handle. `progress` as in `ipm::run`; the result's point and objectives
+/// are the lowering's (unscaled).
 pub(crate) fn solve(
     conic: &Conic,
     settings: &SolverSettings,
     progress: &mut dyn FnMut(u32, f64, f64, f64, f64, f64, f64),
-) -> Result<SchurSolve, Unsupported> {
+) -> Result<IpmResult, Unsupported> {
     let data = SdpData::from_conic(conic)?;
     let set = ipm::IpmSettings {
         max_iter: settings.max_iter,
@@ -58,21 +45,13 @@ pub(crate) fn solve(
         tol_infeas: settings.tol_infeas_rel.max(settings.tol_infeas_abs),
     };
     let os = data.obj_scale;
-    let r = ipm::run(&data, &set, &mut |it, p, d, g, rp, rd, s| {
+    let mut r = ipm::run(&data, &set, &mut |it, p, d, g, rp, rd, s| {
         progress(it, p * os, d * os, g, rp, rd, s)
     });
-    let x =
-        r.x.iter()
-            .zip(&data.col_scale)
-            .map(|(x, d)| x * d)
-            .collect();
-    Ok(SchurSolve {
-        status: r.status,
-        x,
-        iterations: r.iterations,
-        pobj: r.pobj * os,
-        dobj: r.dobj * os,
-        res_primal: r.res_primal,
-        res_dual: r.res_dual,
-    })
+    for (x, d) in r.x.iter_mut().zip(&data.col_scale) {
+        *x *= d;
+    }
+    r.pobj *= os;
+    r.dobj *= os;
+    Ok(r)
 }
