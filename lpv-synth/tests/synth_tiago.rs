@@ -668,24 +668,35 @@ impl lmi_core::SolveObserver for Backends {
     }
 }
 
-/// The Schur-complement backend on the head: every problem solved by it
-/// (no fallback), certified by the same verification, and γ_o, γ_c and the
-/// static controllers' γ within 1e-4 relative of Clarabel's.
+/// The Schur-complement backend on the head, alone and as `Auto`: every
+/// problem solved by it (no fallback to Clarabel), certified by the same
+/// verification, and γ_o, γ_c and the static controllers' γ within 1e-4
+/// relative of Clarabel's.
 #[test]
 fn schur_backend_certifies_the_head_with_clarabels_gammas() {
     let (d, m) = load();
+    let mut clarabel = SynthOptions::default();
+    clarabel.settings.backend = lmi_core::Backend::Clarabel;
+    let reference = synth::synthesize(d, m, provenance(), &clarabel).expect("Clarabel synthesis");
+    for backend in [lmi_core::Backend::Schur, lmi_core::Backend::Auto] {
+        schur_on_the_head(backend, &reference);
+    }
+}
+
+fn schur_on_the_head(backend: lmi_core::Backend, reference: &SynthOutput) {
+    let (d, m) = load();
     let seen = std::sync::Arc::new(Backends::default());
     let mut opts = SynthOptions::default();
-    opts.settings.backend = lmi_core::Backend::Schur;
+    opts.settings.backend = backend;
     opts.settings.observer = Some(lmi_core::Observer(seen.clone()));
-    let out = synth::synthesize(d, m, provenance(), &opts).expect("Schur synthesis");
+    let out = synth::synthesize(d, m, provenance(), &opts).expect("synthesis");
     out.require_certified().expect("every problem certified");
     let seen = seen.0.lock().unwrap();
-    assert!(seen.len() >= 4, "{seen:?}");
+    assert!(seen.len() >= 4, "{backend}: {seen:?}");
     for (p, b, s) in seen.iter() {
-        assert_eq!(*b, lmi_core::Backend::Schur, "{p}: {s}");
+        assert_eq!(*b, lmi_core::Backend::Schur, "{backend}: {p}: {s}");
     }
-    let (g, c) = (&out.gains, &output().gains);
+    let (g, c) = (&out.gains, &reference.gains);
     let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
     assert!(
         rel(g.observer.gamma, c.observer.gamma) < 1e-4,

@@ -20,7 +20,7 @@ use super::{formulation_label, synthesize_ruio_once, RuioDesign, RuioSpec};
 use crate::common::{Measurement, Performance, PlantData, Relaxation, SolveInfo};
 use crate::error::SynthError;
 use crate::linalg;
-use lmi_core::{SolverSettings, VerifyTolerances};
+use lmi_core::{Backend, SolverSettings, VerifyTolerances};
 use nalgebra::DMatrix;
 
 /// How the RUIO problem is scaled before solving (see the module docs).
@@ -190,6 +190,34 @@ pub fn synthesize_ruio(
     synthesize_ruio_named(plant, spec, settings, tol, "ruio")
 }
 
+/// The first solve, for the scaling only. With [`Backend::Auto`] its point
+/// is taken from the Schur backend as soon as that solves it, without
+/// lmi-core's `verify` gate of `Auto` (the point is no certificate: it only
+/// sets the coordinates of the requested problem, whose solves are verified
+/// as always); if the Schur solve fails, the solve is repeated with `Auto`.
+/// On the TIAGo head the Schur point of this pairwise problem has entries up
+/// to 6.5e4 and LMI margins (1.13e-6) below `verify`'s noise floor
+/// (1.68e-6), so `Auto` alone would solve it again with Clarabel
+/// (docs/performance.md, "The Schur-complement backend").
+fn scaling_solve(
+    plant: &PlantData,
+    spec: &RuioSpec,
+    settings: &SolverSettings,
+    tol: &VerifyTolerances,
+    name: &str,
+) -> Result<RuioDesign, SynthError> {
+    if settings.backend == Backend::Auto {
+        let schur = SolverSettings {
+            backend: Backend::Schur,
+            ..settings.clone()
+        };
+        if let Ok(d) = synthesize_ruio_once(plant, spec, &schur, tol, name) {
+            return Ok(d);
+        }
+    }
+    synthesize_ruio_once(plant, spec, settings, tol, name)
+}
+
 /// [`synthesize_ruio`] with the solver problems named `name` (and
 /// `name (scaling)` for the first solve) in progress reports, e.g. one
 /// block of a decomposed synthesis ([`crate::blocks`]).
@@ -221,7 +249,7 @@ pub(crate) fn synthesize_ruio_named(
                 ..spec.clone()
             };
             let scaling_name = format!("{name} (scaling)");
-            match synthesize_ruio_once(plant, &pairwise, settings, tol, &scaling_name) {
+            match scaling_solve(plant, &pairwise, settings, tol, &scaling_name) {
                 Ok(d) => (d, false),
                 // Polya is less conservative: the pairwise form may be infeasible.
                 Err(_) => (
