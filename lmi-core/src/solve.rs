@@ -93,8 +93,11 @@ pub enum Backend {
     /// [`SolveResult::PrimalInfeasible`] with a Farkas certificate).
     Schur,
     /// Schur where it applies, and Clarabel when the Schur solve does not
-    /// end solved with a point that passes [`Problem::verify`] at the default
-    /// [`crate::VerifyTolerances`].
+    /// end solved to the requested tolerances (not at the reduced ones of
+    /// `AlmostSolved`) with a point that passes [`Problem::verify`] at the
+    /// default [`crate::VerifyTolerances`]. After a fallback the
+    /// [`SolverSettings::observer`] has seen the Schur iterations (from 0)
+    /// and then Clarabel's (from 0 again).
     Auto,
 }
 
@@ -637,6 +640,8 @@ impl Problem {
             return Ok(result);
         }
         let why = match &result {
+            // A point at the reduced tolerances only is not what was asked for.
+            SolveResult::Solved(s) if s.reduced_accuracy => "reduced accuracy".to_string(),
             SolveResult::Solved(s) => match self.verify(s, &VerifyTolerances::default()) {
                 Ok(rep) if rep.passed() => return Ok(result),
                 _ => "not verified".to_string(),

@@ -335,3 +335,30 @@ fn empty_interior_ends_typed() {
         }
     }
 }
+
+#[derive(Default)]
+struct Seen(std::sync::Mutex<Vec<u32>>, std::sync::Mutex<Vec<String>>);
+
+impl lmi_core::SolveObserver for Seen {
+    fn iteration(&self, _problem: &str, it: &lmi_core::Iteration) {
+        self.0.lock().unwrap().push(it.iteration);
+    }
+    fn finished(&self, _problem: &str, outcome: &SolveResult) {
+        self.1.lock().unwrap().push(outcome.to_string());
+    }
+}
+
+/// The observer sees a Schur solve as it sees Clarabel's: iteration 0 (the
+/// initial point) through the last, in order, then one end.
+#[test]
+fn observer_sees_every_schur_iteration() {
+    let p = lyapunov_p_ge_i(4, 0.9);
+    let seen = std::sync::Arc::new(Seen::default());
+    let settings = with(Backend::Schur).with_observer(lmi_core::Observer(seen.clone()));
+    let r = p.solve(&settings).unwrap();
+    let n = r.stats().iterations;
+    assert!(r.is_solved(), "{r}");
+    let its = seen.0.lock().unwrap().clone();
+    assert_eq!(its, (0..=n).collect::<Vec<_>>());
+    assert_eq!(seen.1.lock().unwrap().len(), 1);
+}

@@ -209,7 +209,8 @@ fn fx_is_pd(st: &[BlockState]) -> bool {
 }
 
 /// Runs the iteration. `progress(iteration, pobj, dobj, gap_rel, res_p,
-/// res_d, step)` is called after every iteration.
+/// res_d, step)` is called at the initial point (iteration 0) and after
+/// every iteration.
 pub(crate) fn run(
     data: &SdpData,
     set: &IpmSettings,
@@ -308,9 +309,7 @@ pub(crate) fn run(
         if !(mu.is_finite() && pobj.is_finite() && dobj.is_finite()) {
             return end(IpmStatus::Numerical("non-finite iterate"));
         }
-        if it > 0 {
-            progress(it, pobj, dobj, gap_rel, res_p, res_d, last_step);
-        }
+        progress(it, pobj, dobj, gap_rel, res_p, res_d, last_step);
         let converged = (gap_abs <= set.tol_gap_abs || gap_rel <= set.tol_gap_rel)
             && res_p <= set.tol_feas
             && res_d <= set.tol_feas;
