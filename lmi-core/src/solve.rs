@@ -79,12 +79,10 @@ impl DirectSolveMethod {
 /// Measured on the TIAGo head (docs/performance.md, "The Schur-complement
 /// backend"): `lpvkit synth` of its four problems 0.58–0.69 s CPU with
 /// [`Backend::Schur`] against 3.52–3.62 s with Clarabel, all certified, the
-/// γ's within 2e-6 relative. The default stays Clarabel so that the
-/// shipped gains are unchanged bit for bit.
+/// γ's within 2e-6 relative. The default is [`Backend::Auto`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Backend {
     /// Clarabel (homogeneous embedding, sparse KKT factorisation).
-    #[default]
     Clarabel,
     /// The Schur-complement primal–dual method (HKM direction, Mehrotra
     /// predictor–corrector) for problems of LMIs only. A problem with
@@ -95,9 +93,10 @@ pub enum Backend {
     /// Schur where it applies, and Clarabel when the Schur solve does not
     /// end solved to the requested tolerances (not at the reduced ones of
     /// `AlmostSolved`) with a point that passes [`Problem::verify`] at the
-    /// default [`crate::VerifyTolerances`]. After a fallback the
+    /// default [`crate::VerifyTolerances`]. The default. After a fallback the
     /// [`SolverSettings::observer`] has seen the Schur iterations (from 0)
     /// and then Clarabel's (from 0 again).
+    #[default]
     Auto,
 }
 
@@ -182,7 +181,8 @@ pub struct SolverSettings {
     /// size). Default 1: lmi-core's callers parallelise across problems,
     /// and a sequential factorisation gives the same bits on any machine.
     pub max_threads: u32,
-    /// The interior-point method ([`Backend::Clarabel`] by default).
+    /// The interior-point method ([`Backend::Auto`] by default: Schur, and
+    /// Clarabel where Schur does not give a verified point).
     pub backend: Backend,
     /// Print Clarabel's iteration log (to stdout; off by default — library
     /// users normally want silence).
@@ -216,7 +216,7 @@ impl Default for SolverSettings {
             numerical_error_retry: Some(1e-7),
             direct_solve_method: DirectSolveMethod::Auto,
             max_threads: 1,
-            backend: Backend::Clarabel,
+            backend: Backend::Auto,
             verbose: false,
             observer: None,
         }

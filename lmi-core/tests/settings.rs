@@ -9,8 +9,8 @@ mod common;
 
 use common::*;
 use lmi_core::{
-    eye, sym_block, Category, DirectSolveMethod, Expr, Iteration, Observer, Problem, SolveObserver,
-    SolveResult, SolverSettings, STAR,
+    eye, sym_block, Backend, Category, DirectSolveMethod, Expr, Iteration, Observer, Problem,
+    SolveObserver, SolveResult, SolverSettings, STAR,
 };
 use nalgebra::DMatrix;
 use std::sync::Mutex;
@@ -62,6 +62,16 @@ fn case() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
     (a, b, q, r)
 }
 
+/// These settings with [`Backend::Clarabel`]: the tests here are about
+/// Clarabel's settings (the default backend, `Auto`, would solve these
+/// problems with the Schur-complement method, which has no KKT system).
+fn clarabel(s: SolverSettings) -> SolverSettings {
+    SolverSettings {
+        backend: Backend::Clarabel,
+        ..s
+    }
+}
+
 fn gain_error(settings: &SolverSettings) -> (f64, u32) {
     let (a, b, q, r) = case();
     let (_, k_are) = dare(&a, &b, &q, &r);
@@ -77,7 +87,7 @@ fn gain_error(settings: &SolverSettings) -> (f64, u32) {
 
 #[test]
 fn every_backend_and_setting_gives_the_riccati_gain() {
-    let tight = SolverSettings::tight();
+    let tight = clarabel(SolverSettings::tight());
     let variants = [
         (
             "qdldl",
@@ -164,7 +174,7 @@ fn settings_reach_the_solver() {
     let res = p
         .solve(&SolverSettings {
             max_iter: 3,
-            ..SolverSettings::default()
+            ..clarabel(SolverSettings::default())
         })
         .unwrap();
     assert!(
@@ -173,12 +183,12 @@ fn settings_reach_the_solver() {
     );
     assert_eq!(res.stats().status, "MaxIterations");
     // Looser tolerances take fewer iterations (or as many), never more.
-    let (_, tight) = gain_error(&SolverSettings::tight());
+    let (_, tight) = gain_error(&clarabel(SolverSettings::tight()));
     let (_, loose) = gain_error(&SolverSettings {
         tol_gap_abs: 1e-5,
         tol_gap_rel: 1e-5,
         tol_feas: 1e-5,
-        ..SolverSettings::default()
+        ..clarabel(SolverSettings::default())
     });
     assert!(loose < tight, "loose {loose} vs tight {tight} iterations");
 }
@@ -193,7 +203,7 @@ fn faer_without_its_feature_is_a_typed_error() {
     let e = p
         .solve(&SolverSettings {
             direct_solve_method: DirectSolveMethod::Faer,
-            ..SolverSettings::default()
+            ..clarabel(SolverSettings::default())
         })
         .unwrap_err();
     assert!(e.to_string().contains("faer-sparse"), "{e}");
@@ -226,7 +236,7 @@ fn observer_sees_every_iteration_and_the_end() {
     let (a, b, q, r) = case();
     let (p, _, _) = lqr(&a, &b, &q, &r);
     let log = std::sync::Arc::new(Log::default());
-    let settings = SolverSettings::default().with_observer(Observer(log.clone()));
+    let settings = clarabel(SolverSettings::default()).with_observer(Observer(log.clone()));
     let res = p.solve(&settings).unwrap();
     assert!(res.is_solved(), "{res}");
     let its = log.iterations.lock().unwrap();
@@ -258,7 +268,7 @@ fn observer_sees_every_iteration_and_the_end() {
         vec![("lqr".to_string(), n, true)]
     );
     // without an observer the same solve takes the same path
-    let plain = p.solve(&SolverSettings::default()).unwrap();
+    let plain = p.solve(&clarabel(SolverSettings::default())).unwrap();
     assert_eq!(plain.stats().iterations, n);
     assert_eq!(
         plain.solution().unwrap().x(),
@@ -276,7 +286,7 @@ fn auto_resolves_to_the_measured_factorisation() {
     // The solve reports the method it used.
     let (a, b, q, r) = case();
     let (p, _, _) = lqr(&a, &b, &q, &r);
-    let res = p.solve(&SolverSettings::default()).unwrap();
+    let res = p.solve(&clarabel(SolverSettings::default())).unwrap();
     assert_eq!(res.stats().direct_solve_method, DirectSolveMethod::Qdldl);
 }
 
@@ -289,11 +299,11 @@ fn auto_resolves_to_the_measured_factorisation() {
 fn the_numerical_error_retry_leaves_a_healthy_solve_alone() {
     let (a, b, q, r) = case();
     let (p, _, _) = lqr(&a, &b, &q, &r);
-    let on = SolverSettings::default();
+    let on = clarabel(SolverSettings::default());
     assert_eq!(on.numerical_error_retry, Some(1e-7));
     let off = SolverSettings {
         numerical_error_retry: None,
-        ..SolverSettings::default()
+        ..clarabel(SolverSettings::default())
     };
     let (r_on, r_off) = (p.solve(&on).unwrap(), p.solve(&off).unwrap());
     assert_eq!(r_on.stats().numerical_error_retry, None);

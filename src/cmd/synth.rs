@@ -45,11 +45,11 @@ pub enum KktArg {
 /// The LMI solver backend, on the command line (lmi-core's `Backend`).
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum SolverArg {
-    /// Clarabel (the default).
+    /// Clarabel.
     Clarabel,
     /// The Schur-complement interior-point method (LMI-only problems; others go to Clarabel).
     Schur,
-    /// Schur, and Clarabel where the Schur solve fails or its point does not verify.
+    /// Schur, and Clarabel where the Schur solve fails or its point does not verify (the default).
     Auto,
 }
 
@@ -117,9 +117,9 @@ pub struct Args {
     /// The sparse LDLᵀ of Clarabel's KKT systems (default: lmi-core's `SolverSettings` default).
     #[arg(long, value_enum)]
     pub kkt: Option<KktArg>,
-    /// The LMI solver: Clarabel (default), the Schur-complement interior-point method, or Schur with
-    /// Clarabel as fallback (docs/performance.md, "Synthesis speed (issue 17)").
-    #[arg(long, value_enum, default_value = "clarabel")]
+    /// The LMI solver: Schur with Clarabel as fallback (default), the Schur-complement interior-point
+    /// method alone, or Clarabel alone (docs/performance.md, "The Schur-complement backend").
+    #[arg(long, value_enum, default_value = "auto")]
     pub solver: SolverArg,
     /// Solve each problem first without Clarabel's iterative refinement and keep that point if it
     /// verifies (else solve again with it): 15–28 % less solver CPU on the head, gains that differ
