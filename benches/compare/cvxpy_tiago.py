@@ -33,7 +33,7 @@ Not part of `cargo test`. Usage (from the repository root):
 
     python3 -m venv .venv-cmp && .venv-cmp/bin/pip install cvxpy clarabel numpy
     cargo build --release
-    .venv-cmp/bin/python benches/compare/cvxpy_tiago.py [--lpvkit target/release/lpvkit] [--runs 3] [--solver clarabel|schur|auto]
+    .venv-cmp/bin/python benches/compare/cvxpy_tiago.py [--lpvkit target/release/lpvkit] [--runs 3] [--solver auto|schur|clarabel]
 
 Times are wall clock and CPU time (the child's user + system time for
 lpvkit, the process's for CVXPY), the minimum over the runs: on a shared
@@ -301,9 +301,9 @@ def main():
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument(
         "--solver",
-        default="clarabel",
-        choices=["clarabel", "schur", "auto"],
-        help="lpvkit synth's --solver (lmi-core's backend; CVXPY always uses Clarabel)",
+        default="auto",
+        choices=["auto", "schur", "clarabel"],
+        help="lpvkit synth's --solver (lmi-core's backend, default auto as lpvkit's; CVXPY always uses Clarabel)",
     )
     args = ap.parse_args()
     with open(args.design, "rb") as f:
