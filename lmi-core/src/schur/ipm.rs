@@ -1,0 +1,506 @@
+//! The primal–dual path-following iteration with the HKM direction and
+//! Mehrotra's predictor–corrector, on the scaled data of [`SdpData`].
+//!
+//! Pair of problems (the lowering's LMIs are the "dual" form in SDPA's
+//! naming):
+//!
+//! * `min c̃ᵀx s.t. Z = F₀ + Σᵢ xᵢ Fᵢ ⪰ 0`, x free;
+//! * `max −⟨F₀, X⟩ s.t. ⟨Fᵢ, X⟩ = c̃ᵢ, X ⪰ 0`;
+//!
+//! with gap `c̃ᵀx + ⟨F₀, X⟩ = ⟨X, Z⟩` at feasible points. Infeasible start
+//! `X = ξI`, `Z = ηI`, `x = 0`; residuals `r_p = c̃ − 𝒜(X)`,
+//! `R_d = F(x) − Z`; `μ = ⟨X, Z⟩ / Σᵦ dᵦ`.
+//!
+//! The direction (Helmberg, Rendl, Vanderbei, Wolkowicz, "An interior-point
+//! method for semidefinite programming", SIAM J. Optim. 1996; Kojima,
+//! Shindoh, Hara, "Interior-point methods for the monotone semidefinite
+//! linear complementarity problem in symmetric matrices", SIAM J. Optim.
+//! 1997; Monteiro, "Primal–dual path-following algorithms for semidefinite
+//! programming", SIAM J. Optim. 1997) linearises `XZ = σμI`:
+//! `ΔX = sym(T − X (𝒜ᵀΔx) Z⁻¹)` with
+//! `T = σμZ⁻¹ − X − (X R_d + C) Z⁻¹` (`C = ΔX_aff ΔZ_aff` in the corrector,
+//! 0 in the predictor), `ΔZ = 𝒜ᵀΔx + R_d`, and `Δx` from the Schur system
+//! `M Δx = 𝒜(T) − r_p`, `M_ij = Σᵦ tr(Fᵢ X Fⱼ Z⁻¹)`.
+//! `M` is formed per block from the sparse `Fᵢ` of the unknowns that touch
+//! it (`Gᵢ = X Fᵢ Z⁻¹` as a sum of outer products, then `M_ij += tr(Fⱼ Gᵢ)`),
+//! factored once by Cholesky and reused by the corrector. Predictor–corrector
+//! and the centring exponent follow Mehrotra ("On the implementation of a
+//! primal–dual interior point method", SIAM J. Optim. 1992) as used for SDP
+//! by Todd, Toh, Tütüncü ("On the Nesterov–Todd direction in semidefinite
+//! programming", SIAM J. Optim. 1998) and in SDPT3: `σ = (μ_aff/μ)^e`,
+//! `e = max(1, 3 min(α_p, α_d)²)`. Separate primal and dual step lengths,
+//! the largest `α` with `X + αΔX ⪰ 0` from `λ_min(L⁻¹ ΔX L⁻ᵀ)`, `X = LLᵀ`,
+//! times a fraction to the boundary `0.9 + 0.09 min(α_p, α_d)`.
+
+use super::data::{Block, SdpData};
+use nalgebra::{Cholesky, DMatrix, DVector};
+
+/// Tolerances and limits of the iteration.
+#[derive(Clone, Debug)]
+pub(crate) struct IpmSettings {
+    pub(crate) max_iter: u32,
+    pub(crate) time_limit: f64,
+    pub(crate) tol_gap_abs: f64,
+    pub(crate) tol_gap_rel: f64,
+    pub(crate) tol_feas: f64,
+    pub(crate) tol_infeas: f64,
+}
+
+/// How the iteration ended.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum IpmStatus {
+    /// Converged, and `F(x)` is positive definite in every block.
+    Solved,
+    /// The Schur system became too ill-conditioned to go on, at a point
+    /// that meets the reduced tolerances (gap 5e-5, residuals 1e-4) with
+    /// `F(x)` positive definite.
+    AlmostSolved,
+    /// A Farkas certificate `X ⪰ 0`, `𝒜(X) ≈ 0`, `⟨F₀, X⟩ < 0`: the LMIs
+    /// have no solution.
+    Infeasible,
+    /// The iteration limit or the time limit.
+    MaxIterations,
+    /// The Schur matrix lost definiteness, a step vanished, or a value
+    /// became non-finite.
+    Numerical(&'static str),
+}
+
+/// The end of the iteration.
+#[derive(Clone, Debug)]
+pub(crate) struct IpmResult {
+    pub(crate) status: IpmStatus,
+    /// The point (scaled unknowns x̃; `schur::solve` unscales it).
+    pub(crate) x: Vec<f64>,
+    pub(crate) iterations: u32,
+    /// `c̃ᵀx̃` and `−⟨F₀, X⟩` (scaled; `schur::solve` unscales them).
+    pub(crate) pobj: f64,
+    pub(crate) dobj: f64,
+    /// Relative residuals at the end.
+    pub(crate) res_primal: f64,
+    pub(crate) res_dual: f64,
+}
+
+/// Per-block iterates, their factors, and scratch.
+struct BlockState {
+    x: DMatrix<f64>,
+    z: DMatrix<f64>,
+    /// `L⁻¹` of `X = LLᵀ` and of `Z = LLᵀ`.
+    lxi: DMatrix<f64>,
+    lzi: DMatrix<f64>,
+    zi: DMatrix<f64>,
+    rd: DMatrix<f64>,
+    dx: DMatrix<f64>,
+    dz: DMatrix<f64>,
+    t: DMatrix<f64>,
+    g: DMatrix<f64>,
+    xf: DMatrix<f64>,
+}
+
+fn frob(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+    a.iter().zip(b.iter()).map(|(u, v)| u * v).sum()
+}
+
+fn sym(a: &mut DMatrix<f64>) {
+    let d = a.nrows();
+    for j in 0..d {
+        for i in 0..j {
+            let v = 0.5 * (a[(i, j)] + a[(j, i)]);
+            a[(i, j)] = v;
+            a[(j, i)] = v;
+        }
+    }
+}
+
+/// `L⁻¹` of the Cholesky factor of `P = LLᵀ`, or `None` if `P` is not
+/// (numerically) positive definite.
+fn inv_factor(p: DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let d = p.nrows();
+    let ch = Cholesky::new(p)?;
+    let li = ch
+        .l_dirty()
+        .solve_lower_triangular(&DMatrix::identity(d, d))?;
+    li.iter().all(|v| v.is_finite()).then_some(li)
+}
+
+/// The largest `α ≤ cap` with `P + αD ⪰ 0`, `P = LLᵀ ≻ 0`, from
+/// `λ_min(L⁻¹ D L⁻ᵀ)`.
+/// A Cholesky test of `I + cap·W` first: where it passes, the block does
+/// not limit the step and its eigenvalues are not needed.
+fn max_step(li: &DMatrix<f64>, d: &DMatrix<f64>, cap: f64) -> f64 {
+    let mut w = li * d * li.transpose();
+    sym(&mut w);
+    let mut t = &w * cap;
+    for i in 0..t.nrows() {
+        t[(i, i)] += 1.0;
+    }
+    if Cholesky::new(t).is_some() {
+        return cap;
+    }
+    let lmin = w.symmetric_eigenvalues().min();
+    if !lmin.is_finite() {
+        0.0
+    } else if lmin < 0.0 {
+        (-1.0 / lmin).min(cap)
+    } else {
+        cap
+    }
+}
+
+/// Adds `Σᵦ tr(Fᵢ X Fⱼ Z⁻¹)` of block `b` to the upper triangle of `m`.
+fn schur_block(b: &Block, s: &mut BlockState, m: &mut DMatrix<f64>) {
+    let d = b.d;
+    for (l, &k) in b.vars.iter().enumerate() {
+        // XF = X Fₗ, only in the columns Fₗ touches.
+        let cols = &b.cols[l];
+        {
+            let xs = s.x.as_slice();
+            let xf = s.xf.as_mut_slice();
+            for &c in cols {
+                xf[c * d..(c + 1) * d].fill(0.0);
+            }
+            for &(a, c, v) in &b.ent[l] {
+                for i in 0..d {
+                    xf[i + c * d] += v * xs[i + a * d];
+                }
+                if a != c {
+                    for i in 0..d {
+                        xf[i + a * d] += v * xs[i + c * d];
+                    }
+                }
+            }
+            // G = (X Fₗ) Z⁻¹ = Σ_c XF[:, c] ⊗ Z⁻¹[c, :]
+            let zi = s.zi.as_slice();
+            let g = s.g.as_mut_slice();
+            g.fill(0.0);
+            for j in 0..d {
+                let gj = &mut g[j * d..(j + 1) * d];
+                for &c in cols {
+                    let w = zi[c + j * d];
+                    let xc = &xf[c * d..(c + 1) * d];
+                    for (gi, xi) in gj.iter_mut().zip(xc) {
+                        *gi += w * xi;
+                    }
+                }
+            }
+        }
+        for (l2, &k2) in b.vars.iter().enumerate().skip(l) {
+            m[(k, k2)] += b.trace_with(l2, &s.g);
+        }
+    }
+}
+
+/// Per block, `𝒜ᵀΔx` into `dz` and `ΔX = sym(T − X (𝒜ᵀΔx) Z⁻¹)` into `dx`.
+fn directions(data: &SdpData, st: &mut [BlockState], dxv: &DVector<f64>) {
+    for (b, s) in data.blocks.iter().zip(st.iter_mut()) {
+        b.eval(dxv.as_slice(), false, &mut s.dz);
+        s.dx = &s.t - &s.x * &s.dz * &s.zi;
+        sym(&mut s.dx);
+    }
+}
+
+/// Reduced tolerances (Clarabel's `reduced_tol_*` defaults) for a point
+/// returned when the iteration cannot go on ([`IpmStatus::AlmostSolved`]).
+const REDUCED_GAP: f64 = 5e-5;
+const REDUCED_FEAS: f64 = 1e-4;
+
+/// True if `F(x) = Z + R_d` is positive definite in every block.
+fn fx_is_pd(st: &[BlockState]) -> bool {
+    st.iter().all(|s| Cholesky::new(&s.z + &s.rd).is_some())
+}
+
+/// Runs the iteration. `progress(iteration, pobj, dobj, gap_rel, res_p,
+/// res_d, step)` is called at the initial point (iteration 0) and after
+/// every iteration.
+pub(crate) fn run(
+    data: &SdpData,
+    set: &IpmSettings,
+    progress: &mut dyn FnMut(u32, f64, f64, f64, f64, f64, f64),
+) -> IpmResult {
+    let t_start = std::time::Instant::now();
+    let n = data.n;
+    let nd = data.total_dim() as f64;
+    let cnorm = 1.0 + data.c.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let f0norm = 1.0
+        + data
+            .blocks
+            .iter()
+            .map(|b| b.f0.norm_squared())
+            .sum::<f64>()
+            .sqrt();
+    // Initial point (Todd–Toh–Tütüncü / SDPT3's choice, per block).
+    let mut st: Vec<BlockState> = data
+        .blocks
+        .iter()
+        .map(|b| {
+            let d = b.d;
+            let sd = (d as f64).sqrt();
+            let mut xi = 10.0f64.max(sd);
+            let mut eta = 10.0f64.max(sd).max(b.f0.norm());
+            for (l, &k) in b.vars.iter().enumerate() {
+                let nf = b.norm_f(l);
+                xi = xi.max(d as f64 * (1.0 + data.c[k].abs()) / (1.0 + nf));
+                eta = eta.max(nf);
+            }
+            let id = DMatrix::<f64>::identity(d, d);
+            BlockState {
+                x: &id * xi,
+                z: &id * eta,
+                lxi: &id / xi.sqrt(),
+                lzi: &id / eta.sqrt(),
+                zi: &id / eta,
+                rd: DMatrix::zeros(d, d),
+                dx: DMatrix::zeros(d, d),
+                dz: DMatrix::zeros(d, d),
+                t: DMatrix::zeros(d, d),
+                g: DMatrix::zeros(d, d),
+                xf: DMatrix::zeros(d, d),
+            }
+        })
+        .collect();
+    let mut x = vec![0.0; n];
+    let mut m = DMatrix::<f64>::zeros(n, n);
+    let mut rp = vec![0.0; n];
+    // Σᵦ |⟨Fᵢᵦ, Xᵦ⟩|: the size of the terms whose sum is c̃ᵢ.
+    let mut ax_abs = vec![0.0; n];
+    let mut small_steps = 0u32;
+    let mut rhs = DVector::<f64>::zeros(n);
+    let mut it = 0u32;
+    let mut last_step = 0.0;
+    let mut extra = 0u32; // iterations after convergence while F(x) is not PD
+    loop {
+        // Residuals and objectives.
+        rp.copy_from_slice(&data.c);
+        let mut rd2 = 0.0;
+        let mut xz = 0.0;
+        let mut dobj = 0.0;
+        let mut trx = 0.0;
+        ax_abs.fill(0.0);
+        for (b, s) in data.blocks.iter().zip(st.iter_mut()) {
+            for (l, &k) in b.vars.iter().enumerate() {
+                let v = b.trace_with(l, &s.x);
+                rp[k] -= v;
+                ax_abs[k] += v.abs();
+            }
+            b.eval(&x, true, &mut s.rd);
+            s.rd -= &s.z;
+            rd2 += s.rd.norm_squared();
+            xz += frob(&s.x, &s.z);
+            dobj -= frob(&b.f0, &s.x);
+            trx += s.x.trace();
+        }
+        let pobj: f64 = data.c.iter().zip(&x).map(|(c, x)| c * x).sum();
+        let res_p = rd2.sqrt() / f0norm;
+        // Relative to the terms of 𝒜(X) as well as c̃: X grows large where
+        // the LMIs are nearly singular, and its residual is then rounding.
+        let ax_norm = ax_abs.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let res_d = rp.iter().map(|v| v * v).sum::<f64>().sqrt() / (cnorm + ax_norm);
+        let gap_abs = xz.max((pobj - dobj).abs()) * data.obj_scale;
+        let gap_rel = gap_abs / (data.obj_scale * pobj.abs().min(dobj.abs())).max(1e-300);
+        let mu = xz / nd;
+        let end = |status| IpmResult {
+            status,
+            x: x.clone(),
+            iterations: it,
+            pobj,
+            dobj,
+            res_primal: res_p,
+            res_dual: res_d,
+        };
+        if !(mu.is_finite() && pobj.is_finite() && dobj.is_finite()) {
+            return end(IpmStatus::Numerical("non-finite iterate"));
+        }
+        progress(it, pobj, dobj, gap_rel, res_p, res_d, last_step);
+        let converged = (gap_abs <= set.tol_gap_abs || gap_rel <= set.tol_gap_rel)
+            && res_p <= set.tol_feas
+            && res_d <= set.tol_feas;
+        if converged {
+            // F(x) = Z + R_d itself must be positive definite.
+            if fx_is_pd(&st) {
+                return end(IpmStatus::Solved);
+            }
+            extra += 1;
+            if extra > 5 {
+                return end(IpmStatus::Numerical(
+                    "F(x) not positive definite at convergence",
+                ));
+            }
+        }
+        // Farkas certificate of infeasibility: X/tr X with 𝒜(X) ≈ 0, ⟨F₀, X⟩ < 0.
+        if trx > 1e8 && dobj > 0.0 {
+            let ax = (rp
+                .iter()
+                .zip(&data.c)
+                .map(|(r, c)| (c - r) * (c - r))
+                .sum::<f64>())
+            .sqrt();
+            if ax / trx <= set.tol_infeas * (dobj / trx) && dobj / trx > set.tol_infeas {
+                return end(IpmStatus::Infeasible);
+            }
+        }
+        if small_steps >= 8 {
+            return end(IpmStatus::Numerical("stalled (8 steps below 1e-3)"));
+        }
+        if it >= set.max_iter || t_start.elapsed().as_secs_f64() > set.time_limit {
+            return end(IpmStatus::MaxIterations);
+        }
+        // Schur matrix.
+        m.fill(0.0);
+        for (b, s) in data.blocks.iter().zip(st.iter_mut()) {
+            schur_block(b, s, &mut m);
+        }
+        for j in 0..n {
+            for i in 0..j {
+                m[(j, i)] = m[(i, j)];
+            }
+        }
+        let dmax = (0..n).map(|i| m[(i, i)]).fold(0.0f64, f64::max);
+        let mut chol = Cholesky::new(m.clone());
+        if chol.is_none() {
+            let mut mr = m.clone();
+            for i in 0..n {
+                mr[(i, i)] += 1e-13 * dmax.max(1e-300);
+            }
+            chol = Cholesky::new(mr);
+        }
+        let Some(chol) = chol else {
+            return end(IpmStatus::Numerical("Schur matrix not positive definite"));
+        };
+        // Predictor (σ = 0, C = 0), then corrector.
+        let mut aff: Option<Vec<(DMatrix<f64>, DMatrix<f64>)>> = None;
+        let mut sigma_mu = 0.0;
+        let mut gamma = 0.9;
+        let mut dxv = DVector::zeros(n);
+        let (mut ap, mut ad) = (0.0, 0.0);
+        for pass in 0..2 {
+            rhs.iter_mut().zip(&rp).for_each(|(r, p)| *r = -p);
+            for (bi, (b, s)) in data.blocks.iter().zip(st.iter_mut()).enumerate() {
+                // T = σμZ⁻¹ − X − (X R_d + C) Z⁻¹, C = ΔX_aff ΔZ_aff
+                let mut w = &s.x * &s.rd;
+                if let Some(a) = &aff {
+                    w += &a[bi].0 * &a[bi].1;
+                }
+                s.t = -(&w * &s.zi) - &s.x;
+                if sigma_mu != 0.0 {
+                    s.t += &s.zi * sigma_mu;
+                }
+                for (l, &k) in b.vars.iter().enumerate() {
+                    rhs[k] += b.trace_with(l, &s.t);
+                }
+            }
+            dxv.copy_from(&chol.solve(&rhs));
+            if dxv.iter().any(|v| !v.is_finite()) {
+                return end(IpmStatus::Numerical("non-finite direction"));
+            }
+            // Steps beyond these caps are cut to 1 anyway.
+            let cap: f64 = if pass == 0 { 1.0 } else { 1.0 / gamma };
+            let (mut amax_p, mut amax_d) = (cap, cap);
+            // One step of iterative refinement on the operator itself:
+            // e = r_p − 𝒜(ΔX(Δx)), Δx ← Δx − M⁻¹e. Near the end M is
+            // ill-conditioned and 𝒜(ΔX) = r_p would otherwise hold only to
+            // M's accuracy, which lets X drift off ⟨Fᵢ, X⟩ = c̃ᵢ.
+            directions(data, &mut st, &dxv);
+            rhs.iter_mut().zip(&rp).for_each(|(r, p)| *r = *p);
+            for (b, s) in data.blocks.iter().zip(st.iter()) {
+                for (l, &k) in b.vars.iter().enumerate() {
+                    rhs[k] -= b.trace_with(l, &s.dx);
+                }
+            }
+            let corr = chol.solve(&rhs);
+            if corr.iter().all(|v| v.is_finite()) {
+                dxv -= corr;
+                directions(data, &mut st, &dxv);
+            }
+            // Where even the refined direction misses 𝒜(ΔX) = r_p by more
+            // than the feasibility tolerance, M is too ill-conditioned for
+            // another step to improve the point: end here, with this point
+            // if it meets the reduced tolerances.
+            rhs.iter_mut().zip(&rp).for_each(|(r, p)| *r = *p);
+            for (b, s) in data.blocks.iter().zip(st.iter()) {
+                for (l, &k) in b.vars.iter().enumerate() {
+                    rhs[k] -= b.trace_with(l, &s.dx);
+                }
+            }
+            if rhs.norm() / (cnorm + ax_norm) > set.tol_feas {
+                let reduced = (gap_abs <= REDUCED_GAP || gap_rel <= REDUCED_GAP)
+                    && res_p <= REDUCED_FEAS
+                    && res_d <= REDUCED_FEAS
+                    && fx_is_pd(&st);
+                let status = if reduced {
+                    IpmStatus::AlmostSolved
+                } else {
+                    IpmStatus::Numerical("Schur system too ill-conditioned")
+                };
+                return end(status);
+            }
+            for s in st.iter_mut() {
+                // ΔZ = 𝒜ᵀΔx + R_d
+                s.dz += &s.rd;
+                amax_p = amax_p.min(max_step(&s.lxi, &s.dx, amax_p));
+                amax_d = amax_d.min(max_step(&s.lzi, &s.dz, amax_d));
+            }
+            if pass == 0 {
+                ap = amax_p.min(1.0);
+                ad = amax_d.min(1.0);
+                let mut mu_aff = 0.0;
+                for s in &st {
+                    let xa = &s.x + &s.dx * ap;
+                    let za = &s.z + &s.dz * ad;
+                    mu_aff += frob(&xa, &za);
+                }
+                mu_aff /= nd;
+                let e = (3.0 * ap.min(ad).powi(2)).max(1.0);
+                let sigma = (mu_aff.max(0.0) / mu).powf(e).min(1.0);
+                sigma_mu = sigma * mu;
+                gamma = 0.9 + 0.09 * ap.min(ad);
+                aff = Some(st.iter().map(|s| (s.dx.clone(), s.dz.clone())).collect());
+            } else {
+                ap = (gamma * amax_p).min(1.0);
+                ad = (gamma * amax_d).min(1.0);
+            }
+        }
+        // The new iterates' factors; backtrack where rounding leaves one
+        // without (very ill-conditioned blocks near the end).
+        let step = |ms: &[BlockState], a0: f64, primal: bool| {
+            let mut a = a0;
+            while a > 1e-12 {
+                let f: Option<Vec<DMatrix<f64>>> = ms
+                    .iter()
+                    .map(|s| {
+                        if primal {
+                            inv_factor(&s.x + &s.dx * a)
+                        } else {
+                            inv_factor(&s.z + &s.dz * a)
+                        }
+                    })
+                    .collect();
+                if let Some(f) = f {
+                    return (a, Some(f));
+                }
+                a *= 0.8;
+            }
+            (a, None)
+        };
+        let (ap, fx) = step(&st, ap, true);
+        let (ad, fz) = step(&st, ad, false);
+        let (Some(fx), Some(fz)) = (fx, fz) else {
+            return end(IpmStatus::Numerical("step lengths vanished"));
+        };
+        for ((s, lx), lz) in st.iter_mut().zip(fx).zip(fz) {
+            s.x += &s.dx * ap;
+            s.z += &s.dz * ad;
+            s.lxi = lx;
+            s.zi = lz.transpose() * &lz;
+            s.lzi = lz;
+        }
+        for (xi, d) in x.iter_mut().zip(dxv.iter()) {
+            *xi += ad * d;
+        }
+        last_step = ap.min(ad);
+        if last_step < 1e-3 {
+            small_steps += 1;
+        } else {
+            small_steps = 0;
+        }
+        it += 1;
+    }
+}
