@@ -33,18 +33,8 @@
 //! times a fraction to the boundary `0.9 + 0.09 min(α_p, α_d)`.
 
 use super::data::{Block, SdpData};
+use crate::solve::SolverSettings;
 use nalgebra::{Cholesky, DMatrix, DVector};
-
-/// Tolerances and limits of the iteration.
-#[derive(Clone, Debug)]
-pub(crate) struct IpmSettings {
-    pub(crate) max_iter: u32,
-    pub(crate) time_limit: f64,
-    pub(crate) tol_gap_abs: f64,
-    pub(crate) tol_gap_rel: f64,
-    pub(crate) tol_feas: f64,
-    pub(crate) tol_infeas: f64,
-}
 
 /// How the iteration ended.
 #[derive(Clone, Debug, PartialEq)]
@@ -210,13 +200,16 @@ fn fx_is_pd(st: &[BlockState]) -> bool {
 
 /// Runs the iteration. `progress(iteration, pobj, dobj, gap_rel, res_p,
 /// res_d, step)` is called at the initial point (iteration 0) and after
-/// every iteration.
+/// every iteration. Of `set` it reads the iteration and time limits and
+/// the gap, feasibility and infeasibility tolerances (the looser of the
+/// absolute and relative infeasibility tolerances).
 pub(crate) fn run(
     data: &SdpData,
-    set: &IpmSettings,
+    set: &SolverSettings,
     progress: &mut dyn FnMut(u32, f64, f64, f64, f64, f64, f64),
 ) -> IpmResult {
     let t_start = std::time::Instant::now();
+    let tol_infeas = set.tol_infeas_rel.max(set.tol_infeas_abs);
     let n = data.n;
     let nd = data.total_dim() as f64;
     let cnorm = 1.0 + data.c.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -333,7 +326,7 @@ pub(crate) fn run(
                 .map(|(r, c)| (c - r) * (c - r))
                 .sum::<f64>())
             .sqrt();
-            if ax / trx <= set.tol_infeas * (dobj / trx) && dobj / trx > set.tol_infeas {
+            if ax / trx <= tol_infeas * (dobj / trx) && dobj / trx > tol_infeas {
                 return end(IpmStatus::Infeasible);
             }
         }

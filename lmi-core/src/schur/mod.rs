@@ -36,16 +36,8 @@ pub(crate) fn solve(
     progress: &mut dyn FnMut(u32, f64, f64, f64, f64, f64, f64),
 ) -> Result<IpmResult, Unsupported> {
     let data = SdpData::from_conic(conic)?;
-    let set = ipm::IpmSettings {
-        max_iter: settings.max_iter,
-        time_limit: settings.time_limit,
-        tol_gap_abs: settings.tol_gap_abs,
-        tol_gap_rel: settings.tol_gap_rel,
-        tol_feas: settings.tol_feas,
-        tol_infeas: settings.tol_infeas_rel.max(settings.tol_infeas_abs),
-    };
     let os = data.obj_scale;
-    let mut r = ipm::run(&data, &set, &mut |it, p, d, g, rp, rd, s| {
+    let mut r = ipm::run(&data, settings, &mut |it, p, d, g, rp, rd, s| {
         progress(it, p * os, d * os, g, rp, rd, s)
     });
     for (x, d) in r.x.iter_mut().zip(&data.col_scale) {
