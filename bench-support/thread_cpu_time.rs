@@ -1,67 +1,105 @@
 //! A criterion measurement of the benchmark thread's CPU time
 //! (`CLOCK_THREAD_CPUTIME_ID`, Linux), shared by the benches of robot-urdf,
-//! lpv-model, lpv-synth and lpv-sim (each includes this file with `#[path]`): on a
-//! shared machine it counts the time the thread ran, not the time it waited.
+//! lpv-model and lpv-sim (each includes this file as `mod cpu` with
+//! `#[path]` and `#[macro_use]`): on a shared machine it counts the time the
+//! thread ran, not the time it waited. [`wall_and_cpu_main`] is those
+//! benches' `main`: each group in wall-clock time and, on Linux, again in
+//! thread CPU time.
 
-use criterion::measurement::{Measurement, ValueFormatter};
-use criterion::Throughput;
+#[cfg(target_os = "linux")]
+pub use linux::ThreadCpuTime;
 
-/// Thread CPU time in nanoseconds.
-pub struct ThreadCpuTime;
+/// Criterion's `main` for a bench function `$benches(c, suffix)` that runs
+/// its groups named with `suffix`: in wall-clock time (criterion's default,
+/// suffix `""`) and, on Linux, in thread CPU time ([`ThreadCpuTime`],
+/// suffix `"_cpu"`). The bench includes this file as `mod cpu`.
+macro_rules! wall_and_cpu_main {
+    ($benches:ident) => {
+        fn wall(c: &mut criterion::Criterion) {
+            $benches(c, "");
+        }
 
-fn now_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
+        #[cfg(target_os = "linux")]
+        fn cpu_time(c: &mut criterion::Criterion<cpu::ThreadCpuTime>) {
+            $benches(c, "_cpu");
+        }
+
+        criterion::criterion_group!(wall_benches, wall);
+        #[cfg(target_os = "linux")]
+        criterion::criterion_group! {
+            name = cpu_benches;
+            config = criterion::Criterion::default().with_measurement(cpu::ThreadCpuTime);
+            targets = cpu_time
+        }
+        #[cfg(target_os = "linux")]
+        criterion::criterion_main!(wall_benches, cpu_benches);
+        #[cfg(not(target_os = "linux"))]
+        criterion::criterion_main!(wall_benches);
     };
-    // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant
-    // supported by Linux.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
-struct Ns;
-impl ValueFormatter for Ns {
-    fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
-        let (f, unit) = if typical < 1e3 {
-            (1.0, "ns")
-        } else if typical < 1e6 {
-            (1e-3, "µs")
-        } else {
-            (1e-6, "ms")
+#[cfg(target_os = "linux")]
+mod linux {
+    use criterion::measurement::{Measurement, ValueFormatter};
+    use criterion::Throughput;
+
+    /// Thread CPU time in nanoseconds.
+    pub struct ThreadCpuTime;
+
+    fn now_ns() -> u64 {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
         };
-        values.iter_mut().for_each(|v| *v *= f);
-        unit
+        // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant
+        // supported by Linux.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+        ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
     }
-    fn scale_throughputs(&self, _: f64, _: &Throughput, values: &mut [f64]) -> &'static str {
-        values.iter_mut().for_each(|v| *v = 1e9 / *v);
-        "1/s"
-    }
-    fn scale_for_machines(&self, _: &mut [f64]) -> &'static str {
-        "ns"
-    }
-}
 
-impl Measurement for ThreadCpuTime {
-    type Intermediate = u64;
-    type Value = u64;
-    fn start(&self) -> u64 {
-        now_ns()
+    struct Ns;
+    impl ValueFormatter for Ns {
+        fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
+            let (f, unit) = if typical < 1e3 {
+                (1.0, "ns")
+            } else if typical < 1e6 {
+                (1e-3, "µs")
+            } else {
+                (1e-6, "ms")
+            };
+            values.iter_mut().for_each(|v| *v *= f);
+            unit
+        }
+        fn scale_throughputs(&self, _: f64, _: &Throughput, values: &mut [f64]) -> &'static str {
+            values.iter_mut().for_each(|v| *v = 1e9 / *v);
+            "1/s"
+        }
+        fn scale_for_machines(&self, _: &mut [f64]) -> &'static str {
+            "ns"
+        }
     }
-    fn end(&self, i: u64) -> u64 {
-        now_ns().saturating_sub(i)
-    }
-    fn add(&self, a: &u64, b: &u64) -> u64 {
-        a + b
-    }
-    fn zero(&self) -> u64 {
-        0
-    }
-    fn to_f64(&self, v: &u64) -> f64 {
-        *v as f64
-    }
-    fn formatter(&self) -> &dyn ValueFormatter {
-        &Ns
+
+    impl Measurement for ThreadCpuTime {
+        type Intermediate = u64;
+        type Value = u64;
+        fn start(&self) -> u64 {
+            now_ns()
+        }
+        fn end(&self, i: u64) -> u64 {
+            now_ns().saturating_sub(i)
+        }
+        fn add(&self, a: &u64, b: &u64) -> u64 {
+            a + b
+        }
+        fn zero(&self) -> u64 {
+            0
+        }
+        fn to_f64(&self, v: &u64) -> f64 {
+            *v as f64
+        }
+        fn formatter(&self) -> &dyn ValueFormatter {
+            &Ns
+        }
     }
 }

@@ -81,10 +81,7 @@ fn main() -> Result<(), Error> {
     // 4. One closed-loop run against the nonlinear dynamics: T.2 references,
     //    F.1 mass force, the complete scheme (RUIO + disturbance observer +
     //    shifting LQR + active compensation).
-    let scenario = Scenario::from_file(
-        root.join("scenarios/t2_mass.toml"),
-        &sim::joint_box(&design),
-    )?;
+    let scenario = Scenario::for_design(root.join("scenarios/t2_mass.toml"), &design)?;
     let setup = Setup {
         design: &design,
         lpv: &model,

@@ -92,9 +92,9 @@ fn run() -> Result<bool, Box<dyn std::error::Error>> {
     // 3. Hold a pose under a tip mass: complete scheme vs joint PD.
     // Hold q = (0.3, 0.5, -0.8) rad; from t = 2 s a 1 kg mass (9.81 N down)
     // hangs at the tool, ramped in over 0.5 s; the arm starts at rest there.
-    let scenario = Scenario::from_file(
+    let scenario = Scenario::for_design(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/arm3_hold.toml"),
-        &sim::joint_box(&design),
+        &design,
     )?;
     let setup = Setup {
         design: &design,

@@ -8,7 +8,7 @@
 //! not count the time the thread is descheduled on a shared machine.
 
 use criterion::measurement::Measurement;
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::Criterion;
 use lpv_model::{Design, LpvModel};
 use std::hint::black_box;
 
@@ -60,28 +60,13 @@ fn bench_all<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
     g.finish();
 }
 
-fn wall(c: &mut Criterion) {
-    bench_all(c, "tiago_head");
+/// Every group, named with `suffix` (`wall_and_cpu_main`).
+fn benches<M: Measurement + 'static>(c: &mut Criterion<M>, suffix: &str) {
+    bench_all(c, &format!("tiago_head{suffix}"));
 }
 
-#[cfg(target_os = "linux")]
 #[path = "../../bench-support/thread_cpu_time.rs"]
+#[macro_use]
 mod cpu;
 
-#[cfg(target_os = "linux")]
-fn cpu_time(c: &mut Criterion<cpu::ThreadCpuTime>) {
-    bench_all(c, "tiago_head_cpu");
-}
-
-#[cfg(target_os = "linux")]
-criterion_group! {
-    name = cpu_benches;
-    config = Criterion::default().with_measurement(cpu::ThreadCpuTime);
-    targets = cpu_time
-}
-criterion_group!(wall_benches, wall);
-
-#[cfg(target_os = "linux")]
-criterion_main!(wall_benches, cpu_benches);
-#[cfg(not(target_os = "linux"))]
-criterion_main!(wall_benches);
+wall_and_cpu_main!(benches);

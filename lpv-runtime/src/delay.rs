@@ -166,42 +166,98 @@ impl Default for RingingSpec {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RingingDetector {
     spec: RingingSpec,
-    floor: Vec<f64>,
-    last: Vec<f64>,
-    sign: Vec<i8>,
-    extremum: Vec<f64>,
-    swing: Vec<f64>,
-    since: Vec<usize>,
-    count: Vec<usize>,
+    entries: Vec<RingingEntry>,
     started: bool,
+}
+
+/// The state of one entry of a [`RingingDetector`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RingingEntry {
+    /// Smallest swing counted, `floor_fraction · ū_i`.
+    floor: f64,
+    /// The previous sample.
+    last: f64,
+    /// Sign of the last nonzero change (0: none yet).
+    sign: i8,
+    /// The value at the last extremum.
+    extremum: f64,
+    /// The last half-cycle's swing.
+    swing: f64,
+    /// Steps since the last extremum.
+    since: usize,
+    /// Consecutive qualifying half-cycles.
+    count: usize,
+}
+
+impl RingingEntry {
+    /// Feeds one sample; returns whether the entry is ringing.
+    fn update(&mut self, spec: &RingingSpec, v: f64) -> bool {
+        if !v.is_finite() {
+            self.sign = 0;
+            self.count = 0;
+            return false;
+        }
+        let delta = v - self.last;
+        let prev = self.last;
+        self.last = v;
+        self.since = self.since.saturating_add(1);
+        let s: i8 = if delta > 0.0 {
+            1
+        } else if delta < 0.0 {
+            -1
+        } else {
+            0
+        };
+        if s != 0 {
+            if self.sign != 0 && s != self.sign {
+                // `prev` was an extremum.
+                let swing = (prev - self.extremum).abs();
+                let qualifies = swing > self.floor
+                    && self.since - 1 <= spec.max_half_period
+                    && swing >= spec.min_growth * self.swing;
+                self.count = if qualifies { self.count + 1 } else { 0 };
+                self.swing = swing;
+                self.extremum = prev;
+                self.since = 1;
+            }
+            self.sign = s;
+        }
+        if self.since > spec.max_half_period + 1 {
+            self.count = 0;
+        }
+        self.count >= spec.half_cycles
+    }
 }
 
 impl RingingDetector {
     /// A detector for signals whose scale per entry is `scale` (the torque
     /// limits ū_i).
     pub fn new(spec: RingingSpec, scale: &[f64]) -> RingingDetector {
-        let n = scale.len();
         RingingDetector {
             spec,
-            floor: scale
+            entries: scale
                 .iter()
-                .map(|s| spec.floor_fraction * s.abs())
+                .map(|s| RingingEntry {
+                    floor: spec.floor_fraction * s.abs(),
+                    last: 0.0,
+                    sign: 0,
+                    extremum: 0.0,
+                    swing: 0.0,
+                    since: 0,
+                    count: 0,
+                })
                 .collect(),
-            last: vec![0.0; n],
-            sign: vec![0; n],
-            extremum: vec![0.0; n],
-            swing: vec![0.0; n],
-            since: vec![0; n],
-            count: vec![0; n],
             started: false,
         }
     }
     /// Forgets the history.
     pub fn reset(&mut self) {
-        self.sign.fill(0);
-        self.swing.fill(0.0);
-        self.since.fill(0);
-        self.count.fill(0);
+        for e in &mut self.entries {
+            e.sign = 0;
+            e.swing = 0.0;
+            e.since = 0;
+            e.count = 0;
+        }
         self.started = false;
     }
     /// The spec it runs with.
@@ -210,53 +266,21 @@ impl RingingDetector {
     }
     /// Feeds one sample per entry; returns whether some entry is ringing.
     /// A non-finite sample resets that entry.
-    #[allow(clippy::needless_range_loop)] // one index over seven parallel per-joint arrays
     pub fn update(&mut self, v: &[f64]) -> bool {
-        if v.len() != self.last.len() {
+        if v.len() != self.entries.len() {
             return false;
         }
         if !self.started {
-            self.last.copy_from_slice(v);
-            self.extremum.copy_from_slice(v);
+            for (e, &x) in self.entries.iter_mut().zip(v) {
+                e.last = x;
+                e.extremum = x;
+            }
             self.started = true;
             return false;
         }
         let mut ringing = false;
-        for i in 0..v.len() {
-            if !v[i].is_finite() {
-                self.sign[i] = 0;
-                self.count[i] = 0;
-                continue;
-            }
-            let delta = v[i] - self.last[i];
-            let prev = self.last[i];
-            self.last[i] = v[i];
-            self.since[i] = self.since[i].saturating_add(1);
-            let s: i8 = if delta > 0.0 {
-                1
-            } else if delta < 0.0 {
-                -1
-            } else {
-                0
-            };
-            if s != 0 {
-                if self.sign[i] != 0 && s != self.sign[i] {
-                    // `prev` was an extremum.
-                    let swing = (prev - self.extremum[i]).abs();
-                    let qualifies = swing > self.floor[i]
-                        && self.since[i] - 1 <= self.spec.max_half_period
-                        && swing >= self.spec.min_growth * self.swing[i];
-                    self.count[i] = if qualifies { self.count[i] + 1 } else { 0 };
-                    self.swing[i] = swing;
-                    self.extremum[i] = prev;
-                    self.since[i] = 1;
-                }
-                self.sign[i] = s;
-            }
-            if self.since[i] > self.spec.max_half_period + 1 {
-                self.count[i] = 0;
-            }
-            ringing |= self.count[i] >= self.spec.half_cycles;
+        for (e, &x) in self.entries.iter_mut().zip(v) {
+            ringing |= e.update(&self.spec, x);
         }
         ringing
     }

@@ -3,7 +3,7 @@
 //! (Eq. 13); [`reset`] and [`set_estimate`] (an external estimator).
 
 use crate::gains::InputScheme;
-use crate::linalg::{all_finite, blend, cholesky, cholesky_solve, gemv, gemv_t, gram};
+use crate::linalg::{all_finite, blend, cholesky, cholesky_solve, gemv, gram, matmul};
 use crate::{RuntimeData, RuntimeModel, StepFlags};
 use lpv_model::scheduling::ModelEval;
 
@@ -244,7 +244,8 @@ pub fn estimate(model: &RuntimeModel, data: &mut RuntimeData, y: &[f64]) {
         gemv(&mut data.v_x2, -1.0, &data.m_xu, nx, nu, &data.u_prev, 1.0);
         // τ̂ = (BᵀB)⁻¹ Bᵀ r + G(q̂(k−1))
         gram(&mut data.m_uu, &data.m_xu, nx, nu);
-        gemv_t(&mut data.v_u, 1.0, &data.m_xu, nx, nu, &data.v_x2, 0.0);
+        // Bᵀ r as the row vector rᵀ B (1 × nx times nx × nu).
+        matmul(&mut data.v_u, &data.v_x2, &data.m_xu, 1, nx, nu);
         if cholesky(&mut data.m_uu, nu) {
             cholesky_solve(&data.m_uu, nu, &mut data.v_u);
             if all_finite(&data.v_u) {

@@ -62,32 +62,6 @@ pub(crate) fn gemv(
     }
 }
 
-/// `y = alpha · Aᵀ x + beta · y` for `A` (`rows × cols`, row-major); `y` has `cols` entries.
-#[inline]
-pub(crate) fn gemv_t(
-    y: &mut [f64],
-    alpha: f64,
-    a: &[f64],
-    rows: usize,
-    cols: usize,
-    x: &[f64],
-    beta: f64,
-) {
-    for j in 0..cols {
-        y[j] = if beta == 0.0 { 0.0 } else { beta * y[j] };
-    }
-    for i in 0..rows {
-        let xi = alpha * x[i];
-        if xi == 0.0 {
-            continue;
-        }
-        let row = &a[i * cols..(i + 1) * cols];
-        for (yj, r) in y[..cols].iter_mut().zip(row) {
-            *yj += xi * r;
-        }
-    }
-}
-
 /// `C = Aᵀ A` for `A` (`rows × cols`); `C` is `cols × cols`.
 #[inline]
 pub(crate) fn gram(c: &mut [f64], a: &[f64], rows: usize, cols: usize) {
@@ -122,25 +96,32 @@ pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
 /// `C = A B` with `A` (`m × k`), `B` (`k × n`), row-major; `C` is `m × n`.
 #[inline]
 pub(crate) fn matmul(c: &mut [f64], a: &[f64], b: &[f64], m: usize, k: usize, n: usize) {
-    for i in 0..m {
-        for j in 0..n {
-            let mut s = 0.0;
-            for p in 0..k {
-                s += a[i * k + p] * b[p * n + j];
-            }
-            c[i * n + j] = s;
-        }
-    }
+    product(c, a, b, (m, k, n), (n, 1));
 }
 
 /// `C = A Bᵀ` with `A` (`m × k`), `B` (`n × k`), row-major; `C` is `m × n`.
 #[inline]
 pub(crate) fn matmul_bt(c: &mut [f64], a: &[f64], b: &[f64], m: usize, k: usize, n: usize) {
+    product(c, a, b, (m, k, n), (1, k));
+}
+
+/// `C = A F` for `A` (`m × k`, row-major) and the `k × n` factor `F` read
+/// from `b` with strides: `F[p, j] = b[p · sp + j · sj]` (`(n, 1)`: `F = B`
+/// row-major; `(1, k)`: `F = Bᵀ` of a row-major `n × k` `B`). Each entry is
+/// summed from zero in the order of `p`.
+#[inline(always)]
+fn product(
+    c: &mut [f64],
+    a: &[f64],
+    b: &[f64],
+    (m, k, n): (usize, usize, usize),
+    (sp, sj): (usize, usize),
+) {
     for i in 0..m {
         for j in 0..n {
             let mut s = 0.0;
             for p in 0..k {
-                s += a[i * k + p] * b[j * k + p];
+                s += a[i * k + p] * b[p * sp + j * sj];
             }
             c[i * n + j] = s;
         }
@@ -189,10 +170,10 @@ mod tests {
             .iter()
             .zip(want.iter())
             .all(|(p, q)| (p - q).abs() < 1e-14));
-        let mut yt = [3.0; 2];
-        gemv_t(&mut yt, -1.0, &fa, 3, 2, &[1.0, 2.0, 3.0], 1.0);
-        let want = a.transpose() * nalgebra::DVector::from_row_slice(&[1.0, 2.0, 3.0]) * -1.0
-            + nalgebra::DVector::from_element(2, 3.0);
+        // `Aᵀ x` as the row vector `xᵀ A` (the disturbance observer's `Bᵀ r`).
+        let mut yt = [0.0; 2];
+        matmul(&mut yt, &[1.0, 2.0, 3.0], &fa, 1, 3, 2);
+        let want = a.transpose() * nalgebra::DVector::from_row_slice(&[1.0, 2.0, 3.0]);
         assert!(yt
             .iter()
             .zip(want.iter())

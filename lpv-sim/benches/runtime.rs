@@ -20,13 +20,13 @@
 #![allow(missing_docs)]
 
 use criterion::measurement::Measurement;
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::Criterion;
 use lpv_model::{Design, LpvModel};
 use lpv_runtime::gains::GainSet;
 use lpv_runtime::reference_gains::{reference_gains, ReferenceOptions};
 use lpv_runtime::{self as runtime, ControlLaw, Controller, RuntimeData, RuntimeModel};
 use lpv_sim::scenario::Scenario;
-use lpv_sim::{joint_box, simulate, ControllerKind, Setup, SimOptions};
+use lpv_sim::{simulate, ControllerKind, Setup, SimOptions};
 use std::hint::black_box;
 
 fn setup() -> (Design, LpvModel, GainSet) {
@@ -83,11 +83,8 @@ fn bench_all<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
             black_box((tau[0], flags));
         })
     });
-    let scen = Scenario::from_file(
-        format!("{root}/scenarios/t2_variant.toml"),
-        &joint_box(&design),
-    )
-    .expect("scenario");
+    let scen = Scenario::for_design(format!("{root}/scenarios/t2_variant.toml"), &design)
+        .expect("scenario");
     let setup = Setup {
         design: &design,
         lpv: &lpv,
@@ -109,27 +106,13 @@ fn bench_all<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
     g.finish();
 }
 
-fn wall(c: &mut Criterion) {
-    bench_all(c, "tiago_runtime");
+/// Every group, named with `suffix` (`wall_and_cpu_main`).
+fn benches<M: Measurement + 'static>(c: &mut Criterion<M>, suffix: &str) {
+    bench_all(c, &format!("tiago_runtime{suffix}"));
 }
 
-#[cfg(target_os = "linux")]
 #[path = "../../bench-support/thread_cpu_time.rs"]
+#[macro_use]
 mod cpu;
 
-#[cfg(target_os = "linux")]
-fn cpu_time(c: &mut Criterion<cpu::ThreadCpuTime>) {
-    bench_all(c, "tiago_runtime_cpu");
-}
-
-criterion_group!(wall_benches, wall);
-#[cfg(target_os = "linux")]
-criterion_group! {
-    name = cpu_benches;
-    config = Criterion::default().with_measurement(cpu::ThreadCpuTime);
-    targets = cpu_time
-}
-#[cfg(target_os = "linux")]
-criterion_main!(wall_benches, cpu_benches);
-#[cfg(not(target_os = "linux"))]
-criterion_main!(wall_benches);
+wall_and_cpu_main!(benches);

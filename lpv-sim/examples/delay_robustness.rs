@@ -422,7 +422,7 @@ fn arm(root: &Path, design_file: &str, scenario_file: &str) -> Result<(), Error>
     let design = Design::from_file(root.join(design_file))?;
     let model = LpvModel::from_design(&design)?;
     let all = designs(&design, &model, false)?;
-    let scenario = Scenario::from_file(root.join(scenario_file), &sim::joint_box(&design))?;
+    let scenario = Scenario::for_design(root.join(scenario_file), &design)?;
     println!("\n{name} on {scenario_file}: complete scheme; worst joint error over the last second, degrees; [n] = RINGING steps\n");
     println!("| design d | plant p = 0 | p = 1 | p = 2 |");
     println!("| --- | --- | --- | --- |");

@@ -230,6 +230,13 @@ impl Kind {
             Kind::Ruio => "ruio",
         }
     }
+    /// The problem's name in the sweeps' titles.
+    fn problem(self) -> &'static str {
+        match self {
+            Kind::Controller => "controller",
+            Kind::Ruio => "RUIO",
+        }
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -423,9 +430,25 @@ fn budget_s() -> f64 {
 }
 
 struct Sweep {
-    name: &'static str,
+    name: String,
     param: &'static str,
     cases: Vec<(f64, Case)>,
+}
+
+impl Sweep {
+    /// The sweep `name` of `param` over `values`, one case per value.
+    fn over(
+        name: String,
+        param: &'static str,
+        values: impl IntoIterator<Item = usize>,
+        case: impl Fn(usize) -> Case,
+    ) -> Sweep {
+        Sweep {
+            name,
+            param,
+            cases: values.into_iter().map(|v| (v as f64, case(v))).collect(),
+        }
+    }
 }
 
 fn header() {
@@ -506,73 +529,28 @@ fn main() {
     println!("setup s = Clarabel's setup (in solve s); solve s = Clarabel setup + iterations; it = interior-point iterations; lower s = lmi-core's lowering to Clarabel's form; total = build + lower + solve + verify");
     let mut sweeps = vec![];
     for kind in [Kind::Controller, Kind::Ruio] {
-        sweeps.push(Sweep {
-            name: if kind == Kind::Controller {
-                "vertices (controller, N = 2, r = 2)"
-            } else {
-                "vertices (RUIO, N = 2, r = 2)"
-            },
-            param: "h",
-            cases: [4usize, 8, 16, 32, 64]
-                .iter()
-                .map(|&h| {
-                    (
-                        h as f64,
-                        Case {
-                            kind,
-                            joints: 2,
-                            h,
-                            r: 2,
-                        },
-                    )
-                })
-                .collect(),
-        });
+        let case = |joints, h, r| Case { kind, joints, h, r };
+        let problem = kind.problem();
+        sweeps.push(Sweep::over(
+            format!("vertices ({problem}, N = 2, r = 2)"),
+            "h",
+            [4, 8, 16, 32, 64],
+            |h| case(2, h, 2),
+        ));
         for h in [4usize, 8] {
-            sweeps.push(Sweep {
-                name: match (kind, h) {
-                    (Kind::Controller, 4) => "Polya degree (controller, N = 2, h = 4)",
-                    (Kind::Controller, _) => "Polya degree (controller, N = 2, h = 8)",
-                    (Kind::Ruio, 4) => "Polya degree (RUIO, N = 2, h = 4)",
-                    (Kind::Ruio, _) => "Polya degree (RUIO, N = 2, h = 8)",
-                },
-                param: "r",
-                cases: (2usize..=5)
-                    .map(|r| {
-                        (
-                            r as f64,
-                            Case {
-                                kind,
-                                joints: 2,
-                                h,
-                                r,
-                            },
-                        )
-                    })
-                    .collect(),
-            });
+            sweeps.push(Sweep::over(
+                format!("Polya degree ({problem}, N = 2, h = {h})"),
+                "r",
+                2..=5,
+                |r| case(2, h, r),
+            ));
         }
-        sweeps.push(Sweep {
-            name: if kind == Kind::Controller {
-                "joints (controller, h = 4, r = 2)"
-            } else {
-                "joints (RUIO, h = 4, r = 2)"
-            },
-            param: "N",
-            cases: (2usize..=6)
-                .map(|n| {
-                    (
-                        n as f64,
-                        Case {
-                            kind,
-                            joints: n,
-                            h: 4,
-                            r: 2,
-                        },
-                    )
-                })
-                .collect(),
-        });
+        sweeps.push(Sweep::over(
+            format!("joints ({problem}, h = 4, r = 2)"),
+            "N",
+            2..=6,
+            |n| case(n, 4, 2),
+        ));
     }
     // Warm-up: the first matrix product on a thread makes faer's gemm
     // (private-gemm-x86) reserve a thread-local page cache of ~960 MiB of

@@ -56,7 +56,7 @@ use super::controller::{
 use super::error::SynthError;
 use super::ruio::{
     check_ruio, formulation_label, synthesize_ruio, synthesize_ruio_named, verify_ruio, RuioDesign,
-    RuioScaling, RuioSpec,
+    RuioJob, RuioScaling, RuioSpec,
 };
 use lmi_core::{SolverSettings, VerifyReport, VerifyTolerances};
 use lpv_runtime::gains::{Certificate, Margin};
@@ -581,13 +581,13 @@ pub fn synthesize_ruio_blocks(
     let t0 = std::time::Instant::now();
     let parts = structure.solve_each(|b, blk| {
         let name = format!("ruio block {}", b + 1);
-        synthesize_ruio_named(
-            &blk.plant(plant),
-            &blk.ruio_spec(spec),
+        synthesize_ruio_named(RuioJob {
+            plant: &blk.plant(plant),
+            spec: &blk.ruio_spec(spec),
             settings,
             tol,
-            &name,
-        )
+            name: &name,
+        })
     })?;
     let solve_time = t0.elapsed().as_secs_f64();
     let (nx, nu, ny, _) = structure.dims;

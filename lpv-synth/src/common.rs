@@ -238,63 +238,55 @@ pub(crate) fn solve_problem(
     tol: &VerifyTolerances,
     relax: &str,
 ) -> Result<(Solution, VerifyReport, SolveInfo), SynthError> {
+    // One solve with `attempt`'s settings, then verification.
+    let solve_once = |attempt: &SolverSettings| -> Result<_, SynthError> {
+        let res = p.solve(attempt).map_err(|e| lmi_err(problem, e))?;
+        let stats = res.stats().clone();
+        let mut info = SolveInfo {
+            status: stats.status.clone(),
+            iterations: stats.iterations,
+            n_scalars: p.n_scalars(),
+            rows: stats.rows,
+            model_time: stats.model_time,
+            setup_time: stats.setup_time,
+            solve_time: stats.solve_time,
+            clarabel_time: stats.clarabel_time,
+            numerical_error_retry: stats.numerical_error_retry,
+            ..SolveInfo::default()
+        };
+        let sol = match res {
+            SolveResult::Solved(sol) => sol,
+            other => {
+                return Err(SynthError::Infeasible {
+                    problem: problem.into(),
+                    formulation: formulation.into(),
+                    status: other.to_string(),
+                    relax: relax.into(),
+                })
+            }
+        };
+        info.reduced_accuracy = sol.reduced_accuracy();
+        let t = Instant::now();
+        let report = p.verify(&sol, tol).map_err(|e| lmi_err(problem, e))?;
+        info.verify_time = t.elapsed().as_secs_f64();
+        Ok((sol, report, info))
+    };
     let mut spent = None;
     if settings.iterative_refinement && settings.refinement_fallback {
         let fast = SolverSettings {
             iterative_refinement: false,
             ..settings.clone()
         };
-        match solve_once(p, problem, formulation, &fast, tol, relax) {
+        match solve_once(&fast) {
             Ok(r) if r.1.passed() => return Ok(r),
             Ok((_, _, info)) => spent = Some(info),
             Err(_) => {}
         }
     }
-    let (sol, report, mut info) = solve_once(p, problem, formulation, settings, tol, relax)?;
+    let (sol, report, mut info) = solve_once(settings)?;
     if let Some(s) = spent {
         info.accumulate(&s);
     }
-    Ok((sol, report, info))
-}
-
-/// One solve with `settings`, then verification.
-fn solve_once(
-    p: &Problem,
-    problem: &str,
-    formulation: &str,
-    settings: &SolverSettings,
-    tol: &VerifyTolerances,
-    relax: &str,
-) -> Result<(Solution, VerifyReport, SolveInfo), SynthError> {
-    let res = p.solve(settings).map_err(|e| lmi_err(problem, e))?;
-    let stats = res.stats().clone();
-    let mut info = SolveInfo {
-        status: stats.status.clone(),
-        iterations: stats.iterations,
-        n_scalars: p.n_scalars(),
-        rows: stats.rows,
-        model_time: stats.model_time,
-        setup_time: stats.setup_time,
-        solve_time: stats.solve_time,
-        clarabel_time: stats.clarabel_time,
-        numerical_error_retry: stats.numerical_error_retry,
-        ..SolveInfo::default()
-    };
-    let sol = match res {
-        SolveResult::Solved(sol) => sol,
-        other => {
-            return Err(SynthError::Infeasible {
-                problem: problem.into(),
-                formulation: formulation.into(),
-                status: other.to_string(),
-                relax: relax.into(),
-            })
-        }
-    };
-    info.reduced_accuracy = sol.reduced_accuracy();
-    let t = Instant::now();
-    let report = p.verify(&sol, tol).map_err(|e| lmi_err(problem, e))?;
-    info.verify_time = t.elapsed().as_secs_f64();
     Ok((sol, report, info))
 }
 

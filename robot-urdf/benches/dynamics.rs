@@ -11,7 +11,7 @@
 //! a machine shared with other jobs. On an idle machine the two agree.
 
 use criterion::measurement::Measurement;
-use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
+use criterion::{BenchmarkGroup, Criterion};
 use robot_urdf::{
     coriolis_centrifugal, coriolis_matrix, crba, forward_dynamics, gravity, nonlinear_effects,
     rnea, Data, Model,
@@ -123,30 +123,14 @@ fn bench_head<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
     g.finish();
 }
 
-fn wall(c: &mut Criterion) {
-    bench_all(c, "panda7");
-    bench_head(c, "tiago_head");
+/// Every group, named with `suffix` (`wall_and_cpu_main`).
+fn benches<M: Measurement + 'static>(c: &mut Criterion<M>, suffix: &str) {
+    bench_all(c, &format!("panda7{suffix}"));
+    bench_head(c, &format!("tiago_head{suffix}"));
 }
 
-#[cfg(target_os = "linux")]
 #[path = "../../bench-support/thread_cpu_time.rs"]
+#[macro_use]
 mod cpu;
 
-#[cfg(target_os = "linux")]
-fn cpu_time(c: &mut Criterion<cpu::ThreadCpuTime>) {
-    bench_all(c, "panda7_cpu");
-    bench_head(c, "tiago_head_cpu");
-}
-
-#[cfg(target_os = "linux")]
-criterion_group! {
-    name = cpu_benches;
-    config = Criterion::default().with_measurement(cpu::ThreadCpuTime);
-    targets = cpu_time
-}
-criterion_group!(wall_benches, wall);
-
-#[cfg(target_os = "linux")]
-criterion_main!(wall_benches, cpu_benches);
-#[cfg(not(target_os = "linux"))]
-criterion_main!(wall_benches);
+wall_and_cpu_main!(benches);

@@ -132,7 +132,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     })?;
     let design_hash = sha256_hex(&bytes);
     let design = Design::from_file(&args.design).map_err(|e| CliError::input(e.to_string()))?;
-    let scenario = Scenario::from_file(&args.scenario, &sim::joint_box(&design))
+    let scenario = Scenario::for_design(&args.scenario, &design)
         .map_err(|e| CliError::input(e.to_string()))?;
     let kind = args.controller.0;
     let version = env!("CARGO_PKG_VERSION").to_string();

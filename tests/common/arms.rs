@@ -59,7 +59,7 @@ pub fn certified(design: &Design, model: &LpvModel) -> SynthOutput {
 
 /// A scenario file of `scenarios/`.
 pub fn scenario(design: &Design, file: &str) -> Scenario {
-    Scenario::from_file(root().join("scenarios").join(file), &sim::joint_box(design))
+    Scenario::for_design(root().join("scenarios").join(file), design)
         .unwrap_or_else(|e| panic!("{e}"))
 }
 

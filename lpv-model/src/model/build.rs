@@ -272,33 +272,21 @@ impl LpvModel {
             reduction,
             vertex_input_min_eig,
         };
-        let scheduler = Scheduler::new(robot, param_exprs);
-        let mut model = LpvModel {
-            n_joints: n,
-            joint_names: robot.joint_names().to_vec(),
-            params,
-            polytope,
-            vertices,
-            ac,
-            bc,
-            a,
-            b,
-            c: design.c(),
-            c_r: design.c_r(),
-            ts: design.model.ts,
-            state_min: lo,
-            state_max: hi,
-            tau_max: design.model.tau_max.clone(),
-            report,
-            input: InputScheme::Torque,
-            nle_compensation: false,
-            v_max: vec![],
-            exactness: ExactnessReport::empty(0, 0, 0),
-            entries,
-            scheduler,
-        };
-        model.exactness = model.exactness_report(sched.exactness_samples, sched.exactness_seed)?;
-        Ok(model)
+        Self::assemble(
+            design,
+            Embedding {
+                params,
+                polytope,
+                vertices,
+                ac,
+                bc,
+                a,
+                b,
+                report,
+                entries,
+                scheduler: Scheduler::new(robot, param_exprs),
+            },
+        )
     }
 
     /// Auto mode: candidates are the entries of `−M⁻¹C(q,q̇)` (velocity block

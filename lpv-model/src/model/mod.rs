@@ -209,6 +209,66 @@ pub struct LpvModel {
     scheduler: Scheduler,
 }
 
+/// What a model's embedding gives, the part of an [`LpvModel`] that is not
+/// read off the design: the parameters, the polytope and its vertex
+/// matrices (Eq. 8), the construction report, A(Φ), B(Φ) and the scheduling
+/// function.
+struct Embedding {
+    params: Vec<SchedulingParam>,
+    polytope: Polytope,
+    vertices: Vec<Vec<f64>>,
+    ac: Vec<DMatrix<f64>>,
+    bc: Vec<DMatrix<f64>>,
+    a: Vec<DMatrix<f64>>,
+    b: Vec<DMatrix<f64>>,
+    report: ModelReport,
+    entries: MatrixExprs,
+    scheduler: Scheduler,
+}
+
+impl LpvModel {
+    /// The model of `design` with the embedding `e`: the joints, C, C_r,
+    /// Ts, the state box, ū and the input scheme come from the design (the
+    /// NLE compensation and the sampled inputs `controller.d_r` only for an
+    /// inertia-normalised one), and the exactness report is measured with
+    /// the design's sample count and seed.
+    fn assemble(design: &Design, e: Embedding) -> Result<LpvModel> {
+        let normalised = design.model.input == InputScheme::InertiaNormalised;
+        let robot = &design.robot.model;
+        let sched = &design.scheduling;
+        let mut model = LpvModel {
+            n_joints: robot.nv(),
+            joint_names: robot.joint_names().to_vec(),
+            params: e.params,
+            polytope: e.polytope,
+            vertices: e.vertices,
+            ac: e.ac,
+            bc: e.bc,
+            a: e.a,
+            b: e.b,
+            c: design.c(),
+            c_r: design.c_r(),
+            ts: design.model.ts,
+            state_min: design.model.state_min(),
+            state_max: design.model.state_max(),
+            tau_max: design.model.tau_max.clone(),
+            report: e.report,
+            exactness: ExactnessReport::empty(0, 0, 0),
+            input: design.model.input,
+            nle_compensation: normalised && design.model.nle_compensation,
+            v_max: if normalised {
+                design.controller.d_r.clone()
+            } else {
+                vec![]
+            },
+            entries: e.entries,
+            scheduler: e.scheduler,
+        };
+        model.exactness = model.exactness_report(sched.exactness_samples, sched.exactness_seed)?;
+        Ok(model)
+    }
+}
+
 /// A(Φ), B(Φ) as compiled expressions over the slots `[Φ, VarLayout]`.
 #[derive(Debug, Clone)]
 struct MatrixExprs {

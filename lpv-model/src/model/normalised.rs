@@ -17,8 +17,6 @@ impl LpvModel {
         let robot = &design.robot.model;
         let n = robot.nv();
         let nx = 2 * n;
-        let lo = design.model.state_min();
-        let hi = design.model.state_max();
         let mut ac = DMatrix::zeros(nx, nx);
         let mut bc = DMatrix::zeros(nx, n);
         for i in 0..n {
@@ -49,33 +47,21 @@ impl LpvModel {
             reduction: None,
             vertex_input_min_eig: 1.0,
         };
-        let sched = &design.scheduling;
-        let mut model = LpvModel {
-            n_joints: n,
-            joint_names: robot.joint_names().to_vec(),
-            params: vec![],
-            polytope,
-            vertices: vec![vec![]],
-            ac: vec![ac],
-            bc: vec![bc],
-            a: vec![a],
-            b: vec![b],
-            c: design.c(),
-            c_r: design.c_r(),
-            ts: design.model.ts,
-            state_min: lo,
-            state_max: hi,
-            tau_max: design.model.tau_max.clone(),
-            report,
-            exactness: ExactnessReport::empty(0, 0, 0),
-            input: InputScheme::InertiaNormalised,
-            nle_compensation: design.model.nle_compensation,
-            v_max: design.controller.d_r.clone(),
-            entries,
-            scheduler: Scheduler::new(robot, vec![]),
-        };
-        model.exactness = model.exactness_report(sched.exactness_samples, sched.exactness_seed)?;
-        Ok(model)
+        Self::assemble(
+            design,
+            Embedding {
+                params: vec![],
+                polytope,
+                vertices: vec![vec![]],
+                ac: vec![ac],
+                bc: vec![bc],
+                a: vec![a],
+                b: vec![b],
+                report,
+                entries,
+                scheduler: Scheduler::new(robot, vec![]),
+            },
+        )
     }
 
     /// The exactness report of an inertia-normalised model: at random states

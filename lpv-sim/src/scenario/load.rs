@@ -58,6 +58,15 @@ struct RawNoise {
 }
 
 impl Scenario {
+    /// Reads and compiles a scenario file for `design`: [`Scenario::from_file`]
+    /// with the design's joint box ([`crate::joint_box`]).
+    pub fn for_design(
+        path: impl AsRef<std::path::Path>,
+        design: &lpv_model::Design,
+    ) -> Result<Scenario> {
+        Scenario::from_file(path, &crate::joint_box(design))
+    }
+
     /// Reads and compiles a scenario file for a robot whose joint limits are
     /// `limits`. A `reference.csv` path is resolved against the file's directory.
     pub fn from_file(path: impl AsRef<std::path::Path>, limits: &JointBox) -> Result<Scenario> {

@@ -144,14 +144,33 @@ const RUIO_RELAX: &str =
     "raise observer.polya_r, widen the observer disc (observer.region or a smaller \
                           observer.speed_factor), or use formulation = \"per_vertex\"";
 
+/// The inputs of one RUIO synthesis: the plant, the observer's spec, the
+/// solver settings, the verification tolerances, and the name of its solver
+/// problems in progress reports. The self-scaling loop varies the spec, the
+/// settings and the name of one job (`RuioJob { spec: &trial, ..job }`).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RuioJob<'a> {
+    /// The plant (vertices, C, noise).
+    pub(crate) plant: &'a PlantData,
+    /// The observer to synthesise.
+    pub(crate) spec: &'a RuioSpec,
+    /// The solver's settings.
+    pub(crate) settings: &'a SolverSettings,
+    /// lmi-core's verification tolerances.
+    pub(crate) tol: &'a VerifyTolerances,
+    /// The solver problems' name in progress reports.
+    pub(crate) name: &'a str,
+}
+
 /// One solve of the RUIO in the coordinates of `spec.scaling`.
-fn synthesize_ruio_once(
-    plant: &PlantData,
-    spec: &RuioSpec,
-    settings: &SolverSettings,
-    tol: &VerifyTolerances,
-    name: &str,
-) -> Result<RuioDesign, SynthError> {
+fn synthesize_ruio_once(job: RuioJob<'_>) -> Result<RuioDesign, SynthError> {
+    let RuioJob {
+        plant,
+        spec,
+        settings,
+        tol,
+        name,
+    } = job;
     let formulation = formulation_label(spec);
     if spec.formulation == ObserverFormulation::SingleE {
         plant.check()?;

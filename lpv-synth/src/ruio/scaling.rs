@@ -16,7 +16,7 @@
 //! sensor noise (`D = R_o^½`, measured states in their sensor's units) and
 //! scales unmeasured states by their admissible range.
 
-use super::{formulation_label, synthesize_ruio_once, RuioDesign, RuioSpec};
+use super::{formulation_label, synthesize_ruio_once, RuioDesign, RuioJob, RuioSpec};
 use crate::common::{Measurement, Performance, PlantData, Relaxation, SolveInfo};
 use crate::error::SynthError;
 use crate::linalg;
@@ -187,7 +187,13 @@ pub fn synthesize_ruio(
     settings: &SolverSettings,
     tol: &VerifyTolerances,
 ) -> Result<RuioDesign, SynthError> {
-    synthesize_ruio_named(plant, spec, settings, tol, "ruio")
+    synthesize_ruio_named(RuioJob {
+        plant,
+        spec,
+        settings,
+        tol,
+        name: "ruio",
+    })
 }
 
 /// The first solve, for the scaling only. With [`Backend::Auto`] its point
@@ -199,40 +205,34 @@ pub fn synthesize_ruio(
 /// to 6.5e4 and LMI margins (1.13e-6) below `verify`'s noise floor
 /// (1.68e-6), so `Auto` alone would solve it again with Clarabel
 /// (docs/performance.md, "The Schur-complement backend").
-fn scaling_solve(
-    plant: &PlantData,
-    spec: &RuioSpec,
-    settings: &SolverSettings,
-    tol: &VerifyTolerances,
-    name: &str,
-) -> Result<RuioDesign, SynthError> {
-    if settings.backend == Backend::Auto {
+fn scaling_solve(job: RuioJob<'_>) -> Result<RuioDesign, SynthError> {
+    if job.settings.backend == Backend::Auto {
         let schur = SolverSettings {
             backend: Backend::Schur,
-            ..settings.clone()
+            ..job.settings.clone()
         };
-        if let Ok(d) = synthesize_ruio_once(plant, spec, &schur, tol, name) {
+        if let Ok(d) = synthesize_ruio_once(RuioJob {
+            settings: &schur,
+            ..job
+        }) {
             return Ok(d);
         }
     }
-    synthesize_ruio_once(plant, spec, settings, tol, name)
+    synthesize_ruio_once(job)
 }
 
 /// [`synthesize_ruio`] with the solver problems named `name` (and
 /// `name (scaling)` for the first solve) in progress reports, e.g. one
 /// block of a decomposed synthesis ([`crate::blocks`]).
-pub(crate) fn synthesize_ruio_named(
-    plant: &PlantData,
-    spec: &RuioSpec,
-    settings: &SolverSettings,
-    tol: &VerifyTolerances,
-    name: &str,
-) -> Result<RuioDesign, SynthError> {
+pub(crate) fn synthesize_ruio_named(job: RuioJob<'_>) -> Result<RuioDesign, SynthError> {
+    let RuioJob {
+        plant, spec, name, ..
+    } = job;
     // Self-scaling needs the covariance bound of the optimal problem.
     if !matches!(spec.scaling, RuioScaling::Auto { .. })
         || spec.performance == Performance::Stability
     {
-        return synthesize_ruio_once(plant, spec, settings, tol, name);
+        return synthesize_ruio_once(job);
     }
     let (_, _, d0) = scaling_factors(spec, &plant.c)?;
     // 1. The cheap first solve, for the scaling only.
@@ -249,19 +249,17 @@ pub(crate) fn synthesize_ruio_named(
                 ..spec.clone()
             };
             let scaling_name = format!("{name} (scaling)");
-            match scaling_solve(plant, &pairwise, settings, tol, &scaling_name) {
+            match scaling_solve(RuioJob {
+                spec: &pairwise,
+                name: &scaling_name,
+                ..job
+            }) {
                 Ok(d) => (d, false),
                 // Polya is less conservative: the pairwise form may be infeasible.
-                Err(_) => (
-                    synthesize_ruio_once(plant, spec, settings, tol, name)?,
-                    true,
-                ),
+                Err(_) => (synthesize_ruio_once(job)?, true),
             }
         }
-        _ => (
-            synthesize_ruio_once(plant, spec, settings, tol, name)?,
-            true,
-        ),
+        _ => (synthesize_ruio_once(job)?, true),
     };
     let mut passes = 1;
     let mut total = first.solve.clone();
@@ -280,7 +278,10 @@ pub(crate) fn synthesize_ruio_named(
             },
             ..spec.clone()
         };
-        let next = match synthesize_ruio_once(plant, &trial, settings, tol, name) {
+        let next = match synthesize_ruio_once(RuioJob {
+            spec: &trial,
+            ..job
+        }) {
             Ok(n) => n,
             Err(e) if best.is_none() => return Err(e),
             Err(_) => break,
