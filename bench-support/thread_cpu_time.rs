@@ -39,6 +39,10 @@ macro_rules! wall_and_cpu_main {
 }
 
 #[cfg(target_os = "linux")]
+#[path = "thread_clock.rs"]
+mod thread_clock;
+
+#[cfg(target_os = "linux")]
 mod linux {
     use criterion::measurement::{Measurement, ValueFormatter};
     use criterion::Throughput;
@@ -46,17 +50,7 @@ mod linux {
     /// Thread CPU time in nanoseconds.
     pub struct ThreadCpuTime;
 
-    fn now_ns() -> u64 {
-        let mut ts = libc::timespec {
-            tv_sec: 0,
-            tv_nsec: 0,
-        };
-        // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant
-        // supported by Linux.
-        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-        assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
-        ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-    }
+    use super::thread_clock::thread_cpu_ns as now_ns;
 
     struct Ns;
     impl ValueFormatter for Ns {

@@ -26,17 +26,12 @@ use lmi_core::{DirectSolveMethod, SolverSettings};
 use lpv_model::{Design, LpvModel};
 use lpv_synth::{self as synth, synthesize_controller, synthesize_ruio, SynthOptions};
 
+#[path = "../bench-support/thread_clock.rs"]
+mod thread_clock;
+
 /// CPU seconds of the calling thread.
 fn thread_cpu_s() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant
-    // supported by Linux.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
-    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+    thread_clock::thread_cpu_ns() as f64 * 1e-9
 }
 
 /// One measured solve: CPU s, iterations, γ, certified (or the error).

@@ -135,5 +135,17 @@ pub enum Error {
     },
 }
 
+impl Error {
+    /// [`Error::InvalidArgument`]: the argument `name` is `value` (printed),
+    /// which is invalid because of `reason`.
+    pub fn invalid_argument(name: &str, value: impl std::fmt::Display, reason: &str) -> Error {
+        Error::InvalidArgument {
+            name: name.into(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
+    }
+}
+
 /// Result alias of this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -18,7 +18,7 @@
 //! Indices here are 0-based: vertex `n` of the paper is `n − 1`.
 
 use crate::error::{Error, Result};
-use crate::expr::Expr;
+use crate::expr::{Affine, Expr};
 use std::collections::BTreeMap;
 
 /// The non-decreasing multi-indices `I⁺(r, h)`: all `i = (i₁ ≤ … ≤ i_r)` with
@@ -99,11 +99,11 @@ fn multinomial_counts(counts: impl Iterator<Item = usize>) -> usize {
 /// [`multinomial`]`(i)`.
 pub fn pair_multiplicities(i: &[usize]) -> Result<Vec<((usize, usize), usize)>> {
     if i.len() < 2 {
-        return Err(Error::InvalidArgument {
-            name: "multi-index length".into(),
-            value: i.len().to_string(),
-            reason: "pair multiplicities need r ≥ 2".into(),
-        });
+        return Err(Error::invalid_argument(
+            "multi-index length",
+            i.len(),
+            "pair multiplicities need r ≥ 2",
+        ));
     }
     let mut counts: BTreeMap<usize, usize> = BTreeMap::new();
     for &v in i {
@@ -154,11 +154,10 @@ pub fn polya_sums<F>(r: usize, h: usize, mut q: F) -> Result<Vec<PolyaSum>>
 where
     F: FnMut(&[usize]) -> Result<Expr>,
 {
-    let mut out = Vec::new();
-    for i in polya_multi_indices(r, h) {
-        let perms = distinct_permutations(&i);
-        let terms = perms.len();
-        let mut acc: Option<crate::expr::Affine> = None;
+    let empty = || Error::invalid_argument("r", r, "no permutations");
+    sums_over(r, h, empty, |i| {
+        let perms = distinct_permutations(i);
+        let mut acc: Option<Affine> = None;
         for j in &perms {
             let e = q(j)?;
             let a = e.affine()?;
@@ -167,23 +166,8 @@ where
                 Some(s) => s.axpy(1.0, a, "Polya sum")?,
             }
         }
-        let expr = match acc {
-            Some(a) => Expr::ok(a),
-            None => {
-                return Err(Error::InvalidArgument {
-                    name: "r".into(),
-                    value: r.to_string(),
-                    reason: "no permutations".into(),
-                })
-            }
-        };
-        out.push(PolyaSum {
-            index: i,
-            terms,
-            expr,
-        });
-    }
-    Ok(out)
+        Ok((acc, perms.len()))
+    })
 }
 
 /// For every `i ∈ I⁺(r, h)` (`r ≥ 2`), `Σ_{j ∈ P(i)} q(j₁, j₂)` for a family
@@ -196,18 +180,18 @@ where
     F: FnMut(usize, usize) -> Result<Expr>,
 {
     if r < 2 {
-        return Err(Error::InvalidArgument {
-            name: "r".into(),
-            value: r.to_string(),
-            reason: "pairwise Polya sums need r ≥ 2".into(),
-        });
+        return Err(Error::invalid_argument(
+            "r",
+            r,
+            "pairwise Polya sums need r ≥ 2",
+        ));
     }
     let mut cache: BTreeMap<(usize, usize), Expr> = BTreeMap::new();
-    let mut out = Vec::new();
-    for i in polya_multi_indices(r, h) {
-        let mut acc: Option<crate::expr::Affine> = None;
+    let empty = || Error::invalid_argument("h", h, "no vertex pairs");
+    sums_over(r, h, empty, |i| {
+        let mut acc: Option<Affine> = None;
         let mut terms = 0;
-        for ((a, b), count) in pair_multiplicities(&i)? {
+        for ((a, b), count) in pair_multiplicities(i)? {
             let qa = match cache.entry((a, b)) {
                 std::collections::btree_map::Entry::Occupied(o) => o.into_mut(),
                 std::collections::btree_map::Entry::Vacant(v) => v.insert(q(a, b)?.check()?),
@@ -223,16 +207,23 @@ where
                 Some(s) => s.axpy(count as f64, qa, "Polya sum")?,
             }
         }
-        let expr = match acc {
-            Some(a) => Expr::ok(a),
-            None => {
-                return Err(Error::InvalidArgument {
-                    name: "h".into(),
-                    value: h.to_string(),
-                    reason: "no vertex pairs".into(),
-                })
-            }
-        };
+        Ok((acc, terms))
+    })
+}
+
+/// The Polya sums over `I⁺(r, h)`, in its order: `sum(i)` gives the sum of
+/// multi-index `i` (`None` if it had no term, the error `empty()`) and its
+/// number of terms.
+fn sums_over(
+    r: usize,
+    h: usize,
+    empty: impl Fn() -> Error,
+    mut sum: impl FnMut(&[usize]) -> Result<(Option<Affine>, usize)>,
+) -> Result<Vec<PolyaSum>> {
+    let mut out = Vec::new();
+    for i in polya_multi_indices(r, h) {
+        let (acc, terms) = sum(&i)?;
+        let expr = Expr::ok(acc.ok_or_else(&empty)?);
         out.push(PolyaSum {
             index: i,
             terms,

@@ -62,24 +62,20 @@ pub enum Region {
     },
 }
 
-fn invalid(name: &str, value: f64, reason: &str) -> Error {
-    Error::InvalidArgument {
-        name: name.into(),
-        value: value.to_string(),
-        reason: reason.into(),
-    }
-}
-
 impl Region {
     /// The characteristic matrices `(L, M)` of the region, validated.
     pub fn lm(&self) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
         match self {
             Region::Disc { center, radius } => {
                 if !center.is_finite() {
-                    return Err(invalid("disc center", *center, "must be finite"));
+                    return Err(Error::invalid_argument(
+                        "disc center",
+                        *center,
+                        "must be finite",
+                    ));
                 }
                 if !(radius.is_finite() && *radius > 0.0) {
-                    return Err(invalid(
+                    return Err(Error::invalid_argument(
                         "disc radius",
                         *radius,
                         "must be finite and positive",
@@ -91,7 +87,11 @@ impl Region {
             }
             Region::LeftOf { re } | Region::RightOf { re } => {
                 if !re.is_finite() {
-                    return Err(invalid("half-plane bound", *re, "must be finite"));
+                    return Err(Error::invalid_argument(
+                        "half-plane bound",
+                        *re,
+                        "must be finite",
+                    ));
                 }
                 let s = if matches!(self, Region::LeftOf { .. }) {
                     1.0
@@ -105,10 +105,14 @@ impl Region {
             }
             Region::Sector { apex, half_angle } => {
                 if !apex.is_finite() {
-                    return Err(invalid("sector apex", *apex, "must be finite"));
+                    return Err(Error::invalid_argument(
+                        "sector apex",
+                        *apex,
+                        "must be finite",
+                    ));
                 }
                 if !(*half_angle > 0.0 && *half_angle < std::f64::consts::FRAC_PI_2) {
-                    return Err(invalid(
+                    return Err(Error::invalid_argument(
                         "sector half angle",
                         *half_angle,
                         "must lie in (0, π/2) rad",

@@ -379,21 +379,19 @@ pub(crate) fn reduce(
             .collect();
         Expr::affine(e0, &terms, fmt_affine(e0, &label))
     };
-    let nu = full.b[0].len();
-    let a: Vec<Vec<Expr>> = (0..nx)
-        .map(|i| {
-            (0..nx)
-                .map(|j| entry(&|m| m.0[(i, j)], a0[(i, j)]))
-                .collect()
-        })
-        .collect();
-    let b: Vec<Vec<Expr>> = (0..nx)
-        .map(|i| {
-            (0..nu)
-                .map(|j| entry(&|m| m.1[(i, j)], b0[(i, j)]))
-                .collect()
-        })
-        .collect();
+    // The reduced entries of A (`pick` = the first of a coefficient pair)
+    // or B (the second), `base` its value at zero.
+    let matrix = |pick: fn(&Coef) -> &DMatrix<f64>, base: &DMatrix<f64>| -> Vec<Vec<Expr>> {
+        (0..nx)
+            .map(|i| {
+                (0..base.ncols())
+                    .map(|j| entry(&|m| pick(m)[(i, j)], base[(i, j)]))
+                    .collect()
+            })
+            .collect()
+    };
+    let a = matrix(|m| &m.0, &a0);
+    let b = matrix(|m| &m.1, &b0);
     let report = ReductionReport {
         method: match spec.method {
             ReduceMethod::Rank => "rank".into(),

@@ -352,25 +352,28 @@ struct Graph<'a> {
     joint_child: Vec<usize>,
 }
 
+/// The index of each name in `names`; a name given twice is a
+/// [`ParseErrorKind::Duplicate`] `element`.
+fn index_of_names<'a>(
+    element: &'static str,
+    names: impl Iterator<Item = &'a str>,
+) -> std::result::Result<HashMap<&'a str, usize>, ParseErrorKind> {
+    let mut index = HashMap::new();
+    for (i, name) in names.enumerate() {
+        if index.insert(name, i).is_some() {
+            return Err(ParseErrorKind::Duplicate {
+                element,
+                name: name.to_string(),
+            });
+        }
+    }
+    Ok(index)
+}
+
 fn build_graph(robot: &urdf_rs::Robot) -> std::result::Result<Graph<'_>, ParseErrorKind> {
-    let mut link_idx = HashMap::new();
-    for (i, l) in robot.links.iter().enumerate() {
-        if link_idx.insert(l.name.as_str(), i).is_some() {
-            return Err(ParseErrorKind::Duplicate {
-                element: "link",
-                name: l.name.clone(),
-            });
-        }
-    }
-    let mut joint_names = HashMap::new();
-    for (i, j) in robot.joints.iter().enumerate() {
-        if joint_names.insert(j.name.as_str(), i).is_some() {
-            return Err(ParseErrorKind::Duplicate {
-                element: "joint",
-                name: j.name.clone(),
-            });
-        }
-    }
+    let link_idx = index_of_names("link", robot.links.iter().map(|l| l.name.as_str()))?;
+    // Joint names must be unique too (the index itself is not needed).
+    index_of_names("joint", robot.joints.iter().map(|j| j.name.as_str()))?;
     let n = robot.links.len();
     let mut parent_joint: Vec<Option<usize>> = vec![None; n];
     let mut child_joints = vec![Vec::new(); n];

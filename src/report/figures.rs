@@ -299,27 +299,17 @@ pub fn fig_tracking(
         );
         panels.push(p);
     }
-    panels.push(
-        Panel::new("t [s]", "|F| [N]")
-            .title("(c) force magnitude and orientation")
+    // One unlabelled curve over t per panel, no legend.
+    let curve = |y_label: &str, y: &[f64], color: Color| {
+        Panel::new("t [s]", y_label)
             .legend(LegendPos::None)
-            .line(Line::new(
-                "",
-                t.to_vec(),
-                force_magnitude.to_vec(),
-                Color::BLACK,
-            )),
-    );
+            .line(Line::new("", t.to_vec(), y.to_vec(), color))
+    };
     panels.push(
-        Panel::new("t [s]", "F^{φ} [deg]")
-            .legend(LegendPos::None)
-            .line(Line::new(
-                "",
-                t.to_vec(),
-                force_angle_deg.to_vec(),
-                Color::PURPLE,
-            )),
+        curve("|F| [N]", force_magnitude, Color::BLACK)
+            .title("(c) force magnitude and orientation"),
     );
+    panels.push(curve("F^{φ} [deg]", force_angle_deg, Color::PURPLE));
     Figure::stacked(1000.0, 900.0, panels)
         .title(title)
         .row_heights(vec![1.0, 1.0, 0.6, 0.6])

@@ -92,20 +92,18 @@ pub struct ControllerSection {
 impl ControllerSection {
     /// Diagonal of Q_c = Δ_Qc · diag(1/D̄²) (Eq. 26, Table 4).
     pub fn q_c(&self) -> Vec<f64> {
-        self.delta_q
-            .iter()
-            .zip(&self.d_q)
-            .map(|(d, m)| d / (m * m))
-            .collect()
+        weight_diagonal(&self.delta_q, &self.d_q)
     }
     /// Diagonal of R_c = Δ_Rc · diag(1/D̄²) (Eq. 26, Table 4).
     pub fn r_c(&self) -> Vec<f64> {
-        self.delta_r
-            .iter()
-            .zip(&self.d_r)
-            .map(|(d, m)| d / (m * m))
-            .collect()
+        weight_diagonal(&self.delta_r, &self.d_r)
     }
+}
+
+/// Eq. (26): the diagonal `Δ_i / D̄_i²` of a weight scaled by the largest
+/// admissible values `D̄`.
+fn weight_diagonal(delta: &[f64], d_max: &[f64]) -> Vec<f64> {
+    delta.iter().zip(d_max).map(|(d, m)| d / (m * m)).collect()
 }
 
 /// Builds `[controller]` for the box and input of `model_section`.

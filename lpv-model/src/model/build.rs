@@ -348,20 +348,17 @@ impl LpvModel {
                 vals[c][s] = e.eval(eval.slots());
             }
         }
-        let scale_a = cands
-            .iter()
-            .zip(&vals)
-            .filter(|(c, _)| c.0 == 'a')
-            .flat_map(|(_, v)| v.iter())
-            .fold(0.0f64, |m, v| m.max(v.abs()))
-            .max(f64::MIN_POSITIVE);
-        let scale_b = cands
-            .iter()
-            .zip(&vals)
-            .filter(|(c, _)| c.0 == 'b')
-            .flat_map(|(_, v)| v.iter())
-            .fold(0.0f64, |m, v| m.max(v.abs()))
-            .max(f64::MIN_POSITIVE);
+        // The largest |value| of the candidates of one block ('a' or 'b').
+        let scale_of = |block: char| {
+            cands
+                .iter()
+                .zip(&vals)
+                .filter(|(c, _)| c.0 == block)
+                .flat_map(|(_, v)| v.iter())
+                .fold(0.0f64, |m, v| m.max(v.abs()))
+                .max(f64::MIN_POSITIVE)
+        };
+        let (scale_a, scale_b) = (scale_of('a'), scale_of('b'));
         let center: Vec<f64> = lo.iter().zip(hi).map(|(a, b)| 0.5 * (a + b)).collect();
         {
             let (qd, q) = center.split_at(n);

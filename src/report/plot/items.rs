@@ -122,12 +122,17 @@ pub struct Line {
     pub dash: Dash,
 }
 
+/// An item's legend label: `None` for an empty one (not in the legend).
+fn legend_label(label: impl Into<String>) -> Option<String> {
+    let label = label.into();
+    (!label.is_empty()).then_some(label)
+}
+
 impl Line {
     /// A solid 1.5 px line in `color`.
     pub fn new(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>, color: Color) -> Self {
-        let label = label.into();
         Self {
-            label: (!label.is_empty()).then_some(label),
+            label: legend_label(label),
             x,
             y,
             color,
@@ -165,9 +170,8 @@ pub struct Markers {
 impl Markers {
     /// Crosses of half-size 4 px.
     pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>, color: Color) -> Self {
-        let label = label.into();
         Self {
-            label: (!label.is_empty()).then_some(label),
+            label: legend_label(label),
             points,
             marker: Marker::Cross,
             color,
@@ -249,9 +253,8 @@ impl VSpans {
         if let Some(s) = start {
             spans.push((x[s], x[n - 1] + dx));
         }
-        let label = label.into();
         Self {
-            label: (!label.is_empty()).then_some(label),
+            label: legend_label(label),
             spans,
             color,
             opacity,
@@ -284,9 +287,8 @@ pub struct Circle {
 impl Circle {
     /// An unfilled circle with a 1.2 px solid stroke.
     pub fn new(label: impl Into<String>, cx: f64, cy: f64, r: f64, stroke: Color) -> Self {
-        let label = label.into();
         Self {
-            label: (!label.is_empty()).then_some(label),
+            label: legend_label(label),
             cx,
             cy,
             r,
