@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 
 use lpv_runtime::StepFlags;
 
-use crate::{read_vector, Error, InputError};
+use crate::{copy_vector, read_vector, Error, InputError};
 
 /// The flag constants: name, bit (the C ABI's layout, docs/deploy.md:
 /// [`StepFlags::c_word`]).
@@ -132,8 +132,9 @@ impl Controller {
                 "Controller.step: call reset(q0) before the first step",
             ));
         }
-        copy_in("y", &y, &mut self.y)?;
-        copy_in("q_ref", &q_ref, &mut self.q_ref)?;
+        // Length only: non-finite values go to the runtime, which flags them.
+        copy_vector("y", &y, &mut self.y, None)?;
+        copy_vector("q_ref", &q_ref, &mut self.q_ref, None)?;
         let f = match t {
             None => self.inner.step(&self.y, &self.q_ref, &mut self.tau),
             Some(t) => self.inner.step_at(t, &self.y, &self.q_ref, &mut self.tau),
@@ -166,27 +167,6 @@ impl Controller {
         let (n_y, n_ref, n_u) = self.dims();
         format!("lpvkit.Controller(n_y={n_y}, n_ref={n_ref}, n_u={n_u})")
     }
-}
-
-/// Copies a measurement or reference into its scratch vector, checking the
-/// length only: non-finite values go to the runtime, which flags them.
-fn copy_in(
-    name: &str,
-    v: &PyArrayLike1<'_, f64, AllowTypeChange>,
-    out: &mut [f64],
-) -> PyResult<()> {
-    let a = v.as_array();
-    if a.len() != out.len() {
-        return Err(PyValueError::new_err(format!(
-            "{name} has {} entries, expected {}",
-            a.len(),
-            out.len()
-        )));
-    }
-    for (d, s) in out.iter_mut().zip(a.iter()) {
-        *d = *s;
-    }
-    Ok(())
 }
 
 /// Adds the class and the flag constants to the module.

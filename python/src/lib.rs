@@ -56,31 +56,45 @@ fn cli_error(e: lpvkit::error::CliError) -> PyErr {
     }
 }
 
-/// Copies a 1-D array argument into `out`, checking its length and that
-/// every entry is finite; the `ValueError` names the argument.
+/// Copies a 1-D array argument into `out`, checking its length only; the
+/// `ValueError` names the argument and, if given, what the length counts
+/// (`what`).
+pub(crate) fn copy_vector(
+    name: &str,
+    v: &PyArrayLike1<'_, f64, AllowTypeChange>,
+    out: &mut [f64],
+    what: Option<&str>,
+) -> PyResult<()> {
+    let a = v.as_array();
+    if a.len() != out.len() {
+        let what = what.map_or(String::new(), |w| format!(" ({w})"));
+        return Err(PyValueError::new_err(format!(
+            "{name} has {} entries, expected {}{what}",
+            a.len(),
+            out.len()
+        )));
+    }
+    for (d, s) in out.iter_mut().zip(a.iter()) {
+        *d = *s;
+    }
+    Ok(())
+}
+
+/// [`copy_vector`], and every entry must be finite; the `ValueError` names
+/// the argument and the first entry that is not.
 pub(crate) fn read_vector(
     name: &str,
     v: &PyArrayLike1<'_, f64, AllowTypeChange>,
     out: &mut [f64],
     what: &str,
 ) -> PyResult<()> {
-    let a = v.as_array();
-    if a.len() != out.len() {
-        return Err(PyValueError::new_err(format!(
-            "{name} has {} entries, expected {} ({what})",
-            a.len(),
-            out.len()
-        )));
+    copy_vector(name, v, out, Some(what))?;
+    match out.iter().enumerate().find(|(_, s)| !s.is_finite()) {
+        Some((i, s)) => Err(PyValueError::new_err(format!(
+            "{name}[{i}] = {s} is not a finite number"
+        ))),
+        None => Ok(()),
     }
-    for (i, (d, s)) in out.iter_mut().zip(a.iter()).enumerate() {
-        if !s.is_finite() {
-            return Err(PyValueError::new_err(format!(
-                "{name}[{i}] = {s} is not a finite number"
-            )));
-        }
-        *d = *s;
-    }
-    Ok(())
 }
 
 /// A row-major `(rows, cols)` numpy array of a nalgebra matrix.

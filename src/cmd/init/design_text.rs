@@ -72,11 +72,17 @@ fn header(model: &Model, lim: &Limits, urdf_given: &Path) -> String {
     s
 }
 
+/// A section of the design file: a blank line, then its `[header]`.
+fn section(header: &str) -> String {
+    let mut s = String::new();
+    outln!(s, "\n[{header}]");
+    s
+}
+
 /// `[robot]`: the URDF (written as `urdf_path`, `urdf_note` saying
 /// relative to what) and the chain's base and tip.
 fn robot_section(model: &Model, urdf_path: &str, urdf_note: &str) -> String {
-    let mut s = String::new();
-    outln!(s, "\n[robot]");
+    let mut s = section("robot");
     outln!(s, "# {urdf_note}");
     line(
         &mut s,
@@ -109,11 +115,10 @@ fn robot_section(model: &Model, urdf_path: &str, urdf_note: &str) -> String {
 /// `lim`, the outputs, and the input scheme (`normalised`: the reason for the
 /// inertia-normalised input).
 fn model_section(n: usize, lim: &Limits, normalised: Option<&str>) -> String {
-    let mut s = String::new();
     let vel: Vec<String> = (1..=n).map(|i| format!("qd{i}")).collect();
     let pos: Vec<String> = (1..=n).map(|i| format!("q{i}")).collect();
     let quoted = |v: &[String]| -> Vec<String> { v.iter().map(|s| toml_str(s)).collect() };
-    outln!(s, "\n[model]");
+    let mut s = section("model");
     line(
         &mut s,
         "ts",
@@ -223,8 +228,7 @@ fn model_section(n: usize, lim: &Limits, normalised: Option<&str>) -> String {
 /// `[scheduling]` with its `bounds` and `exactness` tables: the automatic
 /// embedding (Eq. 4).
 fn scheduling_section() -> String {
-    let mut s = String::new();
-    outln!(s, "\n[scheduling]");
+    let mut s = section("scheduling");
     outln!(
         s,
         "# \"auto\": every non-constant entry of -M^-1 C(q, qd) and M^-1 over the state box becomes a\n\
@@ -272,8 +276,7 @@ fn scheduling_section() -> String {
 
 /// `[observer]`: the noise levels of Sec. 6.1 and the RUIO's options.
 fn observer_section() -> String {
-    let mut s = String::new();
-    outln!(s, "\n[observer]");
+    let mut s = section("observer");
     line(
         &mut s,
         "sigma_p",
@@ -329,8 +332,7 @@ fn observer_section() -> String {
 /// `lim`, the LMI regions and shifting, with the arms' choices when the
 /// input is inertia-normalised (`normalised`).
 fn controller_section(n: usize, lim: &Limits, normalised: bool) -> String {
-    let mut s = String::new();
-    outln!(s, "\n[controller]");
+    let mut s = section("controller");
     outln!(
         s,
         "# Weighted Bryson rule (Eq. 26): Q_c = diag(delta_q / d_q^2), R_c = diag(delta_r / d_r^2),\n\
@@ -481,8 +483,7 @@ fn controller_section(n: usize, lim: &Limits, normalised: bool) -> String {
 
 /// `[baselines.pd]`: the PD gains `pd` tuned on the box of `lim`, and how.
 fn pd_section(lim: &Limits, pd: &PdTuning) -> String {
-    let mut s = String::new();
-    outln!(s, "\n[baselines.pd]");
+    let mut s = section("baselines.pd");
     let centre: Vec<String> = lim
         .q_min
         .iter()
@@ -549,8 +550,7 @@ fn pd_section(lim: &Limits, pd: &PdTuning) -> String {
 /// `[baselines.computed_torque]`: the computed-torque baseline's defaults
 /// and its sampled error loop's spectral radius.
 fn computed_torque_section() -> String {
-    let mut s = String::new();
-    outln!(s, "\n[baselines.computed_torque]");
+    let mut s = section("baselines.computed_torque");
     let w = 2.0 * std::f64::consts::PI * CT_HZ;
     let one = nalgebra::DMatrix::<f64>::identity(1, 1);
     let ct_radius =
