@@ -185,12 +185,17 @@ fn parse<C: Parser>(argv: Vec<OsString>) -> PyResult<C> {
     C::try_parse_from(argv).map_err(|e| InputError::new_err(e.render().to_string()))
 }
 
-/// The files of `names` that exist in `dir`, keyed by `key`.
-fn written<'py>(
+/// Runs the subcommand `C` parsed from `argv` with `run`, without the GIL;
+/// returns the files of `names` that then exist in `dir`, keyed by `key`.
+fn run_command<'py, C: Parser + Send>(
     py: Python<'py>,
+    argv: Vec<OsString>,
+    run: impl FnOnce(C) -> Result<(), lpvkit::error::CliError> + Send,
     dir: &std::path::Path,
     names: &[(&str, &str)],
 ) -> PyResult<Bound<'py, PyDict>> {
+    let cmd: C = parse(argv)?;
+    py.detach(|| run(cmd)).map_err(cli_error)?;
     let out = PyDict::new(py);
     for (key, name) in names {
         let p = dir.join(name);
@@ -223,11 +228,10 @@ fn synthesize<'py>(
         out_dir.clone().into(),
         "--quiet".into(),
     ];
-    let cmd: SynthCommand = parse(argv)?;
-    py.detach(|| lpvkit::cmd::synth::run(cmd.args))
-        .map_err(cli_error)?;
-    written(
+    run_command(
         py,
+        argv,
+        |c: SynthCommand| lpvkit::cmd::synth::run(c.args),
         &out_dir,
         &[
             ("gains", "gains.json"),
@@ -278,11 +282,10 @@ fn simulate<'py>(
     if let Some(d) = duration {
         argv.extend(["--duration".into(), d.to_string().into()]);
     }
-    let cmd: SimulateCommand = parse(argv)?;
-    py.detach(|| lpvkit::cmd::simulate::run(cmd.args))
-        .map_err(cli_error)?;
-    written(
+    run_command(
         py,
+        argv,
+        |c: SimulateCommand| lpvkit::cmd::simulate::run(c.args),
         &out_dir,
         &[("trace", "trace.csv"), ("metrics", "metrics.json")],
     )
