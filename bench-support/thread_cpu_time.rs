@@ -9,19 +9,20 @@
 #[cfg(target_os = "linux")]
 pub use linux::ThreadCpuTime;
 
-/// Criterion's `main` for a bench function `$benches(c, suffix)` that runs
-/// its groups named with `suffix`: in wall-clock time (criterion's default,
-/// suffix `""`) and, on Linux, in thread CPU time ([`ThreadCpuTime`],
-/// suffix `"_cpu"`). The bench includes this file as `mod cpu`.
+/// Criterion's `main` for bench functions `f(c, group)`, each given as
+/// `f => "group"`: every one runs in wall-clock time (criterion's default,
+/// its group named `group`) and, on Linux, in thread CPU time
+/// ([`ThreadCpuTime`], `group_cpu`). The bench includes this file as
+/// `mod cpu`.
 macro_rules! wall_and_cpu_main {
-    ($benches:ident) => {
+    ($($bench:ident => $group:literal),+ $(,)?) => {
         fn wall(c: &mut criterion::Criterion) {
-            $benches(c, "");
+            $($bench(c, $group);)+
         }
 
         #[cfg(target_os = "linux")]
         fn cpu_time(c: &mut criterion::Criterion<cpu::ThreadCpuTime>) {
-            $benches(c, "_cpu");
+            $($bench(c, concat!($group, "_cpu"));)+
         }
 
         criterion::criterion_group!(wall_benches, wall);

@@ -123,14 +123,8 @@ fn bench_head<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
     g.finish();
 }
 
-/// Every group, named with `suffix` (`wall_and_cpu_main`).
-fn benches<M: Measurement + 'static>(c: &mut Criterion<M>, suffix: &str) {
-    bench_all(c, &format!("panda7{suffix}"));
-    bench_head(c, &format!("tiago_head{suffix}"));
-}
-
 #[path = "../../bench-support/thread_cpu_time.rs"]
 #[macro_use]
 mod cpu;
 
-wall_and_cpu_main!(benches);
+wall_and_cpu_main!(bench_all => "panda7", bench_head => "tiago_head");
