@@ -266,6 +266,108 @@ pub(crate) fn gather<D>(
     out
 }
 
+/// The full-size gains of a controller assembled from the block designs
+/// `parts` (see [`full_gains`]).
+pub(crate) struct FullGains {
+    /// `K[n][m]` (n_u × n_x) for scheduling vertex n and shifting vertex m.
+    pub(crate) k: Vec<Vec<DMatrix<f64>>>,
+    /// `S[n][m]` (n_u × n_r).
+    pub(crate) s: Vec<Vec<DMatrix<f64>>>,
+    /// `Y`, block diagonal.
+    pub(crate) y: DMatrix<f64>,
+    /// γ_c, the largest of the blocks'.
+    pub(crate) gamma: f64,
+}
+
+/// The full-size gains of the block designs `parts` over `h` scheduling
+/// vertices and `nk` full shifting vertices: `K[n][m]` and `S[n][m]` take
+/// each block's rows from its own shifting vertex `local(block, m)` (`m`
+/// itself when every block has the full set of vertices), `Y` is block
+/// diagonal, γ_c the largest of the blocks'.
+pub(crate) fn full_gains(
+    structure: &BlockStructure,
+    parts: &[ControllerDesign],
+    (h, nk): (usize, usize),
+    local: impl Fn(&Block, usize) -> usize,
+) -> FullGains {
+    let (nx, nu, _, nr) = structure.dims;
+    let blocks = &structure.blocks;
+    type Part = fn(&ControllerDesign, usize, usize) -> &DMatrix<f64>;
+    let vertex_gains = |f: Part, cols: fn(&Block) -> &[usize], c: usize| {
+        (0..h)
+            .map(|n| {
+                (0..nk)
+                    .map(|m| {
+                        let ms: Vec<&DMatrix<f64>> = blocks
+                            .iter()
+                            .zip(parts)
+                            .map(|(b, d)| f(d, n, local(b, m)))
+                            .collect();
+                        gather(blocks, &ms, |d| d, inputs, cols, (nu, c))
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect::<Vec<_>>()
+    };
+    FullGains {
+        k: vertex_gains(|d, n, mb| &d.k[n][mb], states, nx),
+        s: vertex_gains(|d, n, mb| &d.s[n][mb], refs, nr),
+        y: gather(blocks, parts, |d| &d.y, states, states, (nx, nx)),
+        gamma: parts
+            .iter()
+            .map(|d| d.gamma)
+            .fold(f64::NEG_INFINITY, f64::max),
+    }
+}
+
+/// The controller of `spec` assembled from block syntheses: the full-size
+/// gains `g`, the `formulation` label and the `certificate` of the
+/// full-size checks, the blocks' summed `solve` info; before
+/// [`check_assembled`].
+pub(crate) fn assembled_design(
+    spec: &ControllerSpec,
+    g: FullGains,
+    formulation: String,
+    certificate: Certificate,
+    solve: SolveInfo,
+) -> ControllerDesign {
+    ControllerDesign {
+        name: spec.name.clone(),
+        k: g.k,
+        s: g.s,
+        y: g.y,
+        gamma: g.gamma,
+        regions: spec.regions.clone(),
+        formulation,
+        certificate,
+        diagnostics: vec![],
+        fastest_pole_modulus: 1.0,
+        solve,
+    }
+}
+
+/// Checks the assembled controller `d` of `spec` on the full `plant`
+/// ([`check_controller`]), appends the blocks' wall time `solve_time` to
+/// its diagnostics (a diagnostic only, printed, not a certificate entry:
+/// gains.json stays byte-reproducible), and certifies it only if every
+/// block's certificate `certs` is.
+pub(crate) fn check_assembled(
+    plant: &PlantData,
+    spec: &ControllerSpec,
+    ts: f64,
+    d: &mut ControllerDesign,
+    solve_time: f64,
+    certs: &[&Certificate],
+) {
+    check_controller(plant, spec, ts, d);
+    d.diagnostics.push(Measurement::new(
+        "block syntheses, wall time (concurrent)",
+        solve_time,
+        "s",
+    ));
+    d.certificate.certified = d.certificate.certified && certs.iter().all(|c| c.certified);
+}
+
 pub(crate) fn states(b: &Block) -> &[usize] {
     &b.states
 }
@@ -488,41 +590,16 @@ pub fn synthesize_controller_blocks(
             tol,
         )
     })?;
-    let (nx, nu, _, nr) = structure.dims;
-    let (h, nk) = (plant.a.len(), spec.regions.len());
-    let blocks = &structure.blocks;
-    let y = gather(blocks, &parts, |d| &d.y, states, states, (nx, nx));
-    let mut k_all = vec![];
-    let mut s_all = vec![];
-    for n in 0..h {
-        let mut kr = vec![];
-        let mut sr = vec![];
-        for kk in 0..nk {
-            kr.push(gather(
-                blocks,
-                &parts,
-                |d| &d.k[n][kk],
-                inputs,
-                states,
-                (nu, nx),
-            ));
-            sr.push(gather(
-                blocks,
-                &parts,
-                |d| &d.s[n][kk],
-                inputs,
-                refs,
-                (nu, nr),
-            ));
-        }
-        k_all.push(kr);
-        s_all.push(sr);
-    }
+    let g = full_gains(
+        structure,
+        &parts,
+        (plant.a.len(), spec.regions.len()),
+        |_, m| m,
+    );
     let gammas: Vec<f64> = parts.iter().map(|d| d.gamma).collect();
-    let gamma = gammas.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let solve_time = t0.elapsed().as_secs_f64();
     let t1 = std::time::Instant::now();
-    let report = verify_controller(plant, spec, &y, &k_all, gamma, tol)?;
+    let report = verify_controller(plant, spec, &g.y, &g.k, g.gamma, tol)?;
     let mut info = sum_info(&parts.iter().map(|d| &d.solve).collect::<Vec<_>>());
     info.verify_time += t1.elapsed().as_secs_f64();
     let formulation = format!(
@@ -535,26 +612,8 @@ pub fn synthesize_controller_blocks(
     certificate
         .pole_checks
         .extend(block_margins(structure, &certs, &gammas, "γ_c"));
-    // The wall time is a diagnostic only (printed), not a certificate
-    // entry: gains.json stays byte-reproducible.
-    let wall = Measurement::new("block syntheses, wall time (concurrent)", solve_time, "s");
-    let mut d = ControllerDesign {
-        name: spec.name.clone(),
-        k: k_all,
-        s: s_all,
-        y,
-        gamma,
-        regions: spec.regions.clone(),
-        formulation,
-        certificate,
-        diagnostics: vec![wall],
-        fastest_pole_modulus: 1.0,
-        solve: info,
-    };
-    let block_diag = std::mem::take(&mut d.diagnostics);
-    check_controller(plant, spec, ts, &mut d);
-    d.diagnostics.extend(block_diag);
-    d.certificate.certified = d.certificate.certified && certs.iter().all(|c| c.certified);
+    let mut d = assembled_design(spec, g, formulation, certificate, info);
+    check_assembled(plant, spec, ts, &mut d, solve_time, &certs);
     Ok(d)
 }
 

@@ -4,13 +4,11 @@
 //! per shifting vertex ([`super::vertex`]).
 
 use super::blocks::{
-    assembled_cert, block_margins, gather, inputs, refs, states, sub, sum_info, Block,
-    BlockStructure,
+    assembled_cert, assembled_design, block_margins, check_assembled, full_gains, gather, states,
+    sub, sum_info, Block, BlockStructure,
 };
-use super::common::Measurement;
 use super::controller::{
-    check_controller, synthesize_controller, verify_controller, ControllerDesign, ControllerSpec,
-    CostBound,
+    synthesize_controller, verify_controller, ControllerDesign, ControllerSpec, CostBound,
 };
 use super::error::SynthError;
 use super::regions;
@@ -74,7 +72,7 @@ pub fn synthesize_shifting_blocks(
     lyapunov: ShiftingLyapunov,
 ) -> Result<ControllerDesign, SynthError> {
     structure.check(plant)?;
-    let (nx, nu, _, nr) = structure.dims;
+    let (nx, nu, _, _) = structure.dims;
     let n_psi = region_spec.n_psi;
     if n_psi != nu || spec.regions.len() != 1 << n_psi || spec.bound != CostBound::LambdaMax {
         return Err(SynthError::Input(format!(
@@ -138,29 +136,9 @@ pub fn synthesize_shifting_blocks(
             .map(|(j, &i)| ((m >> i) & 1) << j)
             .sum::<usize>()
     };
-    let (h, nk) = (plant.a.len(), 1usize << n_psi);
-    let y = gather(blocks, &parts, |d| &d.y, states, states, (nx, nx));
-    // The full vertex gains [n][m] of a block matrix `f(d, n, m_b)` (K or
-    // S), joint rows from each block's own vertex m_b.
-    type Part = fn(&ControllerDesign, usize, usize) -> &DMatrix<f64>;
-    let vertex_gains = |f: Part, cols: fn(&Block) -> &[usize], c: usize| {
-        (0..h)
-            .map(|n| {
-                (0..nk)
-                    .map(|m| {
-                        let ms: Vec<&DMatrix<f64>> = blocks
-                            .iter()
-                            .zip(&parts)
-                            .map(|(b, d)| f(d, n, local(b, m)))
-                            .collect();
-                        gather(blocks, &ms, |d| d, inputs, cols, (nu, c))
-                    })
-                    .collect::<Vec<_>>()
-            })
-            .collect::<Vec<_>>()
-    };
-    let k_all = vertex_gains(|d, n, mb| &d.k[n][mb], states, nx);
-    let s_all = vertex_gains(|d, n, mb| &d.s[n][mb], refs, nr);
+    let nk = 1usize << n_psi;
+    // The full vertex gains [n][m], joint rows from each block's own vertex m_b.
+    let g = full_gains(structure, &parts, (plant.a.len(), nk), local);
     // The disc spanning every block's region at vertex m.
     let hull: Vec<lpv_runtime::gains::Disc> = (0..nk)
         .map(|m| {
@@ -174,7 +152,6 @@ pub fn synthesize_shifting_blocks(
         })
         .collect();
     let gammas: Vec<f64> = parts.iter().map(|d| d.gamma).collect();
-    let gamma = gammas.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let hull_spec = ControllerSpec {
         regions: hull.iter().map(|d| Some(*d)).collect(),
         ..spec.clone()
@@ -199,7 +176,7 @@ pub fn synthesize_shifting_blocks(
                 regions: vec![None; nk],
                 ..spec.clone()
             };
-            let report = verify_controller(plant, &main_only, &y, &k_all, gamma, tol)?;
+            let report = verify_controller(plant, &main_only, &g.y, &g.k, g.gamma, tol)?;
             assembled_cert(&spec.name, &formulation, &report, &info)
         }
         ShiftingLyapunov::Vertex => {
@@ -218,9 +195,9 @@ pub fn synthesize_shifting_blocks(
                 &hull_spec,
                 structure,
                 &parts,
-                &k_all,
+                &g.k,
                 &s_full,
-                gamma,
+                g.gamma,
                 &formulation,
             )
         }
@@ -232,7 +209,7 @@ pub fn synthesize_shifting_blocks(
         .extend(block_margins(structure, &certs, &gammas, "γ_c"));
     // Each block's sub-loop at every full vertex, in its own region.
     let mut worst = f64::NEG_INFINITY;
-    for ((a, b), kn) in plant.a.iter().zip(&plant.b).zip(&k_all) {
+    for ((a, b), kn) in plant.a.iter().zip(&plant.b).zip(&g.k) {
         for (m, km) in kn.iter().enumerate() {
             let acl = a - b * km;
             for (blk, regs) in blocks.iter().zip(&block_regions) {
@@ -255,23 +232,8 @@ pub fn synthesize_shifting_blocks(
         value: worst,
         ok: worst < 0.0,
     });
-    let wall = Measurement::new("block syntheses, wall time (concurrent)", solve_time, "s");
-    let mut d = ControllerDesign {
-        name: spec.name.clone(),
-        k: k_all,
-        s: s_all,
-        y,
-        gamma,
-        regions: hull_spec.regions.clone(),
-        formulation,
-        certificate,
-        diagnostics: vec![],
-        fastest_pole_modulus: 1.0,
-        solve: info,
-    };
-    check_controller(plant, &hull_spec, ts, &mut d);
-    d.diagnostics.push(wall);
-    d.certificate.certified = d.certificate.certified && certs.iter().all(|c| c.certified);
+    let mut d = assembled_design(&hull_spec, g, formulation, certificate, info);
+    check_assembled(plant, &hull_spec, ts, &mut d, solve_time, &certs);
     Ok(d)
 }
 
