@@ -87,22 +87,28 @@ fn no_plant_section_gives_the_trace_of_before() {
     // (`lpv_linalg::riccati::dare`): against the hashes of before, the
     // complete and PD + AC traces moved by at most 2.3e-13 (absolute), the
     // EKF's by 6.6e-9; PD, which uses no reference gain, is unchanged.
+    // Re-recorded in session 11 when the plant and the EKF's prediction of
+    // the two-joint head took its dynamics in closed form
+    // (`robot_urdf::TwoJointDynamics`, equal to the CRBA + RNEA + Cholesky
+    // to rounding): against main's binary at a4a1529, every column moved by
+    // at most 2.3e-13 (complete), 1.4e-13 (PD + AC), 8.9e-16 (PD) and
+    // 6.5e-9 (EKF, whose Jacobian is by finite differences), absolute.
     let before = [
         (
             "complete",
-            "f9806f130dcc59d4030f3bd232b1d64480900d1675617abd1b91aa2d7cfba254",
+            "0b51d1462c66109244ce66ad762997ee6ddce63239cb4c8a035ba93e75dab914",
         ),
         (
             "ekf",
-            "cb03da57634d406791fbf962d0c58fd90ddafabba1526788f943e2c8f3bc41a1",
+            "aab7d1cd1a23ae31b3f3ad35c22a0355d8c1ba305b34e1ccb89b58bf8ad30be5",
         ),
         (
             "pd-ac",
-            "2fff4065cb0977b837a84d1f4027f7b21ac0480594bf0ac076ab3c498ddc8d0b",
+            "76b754c39ddfd36e957898034dc6d333f6c78c238f8f8e173cfb65a633ae8be5",
         ),
         (
             "pd",
-            "eb0f9d39e2a9454add5dc862771b7b2b9bfb83a8416d987477a49b37cdcad01e",
+            "6b53dc026ee8fa91ef249360fda7eae2f96ed12a388d68a702bf514dc9541ffb",
         ),
     ];
     let dir = scratch("ideal");

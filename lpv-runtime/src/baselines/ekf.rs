@@ -25,7 +25,7 @@ use crate::linalg::{all_finite, cholesky, cholesky_solve};
 use lpv_linalg::ode::Rk4;
 #[cfg(feature = "design")]
 use lpv_model::Design;
-use robot_urdf::{Data, Model};
+use robot_urdf::{Data, Model, TwoJointDynamics};
 
 /// Tuning of the EKF variation (see the module docs for the defaults).
 #[derive(Debug, Clone, PartialEq)]
@@ -125,6 +125,9 @@ pub struct EkfModel {
     r: Vec<f64>,
     p0: Vec<f64>,
     robot: Model,
+    /// The closed form of a two-joint robot (the same dynamics to rounding,
+    /// a fraction of the cost); `None` for other sizes.
+    two: Option<TwoJointDynamics>,
 }
 
 /// Workspace and state of the EKF. After construction nothing allocates.
@@ -196,6 +199,10 @@ impl EkfModel {
             r: tuning.r.clone(),
             p0: tuning.p0.clone(),
             robot: robot.clone(),
+            two: match n {
+                2 => Some(TwoJointDynamics::new(robot)?),
+                _ => None,
+            },
         })
     }
 }
@@ -239,17 +246,24 @@ pub fn ekf_reset(model: &EkfModel, data: &mut EkfData, x0: &[f64]) {
     }
 }
 
-/// `ẋ = [q̈; q̇]` at `x = [q̇; q]` with total joint torque `tau`.
+/// `ẋ = [q̈; q̇]` at `x = [q̇; q]` with total joint torque `tau` (by the
+/// closed form of a two-joint robot, else by `robot_urdf`'s forward
+/// dynamics).
 fn deriv(model: &EkfModel, robot: &mut Data, x: &[f64], tau: &[f64], out: &mut [f64]) -> bool {
     let n = model.n;
-    match robot_urdf::forward_dynamics(&model.robot, robot, &x[n..2 * n], &x[..n], tau, None) {
-        Ok(qdd) => {
-            out[..n].copy_from_slice(qdd.as_slice());
-            out[n..2 * n].copy_from_slice(&x[..n]);
-            true
-        }
-        Err(_) => false,
+    let (qd, q) = (&x[..n], &x[n..2 * n]);
+    match &model.two {
+        Some(two) => match two.forward_dynamics(q, qd, tau) {
+            Ok(qdd) => out[..n].copy_from_slice(qdd.as_slice()),
+            Err(_) => return false,
+        },
+        None => match robot_urdf::forward_dynamics(&model.robot, robot, q, qd, tau, None) {
+            Ok(qdd) => out[..n].copy_from_slice(qdd.as_slice()),
+            Err(_) => return false,
+        },
     }
+    out[n..2 * n].copy_from_slice(qd);
+    true
 }
 
 /// The discrete prediction map: `ξ⁺ = f(ξ, u)` (RK4 over Ts, τ_F constant).

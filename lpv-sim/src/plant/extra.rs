@@ -49,7 +49,7 @@ use crate::error::{Error, Result};
 use crate::scenario::{EffortLimits, JointOverride, PlantSpec, Scenario};
 use lpv_model::Design;
 use lpv_runtime::baselines::PdGains;
-use robot_urdf::{Data, Model};
+use robot_urdf::{Data, Model, TwoJointDynamics};
 
 /// What a `[plant]` section adds to the ideal plant (see the module docs).
 #[derive(Debug, Clone)]
@@ -65,6 +65,8 @@ pub(crate) struct PlantExtra {
     /// The design's robot model, for the model-mismatch torque.
     design: Model,
     design_data: Data,
+    /// Its closed form if it has two joints.
+    design_two: Option<TwoJointDynamics>,
     /// Scratch: the actuator torque of the current sub-step, the state at
     /// its start, the RK4 stage torque.
     pub(super) act: Vec<f64>,
@@ -114,21 +116,32 @@ impl Plant {
             return Ok(());
         };
         if x.friction.iter().any(|f| *f > 0.0) {
-            // W = M⁻¹ by nalgebra's Cholesky in the preallocated scratch
-            // (what `cholesky().inverse()` computes, without allocating).
-            let mut m = std::mem::replace(&mut x.mass, nalgebra::DMatrix::zeros(0, 0));
-            m.copy_from(robot_urdf::crba(&self.model, &mut self.data, &self.q)?);
-            let Some(chol) = nalgebra::Cholesky::new(m) else {
-                x.mass = nalgebra::DMatrix::zeros(n, n);
-                return Err(lpv_runtime::Error::Numerical {
+            let not_pd = || -> crate::error::Error {
+                lpv_runtime::Error::Numerical {
                     what: "plant friction".into(),
                     message: "the plant's mass matrix is not positive definite".into(),
                 }
-                .into());
+                .into()
             };
-            x.w.fill_with_identity();
-            chol.solve_mut(&mut x.w);
-            x.mass = chol.unpack_dirty();
+            match &self.two {
+                // W = M⁻¹ of the closed form (two joints).
+                Some(two) => {
+                    x.w.copy_from(&two.inverse_mass_matrix(&self.q).map_err(|_| not_pd())?)
+                }
+                // W = M⁻¹ by nalgebra's Cholesky in the preallocated scratch
+                // (what `cholesky().inverse()` computes, without allocating).
+                None => {
+                    let mut m = std::mem::replace(&mut x.mass, nalgebra::DMatrix::zeros(0, 0));
+                    m.copy_from(robot_urdf::crba(&self.model, &mut self.data, &self.q)?);
+                    let Some(chol) = nalgebra::Cholesky::new(m) else {
+                        x.mass = nalgebra::DMatrix::zeros(n, n);
+                        return Err(not_pd());
+                    };
+                    x.w.fill_with_identity();
+                    chol.solve_mut(&mut x.w);
+                    x.mass = chol.unpack_dirty();
+                }
+            }
             let w = &x.w;
             // Maximal dissipation over the box |p_i| <= f_i h (projected
             // Gauss–Seidel on ½ pᵀ W p + pᵀ q̇⁻, W = M⁻¹; exact for one joint).
@@ -172,9 +185,20 @@ impl Plant {
         for i in 0..n {
             x.tau_stage[i] = (self.qd[i] - x.qd0[i]) / h;
         }
-        let tau_d = robot_urdf::rnea(&x.design, &mut x.design_data, &x.q0, &x.qd0, &x.tau_stage)?;
+        // τ_d into `tau_stage` (by the design's closed form if it has one).
+        match &x.design_two {
+            Some(two) => {
+                let tau_d = two.inverse_dynamics(&x.q0, &x.qd0, &x.tau_stage)?;
+                x.tau_stage.copy_from_slice(tau_d.as_slice());
+            }
+            None => {
+                let tau_d =
+                    robot_urdf::rnea(&x.design, &mut x.design_data, &x.q0, &x.qd0, &x.tau_stage)?;
+                x.tau_stage.copy_from_slice(tau_d.as_slice());
+            }
+        }
         for i in 0..n {
-            x.mismatch_mean[i] += (tau_d[i] - x.act[i] - self.tau_ext[i]) / n_sub as f64;
+            x.mismatch_mean[i] += (x.tau_stage[i] - x.act[i] - self.tau_ext[i]) / n_sub as f64;
         }
         Ok(())
     }
@@ -371,6 +395,7 @@ pub(crate) fn build_plant(
         effort,
         servo,
         design_data: Data::new(robot),
+        design_two: super::two_joint(robot)?,
         design: robot.clone(),
         act: z(),
         q0: z(),

@@ -26,13 +26,17 @@ use crate::error::{Error, Result};
 use crate::scenario::{ForcePoint, Scenario};
 use lpv_linalg::ode::Rk4;
 use nalgebra::Vector3;
-use robot_urdf::{Data, Model};
+use robot_urdf::{Data, Model, TwoJointDynamics};
 
 /// The simulated robot.
 #[derive(Debug, Clone)]
 pub(crate) struct Plant {
     model: Model,
     data: Data,
+    /// The closed form of a two-joint model (the same dynamics to rounding,
+    /// about a fifth of the cost of the general algorithms); `None` for
+    /// other sizes.
+    two: Option<TwoJointDynamics>,
     n: usize,
     pub(crate) q: Vec<f64>,
     pub(crate) qd: Vec<f64>,
@@ -91,6 +95,7 @@ impl Plant {
         Ok(Plant {
             model: model.clone(),
             data: Data::new(model),
+            two: two_joint(model)?,
             n,
             q: scenario.initial_q.clone(),
             qd: scenario.initial_qd.clone(),
@@ -174,8 +179,9 @@ impl Plant {
             self.x[n..].copy_from_slice(&self.qd);
             let (model, data, tau_tot, extra) =
                 (&self.model, &mut self.data, &self.tau_tot, &mut self.extra);
+            let two = self.two.as_ref();
             self.rk4.step(&mut self.x, h, |xs, dx| {
-                rhs(model, data, tau_tot, extra, xs, dx)
+                rhs((model, data, two), tau_tot, extra, xs, dx)
             })?;
             self.q.copy_from_slice(&self.x[..n]);
             self.qd.copy_from_slice(&self.x[n..]);
@@ -205,11 +211,21 @@ impl Plant {
     }
 }
 
+/// The closed form of `model`'s dynamics if it has two joints.
+pub(crate) fn two_joint(model: &Model) -> Result<Option<TwoJointDynamics>> {
+    Ok(if model.nv() == 2 {
+        Some(TwoJointDynamics::new(model)?)
+    } else {
+        None
+    })
+}
+
 /// The plant's `ẋ = [q̇; q̈]` at `x = [q; q̇]` with the joint torque `tau`
-/// (plus the `[plant]` section's viscous damping `−b q̇`, if any), into `dx`.
+/// (plus the `[plant]` section's viscous damping `−b q̇`, if any), into `dx`:
+/// by the closed form if the model has one, else by `robot_urdf`'s
+/// forward dynamics.
 fn rhs(
-    model: &Model,
-    data: &mut Data,
+    (model, data, two): (&Model, &mut Data, Option<&TwoJointDynamics>),
     tau: &[f64],
     extra: &mut Option<PlantExtra>,
     x: &[f64],
@@ -226,8 +242,13 @@ fn rhs(
         }
         _ => tau,
     };
-    let qdd = robot_urdf::forward_dynamics(model, data, q, qd, tau, None)?;
     dx[..n].copy_from_slice(qd);
-    dx[n..].copy_from_slice(qdd.as_slice());
+    match two {
+        Some(two) => dx[n..].copy_from_slice(two.forward_dynamics(q, qd, tau)?.as_slice()),
+        None => {
+            let qdd = robot_urdf::forward_dynamics(model, data, q, qd, tau, None)?;
+            dx[n..].copy_from_slice(qdd.as_slice());
+        }
+    }
     Ok(())
 }

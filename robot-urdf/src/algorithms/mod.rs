@@ -39,6 +39,9 @@ fn check_data(model: &Model, data: &Data) -> Result<()> {
 mod rotation;
 #[cfg(test)]
 mod tests;
+mod two_joint;
+
+pub use two_joint::TwoJointDynamics;
 
 use rotation::{
     compose_rot, joint_mul, joint_tmul, perm_rot_z, rot_z, rotate_sym, rotate_sym_perm, sin_cos,
