@@ -91,24 +91,24 @@ fn no_plant_section_gives_the_trace_of_before() {
     // the two-joint head took its dynamics in closed form
     // (`robot_urdf::TwoJointDynamics`, equal to the CRBA + RNEA + Cholesky
     // to rounding): against main's binary at a4a1529, every column moved by
-    // at most 2.3e-13 (complete), 1.4e-13 (PD + AC), 8.9e-16 (PD) and
-    // 6.5e-9 (EKF, whose Jacobian is by finite differences), absolute.
+    // at most 2.0e-13 (complete), 1.3e-13 (PD + AC), 8.9e-16 (PD) and
+    // 5.5e-9 (EKF, whose Jacobian is by finite differences), absolute.
     let before = [
         (
             "complete",
-            "0b51d1462c66109244ce66ad762997ee6ddce63239cb4c8a035ba93e75dab914",
+            "b96d15922de5a693c0a08fd89022df4c7419299fe998c88d9b72588b9fd44a6e",
         ),
         (
             "ekf",
-            "aab7d1cd1a23ae31b3f3ad35c22a0355d8c1ba305b34e1ccb89b58bf8ad30be5",
+            "b4bbd291f29d46a3b95531cf62727d73cb6bc15c4adf7b963eb68c5b3abf97c0",
         ),
         (
             "pd-ac",
-            "76b754c39ddfd36e957898034dc6d333f6c78c238f8f8e173cfb65a633ae8be5",
+            "2d49e58dc1f58c2ca225866393ec504ba5aeda60aa1f3654e319bccae2051f15",
         ),
         (
             "pd",
-            "6b53dc026ee8fa91ef249360fda7eae2f96ed12a388d68a702bf514dc9541ffb",
+            "6f6959452b32599c22dfe5899666d043786f26f32e80451252331d8caefc01a8",
         ),
     ];
     let dir = scratch("ideal");

@@ -9,6 +9,10 @@
 //!   from the head's controller.json (what the C ABI and Python call).
 //! - `scenario_60s_complete_1khz`: the 60 s T.2 × F.2 scenario at a 1 kHz
 //!   plant rate (RK4) with the complete scheme (target ≤ 50 ms).
+//! - `scenario_60s_ekf_1khz`: the same with the EKF variation.
+//! - `scenario_60s_paper_like_pd_ac_1khz`: `scenarios/pal_t2_variant.toml`
+//!   (PAL's URDF, friction, effort limits, the servo PD, one period of
+//!   delay) with PD + AC.
 //!
 //! Group `tiago_runtime` measures wall time (criterion's default); on Linux
 //! `tiago_runtime_cpu` measures the same in thread CPU time
@@ -103,6 +107,29 @@ fn bench_all<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
                 &SimOptions::default(),
             )
             .expect("simulate");
+            black_box(r.metrics.rmse_deg[0]);
+        })
+    });
+    // The costliest kinds of `lpvkit reproduce`'s runs: the EKF (its
+    // Jacobian by differences: 7 predictions of 2 RK4 steps per period),
+    // and the paper-like plant (PAL's URDF, friction, servo, delay) with
+    // PD + AC.
+    g.bench_function("scenario_60s_ekf_1khz", |b| {
+        b.iter(|| {
+            let r = simulate(setup, &scen, ControllerKind::Ekf, &SimOptions::default())
+                .expect("simulate");
+            black_box(r.metrics.rmse_deg[0]);
+        })
+    });
+    let pal = Scenario::from_file(
+        format!("{root}/scenarios/pal_t2_variant.toml"),
+        &joint_box(&design),
+    )
+    .expect("paper-like scenario");
+    g.bench_function("scenario_60s_paper_like_pd_ac_1khz", |b| {
+        b.iter(|| {
+            let r = simulate(setup, &pal, ControllerKind::PdAc, &SimOptions::default())
+                .expect("simulate");
             black_box(r.metrics.rmse_deg[0]);
         })
     });

@@ -2,7 +2,8 @@
 //! RNEA, M(q) (CRBA), G(q), the Coriolis matrix C(q, q̇), and, for reference,
 //! the nonlinear effects, the paper's B(q)/C(q) factors and the forward dynamics;
 //! and the forward dynamics, RNEA and CRBA of the TIAGo head (2 joints, the
-//! design's and PAL's URDF), the call a simulation makes at every RK4 stage.
+//! design's and PAL's URDF), the call a simulation makes at every RK4 stage,
+//! beside the closed form the simulators take for it (`TwoJointDynamics`).
 //!
 //! Run: `cargo bench -p robot-urdf`. Two groups: `panda7` measures wall-clock
 //! time (criterion's default); on Linux `panda7_cpu` measures the same
@@ -14,7 +15,7 @@ use criterion::measurement::Measurement;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
 use robot_urdf::{
     coriolis_centrifugal, coriolis_matrix, crba, forward_dynamics, gravity, nonlinear_effects,
-    rnea, Data, Model,
+    rnea, Data, Model, TwoJointDynamics,
 };
 use std::hint::black_box;
 
@@ -119,6 +120,22 @@ fn bench_head<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
             &[0.5, -0.8],
             &[0.1, 0.4],
         );
+        // The closed form the simulators take for two joints (it evaluates
+        // its sines at every call; the general path above reuses them for a
+        // repeated `q`, which a simulation's RK4 stages never give it).
+        let two = TwoJointDynamics::new(&model).expect("two joints");
+        g.bench_function(format!("{name}two_joint_forward_dynamics"), |b| {
+            b.iter(|| {
+                let a = two
+                    .forward_dynamics(
+                        black_box(&[0.3, -0.2]),
+                        black_box(&[0.5, -0.8]),
+                        &[0.1, 0.4],
+                    )
+                    .expect("forward dynamics");
+                black_box(a[0]);
+            })
+        });
     }
     g.finish();
 }

@@ -2,8 +2,10 @@
 //! general algorithms: `q̈` against `M⁻¹(τ − n)` from the CRBA, the RNEA and
 //! the Cholesky solve of `forward_dynamics`, and `M`, `G`, `n`, `τ` against
 //! the CRBA, the gravity torques, the nonlinear effects and the RNEA, to
-//! 1e-10 relative, on the shipped heads and random two-joint chains (random
-//! placements, axes, inertias, fixed links lumped in, a turned gravity).
+//! 1e-10 relative, on the shipped heads and other two-joint chains (skewed
+//! axes, offset and turned origins, fixed links lumped in, non-diagonal
+//! inertias, turned and zero gravity; and random chains). And the choice:
+//! [`TwoJointDynamics::for_model`] takes it for two joints only.
 
 mod common;
 
@@ -108,14 +110,72 @@ fn the_closed_form_of_the_heads_is_the_crba_and_rnea() {
     }
 }
 
+/// Not the head: both axes off the frames' axes, offset origins with turned
+/// `rpy`, a massive link on a fixed joint between the two moving ones and a
+/// tool on a fixed joint after them, non-diagonal inertias.
+const SKEWED_CHAIN: &str = r#"<robot name="skewed"><link name="base"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0.12 -0.07 0.31" rpy="0.4 -0.9 1.3"/><axis xyz="0.3 -0.5 0.8"/>
+    <limit lower="-3" upper="3" effort="5" velocity="2"/></joint>
+  <link name="l1"><inertial><origin xyz="0.05 0.02 -0.04" rpy="0.2 0.1 -0.3"/><mass value="1.3"/>
+    <inertia ixx="0.021" ixy="0.003" ixz="-0.004" iyy="0.018" iyz="0.002" izz="0.015"/></inertial></link>
+  <joint name="f1" type="fixed"><parent link="l1"/><child link="m1"/>
+    <origin xyz="0.0 0.09 0.05" rpy="-0.6 0.3 0.2"/></joint>
+  <link name="m1"><inertial><origin xyz="0.01 -0.02 0.03" rpy="0 0 0"/><mass value="0.6"/>
+    <inertia ixx="0.004" ixy="-0.001" ixz="0.0005" iyy="0.005" iyz="0.0008" izz="0.003"/></inertial></link>
+  <joint name="j2" type="continuous"><parent link="m1"/><child link="l2"/>
+    <origin xyz="-0.04 0.06 0.11" rpy="1.1 0.2 -0.7"/><axis xyz="-0.6 0.7 0.2"/></joint>
+  <link name="l2"><inertial><origin xyz="0.07 0.01 0.02" rpy="-0.4 0.5 0.1"/><mass value="0.8"/>
+    <inertia ixx="0.006" ixy="-0.0012" ixz="0.0009" iyy="0.007" iyz="0.0006" izz="0.005"/></inertial></link>
+  <joint name="tool" type="fixed"><parent link="l2"/><child link="t"/>
+    <origin xyz="0.1 0.0 -0.05" rpy="0.3 0.3 0.3"/></joint>
+  <link name="t"><inertial><origin xyz="0.0 0.02 0.0" rpy="0 0 0"/><mass value="0.25"/>
+    <inertia ixx="0.0004" ixy="0.0001" ixz="0" iyy="0.0005" iyz="-0.0001" izz="0.0003"/></inertial></link>
+</robot>"#;
+
 #[test]
-fn the_closed_form_of_random_two_joint_chains_is_the_crba_and_rnea() {
+fn the_closed_form_of_other_two_joint_chains_is_the_crba_and_rnea() {
+    let gravities = [
+        Vector3::new(0.0, 0.0, -9.81),
+        Vector3::new(3.0, -4.0, -8.0),
+        Vector3::zeros(),
+    ];
+    let skewed = Model::from_urdf_str(SKEWED_CHAIN, None, None).unwrap();
+    assert_eq!(skewed.nv(), 2);
+    for (k, g) in gravities.iter().enumerate() {
+        let mut m = skewed.clone();
+        m.set_gravity(*g);
+        check_model(&format!("skewed chain, gravity {g:?}"), &m, 50 + k as u64);
+    }
     let mut r = rng(2027);
     for c in 0..12 {
         let xml = random_chain_urdf(&mut r, 2, c % 2 == 1);
-        let model = Model::from_urdf_str(&xml, None, None).unwrap();
+        let mut model = Model::from_urdf_str(&xml, None, None).unwrap();
+        model.set_gravity(gravities[c as usize % 2]);
         check_model(&format!("random chain {c}"), &model, 100 + c);
     }
+}
+
+#[test]
+fn the_closed_form_is_chosen_for_two_joints_only() {
+    for file in ["../models/tiago_head.urdf", "../models/tiago_head_pal.urdf"] {
+        assert!(
+            TwoJointDynamics::for_model(&load(&manifest_path(file))).is_some(),
+            "{file}"
+        );
+    }
+    for file in [
+        "../models/arm3.urdf",
+        "../models/arm6.urdf",
+        "../models/arm7.urdf",
+    ] {
+        assert!(
+            TwoJointDynamics::for_model(&load(&manifest_path(file))).is_none(),
+            "{file} has more joints: the general algorithms"
+        );
+    }
+    let one = Model::from_urdf_str(&random_chain_urdf(&mut rng(5), 1, false), None, None).unwrap();
+    assert!(TwoJointDynamics::for_model(&one).is_none());
 }
 
 #[test]

@@ -5,7 +5,9 @@
 //! assumes), the nonlinear dynamics of `robot-urdf`
 //! `q̈ = M⁻¹(τ + τ_F − n(q, q̇))` (gravity included) integrated by RK4 over
 //! `Ts` (two sub-steps) with `τ = u(k−1)` held, and the Jacobian of that
-//! discrete map by forward finite differences. Measurement `y = [C 0] ξ`.
+//! discrete map by forward finite differences (for a two-joint robot, the
+//! head, the dynamics in closed form, [`robot_urdf::TwoJointDynamics`]: the
+//! same to rounding; any other size takes `robot_urdf::forward_dynamics`). Measurement `y = [C 0] ξ`.
 //! Tuning, from the same noise covariances as the RUIO:
 //! `R = R_o` (the sensor variances), the `[q̇; q]` block of `Q` = `Q_o` (the
 //! design's observer process noise), and for `τ_F` a random walk whose
@@ -199,10 +201,7 @@ impl EkfModel {
             r: tuning.r.clone(),
             p0: tuning.p0.clone(),
             robot: robot.clone(),
-            two: match n {
-                2 => Some(TwoJointDynamics::new(robot)?),
-                _ => None,
-            },
+            two: TwoJointDynamics::for_model(robot),
         })
     }
 }

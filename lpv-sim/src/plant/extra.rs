@@ -395,7 +395,7 @@ pub(crate) fn build_plant(
         effort,
         servo,
         design_data: Data::new(robot),
-        design_two: super::two_joint(robot)?,
+        design_two: TwoJointDynamics::for_model(robot),
         design: robot.clone(),
         act: z(),
         q0: z(),

@@ -12,6 +12,11 @@
 //! are hard stops: after every sub-step a joint beyond a limit is put back on
 //! it and its velocity into the stop is zeroed ([`lpv_runtime::StepFlags::HARD_STOP`]).
 //!
+//! A two-joint robot (the TIAGo head) is integrated with its dynamics in
+//! closed form ([`robot_urdf::TwoJointDynamics::for_model`]: the same
+//! dynamics to rounding, about a fifth of the cost); any other size with
+//! `robot_urdf::forward_dynamics`.
+//!
 //! A scenario's `[plant]` section adds friction, effort limits, a servo
 //! loop and a loop delay (the `extra` module).
 
@@ -47,6 +52,9 @@ pub(crate) struct Plant {
     down: [f64; 3],
     has_force: bool,
     pub(crate) tau_ext: Vec<f64>,
+    /// The time and configuration `tau_ext` was computed at (NaN: never):
+    /// the log at `t_k` and the first sub-step from `t_k` share them.
+    tau_ext_at: (f64, Vec<f64>),
     tau_tot: Vec<f64>,
     /// The RK4 workspace and the state `[q; q̇]` it integrates.
     rk4: Rk4,
@@ -95,7 +103,7 @@ impl Plant {
         Ok(Plant {
             model: model.clone(),
             data: Data::new(model),
-            two: two_joint(model)?,
+            two: TwoJointDynamics::for_model(model),
             n,
             q: scenario.initial_q.clone(),
             qd: scenario.initial_qd.clone(),
@@ -106,6 +114,7 @@ impl Plant {
             down,
             has_force,
             tau_ext: z(),
+            tau_ext_at: (f64::NAN, z()),
             tau_tot: z(),
             rk4: Rk4::new(2 * n),
             x: vec![0.0; 2 * n],
@@ -119,6 +128,12 @@ impl Plant {
             self.tau_ext.fill(0.0);
             return Ok(());
         }
+        let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        if t.to_bits() == self.tau_ext_at.0.to_bits() && same(&self.q, &self.tau_ext_at.1) {
+            return Ok(());
+        }
+        self.tau_ext_at.0 = t;
+        self.tau_ext_at.1.copy_from_slice(&self.q);
         let f = scenario.force_vector(t, self.down);
         if f == [0.0; 3] {
             self.tau_ext.fill(0.0);
@@ -209,15 +224,6 @@ impl Plant {
         }
         Ok(hit)
     }
-}
-
-/// The closed form of `model`'s dynamics if it has two joints.
-pub(crate) fn two_joint(model: &Model) -> Result<Option<TwoJointDynamics>> {
-    Ok(if model.nv() == 2 {
-        Some(TwoJointDynamics::new(model)?)
-    } else {
-        None
-    })
 }
 
 /// The plant's `ẋ = [q̇; q̈]` at `x = [q; q̇]` with the joint torque `tau`

@@ -44,6 +44,9 @@ pub struct TwoJointDynamics {
     /// `G₁, G₂` (N·m) as `Σ_uv g_uv U_u(q₁) V_v(q₂)` with
     /// `U = (1, cos q₁, sin q₁)`, `V = (1, cos q₂, sin q₂)`, index `3u + v`.
     grav: [[f64; 9]; 2],
+    /// Whether `G` depends on `q₁` (not for a vertical first axis, as the
+    /// head's pan): without, `sin q₁` and `cos q₁` are not evaluated.
+    gravity_turns_with_q1: bool,
 }
 
 /// `(sin, cos)` of both joint angles.
@@ -56,15 +59,43 @@ struct Angles {
 }
 
 impl Angles {
+    /// The angles of `q`; `sin q₁`, `cos q₁` only `with_q1` (else 0: every
+    /// coefficient they multiply is 0).
     #[inline(always)]
-    fn of(q: &[f64]) -> Angles {
-        let (s1, c1) = q[0].sin_cos();
+    fn of(q: &[f64], with_q1: bool) -> Angles {
+        let (s1, c1) = if with_q1 { q[0].sin_cos() } else { (0.0, 0.0) };
         let (s2, c2) = q[1].sin_cos();
         Angles { s1, c1, s2, c2 }
     }
 }
 
+/// Sets the coefficients of `p` below `1e-14` of its largest to 0: the
+/// rounding noise of the fit where the true coefficient is 0 (a term the
+/// geometry does not have, as `G`'s dependence on a vertical first axis).
+fn clean(p: &mut [f64]) {
+    let big = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for v in p.iter_mut() {
+        if v.abs() <= 1e-14 * big {
+            *v = 0.0;
+        }
+    }
+}
+
 impl TwoJointDynamics {
+    /// The closed form where it is exact, for a simulator to choose it
+    /// automatically: `Some` for a model of exactly two joints (every
+    /// [`Model`] is a fixed-base chain of revolute or continuous joints, so
+    /// every two-joint model is one the closed form describes), `None` for
+    /// any other size, which then takes the general algorithms
+    /// ([`crate::forward_dynamics`] and the others).
+    pub fn for_model(model: &Model) -> Option<TwoJointDynamics> {
+        if model.nv() == 2 {
+            TwoJointDynamics::new(model).ok()
+        } else {
+            None
+        }
+    }
+
     /// The closed form of `model`'s dynamics (gravity as the model has it
     /// now: build it again after [`Model::set_gravity`]). An
     /// [`Error::Dimension`] unless the model has two joints; the errors of
@@ -115,7 +146,18 @@ impl TwoJointDynamics {
                 }
             }
         }
-        Ok(TwoJointDynamics { mass, grav })
+        for p in &mut mass {
+            clean(p);
+        }
+        for p in &mut grav {
+            clean(p);
+        }
+        let gravity_turns_with_q1 = grav.iter().any(|p| p[3..].iter().any(|v| *v != 0.0));
+        Ok(TwoJointDynamics {
+            mass,
+            grav,
+            gravity_turns_with_q1,
+        })
     }
 
     /// `M` and `D = ∂M/∂q₂` at the angles `a`.
@@ -151,7 +193,7 @@ impl TwoJointDynamics {
     /// `M(q)` and `n(q, q̇)` (Coriolis, centrifugal and gravity torques).
     #[inline(always)]
     fn terms(&self, q: &[f64], qd: &[f64]) -> (Matrix2<f64>, Vector2<f64>) {
-        let a = Angles::of(q);
+        let a = Angles::of(q, self.gravity_turns_with_q1);
         let (m, [d11, d12, d22]) = self.mass_and_derivative(&a);
         let g = self.gravity_at(&a);
         let (v1, v2) = (qd[0], qd[1]);
@@ -169,7 +211,7 @@ impl TwoJointDynamics {
     /// Joint-space mass matrix `M(q)` (Eq. 1), kg·m²; `q` in rad.
     pub fn mass_matrix(&self, q: &[f64]) -> Result<Matrix2<f64>> {
         Self::check("q", q)?;
-        Ok(self.mass_and_derivative(&Angles::of(q)).0)
+        Ok(self.mass_and_derivative(&Angles::of(q, false)).0)
     }
 
     /// `M(q)⁻¹` (1/(kg·m²)), by the 2 × 2 inverse; the errors of
@@ -181,7 +223,7 @@ impl TwoJointDynamics {
     /// Gravity torques `G(q)` (Eq. 1), N·m.
     pub fn gravity(&self, q: &[f64]) -> Result<Vector2<f64>> {
         Self::check("q", q)?;
-        Ok(self.gravity_at(&Angles::of(q)))
+        Ok(self.gravity_at(&Angles::of(q, self.gravity_turns_with_q1)))
     }
 
     /// Nonlinear effects `n(q, q̇) = C(q, q̇) q̇ + G(q)` (N·m); `q̇` in rad/s.
