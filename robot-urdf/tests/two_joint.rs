@@ -40,22 +40,7 @@ fn check_model(name: &str, model: &Model, seed: u64) {
         let what = |s: &str| format!("{name}, state {k}: {s}");
 
         let m = robot_urdf::crba(model, &mut data, q).unwrap().clone();
-        let m_fast = two.mass_matrix(q).unwrap();
-        close(
-            &what("M"),
-            m_fast.as_slice(),
-            m.as_slice(),
-            inf_norm(m.as_slice()),
-        );
         let m_inv = m.clone().try_inverse().unwrap();
-        let w = two.inverse_mass_matrix(q).unwrap();
-        close(
-            &what("M⁻¹"),
-            w.as_slice(),
-            m_inv.as_slice(),
-            inf_norm(m_inv.as_slice()),
-        );
-
         let g = robot_urdf::gravity(model, &mut data, q).unwrap().clone();
         let n = robot_urdf::nonlinear_effects(model, &mut data, q, qd)
             .unwrap()
@@ -66,24 +51,44 @@ fn check_model(name: &str, model: &Model, seed: u64) {
         // The torque scale: gravity and the velocity products of a unit
         // inertia, so a zero-gravity chain still has a meaningful tolerance.
         let scale = inf_norm(n.as_slice()) + inf_norm(m.as_slice()) * 25.0;
-        close(
-            &what("G"),
-            two.gravity(q).unwrap().as_slice(),
-            g.as_slice(),
-            scale,
-        );
-        close(
-            &what("n"),
-            two.nonlinear_effects(q, qd).unwrap().as_slice(),
-            n.as_slice(),
-            scale,
-        );
-        close(
-            &what("RNEA"),
-            two.inverse_dynamics(q, qd, qdd).unwrap().as_slice(),
-            tau_id.as_slice(),
-            scale + inf_norm(tau_id.as_slice()),
-        );
+        let pairs: [(&str, Vec<f64>, &[f64], f64); 5] = [
+            (
+                "M",
+                two.mass_matrix(q).unwrap().as_slice().to_vec(),
+                m.as_slice(),
+                inf_norm(m.as_slice()),
+            ),
+            (
+                "M⁻¹",
+                two.inverse_mass_matrix(q).unwrap().as_slice().to_vec(),
+                m_inv.as_slice(),
+                inf_norm(m_inv.as_slice()),
+            ),
+            (
+                "G",
+                two.gravity(q).unwrap().as_slice().to_vec(),
+                g.as_slice(),
+                scale,
+            ),
+            (
+                "n",
+                two.nonlinear_effects(q, qd).unwrap().as_slice().to_vec(),
+                n.as_slice(),
+                scale,
+            ),
+            (
+                "RNEA",
+                two.inverse_dynamics(q, qd, qdd)
+                    .unwrap()
+                    .as_slice()
+                    .to_vec(),
+                tau_id.as_slice(),
+                scale + inf_norm(tau_id.as_slice()),
+            ),
+        ];
+        for (label, fast, general, sc) in pairs {
+            close(&what(label), &fast, general, sc);
+        }
 
         let a = robot_urdf::forward_dynamics(model, &mut data, q, qd, tau, None)
             .unwrap()
@@ -110,28 +115,10 @@ fn the_closed_form_of_the_heads_is_the_crba_and_rnea() {
     }
 }
 
-/// Not the head: both axes off the frames' axes, offset origins with turned
-/// `rpy`, a massive link on a fixed joint between the two moving ones and a
-/// tool on a fixed joint after them, non-diagonal inertias.
-const SKEWED_CHAIN: &str = r#"<robot name="skewed"><link name="base"/>
-  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
-    <origin xyz="0.12 -0.07 0.31" rpy="0.4 -0.9 1.3"/><axis xyz="0.3 -0.5 0.8"/>
-    <limit lower="-3" upper="3" effort="5" velocity="2"/></joint>
-  <link name="l1"><inertial><origin xyz="0.05 0.02 -0.04" rpy="0.2 0.1 -0.3"/><mass value="1.3"/>
-    <inertia ixx="0.021" ixy="0.003" ixz="-0.004" iyy="0.018" iyz="0.002" izz="0.015"/></inertial></link>
-  <joint name="f1" type="fixed"><parent link="l1"/><child link="m1"/>
-    <origin xyz="0.0 0.09 0.05" rpy="-0.6 0.3 0.2"/></joint>
-  <link name="m1"><inertial><origin xyz="0.01 -0.02 0.03" rpy="0 0 0"/><mass value="0.6"/>
-    <inertia ixx="0.004" ixy="-0.001" ixz="0.0005" iyy="0.005" iyz="0.0008" izz="0.003"/></inertial></link>
-  <joint name="j2" type="continuous"><parent link="m1"/><child link="l2"/>
-    <origin xyz="-0.04 0.06 0.11" rpy="1.1 0.2 -0.7"/><axis xyz="-0.6 0.7 0.2"/></joint>
-  <link name="l2"><inertial><origin xyz="0.07 0.01 0.02" rpy="-0.4 0.5 0.1"/><mass value="0.8"/>
-    <inertia ixx="0.006" ixy="-0.0012" ixz="0.0009" iyy="0.007" iyz="0.0006" izz="0.005"/></inertial></link>
-  <joint name="tool" type="fixed"><parent link="l2"/><child link="t"/>
-    <origin xyz="0.1 0.0 -0.05" rpy="0.3 0.3 0.3"/></joint>
-  <link name="t"><inertial><origin xyz="0.0 0.02 0.0" rpy="0 0 0"/><mass value="0.25"/>
-    <inertia ixx="0.0004" ixy="0.0001" ixz="0" iyy="0.0005" iyz="-0.0001" izz="0.0003"/></inertial></link>
-</robot>"#;
+/// A URDF that is not the head: both axes off the frames' axes, offset
+/// origins with turned `rpy`, a massive link on a fixed joint between the two
+/// moving ones and a tool on a fixed joint after them, non-diagonal inertias.
+const SKEWED_CHAIN: &str = "tests/data/skewed_two_joint.urdf";
 
 #[test]
 fn the_closed_form_of_other_two_joint_chains_is_the_crba_and_rnea() {
@@ -140,7 +127,7 @@ fn the_closed_form_of_other_two_joint_chains_is_the_crba_and_rnea() {
         Vector3::new(3.0, -4.0, -8.0),
         Vector3::zeros(),
     ];
-    let skewed = Model::from_urdf_str(SKEWED_CHAIN, None, None).unwrap();
+    let skewed = load(&manifest_path(SKEWED_CHAIN));
     assert_eq!(skewed.nv(), 2);
     for (k, g) in gravities.iter().enumerate() {
         let mut m = skewed.clone();

@@ -44,8 +44,7 @@ mod two_joint;
 pub use two_joint::TwoJointDynamics;
 
 use rotation::{
-    compose_rot, joint_mul, joint_tmul, perm_rot_z, rot_z, rotate_sym, rotate_sym_perm, sin_cos,
-    tmul,
+    compose_rot, perm_rot_z, rot_z, rotate_sym, rotate_sym_perm, sin_cos, tmul, JointRot,
 };
 
 /// Recursive Newton–Euler algorithm in body frames.
@@ -75,12 +74,13 @@ fn rnea_impl(
         let jm: &JointModel = &joints[i];
         let b = &bodies[i];
         let (s, c) = (sc[i].s, sc[i].c);
-        // The full rotation only without a signed permutation (see joint_tmul).
+        // The full rotation only without a signed permutation (see JointRot).
         let r = if jm.perm.is_some() {
             Matrix3::identity()
         } else {
             rot_z(&jm.rot, s, c)
         };
+        let jr = JointRot { jm, r: &r, s, c };
         let p = &jm.trans;
         let qdi = qd[i];
         let qddi = match qdd {
@@ -93,7 +93,7 @@ fn rnea_impl(
             // dropped (the same numbers; see the test against the full path).
             let w = Vector3::new(0.0, 0.0, qdi);
             let dw = Vector3::new(0.0, 0.0, qddi);
-            let dv = joint_tmul(jm, &r, s, c, &dvp);
+            let dv = jr.tmul(&dvp);
             let m = b.mass;
             let hl = Vector3::new(-(b.com.y * qdi) * m, (b.com.x * qdi) * m, 0.0);
             let ha = b.inertia.column(2) * qdi + b.com.cross(&hl);
@@ -107,11 +107,11 @@ fn rnea_impl(
             let fl = al + Vector3::new(-(qdi * hl.y), qdi * hl.x, 0.0);
             (w, Vector3::zeros(), dw, dv, fa, fl)
         } else {
-            let mut w = joint_tmul(jm, &r, s, c, &wp);
-            let v = joint_tmul(jm, &r, s, c, &(vp - p.cross(&wp)));
+            let mut w = jr.tmul(&wp);
+            let v = jr.tmul(&(vp - p.cross(&wp)));
             w.z += qdi;
-            let mut dw = joint_tmul(jm, &r, s, c, &dwp);
-            let mut dv = joint_tmul(jm, &r, s, c, &(dvp - p.cross(&dwp)));
+            let mut dw = jr.tmul(&dwp);
+            let mut dv = jr.tmul(&(dvp - p.cross(&dwp)));
             dw.x += w.y * qdi;
             dw.y -= w.x * qdi;
             dw.z += qddi;
@@ -145,8 +145,14 @@ fn rnea_impl(
             let ls = &local[i];
             let jm = &joints[i];
             let p = &jm.trans;
-            let flp = joint_mul(jm, &ls.rot, ls.s, ls.c, &fl);
-            let fap = joint_mul(jm, &ls.rot, ls.s, ls.c, &fa) + p.cross(&flp);
+            let jr = JointRot {
+                jm,
+                r: &ls.rot,
+                s: ls.s,
+                c: ls.c,
+            };
+            let flp = jr.mul(&fl);
+            let fap = jr.mul(&fa) + p.cross(&flp);
             let prev = &mut local[i - 1];
             prev.fa += fap;
             prev.fl += flp;
@@ -245,7 +251,14 @@ fn world_inertias(model: &Model, sincos: &[SinCos], world: &mut [WorldScratch]) 
             (0, Some(p)) => {
                 let (s, co) = (sincos[0].s, sincos[0].c);
                 (
-                    joint_mul(&model.joints[0], &ws.rot, s, co, &b.com) + ws.pos,
+                    JointRot {
+                        jm: &model.joints[0],
+                        r: &ws.rot,
+                        s,
+                        c: co,
+                    }
+                    .mul(&b.com)
+                        + ws.pos,
                     rotate_sym_perm(p, s, co, &b.inertia),
                 )
             }
@@ -676,6 +689,41 @@ fn check_body(model: &Model, body: usize) -> Result<()> {
     Ok(())
 }
 
+/// The checks and the forward kinematics of the point functions below: the
+/// position (base frame) at `q` of the point fixed in `body`.
+fn point_at(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    body: usize,
+    point_in_body: &Vector3<f64>,
+) -> Result<Vector3<f64>> {
+    check_data(model, data)?;
+    check_len("q", q, model.nv)?;
+    check_body(model, body)?;
+    world_kinematics(model, data, q);
+    Ok(point_world(
+        model,
+        &data.world[..model.nv],
+        body,
+        point_in_body,
+    ))
+}
+
+/// The lever of joint `j` on the point `p` (base frame) fixed in `body`:
+/// `Some((z_j, p − o_j))`, its axis and the vector from its origin to the
+/// point, for a joint that moves the point (`j < body`), else `None`. Needs
+/// `world_kinematics` done.
+#[inline(always)]
+fn lever(
+    world: &[WorldScratch],
+    body: usize,
+    p: &Vector3<f64>,
+    j: usize,
+) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    (j < body).then(|| (world[j].z, p - world[j].pos))
+}
+
 /// Joint torques `τ_F = Jᵀ F` (N·m) exerted by the force `force_world` (N, base
 /// frame) applied at a point fixed in `body`, given in the body's frame
 /// (`point_in_body`, m) — the paper's exogenous force on a link (Eq. 11).
@@ -688,19 +736,10 @@ pub fn external_force_torques<'d>(
     point_in_body: &Vector3<f64>,
     force_world: &Vector3<f64>,
 ) -> Result<&'d DVector<f64>> {
-    check_data(model, data)?;
-    check_len("q", q, model.nv)?;
-    check_body(model, body)?;
-    let n = model.nv;
-    world_kinematics(model, data, q);
-    let p = point_world(model, &data.world[..n], body, point_in_body);
-    for j in 0..n {
-        data.tau_ext[j] = if j < body {
-            let ws = &data.world[j];
-            ws.z.dot(&(p - ws.pos).cross(force_world))
-        } else {
-            0.0
-        };
+    let p = point_at(model, data, q, body, point_in_body)?;
+    for j in 0..model.nv {
+        data.tau_ext[j] =
+            lever(&data.world, body, &p, j).map_or(0.0, |(z, r)| z.dot(&r.cross(force_world)));
     }
     Ok(&data.tau_ext)
 }
@@ -715,19 +754,9 @@ pub fn point_jacobian<'d>(
     body: usize,
     point_in_body: &Vector3<f64>,
 ) -> Result<&'d DMatrix<f64>> {
-    check_data(model, data)?;
-    check_len("q", q, model.nv)?;
-    check_body(model, body)?;
-    let n = model.nv;
-    world_kinematics(model, data, q);
-    let p = point_world(model, &data.world[..n], body, point_in_body);
-    for j in 0..n {
-        let col = if j < body {
-            let ws = &data.world[j];
-            ws.z.cross(&(p - ws.pos))
-        } else {
-            Vector3::zeros()
-        };
+    let p = point_at(model, data, q, body, point_in_body)?;
+    for j in 0..model.nv {
+        let col = lever(&data.world, body, &p, j).map_or(Vector3::zeros(), |(z, r)| z.cross(&r));
         for r in 0..3 {
             data.point_jacobian[(r, j)] = col[r];
         }

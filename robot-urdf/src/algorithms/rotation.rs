@@ -45,54 +45,57 @@ pub(super) fn tmul(r: &Matrix3<f64>, x: &Vector3<f64>) -> Vector3<f64> {
     r.tr_mul(x)
 }
 
-/// `rᵀ x` for the joint rotation `r = R_pl · Rz(q)` (parent ← body) of `jm`
-/// at `(s, c) = (sin q, cos q)`; `r` is the full matrix [`rot_z`] gives.
+/// The joint rotation `r = R_pl · Rz(q)` (parent ← body) of `jm` at
+/// `(s, c) = (sin q, cos q)`, for its products with vectors; `r` is the full
+/// matrix [`rot_z`] gives (read only when `R_pl` is not a signed
+/// permutation).
 ///
-/// When `R_pl` is a signed permutation `P` this is `Rz(q)ᵀ (Pᵀ x)`: every
-/// entry of `r` is `±c`, `±s`, `±1` or `±0`, each dot product of the full
-/// product has at most two non-zero terms, and those terms are the ones
-/// computed here (a sign flip is exact, a sum of two terms commutes), so the
-/// result equals the full product's (only the sign of an exact zero can
-/// differ) for a fraction of the multiplications.
-#[inline(always)]
-pub(super) fn joint_tmul(
-    jm: &JointModel,
-    r: &Matrix3<f64>,
-    s: f64,
-    c: f64,
-    x: &Vector3<f64>,
-) -> Vector3<f64> {
-    match &jm.perm {
-        Some(p) => {
-            let y0 = p.sign[0] * x[p.idx[0]];
-            let y1 = p.sign[1] * x[p.idx[1]];
-            let y2 = p.sign[2] * x[p.idx[2]];
-            Vector3::new(c * y0 + s * y1, c * y1 - s * y0, y2)
-        }
-        None => tmul(r, x),
-    }
+/// When `R_pl` is a signed permutation `P` the products are taken by the
+/// structure, `rᵀ x = Rz(q)ᵀ (Pᵀ x)` and `r x = P (Rz(q) x)`: every entry
+/// of `r` is `±c`, `±s`, `±1` or `±0`, each dot product of the full product
+/// has at most two non-zero terms, and those terms are the ones computed
+/// here (a sign flip is exact, a sum of two terms commutes), so the result
+/// equals the full product's (only the sign of an exact zero can differ)
+/// for a fraction of the multiplications.
+#[derive(Clone, Copy)]
+pub(super) struct JointRot<'a> {
+    pub jm: &'a JointModel,
+    pub r: &'a Matrix3<f64>,
+    pub s: f64,
+    pub c: f64,
 }
 
-/// `r x` for the joint rotation of [`joint_tmul`] (same argument: with a
-/// signed permutation `P`, `P (Rz(q) x)`, equal to the full product).
-#[inline(always)]
-pub(super) fn joint_mul(
-    jm: &JointModel,
-    r: &Matrix3<f64>,
-    s: f64,
-    c: f64,
-    x: &Vector3<f64>,
-) -> Vector3<f64> {
-    match &jm.perm {
-        Some(p) => {
-            let u = [c * x.x - s * x.y, s * x.x + c * x.y, x.z];
-            let mut out = Vector3::zeros();
-            for j in 0..3 {
-                out[p.idx[j]] = p.sign[j] * u[j];
+impl JointRot<'_> {
+    /// `rᵀ x` (parent coordinates to body coordinates).
+    #[inline(always)]
+    pub(super) fn tmul(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        let (s, c) = (self.s, self.c);
+        match &self.jm.perm {
+            Some(p) => {
+                let y0 = p.sign[0] * x[p.idx[0]];
+                let y1 = p.sign[1] * x[p.idx[1]];
+                let y2 = p.sign[2] * x[p.idx[2]];
+                Vector3::new(c * y0 + s * y1, c * y1 - s * y0, y2)
             }
-            out
+            None => tmul(self.r, x),
         }
-        None => r * x,
+    }
+
+    /// `r x` (body coordinates to parent coordinates).
+    #[inline(always)]
+    pub(super) fn mul(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        let (s, c) = (self.s, self.c);
+        match &self.jm.perm {
+            Some(p) => {
+                let u = [c * x.x - s * x.y, s * x.x + c * x.y, x.z];
+                let mut out = Vector3::zeros();
+                for j in 0..3 {
+                    out[p.idx[j]] = p.sign[j] * u[j];
+                }
+                out
+            }
+            None => self.r * x,
+        }
     }
 }
 

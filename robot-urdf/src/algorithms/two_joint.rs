@@ -264,12 +264,13 @@ fn inverse_spd(m: &Matrix2<f64>) -> Result<Matrix2<f64>> {
     if !(a > 0.0 && a.is_finite()) {
         return Err(Error::SingularMassMatrix { pivot: 0, value: a });
     }
+    // With M₁₁ > 0: det > 0 ⇔ the Schur complement det / M₁₁ > 0 (formed
+    // only for the error).
     let det = a * d - b * b;
-    let schur = det / a;
-    if !(schur > 0.0 && schur.is_finite()) {
+    if !(det > 0.0 && det.is_finite()) {
         return Err(Error::SingularMassMatrix {
             pivot: 1,
-            value: schur,
+            value: det / a,
         });
     }
     let r = 1.0 / det;
