@@ -14,7 +14,7 @@
 //!
 //! A two-joint robot (the TIAGo head) is integrated with its dynamics in
 //! closed form ([`robot_urdf::TwoJointDynamics::for_model`]: the same
-//! dynamics to rounding, about a fifth of the cost); any other size with
+//! dynamics to rounding, about a sixth of the cost); any other size with
 //! `robot_urdf::forward_dynamics`.
 //!
 //! A scenario's `[plant]` section adds friction, effort limits, a servo
@@ -39,7 +39,7 @@ pub(crate) struct Plant {
     model: Model,
     data: Data,
     /// The closed form of a two-joint model (the same dynamics to rounding,
-    /// about a fifth of the cost of the general algorithms); `None` for
+    /// about a sixth of the cost of the general algorithms); `None` for
     /// other sizes.
     two: Option<TwoJointDynamics>,
     n: usize,

@@ -18,9 +18,11 @@
 //! discrete Fourier transform, exact for these degrees up to rounding), so
 //! it serves any two-joint URDF, any joint placement and any gravity. Its
 //! numbers agree with [`crate::forward_dynamics`], [`crate::crba`] and
-//! [`crate::rnea`] to rounding (about 1e-15 relative; the tests check
-//! 1e-10), not bit for bit: the general algorithms stay the reference, and
-//! this is the fast path for the TIAGo head (about a fifth of their cost).
+//! [`crate::rnea`] to rounding (the tests check 1e-10 relative), not bit
+//! for bit: the general algorithms stay the reference, and
+//! this is the fast path for the TIAGo head (34 ns against
+//! `forward_dynamics`' 211 ns, `cargo bench --workspace --bench dynamics --
+//! tiago_head_cpu`).
 
 use super::{check_len, crba, gravity};
 use crate::data::Data;
