@@ -8,7 +8,7 @@ use common::*;
 use nalgebra::Vector3;
 use robot_urdf::{
     coriolis_centrifugal, coriolis_matrix, crba, external_force_torques, forward_dynamics,
-    forward_kinematics, gravity, nonlinear_effects, point_jacobian, rnea, Data,
+    forward_kinematics, gravity, nonlinear_effects, point_jacobian, rnea, Data, TwoJointDynamics,
 };
 
 #[path = "../../bench-support/counting_alloc.rs"]
@@ -28,6 +28,8 @@ fn algorithms_do_not_allocate() {
         let p = Vector3::new(0.01, 0.02, 0.03);
         let f = Vector3::new(1.0, -2.0, 3.0);
         let short = vec![0.0; n - 1];
+        // The closed form of the two-joint head (built before counting).
+        let two = TwoJointDynamics::for_model(&model);
         let before = allocations();
         for _ in 0..10 {
             rnea(&model, &mut data, &q, &qd, &qdd).unwrap();
@@ -42,6 +44,12 @@ fn algorithms_do_not_allocate() {
             point_jacobian(&model, &mut data, &q, n, &p).unwrap();
             // The error path allocates nothing either.
             assert!(rnea(&model, &mut data, &short, &qd, &qdd).is_err());
+            if let Some(two) = &two {
+                two.forward_dynamics(&q, &qd, &qdd).unwrap();
+                two.inverse_dynamics(&q, &qd, &qdd).unwrap();
+                two.inverse_mass_matrix(&q).unwrap();
+                assert!(two.forward_dynamics(&short, &qd, &qdd).is_err());
+            }
         }
         let after = allocations();
         assert_eq!(after - before, 0, "{path}: {} allocations", after - before);
