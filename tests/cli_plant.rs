@@ -87,22 +87,28 @@ fn no_plant_section_gives_the_trace_of_before() {
     // (`lpv_linalg::riccati::dare`): against the hashes of before, the
     // complete and PD + AC traces moved by at most 2.3e-13 (absolute), the
     // EKF's by 6.6e-9; PD, which uses no reference gain, is unchanged.
+    // Re-recorded in session 11 when the plant and the EKF's prediction of
+    // the two-joint head took its dynamics in closed form
+    // (`robot_urdf::TwoJointDynamics`, equal to the CRBA + RNEA + Cholesky
+    // to rounding): against main's binary at a4a1529, every column moved by
+    // at most 2.0e-13 (complete), 1.3e-13 (PD + AC), 8.9e-16 (PD) and
+    // 5.5e-9 (EKF, whose Jacobian is by finite differences), absolute.
     let before = [
         (
             "complete",
-            "f9806f130dcc59d4030f3bd232b1d64480900d1675617abd1b91aa2d7cfba254",
+            "b96d15922de5a693c0a08fd89022df4c7419299fe998c88d9b72588b9fd44a6e",
         ),
         (
             "ekf",
-            "cb03da57634d406791fbf962d0c58fd90ddafabba1526788f943e2c8f3bc41a1",
+            "b4bbd291f29d46a3b95531cf62727d73cb6bc15c4adf7b963eb68c5b3abf97c0",
         ),
         (
             "pd-ac",
-            "2fff4065cb0977b837a84d1f4027f7b21ac0480594bf0ac076ab3c498ddc8d0b",
+            "2d49e58dc1f58c2ca225866393ec504ba5aeda60aa1f3654e319bccae2051f15",
         ),
         (
             "pd",
-            "eb0f9d39e2a9454add5dc862771b7b2b9bfb83a8416d987477a49b37cdcad01e",
+            "6f6959452b32599c22dfe5899666d043786f26f32e80451252331d8caefc01a8",
         ),
     ];
     let dir = scratch("ideal");

@@ -12,6 +12,11 @@
 //! are hard stops: after every sub-step a joint beyond a limit is put back on
 //! it and its velocity into the stop is zeroed ([`lpv_runtime::StepFlags::HARD_STOP`]).
 //!
+//! A two-joint robot (the TIAGo head) is integrated with its dynamics in
+//! closed form ([`robot_urdf::TwoJointDynamics::for_model`]: the same
+//! dynamics to rounding, about a sixth of the cost); any other size with
+//! `robot_urdf::forward_dynamics`.
+//!
 //! A scenario's `[plant]` section adds friction, effort limits, a servo
 //! loop and a loop delay (the `extra` module).
 
@@ -26,13 +31,17 @@ use crate::error::{Error, Result};
 use crate::scenario::{ForcePoint, Scenario};
 use lpv_linalg::ode::Rk4;
 use nalgebra::Vector3;
-use robot_urdf::{Data, Model};
+use robot_urdf::{Data, Model, TwoJointDynamics};
 
 /// The simulated robot.
 #[derive(Debug, Clone)]
 pub(crate) struct Plant {
     model: Model,
     data: Data,
+    /// The closed form of a two-joint model (the same dynamics to rounding,
+    /// about a sixth of the cost of the general algorithms); `None` for
+    /// other sizes.
+    two: Option<TwoJointDynamics>,
     n: usize,
     pub(crate) q: Vec<f64>,
     pub(crate) qd: Vec<f64>,
@@ -43,6 +52,9 @@ pub(crate) struct Plant {
     down: [f64; 3],
     has_force: bool,
     pub(crate) tau_ext: Vec<f64>,
+    /// The time and configuration `tau_ext` was computed at (NaN: never):
+    /// the log at `t_k` and the first sub-step from `t_k` share them.
+    tau_ext_at: (f64, Vec<f64>),
     tau_tot: Vec<f64>,
     /// The RK4 workspace and the state `[q; q̇]` it integrates.
     rk4: Rk4,
@@ -91,6 +103,7 @@ impl Plant {
         Ok(Plant {
             model: model.clone(),
             data: Data::new(model),
+            two: TwoJointDynamics::for_model(model),
             n,
             q: scenario.initial_q.clone(),
             qd: scenario.initial_qd.clone(),
@@ -101,6 +114,7 @@ impl Plant {
             down,
             has_force,
             tau_ext: z(),
+            tau_ext_at: (f64::NAN, z()),
             tau_tot: z(),
             rk4: Rk4::new(2 * n),
             x: vec![0.0; 2 * n],
@@ -114,6 +128,12 @@ impl Plant {
             self.tau_ext.fill(0.0);
             return Ok(());
         }
+        let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        if t.to_bits() == self.tau_ext_at.0.to_bits() && same(&self.q, &self.tau_ext_at.1) {
+            return Ok(());
+        }
+        self.tau_ext_at.0 = t;
+        self.tau_ext_at.1.copy_from_slice(&self.q);
         let f = scenario.force_vector(t, self.down);
         if f == [0.0; 3] {
             self.tau_ext.fill(0.0);
@@ -174,8 +194,9 @@ impl Plant {
             self.x[n..].copy_from_slice(&self.qd);
             let (model, data, tau_tot, extra) =
                 (&self.model, &mut self.data, &self.tau_tot, &mut self.extra);
+            let two = self.two.as_ref();
             self.rk4.step(&mut self.x, h, |xs, dx| {
-                rhs(model, data, tau_tot, extra, xs, dx)
+                rhs((model, data, two), tau_tot, extra, xs, dx)
             })?;
             self.q.copy_from_slice(&self.x[..n]);
             self.qd.copy_from_slice(&self.x[n..]);
@@ -206,10 +227,11 @@ impl Plant {
 }
 
 /// The plant's `ẋ = [q̇; q̈]` at `x = [q; q̇]` with the joint torque `tau`
-/// (plus the `[plant]` section's viscous damping `−b q̇`, if any), into `dx`.
+/// (plus the `[plant]` section's viscous damping `−b q̇`, if any), into `dx`:
+/// by the closed form if the model has one, else by `robot_urdf`'s
+/// forward dynamics.
 fn rhs(
-    model: &Model,
-    data: &mut Data,
+    (model, data, two): (&Model, &mut Data, Option<&TwoJointDynamics>),
     tau: &[f64],
     extra: &mut Option<PlantExtra>,
     x: &[f64],
@@ -226,8 +248,13 @@ fn rhs(
         }
         _ => tau,
     };
-    let qdd = robot_urdf::forward_dynamics(model, data, q, qd, tau, None)?;
     dx[..n].copy_from_slice(qd);
-    dx[n..].copy_from_slice(qdd.as_slice());
+    match two {
+        Some(two) => dx[n..].copy_from_slice(two.forward_dynamics(q, qd, tau)?.as_slice()),
+        None => {
+            let qdd = robot_urdf::forward_dynamics(model, data, q, qd, tau, None)?;
+            dx[n..].copy_from_slice(qdd.as_slice());
+        }
+    }
     Ok(())
 }
