@@ -118,11 +118,8 @@ fn bench_all<M: Measurement + 'static>(c: &mut Criterion<M>, group: &str) {
             black_box(r.metrics.rmse_deg[0]);
         })
     });
-    let pal = Scenario::from_file(
-        format!("{root}/scenarios/pal_t2_variant.toml"),
-        &joint_box(&design),
-    )
-    .expect("paper-like scenario");
+    let pal = Scenario::for_design(format!("{root}/scenarios/pal_t2_variant.toml"), &design)
+        .expect("paper-like scenario");
     g.bench_function("scenario_60s_paper_like_pd_ac_1khz", |b| {
         b.iter(|| {
             let r = simulate(setup, &pal, ControllerKind::PdAc, &SimOptions::default())
