@@ -53,6 +53,16 @@ fn arm6_is_certified_and_holds_a_pose_under_a_tip_mass_that_pd_cannot() {
     let (out, complete, pd) =
         common::hold::certified_runs(&design, &model, "designs/arm6.toml", &scenario);
     assert!(out.speed_ratio >= 10.0, "{}", out.speed_ratio);
+    // Every problem solved by the Schur-complement method at the requested
+    // tolerances, no fallback to Clarabel (session 11: the shifting solve
+    // ended at reduced accuracy before its gap measure became ⟨X, Z⟩).
+    for (name, info) in [
+        ("ruio", &out.ruio.solve),
+        ("shifting", &out.controller.solve),
+    ] {
+        assert_eq!(info.backend, lmi_core::Backend::Schur, "{name}: {info:?}");
+        assert!(!info.reduced_accuracy, "{name}: {info:?}");
+    }
     let h = common::hold::assert_holds(&complete, &pd, &Q_REF);
     let deg = 1f64.to_radians();
     eprintln!(

@@ -441,6 +441,13 @@ pub(crate) fn sum_info(infos: &[&SolveInfo]) -> SolveInfo {
             .iter()
             .filter_map(|i| i.numerical_error_retry)
             .reduce(f64::max),
+        // Clarabel if any block's point is Clarabel's.
+        backend: infos
+            .iter()
+            .map(|i| i.backend)
+            .find(|b| *b == lmi_core::Backend::Clarabel)
+            .or_else(|| infos.first().map(|i| i.backend))
+            .unwrap_or_default(),
         ..SolveInfo::default()
     };
     for i in infos {

@@ -196,6 +196,11 @@ pub struct SolveInfo {
     /// ([`SolverSettings::numerical_error_retry`]); gains.json records it in
     /// the certificate's `pole_checks` ("measured: solver retried …").
     pub numerical_error_retry: Option<f64>,
+    /// The interior-point method whose point was kept
+    /// ([`lmi_core::Backend::Schur`] or [`lmi_core::Backend::Clarabel`];
+    /// under the default [`lmi_core::Backend::Auto`], Clarabel means the
+    /// Schur solve fell back).
+    pub backend: lmi_core::Backend,
 }
 
 impl SolveInfo {
@@ -278,6 +283,7 @@ fn solve_once(
         solve_time: stats.solve_time,
         clarabel_time: stats.clarabel_time,
         numerical_error_retry: stats.numerical_error_retry,
+        backend: stats.backend,
         ..SolveInfo::default()
     };
     let sol = match res {

@@ -192,6 +192,23 @@ fn directions(data: &SdpData, st: &mut [BlockState], dxv: &DVector<f64>) {
 /// returned when the iteration cannot go on ([`IpmStatus::AlmostSolved`]).
 const REDUCED_GAP: f64 = 5e-5;
 const REDUCED_FEAS: f64 = 1e-4;
+/// Iterative refinement of each Schur solve on the operator itself: at most
+/// this many steps, each kept only if it lowers the residual of
+/// `𝒜(ΔX(Δx)) = r_p`, none once that residual is below
+/// `REFINE_BELOW · tol_feas`.
+const REFINE_STEPS: usize = 3;
+const REFINE_BELOW: f64 = 1e-3;
+
+/// `r_p − 𝒜(ΔX)` into `out`; returns its norm.
+fn refine_residual(data: &SdpData, st: &[BlockState], rp: &[f64], out: &mut DVector<f64>) -> f64 {
+    out.iter_mut().zip(rp).for_each(|(r, p)| *r = *p);
+    for (b, s) in data.blocks.iter().zip(st.iter()) {
+        for (l, &k) in b.vars.iter().enumerate() {
+            out[k] -= b.trace_with(l, &s.dx);
+        }
+    }
+    out.norm()
+}
 
 /// True if `F(x) = Z + R_d` is positive definite in every block.
 fn fx_is_pd(st: &[BlockState]) -> bool {
@@ -257,6 +274,8 @@ pub(crate) fn run(
     let mut ax_abs = vec![0.0; n];
     let mut small_steps = 0u32;
     let mut rhs = DVector::<f64>::zeros(n);
+    let mut dxv = DVector::<f64>::zeros(n);
+    let mut dxv_prev = DVector::<f64>::zeros(n);
     let mut it = 0u32;
     let mut last_step = 0.0;
     let mut extra = 0u32; // iterations after convergence while F(x) is not PD
@@ -287,7 +306,13 @@ pub(crate) fn run(
         // the LMIs are nearly singular, and its residual is then rounding.
         let ax_norm = ax_abs.iter().map(|v| v * v).sum::<f64>().sqrt();
         let res_d = rp.iter().map(|v| v * v).sum::<f64>().sqrt() / (cnorm + ax_norm);
-        let gap_abs = xz.max((pobj - dobj).abs()) * data.obj_scale;
+        // The duality gap ⟨X, Z⟩ (SDPT3's measure). The objectives'
+        // difference c̃ᵀx + ⟨F₀, X⟩ = ⟨X, Z⟩ + x̃ᵀr_p + ⟨X, R_d⟩ adds the
+        // residuals' terms, which the feasibility tolerances bound: near the
+        // optimum x̃ᵀr_p at the rounding floor of 𝒜(X) = c̃ (a few 1e-9
+        // relative) can exceed 1e-8 |c̃ᵀx| on its own (the 6-DoF arm's
+        // shifting problem), and stopping on it made convergence luck.
+        let gap_abs = xz * data.obj_scale;
         let gap_rel = gap_abs / (data.obj_scale * pobj.abs().min(dobj.abs())).max(1e-300);
         let mu = xz / nd;
         let end = |status| IpmResult {
@@ -362,7 +387,6 @@ pub(crate) fn run(
         let mut aff: Option<Vec<(DMatrix<f64>, DMatrix<f64>)>> = None;
         let mut sigma_mu = 0.0;
         let mut gamma = 0.9;
-        let mut dxv = DVector::zeros(n);
         let (mut ap, mut ad) = (0.0, 0.0);
         for pass in 0..2 {
             rhs.iter_mut().zip(&rp).for_each(|(r, p)| *r = -p);
@@ -387,33 +411,38 @@ pub(crate) fn run(
             // Steps beyond these caps are cut to 1 anyway.
             let cap: f64 = if pass == 0 { 1.0 } else { 1.0 / gamma };
             let (mut amax_p, mut amax_d) = (cap, cap);
-            // One step of iterative refinement on the operator itself:
+            // Iterative refinement on the operator itself (`REFINE_STEPS`):
             // e = r_p − 𝒜(ΔX(Δx)), Δx ← Δx − M⁻¹e. Near the end M is
             // ill-conditioned and 𝒜(ΔX) = r_p would otherwise hold only to
             // M's accuracy, which lets X drift off ⟨Fᵢ, X⟩ = c̃ᵢ.
             directions(data, &mut st, &dxv);
-            rhs.iter_mut().zip(&rp).for_each(|(r, p)| *r = *p);
-            for (b, s) in data.blocks.iter().zip(st.iter()) {
-                for (l, &k) in b.vars.iter().enumerate() {
-                    rhs[k] -= b.trace_with(l, &s.dx);
+            let mut res = refine_residual(data, &st, &rp, &mut rhs) / (cnorm + ax_norm);
+            for _ in 0..REFINE_STEPS {
+                if res <= REFINE_BELOW * set.tol_feas {
+                    break;
                 }
-            }
-            let corr = chol.solve(&rhs);
-            if corr.iter().all(|v| v.is_finite()) {
+                let corr = chol.solve(&rhs);
+                if !corr.iter().all(|v| v.is_finite()) {
+                    break;
+                }
+                dxv_prev.copy_from(&dxv);
                 dxv -= corr;
                 directions(data, &mut st, &dxv);
+                let r = refine_residual(data, &st, &rp, &mut rhs) / (cnorm + ax_norm);
+                if r < res {
+                    res = r;
+                } else {
+                    // The step did not help (M's accuracy reached): back.
+                    dxv.copy_from(&dxv_prev);
+                    directions(data, &mut st, &dxv);
+                    break;
+                }
             }
             // Where even the refined direction misses 𝒜(ΔX) = r_p by more
             // than the feasibility tolerance, M is too ill-conditioned for
             // another step to improve the point: end here, with this point
             // if it meets the reduced tolerances.
-            rhs.iter_mut().zip(&rp).for_each(|(r, p)| *r = *p);
-            for (b, s) in data.blocks.iter().zip(st.iter()) {
-                for (l, &k) in b.vars.iter().enumerate() {
-                    rhs[k] -= b.trace_with(l, &s.dx);
-                }
-            }
-            if rhs.norm() / (cnorm + ax_norm) > set.tol_feas {
+            if res > set.tol_feas {
                 let reduced = (gap_abs <= REDUCED_GAP || gap_rel <= REDUCED_GAP)
                     && res_p <= REDUCED_FEAS
                     && res_d <= REDUCED_FEAS

@@ -323,6 +323,7 @@ pub(crate) fn synthesize_ruio_named(
         status,
         reduced_accuracy: best.solve.reduced_accuracy,
         numerical_error_retry: best.solve.numerical_error_retry,
+        backend: best.solve.backend,
         ..total
     };
     Ok(best)
