@@ -70,24 +70,58 @@ pub(crate) struct IpmResult {
     pub(crate) res_dual: f64,
 }
 
-/// Per-block iterates, their factors, and scratch.
+/// Per-block iterates, `Z⁻¹`, directions and scratch, all allocated once
+/// per solve (the iteration itself allocates only in the rare paths:
+/// eigenvalues of a step-limiting block, the end).
 struct BlockState {
     x: DMatrix<f64>,
     z: DMatrix<f64>,
-    /// `L⁻¹` of `X = LLᵀ` and of `Z = LLᵀ`.
-    lxi: DMatrix<f64>,
-    lzi: DMatrix<f64>,
     zi: DMatrix<f64>,
     rd: DMatrix<f64>,
     dx: DMatrix<f64>,
     dz: DMatrix<f64>,
+    /// The predictor's `ΔX`, `ΔZ` (the corrector's `C = ΔX_aff ΔZ_aff`).
+    dx_aff: DMatrix<f64>,
+    dz_aff: DMatrix<f64>,
     t: DMatrix<f64>,
     g: DMatrix<f64>,
     xf: DMatrix<f64>,
+    /// Scratch: products, Cholesky factors, `L⁻¹`.
+    w: DMatrix<f64>,
+    lf: DMatrix<f64>,
+}
+
+impl BlockState {
+    fn new(d: usize, xi: f64, eta: f64) -> BlockState {
+        let id = DMatrix::<f64>::identity(d, d);
+        let zero = DMatrix::<f64>::zeros(d, d);
+        BlockState {
+            x: &id * xi,
+            z: &id * eta,
+            zi: &id / eta,
+            rd: zero.clone(),
+            dx: zero.clone(),
+            dz: zero.clone(),
+            dx_aff: zero.clone(),
+            dz_aff: zero.clone(),
+            t: zero.clone(),
+            g: zero.clone(),
+            xf: zero.clone(),
+            w: zero.clone(),
+            lf: zero,
+        }
+    }
 }
 
 fn frob(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
     a.iter().zip(b.iter()).map(|(u, v)| u * v).sum()
+}
+
+/// `y += a·x`.
+fn axpy(y: &mut DMatrix<f64>, a: f64, x: &DMatrix<f64>) {
+    for (u, v) in y.iter_mut().zip(x.iter()) {
+        *u += a * v;
+    }
 }
 
 fn sym(a: &mut DMatrix<f64>) {
@@ -101,31 +135,83 @@ fn sym(a: &mut DMatrix<f64>) {
     }
 }
 
-/// `L⁻¹` of the Cholesky factor of `P = LLᵀ`, or `None` if `P` is not
-/// (numerically) positive definite.
-fn inv_factor(p: DMatrix<f64>) -> Option<DMatrix<f64>> {
-    let d = p.nrows();
-    let ch = Cholesky::new(p)?;
-    let li = ch
-        .l_dirty()
-        .solve_lower_triangular(&DMatrix::identity(d, d))?;
-    li.iter().all(|v| v.is_finite()).then_some(li)
+/// In place, the lower Cholesky factor `L` of `P = LLᵀ` (the lower
+/// triangle of `a`; its strict upper triangle is left as it was); false if
+/// `P` is not (numerically) positive definite.
+fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
+    let d = a.nrows();
+    let v = a.as_mut_slice();
+    for j in 0..d {
+        // Column j −= L[j, k] · column k, k < j (rows j..d).
+        for k in 0..j {
+            let ljk = v[j + k * d];
+            if ljk != 0.0 {
+                let (head, tail) = v.split_at_mut(j * d);
+                let ck = &head[k * d + j..k * d + d];
+                for (x, c) in tail[j..d].iter_mut().zip(ck) {
+                    *x -= ljk * c;
+                }
+            }
+        }
+        let p = v[j + j * d];
+        if !(p > 0.0 && p.is_finite()) {
+            return false;
+        }
+        let r = p.sqrt();
+        v[j + j * d] = r;
+        for x in &mut v[j * d + j + 1..j * d + d] {
+            *x /= r;
+        }
+    }
+    true
 }
 
-/// The largest `α ≤ cap` with `P + αD ⪰ 0`, `P = LLᵀ ≻ 0`, from
-/// `λ_min(L⁻¹ D L⁻ᵀ)`.
-/// A Cholesky test of `I + cap·W` first: where it passes, the block does
-/// not limit the step and its eigenvalues are not needed.
-fn max_step(li: &DMatrix<f64>, d: &DMatrix<f64>, cap: f64) -> f64 {
-    let mut w = li * d * li.transpose();
-    sym(&mut w);
-    let mut t = &w * cap;
-    for i in 0..t.nrows() {
-        t[(i, i)] += 1.0;
+/// `L⁻¹` of the lower triangle `L` of `l` into `out` (lower triangular,
+/// zeros above); false if a value is not finite.
+fn lower_inverse(l: &DMatrix<f64>, out: &mut DMatrix<f64>) -> bool {
+    let d = l.nrows();
+    let lv = l.as_slice();
+    out.fill(0.0);
+    let o = out.as_mut_slice();
+    for j in 0..d {
+        // Column j of L⁻¹: forward substitution on e_j.
+        let x = &mut o[j * d..(j + 1) * d];
+        x[j] = 1.0;
+        for k in j..d {
+            let xk = x[k] / lv[k + k * d];
+            x[k] = xk;
+            if xk != 0.0 {
+                for (xi, li) in x[k + 1..d].iter_mut().zip(&lv[k * d + k + 1..k * d + d]) {
+                    *xi -= li * xk;
+                }
+            }
+        }
     }
-    if Cholesky::new(t).is_some() {
+    o.iter().all(|v| v.is_finite())
+}
+
+/// The largest `α ≤ cap` with `P + αD ⪰ 0`, `P ≻ 0`, from
+/// `λ_min(L⁻¹ D L⁻ᵀ)`, `P = LLᵀ`. A Cholesky test of `P + cap·D` (in
+/// `scratch`) first: where it passes, the block does not limit the step
+/// and neither `L⁻¹` nor eigenvalues are needed.
+fn max_step(p: &DMatrix<f64>, d: &DMatrix<f64>, cap: f64, scratch: &mut DMatrix<f64>) -> f64 {
+    scratch.copy_from(p);
+    axpy(scratch, cap, d);
+    if cholesky_in_place(scratch) {
         return cap;
     }
+    // The block limits the step (rare): W = L⁻¹ D L⁻ᵀ and its eigenvalues.
+    let Some(ch) = Cholesky::new(p.clone()) else {
+        return 0.0;
+    };
+    let Some(li) = ch
+        .l_dirty()
+        .solve_lower_triangular(&DMatrix::identity(p.nrows(), p.nrows()))
+    else {
+        return 0.0;
+    };
+    let mut w = &li * d * li.transpose();
+    sym(&mut w);
     let lmin = w.symmetric_eigenvalues().min();
     if !lmin.is_finite() {
         0.0
@@ -183,7 +269,9 @@ fn schur_block(b: &Block, s: &mut BlockState, m: &mut DMatrix<f64>) {
 fn directions(data: &SdpData, st: &mut [BlockState], dxv: &DVector<f64>) {
     for (b, s) in data.blocks.iter().zip(st.iter_mut()) {
         b.eval(dxv.as_slice(), false, &mut s.dz);
-        s.dx = &s.t - &s.x * &s.dz * &s.zi;
+        s.w.gemm(1.0, &s.x, &s.dz, 0.0);
+        s.dx.copy_from(&s.t);
+        s.dx.gemm(-1.0, &s.w, &s.zi, 1.0);
         sym(&mut s.dx);
     }
 }
@@ -251,20 +339,7 @@ pub(crate) fn run(
                 xi = xi.max(d as f64 * (1.0 + data.c[k].abs()) / (1.0 + nf));
                 eta = eta.max(nf);
             }
-            let id = DMatrix::<f64>::identity(d, d);
-            BlockState {
-                x: &id * xi,
-                z: &id * eta,
-                lxi: &id / xi.sqrt(),
-                lzi: &id / eta.sqrt(),
-                zi: &id / eta,
-                rd: DMatrix::zeros(d, d),
-                dx: DMatrix::zeros(d, d),
-                dz: DMatrix::zeros(d, d),
-                t: DMatrix::zeros(d, d),
-                g: DMatrix::zeros(d, d),
-                xf: DMatrix::zeros(d, d),
-            }
+            BlockState::new(d, xi, eta)
         })
         .collect();
     let mut x = vec![0.0; n];
@@ -384,21 +459,23 @@ pub(crate) fn run(
             return end(IpmStatus::Numerical("Schur matrix not positive definite"));
         };
         // Predictor (σ = 0, C = 0), then corrector.
-        let mut aff: Option<Vec<(DMatrix<f64>, DMatrix<f64>)>> = None;
+        let mut aff = false;
         let mut sigma_mu = 0.0;
         let mut gamma = 0.9;
         let (mut ap, mut ad) = (0.0, 0.0);
         for pass in 0..2 {
             rhs.iter_mut().zip(&rp).for_each(|(r, p)| *r = -p);
-            for (bi, (b, s)) in data.blocks.iter().zip(st.iter_mut()).enumerate() {
+            for (b, s) in data.blocks.iter().zip(st.iter_mut()) {
                 // T = σμZ⁻¹ − X − (X R_d + C) Z⁻¹, C = ΔX_aff ΔZ_aff
-                let mut w = &s.x * &s.rd;
-                if let Some(a) = &aff {
-                    w += &a[bi].0 * &a[bi].1;
+                s.w.gemm(1.0, &s.x, &s.rd, 0.0);
+                if aff {
+                    s.w.gemm(1.0, &s.dx_aff, &s.dz_aff, 1.0);
                 }
-                s.t = -(&w * &s.zi) - &s.x;
+                s.t.copy_from(&s.x);
+                s.t.gemm(1.0, &s.w, &s.zi, 1.0);
+                s.t.neg_mut();
                 if sigma_mu != 0.0 {
-                    s.t += &s.zi * sigma_mu;
+                    axpy(&mut s.t, sigma_mu, &s.zi);
                 }
                 for (l, &k) in b.vars.iter().enumerate() {
                     rhs[k] += b.trace_with(l, &s.t);
@@ -457,62 +534,65 @@ pub(crate) fn run(
             for s in st.iter_mut() {
                 // ΔZ = 𝒜ᵀΔx + R_d
                 s.dz += &s.rd;
-                amax_p = amax_p.min(max_step(&s.lxi, &s.dx, amax_p));
-                amax_d = amax_d.min(max_step(&s.lzi, &s.dz, amax_d));
+                amax_p = amax_p.min(max_step(&s.x, &s.dx, amax_p, &mut s.lf));
+                amax_d = amax_d.min(max_step(&s.z, &s.dz, amax_d, &mut s.lf));
             }
             if pass == 0 {
                 ap = amax_p.min(1.0);
                 ad = amax_d.min(1.0);
+                // ⟨X + α_p ΔX, Z + α_d ΔZ⟩ expanded.
                 let mut mu_aff = 0.0;
                 for s in &st {
-                    let xa = &s.x + &s.dx * ap;
-                    let za = &s.z + &s.dz * ad;
-                    mu_aff += frob(&xa, &za);
+                    mu_aff += frob(&s.x, &s.z)
+                        + ad * frob(&s.x, &s.dz)
+                        + ap * frob(&s.dx, &s.z)
+                        + ap * ad * frob(&s.dx, &s.dz);
                 }
                 mu_aff /= nd;
                 let e = (3.0 * ap.min(ad).powi(2)).max(1.0);
                 let sigma = (mu_aff.max(0.0) / mu).powf(e).min(1.0);
                 sigma_mu = sigma * mu;
                 gamma = 0.9 + 0.09 * ap.min(ad);
-                aff = Some(st.iter().map(|s| (s.dx.clone(), s.dz.clone())).collect());
+                for s in st.iter_mut() {
+                    s.dx_aff.copy_from(&s.dx);
+                    s.dz_aff.copy_from(&s.dz);
+                }
+                aff = true;
             } else {
                 ap = (gamma * amax_p).min(1.0);
                 ad = (gamma * amax_d).min(1.0);
             }
         }
-        // The new iterates' factors; backtrack where rounding leaves one
-        // without (very ill-conditioned blocks near the end).
-        let step = |ms: &[BlockState], a0: f64, primal: bool| {
+        // The new iterates must have Cholesky factors; backtrack where
+        // rounding leaves one without (very ill-conditioned blocks near the
+        // end). Z's factor gives Z⁻¹ = L⁻ᵀL⁻¹.
+        let step = |st: &mut [BlockState], a0: f64, primal: bool| {
             let mut a = a0;
             while a > 1e-12 {
-                let f: Option<Vec<DMatrix<f64>>> = ms
-                    .iter()
-                    .map(|s| {
-                        if primal {
-                            inv_factor(&s.x + &s.dx * a)
-                        } else {
-                            inv_factor(&s.z + &s.dz * a)
-                        }
-                    })
-                    .collect();
-                if let Some(f) = f {
-                    return (a, Some(f));
+                let all = st.iter_mut().all(|s| {
+                    let (p, d) = if primal { (&s.x, &s.dx) } else { (&s.z, &s.dz) };
+                    s.lf.copy_from(p);
+                    axpy(&mut s.lf, a, d);
+                    cholesky_in_place(&mut s.lf) && (primal || lower_inverse(&s.lf, &mut s.w))
+                });
+                if all {
+                    return Some(a);
                 }
                 a *= 0.8;
             }
-            (a, None)
+            None
         };
-        let (ap, fx) = step(&st, ap, true);
-        let (ad, fz) = step(&st, ad, false);
-        let (Some(fx), Some(fz)) = (fx, fz) else {
+        let Some(ap) = step(&mut st, ap, true) else {
             return end(IpmStatus::Numerical("step lengths vanished"));
         };
-        for ((s, lx), lz) in st.iter_mut().zip(fx).zip(fz) {
-            s.x += &s.dx * ap;
-            s.z += &s.dz * ad;
-            s.lxi = lx;
-            s.zi = lz.transpose() * &lz;
-            s.lzi = lz;
+        let Some(ad) = step(&mut st, ad, false) else {
+            return end(IpmStatus::Numerical("step lengths vanished"));
+        };
+        for s in st.iter_mut() {
+            axpy(&mut s.x, ap, &s.dx);
+            axpy(&mut s.z, ad, &s.dz);
+            // s.w holds L⁻¹ of the new Z (the last block test above).
+            s.zi.gemm_tr(1.0, &s.w, &s.w, 0.0);
         }
         for (xi, d) in x.iter_mut().zip(dxv.iter()) {
             *xi += ad * d;
