@@ -30,7 +30,8 @@
 //! programming", SIAM J. Optim. 1998) and in SDPT3: `σ = (μ_aff/μ)^e`,
 //! `e = max(1, 3 min(α_p, α_d)²)`. Separate primal and dual step lengths,
 //! the largest `α` with `X + αΔX ⪰ 0` from `λ_min(L⁻¹ ΔX L⁻ᵀ)`, `X = LLᵀ`,
-//! times a fraction to the boundary `0.9 + 0.09 min(α_p, α_d)`.
+//! times a fraction to the boundary `0.9 + 0.09 min(α_p, α_d)` (in the
+//! predictor with the last iteration's steps, as SDPT3).
 
 use super::data::{Block, SdpData};
 use crate::solve::SolverSettings;
@@ -280,6 +281,14 @@ fn directions(data: &SdpData, st: &mut [BlockState], dxv: &DVector<f64>) {
 /// returned when the iteration cannot go on ([`IpmStatus::AlmostSolved`]).
 const REDUCED_GAP: f64 = 5e-5;
 const REDUCED_FEAS: f64 = 1e-4;
+/// The initial `X = ξI` of each block is SDPT3's `ξ` times this. Measured
+/// on the Schur problems of the TIAGo head's and the 3- and 6-DoF arms'
+/// designs (8 problems written by `lpvkit synth --sdpa`, solved alone):
+/// 203 iterations in all with 1, 192 with 3, 191 with 10, 184 with 30;
+/// with SDPT3's predictor step as well, 181 with 10 (the head's shifting
+/// problem 28 → 23) and 187 with 30.
+const X0_SCALE: f64 = 10.0;
+
 /// Iterative refinement of each Schur solve on the operator itself: at most
 /// this many steps, each kept only if it lowers the residual of
 /// `𝒜(ΔX(Δx)) = r_p`, none once that residual is below
@@ -301,6 +310,34 @@ fn refine_residual(data: &SdpData, st: &[BlockState], rp: &[f64], out: &mut DVec
 /// True if `F(x) = Z + R_d` is positive definite in every block.
 fn fx_is_pd(st: &[BlockState]) -> bool {
     st.iter().all(|s| Cholesky::new(&s.z + &s.rd).is_some())
+}
+
+/// True if every block of `F(x)` has its smallest eigenvalue beyond
+/// [`Problem::verify`](crate::Problem::verify)'s noise floor at the default
+/// tolerances, `eig_rel · d · maxᵢⱼ (|F₀| + Σₖ |xₖ| |Fₖ|)ᵢⱼ` (invariant
+/// under the column and block scaling); a Cholesky test of `F(x) − floor·I`.
+/// Uses the blocks' scratch.
+fn clears_verify_floor(data: &SdpData, x: &[f64], st: &mut [BlockState]) -> bool {
+    let eig_rel = crate::verify::VerifyTolerances::default().eig_rel;
+    data.blocks.iter().zip(st.iter_mut()).all(|(b, s)| {
+        s.w.copy_from(&b.f0);
+        s.w.iter_mut().for_each(|v| *v = v.abs());
+        for (l, &k) in b.vars.iter().enumerate() {
+            let xk = x[k].abs();
+            for &(a, c, v) in &b.ent[l] {
+                s.w[(a, c)] += xk * v.abs();
+                if a != c {
+                    s.w[(c, a)] += xk * v.abs();
+                }
+            }
+        }
+        let floor = eig_rel * b.d as f64 * s.w.amax();
+        b.eval(x, true, &mut s.lf);
+        for i in 0..b.d {
+            s.lf[(i, i)] -= floor;
+        }
+        cholesky_in_place(&mut s.lf)
+    })
 }
 
 /// Runs the iteration. `progress(iteration, pobj, dobj, gap_rel, res_p,
@@ -325,7 +362,8 @@ pub(crate) fn run(
             .map(|b| b.f0.norm_squared())
             .sum::<f64>()
             .sqrt();
-    // Initial point (Todd–Toh–Tütüncü / SDPT3's choice, per block).
+    // Initial point (Todd–Toh–Tütüncü / SDPT3's choice, per block, X
+    // scaled by `X0_SCALE`).
     let mut st: Vec<BlockState> = data
         .blocks
         .iter()
@@ -339,10 +377,12 @@ pub(crate) fn run(
                 xi = xi.max(d as f64 * (1.0 + data.c[k].abs()) / (1.0 + nf));
                 eta = eta.max(nf);
             }
+            xi *= X0_SCALE;
             BlockState::new(d, xi, eta)
         })
         .collect();
     let mut x = vec![0.0; n];
+    let mut x_prev = vec![0.0; n];
     let mut m = DMatrix::<f64>::zeros(n, n);
     let mut rp = vec![0.0; n];
     // Σᵦ |⟨Fᵢᵦ, Xᵦ⟩|: the size of the terms whose sum is c̃ᵢ.
@@ -409,6 +449,35 @@ pub(crate) fn run(
         if converged {
             // F(x) = Z + R_d itself must be positive definite.
             if fx_is_pd(&st) {
+                // Where the LMIs have no margin, the optimum is on the
+                // boundary and the last point within about μ of it, which
+                // may be inside verify's noise floor. Then step back toward
+                // the previous (more interior) point, as far as the gap
+                // tolerance allows: λ_min of F is concave along the segment.
+                if it > 0 && !clears_verify_floor(data, &x, &mut st) {
+                    let denom = (data.obj_scale * pobj.abs().min(dobj.abs())).max(1e-300);
+                    for t in [1.0 / 32.0, 1.0 / 16.0, 1.0 / 8.0, 1.0 / 4.0] {
+                        let xt: Vec<f64> = x
+                            .iter()
+                            .zip(&x_prev)
+                            .map(|(a, b)| a + t * (b - a))
+                            .collect();
+                        let pt: f64 = data.c.iter().zip(&xt).map(|(c, x)| c * x).sum();
+                        let g = gap_abs + (pt - pobj).max(0.0) * data.obj_scale;
+                        let within = g <= set.tol_gap_abs || g / denom <= set.tol_gap_rel;
+                        if within && clears_verify_floor(data, &xt, &mut st) {
+                            return IpmResult {
+                                status: IpmStatus::Solved,
+                                x: xt,
+                                iterations: it,
+                                pobj: pt,
+                                dobj,
+                                res_primal: res_p,
+                                res_dual: res_d,
+                            };
+                        }
+                    }
+                }
                 return end(IpmStatus::Solved);
             }
             extra += 1;
@@ -538,8 +607,11 @@ pub(crate) fn run(
                 amax_d = amax_d.min(max_step(&s.z, &s.dz, amax_d, &mut s.lf));
             }
             if pass == 0 {
-                ap = amax_p.min(1.0);
-                ad = amax_d.min(1.0);
+                // SDPT3's predictor step: the fraction to the boundary of
+                // the last iteration's steps, as the corrector's.
+                let g = 0.9 + 0.09 * last_step;
+                ap = (g * amax_p).min(1.0);
+                ad = (g * amax_d).min(1.0);
                 // ⟨X + α_p ΔX, Z + α_d ΔZ⟩ expanded.
                 let mut mu_aff = 0.0;
                 for s in &st {
@@ -594,6 +666,7 @@ pub(crate) fn run(
             // s.w holds L⁻¹ of the new Z (the last block test above).
             s.zi.gemm_tr(1.0, &s.w, &s.w, 0.0);
         }
+        x_prev.copy_from_slice(&x);
         for (xi, d) in x.iter_mut().zip(dxv.iter()) {
             *xi += ad * d;
         }
