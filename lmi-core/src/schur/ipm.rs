@@ -283,7 +283,8 @@ const REDUCED_GAP: f64 = 5e-5;
 const REDUCED_FEAS: f64 = 1e-4;
 /// The initial `X = ξI` of each block is SDPT3's `ξ` times this. Measured
 /// on the Schur problems of the TIAGo head's and the 3- and 6-DoF arms'
-/// designs (8 problems written by `lpvkit synth --sdpa`, solved alone):
+/// designs (8 problems written by `lpvkit synth --sdpa`, each solved alone
+/// by a scratch harness, not kept):
 /// 203 iterations in all with 1, 192 with 3, 191 with 10, 184 with 30;
 /// with SDPT3's predictor step as well, 181 with 10 (the head's shifting
 /// problem 28 → 23) and 187 with 30.
