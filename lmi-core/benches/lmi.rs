@@ -188,10 +188,16 @@ fn breakdown(a: &[DMatrix<f64>], b: &[DMatrix<f64>], settings: &SolverSettings, 
 
 fn benches(c: &mut Criterion) {
     let (a, b) = polytope(7);
-    let default = SolverSettings::default();
+    // Clarabel named: the default `Backend::Auto` hands this problem to
+    // Clarabel only when the Schur solve does not end solved (so until
+    // session 11, which made it end solved).
+    let default = SolverSettings {
+        backend: Backend::Clarabel,
+        ..SolverSettings::default()
+    };
     let no_chordal = SolverSettings {
         chordal_decomposition: false,
-        ..SolverSettings::default()
+        ..default.clone()
     };
     let schur = SolverSettings {
         backend: Backend::Schur,

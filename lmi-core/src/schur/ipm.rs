@@ -293,8 +293,11 @@ const X0_SCALE: f64 = 10.0;
 /// Iterative refinement of each Schur solve on the operator itself: at most
 /// this many steps, each kept only if it lowers the residual of
 /// `𝒜(ΔX(Δx)) = r_p`, none once that residual is below
-/// `REFINE_BELOW · tol_feas`.
-const REFINE_STEPS: usize = 3;
+/// `REFINE_BELOW · tol_feas`. Near the end a step lowers the residual by
+/// only 10–15 % (lmi-core's 4-vertex bench problem: 2.3e-8 → 1.1e-8 in
+/// three steps, so with 3 it ended `AlmostSolved` at a gap of 1.5e-8; with 8
+/// it ends `Solved`); the steps are cheap beside the Schur complement.
+const REFINE_STEPS: usize = 8;
 const REFINE_BELOW: f64 = 1e-3;
 
 /// `r_p − 𝒜(ΔX)` into `out`; returns its norm.
