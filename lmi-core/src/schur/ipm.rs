@@ -30,7 +30,8 @@
 //! programming", SIAM J. Optim. 1998) and in SDPT3: `σ = (μ_aff/μ)^e`,
 //! `e = max(1, 3 min(α_p, α_d)²)`. Separate primal and dual step lengths,
 //! the largest `α` with `X + αΔX ⪰ 0` from `λ_min(L⁻¹ ΔX L⁻ᵀ)`, `X = LLᵀ`,
-//! times a fraction to the boundary `0.9 + 0.09 min(α_p, α_d)`.
+//! times a fraction to the boundary `0.9 + 0.09 min(α_p, α_d)` (in the
+//! predictor with the last iteration's steps, as SDPT3).
 
 use super::data::{Block, SdpData};
 use crate::solve::SolverSettings;
@@ -70,24 +71,58 @@ pub(crate) struct IpmResult {
     pub(crate) res_dual: f64,
 }
 
-/// Per-block iterates, their factors, and scratch.
+/// Per-block iterates, `Z⁻¹`, directions and scratch, all allocated once
+/// per solve (the iteration itself allocates only in the rare paths:
+/// eigenvalues of a step-limiting block, the end).
 struct BlockState {
     x: DMatrix<f64>,
     z: DMatrix<f64>,
-    /// `L⁻¹` of `X = LLᵀ` and of `Z = LLᵀ`.
-    lxi: DMatrix<f64>,
-    lzi: DMatrix<f64>,
     zi: DMatrix<f64>,
     rd: DMatrix<f64>,
     dx: DMatrix<f64>,
     dz: DMatrix<f64>,
+    /// The predictor's `ΔX`, `ΔZ` (the corrector's `C = ΔX_aff ΔZ_aff`).
+    dx_aff: DMatrix<f64>,
+    dz_aff: DMatrix<f64>,
     t: DMatrix<f64>,
     g: DMatrix<f64>,
     xf: DMatrix<f64>,
+    /// Scratch: products, Cholesky factors, `L⁻¹`.
+    w: DMatrix<f64>,
+    lf: DMatrix<f64>,
+}
+
+impl BlockState {
+    fn new(d: usize, xi: f64, eta: f64) -> BlockState {
+        let id = DMatrix::<f64>::identity(d, d);
+        let zero = DMatrix::<f64>::zeros(d, d);
+        BlockState {
+            x: &id * xi,
+            z: &id * eta,
+            zi: &id / eta,
+            rd: zero.clone(),
+            dx: zero.clone(),
+            dz: zero.clone(),
+            dx_aff: zero.clone(),
+            dz_aff: zero.clone(),
+            t: zero.clone(),
+            g: zero.clone(),
+            xf: zero.clone(),
+            w: zero.clone(),
+            lf: zero,
+        }
+    }
 }
 
 fn frob(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
     a.iter().zip(b.iter()).map(|(u, v)| u * v).sum()
+}
+
+/// `y += a·x`.
+fn axpy(y: &mut DMatrix<f64>, a: f64, x: &DMatrix<f64>) {
+    for (u, v) in y.iter_mut().zip(x.iter()) {
+        *u += a * v;
+    }
 }
 
 fn sym(a: &mut DMatrix<f64>) {
@@ -101,31 +136,83 @@ fn sym(a: &mut DMatrix<f64>) {
     }
 }
 
-/// `L⁻¹` of the Cholesky factor of `P = LLᵀ`, or `None` if `P` is not
-/// (numerically) positive definite.
-fn inv_factor(p: DMatrix<f64>) -> Option<DMatrix<f64>> {
-    let d = p.nrows();
-    let ch = Cholesky::new(p)?;
-    let li = ch
-        .l_dirty()
-        .solve_lower_triangular(&DMatrix::identity(d, d))?;
-    li.iter().all(|v| v.is_finite()).then_some(li)
+/// In place, the lower Cholesky factor `L` of `P = LLᵀ` (the lower
+/// triangle of `a`; its strict upper triangle is left as it was); false if
+/// `P` is not (numerically) positive definite.
+fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
+    let d = a.nrows();
+    let v = a.as_mut_slice();
+    for j in 0..d {
+        // Column j −= L[j, k] · column k, k < j (rows j..d).
+        for k in 0..j {
+            let ljk = v[j + k * d];
+            if ljk != 0.0 {
+                let (head, tail) = v.split_at_mut(j * d);
+                let ck = &head[k * d + j..k * d + d];
+                for (x, c) in tail[j..d].iter_mut().zip(ck) {
+                    *x -= ljk * c;
+                }
+            }
+        }
+        let p = v[j + j * d];
+        if !(p > 0.0 && p.is_finite()) {
+            return false;
+        }
+        let r = p.sqrt();
+        v[j + j * d] = r;
+        for x in &mut v[j * d + j + 1..j * d + d] {
+            *x /= r;
+        }
+    }
+    true
 }
 
-/// The largest `α ≤ cap` with `P + αD ⪰ 0`, `P = LLᵀ ≻ 0`, from
-/// `λ_min(L⁻¹ D L⁻ᵀ)`.
-/// A Cholesky test of `I + cap·W` first: where it passes, the block does
-/// not limit the step and its eigenvalues are not needed.
-fn max_step(li: &DMatrix<f64>, d: &DMatrix<f64>, cap: f64) -> f64 {
-    let mut w = li * d * li.transpose();
-    sym(&mut w);
-    let mut t = &w * cap;
-    for i in 0..t.nrows() {
-        t[(i, i)] += 1.0;
+/// `L⁻¹` of the lower triangle `L` of `l` into `out` (lower triangular,
+/// zeros above); false if a value is not finite.
+fn lower_inverse(l: &DMatrix<f64>, out: &mut DMatrix<f64>) -> bool {
+    let d = l.nrows();
+    let lv = l.as_slice();
+    out.fill(0.0);
+    let o = out.as_mut_slice();
+    for j in 0..d {
+        // Column j of L⁻¹: forward substitution on e_j.
+        let x = &mut o[j * d..(j + 1) * d];
+        x[j] = 1.0;
+        for k in j..d {
+            let xk = x[k] / lv[k + k * d];
+            x[k] = xk;
+            if xk != 0.0 {
+                for (xi, li) in x[k + 1..d].iter_mut().zip(&lv[k * d + k + 1..k * d + d]) {
+                    *xi -= li * xk;
+                }
+            }
+        }
     }
-    if Cholesky::new(t).is_some() {
+    o.iter().all(|v| v.is_finite())
+}
+
+/// The largest `α ≤ cap` with `P + αD ⪰ 0`, `P ≻ 0`, from
+/// `λ_min(L⁻¹ D L⁻ᵀ)`, `P = LLᵀ`. A Cholesky test of `P + cap·D` (in
+/// `scratch`) first: where it passes, the block does not limit the step
+/// and neither `L⁻¹` nor eigenvalues are needed.
+fn max_step(p: &DMatrix<f64>, d: &DMatrix<f64>, cap: f64, scratch: &mut DMatrix<f64>) -> f64 {
+    scratch.copy_from(p);
+    axpy(scratch, cap, d);
+    if cholesky_in_place(scratch) {
         return cap;
     }
+    // The block limits the step (rare): W = L⁻¹ D L⁻ᵀ and its eigenvalues.
+    let Some(ch) = Cholesky::new(p.clone()) else {
+        return 0.0;
+    };
+    let Some(li) = ch
+        .l_dirty()
+        .solve_lower_triangular(&DMatrix::identity(p.nrows(), p.nrows()))
+    else {
+        return 0.0;
+    };
+    let mut w = &li * d * li.transpose();
+    sym(&mut w);
     let lmin = w.symmetric_eigenvalues().min();
     if !lmin.is_finite() {
         0.0
@@ -183,7 +270,9 @@ fn schur_block(b: &Block, s: &mut BlockState, m: &mut DMatrix<f64>) {
 fn directions(data: &SdpData, st: &mut [BlockState], dxv: &DVector<f64>) {
     for (b, s) in data.blocks.iter().zip(st.iter_mut()) {
         b.eval(dxv.as_slice(), false, &mut s.dz);
-        s.dx = &s.t - &s.x * &s.dz * &s.zi;
+        s.w.gemm(1.0, &s.x, &s.dz, 0.0);
+        s.dx.copy_from(&s.t);
+        s.dx.gemm(-1.0, &s.w, &s.zi, 1.0);
         sym(&mut s.dx);
     }
 }
@@ -192,10 +281,67 @@ fn directions(data: &SdpData, st: &mut [BlockState], dxv: &DVector<f64>) {
 /// returned when the iteration cannot go on ([`IpmStatus::AlmostSolved`]).
 const REDUCED_GAP: f64 = 5e-5;
 const REDUCED_FEAS: f64 = 1e-4;
+/// The initial `X = ξI` of each block is SDPT3's `ξ` times this. Measured
+/// on the Schur problems of the TIAGo head's and the 3- and 6-DoF arms'
+/// designs (8 problems written by `lpvkit synth --sdpa`, each solved alone
+/// by a scratch harness, not kept):
+/// 203 iterations in all with 1, 192 with 3, 191 with 10, 184 with 30;
+/// with SDPT3's predictor step as well, 181 with 10 (the head's shifting
+/// problem 28 → 23) and 187 with 30.
+const X0_SCALE: f64 = 10.0;
+
+/// Iterative refinement of each Schur solve on the operator itself: at most
+/// this many steps, each kept only if it lowers the residual of
+/// `𝒜(ΔX(Δx)) = r_p`, none once that residual is below
+/// `REFINE_BELOW · tol_feas`. Near the end a step lowers the residual by
+/// only 10–15 % (lmi-core's 4-vertex bench problem: 2.3e-8 → 1.1e-8 in
+/// three steps, so with 3 it ended `AlmostSolved` at a gap of 1.5e-8; with 8
+/// it ends `Solved`); the steps are cheap beside the Schur complement.
+const REFINE_STEPS: usize = 8;
+const REFINE_BELOW: f64 = 1e-3;
+
+/// `r_p − 𝒜(ΔX)` into `out`; returns its norm.
+fn refine_residual(data: &SdpData, st: &[BlockState], rp: &[f64], out: &mut DVector<f64>) -> f64 {
+    out.iter_mut().zip(rp).for_each(|(r, p)| *r = *p);
+    for (b, s) in data.blocks.iter().zip(st.iter()) {
+        for (l, &k) in b.vars.iter().enumerate() {
+            out[k] -= b.trace_with(l, &s.dx);
+        }
+    }
+    out.norm()
+}
 
 /// True if `F(x) = Z + R_d` is positive definite in every block.
 fn fx_is_pd(st: &[BlockState]) -> bool {
     st.iter().all(|s| Cholesky::new(&s.z + &s.rd).is_some())
+}
+
+/// True if every block of `F(x)` has its smallest eigenvalue beyond
+/// [`Problem::verify`](crate::Problem::verify)'s noise floor at the default
+/// tolerances, `eig_rel · d · maxᵢⱼ (|F₀| + Σₖ |xₖ| |Fₖ|)ᵢⱼ` (invariant
+/// under the column and block scaling); a Cholesky test of `F(x) − floor·I`.
+/// Uses the blocks' scratch.
+fn clears_verify_floor(data: &SdpData, x: &[f64], st: &mut [BlockState]) -> bool {
+    let eig_rel = crate::verify::VerifyTolerances::default().eig_rel;
+    data.blocks.iter().zip(st.iter_mut()).all(|(b, s)| {
+        s.w.copy_from(&b.f0);
+        s.w.iter_mut().for_each(|v| *v = v.abs());
+        for (l, &k) in b.vars.iter().enumerate() {
+            let xk = x[k].abs();
+            for &(a, c, v) in &b.ent[l] {
+                s.w[(a, c)] += xk * v.abs();
+                if a != c {
+                    s.w[(c, a)] += xk * v.abs();
+                }
+            }
+        }
+        let floor = eig_rel * b.d as f64 * s.w.amax();
+        b.eval(x, true, &mut s.lf);
+        for i in 0..b.d {
+            s.lf[(i, i)] -= floor;
+        }
+        cholesky_in_place(&mut s.lf)
+    })
 }
 
 /// Runs the iteration. `progress(iteration, pobj, dobj, gap_rel, res_p,
@@ -220,7 +366,8 @@ pub(crate) fn run(
             .map(|b| b.f0.norm_squared())
             .sum::<f64>()
             .sqrt();
-    // Initial point (Todd–Toh–Tütüncü / SDPT3's choice, per block).
+    // Initial point (Todd–Toh–Tütüncü / SDPT3's choice, per block, X
+    // scaled by `X0_SCALE`).
     let mut st: Vec<BlockState> = data
         .blocks
         .iter()
@@ -234,29 +381,20 @@ pub(crate) fn run(
                 xi = xi.max(d as f64 * (1.0 + data.c[k].abs()) / (1.0 + nf));
                 eta = eta.max(nf);
             }
-            let id = DMatrix::<f64>::identity(d, d);
-            BlockState {
-                x: &id * xi,
-                z: &id * eta,
-                lxi: &id / xi.sqrt(),
-                lzi: &id / eta.sqrt(),
-                zi: &id / eta,
-                rd: DMatrix::zeros(d, d),
-                dx: DMatrix::zeros(d, d),
-                dz: DMatrix::zeros(d, d),
-                t: DMatrix::zeros(d, d),
-                g: DMatrix::zeros(d, d),
-                xf: DMatrix::zeros(d, d),
-            }
+            xi *= X0_SCALE;
+            BlockState::new(d, xi, eta)
         })
         .collect();
     let mut x = vec![0.0; n];
+    let mut x_prev = vec![0.0; n];
     let mut m = DMatrix::<f64>::zeros(n, n);
     let mut rp = vec![0.0; n];
     // Σᵦ |⟨Fᵢᵦ, Xᵦ⟩|: the size of the terms whose sum is c̃ᵢ.
     let mut ax_abs = vec![0.0; n];
     let mut small_steps = 0u32;
     let mut rhs = DVector::<f64>::zeros(n);
+    let mut dxv = DVector::<f64>::zeros(n);
+    let mut dxv_prev = DVector::<f64>::zeros(n);
     let mut it = 0u32;
     let mut last_step = 0.0;
     let mut extra = 0u32; // iterations after convergence while F(x) is not PD
@@ -287,7 +425,13 @@ pub(crate) fn run(
         // the LMIs are nearly singular, and its residual is then rounding.
         let ax_norm = ax_abs.iter().map(|v| v * v).sum::<f64>().sqrt();
         let res_d = rp.iter().map(|v| v * v).sum::<f64>().sqrt() / (cnorm + ax_norm);
-        let gap_abs = xz.max((pobj - dobj).abs()) * data.obj_scale;
+        // The duality gap ⟨X, Z⟩ (SDPT3's measure). The objectives'
+        // difference c̃ᵀx + ⟨F₀, X⟩ = ⟨X, Z⟩ + x̃ᵀr_p + ⟨X, R_d⟩ adds the
+        // residuals' terms, which the feasibility tolerances bound: near the
+        // optimum x̃ᵀr_p at the rounding floor of 𝒜(X) = c̃ (a few 1e-9
+        // relative) can exceed 1e-8 |c̃ᵀx| on its own (the 6-DoF arm's
+        // shifting problem), and stopping on it made convergence luck.
+        let gap_abs = xz * data.obj_scale;
         let gap_rel = gap_abs / (data.obj_scale * pobj.abs().min(dobj.abs())).max(1e-300);
         let mu = xz / nd;
         let end = |status| IpmResult {
@@ -309,6 +453,35 @@ pub(crate) fn run(
         if converged {
             // F(x) = Z + R_d itself must be positive definite.
             if fx_is_pd(&st) {
+                // Where the LMIs have no margin, the optimum is on the
+                // boundary and the last point within about μ of it, which
+                // may be inside verify's noise floor. Then step back toward
+                // the previous (more interior) point, as far as the gap
+                // tolerance allows: λ_min of F is concave along the segment.
+                if it > 0 && !clears_verify_floor(data, &x, &mut st) {
+                    let denom = (data.obj_scale * pobj.abs().min(dobj.abs())).max(1e-300);
+                    for t in [1.0 / 32.0, 1.0 / 16.0, 1.0 / 8.0, 1.0 / 4.0] {
+                        let xt: Vec<f64> = x
+                            .iter()
+                            .zip(&x_prev)
+                            .map(|(a, b)| a + t * (b - a))
+                            .collect();
+                        let pt: f64 = data.c.iter().zip(&xt).map(|(c, x)| c * x).sum();
+                        let g = gap_abs + (pt - pobj).max(0.0) * data.obj_scale;
+                        let within = g <= set.tol_gap_abs || g / denom <= set.tol_gap_rel;
+                        if within && clears_verify_floor(data, &xt, &mut st) {
+                            return IpmResult {
+                                status: IpmStatus::Solved,
+                                x: xt,
+                                iterations: it,
+                                pobj: pt,
+                                dobj,
+                                res_primal: res_p,
+                                res_dual: res_d,
+                            };
+                        }
+                    }
+                }
                 return end(IpmStatus::Solved);
             }
             extra += 1;
@@ -359,22 +532,23 @@ pub(crate) fn run(
             return end(IpmStatus::Numerical("Schur matrix not positive definite"));
         };
         // Predictor (σ = 0, C = 0), then corrector.
-        let mut aff: Option<Vec<(DMatrix<f64>, DMatrix<f64>)>> = None;
+        let mut aff = false;
         let mut sigma_mu = 0.0;
         let mut gamma = 0.9;
-        let mut dxv = DVector::zeros(n);
         let (mut ap, mut ad) = (0.0, 0.0);
         for pass in 0..2 {
             rhs.iter_mut().zip(&rp).for_each(|(r, p)| *r = -p);
-            for (bi, (b, s)) in data.blocks.iter().zip(st.iter_mut()).enumerate() {
+            for (b, s) in data.blocks.iter().zip(st.iter_mut()) {
                 // T = σμZ⁻¹ − X − (X R_d + C) Z⁻¹, C = ΔX_aff ΔZ_aff
-                let mut w = &s.x * &s.rd;
-                if let Some(a) = &aff {
-                    w += &a[bi].0 * &a[bi].1;
+                s.w.gemm(1.0, &s.x, &s.rd, 0.0);
+                if aff {
+                    s.w.gemm(1.0, &s.dx_aff, &s.dz_aff, 1.0);
                 }
-                s.t = -(&w * &s.zi) - &s.x;
+                s.t.copy_from(&s.x);
+                s.t.gemm(1.0, &s.w, &s.zi, 1.0);
+                s.t.neg_mut();
                 if sigma_mu != 0.0 {
-                    s.t += &s.zi * sigma_mu;
+                    axpy(&mut s.t, sigma_mu, &s.zi);
                 }
                 for (l, &k) in b.vars.iter().enumerate() {
                     rhs[k] += b.trace_with(l, &s.t);
@@ -387,33 +561,38 @@ pub(crate) fn run(
             // Steps beyond these caps are cut to 1 anyway.
             let cap: f64 = if pass == 0 { 1.0 } else { 1.0 / gamma };
             let (mut amax_p, mut amax_d) = (cap, cap);
-            // One step of iterative refinement on the operator itself:
+            // Iterative refinement on the operator itself (`REFINE_STEPS`):
             // e = r_p − 𝒜(ΔX(Δx)), Δx ← Δx − M⁻¹e. Near the end M is
             // ill-conditioned and 𝒜(ΔX) = r_p would otherwise hold only to
             // M's accuracy, which lets X drift off ⟨Fᵢ, X⟩ = c̃ᵢ.
             directions(data, &mut st, &dxv);
-            rhs.iter_mut().zip(&rp).for_each(|(r, p)| *r = *p);
-            for (b, s) in data.blocks.iter().zip(st.iter()) {
-                for (l, &k) in b.vars.iter().enumerate() {
-                    rhs[k] -= b.trace_with(l, &s.dx);
+            let mut res = refine_residual(data, &st, &rp, &mut rhs) / (cnorm + ax_norm);
+            for _ in 0..REFINE_STEPS {
+                if res <= REFINE_BELOW * set.tol_feas {
+                    break;
                 }
-            }
-            let corr = chol.solve(&rhs);
-            if corr.iter().all(|v| v.is_finite()) {
+                let corr = chol.solve(&rhs);
+                if !corr.iter().all(|v| v.is_finite()) {
+                    break;
+                }
+                dxv_prev.copy_from(&dxv);
                 dxv -= corr;
                 directions(data, &mut st, &dxv);
+                let r = refine_residual(data, &st, &rp, &mut rhs) / (cnorm + ax_norm);
+                if r < res {
+                    res = r;
+                } else {
+                    // The step did not help (M's accuracy reached): back.
+                    dxv.copy_from(&dxv_prev);
+                    directions(data, &mut st, &dxv);
+                    break;
+                }
             }
             // Where even the refined direction misses 𝒜(ΔX) = r_p by more
             // than the feasibility tolerance, M is too ill-conditioned for
             // another step to improve the point: end here, with this point
             // if it meets the reduced tolerances.
-            rhs.iter_mut().zip(&rp).for_each(|(r, p)| *r = *p);
-            for (b, s) in data.blocks.iter().zip(st.iter()) {
-                for (l, &k) in b.vars.iter().enumerate() {
-                    rhs[k] -= b.trace_with(l, &s.dx);
-                }
-            }
-            if rhs.norm() / (cnorm + ax_norm) > set.tol_feas {
+            if res > set.tol_feas {
                 let reduced = (gap_abs <= REDUCED_GAP || gap_rel <= REDUCED_GAP)
                     && res_p <= REDUCED_FEAS
                     && res_d <= REDUCED_FEAS
@@ -428,63 +607,70 @@ pub(crate) fn run(
             for s in st.iter_mut() {
                 // ΔZ = 𝒜ᵀΔx + R_d
                 s.dz += &s.rd;
-                amax_p = amax_p.min(max_step(&s.lxi, &s.dx, amax_p));
-                amax_d = amax_d.min(max_step(&s.lzi, &s.dz, amax_d));
+                amax_p = amax_p.min(max_step(&s.x, &s.dx, amax_p, &mut s.lf));
+                amax_d = amax_d.min(max_step(&s.z, &s.dz, amax_d, &mut s.lf));
             }
             if pass == 0 {
-                ap = amax_p.min(1.0);
-                ad = amax_d.min(1.0);
+                // SDPT3's predictor step: the fraction to the boundary of
+                // the last iteration's steps, as the corrector's.
+                let g = 0.9 + 0.09 * last_step;
+                ap = (g * amax_p).min(1.0);
+                ad = (g * amax_d).min(1.0);
+                // ⟨X + α_p ΔX, Z + α_d ΔZ⟩ expanded.
                 let mut mu_aff = 0.0;
                 for s in &st {
-                    let xa = &s.x + &s.dx * ap;
-                    let za = &s.z + &s.dz * ad;
-                    mu_aff += frob(&xa, &za);
+                    mu_aff += frob(&s.x, &s.z)
+                        + ad * frob(&s.x, &s.dz)
+                        + ap * frob(&s.dx, &s.z)
+                        + ap * ad * frob(&s.dx, &s.dz);
                 }
                 mu_aff /= nd;
                 let e = (3.0 * ap.min(ad).powi(2)).max(1.0);
                 let sigma = (mu_aff.max(0.0) / mu).powf(e).min(1.0);
                 sigma_mu = sigma * mu;
                 gamma = 0.9 + 0.09 * ap.min(ad);
-                aff = Some(st.iter().map(|s| (s.dx.clone(), s.dz.clone())).collect());
+                for s in st.iter_mut() {
+                    s.dx_aff.copy_from(&s.dx);
+                    s.dz_aff.copy_from(&s.dz);
+                }
+                aff = true;
             } else {
                 ap = (gamma * amax_p).min(1.0);
                 ad = (gamma * amax_d).min(1.0);
             }
         }
-        // The new iterates' factors; backtrack where rounding leaves one
-        // without (very ill-conditioned blocks near the end).
-        let step = |ms: &[BlockState], a0: f64, primal: bool| {
+        // The new iterates must have Cholesky factors; backtrack where
+        // rounding leaves one without (very ill-conditioned blocks near the
+        // end). Z's factor gives Z⁻¹ = L⁻ᵀL⁻¹.
+        let step = |st: &mut [BlockState], a0: f64, primal: bool| {
             let mut a = a0;
             while a > 1e-12 {
-                let f: Option<Vec<DMatrix<f64>>> = ms
-                    .iter()
-                    .map(|s| {
-                        if primal {
-                            inv_factor(&s.x + &s.dx * a)
-                        } else {
-                            inv_factor(&s.z + &s.dz * a)
-                        }
-                    })
-                    .collect();
-                if let Some(f) = f {
-                    return (a, Some(f));
+                let all = st.iter_mut().all(|s| {
+                    let (p, d) = if primal { (&s.x, &s.dx) } else { (&s.z, &s.dz) };
+                    s.lf.copy_from(p);
+                    axpy(&mut s.lf, a, d);
+                    cholesky_in_place(&mut s.lf) && (primal || lower_inverse(&s.lf, &mut s.w))
+                });
+                if all {
+                    return Some(a);
                 }
                 a *= 0.8;
             }
-            (a, None)
+            None
         };
-        let (ap, fx) = step(&st, ap, true);
-        let (ad, fz) = step(&st, ad, false);
-        let (Some(fx), Some(fz)) = (fx, fz) else {
+        let Some(ap) = step(&mut st, ap, true) else {
             return end(IpmStatus::Numerical("step lengths vanished"));
         };
-        for ((s, lx), lz) in st.iter_mut().zip(fx).zip(fz) {
-            s.x += &s.dx * ap;
-            s.z += &s.dz * ad;
-            s.lxi = lx;
-            s.zi = lz.transpose() * &lz;
-            s.lzi = lz;
+        let Some(ad) = step(&mut st, ad, false) else {
+            return end(IpmStatus::Numerical("step lengths vanished"));
+        };
+        for s in st.iter_mut() {
+            axpy(&mut s.x, ap, &s.dx);
+            axpy(&mut s.z, ad, &s.dz);
+            // s.w holds L⁻¹ of the new Z (the last block test above).
+            s.zi.gemm_tr(1.0, &s.w, &s.w, 0.0);
         }
+        x_prev.copy_from_slice(&x);
         for (xi, d) in x.iter_mut().zip(dxv.iter()) {
             *xi += ad * d;
         }
