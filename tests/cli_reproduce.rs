@@ -123,3 +123,50 @@ fn quiet_prints_nothing_and_bad_inputs_exit_2() {
     assert!(String::from_utf8_lossy(&r.stderr).contains("--horizon"));
     assert!(!out.exists(), "nothing written on an input error");
 }
+
+#[test]
+fn solver_flag_reaches_every_synthesis() {
+    // The same case study with Clarabel and with the default (Schur, Clarabel
+    // as fallback): both certified, the γ's within 1e-4 relative (the two
+    // interior-point methods stop at different points of the same optimum),
+    // and not bit-identical, which they would be if the flag were ignored.
+    let mut syn = Vec::new();
+    for solver in ["clarabel", "auto"] {
+        let out = scratch(&format!("solver-{solver}"));
+        let r = bin()
+            .args(["reproduce", "--quiet", "--horizon", "1", "--solver", solver])
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("runs");
+        assert!(
+            r.status.success(),
+            "--solver {solver}: exit {:?}: {}",
+            r.status,
+            String::from_utf8_lossy(&r.stderr)
+        );
+        let s = tables(&out)["synthesis"].clone();
+        for c in s["certificates"].as_array().expect("certificates") {
+            assert_eq!(c["certified"], true, "--solver {solver}: {c}");
+        }
+        syn.push(s);
+        let _ = std::fs::remove_dir_all(out);
+    }
+    for key in ["gamma_o", "gamma_c"] {
+        let (a, b) = (
+            syn[0][key].as_f64().expect(key),
+            syn[1][key].as_f64().expect(key),
+        );
+        assert!((a - b).abs() <= 1e-4 * a.abs(), "{key}: {a} vs {b}");
+    }
+    assert_ne!(
+        syn[0], syn[1],
+        "Clarabel's syntheses equal to the last bit to the default's: --solver ignored?"
+    );
+    let r = bin()
+        .args(["reproduce", "--quiet", "--solver", "mosek"])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--solver"));
+}

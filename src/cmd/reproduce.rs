@@ -45,6 +45,10 @@ pub struct Args {
     /// The paper-like world's plant URDF (default: `tiago_head_pal.urdf` beside the design's URDF).
     #[arg(long, value_name = "FILE")]
     pub paper_urdf: Option<PathBuf>,
+    /// The LMI solver of every synthesis, as `lpvkit synth --solver` (default: Schur with Clarabel as
+    /// fallback). Another solver moves the gains, and so the tables, in the last digits.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub solver: crate::cmd::synth::SolverArg,
     /// No progress bar and no summary.
     #[arg(long)]
     pub quiet: bool,
@@ -103,6 +107,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .unknown_input
             .map(crate::cmd::synth::UnknownInputArg::lower),
         paper_urdf: args.paper_urdf.clone(),
+        backend: args.solver.lower(),
     };
     let cs = case::run_case_study(&opts, &bar).map_err(|e| {
         bar.0.finish_and_clear();

@@ -254,6 +254,9 @@ pub struct Options {
     /// The paper-like world's plant URDF (`None`: `tiago_head_pal.urdf`
     /// beside the design's URDF).
     pub paper_urdf: Option<PathBuf>,
+    /// The LMI solver of every synthesis (default [`lmi_core::Backend::Auto`],
+    /// as `lpvkit synth`).
+    pub backend: lmi_core::Backend,
 }
 
 impl Options {
@@ -266,6 +269,7 @@ impl Options {
             seed: 1,
             unknown_input: None,
             paper_urdf: None,
+            backend: lmi_core::Backend::default(),
         }
     }
 }
@@ -572,10 +576,11 @@ pub fn run_case_study(opts: &Options, progress: &dyn Progress) -> Result<CaseStu
     let mut results: Vec<Option<RunOutcome>> = (0..jobs.len()).map(|_| None).collect();
 
     let t1 = Instant::now();
-    let sopts = SynthOptions {
+    let mut sopts = SynthOptions {
         unknown_input: opts.unknown_input,
         ..SynthOptions::default()
     };
+    sopts.settings.backend = opts.backend;
     let problems =
         synth::design_problems(&design, &lpv, &sopts).map_err(|source| ReportError::Synthesis {
             design: opts.design.display().to_string(),
