@@ -6,6 +6,11 @@
 // The subcommands name the report as `lpvkit::report`, as the binary did.
 extern crate self as lpvkit;
 
+// `w!` and `wln!`, the infallible `write!`/`writeln!` into a `String`:
+// declared first so that every module below can use them.
+#[macro_use]
+mod out;
+
 pub mod cmd;
 pub mod digest;
 pub mod error;

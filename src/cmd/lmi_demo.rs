@@ -14,7 +14,6 @@ use lmi_core::{
     eye, linalg, sym_block, Category, DMatrix, Problem, Region, SolveResult, SolverSettings,
     VerifyTolerances, STAR,
 };
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
 /// Options of `lpvkit lmi-demo`.
@@ -117,7 +116,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     p.minimize(&g).map_err(lmi_err)?;
 
     let mut out = String::new();
-    writeln!(
+    wln!(
         out,
         "lmi-demo: LQR by LMI (Eqs. 32a, 32b, 33) for the double integrator, ZOH at Ts = {ts} s\n  \
          A = {}, B = {}, Q = I, R = 1, margin {:e}\n  disc: centre {}, radius {}\n",
@@ -126,9 +125,8 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         args.margin,
         args.center,
         args.radius
-    )
-    .expect("fmt::Write for String never fails");
-    writeln!(out, "problem:\n{}", p.inspect()).expect("fmt::Write for String never fails");
+    );
+    wln!(out, "problem:\n{}", p.inspect());
 
     if let Some(path) = &args.sdpa {
         let file = std::fs::File::create(path)
@@ -138,20 +136,19 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             .map_err(|e| CliError::other(format!("{}: {e}", path.display())))?;
         std::io::Write::flush(&mut wr)
             .map_err(|e| CliError::other(format!("{}: {e}", path.display())))?;
-        writeln!(out, "SDPA export written to {}\n", path.display())
-            .expect("fmt::Write for String never fails");
+        wln!(out, "SDPA export written to {}\n", path.display());
     }
 
     let res = p.solve(&SolverSettings::default()).map_err(lmi_err)?;
     let s = res.stats();
-    writeln!(
+    wln!(
         out,
         "solver: {res}; primal residual {:.2e}, dual residual {:.2e}; lowering {:.3} ms, Clarabel {:.2} ms\n",
         s.primal_residual,
         s.dual_residual,
         s.model_time * 1e3,
         (s.setup_time + s.solve_time) * 1e3
-    ).expect("fmt::Write for String never fails");
+    );
     let sol = match res {
         SolveResult::Solved(sol) => sol,
         SolveResult::PrimalInfeasible(_) => {
@@ -177,39 +174,36 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         .try_inverse()
         .ok_or_else(|| CliError::not_certified("lmi-demo: the solution's Y is singular"))?;
     let k = &wv * &y_inv;
-    writeln!(
+    wln!(
         out,
         "solution: gamma = {gamma:.6}, K = W Y^-1 = {} (u = -K x)\n",
         fmt_mat(&k)
-    )
-    .expect("fmt::Write for String never fails");
+    );
 
     let rep = p
         .verify(&sol, &VerifyTolerances::default())
         .map_err(lmi_err)?;
-    writeln!(out, "verification (own eigen-decomposition):\n{rep}\n")
-        .expect("fmt::Write for String never fails");
+    wln!(out, "verification (own eigen-decomposition):\n{rep}\n");
 
     let acl = &a - &b * &k;
     let poles = linalg::eigenvalues(&acl).map_err(lmi_err)?;
-    writeln!(
+    wln!(
         out,
         "closed-loop poles of A - B K against the disc |z - {}| < {}:",
-        args.center, args.radius
-    )
-    .expect("fmt::Write for String never fails");
+        args.center,
+        args.radius
+    );
     let mut all_in = true;
     for (re, im) in &poles {
         let d = (re - args.center).hypot(*im);
         let inside = d < args.radius;
         all_in &= inside;
-        writeln!(
+        wln!(
             out,
             "  {re:+.6} {:+.6}i   |z - c| = {d:.6}   {}",
             im,
             if inside { "inside" } else { "OUTSIDE" }
-        )
-        .expect("fmt::Write for String never fails");
+        );
     }
     emit(&out)?;
     if !rep.passed() {

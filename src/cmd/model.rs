@@ -4,7 +4,6 @@ use crate::error::CliError;
 use clap::Args as ClapArgs;
 use lpv_model::{DMatrix, Design, LpvModel};
 use serde_json::{json, Value};
-use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::PathBuf;
 
@@ -67,7 +66,7 @@ fn fmt_matrix(out: &mut String, indent: &str, m: &DMatrix<f64>) {
         let row: Vec<String> = (0..m.ncols())
             .map(|j| format!("{:>13.6e}", m[(i, j)]))
             .collect();
-        writeln!(out, "{indent}[{}]", row.join(" ")).expect("fmt::Write for String never fails");
+        wln!(out, "{indent}[{}]", row.join(" "));
     }
 }
 
@@ -98,19 +97,18 @@ fn fmt_state(x: &[f64], n: usize) -> String {
 pub fn summary(design: &Design, model: &LpvModel) -> String {
     let n = model.n_joints;
     let mut s = String::new();
-    writeln!(s, "design   {}", design.path.display()).expect("fmt::Write for String never fails");
-    writeln!(
+    wln!(s, "design   {}", design.path.display());
+    wln!(
         s,
         "robot    {} ({} joints: {})",
         design.robot.urdf.display(),
         n,
         model.joint_names.join(", ")
-    )
-    .expect("fmt::Write for String never fails");
-    writeln!(s, "ts       {} ms", model.ts * 1e3).expect("fmt::Write for String never fails");
-    writeln!(s, "state box").expect("fmt::Write for String never fails");
+    );
+    wln!(s, "ts       {} ms", model.ts * 1e3);
+    wln!(s, "state box");
     for i in 0..n {
-        writeln!(
+        wln!(
             s,
             "  qd{} ∈ [{}, {}] rad/s   q{} ∈ [{:.2}°, {:.2}°]   |tau{}| ≤ {} N·m",
             i + 1,
@@ -121,11 +119,10 @@ pub fn summary(design: &Design, model: &LpvModel) -> String {
             model.state_max[n + i].to_degrees(),
             i + 1,
             model.tau_max[i]
-        )
-        .expect("fmt::Write for String never fails");
+        );
     }
     let r = &model.report;
-    writeln!(
+    wln!(
         s,
         "scheduling ({}): {} parameters, {} vertices; bounds from {} samples{} + compass refinement ({} evaluations)",
         match r.kind {
@@ -137,44 +134,39 @@ pub fn summary(design: &Design, model: &LpvModel) -> String {
         r.bound_samples,
         r.bound_grid_points.map(|k| format!(" ({k} per coordinate)")).unwrap_or_default(),
         r.bound_refine_evals
-    ).expect("fmt::Write for String never fails");
+    );
     for p in &model.params {
-        writeln!(s, "  {} = {}", p.name, p.expr).expect("fmt::Write for String never fails");
-        writeln!(s, "      ∈ [{:.6e}, {:.6e}]", p.min, p.max)
-            .expect("fmt::Write for String never fails");
+        wln!(s, "  {} = {}", p.name, p.expr);
+        wln!(s, "      ∈ [{:.6e}, {:.6e}]", p.min, p.max);
         if p.min != p.computed_min || p.max != p.computed_max {
-            writeln!(
+            wln!(
                 s,
                 "      (computed [{:.6e}, {:.6e}], overridden by the design)",
-                p.computed_min, p.computed_max
-            )
-            .expect("fmt::Write for String never fails");
+                p.computed_min,
+                p.computed_max
+            );
         }
-        writeln!(s, "      min at {}", fmt_state(&p.argmin, n))
-            .expect("fmt::Write for String never fails");
-        writeln!(s, "      max at {}", fmt_state(&p.argmax, n))
-            .expect("fmt::Write for String never fails");
+        wln!(s, "      min at {}", fmt_state(&p.argmin, n));
+        wln!(s, "      max at {}", fmt_state(&p.argmax, n));
     }
     if !r.non_affine_entries.is_empty() {
-        writeln!(
+        wln!(
             s,
             "  not affine in Φ (interpolated between vertices): {}",
             r.non_affine_entries.join("; ")
-        )
-        .expect("fmt::Write for String never fails");
+        );
     }
     if let Some(red) = &r.reduction {
-        writeln!(
+        wln!(
             s,
             "reduction ({}): {} of {} automatic parameters kept ({:.1} % of the influence energy)",
             red.method,
             red.kept,
             red.full_params,
             100.0 * red.energy_kept
-        )
-        .expect("fmt::Write for String never fails");
+        );
         for p in &red.scores {
-            writeln!(
+            wln!(
                 s,
                 "  {:<6} influence {:.3e} rad/s²  ∈ [{:.4e}, {:.4e}]  {}",
                 p.name,
@@ -188,50 +180,50 @@ pub fn summary(design: &Design, model: &LpvModel) -> String {
                 } else {
                     format!("centred at {:.4e}", p.nominal)
                 }
-            )
-            .expect("fmt::Write for String never fails");
+            );
         }
-        writeln!(
+        wln!(
             s,
             "  error over the state box ({} fresh states and torques, seed {}):",
-            red.samples, red.seed
-        )
-        .expect("fmt::Write for String never fails");
-        writeln!(
+            red.samples,
+            red.seed
+        );
+        wln!(
             s,
             "    ‖A_red − A‖/‖A‖: max {:.3e}, RMS {:.3e};  ‖B_red − B‖/‖B‖: max {:.3e}, RMS {:.3e}",
-            red.a_rel_max, red.a_rel_rms, red.b_rel_max, red.b_rel_rms
-        )
-        .expect("fmt::Write for String never fails");
-        writeln!(
+            red.a_rel_max,
+            red.a_rel_rms,
+            red.b_rel_max,
+            red.b_rel_rms
+        );
+        wln!(
             s,
             "    ‖q̈_red − q̈‖/‖q̈‖: max {:.3e}, RMS {:.3e}; max |q̈_red − q̈| {:.3e} rad/s² (worst at {})",
             red.qdd_rel_max,
             red.qdd_rel_rms,
             red.qdd_abs_max,
             fmt_state(&red.worst_state, n)
-        ).expect("fmt::Write for String never fails");
-        writeln!(
+        );
+        wln!(
             s,
             "    disturbance-observer loop factor ρ(I − M_red M⁻¹): max {:.3} (< 1 needed for the compensation loop to converge)",
             red.do_loop_max
-        ).expect("fmt::Write for String never fails");
+        );
     }
-    writeln!(
+    wln!(
         s,
         "input matrix: smallest eigenvalue of sym(M⁻¹) over the vertices {:.3e} 1/(kg·m²) (must be > 0)",
         r.vertex_input_min_eig
-    ).expect("fmt::Write for String never fails");
+    );
     for w in &r.warnings {
-        writeln!(s, "warning: {w}").expect("fmt::Write for String never fails");
+        wln!(s, "warning: {w}");
     }
     let names: Vec<String> = model.params.iter().map(|p| p.name.clone()).collect();
-    writeln!(
+    wln!(
         s,
         "vertices (Eq. 10 order) and vertex systems (state [{}])",
         state_names(n).join(", ")
-    )
-    .expect("fmt::Write for String never fails");
+    );
     let shown = model.vertices.len().min(16);
     for (j, w) in model.vertices.iter().enumerate().take(shown) {
         let coords: Vec<String> = names
@@ -239,48 +231,45 @@ pub fn summary(design: &Design, model: &LpvModel) -> String {
             .zip(w)
             .map(|(nm, v)| format!("{nm}={v:.6e}"))
             .collect();
-        writeln!(s, "  vertex {}: {}", j + 1, coords.join(" "))
-            .expect("fmt::Write for String never fails");
-        writeln!(s, "    Ac =").expect("fmt::Write for String never fails");
+        wln!(s, "  vertex {}: {}", j + 1, coords.join(" "));
+        wln!(s, "    Ac =");
         fmt_matrix(&mut s, "      ", &model.ac[j]);
-        writeln!(s, "    Bc =").expect("fmt::Write for String never fails");
+        wln!(s, "    Bc =");
         fmt_matrix(&mut s, "      ", &model.bc[j]);
-        writeln!(s, "    A (ZOH) =").expect("fmt::Write for String never fails");
+        wln!(s, "    A (ZOH) =");
         fmt_matrix(&mut s, "      ", &model.a[j]);
-        writeln!(s, "    B (ZOH) =").expect("fmt::Write for String never fails");
+        wln!(s, "    B (ZOH) =");
         fmt_matrix(&mut s, "      ", &model.b[j]);
     }
     if shown < model.vertices.len() {
-        writeln!(
+        wln!(
             s,
             "  … {} more vertices (use --json for all)",
             model.vertices.len() - shown
-        )
-        .expect("fmt::Write for String never fails");
+        );
     }
-    writeln!(s, "C (y = C x) =").expect("fmt::Write for String never fails");
+    wln!(s, "C (y = C x) =");
     fmt_matrix(&mut s, "  ", &model.c);
-    writeln!(s, "C_r =").expect("fmt::Write for String never fails");
+    wln!(s, "C_r =");
     fmt_matrix(&mut s, "  ", &model.c_r);
     let e = &model.exactness;
-    writeln!(
+    wln!(
         s,
         "exactness ({} random states and torques, seed {})",
-        e.samples, e.seed
-    )
-    .expect("fmt::Write for String never fails");
-    writeln!(
+        e.samples,
+        e.seed
+    );
+    wln!(
         s,
         "  quasi-LPV embedding A(Φ(x))x + B(Φ(x))u + g(x): max |error| {:.3e} rad/s²",
         e.embedding_max_abs
-    )
-    .expect("fmt::Write for String never fails");
-    writeln!(
+    );
+    wln!(
         s,
         "  polytopic, continuous: max |error| {:.3e} rad/s², max relative {:.3e}, mean relative {:.3e}",
         e.continuous_max_abs, e.continuous_max_rel, e.continuous_mean_rel
-    ).expect("fmt::Write for String never fails");
-    writeln!(
+    );
+    wln!(
         s,
         "    per state row: [{}]",
         e.continuous_row_max_abs
@@ -288,24 +277,23 @@ pub fn summary(design: &Design, model: &LpvModel) -> String {
             .map(|v| format!("{v:.2e}"))
             .collect::<Vec<_>>()
             .join(", ")
-    )
-    .expect("fmt::Write for String never fails");
-    writeln!(
+    );
+    wln!(
         s,
         "  polytopic, discrete (one ZOH step vs RK4 of the true dynamics): max |error| {:.3e}, relative to the step {:.3e}, as input torque {:.3e} N·m",
         e.discrete_max_abs, e.discrete_max_rel, e.discrete_equivalent_torque
-    ).expect("fmt::Write for String never fails");
-    writeln!(
+    );
+    wln!(
         s,
         "    (per step: Ts × the continuous interpolation error, O(Ts), plus the frozen-parameter ZOH error, O(Ts²); rows [{}])",
         e.discrete_row_max_abs.iter().map(|v| format!("{v:.2e}")).collect::<Vec<_>>().join(", ")
-    ).expect("fmt::Write for String never fails");
+    );
     if e.clamped_samples > 0 {
-        writeln!(
+        wln!(
             s,
             "warning: Φ(x) left its bounds at {} of {} states (by up to {:.2e} of a range): raise scheduling.bounds.samples/starts",
             e.clamped_samples, e.samples, e.max_clamp_excursion
-        ).expect("fmt::Write for String never fails");
+        );
     }
     s
 }

@@ -17,7 +17,6 @@ use lpv_model::{Design, LpvModel};
 use lpv_runtime::gains::Provenance;
 use lpv_synth::{self as synth, SynthError, SynthOptions};
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -282,42 +281,45 @@ fn write_sdpa(
 fn summary(out: &synth::SynthOutput, files: &[PathBuf]) -> String {
     let mut s = String::new();
     let g = &out.gains;
-    writeln!(
+    wln!(
         s,
         "RUIO ({}): γ_o = {:.6e}, disc σ_o = {:.4}, ρ_o = {:.4}",
-        out.ruio.formulation, g.observer.gamma, g.observer.region.sigma, g.observer.region.rho
-    )
-    .expect("fmt::Write for String never fails");
-    writeln!(
+        out.ruio.formulation,
+        g.observer.gamma,
+        g.observer.region.sigma,
+        g.observer.region.rho
+    );
+    wln!(
         s,
         "shifting controller ({}): γ_c = {:.6e}",
-        out.controller.formulation, g.controller.gamma
-    )
-    .expect("fmt::Write for String never fails");
+        out.controller.formulation,
+        g.controller.gamma
+    );
     for (m, d) in g.controller.regions.iter().enumerate() {
-        writeln!(
+        wln!(
             s,
             "  shifting vertex {m}: region σ = {:.4}, ρ = {:.4}",
-            d.sigma, d.rho
-        )
-        .expect("fmt::Write for String never fails");
+            d.sigma,
+            d.rho
+        );
     }
     for sc in &g.static_controllers {
-        writeln!(
+        wln!(
             s,
             "static controller {}: γ = {:.6e}, region σ = {:.4}, ρ = {:.4}",
-            sc.name, sc.gamma, sc.region.sigma, sc.region.rho
-        )
-        .expect("fmt::Write for String never fails");
+            sc.name,
+            sc.gamma,
+            sc.region.sigma,
+            sc.region.rho
+        );
     }
-    writeln!(
+    wln!(
         s,
         "observer/controller speed ratio: {:.2} (Sec. 6.1 asks for ≥ 10)",
         out.speed_ratio
-    )
-    .expect("fmt::Write for String never fails");
+    );
     for c in &g.certificates {
-        writeln!(
+        wln!(
             s,
             "certificate {:<12} {}: worst LMI λ = {:+.3e}, worst equality residual {:.3e}, {} constraints",
             c.problem,
@@ -325,7 +327,7 @@ fn summary(out: &synth::SynthOutput, files: &[PathBuf]) -> String {
             c.worst_lmi,
             c.worst_equality,
             c.margins.len()
-        ).expect("fmt::Write for String never fails");
+        );
     }
     for m in out
         .ruio
@@ -333,33 +335,32 @@ fn summary(out: &synth::SynthOutput, files: &[PathBuf]) -> String {
         .iter()
         .filter(|m| m.label.starts_with("decoupling"))
     {
-        writeln!(s, "  {}: {:.3e}", m.label, m.values[0])
-            .expect("fmt::Write for String never fails");
+        wln!(s, "  {}: {:.3e}", m.label, m.values[0]);
     }
     if let Some(nc) = &g.nonlinear_check {
-        writeln!(
+        wln!(
             s,
             "nonlinear check (URDF plant, sampled loop linearised at {} states of the box): largest spectral radius {:.4} at equilibria, {:.4} at moving states{}",
             nc.samples,
             nc.max_spectral_radius_equilibria,
             nc.max_spectral_radius_moving,
             if nc.n_failures == 0 { String::new() } else { format!(", {} samples ≥ 1", nc.n_failures) }
-        ).expect("fmt::Write for String never fails");
+        );
         for f in &nc.failures {
-            writeln!(
+            wln!(
                 s,
                 "warning: the nonlinear sampled loop is not contracting at {} x = [{}] (spectral radius {:.4}): the LMI certificate covers the LPV model, not this state of the robot",
                 if f.equilibrium { "the equilibrium" } else { "the moving state" },
                 f.state.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>().join(", "),
                 f.spectral_radius
-            ).expect("fmt::Write for String never fails");
+            );
         }
     }
     if let Some(dm) = &g.delay_margin {
-        write!(s, "{}", delay_summary(dm, g.plant.ts)).expect("fmt::Write for String never fails");
+        w!(s, "{}", delay_summary(dm, g.plant.ts));
     }
     for f in files {
-        writeln!(s, "wrote {}", f.display()).expect("fmt::Write for String never fails");
+        wln!(s, "wrote {}", f.display());
     }
     s.trim_end().to_string()
 }
@@ -374,7 +375,7 @@ pub fn delay_summary(dm: &lpv_runtime::gains::DelayMargin, ts: f64) -> String {
         .enumerate()
         .map(|(p, r)| format!("{p}: {r:.4}"))
         .collect();
-    writeln!(
+    wln!(
         s,
         "loop delay: the runtime assumes {} period(s); the complete loop (plant + RUIO + DO + compensation + law, frozen at every vertex) tolerates {} (spectral radius by plant delay in periods: {})",
         dm.design_delay_periods,
@@ -383,17 +384,17 @@ pub fn delay_summary(dm: &lpv_runtime::gains::DelayMargin, ts: f64) -> String {
             None => "no delay: even the delay-free loop is not stable".to_string(),
         },
         radii.join(", ")
-    ).expect("fmt::Write for String never fails");
+    );
     if dm
         .max_tolerated_periods
         .is_none_or(|p| p <= dm.design_delay_periods)
     {
-        writeln!(
+        wln!(
             s,
             "warning: one period of delay more than the design assumes ({} → {}) breaks the loop; if the torque reaches the motor later than the design's `model.delay`, state the real delay there",
             dm.design_delay_periods,
             dm.design_delay_periods + 1
-        ).expect("fmt::Write for String never fails");
+        );
     }
     s
 }

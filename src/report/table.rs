@@ -8,7 +8,6 @@
 //! each with *ours*, *paper*, *Δ*), which is how the paper prints them.
 
 use serde::{Deserialize, Serialize};
-use std::fmt::Write as _;
 
 /// One reproduced quantity.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -135,13 +134,13 @@ impl Table {
     /// Render as a GitHub-flavoured markdown table with its title and notes.
     pub fn to_markdown(&self) -> String {
         let mut s = String::new();
-        writeln!(s, "**{}**\n", self.title).expect("fmt::Write for String never fails");
+        wln!(s, "**{}**\n", self.title);
         match self.pivot {
             Some(p) if p < self.keys.len() => self.pivoted(&mut s, p),
             _ => self.long(&mut s),
         }
         for n in &self.notes {
-            writeln!(s, "\n{n}").expect("fmt::Write for String never fails");
+            wln!(s, "\n{n}");
         }
         s
     }
@@ -149,16 +148,15 @@ impl Table {
     fn long(&self, s: &mut String) {
         let mut head: Vec<String> = self.keys.clone();
         head.extend(["ours", "paper", "Δ", "unit"].map(String::from));
-        writeln!(s, "| {} |", head.join(" | ")).expect("fmt::Write for String never fails");
-        writeln!(s, "|{}", head.iter().map(|_| " --- |").collect::<String>())
-            .expect("fmt::Write for String never fails");
+        wln!(s, "| {} |", head.join(" | "));
+        wln!(s, "|{}", head.iter().map(|_| " --- |").collect::<String>());
         for r in &self.rows {
             let mut cells = r.key.clone();
             cells.push(self.num(r.ours));
             cells.push(self.num(r.paper));
             cells.push(self.signed(r.diff));
             cells.push(r.unit.clone());
-            writeln!(s, "| {} |", cells.join(" | ")).expect("fmt::Write for String never fails");
+            wln!(s, "| {} |", cells.join(" | "));
         }
     }
 
@@ -190,9 +188,8 @@ impl Table {
                 head.push("Δ".to_string());
             }
         }
-        writeln!(s, "| {} |", head.join(" | ")).expect("fmt::Write for String never fails");
-        writeln!(s, "|{}", head.iter().map(|_| " --- |").collect::<String>())
-            .expect("fmt::Write for String never fails");
+        wln!(s, "| {} |", head.join(" | "));
+        wln!(s, "|{}", head.iter().map(|_| " --- |").collect::<String>());
         let matches = |r: &Row, rest: &[String]| but_column(&r.key, p).eq(rest.iter());
         for rest in &lines {
             let mut cells = rest.clone();
@@ -218,8 +215,7 @@ impl Table {
                     (Some(r), true) => {
                         let mut c = format!("**{}**", self.num(r.ours));
                         if r.paper.is_some() {
-                            write!(c, " ({}, {})", self.num(r.paper), self.signed(r.diff))
-                                .expect("fmt::Write for String never fails");
+                            w!(c, " ({}, {})", self.num(r.paper), self.signed(r.diff));
                         }
                         cells.push(c);
                     }
@@ -227,7 +223,7 @@ impl Table {
                     (None, true) => cells.push("—".to_string()),
                 }
             }
-            writeln!(s, "| {} |", cells.join(" | ")).expect("fmt::Write for String never fails");
+            wln!(s, "| {} |", cells.join(" | "));
         }
         let how = if self.compact {
             "cells read **ours** (paper, Δ = ours − paper)"
@@ -235,9 +231,9 @@ impl Table {
             "Δ = ours − paper"
         };
         if !unit.is_empty() && !mixed_units {
-            writeln!(s, "\nValues in {unit}; {how}.").expect("fmt::Write for String never fails");
+            wln!(s, "\nValues in {unit}; {how}.");
         } else {
-            writeln!(s, "\n{how}.").expect("fmt::Write for String never fails");
+            wln!(s, "\n{how}.");
         }
     }
 }

@@ -3,7 +3,7 @@
 use super::limits::{
     has_choice, round_sig, Limits, PdTuning, CT_CUTOFF_HZ, CT_DAMPING, CT_HZ, DEFAULT_QD, TS,
 };
-use super::text::{angle, line, list, outln, qty, toml_str};
+use super::text::{angle, line, lines, list, qty, toml_str};
 use super::{PD_BACKOFF, PD_MAX_RADIUS, PD_START_HZ, POSES};
 use robot_urdf::Model;
 use std::path::Path;
@@ -41,14 +41,14 @@ fn header(model: &Model, lim: &Limits, urdf_given: &Path) -> String {
     let mut s = String::new();
     let names = model.joint_names();
     let n = names.len();
-    outln!(
+    wln!(
         s,
         "# Starting design for the {n}-joint chain {} -> {} of {}, written by `lpvkit init`.",
         model.base_link(),
         model.tip_link(),
         urdf_given.display()
     );
-    outln!(
+    wln!(
         s,
         "# Every value is a default to edit (designs/tiago_head.toml has the paper's values).\n\
          #\n\
@@ -64,7 +64,7 @@ fn header(model: &Model, lim: &Limits, urdf_given: &Path) -> String {
             .join(", ")
     );
     for (j, what, chosen) in &lim.chosen {
-        outln!(
+        wln!(
             s,
             "# Joint `{j}` has no usable {what} in the URDF; init chose {chosen}."
         );
@@ -75,7 +75,7 @@ fn header(model: &Model, lim: &Limits, urdf_given: &Path) -> String {
 /// A section of the design file: a blank line, then its `[header]`.
 fn section(header: &str) -> String {
     let mut s = String::new();
-    outln!(s, "\n[{header}]");
+    wln!(s, "\n[{header}]");
     s
 }
 
@@ -83,30 +83,23 @@ fn section(header: &str) -> String {
 /// relative to what) and the chain's base and tip.
 fn robot_section(model: &Model, urdf_path: &str, urdf_note: &str) -> String {
     let mut s = section("robot");
-    outln!(s, "# {urdf_note}");
-    line(
+    wln!(s, "# {urdf_note}");
+    lines(
         &mut s,
-        "urdf",
-        &toml_str(urdf_path),
-        "the URDF (plain, no xacro)",
-    );
-    line(
-        &mut s,
-        "base",
-        &toml_str(model.base_link()),
-        "frame {0}: the fixed link the chain starts at",
-    );
-    line(
-        &mut s,
-        "tip",
-        &toml_str(model.tip_link()),
-        "the chain's last link",
-    );
-    line(
-        &mut s,
-        "gravity",
-        "[0, 0, \"-9.81 m/s^2\"]",
-        "in the base frame: edit if the base is not upright",
+        &[
+            ("urdf", &toml_str(urdf_path), "the URDF (plain, no xacro)"),
+            (
+                "base",
+                &toml_str(model.base_link()),
+                "frame {0}: the fixed link the chain starts at",
+            ),
+            ("tip", &toml_str(model.tip_link()), "the chain's last link"),
+            (
+                "gravity",
+                "[0, 0, \"-9.81 m/s^2\"]",
+                "in the base frame: edit if the base is not upright",
+            ),
+        ],
     );
     s
 }
@@ -119,24 +112,14 @@ fn model_section(n: usize, lim: &Limits, normalised: Option<&str>) -> String {
     let pos: Vec<String> = (1..=n).map(|i| format!("q{i}")).collect();
     let quoted = |v: &[String]| -> Vec<String> { v.iter().map(|s| toml_str(s)).collect() };
     let mut s = section("model");
-    line(
-        &mut s,
-        "ts",
-        "\"10 ms\"",
-        "sampling time Ts of the discrete model and the controller (Sec. 6.1)",
-    );
-    line(
-        &mut s,
-        "delay",
-        "\"0 ms\"",
-        "measurement-to-torque delay, a multiple of Ts: \"10 ms\" if the torque computed from y(k) acts one period later (a ROS control loop)",
-    );
-    line(
-        &mut s,
-        "delay_compensation",
-        "\"predictor\"",
-        "with delay > 0: \"predictor\" (the delay-free gains on the estimate forwarded by d periods) or \"augmented\" (controller LMIs on [x; u(k-1); ...; u(k-d)]); see docs/delay.md",
-    );
+    lines(
+&mut s,
+&[
+("ts", "\"10 ms\"", "sampling time Ts of the discrete model and the controller (Sec. 6.1)"),
+("delay", "\"0 ms\"", "measurement-to-torque delay, a multiple of Ts: \"10 ms\" if the torque computed from y(k) acts one period later (a ROS control loop)"),
+("delay_compensation", "\"predictor\"", "with delay > 0: \"predictor\" (the delay-free gains on the estimate forwarded by d periods) or \"augmented\" (controller LMIs on [x; u(k-1); ...; u(k-d)]); see docs/delay.md"),
+],
+);
     let ang = |v: &[f64]| list(&v.iter().map(|x| angle(*x)).collect::<Vec<_>>());
     let box_note = if has_choice(lim, "position limits") {
         "URDF lower limits; one turn for continuous joints and ranges beyond a turn (see the top)"
@@ -144,13 +127,13 @@ fn model_section(n: usize, lim: &Limits, normalised: Option<&str>) -> String {
     } else {
         "URDF lower position limits (state box, Table 2 style)".to_string()
     };
-    line(&mut s, "q_min", &ang(&lim.q_min), &box_note);
-    line(
-        &mut s,
-        "q_max",
-        &ang(&lim.q_max),
-        "URDF upper position limits; narrow the box to the working range for a tighter polytope",
-    );
+    lines(
+&mut s,
+&[
+("q_min", &ang(&lim.q_min), &box_note),
+("q_max", &ang(&lim.q_max), "URDF upper position limits; narrow the box to the working range for a tighter polytope"),
+],
+);
     let vel_note = if has_choice(lim, "velocity limit") {
         format!(
             "URDF velocity limits, |qd_i| <= qd_max; {DEFAULT_QD} rad/s where the URDF has none"
@@ -187,40 +170,30 @@ fn model_section(n: usize, lim: &Limits, normalised: Option<&str>) -> String {
     );
     let mut measured = quoted(&vel);
     measured.extend(quoted(&pos));
-    line(
-        &mut s,
-        "measured",
-        &list(&measured),
-        "y = C x (Eq. 14): every velocity and position; drop the velocities you do not measure",
-    );
-    line(
-        &mut s,
-        "regulated",
-        &list(&quoted(&pos)),
-        "C_r: the joint positions track the reference q_r (Eq. 23)",
-    );
+    lines(
+&mut s,
+&[
+("measured", &list(&measured), "y = C x (Eq. 14): every velocity and position; drop the velocities you do not measure"),
+("regulated", &list(&quoted(&pos)), "C_r: the joint positions track the reference q_r (Eq. 23)"),
+],
+);
     // `normalised` carries the reason `run` chose the inertia-normalised input.
     if let Some(reason) = normalised {
-        outln!(s, "{reason}");
-        outln!(
+        wln!(s, "{reason}");
+        wln!(
             s,
             "# The controller's input is a joint acceleration v (rad/s^2), mapped to torque at the\n\
              # estimate by tau = M(q) v + G(q) + n(q, qd) - tau_F from the URDF: the model in v is N\n\
              # decoupled double integrators, one polytope vertex whatever N. \"torque\" is the paper's\n\
              # u = tau, scheduled on M^-1 and the Coriolis terms (2^O(N^2) vertices for N > 2)."
         );
-        line(
-            &mut s,
-            "input",
-            "\"inertia_normalised\"",
-            "or \"torque\" (the paper's u = tau, Eq. 3)",
-        );
-        line(
-            &mut s,
-            "nle_compensation",
-            "true",
-            "add the Coriolis/centrifugal torques n(q, qd); false leaves them to the disturbance observer",
-        );
+        lines(
+&mut s,
+&[
+("input", "\"inertia_normalised\"", "or \"torque\" (the paper's u = tau, Eq. 3)"),
+("nle_compensation", "true", "add the Coriolis/centrifugal torques n(q, qd); false leaves them to the disturbance observer"),
+],
+);
     }
     s
 }
@@ -229,102 +202,77 @@ fn model_section(n: usize, lim: &Limits, normalised: Option<&str>) -> String {
 /// embedding (Eq. 4).
 fn scheduling_section() -> String {
     let mut s = section("scheduling");
-    outln!(
+    wln!(
         s,
         "# \"auto\": every non-constant entry of -M^-1 C(q, qd) and M^-1 over the state box becomes a\n\
          # scheduling parameter (2^nPhi polytope vertices); run `lpvkit model --design THIS_FILE` to\n\
          # see them. For more than two joints that is many vertices: switch to mode = \"user\" with\n\
          # your own parameters, a and b (see designs/tiago_head.toml)."
     );
-    line(
+    lines(
         &mut s,
-        "mode",
-        "\"auto\"",
-        "\"user\" takes param, a and b from this file (Eq. 4)",
-    );
-    line(
-        &mut s,
-        "max_vertices",
-        "64",
-        "warn above this many polytope vertices",
-    );
-
-    outln!(s, "\n[scheduling.bounds]");
-    line(
-        &mut s,
-        "samples",
-        "20000",
-        "dense samples of the state box for the parameter bounds",
-    );
-    line(
-        &mut s,
-        "starts",
-        "4",
-        "local (compass-search) refinements per parameter and direction",
+        &[
+            (
+                "mode",
+                "\"auto\"",
+                "\"user\" takes param, a and b from this file (Eq. 4)",
+            ),
+            (
+                "max_vertices",
+                "64",
+                "warn above this many polytope vertices",
+            ),
+        ],
     );
 
-    outln!(s, "\n[scheduling.exactness]");
-    line(
+    wln!(s, "\n[scheduling.bounds]");
+    lines(
         &mut s,
-        "samples",
-        "200",
-        "random states of the model's exactness report",
+        &[
+            (
+                "samples",
+                "20000",
+                "dense samples of the state box for the parameter bounds",
+            ),
+            (
+                "starts",
+                "4",
+                "local (compass-search) refinements per parameter and direction",
+            ),
+        ],
     );
-    line(&mut s, "seed", "1", "seed of those states");
+
+    wln!(s, "\n[scheduling.exactness]");
+    lines(
+        &mut s,
+        &[
+            (
+                "samples",
+                "200",
+                "random states of the model's exactness report",
+            ),
+            ("seed", "1", "seed of those states"),
+        ],
+    );
     s
 }
 
 /// `[observer]`: the noise levels of Sec. 6.1 and the RUIO's options.
 fn observer_section() -> String {
     let mut s = section("observer");
-    line(
-        &mut s,
-        "sigma_p",
-        "\"1e-4 rad\"",
-        "position sensor noise std (Sec. 6.1); R_o = sigma^2 of each measured output",
-    );
-    line(
-        &mut s,
-        "sigma_v",
-        "\"3e-4 rad/s\"",
-        "velocity sensor noise std (Sec. 6.1)",
-    );
-    line(
-        &mut s,
-        "process_noise_qd",
-        "\"3e-4 rad/s\"",
-        "per-step velocity process noise std, per joint: Q_o = diag(sigma_qd^2.., sigma_q^2..)",
-    );
-    line(
-        &mut s,
-        "process_noise_q",
-        "\"1e-4 rad\"",
-        "per-step position process noise std, per joint",
-    );
-    line(
-        &mut s,
-        "polya_r",
-        "2",
-        "Polya degree of Eq. (21): C(h+r-1, r) LMIs over h vertices (paper: 5 with h = 4)",
-    );
-    line(
-        &mut s,
-        "formulation",
-        "\"per_vertex\"",
-        "one E_n per vertex; \"single_e\" = Eq. (16b) as printed",
-    );
-    line(
-        &mut s,
-        "unknown_input",
-        "\"measured_velocity\"",
-        "decouple the torques of joints whose velocity is measured (here: all); \"all\" = R_n = B_n",
-    );
-    line(
-        &mut s,
-        "speed_factor",
-        "10",
-        "observer disc edge this many times faster than the fastest controller pole (Sec. 6.1)",
-    );
+    lines(
+&mut s,
+&[
+("sigma_p", "\"1e-4 rad\"", "position sensor noise std (Sec. 6.1); R_o = sigma^2 of each measured output"),
+("sigma_v", "\"3e-4 rad/s\"", "velocity sensor noise std (Sec. 6.1)"),
+("process_noise_qd", "\"3e-4 rad/s\"", "per-step velocity process noise std, per joint: Q_o = diag(sigma_qd^2.., sigma_q^2..)"),
+("process_noise_q", "\"1e-4 rad\"", "per-step position process noise std, per joint"),
+("polya_r", "2", "Polya degree of Eq. (21): C(h+r-1, r) LMIs over h vertices (paper: 5 with h = 4)"),
+("formulation", "\"per_vertex\"", "one E_n per vertex; \"single_e\" = Eq. (16b) as printed"),
+("unknown_input", "\"measured_velocity\"", "decouple the torques of joints whose velocity is measured (here: all); \"all\" = R_n = B_n"),
+("speed_factor", "10", "observer disc edge this many times faster than the fastest controller pole (Sec. 6.1)"),
+],
+);
     s
 }
 
@@ -333,7 +281,7 @@ fn observer_section() -> String {
 /// input is inertia-normalised (`normalised`).
 fn controller_section(n: usize, lim: &Limits, normalised: bool) -> String {
     let mut s = section("controller");
-    outln!(
+    wln!(
         s,
         "# Weighted Bryson rule (Eq. 26): Q_c = diag(delta_q / d_q^2), R_c = diag(delta_r / d_r^2),\n\
          # d_q and d_r the largest admissible values (here the state box and the torque limits)."
@@ -353,20 +301,23 @@ fn controller_section(n: usize, lim: &Limits, normalised: bool) -> String {
             .zip(&lim.q_max)
             .map(|(a, b)| angle(a.abs().max(b.abs()))),
     );
-    line(
+    lines(
         &mut s,
-        "d_q",
-        &list(&dq),
-        "max |qd_i| = qd_max, max |q_i| = max(|q_min|, |q_max|)",
-    );
-    line(
-        &mut s,
-        "delta_r",
-        &list(&vec!["0.9".to_string(); n]),
-        "weights per joint torque (Table 4: 0.9)",
+        &[
+            (
+                "d_q",
+                &list(&dq),
+                "max |qd_i| = qd_max, max |q_i| = max(|q_min|, |q_max|)",
+            ),
+            (
+                "delta_r",
+                &list(&vec!["0.9".to_string(); n]),
+                "weights per joint torque (Table 4: 0.9)",
+            ),
+        ],
     );
     if normalised {
-        outln!(
+        wln!(
             s,
             "# d_r (admissible accelerations, rad/s^2) defaults to tau_max_i / max M_ii over the box"
         );
@@ -445,22 +396,17 @@ fn controller_section(n: usize, lim: &Limits, normalised: bool) -> String {
     // Per-joint shifting is certified with this overlap, but measured
     // stiffer than the single region and more often at the torque limit
     // (docs/arms.md, "Shifting on the arms"): off by default.
-    line(
-        &mut s,
-        "shifting",
-        if normalised { "false" } else { "true" },
-        if normalised {
+    lines(
+&mut s,
+&[
+("shifting", if normalised { "false" } else { "true" }, if normalised {
             "true: one shifting parameter psi_i per joint (Eqs. 28, 30), each shifting only its own joint's gains (2 regions per joint; certified with overlap_p = -10, see docs/arms.md)"
         } else {
             "one shifting parameter psi_i per joint (Eqs. 28, 30): 2^N regions"
-        },
-    );
-    line(
-        &mut s,
-        "coordinates",
-        if normalised { "\"balanced\"" } else { "\"plant\"" },
-        "coordinates of the controller LMIs: \"plant\" (rad, N*m) or \"balanced\" (an exact rescaling that conditions arms whose joints differ much in inertia and torque)",
-    );
+        }),
+("coordinates", if normalised { "\"balanced\"" } else { "\"plant\"" }, "coordinates of the controller LMIs: \"plant\" (rad, N*m) or \"balanced\" (an exact rescaling that conditions arms whose joints differ much in inertia and torque)"),
+],
+);
     if normalised {
         // The vertex form certifies the paper's overlap too, but measured
         // no less often at the torque limit (docs/arms.md, "Vertex Lyapunov
@@ -472,7 +418,7 @@ fn controller_section(n: usize, lim: &Limits, normalised: bool) -> String {
             "Lyapunov function of the shifting certificate: \"common\" (one Y for both regions, Eqs. 32-34) or \"vertex\" (one S_i per region, a common slack G; certifies overlap_p = -1.3 too, see docs/arms.md)",
         );
     }
-    outln!(
+    wln!(
         s,
         "\n# Static comparison controllers (Sec. 6.2.3), one LMI region each, for example:\n\
          # [controller.static.fast]\n\
@@ -503,7 +449,7 @@ fn pd_section(lim: &Limits, pd: &PdTuning) -> String {
             pd.steps
         )
     };
-    outln!(
+    wln!(
         s,
         "# The joint PD of `lpvkit simulate --controller pd` (alone) and `pd-g` (plus gravity\n\
          # compensation G(q)), in SI units: K_p = p_register * p_scale, K_d = d_register * d_scale.\n\
@@ -519,31 +465,33 @@ fn pd_section(lim: &Limits, pd: &PdTuning) -> String {
         pd.radius
     );
     if pd.radius >= PD_MAX_RADIUS {
-        outln!(
+        wln!(
             s,
             "# WARNING: no bandwidth tried (41, from {PD_START_HZ} Hz down by {PD_BACKOFF}x) gave a radius below {PD_MAX_RADIUS}; these gains are those of the bandwidth with the smallest worst radius."
         );
     }
     let num = |v: &[f64]| list(&v.iter().map(|x| format!("{x}")).collect::<Vec<_>>());
-    line(
+    lines(
         &mut s,
-        "p_register",
-        &num(&pd.kp),
-        "K_p per joint, N*m/rad (with p_scale = 1)",
+        &[
+            (
+                "p_register",
+                &num(&pd.kp),
+                "K_p per joint, N*m/rad (with p_scale = 1)",
+            ),
+            (
+                "d_register",
+                &num(&pd.kd),
+                "K_d per joint, N*m*s/rad (with d_scale = 1)",
+            ),
+            (
+                "p_scale",
+                "\"1 N*m/rad\"",
+                "SI gains (the TIAGo head's servo registers need the MX-64 scales)",
+            ),
+            ("d_scale", "\"1 N*m*s/rad\"", "SI gains"),
+        ],
     );
-    line(
-        &mut s,
-        "d_register",
-        &num(&pd.kd),
-        "K_d per joint, N*m*s/rad (with d_scale = 1)",
-    );
-    line(
-        &mut s,
-        "p_scale",
-        "\"1 N*m/rad\"",
-        "SI gains (the TIAGo head's servo registers need the MX-64 scales)",
-    );
-    line(&mut s, "d_scale", "\"1 N*m*s/rad\"", "SI gains");
     s
 }
 
@@ -556,29 +504,31 @@ fn computed_torque_section() -> String {
     let ct_radius =
         lpv_runtime::baselines::pd_sampled_loop_radius(&one, &[w * w], &[2.0 * CT_DAMPING * w], TS)
             .unwrap_or(f64::NAN);
-    outln!(
+    wln!(
         s,
         "# `lpvkit simulate --controller computed-torque`: tau = M(q) v + n(q, qd) from the URDF model, with\n\
          # v = qdd_r + K_d (qd_r - qd) + K_p (q_r - q), K_p = (2 pi f)^2, K_d = 2 zeta (2 pi f). On an exact\n\
          # model each joint's error is a sampled double integrator: spectral radius {ct_radius:.4} at 10 ms."
     );
-    line(
+    lines(
         &mut s,
-        "bandwidth",
-        &qty(CT_HZ, "Hz"),
-        "f: natural frequency of every joint's error dynamics",
-    );
-    line(
-        &mut s,
-        "damping",
-        &format!("{CT_DAMPING}"),
-        "zeta: damping ratio (1 = critically damped)",
-    );
-    line(
-        &mut s,
-        "velocity_cutoff",
-        &qty(CT_CUTOFF_HZ, "Hz"),
-        "filter of the position difference that estimates an unmeasured velocity",
+        &[
+            (
+                "bandwidth",
+                &qty(CT_HZ, "Hz"),
+                "f: natural frequency of every joint's error dynamics",
+            ),
+            (
+                "damping",
+                &format!("{CT_DAMPING}"),
+                "zeta: damping ratio (1 = critically damped)",
+            ),
+            (
+                "velocity_cutoff",
+                &qty(CT_CUTOFF_HZ, "Hz"),
+                "filter of the position difference that estimates an unmeasured velocity",
+            ),
+        ],
     );
     s
 }

@@ -239,45 +239,45 @@ pub fn run(args: Args) -> Result<(), CliError> {
         model.tip_link()
     );
     for (j, what, chosen) in &lim.chosen {
-        msg.push_str(&format!(
+        w!(
+            msg,
             "\nnote: joint `{j}` has no usable {what} in the URDF; chose {chosen}"
-        ));
+        );
     }
-    msg.push_str(&format!(
+    w!(
+        msg,
         "\nnote: PD baseline at {} Hz (sampled-loop spectral radius {:.4} over {} poses)",
         round_sig(pd.hz, 3),
         pd.radius,
         POSES + 1
-    ));
+    );
     if pd.radius >= PD_MAX_RADIUS {
-        msg.push_str(&format!(
-            "\nwarning: the PD baseline's sampled loop is not below radius {PD_MAX_RADIUS} at any bandwidth tried"
-        ));
+        w!(msg, "\nwarning: the PD baseline's sampled loop is not below radius {PD_MAX_RADIUS} at any bandwidth tried");
     }
     if let Some(reason) = &normalised {
         let why: Vec<&str> = reason.lines().map(|l| l.trim_start_matches("# ")).collect();
-        msg.push_str(&format!(
+        w!(
+            msg,
             "\nnote: wrote input = \"inertia_normalised\" (one polytope vertex): {}",
             why.join(" ")
-        ));
+        );
     }
     match &args.out {
         Some(out) => {
             std::fs::write(out, &text).map_err(|e| {
                 CliError::other(format!("init: cannot write {}: {e}", out.display()))
             })?;
-            msg.push_str(&format!(
+            w!(
+                msg,
                 "\nwrote {} (urdf = {urdf_path:?}, relative to its directory)",
                 out.display()
-            ));
+            );
             eprint_msg(&msg);
             Ok(())
         }
         None => {
             if args.chain.urdf.is_relative() {
-                msg.push_str(&format!(
-                    "\nnote: urdf = {urdf_path:?} is relative to the current directory; save the design here, or use --out FILE"
-                ));
+                w!(msg, "\nnote: urdf = {urdf_path:?} is relative to the current directory; save the design here, or use --out FILE");
             }
             eprint_msg(&msg);
             crate::cmd::print_stdout(text.trim_end())

@@ -3,16 +3,6 @@
 
 use std::path::{Component, Path, PathBuf};
 
-/// Appends the formatted text and a newline to a `String` (writing to a
-/// `String` cannot fail).
-macro_rules! outln {
-    ($s:expr, $($arg:tt)*) => {{
-        $s.push_str(&format!($($arg)*));
-        $s.push('\n');
-    }};
-}
-pub(super) use outln;
-
 /// A TOML basic string with the quotes.
 pub(super) fn toml_str(s: &str) -> String {
     let mut o = String::with_capacity(s.len() + 2);
@@ -58,9 +48,17 @@ pub(super) fn list(items: &[String]) -> String {
 pub(super) fn line(out: &mut String, key: &str, value: &str, comment: &str) {
     let kv = format!("{key} = {value}");
     if comment.is_empty() {
-        outln!(out, "{kv}");
+        wln!(out, "{kv}");
     } else {
-        outln!(out, "{kv:<37} # {comment}");
+        wln!(out, "{kv:<37} # {comment}");
+    }
+}
+
+/// [`line`] for each `(key, value, comment)` row, in order: a section's
+/// lines as one table.
+pub(super) fn lines(out: &mut String, rows: &[(&str, &str, &str)]) {
+    for (key, value, comment) in rows {
+        line(out, key, value, comment);
     }
 }
 

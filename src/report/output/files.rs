@@ -9,7 +9,6 @@ use crate::report::table::Table;
 use crate::report::{write_figure, write_file, ReportError};
 use lpv_runtime::gains::Certificate;
 use rayon::prelude::*;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The stems of Fig. 9 on the ideal plant and on the paper-like plant
@@ -76,12 +75,11 @@ pub(super) fn cert_line(c: &Certificate) -> String {
 pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str]) -> String {
     let mut s = String::new();
     let g = &cs.synth.gains;
-    writeln!(
+    wln!(
         s,
         "# The paper's case study, reproduced by `lpvkit reproduce`\n"
-    )
-    .expect("fmt::Write for String never fails");
-    writeln!(
+    );
+    wln!(
         s,
         "Design `{}` (SHA-256 `{}`), lpvkit {}, sensor-noise seed {}, horizon {}. Every number below was produced by \
          this run; the paper's values are transcribed from its text (Sec. 6, Appendix D).\n",
@@ -90,79 +88,76 @@ pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str
         env!("CARGO_PKG_VERSION"),
         cs.options.seed,
         cs.options.horizon.map_or("each scenario's own (60 s)".to_string(), |h| format!("{h} s"))
-    ).expect("fmt::Write for String never fails");
-    writeln!(s, "## Synthesis\n").expect("fmt::Write for String never fails");
-    writeln!(s, "| quantity | value |\n| --- | --- |").expect("fmt::Write for String never fails");
-    writeln!(
+    );
+    wln!(s, "## Synthesis\n");
+    wln!(s, "| quantity | value |\n| --- | --- |");
+    wln!(
         s,
         "| γ_o (optimal RUIO, {}) | {:.6e} |",
-        cs.synth.ruio.formulation, g.observer.gamma
-    )
-    .expect("fmt::Write for String never fails");
+        cs.synth.ruio.formulation,
+        g.observer.gamma
+    );
     match &cs.standard_ruio {
         Ok(r) => {
-            writeln!(
+            wln!(
                 s,
                 "| γ_o (standard RUIO, {}) | {:.6e} |",
-                r.formulation, r.gamma
-            )
-            .expect("fmt::Write for String never fails");
+                r.formulation,
+                r.gamma
+            );
         }
         Err(e) => {
-            writeln!(s, "| standard RUIO | failed: {e} |")
-                .expect("fmt::Write for String never fails");
+            wln!(s, "| standard RUIO | failed: {e} |");
         }
     }
-    writeln!(
+    wln!(
         s,
         "| γ_c (shifting controller, {}) | {:.6e} |",
-        cs.synth.controller.formulation, g.controller.gamma
-    )
-    .expect("fmt::Write for String never fails");
+        cs.synth.controller.formulation,
+        g.controller.gamma
+    );
     for st in &g.static_controllers {
-        writeln!(
+        wln!(
             s,
             "| γ ({} static controller) | {:.6e} |",
-            st.name, st.gamma
-        )
-        .expect("fmt::Write for String never fails");
+            st.name,
+            st.gamma
+        );
     }
-    writeln!(
+    wln!(
         s,
         "| observer / controller speed ratio (Sec. 6.1 asks ≥ {}) | {:.2} |",
-        cs.design.observer.speed_factor, cs.synth.speed_ratio
-    )
-    .expect("fmt::Write for String never fails");
-    writeln!(s, "\nCertification (a posteriori, every LMI's largest eigenvalue and every equality's residual):\n").expect("fmt::Write for String never fails");
-    writeln!(
+        cs.design.observer.speed_factor,
+        cs.synth.speed_ratio
+    );
+    wln!(s, "\nCertification (a posteriori, every LMI's largest eigenvalue and every equality's residual):\n");
+    wln!(
         s,
         "| problem | certified | worst LMI margin (≺ 0) | worst equality residual | constraints |"
-    )
-    .expect("fmt::Write for String never fails");
-    writeln!(s, "| --- | --- | --- | --- | --- |").expect("fmt::Write for String never fails");
+    );
+    wln!(s, "| --- | --- | --- | --- | --- |");
     for c in &g.certificates {
-        writeln!(s, "{}", cert_line(c)).expect("fmt::Write for String never fails");
+        wln!(s, "{}", cert_line(c));
     }
     if let Ok(r) = &cs.standard_ruio {
-        writeln!(
+        wln!(
             s,
             "{}",
             cert_line(&r.certificate).replacen("| ruio", "| ruio (standard)", 1)
-        )
-        .expect("fmt::Write for String never fails");
+        );
     }
-    writeln!(s, "\n## Tables\n").expect("fmt::Write for String never fails");
+    wln!(s, "\n## Tables\n");
     for t in tables {
-        writeln!(s, "{}", t.to_markdown()).expect("fmt::Write for String never fails");
+        wln!(s, "{}", t.to_markdown());
     }
-    writeln!(s, "## The paper's claims\n").expect("fmt::Write for String never fails");
+    wln!(s, "## The paper's claims\n");
     claims_table(&mut s, claims, ("claim", "holds"), ("yes", "**no**"));
-    writeln!(s, "\n## Figures\n").expect("fmt::Write for String never fails");
+    wln!(s, "\n## Figures\n");
     for f in figs {
-        writeln!(s, "![{f}]({f}.png)\n").expect("fmt::Write for String never fails");
+        wln!(s, "![{f}]({f}.png)\n");
     }
     let t = &cs.timings;
-    writeln!(
+    wln!(
         s,
         "## Timings\n\nModel {:.2} s, syntheses {:.2} s (in parallel), {} runs {:.2} s wall ({:.2} s serial), case study {:.2} s.",
         t.model_s,
@@ -171,7 +166,7 @@ pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str
         t.simulation_s,
         t.simulation_serial_s,
         t.total_s
-    ).expect("fmt::Write for String never fails");
+    );
     s
 }
 
@@ -179,14 +174,14 @@ pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str
 /// `headers.0` (the statement), `headers.1` (`verdict.0` if it holds, else
 /// `verdict.1`), `evidence`.
 fn claims_table(s: &mut String, claims: &[Claim], headers: (&str, &str), verdict: (&str, &str)) {
-    writeln!(
+    wln!(
         s,
         "| # | world | {} | {} | evidence |\n| --- | --- | --- | --- | --- |",
-        headers.0, headers.1
-    )
-    .expect("fmt::Write for String never fails");
+        headers.0,
+        headers.1
+    );
     for c in claims {
-        writeln!(
+        wln!(
             s,
             "| {} | {} | {} | {} | {} |",
             c.id,
@@ -194,8 +189,7 @@ fn claims_table(s: &mut String, claims: &[Claim], headers: (&str, &str), verdict
             c.statement,
             if c.holds { verdict.0 } else { verdict.1 },
             c.evidence
-        )
-        .expect("fmt::Write for String never fails");
+        );
     }
 }
 
@@ -205,7 +199,7 @@ fn claims_table(s: &mut String, claims: &[Claim], headers: (&str, &str), verdict
 pub fn readme_section(cs: &CaseStudy, tables: &[Table], claims: &[Claim], fig_dir: &str) -> String {
     let mut s = String::new();
     let t = &cs.timings;
-    writeln!(
+    wln!(
         s,
         "Produced by `lpvkit reproduce --docs` (design `{}`, seed {}, {} runs, every number below from that run; \
          the paper's values in parentheses with Δ = ours − paper). Syntheses and runs took {:.1} s wall.\n",
@@ -213,30 +207,30 @@ pub fn readme_section(cs: &CaseStudy, tables: &[Table], claims: &[Claim], fig_di
         cs.options.seed,
         cs.runs.len(),
         t.total_s
-    ).expect("fmt::Write for String never fails");
+    );
     claims_table(
         &mut s,
         claims,
         ("the paper's claim", "ours"),
         ("holds", "**does not hold**"),
     );
-    writeln!(
+    wln!(
         s,
         "\nγ_o = {:.4e} (optimal RUIO), γ_c = {:.4e} (shifting controller); every gain set certified: {}.\n",
         cs.synth.gains.observer.gamma,
         cs.synth.gains.controller.gamma,
         if lpv_synth::all_certified(&cs.synth.gains.certificates) { "yes" } else { "**no**" }
-    ).expect("fmt::Write for String never fails");
+    );
     for t in tables {
         let mut c = t.clone();
         if c.pivot.is_some() {
             c.compact = true;
         }
         c.notes.clear();
-        writeln!(s, "{}", c.to_markdown()).expect("fmt::Write for String never fails");
+        wln!(s, "{}", c.to_markdown());
     }
     for f in DOCS_FIGURES {
-        writeln!(s, "![{f}]({fig_dir}/{f}.png)\n").expect("fmt::Write for String never fails");
+        wln!(s, "![{f}]({fig_dir}/{f}.png)\n");
     }
     s
 }

@@ -3,7 +3,6 @@
 use super::items::*;
 use super::panel::*;
 use super::text::*;
-use std::fmt::Write as _;
 
 pub(super) const FONT: f64 = 12.0;
 pub(super) const TICK_FONT: f64 = 11.0;
@@ -138,79 +137,76 @@ pub(super) fn draw_panel(
     let grid = Color::LIGHT_GREY.hex();
     for &(v, _) in &xt.0 {
         let px = m.x(v);
-        writeln!(
+        wln!(
             s,
             "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{grid}\" stroke-width=\"0.8\"/>",
             fmt(px),
             fmt(m.py0),
             fmt(px),
             fmt(m.py1)
-        ).expect("fmt::Write for String never fails");
+        );
     }
     for &(v, _) in &yt.0 {
         let py = m.y(v);
-        writeln!(
+        wln!(
             s,
             "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{grid}\" stroke-width=\"0.8\"/>",
             fmt(m.px0),
             fmt(py),
             fmt(m.px1),
             fmt(py)
-        ).expect("fmt::Write for String never fails");
+        );
     }
 
     // Items, clipped to the plot area.
     let clip = format!("clip{idx}");
-    writeln!(
+    wln!(
         s,
         "<clipPath id=\"{clip}\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/></clipPath>",
         fmt(m.px0),
         fmt(m.py0),
         fmt(m.px1 - m.px0),
         fmt(m.py1 - m.py0)
-    )
-    .expect("fmt::Write for String never fails");
-    writeln!(s, "<g clip-path=\"url(#{clip})\">").expect("fmt::Write for String never fails");
+    );
+    wln!(s, "<g clip-path=\"url(#{clip})\">");
     for it in &p.items {
         draw_item(s, it, &m);
     }
     s.push_str("</g>\n");
 
     // Frame, tick marks and labels.
-    writeln!(
+    wln!(
         s,
         "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#000000\" stroke-width=\"1\"/>",
         fmt(m.px0),
         fmt(m.py0),
         fmt(m.px1 - m.px0),
         fmt(m.py1 - m.py0)
-    ).expect("fmt::Write for String never fails");
+    );
     for (v, lab) in &xt.0 {
         let px = m.x(*v);
-        writeln!(
+        wln!(
             s,
             "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#000000\" stroke-width=\"1\"/>",
             fmt(px),
             fmt(m.py1),
             fmt(px),
             fmt(m.py1 - 4.0)
-        )
-        .expect("fmt::Write for String never fails");
+        );
         if show_x {
             text(s, px, m.py1 + 14.0, TICK_FONT, Anchor::Middle, None, lab);
         }
     }
     for (v, lab) in &yt.0 {
         let py = m.y(*v);
-        writeln!(
+        wln!(
             s,
             "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#000000\" stroke-width=\"1\"/>",
             fmt(m.px0),
             fmt(py),
             fmt(m.px0 + 4.0),
             fmt(py)
-        )
-        .expect("fmt::Write for String never fails");
+        );
         text(s, m.px0 - 4.0, py + 4.0, TICK_FONT, Anchor::End, None, lab);
     }
     if show_x && !p.x_label.is_empty() {
@@ -236,13 +232,13 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
         Item::Line(l) => {
             let d = line_path(l, m);
             if !d.is_empty() {
-                writeln!(
+                wln!(
                     s,
                     "<path d=\"{d}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" stroke-linejoin=\"round\"{}/>",
                     l.color.hex(),
                     fmt(l.width),
                     l.dash.attr(l.width)
-                ).expect("fmt::Write for String never fails");
+                );
             }
         }
         Item::Markers(mk) => {
@@ -255,7 +251,7 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
         Item::HBand(b) => {
             let (ya, yb) = (m.cy(m.y(b.y1)), m.cy(m.y(b.y0)));
             if yb > ya {
-                writeln!(
+                wln!(
                     s,
                     "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"{}\" fill-opacity=\"{}\"/>",
                     fmt(m.px0),
@@ -264,7 +260,7 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
                     fmt(yb - ya),
                     b.color.hex(),
                     fmt(b.opacity)
-                ).expect("fmt::Write for String never fails");
+                );
             }
         }
         Item::VSpans(v) => {
@@ -277,7 +273,7 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
                 } else {
                     (xa, xb)
                 };
-                write!(
+                w!(
                     d,
                     "M{} {}H{}V{}H{}Z",
                     fmt(xa),
@@ -285,17 +281,15 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
                     fmt(xb),
                     fmt(m.py1),
                     fmt(xa)
-                )
-                .expect("fmt::Write for String never fails");
+                );
             }
             if !d.is_empty() {
-                writeln!(
+                wln!(
                     s,
                     "<path d=\"{d}\" fill=\"{}\" fill-opacity=\"{}\" stroke=\"none\"/>",
                     v.color.hex(),
                     fmt(v.opacity)
-                )
-                .expect("fmt::Write for String never fails");
+                );
             }
         }
         Item::Circle(c) => {
@@ -310,17 +304,16 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
                 // the rasteriser from flattening a huge curve.
                 let d = arc_path(c, m);
                 if !d.is_empty() {
-                    writeln!(
+                    wln!(
                         s,
                         "<path d=\"{d}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{}\"{}/>",
                         c.stroke.hex(),
                         fmt(c.width),
                         c.dash.attr(c.width)
-                    )
-                    .expect("fmt::Write for String never fails");
+                    );
                 }
             } else {
-                writeln!(
+                wln!(
                     s,
                     "<ellipse cx=\"{}\" cy=\"{}\" rx=\"{}\" ry=\"{}\" fill=\"{fill}\" fill-opacity=\"{}\" stroke=\"{}\" stroke-width=\"{}\"{}/>",
                     fmt(m.x(c.cx)),
@@ -331,13 +324,13 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
                     c.stroke.hex(),
                     fmt(c.width),
                     c.dash.attr(c.width)
-                ).expect("fmt::Write for String never fails");
+                );
             }
         }
         Item::Rect(r) => {
             let (xa, xb) = (m.cx(m.x(r.x0)), m.cx(m.x(r.x1)));
             let (ya, yb) = (m.cy(m.y(r.y1)), m.cy(m.y(r.y0)));
-            writeln!(
+            wln!(
                 s,
                 "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1\"{}/>",
                 fmt(xa.min(xb)),
@@ -346,21 +339,21 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
                 fmt((yb - ya).abs()),
                 r.color.hex(),
                 r.dash.attr(1.0)
-            ).expect("fmt::Write for String never fails");
+            );
         }
         Item::RefLine(r) => {
             let (x1, y1, x2, y2) = match *r {
                 RefLine::Horizontal(v) => (m.px0, m.cy(m.y(v)), m.px1, m.cy(m.y(v))),
                 RefLine::Vertical(v) => (m.cx(m.x(v)), m.py0, m.cx(m.x(v)), m.py1),
             };
-            writeln!(
+            wln!(
                 s,
                 "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#606060\" stroke-width=\"0.8\"/>",
                 fmt(x1),
                 fmt(y1),
                 fmt(x2),
                 fmt(y2)
-            ).expect("fmt::Write for String never fails");
+            );
         }
     }
 }
@@ -410,14 +403,13 @@ pub(super) struct PathPen {
 
 impl PathPen {
     pub(super) fn to(&mut self, p: (f64, f64)) {
-        write!(
+        w!(
             self.d,
             "{}{} {}",
             if self.down { "L" } else { "M" },
             fmt(p.0),
             fmt(p.1)
-        )
-        .expect("fmt::Write for String never fails");
+        );
         self.down = true;
     }
     /// Draws a bucket's points (first, then the extremes, then last; the
@@ -551,20 +543,20 @@ pub(super) fn draw_legend(s: &mut String, p: &Panel, m: &Map) {
         LegendPos::BottomLeft => (m.px0 + 6.0, m.py1 - 6.0 - bh),
         _ => (m.px1 - 6.0 - bw, m.py0 + 6.0),
     };
-    writeln!(
+    wln!(
         s,
         "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"#ffffff\" fill-opacity=\"0.92\" stroke=\"#a0a0a0\" stroke-width=\"0.8\"/>",
         fmt(bx),
         fmt(by),
         fmt(bw),
         fmt(bh)
-    ).expect("fmt::Write for String never fails");
+    );
     for (k, (t, swatch)) in entries.iter().enumerate() {
         let cy = by + 3.0 + lh * (k as f64 + 0.5);
         let (x0, x1) = (bx + 5.0, bx + 5.0 + sw);
         match swatch {
             Swatch::Line(c, dsh, w) => {
-                writeln!(
+                wln!(
                     s,
                     "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{}\" stroke-width=\"{}\"{}/>",
                     fmt(x0),
@@ -574,14 +566,14 @@ pub(super) fn draw_legend(s: &mut String, p: &Panel, m: &Map) {
                     c.hex(),
                     fmt(*w),
                     dsh.attr(*w)
-                ).expect("fmt::Write for String never fails");
+                );
             }
             Swatch::Marker(c, mk) => {
                 let it = Markers::new("", vec![], *c).marker(*mk);
                 draw_marker_px(s, &it, (x0 + x1) / 2.0, cy);
             }
             Swatch::Patch(c, o) => {
-                writeln!(
+                wln!(
                     s,
                     "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"{}\" fill-opacity=\"{}\"/>",
                     fmt(x0),
@@ -590,10 +582,10 @@ pub(super) fn draw_legend(s: &mut String, p: &Panel, m: &Map) {
                     fmt(10.0),
                     c.hex(),
                     fmt(*o)
-                ).expect("fmt::Write for String never fails");
+                );
             }
             Swatch::Ring(c, dsh) => {
-                writeln!(
+                wln!(
                     s,
                     "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.2\"{}/>",
                     fmt(x0),
@@ -602,7 +594,7 @@ pub(super) fn draw_legend(s: &mut String, p: &Panel, m: &Map) {
                     fmt(10.0),
                     c.hex(),
                     dsh.attr(1.2)
-                ).expect("fmt::Write for String never fails");
+                );
             }
         }
         text(s, x1 + 6.0, cy + 4.0, TICK_FONT, Anchor::Start, None, t);
@@ -614,7 +606,7 @@ pub(super) fn draw_marker_px(s: &mut String, mk: &Markers, px: f64, py: f64) {
     let a = mk.size;
     match mk.marker {
         Marker::Cross => {
-            writeln!(
+            wln!(
                 s,
                 "<path d=\"M{} {}L{} {}M{} {}L{} {}\" stroke=\"{c}\" stroke-width=\"1.4\" fill=\"none\"/>",
                 fmt(px - a),
@@ -625,10 +617,10 @@ pub(super) fn draw_marker_px(s: &mut String, mk: &Markers, px: f64, py: f64) {
                 fmt(py + a),
                 fmt(px + a),
                 fmt(py - a)
-            ).expect("fmt::Write for String never fails");
+            );
         }
         Marker::Plus => {
-            writeln!(
+            wln!(
                 s,
                 "<path d=\"M{} {}L{} {}M{} {}L{} {}\" stroke=\"{c}\" stroke-width=\"1.4\" fill=\"none\"/>",
                 fmt(px - a),
@@ -639,7 +631,7 @@ pub(super) fn draw_marker_px(s: &mut String, mk: &Markers, px: f64, py: f64) {
                 fmt(py - a),
                 fmt(px),
                 fmt(py + a)
-            ).expect("fmt::Write for String never fails");
+            );
         }
         Marker::Circle | Marker::Dot => {
             let fill = if mk.marker == Marker::Dot {
@@ -647,13 +639,13 @@ pub(super) fn draw_marker_px(s: &mut String, mk: &Markers, px: f64, py: f64) {
             } else {
                 "none"
             };
-            writeln!(
+            wln!(
                 s,
                 "<circle cx=\"{}\" cy=\"{}\" r=\"{}\" fill=\"{fill}\" stroke=\"{c}\" stroke-width=\"1.2\"/>",
                 fmt(px),
                 fmt(py),
                 fmt(a)
-            ).expect("fmt::Write for String never fails");
+            );
         }
     }
 }

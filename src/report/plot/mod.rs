@@ -16,7 +16,6 @@
 //! column kept, in order), so a 6000-sample trace renders the same envelope
 //! in a fraction of the bytes. Non-finite samples break a line.
 
-use std::fmt::Write as _;
 mod draw;
 mod items;
 mod panel;
@@ -90,27 +89,25 @@ impl Figure {
     pub fn to_svg(&self) -> String {
         let mut s = String::with_capacity(64 * 1024);
         let (w, h) = (self.width, self.height);
-        writeln!(
+        wln!(
             s,
             "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\">",
             fmt(w),
             fmt(h),
             fmt(w),
             fmt(h)
-        ).expect("fmt::Write for String never fails");
-        writeln!(
+        );
+        wln!(
             s,
             "<rect x=\"0\" y=\"0\" width=\"{}\" height=\"{}\" fill=\"#ffffff\"/>",
             fmt(w),
             fmt(h)
-        )
-        .expect("fmt::Write for String never fails");
-        writeln!(
+        );
+        wln!(
             s,
             "<g font-family=\"{FONT_FAMILY}, sans-serif\" font-size=\"{}\" fill=\"#000000\">",
             fmt(FONT)
-        )
-        .expect("fmt::Write for String never fails");
+        );
         let top = if let Some(t) = &self.title {
             text(&mut s, w / 2.0, 20.0, TITLE_FONT, Anchor::Middle, None, t);
             30.0

@@ -1,7 +1,5 @@
 //! Text: the `_{…}` / `^{…}` markup, escaping, widths, number formats, ticks.
 
-use std::fmt::Write as _;
-
 #[derive(Clone, Copy)]
 pub(super) enum Anchor {
     Start,
@@ -93,26 +91,24 @@ pub(super) fn text(
     let tr = rotate.map_or(String::new(), |r| {
         format!(" transform=\"rotate({} {} {})\"", fmt(r), fmt(x), fmt(y))
     });
-    write!(
+    w!(
         s,
         "<text x=\"{}\" y=\"{}\" font-size=\"{}\" text-anchor=\"{a}\"{tr}>",
         fmt(x),
         fmt(y),
         fmt(size)
-    )
-    .expect("fmt::Write for String never fails");
+    );
     for (seg, small) in markup(t) {
         match small {
             None => s.push_str(&escape(&seg)),
             Some(sub) => {
-                write!(
+                w!(
                     s,
                     "<tspan font-size=\"{}\" baseline-shift=\"{}\">{}</tspan>",
                     fmt(size * 0.7),
                     if sub { "sub" } else { "super" },
                     escape(&seg)
-                )
-                .expect("fmt::Write for String never fails");
+                );
             }
         }
     }
