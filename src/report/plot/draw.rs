@@ -54,6 +54,34 @@ impl Map {
     }
 }
 
+/// An SVG `<line>` from `a` to `b` (px) with its stroke colour, stroke width
+/// (px) and `extra` attributes (a dash pattern, with its leading space; `""`
+/// for none).
+fn svg_line(s: &mut String, a: (f64, f64), b: (f64, f64), stroke: &str, width: f64, extra: &str) {
+    wln!(
+        s,
+        "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{stroke}\" stroke-width=\"{}\"{extra}/>",
+        fmt(a.0),
+        fmt(a.1),
+        fmt(b.0),
+        fmt(b.1),
+        fmt(width)
+    );
+}
+
+/// An SVG `<rect>` with its top left corner at `(x, y)` and size `w × h`
+/// (px), then `attrs` (fill and stroke).
+fn svg_rect(s: &mut String, (x, y, w, h): (f64, f64, f64, f64), attrs: std::fmt::Arguments<'_>) {
+    wln!(
+        s,
+        "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" {attrs}/>",
+        fmt(x),
+        fmt(y),
+        fmt(w),
+        fmt(h)
+    );
+}
+
 pub(super) fn pad_range((a, b): (f64, f64), frac: f64) -> (f64, f64) {
     if !(a.is_finite() && b.is_finite()) {
         return (0.0, 1.0);
@@ -137,25 +165,11 @@ pub(super) fn draw_panel(
     let grid = Color::LIGHT_GREY.hex();
     for &(v, _) in &xt.0 {
         let px = m.x(v);
-        wln!(
-            s,
-            "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{grid}\" stroke-width=\"0.8\"/>",
-            fmt(px),
-            fmt(m.py0),
-            fmt(px),
-            fmt(m.py1)
-        );
+        svg_line(s, (px, m.py0), (px, m.py1), &grid, 0.8, "");
     }
     for &(v, _) in &yt.0 {
         let py = m.y(v);
-        wln!(
-            s,
-            "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{grid}\" stroke-width=\"0.8\"/>",
-            fmt(m.px0),
-            fmt(py),
-            fmt(m.px1),
-            fmt(py)
-        );
+        svg_line(s, (m.px0, py), (m.px1, py), &grid, 0.8, "");
     }
 
     // Items, clipped to the plot area.
@@ -175,38 +189,21 @@ pub(super) fn draw_panel(
     s.push_str("</g>\n");
 
     // Frame, tick marks and labels.
-    wln!(
+    svg_rect(
         s,
-        "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#000000\" stroke-width=\"1\"/>",
-        fmt(m.px0),
-        fmt(m.py0),
-        fmt(m.px1 - m.px0),
-        fmt(m.py1 - m.py0)
+        (m.px0, m.py0, m.px1 - m.px0, m.py1 - m.py0),
+        format_args!("fill=\"none\" stroke=\"#000000\" stroke-width=\"1\""),
     );
     for (v, lab) in &xt.0 {
         let px = m.x(*v);
-        wln!(
-            s,
-            "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#000000\" stroke-width=\"1\"/>",
-            fmt(px),
-            fmt(m.py1),
-            fmt(px),
-            fmt(m.py1 - 4.0)
-        );
+        svg_line(s, (px, m.py1), (px, m.py1 - 4.0), "#000000", 1.0, "");
         if show_x {
             text(s, px, m.py1 + 14.0, TICK_FONT, Anchor::Middle, None, lab);
         }
     }
     for (v, lab) in &yt.0 {
         let py = m.y(*v);
-        wln!(
-            s,
-            "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#000000\" stroke-width=\"1\"/>",
-            fmt(m.px0),
-            fmt(py),
-            fmt(m.px0 + 4.0),
-            fmt(py)
-        );
+        svg_line(s, (m.px0, py), (m.px0 + 4.0, py), "#000000", 1.0, "");
         text(s, m.px0 - 4.0, py + 4.0, TICK_FONT, Anchor::End, None, lab);
     }
     if show_x && !p.x_label.is_empty() {
@@ -251,15 +248,14 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
         Item::HBand(b) => {
             let (ya, yb) = (m.cy(m.y(b.y1)), m.cy(m.y(b.y0)));
             if yb > ya {
-                wln!(
+                svg_rect(
                     s,
-                    "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"{}\" fill-opacity=\"{}\"/>",
-                    fmt(m.px0),
-                    fmt(ya),
-                    fmt(m.px1 - m.px0),
-                    fmt(yb - ya),
-                    b.color.hex(),
-                    fmt(b.opacity)
+                    (m.px0, ya, m.px1 - m.px0, yb - ya),
+                    format_args!(
+                        "fill=\"{}\" fill-opacity=\"{}\"",
+                        b.color.hex(),
+                        fmt(b.opacity)
+                    ),
                 );
             }
         }
@@ -330,15 +326,14 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
         Item::Rect(r) => {
             let (xa, xb) = (m.cx(m.x(r.x0)), m.cx(m.x(r.x1)));
             let (ya, yb) = (m.cy(m.y(r.y1)), m.cy(m.y(r.y0)));
-            wln!(
+            svg_rect(
                 s,
-                "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1\"{}/>",
-                fmt(xa.min(xb)),
-                fmt(ya.min(yb)),
-                fmt((xb - xa).abs()),
-                fmt((yb - ya).abs()),
-                r.color.hex(),
-                r.dash.attr(1.0)
+                (xa.min(xb), ya.min(yb), (xb - xa).abs(), (yb - ya).abs()),
+                format_args!(
+                    "fill=\"none\" stroke=\"{}\" stroke-width=\"1\"{}",
+                    r.color.hex(),
+                    r.dash.attr(1.0)
+                ),
             );
         }
         Item::RefLine(r) => {
@@ -346,14 +341,7 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
                 RefLine::Horizontal(v) => (m.px0, m.cy(m.y(v)), m.px1, m.cy(m.y(v))),
                 RefLine::Vertical(v) => (m.cx(m.x(v)), m.py0, m.cx(m.x(v)), m.py1),
             };
-            wln!(
-                s,
-                "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#606060\" stroke-width=\"0.8\"/>",
-                fmt(x1),
-                fmt(y1),
-                fmt(x2),
-                fmt(y2)
-            );
+            svg_line(s, (x1, y1), (x2, y2), "#606060", 0.8, "");
         }
     }
 }
@@ -543,57 +531,40 @@ pub(super) fn draw_legend(s: &mut String, p: &Panel, m: &Map) {
         LegendPos::BottomLeft => (m.px0 + 6.0, m.py1 - 6.0 - bh),
         _ => (m.px1 - 6.0 - bw, m.py0 + 6.0),
     };
-    wln!(
+    svg_rect(
         s,
-        "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"#ffffff\" fill-opacity=\"0.92\" stroke=\"#a0a0a0\" stroke-width=\"0.8\"/>",
-        fmt(bx),
-        fmt(by),
-        fmt(bw),
-        fmt(bh)
+        (bx, by, bw, bh),
+        format_args!(
+            "fill=\"#ffffff\" fill-opacity=\"0.92\" stroke=\"#a0a0a0\" stroke-width=\"0.8\""
+        ),
     );
     for (k, (t, swatch)) in entries.iter().enumerate() {
         let cy = by + 3.0 + lh * (k as f64 + 0.5);
         let (x0, x1) = (bx + 5.0, bx + 5.0 + sw);
         match swatch {
             Swatch::Line(c, dsh, w) => {
-                wln!(
-                    s,
-                    "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{}\" stroke-width=\"{}\"{}/>",
-                    fmt(x0),
-                    fmt(cy),
-                    fmt(x1),
-                    fmt(cy),
-                    c.hex(),
-                    fmt(*w),
-                    dsh.attr(*w)
-                );
+                svg_line(s, (x0, cy), (x1, cy), &c.hex(), *w, &dsh.attr(*w));
             }
             Swatch::Marker(c, mk) => {
                 let it = Markers::new("", vec![], *c).marker(*mk);
                 draw_marker_px(s, &it, (x0 + x1) / 2.0, cy);
             }
             Swatch::Patch(c, o) => {
-                wln!(
+                svg_rect(
                     s,
-                    "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"{}\" fill-opacity=\"{}\"/>",
-                    fmt(x0),
-                    fmt(cy - 5.0),
-                    fmt(sw),
-                    fmt(10.0),
-                    c.hex(),
-                    fmt(*o)
+                    (x0, cy - 5.0, sw, 10.0),
+                    format_args!("fill=\"{}\" fill-opacity=\"{}\"", c.hex(), fmt(*o)),
                 );
             }
             Swatch::Ring(c, dsh) => {
-                wln!(
+                svg_rect(
                     s,
-                    "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.2\"{}/>",
-                    fmt(x0),
-                    fmt(cy - 5.0),
-                    fmt(sw),
-                    fmt(10.0),
-                    c.hex(),
-                    dsh.attr(1.2)
+                    (x0, cy - 5.0, sw, 10.0),
+                    format_args!(
+                        "fill=\"none\" stroke=\"{}\" stroke-width=\"1.2\"{}",
+                        c.hex(),
+                        dsh.attr(1.2)
+                    ),
                 );
             }
         }
@@ -605,32 +576,29 @@ pub(super) fn draw_marker_px(s: &mut String, mk: &Markers, px: f64, py: f64) {
     let c = mk.color.hex();
     let a = mk.size;
     match mk.marker {
-        Marker::Cross => {
+        Marker::Cross | Marker::Plus => {
+            // Two strokes: the diagonals of the marker's square, or its axes.
+            let [a0, a1, b0, b1] = if mk.marker == Marker::Cross {
+                [
+                    (px - a, py - a),
+                    (px + a, py + a),
+                    (px - a, py + a),
+                    (px + a, py - a),
+                ]
+            } else {
+                [(px - a, py), (px + a, py), (px, py - a), (px, py + a)]
+            };
             wln!(
                 s,
                 "<path d=\"M{} {}L{} {}M{} {}L{} {}\" stroke=\"{c}\" stroke-width=\"1.4\" fill=\"none\"/>",
-                fmt(px - a),
-                fmt(py - a),
-                fmt(px + a),
-                fmt(py + a),
-                fmt(px - a),
-                fmt(py + a),
-                fmt(px + a),
-                fmt(py - a)
-            );
-        }
-        Marker::Plus => {
-            wln!(
-                s,
-                "<path d=\"M{} {}L{} {}M{} {}L{} {}\" stroke=\"{c}\" stroke-width=\"1.4\" fill=\"none\"/>",
-                fmt(px - a),
-                fmt(py),
-                fmt(px + a),
-                fmt(py),
-                fmt(px),
-                fmt(py - a),
-                fmt(px),
-                fmt(py + a)
+                fmt(a0.0),
+                fmt(a0.1),
+                fmt(a1.0),
+                fmt(a1.1),
+                fmt(b0.0),
+                fmt(b0.1),
+                fmt(b1.0),
+                fmt(b1.1)
             );
         }
         Marker::Circle | Marker::Dot => {
