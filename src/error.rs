@@ -1,6 +1,7 @@
 //! The CLI's error type and its mapping to exit codes.
 
 use std::fmt;
+use std::path::Path;
 
 /// What kind of failure ended a command; decides the exit code.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -52,6 +53,16 @@ impl CliError {
             kind: ErrorKind::Other,
             message: message.into(),
         }
+    }
+    /// A file or directory the command writes could not be written (exit
+    /// code 1): `cannot write PATH: ERROR`.
+    pub fn cannot_write(path: &Path, error: impl fmt::Display) -> Self {
+        Self::other(format!("cannot write {}: {error}", path.display()))
+    }
+    /// A file or directory the command writes could not be created (exit
+    /// code 1): `cannot create PATH: ERROR`.
+    pub fn cannot_create(path: &Path, error: impl fmt::Display) -> Self {
+        Self::other(format!("cannot create {}: {error}", path.display()))
     }
     /// The process exit code for this error.
     pub fn exit_code(&self) -> u8 {

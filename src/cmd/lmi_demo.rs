@@ -129,8 +129,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     wln!(out, "problem:\n{}", p.inspect());
 
     if let Some(path) = &args.sdpa {
-        let file = std::fs::File::create(path)
-            .map_err(|e| CliError::other(format!("cannot create {}: {e}", path.display())))?;
+        let file = std::fs::File::create(path).map_err(|e| CliError::cannot_create(path, e))?;
         let mut wr = std::io::BufWriter::new(file);
         p.write_sdpa(&mut wr)
             .map_err(|e| CliError::other(format!("{}: {e}", path.display())))?;

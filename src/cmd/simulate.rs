@@ -207,8 +207,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let result = sim::simulate_baseline(&design, &scenario, kind, &opt).map_err(sim_error)?;
         (result, source)
     };
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| CliError::other(format!("cannot create {}: {e}", args.out.display())))?;
+    std::fs::create_dir_all(&args.out).map_err(|e| CliError::cannot_create(&args.out, e))?;
     let meta = RunMeta {
         lpvkit_version: version,
         design_hash,
@@ -218,18 +217,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
         gains: source,
     };
     let trace_path = args.out.join("trace.csv");
-    let file = std::fs::File::create(&trace_path)
-        .map_err(|e| CliError::other(format!("cannot write {}: {e}", trace_path.display())))?;
+    let file =
+        std::fs::File::create(&trace_path).map_err(|e| CliError::cannot_write(&trace_path, e))?;
     let mut w = std::io::BufWriter::new(file);
     result
         .trace
         .write_csv(&mut w, &meta)
         .and_then(|()| std::io::Write::flush(&mut w))
-        .map_err(|e| CliError::other(format!("cannot write {}: {e}", trace_path.display())))?;
+        .map_err(|e| CliError::cannot_write(&trace_path, e))?;
     let metrics_path = args.out.join("metrics.json");
     let json = serde_json::to_string_pretty(&result.metrics.to_json(&meta)).unwrap_or_default();
     std::fs::write(&metrics_path, json + "\n")
-        .map_err(|e| CliError::other(format!("cannot write {}: {e}", metrics_path.display())))?;
+        .map_err(|e| CliError::cannot_write(&metrics_path, e))?;
     let m = &result.metrics;
     {
         let line = format!(

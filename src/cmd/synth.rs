@@ -239,8 +239,7 @@ pub fn load(path: &Path) -> Result<(Design, LpvModel), CliError> {
 }
 
 fn write(path: &Path, text: &str) -> Result<(), CliError> {
-    std::fs::write(path, text)
-        .map_err(|e| CliError::other(format!("cannot write {}: {e}", path.display())))
+    std::fs::write(path, text).map_err(|e| CliError::cannot_write(path, e))
 }
 
 fn write_sdpa(
@@ -248,16 +247,14 @@ fn write_sdpa(
     dp: &synth::DesignProblems,
     design: &Path,
 ) -> Result<Vec<PathBuf>, CliError> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| CliError::other(format!("cannot create {}: {e}", dir.display())))?;
+    std::fs::create_dir_all(dir).map_err(|e| CliError::cannot_create(dir, e))?;
     let mut written = vec![];
     let mut put = |name: &str, p: &lmi_core::Problem| -> Result<(), CliError> {
         let path = dir.join(format!("{name}.dat-s"));
         let mut buf = Vec::new();
         p.write_sdpa(&mut buf)
             .map_err(|e| CliError::other(format!("SDPA export of {name}: {e}")))?;
-        std::fs::write(&path, buf)
-            .map_err(|e| CliError::other(format!("cannot write {}: {e}", path.display())))?;
+        std::fs::write(&path, buf).map_err(|e| CliError::cannot_write(&path, e))?;
         written.push(path);
         Ok(())
     };
@@ -472,8 +469,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     };
     let out = synth::synthesize(&design, &model, provenance, &opts)
         .map_err(|e| synth_error(&args.design, e))?;
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| CliError::other(format!("cannot create {}: {e}", args.out.display())))?;
+    std::fs::create_dir_all(&args.out).map_err(|e| CliError::cannot_create(&args.out, e))?;
     let json =
         serde_json::to_string_pretty(&out.gains).map_err(|e| CliError::other(e.to_string()))?;
     if let Err(e) = out.require_certified() {
