@@ -82,6 +82,11 @@ fn svg_rect(s: &mut String, (x, y, w, h): (f64, f64, f64, f64), attrs: std::fmt:
     );
 }
 
+/// An SVG `<path>` with the path data `d`, then `attrs` (fill and stroke).
+fn svg_path(s: &mut String, d: impl std::fmt::Display, attrs: std::fmt::Arguments<'_>) {
+    wln!(s, "<path d=\"{d}\" {attrs}/>");
+}
+
 pub(super) fn pad_range((a, b): (f64, f64), frac: f64) -> (f64, f64) {
     if !(a.is_finite() && b.is_finite()) {
         return (0.0, 1.0);
@@ -229,12 +234,15 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
         Item::Line(l) => {
             let d = line_path(l, m);
             if !d.is_empty() {
-                wln!(
+                svg_path(
                     s,
-                    "<path d=\"{d}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" stroke-linejoin=\"round\"{}/>",
-                    l.color.hex(),
-                    fmt(l.width),
-                    l.dash.attr(l.width)
+                    &d,
+                    format_args!(
+                        "fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" stroke-linejoin=\"round\"{}",
+                        l.color.hex(),
+                        fmt(l.width),
+                        l.dash.attr(l.width)
+                    ),
                 );
             }
         }
@@ -280,11 +288,14 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
                 );
             }
             if !d.is_empty() {
-                wln!(
+                svg_path(
                     s,
-                    "<path d=\"{d}\" fill=\"{}\" fill-opacity=\"{}\" stroke=\"none\"/>",
-                    v.color.hex(),
-                    fmt(v.opacity)
+                    &d,
+                    format_args!(
+                        "fill=\"{}\" fill-opacity=\"{}\" stroke=\"none\"",
+                        v.color.hex(),
+                        fmt(v.opacity)
+                    ),
                 );
             }
         }
@@ -300,12 +311,15 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
                 // the rasteriser from flattening a huge curve.
                 let d = arc_path(c, m);
                 if !d.is_empty() {
-                    wln!(
+                    svg_path(
                         s,
-                        "<path d=\"{d}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{}\"{}/>",
-                        c.stroke.hex(),
-                        fmt(c.width),
-                        c.dash.attr(c.width)
+                        &d,
+                        format_args!(
+                            "fill=\"none\" stroke=\"{}\" stroke-width=\"{}\"{}",
+                            c.stroke.hex(),
+                            fmt(c.width),
+                            c.dash.attr(c.width)
+                        ),
                     );
                 }
             } else {
@@ -588,17 +602,20 @@ pub(super) fn draw_marker_px(s: &mut String, mk: &Markers, px: f64, py: f64) {
             } else {
                 [(px - a, py), (px + a, py), (px, py - a), (px, py + a)]
             };
-            wln!(
+            svg_path(
                 s,
-                "<path d=\"M{} {}L{} {}M{} {}L{} {}\" stroke=\"{c}\" stroke-width=\"1.4\" fill=\"none\"/>",
-                fmt(a0.0),
-                fmt(a0.1),
-                fmt(a1.0),
-                fmt(a1.1),
-                fmt(b0.0),
-                fmt(b0.1),
-                fmt(b1.0),
-                fmt(b1.1)
+                format_args!(
+                    "M{} {}L{} {}M{} {}L{} {}",
+                    fmt(a0.0),
+                    fmt(a0.1),
+                    fmt(a1.0),
+                    fmt(a1.1),
+                    fmt(b0.0),
+                    fmt(b0.1),
+                    fmt(b1.0),
+                    fmt(b1.1)
+                ),
+                format_args!("stroke=\"{c}\" stroke-width=\"1.4\" fill=\"none\""),
             );
         }
         Marker::Circle | Marker::Dot => {
