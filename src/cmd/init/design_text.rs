@@ -113,13 +113,25 @@ fn model_section(n: usize, lim: &Limits, normalised: Option<&str>) -> String {
     let quoted = |v: &[String]| -> Vec<String> { v.iter().map(|s| toml_str(s)).collect() };
     let mut s = section("model");
     lines(
-&mut s,
-&[
-("ts", "\"10 ms\"", "sampling time Ts of the discrete model and the controller (Sec. 6.1)"),
-("delay", "\"0 ms\"", "measurement-to-torque delay, a multiple of Ts: \"10 ms\" if the torque computed from y(k) acts one period later (a ROS control loop)"),
-("delay_compensation", "\"predictor\"", "with delay > 0: \"predictor\" (the delay-free gains on the estimate forwarded by d periods) or \"augmented\" (controller LMIs on [x; u(k-1); ...; u(k-d)]); see docs/delay.md"),
-],
-);
+        &mut s,
+        &[
+            (
+                "ts",
+                "\"10 ms\"",
+                "sampling time Ts of the discrete model and the controller (Sec. 6.1)",
+            ),
+            (
+                "delay",
+                "\"0 ms\"",
+                "measurement-to-torque delay, a multiple of Ts: \"10 ms\" if the torque computed from y(k) acts one period later (a ROS control loop)",
+            ),
+            (
+                "delay_compensation",
+                "\"predictor\"",
+                "with delay > 0: \"predictor\" (the delay-free gains on the estimate forwarded by d periods) or \"augmented\" (controller LMIs on [x; u(k-1); ...; u(k-d)]); see docs/delay.md",
+            ),
+        ],
+    );
     let ang = |v: &[f64]| list(&v.iter().map(|x| angle(*x)).collect::<Vec<_>>());
     let box_note = if has_choice(lim, "position limits") {
         "URDF lower limits; one turn for continuous joints and ranges beyond a turn (see the top)"
@@ -128,12 +140,16 @@ fn model_section(n: usize, lim: &Limits, normalised: Option<&str>) -> String {
         "URDF lower position limits (state box, Table 2 style)".to_string()
     };
     lines(
-&mut s,
-&[
-("q_min", &ang(&lim.q_min), &box_note),
-("q_max", &ang(&lim.q_max), "URDF upper position limits; narrow the box to the working range for a tighter polytope"),
-],
-);
+        &mut s,
+        &[
+            ("q_min", &ang(&lim.q_min), &box_note),
+            (
+                "q_max",
+                &ang(&lim.q_max),
+                "URDF upper position limits; narrow the box to the working range for a tighter polytope",
+            ),
+        ],
+    );
     let vel_note = if has_choice(lim, "velocity limit") {
         format!(
             "URDF velocity limits, |qd_i| <= qd_max; {DEFAULT_QD} rad/s where the URDF has none"
@@ -171,12 +187,20 @@ fn model_section(n: usize, lim: &Limits, normalised: Option<&str>) -> String {
     let mut measured = quoted(&vel);
     measured.extend(quoted(&pos));
     lines(
-&mut s,
-&[
-("measured", &list(&measured), "y = C x (Eq. 14): every velocity and position; drop the velocities you do not measure"),
-("regulated", &list(&quoted(&pos)), "C_r: the joint positions track the reference q_r (Eq. 23)"),
-],
-);
+        &mut s,
+        &[
+            (
+                "measured",
+                &list(&measured),
+                "y = C x (Eq. 14): every velocity and position; drop the velocities you do not measure",
+            ),
+            (
+                "regulated",
+                &list(&quoted(&pos)),
+                "C_r: the joint positions track the reference q_r (Eq. 23)",
+            ),
+        ],
+    );
     // `normalised` carries the reason `run` chose the inertia-normalised input.
     if let Some(reason) = normalised {
         wln!(s, "{reason}");
@@ -188,12 +212,16 @@ fn model_section(n: usize, lim: &Limits, normalised: Option<&str>) -> String {
              # u = tau, scheduled on M^-1 and the Coriolis terms (2^O(N^2) vertices for N > 2)."
         );
         lines(
-&mut s,
-&[
-("input", "\"inertia_normalised\"", "or \"torque\" (the paper's u = tau, Eq. 3)"),
-("nle_compensation", "true", "add the Coriolis/centrifugal torques n(q, qd); false leaves them to the disturbance observer"),
-],
-);
+            &mut s,
+            &[
+                ("input", "\"inertia_normalised\"", "or \"torque\" (the paper's u = tau, Eq. 3)"),
+                (
+                    "nle_compensation",
+                    "true",
+                    "add the Coriolis/centrifugal torques n(q, qd); false leaves them to the disturbance observer",
+                ),
+            ],
+        );
     }
     s
 }
@@ -261,18 +289,42 @@ fn scheduling_section() -> String {
 fn observer_section() -> String {
     let mut s = section("observer");
     lines(
-&mut s,
-&[
-("sigma_p", "\"1e-4 rad\"", "position sensor noise std (Sec. 6.1); R_o = sigma^2 of each measured output"),
-("sigma_v", "\"3e-4 rad/s\"", "velocity sensor noise std (Sec. 6.1)"),
-("process_noise_qd", "\"3e-4 rad/s\"", "per-step velocity process noise std, per joint: Q_o = diag(sigma_qd^2.., sigma_q^2..)"),
-("process_noise_q", "\"1e-4 rad\"", "per-step position process noise std, per joint"),
-("polya_r", "2", "Polya degree of Eq. (21): C(h+r-1, r) LMIs over h vertices (paper: 5 with h = 4)"),
-("formulation", "\"per_vertex\"", "one E_n per vertex; \"single_e\" = Eq. (16b) as printed"),
-("unknown_input", "\"measured_velocity\"", "decouple the torques of joints whose velocity is measured (here: all); \"all\" = R_n = B_n"),
-("speed_factor", "10", "observer disc edge this many times faster than the fastest controller pole (Sec. 6.1)"),
-],
-);
+        &mut s,
+        &[
+            (
+                "sigma_p",
+                "\"1e-4 rad\"",
+                "position sensor noise std (Sec. 6.1); R_o = sigma^2 of each measured output",
+            ),
+            ("sigma_v", "\"3e-4 rad/s\"", "velocity sensor noise std (Sec. 6.1)"),
+            (
+                "process_noise_qd",
+                "\"3e-4 rad/s\"",
+                "per-step velocity process noise std, per joint: Q_o = diag(sigma_qd^2.., sigma_q^2..)",
+            ),
+            ("process_noise_q", "\"1e-4 rad\"", "per-step position process noise std, per joint"),
+            (
+                "polya_r",
+                "2",
+                "Polya degree of Eq. (21): C(h+r-1, r) LMIs over h vertices (paper: 5 with h = 4)",
+            ),
+            (
+                "formulation",
+                "\"per_vertex\"",
+                "one E_n per vertex; \"single_e\" = Eq. (16b) as printed",
+            ),
+            (
+                "unknown_input",
+                "\"measured_velocity\"",
+                "decouple the torques of joints whose velocity is measured (here: all); \"all\" = R_n = B_n",
+            ),
+            (
+                "speed_factor",
+                "10",
+                "observer disc edge this many times faster than the fastest controller pole (Sec. 6.1)",
+            ),
+        ],
+    );
     s
 }
 
@@ -396,17 +448,22 @@ fn controller_section(n: usize, lim: &Limits, normalised: bool) -> String {
     // Per-joint shifting is certified with this overlap, but measured
     // stiffer than the single region and more often at the torque limit
     // (docs/arms.md, "Shifting on the arms"): off by default.
-    lines(
-&mut s,
-&[
-("shifting", if normalised { "false" } else { "true" }, if normalised {
+    line(
+        &mut s,
+        "shifting",
+        if normalised { "false" } else { "true" },
+        if normalised {
             "true: one shifting parameter psi_i per joint (Eqs. 28, 30), each shifting only its own joint's gains (2 regions per joint; certified with overlap_p = -10, see docs/arms.md)"
         } else {
             "one shifting parameter psi_i per joint (Eqs. 28, 30): 2^N regions"
-        }),
-("coordinates", if normalised { "\"balanced\"" } else { "\"plant\"" }, "coordinates of the controller LMIs: \"plant\" (rad, N*m) or \"balanced\" (an exact rescaling that conditions arms whose joints differ much in inertia and torque)"),
-],
-);
+        },
+    );
+    line(
+        &mut s,
+        "coordinates",
+        if normalised { "\"balanced\"" } else { "\"plant\"" },
+        "coordinates of the controller LMIs: \"plant\" (rad, N*m) or \"balanced\" (an exact rescaling that conditions arms whose joints differ much in inertia and torque)",
+    );
     if normalised {
         // The vertex form certifies the paper's overlap too, but measured
         // no less often at the torque limit (docs/arms.md, "Vertex Lyapunov
