@@ -252,7 +252,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
         POSES + 1
     );
     if pd.radius >= PD_MAX_RADIUS {
-        w!(msg, "\nwarning: the PD baseline's sampled loop is not below radius {PD_MAX_RADIUS} at any bandwidth tried");
+        w!(
+            msg,
+            "\nwarning: the PD baseline's sampled loop is not below radius {PD_MAX_RADIUS} at any bandwidth tried"
+        );
     }
     if let Some(reason) = &normalised {
         let why: Vec<&str> = reason.lines().map(|l| l.trim_start_matches("# ")).collect();
@@ -277,7 +280,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
         }
         None => {
             if args.chain.urdf.is_relative() {
-                w!(msg, "\nnote: urdf = {urdf_path:?} is relative to the current directory; save the design here, or use --out FILE");
+                w!(
+                    msg,
+                    "\nnote: urdf = {urdf_path:?} is relative to the current directory; save the design here, or use --out FILE"
+                );
             }
             eprint_msg(&msg);
             crate::cmd::print_stdout(text.trim_end())

@@ -130,7 +130,10 @@ pub fn markdown(cs: &CaseStudy, tables: &[Table], claims: &[Claim], figs: &[&str
         cs.design.observer.speed_factor,
         cs.synth.speed_ratio
     );
-    wln!(s, "\nCertification (a posteriori, every LMI's largest eigenvalue and every equality's residual):\n");
+    wln!(
+        s,
+        "\nCertification (a posteriori, every LMI's largest eigenvalue and every equality's residual):\n"
+    );
     wln!(
         s,
         "| problem | certified | worst LMI margin (≺ 0) | worst equality residual | constraints |"

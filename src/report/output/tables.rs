@@ -24,32 +24,20 @@ pub fn tables(cs: &CaseStudy) -> Vec<Table> {
     for k in 0..4 {
         let d = t3_regions.as_ref().and_then(|r| r.get(k)).map(|r| r.disc);
         let reg = format!("k = {}", k + 1);
-        t3.push(
-            &["Shifting control", &reg, "ρ"],
-            d.map(|d| d.rho),
-            Some(paper::T3_CTRL_RHO[k]),
-            "",
-        );
-        t3.push(
-            &["Shifting control", &reg, "σ"],
-            d.map(|d| d.sigma),
-            Some(paper::T3_CTRL_SIGMA[k]),
-            "",
-        );
+        for (q, ours, theirs) in [
+            ("ρ", d.map(|d| d.rho), paper::T3_CTRL_RHO[k]),
+            ("σ", d.map(|d| d.sigma), paper::T3_CTRL_SIGMA[k]),
+        ] {
+            t3.push(&["Shifting control", &reg, q], ours, Some(theirs), "");
+        }
     }
     let o = cs.synth.gains.observer.region;
-    t3.push(
-        &["RUIO", "—", "ρ"],
-        Some(o.rho),
-        Some(paper::T3_OBS_RHO),
-        "",
-    );
-    t3.push(
-        &["RUIO", "—", "σ"],
-        Some(o.sigma),
-        Some(paper::T3_OBS_SIGMA),
-        "",
-    );
+    for (q, ours, theirs) in [
+        ("ρ", o.rho, paper::T3_OBS_RHO),
+        ("σ", o.sigma, paper::T3_OBS_SIGMA),
+    ] {
+        t3.push(&["RUIO", "—", q], Some(ours), Some(theirs), "");
+    }
     t3.note(
         "Regions k in Table 3's order (k−1 read as the set bits of the shifting vertex, Eq. (31)); \
          the RUIO disc from the observer criterion of Sec. 6.1 (right edge ten times faster than the slowest \
@@ -260,18 +248,16 @@ pub fn extra_tables(cs: &CaseStudy) -> Vec<Table> {
                         "",
                     );
                 }
-                t.push(
-                    &[sid.label(), name, "q1 saturated, Eq. (29) [s]", dl],
-                    m.and_then(|m| m.saturation_s.first().copied()),
-                    None,
-                    "",
-                );
-                t.push(
-                    &[sid.label(), name, "q1 clipped by the plant [s]", dl],
-                    m.and_then(|m| m.plant_saturation_s.first().copied()),
-                    None,
-                    "",
-                );
+                for (what, secs) in [
+                    ("q1 saturated, Eq. (29) [s]", m.map(|m| &m.saturation_s)),
+                    (
+                        "q1 clipped by the plant [s]",
+                        m.map(|m| &m.plant_saturation_s),
+                    ),
+                ] {
+                    let v = secs.and_then(|s| s.first().copied());
+                    t.push(&[sid.label(), name, what, dl], v, None, "");
+                }
                 for j in 0..2 {
                     t.push(
                         &[sid.label(), name, &format!("τ{} ringing [N·m]", j + 1), dl],
@@ -401,31 +387,23 @@ pub fn world_tables(cs: &CaseStudy, w: World) -> Vec<Table> {
     let ekf = cs.run_kind_in(w, ScenarioId::T2Variant, K::Ekf);
     for (i, key) in ["qd1", "tau_f1", "tau_f2"].iter().enumerate() {
         let var = paper::T9_VARIABLES[i].to_string();
-        t9.push(
-            &[&var, "RUIO"],
-            est(ruio, key),
-            Some(paper::T9[i][0]),
-            paper::T9_UNITS[i],
-        );
-        t9.push(
-            &[&var, "EKF"],
-            est(ekf, key),
-            Some(paper::T9[i][1]),
-            paper::T9_UNITS[i],
-        );
+        // The paper's column 0 is the RUIO's, 1 the EKF's.
+        let estimators = [("RUIO", ruio, 0), ("EKF", ekf, 1)];
+        for (who, run, col) in estimators {
+            let theirs = Some(paper::T9[i][col]);
+            t9.push(&[&var, who], est(run, key), theirs, paper::T9_UNITS[i]);
+        }
         if i > 0 && w != World::Ideal {
-            t9.push(
-                &[&var, "RUIO vs τ_F + τ_mis"],
-                est_mis(ruio, key),
-                Some(paper::T9[i][0]),
-                paper::T9_UNITS[i],
-            );
-            t9.push(
-                &[&var, "EKF vs τ_F + τ_mis"],
-                est_mis(ekf, key),
-                Some(paper::T9[i][1]),
-                paper::T9_UNITS[i],
-            );
+            for (who, run, col) in estimators {
+                let theirs = Some(paper::T9[i][col]);
+                let label = format!("{who} vs τ_F + τ_mis");
+                t9.push(
+                    &[&var, &label],
+                    est_mis(run, key),
+                    theirs,
+                    paper::T9_UNITS[i],
+                );
+            }
         }
     }
     if w != World::Ideal {
