@@ -87,6 +87,20 @@ fn svg_path(s: &mut String, d: impl std::fmt::Display, attrs: std::fmt::Argument
     wln!(s, "<path d=\"{d}\" {attrs}/>");
 }
 
+/// An unfilled SVG `<path>` `d` stroked in `color`, `width` px wide, with
+/// `dash`; `join` is a further attribute (with its leading space) or `""`.
+fn stroked_path(s: &mut String, d: &str, color: &str, width: f64, dash: Dash, join: &str) {
+    svg_path(
+        s,
+        d,
+        format_args!(
+            "fill=\"none\" stroke=\"{color}\" stroke-width=\"{}\"{join}{}",
+            fmt(width),
+            dash.attr(width)
+        ),
+    );
+}
+
 pub(super) fn pad_range((a, b): (f64, f64), frac: f64) -> (f64, f64) {
     if !(a.is_finite() && b.is_finite()) {
         return (0.0, 1.0);
@@ -234,16 +248,8 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
         Item::Line(l) => {
             let d = line_path(l, m);
             if !d.is_empty() {
-                svg_path(
-                    s,
-                    &d,
-                    format_args!(
-                        "fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" stroke-linejoin=\"round\"{}",
-                        l.color.hex(),
-                        fmt(l.width),
-                        l.dash.attr(l.width)
-                    ),
-                );
+                let join = " stroke-linejoin=\"round\"";
+                stroked_path(s, &d, &l.color.hex(), l.width, l.dash, join);
             }
         }
         Item::Markers(mk) => {
@@ -311,16 +317,7 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
                 // the rasteriser from flattening a huge curve.
                 let d = arc_path(c, m);
                 if !d.is_empty() {
-                    svg_path(
-                        s,
-                        &d,
-                        format_args!(
-                            "fill=\"none\" stroke=\"{}\" stroke-width=\"{}\"{}",
-                            c.stroke.hex(),
-                            fmt(c.width),
-                            c.dash.attr(c.width)
-                        ),
-                    );
+                    stroked_path(s, &d, &c.stroke.hex(), c.width, c.dash, "");
                 }
             } else {
                 wln!(
