@@ -3,7 +3,6 @@
 use super::items::*;
 use super::panel::*;
 use super::text::*;
-use std::fmt::Write as _;
 
 pub(super) const FONT: f64 = 12.0;
 pub(super) const TICK_FONT: f64 = 11.0;
@@ -53,6 +52,53 @@ impl Map {
         let m = (self.py1 - self.py0).abs();
         py.clamp(self.py0 - m, self.py1 + m)
     }
+}
+
+/// An SVG `<line>` from `a` to `b` (px) with its stroke colour, stroke width
+/// (px) and `extra` attributes (a dash pattern, with its leading space; `""`
+/// for none).
+fn svg_line(s: &mut String, a: (f64, f64), b: (f64, f64), stroke: &str, width: f64, extra: &str) {
+    wln!(
+        s,
+        "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{stroke}\" stroke-width=\"{}\"{extra}/>",
+        fmt(a.0),
+        fmt(a.1),
+        fmt(b.0),
+        fmt(b.1),
+        fmt(width)
+    );
+}
+
+/// An SVG `<rect>` with its top left corner at `(x, y)` and size `w × h`
+/// (px), then `attrs` (fill and stroke).
+fn svg_rect(s: &mut String, (x, y, w, h): (f64, f64, f64, f64), attrs: std::fmt::Arguments<'_>) {
+    wln!(
+        s,
+        "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" {attrs}/>",
+        fmt(x),
+        fmt(y),
+        fmt(w),
+        fmt(h)
+    );
+}
+
+/// An SVG `<path>` with the path data `d`, then `attrs` (fill and stroke).
+fn svg_path(s: &mut String, d: impl std::fmt::Display, attrs: std::fmt::Arguments<'_>) {
+    wln!(s, "<path d=\"{d}\" {attrs}/>");
+}
+
+/// An unfilled SVG `<path>` `d` stroked in `color`, `width` px wide, with
+/// `dash`; `join` is a further attribute (with its leading space) or `""`.
+fn stroked_path(s: &mut String, d: &str, color: &str, width: f64, dash: Dash, join: &str) {
+    svg_path(
+        s,
+        d,
+        format_args!(
+            "fill=\"none\" stroke=\"{color}\" stroke-width=\"{}\"{join}{}",
+            fmt(width),
+            dash.attr(width)
+        ),
+    );
 }
 
 pub(super) fn pad_range((a, b): (f64, f64), frac: f64) -> (f64, f64) {
@@ -138,79 +184,45 @@ pub(super) fn draw_panel(
     let grid = Color::LIGHT_GREY.hex();
     for &(v, _) in &xt.0 {
         let px = m.x(v);
-        writeln!(
-            s,
-            "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{grid}\" stroke-width=\"0.8\"/>",
-            fmt(px),
-            fmt(m.py0),
-            fmt(px),
-            fmt(m.py1)
-        ).expect("fmt::Write for String never fails");
+        svg_line(s, (px, m.py0), (px, m.py1), &grid, 0.8, "");
     }
     for &(v, _) in &yt.0 {
         let py = m.y(v);
-        writeln!(
-            s,
-            "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{grid}\" stroke-width=\"0.8\"/>",
-            fmt(m.px0),
-            fmt(py),
-            fmt(m.px1),
-            fmt(py)
-        ).expect("fmt::Write for String never fails");
+        svg_line(s, (m.px0, py), (m.px1, py), &grid, 0.8, "");
     }
 
     // Items, clipped to the plot area.
     let clip = format!("clip{idx}");
-    writeln!(
+    wln!(
         s,
         "<clipPath id=\"{clip}\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/></clipPath>",
         fmt(m.px0),
         fmt(m.py0),
         fmt(m.px1 - m.px0),
         fmt(m.py1 - m.py0)
-    )
-    .expect("fmt::Write for String never fails");
-    writeln!(s, "<g clip-path=\"url(#{clip})\">").expect("fmt::Write for String never fails");
+    );
+    wln!(s, "<g clip-path=\"url(#{clip})\">");
     for it in &p.items {
         draw_item(s, it, &m);
     }
     s.push_str("</g>\n");
 
     // Frame, tick marks and labels.
-    writeln!(
+    svg_rect(
         s,
-        "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#000000\" stroke-width=\"1\"/>",
-        fmt(m.px0),
-        fmt(m.py0),
-        fmt(m.px1 - m.px0),
-        fmt(m.py1 - m.py0)
-    ).expect("fmt::Write for String never fails");
+        (m.px0, m.py0, m.px1 - m.px0, m.py1 - m.py0),
+        format_args!("fill=\"none\" stroke=\"#000000\" stroke-width=\"1\""),
+    );
     for (v, lab) in &xt.0 {
         let px = m.x(*v);
-        writeln!(
-            s,
-            "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#000000\" stroke-width=\"1\"/>",
-            fmt(px),
-            fmt(m.py1),
-            fmt(px),
-            fmt(m.py1 - 4.0)
-        )
-        .expect("fmt::Write for String never fails");
+        svg_line(s, (px, m.py1), (px, m.py1 - 4.0), "#000000", 1.0, "");
         if show_x {
             text(s, px, m.py1 + 14.0, TICK_FONT, Anchor::Middle, None, lab);
         }
     }
     for (v, lab) in &yt.0 {
         let py = m.y(*v);
-        writeln!(
-            s,
-            "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#000000\" stroke-width=\"1\"/>",
-            fmt(m.px0),
-            fmt(py),
-            fmt(m.px0 + 4.0),
-            fmt(py)
-        )
-        .expect("fmt::Write for String never fails");
+        svg_line(s, (m.px0, py), (m.px0 + 4.0, py), "#000000", 1.0, "");
         text(s, m.px0 - 4.0, py + 4.0, TICK_FONT, Anchor::End, None, lab);
     }
     if show_x && !p.x_label.is_empty() {
@@ -236,13 +248,8 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
         Item::Line(l) => {
             let d = line_path(l, m);
             if !d.is_empty() {
-                writeln!(
-                    s,
-                    "<path d=\"{d}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" stroke-linejoin=\"round\"{}/>",
-                    l.color.hex(),
-                    fmt(l.width),
-                    l.dash.attr(l.width)
-                ).expect("fmt::Write for String never fails");
+                let join = " stroke-linejoin=\"round\"";
+                stroked_path(s, &d, &l.color.hex(), l.width, l.dash, join);
             }
         }
         Item::Markers(mk) => {
@@ -255,16 +262,15 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
         Item::HBand(b) => {
             let (ya, yb) = (m.cy(m.y(b.y1)), m.cy(m.y(b.y0)));
             if yb > ya {
-                writeln!(
+                svg_rect(
                     s,
-                    "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"{}\" fill-opacity=\"{}\"/>",
-                    fmt(m.px0),
-                    fmt(ya),
-                    fmt(m.px1 - m.px0),
-                    fmt(yb - ya),
-                    b.color.hex(),
-                    fmt(b.opacity)
-                ).expect("fmt::Write for String never fails");
+                    (m.px0, ya, m.px1 - m.px0, yb - ya),
+                    format_args!(
+                        "fill=\"{}\" fill-opacity=\"{}\"",
+                        b.color.hex(),
+                        fmt(b.opacity)
+                    ),
+                );
             }
         }
         Item::VSpans(v) => {
@@ -277,7 +283,7 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
                 } else {
                     (xa, xb)
                 };
-                write!(
+                w!(
                     d,
                     "M{} {}H{}V{}H{}Z",
                     fmt(xa),
@@ -285,17 +291,18 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
                     fmt(xb),
                     fmt(m.py1),
                     fmt(xa)
-                )
-                .expect("fmt::Write for String never fails");
+                );
             }
             if !d.is_empty() {
-                writeln!(
+                svg_path(
                     s,
-                    "<path d=\"{d}\" fill=\"{}\" fill-opacity=\"{}\" stroke=\"none\"/>",
-                    v.color.hex(),
-                    fmt(v.opacity)
-                )
-                .expect("fmt::Write for String never fails");
+                    &d,
+                    format_args!(
+                        "fill=\"{}\" fill-opacity=\"{}\" stroke=\"none\"",
+                        v.color.hex(),
+                        fmt(v.opacity)
+                    ),
+                );
             }
         }
         Item::Circle(c) => {
@@ -310,17 +317,10 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
                 // the rasteriser from flattening a huge curve.
                 let d = arc_path(c, m);
                 if !d.is_empty() {
-                    writeln!(
-                        s,
-                        "<path d=\"{d}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{}\"{}/>",
-                        c.stroke.hex(),
-                        fmt(c.width),
-                        c.dash.attr(c.width)
-                    )
-                    .expect("fmt::Write for String never fails");
+                    stroked_path(s, &d, &c.stroke.hex(), c.width, c.dash, "");
                 }
             } else {
-                writeln!(
+                wln!(
                     s,
                     "<ellipse cx=\"{}\" cy=\"{}\" rx=\"{}\" ry=\"{}\" fill=\"{fill}\" fill-opacity=\"{}\" stroke=\"{}\" stroke-width=\"{}\"{}/>",
                     fmt(m.x(c.cx)),
@@ -331,36 +331,28 @@ pub(super) fn draw_item(s: &mut String, it: &Item, m: &Map) {
                     c.stroke.hex(),
                     fmt(c.width),
                     c.dash.attr(c.width)
-                ).expect("fmt::Write for String never fails");
+                );
             }
         }
         Item::Rect(r) => {
             let (xa, xb) = (m.cx(m.x(r.x0)), m.cx(m.x(r.x1)));
             let (ya, yb) = (m.cy(m.y(r.y1)), m.cy(m.y(r.y0)));
-            writeln!(
+            svg_rect(
                 s,
-                "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1\"{}/>",
-                fmt(xa.min(xb)),
-                fmt(ya.min(yb)),
-                fmt((xb - xa).abs()),
-                fmt((yb - ya).abs()),
-                r.color.hex(),
-                r.dash.attr(1.0)
-            ).expect("fmt::Write for String never fails");
+                (xa.min(xb), ya.min(yb), (xb - xa).abs(), (yb - ya).abs()),
+                format_args!(
+                    "fill=\"none\" stroke=\"{}\" stroke-width=\"1\"{}",
+                    r.color.hex(),
+                    r.dash.attr(1.0)
+                ),
+            );
         }
         Item::RefLine(r) => {
             let (x1, y1, x2, y2) = match *r {
                 RefLine::Horizontal(v) => (m.px0, m.cy(m.y(v)), m.px1, m.cy(m.y(v))),
                 RefLine::Vertical(v) => (m.cx(m.x(v)), m.py0, m.cx(m.x(v)), m.py1),
             };
-            writeln!(
-                s,
-                "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#606060\" stroke-width=\"0.8\"/>",
-                fmt(x1),
-                fmt(y1),
-                fmt(x2),
-                fmt(y2)
-            ).expect("fmt::Write for String never fails");
+            svg_line(s, (x1, y1), (x2, y2), "#606060", 0.8, "");
         }
     }
 }
@@ -410,14 +402,13 @@ pub(super) struct PathPen {
 
 impl PathPen {
     pub(super) fn to(&mut self, p: (f64, f64)) {
-        write!(
+        w!(
             self.d,
             "{}{} {}",
             if self.down { "L" } else { "M" },
             fmt(p.0),
             fmt(p.1)
-        )
-        .expect("fmt::Write for String never fails");
+        );
         self.down = true;
     }
     /// Draws a bucket's points (first, then the extremes, then last; the
@@ -551,58 +542,41 @@ pub(super) fn draw_legend(s: &mut String, p: &Panel, m: &Map) {
         LegendPos::BottomLeft => (m.px0 + 6.0, m.py1 - 6.0 - bh),
         _ => (m.px1 - 6.0 - bw, m.py0 + 6.0),
     };
-    writeln!(
+    svg_rect(
         s,
-        "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"#ffffff\" fill-opacity=\"0.92\" stroke=\"#a0a0a0\" stroke-width=\"0.8\"/>",
-        fmt(bx),
-        fmt(by),
-        fmt(bw),
-        fmt(bh)
-    ).expect("fmt::Write for String never fails");
+        (bx, by, bw, bh),
+        format_args!(
+            "fill=\"#ffffff\" fill-opacity=\"0.92\" stroke=\"#a0a0a0\" stroke-width=\"0.8\""
+        ),
+    );
     for (k, (t, swatch)) in entries.iter().enumerate() {
         let cy = by + 3.0 + lh * (k as f64 + 0.5);
         let (x0, x1) = (bx + 5.0, bx + 5.0 + sw);
         match swatch {
             Swatch::Line(c, dsh, w) => {
-                writeln!(
-                    s,
-                    "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{}\" stroke-width=\"{}\"{}/>",
-                    fmt(x0),
-                    fmt(cy),
-                    fmt(x1),
-                    fmt(cy),
-                    c.hex(),
-                    fmt(*w),
-                    dsh.attr(*w)
-                ).expect("fmt::Write for String never fails");
+                svg_line(s, (x0, cy), (x1, cy), &c.hex(), *w, &dsh.attr(*w));
             }
             Swatch::Marker(c, mk) => {
                 let it = Markers::new("", vec![], *c).marker(*mk);
                 draw_marker_px(s, &it, (x0 + x1) / 2.0, cy);
             }
             Swatch::Patch(c, o) => {
-                writeln!(
+                svg_rect(
                     s,
-                    "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"{}\" fill-opacity=\"{}\"/>",
-                    fmt(x0),
-                    fmt(cy - 5.0),
-                    fmt(sw),
-                    fmt(10.0),
-                    c.hex(),
-                    fmt(*o)
-                ).expect("fmt::Write for String never fails");
+                    (x0, cy - 5.0, sw, 10.0),
+                    format_args!("fill=\"{}\" fill-opacity=\"{}\"", c.hex(), fmt(*o)),
+                );
             }
             Swatch::Ring(c, dsh) => {
-                writeln!(
+                svg_rect(
                     s,
-                    "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.2\"{}/>",
-                    fmt(x0),
-                    fmt(cy - 5.0),
-                    fmt(sw),
-                    fmt(10.0),
-                    c.hex(),
-                    dsh.attr(1.2)
-                ).expect("fmt::Write for String never fails");
+                    (x0, cy - 5.0, sw, 10.0),
+                    format_args!(
+                        "fill=\"none\" stroke=\"{}\" stroke-width=\"1.2\"{}",
+                        c.hex(),
+                        dsh.attr(1.2)
+                    ),
+                );
             }
         }
         text(s, x1 + 6.0, cy + 4.0, TICK_FONT, Anchor::Start, None, t);
@@ -613,33 +587,33 @@ pub(super) fn draw_marker_px(s: &mut String, mk: &Markers, px: f64, py: f64) {
     let c = mk.color.hex();
     let a = mk.size;
     match mk.marker {
-        Marker::Cross => {
-            writeln!(
+        Marker::Cross | Marker::Plus => {
+            // Two strokes: the diagonals of the marker's square, or its axes.
+            let [a0, a1, b0, b1] = if mk.marker == Marker::Cross {
+                [
+                    (px - a, py - a),
+                    (px + a, py + a),
+                    (px - a, py + a),
+                    (px + a, py - a),
+                ]
+            } else {
+                [(px - a, py), (px + a, py), (px, py - a), (px, py + a)]
+            };
+            svg_path(
                 s,
-                "<path d=\"M{} {}L{} {}M{} {}L{} {}\" stroke=\"{c}\" stroke-width=\"1.4\" fill=\"none\"/>",
-                fmt(px - a),
-                fmt(py - a),
-                fmt(px + a),
-                fmt(py + a),
-                fmt(px - a),
-                fmt(py + a),
-                fmt(px + a),
-                fmt(py - a)
-            ).expect("fmt::Write for String never fails");
-        }
-        Marker::Plus => {
-            writeln!(
-                s,
-                "<path d=\"M{} {}L{} {}M{} {}L{} {}\" stroke=\"{c}\" stroke-width=\"1.4\" fill=\"none\"/>",
-                fmt(px - a),
-                fmt(py),
-                fmt(px + a),
-                fmt(py),
-                fmt(px),
-                fmt(py - a),
-                fmt(px),
-                fmt(py + a)
-            ).expect("fmt::Write for String never fails");
+                format_args!(
+                    "M{} {}L{} {}M{} {}L{} {}",
+                    fmt(a0.0),
+                    fmt(a0.1),
+                    fmt(a1.0),
+                    fmt(a1.1),
+                    fmt(b0.0),
+                    fmt(b0.1),
+                    fmt(b1.0),
+                    fmt(b1.1)
+                ),
+                format_args!("stroke=\"{c}\" stroke-width=\"1.4\" fill=\"none\""),
+            );
         }
         Marker::Circle | Marker::Dot => {
             let fill = if mk.marker == Marker::Dot {
@@ -647,13 +621,13 @@ pub(super) fn draw_marker_px(s: &mut String, mk: &Markers, px: f64, py: f64) {
             } else {
                 "none"
             };
-            writeln!(
+            wln!(
                 s,
                 "<circle cx=\"{}\" cy=\"{}\" r=\"{}\" fill=\"{fill}\" stroke=\"{c}\" stroke-width=\"1.2\"/>",
                 fmt(px),
                 fmt(py),
                 fmt(a)
-            ).expect("fmt::Write for String never fails");
+            );
         }
     }
 }
