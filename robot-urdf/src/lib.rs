@@ -58,7 +58,8 @@ mod parse;
 pub use algorithms::{
     coriolis_centrifugal, coriolis_centrifugal_columns, coriolis_matrix, crba,
     crba_coriolis_centrifugal, external_force_torques, forward_dynamics, forward_kinematics,
-    gravity, nonlinear_effects, pair_index, point_jacobian, rnea, TwoJointDynamics,
+    gravity, nonlinear_effects, pair_index, point_jacobian, rnea, InnerLoopDynamics,
+    TwoJointDynamics,
 };
 pub use data::Data;
 pub use error::{Error, ParseErrorKind, Result};

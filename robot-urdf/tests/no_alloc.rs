@@ -8,7 +8,8 @@ use common::*;
 use nalgebra::Vector3;
 use robot_urdf::{
     coriolis_centrifugal, coriolis_matrix, crba, external_force_torques, forward_dynamics,
-    forward_kinematics, gravity, nonlinear_effects, point_jacobian, rnea, Data, TwoJointDynamics,
+    forward_kinematics, gravity, nonlinear_effects, point_jacobian, rnea, Data, InnerLoopDynamics,
+    TwoJointDynamics,
 };
 
 #[path = "../../bench-support/counting_alloc.rs"]
@@ -30,6 +31,8 @@ fn algorithms_do_not_allocate() {
         let short = vec![0.0; n - 1];
         // The closed form of the two-joint head (built before counting).
         let two = TwoJointDynamics::for_model(&model);
+        let inner = InnerLoopDynamics::for_model(&model);
+        let mut w = nalgebra::DMatrix::zeros(n, n);
         let before = allocations();
         for _ in 0..10 {
             rnea(&model, &mut data, &q, &qd, &qdd).unwrap();
@@ -44,6 +47,15 @@ fn algorithms_do_not_allocate() {
             point_jacobian(&model, &mut data, &q, n, &p).unwrap();
             // The error path allocates nothing either.
             assert!(rnea(&model, &mut data, &short, &qd, &qdd).is_err());
+            inner
+                .forward_dynamics(&model, &mut data, &q, &qd, &qdd)
+                .unwrap();
+            inner
+                .inverse_dynamics(&model, &mut data, &q, &qd, &qdd)
+                .unwrap();
+            inner
+                .inverse_mass_matrix(&model, &mut data, &q, &mut w)
+                .unwrap();
             if let Some(two) = &two {
                 two.forward_dynamics(&q, &qd, &qdd).unwrap();
                 two.inverse_dynamics(&q, &qd, &qdd).unwrap();

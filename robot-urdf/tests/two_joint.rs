@@ -11,7 +11,7 @@ mod common;
 
 use common::{load, manifest_path, random_chain_urdf, random_state, rng};
 use nalgebra::Vector3;
-use robot_urdf::{Data, Error, Model, TwoJointDynamics};
+use robot_urdf::{Data, Error, InnerLoopDynamics, Model, TwoJointDynamics};
 
 /// `|a − b| ≤ tol · max(1, |b|_∞)` entry by entry.
 fn close(what: &str, a: &[f64], b: &[f64], scale: f64) {
@@ -192,5 +192,71 @@ fn the_closed_form_rejects_other_sizes_and_bad_lengths_by_name() {
     match two.forward_dynamics(&[0.0, f64::NAN], &[0.0, 0.0], &[0.0, 0.0]) {
         Err(Error::SingularMassMatrix { .. }) => {}
         other => panic!("expected a singular-mass-matrix error, got {other:?}"),
+    }
+}
+
+#[test]
+fn inner_loop_dynamics_is_the_closed_form_for_two_joints_and_the_general_algorithms_else() {
+    for file in [
+        "../models/tiago_head.urdf",
+        "../models/arm3.urdf",
+        "../models/arm6.urdf",
+    ] {
+        let model = load(&manifest_path(file));
+        let n = model.nv();
+        let inner = InnerLoopDynamics::for_model(&model);
+        assert_eq!(inner.is_closed_form(), n == 2, "{file}");
+        let mut data = Data::new(&model);
+        let mut reference = Data::new(&model);
+        let q: Vec<f64> = (0..n).map(|i| 0.3 - 0.2 * i as f64).collect();
+        let qd: Vec<f64> = (0..n).map(|i| 0.4 * i as f64 - 0.5).collect();
+        let v: Vec<f64> = (0..n).map(|i| 0.7 + i as f64).collect();
+        // The same bits as the path it stands for.
+        let (qdd, tau) = match TwoJointDynamics::for_model(&model) {
+            Some(two) => (
+                two.forward_dynamics(&q, &qd, &v)
+                    .unwrap()
+                    .as_slice()
+                    .to_vec(),
+                two.inverse_dynamics(&q, &qd, &v)
+                    .unwrap()
+                    .as_slice()
+                    .to_vec(),
+            ),
+            None => (
+                robot_urdf::forward_dynamics(&model, &mut reference, &q, &qd, &v, None)
+                    .unwrap()
+                    .as_slice()
+                    .to_vec(),
+                robot_urdf::rnea(&model, &mut reference, &q, &qd, &v)
+                    .unwrap()
+                    .as_slice()
+                    .to_vec(),
+            ),
+        };
+        let got = inner
+            .forward_dynamics(&model, &mut data, &q, &qd, &v)
+            .unwrap();
+        assert_eq!(got.as_slice(), &qdd[..], "{file}: q̈");
+        let got = inner
+            .inverse_dynamics(&model, &mut data, &q, &qd, &v)
+            .unwrap();
+        assert_eq!(got.as_slice(), &tau[..], "{file}: τ");
+        // M⁻¹ against the CRBA's M, by the product.
+        let mut w = nalgebra::DMatrix::zeros(n, n);
+        inner
+            .inverse_mass_matrix(&model, &mut data, &q, &mut w)
+            .unwrap();
+        let m = robot_urdf::crba(&model, &mut reference, &q)
+            .unwrap()
+            .clone();
+        let err = (&m * &w - nalgebra::DMatrix::<f64>::identity(n, n)).amax();
+        assert!(err < 1e-10, "{file}: |M M⁻¹ − I| = {err:e}");
+        // A wrong output shape is named, not a panic.
+        let mut bad = nalgebra::DMatrix::zeros(n + 1, n);
+        assert!(matches!(
+            inner.inverse_mass_matrix(&model, &mut data, &q, &mut bad),
+            Err(Error::Dimension { .. })
+        ));
     }
 }

@@ -6,8 +6,9 @@
 //! `q̈ = M⁻¹(τ + τ_F − n(q, q̇))` (gravity included) integrated by RK4 over
 //! `Ts` (two sub-steps) with `τ = u(k−1)` held, and the Jacobian of that
 //! discrete map by forward finite differences (for a two-joint robot, the
-//! head, the dynamics in closed form, [`robot_urdf::TwoJointDynamics`]: the
-//! same to rounding; any other size takes `robot_urdf::forward_dynamics`). Measurement `y = [C 0] ξ`.
+//! head, the dynamics in closed form, [`robot_urdf::InnerLoopDynamics`]:
+//! the same to rounding; any other size takes `robot_urdf::forward_dynamics`).
+//! Measurement `y = [C 0] ξ`.
 //! Tuning, from the same noise covariances as the RUIO:
 //! `R = R_o` (the sensor variances), the `[q̇; q]` block of `Q` = `Q_o` (the
 //! design's observer process noise), and for `τ_F` a random walk whose
@@ -27,7 +28,7 @@ use crate::linalg::{all_finite, cholesky, cholesky_solve};
 use lpv_linalg::ode::Rk4;
 #[cfg(feature = "design")]
 use lpv_model::Design;
-use robot_urdf::{Data, Model, TwoJointDynamics};
+use robot_urdf::{Data, InnerLoopDynamics, Model};
 
 /// Tuning of the EKF variation (see the module docs for the defaults).
 #[derive(Debug, Clone, PartialEq)]
@@ -128,8 +129,8 @@ pub struct EkfModel {
     p0: Vec<f64>,
     robot: Model,
     /// The closed form of a two-joint robot (the same dynamics to rounding,
-    /// a fraction of the cost); `None` for other sizes.
-    two: Option<TwoJointDynamics>,
+    /// a fraction of the cost), else the general algorithms.
+    dynamics: InnerLoopDynamics,
 }
 
 /// Workspace and state of the EKF. After construction nothing allocates.
@@ -201,7 +202,7 @@ impl EkfModel {
             r: tuning.r.clone(),
             p0: tuning.p0.clone(),
             robot: robot.clone(),
-            two: TwoJointDynamics::for_model(robot),
+            dynamics: InnerLoopDynamics::for_model(robot),
         })
     }
 }
@@ -251,15 +252,12 @@ pub fn ekf_reset(model: &EkfModel, data: &mut EkfData, x0: &[f64]) {
 fn deriv(model: &EkfModel, robot: &mut Data, x: &[f64], tau: &[f64], out: &mut [f64]) -> bool {
     let n = model.n;
     let (qd, q) = (&x[..n], &x[n..2 * n]);
-    match &model.two {
-        Some(two) => match two.forward_dynamics(q, qd, tau) {
-            Ok(qdd) => out[..n].copy_from_slice(qdd.as_slice()),
-            Err(_) => return false,
-        },
-        None => match robot_urdf::forward_dynamics(&model.robot, robot, q, qd, tau, None) {
-            Ok(qdd) => out[..n].copy_from_slice(qdd.as_slice()),
-            Err(_) => return false,
-        },
+    match model
+        .dynamics
+        .forward_dynamics(&model.robot, robot, q, qd, tau)
+    {
+        Ok(qdd) => out[..n].copy_from_slice(qdd.as_slice()),
+        Err(_) => return false,
     }
     out[n..2 * n].copy_from_slice(qd);
     true

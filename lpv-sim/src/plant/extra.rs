@@ -49,7 +49,7 @@ use crate::error::{Error, Result};
 use crate::scenario::{EffortLimits, JointOverride, PlantSpec, Scenario};
 use lpv_model::Design;
 use lpv_runtime::baselines::PdGains;
-use robot_urdf::{Data, Model, TwoJointDynamics};
+use robot_urdf::{Data, InnerLoopDynamics, Model};
 
 /// What a `[plant]` section adds to the ideal plant (see the module docs).
 #[derive(Debug, Clone)]
@@ -65,8 +65,8 @@ pub(crate) struct PlantExtra {
     /// The design's robot model, for the model-mismatch torque.
     design: Model,
     design_data: Data,
-    /// Its closed form if it has two joints.
-    design_two: Option<TwoJointDynamics>,
+    /// Its closed form if it has two joints, else the general algorithms.
+    design_dynamics: InnerLoopDynamics,
     /// Scratch: the actuator torque of the current sub-step, the state at
     /// its start, the RK4 stage torque.
     pub(super) act: Vec<f64>,
@@ -77,9 +77,8 @@ pub(crate) struct PlantExtra {
     pub(crate) applied_mean: Vec<f64>,
     pub(crate) mismatch_mean: Vec<f64>,
     pub(crate) clipped: Vec<bool>,
-    /// Scratch of the Coulomb impulse: the mass matrix (then its Cholesky
-    /// factor), its inverse `W = M⁻¹`, the impulse `p` and `q̇⁻`.
-    mass: nalgebra::DMatrix<f64>,
+    /// Scratch of the Coulomb impulse: the inverse mass matrix `W = M⁻¹`,
+    /// the impulse `p` and `q̇⁻`.
     w: nalgebra::DMatrix<f64>,
     p: Vec<f64>,
     qd_minus: Vec<f64>,
@@ -123,25 +122,13 @@ impl Plant {
                 }
                 .into()
             };
-            match &self.two {
-                // W = M⁻¹ of the closed form (two joints).
-                Some(two) => {
-                    x.w.copy_from(&two.inverse_mass_matrix(&self.q).map_err(|_| not_pd())?)
-                }
-                // W = M⁻¹ by nalgebra's Cholesky in the preallocated scratch
-                // (what `cholesky().inverse()` computes, without allocating).
-                None => {
-                    let mut m = std::mem::replace(&mut x.mass, nalgebra::DMatrix::zeros(0, 0));
-                    m.copy_from(robot_urdf::crba(&self.model, &mut self.data, &self.q)?);
-                    let Some(chol) = nalgebra::Cholesky::new(m) else {
-                        x.mass = nalgebra::DMatrix::zeros(n, n);
-                        return Err(not_pd());
-                    };
-                    x.w.fill_with_identity();
-                    chol.solve_mut(&mut x.w);
-                    x.mass = chol.unpack_dirty();
-                }
-            }
+            // W = M⁻¹ (the closed form's for two joints).
+            self.dynamics
+                .inverse_mass_matrix(&self.model, &mut self.data, &self.q, &mut x.w)
+                .map_err(|e| match e {
+                    robot_urdf::Error::SingularMassMatrix { .. } => not_pd(),
+                    e => e.into(),
+                })?;
             let w = &x.w;
             // Maximal dissipation over the box |p_i| <= f_i h (projected
             // Gauss–Seidel on ½ pᵀ W p + pᵀ q̇⁻, W = M⁻¹; exact for one joint).
@@ -185,18 +172,15 @@ impl Plant {
         for i in 0..n {
             x.tau_stage[i] = (self.qd[i] - x.qd0[i]) / h;
         }
-        // τ_d into `tau_stage` (by the design's closed form if it has one).
-        match &x.design_two {
-            Some(two) => {
-                let tau_d = two.inverse_dynamics(&x.q0, &x.qd0, &x.tau_stage)?;
-                x.tau_stage.copy_from_slice(tau_d.as_slice());
-            }
-            None => {
-                let tau_d =
-                    robot_urdf::rnea(&x.design, &mut x.design_data, &x.q0, &x.qd0, &x.tau_stage)?;
-                x.tau_stage.copy_from_slice(tau_d.as_slice());
-            }
-        }
+        // τ_d into `tau_stage`.
+        let tau_d = x.design_dynamics.inverse_dynamics(
+            &x.design,
+            &mut x.design_data,
+            &x.q0,
+            &x.qd0,
+            &x.tau_stage,
+        )?;
+        x.tau_stage.copy_from_slice(tau_d.as_slice());
         for i in 0..n {
             x.mismatch_mean[i] += (x.tau_stage[i] - x.act[i] - self.tau_ext[i]) / n_sub as f64;
         }
@@ -395,7 +379,7 @@ pub(crate) fn build_plant(
         effort,
         servo,
         design_data: Data::new(robot),
-        design_two: TwoJointDynamics::for_model(robot),
+        design_dynamics: InnerLoopDynamics::for_model(robot),
         design: robot.clone(),
         act: z(),
         q0: z(),
@@ -404,7 +388,6 @@ pub(crate) fn build_plant(
         applied_mean: z(),
         mismatch_mean: z(),
         clipped: vec![false; n],
-        mass: nalgebra::DMatrix::zeros(n, n),
         w: nalgebra::DMatrix::zeros(n, n),
         p: z(),
         qd_minus: z(),

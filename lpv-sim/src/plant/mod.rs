@@ -13,8 +13,8 @@
 //! it and its velocity into the stop is zeroed ([`lpv_runtime::StepFlags::HARD_STOP`]).
 //!
 //! A two-joint robot (the TIAGo head) is integrated with its dynamics in
-//! closed form ([`robot_urdf::TwoJointDynamics::for_model`]: the same
-//! dynamics to rounding, about a sixth of the cost); any other size with
+//! closed form ([`robot_urdf::InnerLoopDynamics`]: the same dynamics to
+//! rounding, about a sixth of the cost); any other size with
 //! `robot_urdf::forward_dynamics`.
 //!
 //! A scenario's `[plant]` section adds friction, effort limits, a servo
@@ -31,17 +31,15 @@ use crate::error::{Error, Result};
 use crate::scenario::{ForcePoint, Scenario};
 use lpv_linalg::ode::Rk4;
 use nalgebra::Vector3;
-use robot_urdf::{Data, Model, TwoJointDynamics};
+use robot_urdf::{Data, InnerLoopDynamics, Model};
 
 /// The simulated robot.
 #[derive(Debug, Clone)]
 pub(crate) struct Plant {
     model: Model,
     data: Data,
-    /// The closed form of a two-joint model (the same dynamics to rounding,
-    /// about a sixth of the cost of the general algorithms); `None` for
-    /// other sizes.
-    two: Option<TwoJointDynamics>,
+    /// The closed form of a two-joint model, else the general algorithms.
+    dynamics: InnerLoopDynamics,
     n: usize,
     pub(crate) q: Vec<f64>,
     pub(crate) qd: Vec<f64>,
@@ -103,7 +101,7 @@ impl Plant {
         Ok(Plant {
             model: model.clone(),
             data: Data::new(model),
-            two: TwoJointDynamics::for_model(model),
+            dynamics: InnerLoopDynamics::for_model(model),
             n,
             q: scenario.initial_q.clone(),
             qd: scenario.initial_qd.clone(),
@@ -194,9 +192,9 @@ impl Plant {
             self.x[n..].copy_from_slice(&self.qd);
             let (model, data, tau_tot, extra) =
                 (&self.model, &mut self.data, &self.tau_tot, &mut self.extra);
-            let two = self.two.as_ref();
+            let dynamics = &self.dynamics;
             self.rk4.step(&mut self.x, h, |xs, dx| {
-                rhs((model, data, two), tau_tot, extra, xs, dx)
+                rhs((model, data, dynamics), tau_tot, extra, xs, dx)
             })?;
             self.q.copy_from_slice(&self.x[..n]);
             self.qd.copy_from_slice(&self.x[n..]);
@@ -227,11 +225,9 @@ impl Plant {
 }
 
 /// The plant's `ẋ = [q̇; q̈]` at `x = [q; q̇]` with the joint torque `tau`
-/// (plus the `[plant]` section's viscous damping `−b q̇`, if any), into `dx`:
-/// by the closed form if the model has one, else by `robot_urdf`'s
-/// forward dynamics.
+/// (plus the `[plant]` section's viscous damping `−b q̇`, if any), into `dx`.
 fn rhs(
-    (model, data, two): (&Model, &mut Data, Option<&TwoJointDynamics>),
+    (model, data, dynamics): (&Model, &mut Data, &InnerLoopDynamics),
     tau: &[f64],
     extra: &mut Option<PlantExtra>,
     x: &[f64],
@@ -249,12 +245,10 @@ fn rhs(
         _ => tau,
     };
     dx[..n].copy_from_slice(qd);
-    match two {
-        Some(two) => dx[n..].copy_from_slice(two.forward_dynamics(q, qd, tau)?.as_slice()),
-        None => {
-            let qdd = robot_urdf::forward_dynamics(model, data, q, qd, tau, None)?;
-            dx[n..].copy_from_slice(qdd.as_slice());
-        }
-    }
+    dx[n..].copy_from_slice(
+        dynamics
+            .forward_dynamics(model, data, q, qd, tau)?
+            .as_slice(),
+    );
     Ok(())
 }

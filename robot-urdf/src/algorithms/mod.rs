@@ -36,11 +36,13 @@ fn check_data(model: &Model, data: &Data) -> Result<()> {
     Ok(())
 }
 
+mod inner_loop;
 mod rotation;
 #[cfg(test)]
 mod tests;
 mod two_joint;
 
+pub use inner_loop::InnerLoopDynamics;
 pub use two_joint::TwoJointDynamics;
 
 use rotation::{
