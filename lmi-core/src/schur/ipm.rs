@@ -35,6 +35,7 @@
 
 use super::data::{Block, SdpData};
 use crate::solve::SolverSettings;
+use lpv_linalg::cholesky;
 use nalgebra::{Cholesky, DMatrix, DVector};
 
 /// How the iteration ended.
@@ -136,37 +137,6 @@ fn sym(a: &mut DMatrix<f64>) {
     }
 }
 
-/// In place, the lower Cholesky factor `L` of `P = LLᵀ` (the lower
-/// triangle of `a`; its strict upper triangle is left as it was); false if
-/// `P` is not (numerically) positive definite.
-fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
-    let d = a.nrows();
-    let v = a.as_mut_slice();
-    for j in 0..d {
-        // Column j −= L[j, k] · column k, k < j (rows j..d).
-        for k in 0..j {
-            let ljk = v[j + k * d];
-            if ljk != 0.0 {
-                let (head, tail) = v.split_at_mut(j * d);
-                let ck = &head[k * d + j..k * d + d];
-                for (x, c) in tail[j..d].iter_mut().zip(ck) {
-                    *x -= ljk * c;
-                }
-            }
-        }
-        let p = v[j + j * d];
-        if !(p > 0.0 && p.is_finite()) {
-            return false;
-        }
-        let r = p.sqrt();
-        v[j + j * d] = r;
-        for x in &mut v[j * d + j + 1..j * d + d] {
-            *x /= r;
-        }
-    }
-    true
-}
-
 /// `L⁻¹` of the lower triangle `L` of `l` into `out` (lower triangular,
 /// zeros above); false if a value is not finite.
 fn lower_inverse(l: &DMatrix<f64>, out: &mut DMatrix<f64>) -> bool {
@@ -198,7 +168,7 @@ fn lower_inverse(l: &DMatrix<f64>, out: &mut DMatrix<f64>) -> bool {
 fn max_step(p: &DMatrix<f64>, d: &DMatrix<f64>, cap: f64, scratch: &mut DMatrix<f64>) -> f64 {
     scratch.copy_from(p);
     axpy(scratch, cap, d);
-    if cholesky_in_place(scratch) {
+    if cholesky::factor_in_place(scratch).is_ok() {
         return cap;
     }
     // The block limits the step (rare): W = L⁻¹ D L⁻ᵀ and its eigenvalues.
@@ -340,7 +310,7 @@ fn clears_verify_floor(data: &SdpData, x: &[f64], st: &mut [BlockState]) -> bool
         for i in 0..b.d {
             s.lf[(i, i)] -= floor;
         }
-        cholesky_in_place(&mut s.lf)
+        cholesky::factor_in_place(&mut s.lf).is_ok()
     })
 }
 
@@ -649,7 +619,8 @@ pub(crate) fn run(
                     let (p, d) = if primal { (&s.x, &s.dx) } else { (&s.z, &s.dz) };
                     s.lf.copy_from(p);
                     axpy(&mut s.lf, a, d);
-                    cholesky_in_place(&mut s.lf) && (primal || lower_inverse(&s.lf, &mut s.w))
+                    cholesky::factor_in_place(&mut s.lf).is_ok()
+                        && (primal || lower_inverse(&s.lf, &mut s.w))
                 });
                 if all {
                     return Some(a);
